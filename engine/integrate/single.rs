@@ -1,0 +1,90 @@
+//! The scalar single-run reference path: classical RK4 at fixed `dt` over the
+//! 12-state system (SPEC §9), statistics accumulated at each step start
+//! (SPEC §10), divergence detection. The batched kernel is tested against it.
+
+use super::system::{Numerics, RunModel, GAP_LIMITS};
+use crate::stats::{RunStats, Sample, StatsAccumulator};
+
+/// One time-series sample for `trace` output, taken at a step start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TraceRow {
+    /// Time (µs).
+    pub t_us: f64,
+    /// Gap h (nm).
+    pub gap_nm: f64,
+    /// FHM h - FH0ᵈ (nm).
+    pub fhm_nm: f64,
+    /// Disk height under the tip (nm).
+    pub disk_nm: f64,
+    /// Cantilever tip displacement z_m (nm).
+    pub zm_nm: f64,
+    /// Applied control voltage (V).
+    pub v_ctrl_v: f64,
+    /// Observer estimate x̂5 (nm).
+    pub zhat5_nm: f64,
+    /// Short-range force (N).
+    pub f_short_n: f64,
+}
+
+/// Simulate one run from rest (`x = 0`, `x̂ = 0`). `noise` gives one sensor
+/// noise sample (m) per step, held over its four stages; `trace` receives every
+/// step start.
+pub fn simulate(
+    model: &RunModel,
+    num: &Numerics,
+    mut noise: impl FnMut() -> f64,
+    mut trace: Option<&mut dyn FnMut(&TraceRow)>,
+) -> RunStats {
+    let dt = num.dt;
+    let mut x = [0.0f64; 12];
+    let mut acc = StatsAccumulator::default();
+    let mut diverged_at = None;
+    let closed = model.controller.is_some();
+    let penetration = |h: f64| model.plant.contact.h_contact - h;
+    let mut d0 = model.disk_at(0.0);
+    for n in 0..=num.steps {
+        let t = n as f64 * dt;
+        let w = noise();
+        let (k1, aux) = model.rhs(&x, &d0, w);
+        if !x.iter().all(|v| v.is_finite()) || !(aux.h >= GAP_LIMITS.0 && aux.h <= GAP_LIMITS.1) {
+            diverged_at = Some(t);
+            break;
+        }
+        if n == num.steps {
+            break;
+        }
+        if let Some(tr) = trace.as_deref_mut() {
+            tr(&TraceRow {
+                t_us: t * 1e6,
+                gap_nm: aux.h * 1e9,
+                fhm_nm: (aux.h - model.fh0_design) * 1e9,
+                disk_nm: d0.z_tip * 1e9,
+                zm_nm: x[4] * 1e9,
+                v_ctrl_v: aux.v,
+                zhat5_nm: x[10] * 1e9,
+                f_short_n: aux.f_sr,
+            });
+        }
+        if n >= num.settle_step {
+            acc.add(&Sample {
+                fhm: aux.h - model.fh0_design,
+                h: aux.h,
+                penetration: penetration(aux.h),
+                v: aux.v,
+                saturated: aux.saturated,
+                obs_err: aux.obs_err,
+            });
+        }
+        let dh = model.disk_at(t + 0.5 * dt);
+        let d1 = model.disk_at(t + dt);
+        let stage = |k: &[f64; 12], c: f64| -> [f64; 12] { std::array::from_fn(|i| x[i] + c * k[i]) };
+        let (k2, _) = model.rhs(&stage(&k1, 0.5 * dt), &dh, w);
+        let (k3, _) = model.rhs(&stage(&k2, 0.5 * dt), &dh, w);
+        let (k4, _) = model.rhs(&stage(&k3, dt), &d1, w);
+        for i in 0..12 {
+            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        d0 = d1;
+    }
+    acc.finish(dt, model.fh0_design, closed, diverged_at)
+}

@@ -1,0 +1,98 @@
+//! The combined 12-state ODE of one run: plant (SPEC §2) in `x[0..6]`, observer
+//! (SPEC §8) in `x[6..12]`, with the controller evaluated at every stage.
+
+use crate::control::Controller;
+use crate::disk::{DiskProfile, PadGeometry};
+use crate::model::plant::DiskInput;
+use crate::model::Plant;
+
+/// Gap range outside which a run is stopped as diverged (m), SPEC §9.
+pub const GAP_LIMITS: (f64, f64) = (-100e-9, 1e-6);
+
+/// Everything that defines one run's dynamics.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunModel {
+    /// The run's own plant.
+    pub plant: Plant,
+    /// The controller prepared for this run; `None` for the passive slider.
+    pub controller: Option<Controller>,
+    /// Design gap `FH0ᵈ` (m): FHM and the measurement are taken against it.
+    pub fh0_design: f64,
+    /// The run's disk surface.
+    pub disk: DiskProfile,
+    /// Where the pads see the disk.
+    pub pads: PadGeometry,
+}
+
+/// Fixed-step settings (SPEC §9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Numerics {
+    /// Step (s).
+    pub dt: f64,
+    /// Steps to take: `round(duration / dt)`.
+    pub steps: usize,
+    /// First counted step: `ceil(settle / dt)` (to 1e-9 of a step).
+    pub settle_step: usize,
+}
+
+impl Numerics {
+    /// Steps for `duration` and `settle` (s) at `dt` (s).
+    pub fn new(dt: f64, duration: f64, settle: f64) -> Self {
+        let steps = (duration / dt).round() as usize;
+        let settle_step = (settle / dt - 1e-9).ceil().max(0.0) as usize;
+        Numerics { dt, steps, settle_step }
+    }
+}
+
+/// Side outputs of a right-hand-side evaluation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Aux {
+    /// Gap (m).
+    pub h: f64,
+    /// Applied control voltage (V).
+    pub v: f64,
+    /// Amplifier limit active.
+    pub saturated: bool,
+    /// Observer error `y - x̂5` (m); NaN open loop.
+    pub obs_err: f64,
+    /// Short-range force (N).
+    pub f_sr: f64,
+}
+
+impl RunModel {
+    /// Disk inputs at time `t` (s).
+    #[inline]
+    pub fn disk_at(&self, t: f64) -> DiskInput {
+        self.disk.input(&self.pads, t)
+    }
+
+    /// `dx/dt` of the 12-state system at disk input `d`, with measurement noise `noise` (m).
+    #[inline(always)]
+    pub fn rhs(&self, x: &[f64; 12], d: &DiskInput, noise: f64) -> ([f64; 12], Aux) {
+        let xp: &[f64; 6] = x[..6].try_into().expect("6 plant states");
+        let tip = self.plant.tip(xp, d);
+        let mut out = [0.0; 12];
+        let (v, saturated, obs_err) = match &self.controller {
+            Some(c) => {
+                let q: &[f64; 6] = x[6..].try_into().expect("6 observer states");
+                let y = tip.h - self.fh0_design + noise;
+                let co = c.evaluate(q, y);
+                out[6..].copy_from_slice(&co.q_dot);
+                (co.v, co.saturated, y - q[4])
+            }
+            None => (0.0, false, f64::NAN),
+        };
+        let f_u = self.plant.cantilever.g * v;
+        out[..6].copy_from_slice(&self.plant.derivatives(xp, d, &tip, f_u));
+        (
+            out,
+            Aux {
+                h: tip.h,
+                v,
+                saturated,
+                obs_err,
+                f_sr: tip.f_sr,
+            },
+        )
+    }
+}

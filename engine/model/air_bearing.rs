@@ -1,0 +1,167 @@
+//! Centre-pad (pole-tip) air bearing: stiffness and damping fits of paper Eq. 4
+//! and 5, and the two force laws of SPEC §3.
+//!
+//! Gaps enter in metres and are converted to nm for the fits, as the paper's
+//! coefficients are per nm. Below `h = 0` (penetration, only reached in contact)
+//! the fits are evaluated at `h = 0` for the `integrated` law (the air film's
+//! force is finite there) and at `h_contact` for the stiffness of the `paper` law
+//! (`k → ∞` as `h → 0`); both **chosen**, SPEC is silent.
+
+use super::params::{AirBearing, AirBearingLaw};
+
+/// Conversion m → nm.
+const NM: f64 = 1e9;
+
+/// An air-bearing law prepared for one run: the fits plus the constants of the
+/// closed-form integral at this run's `FH0`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AirBearingModel {
+    /// Force law.
+    pub law: AirBearingLaw,
+    /// `β_k` (N/m per ln nm).
+    pub beta_k: f64,
+    /// `α_k` (N/m).
+    pub alpha_k: f64,
+    /// Stiffness floor (N/m).
+    pub k_floor: f64,
+    /// `β_c` (N·s/m per nm).
+    pub beta_c: f64,
+    /// `α_c` (N·s/m).
+    pub alpha_c: f64,
+    /// Gap where the damping fit stops (nm).
+    pub c_knee_nm: f64,
+    /// Floor knee `h* = exp((k_floor - α_k)/β_k)` (nm).
+    pub h_star_nm: f64,
+    /// `G(h*)` (N/m·nm).
+    pub g_star: f64,
+    /// The run's passive gap `FH0` (nm).
+    pub fh0_nm: f64,
+    /// `G(FH0)` (N/m·nm).
+    pub g_fh0: f64,
+    /// Lowest gap for the `paper` law's stiffness (nm): the contact threshold.
+    pub h_min_paper_nm: f64,
+}
+
+impl AirBearingModel {
+    /// Prepare the law for a run with passive gap `fh0` (m) and contact threshold `h_contact` (m).
+    pub fn new(p: &AirBearing, fh0: f64, h_contact: f64) -> Self {
+        let h_star_nm = ((p.k_floor - p.alpha_k) / p.beta_k).exp();
+        let mut m = AirBearingModel {
+            law: p.law,
+            beta_k: p.beta_k,
+            alpha_k: p.alpha_k,
+            k_floor: p.k_floor,
+            beta_c: p.beta_c,
+            alpha_c: p.alpha_c,
+            c_knee_nm: p.c_knee_nm,
+            h_star_nm,
+            g_star: 0.0,
+            fh0_nm: fh0 * NM,
+            g_fh0: 0.0,
+            h_min_paper_nm: h_contact * NM,
+        };
+        m.g_star = m.g_below_knee(h_star_nm);
+        m.g_fh0 = m.integral(m.fh0_nm);
+        m
+    }
+
+    /// Stiffness `k(h) = max(β_k ln h + α_k, k_floor)` (N/m), Eq. 4, `h` in nm.
+    #[inline(always)]
+    pub fn stiffness(&self, h_nm: f64) -> f64 {
+        (self.beta_k * h_nm.ln() + self.alpha_k).max(self.k_floor)
+    }
+
+    /// Damping `c(h) = β_c min(h, knee) + α_c` (N·s/m), Eq. 5, `h` in nm (clamped at 0).
+    #[inline(always)]
+    pub fn damping(&self, h_nm: f64) -> f64 {
+        self.beta_c * h_nm.clamp(0.0, self.c_knee_nm) + self.alpha_c
+    }
+
+    /// `β_k (h ln h - h) + α_k h`, the integral of the log fit from 0 (N/m·nm).
+    #[inline(always)]
+    fn g_below_knee(&self, h_nm: f64) -> f64 {
+        // h ln h → 0 as h → 0: the integral is finite at contact.
+        let hlnh = if h_nm > 0.0 { h_nm * h_nm.ln() } else { 0.0 };
+        self.beta_k * (hlnh - h_nm) + self.alpha_k * h_nm
+    }
+
+    /// `G(h) = ∫₀^h k(s) ds` (N/m·nm) with the floor knee (SPEC §3), `h` clamped at 0.
+    #[inline(always)]
+    pub fn integral(&self, h_nm: f64) -> f64 {
+        let h = h_nm.max(0.0);
+        if h <= self.h_star_nm {
+            self.g_below_knee(h)
+        } else {
+            self.g_star + self.k_floor * (h - self.h_star_nm)
+        }
+    }
+
+    /// Elastic part of the force on the tip (N) at gap `h` (m).
+    #[inline(always)]
+    pub fn elastic_force(&self, h: f64) -> f64 {
+        let h_nm = h * NM;
+        match self.law {
+            AirBearingLaw::Integrated => -(self.integral(h_nm) - self.g_fh0) / NM,
+            AirBearingLaw::Paper => {
+                -self.stiffness(h_nm.max(self.h_min_paper_nm)) * (h_nm - self.fh0_nm) / NM
+            }
+        }
+    }
+
+    /// Total air-bearing force on the tip (N), `F_ab = elastic(h) - c(h) ḣ`, with `h` in m and `ḣ` in m/s.
+    #[inline(always)]
+    pub fn force(&self, h: f64, hdot: f64) -> f64 {
+        self.elastic_force(h) - self.damping(h * NM) * hdot
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::Params;
+
+    fn model(law: AirBearingLaw) -> AirBearingModel {
+        let mut p = Params::default();
+        p.air_bearing.law = law;
+        AirBearingModel::new(&p.air_bearing, p.slider.fh0, p.contact.h_contact)
+    }
+
+    #[test]
+    fn table3_values_at_the_operating_point() {
+        let m = model(AirBearingLaw::Integrated);
+        // Eq. 4 at 2.35 nm: 0.28 MN/m in Table 3; Eq. 5: 0.01554 N·s/m.
+        assert!((m.stiffness(2.35) / 0.28e6 - 1.0).abs() < 0.01);
+        assert!((m.damping(2.35) - 0.01534).abs() < 1e-12);
+        assert_eq!(m.stiffness(9.5), 0.04e6);
+        assert_eq!(m.damping(5.0), m.damping(3.0));
+    }
+
+    #[test]
+    fn integrated_law_tangent_is_k_and_continuous_at_the_knee() {
+        let m = model(AirBearingLaw::Integrated);
+        for h in [0.3, 1.0, 2.35, 5.0, 8.0, 12.0] {
+            let d = 1e-6;
+            let f1 = m.elastic_force((h + d) * 1e-9);
+            let f0 = m.elastic_force((h - d) * 1e-9);
+            let k = -(f1 - f0) / (2.0 * d * 1e-9);
+            assert!((k / m.stiffness(h) - 1.0).abs() < 1e-5, "h={h} k={k}");
+        }
+        let hs = m.h_star_nm;
+        let a = m.integral(hs - 1e-9);
+        let b = m.integral(hs + 1e-9);
+        assert!((a - b).abs() < 1e-3);
+        assert_eq!(m.elastic_force(2.35e-9), 0.0);
+        assert!(m.elastic_force(0.0).is_finite());
+        assert_eq!(m.elastic_force(-1e-9), m.elastic_force(0.0));
+    }
+
+    #[test]
+    fn laws_agree_to_first_order() {
+        let a = model(AirBearingLaw::Integrated);
+        let b = model(AirBearingLaw::Paper);
+        let dh = 1e-3e-9;
+        let fa = a.elastic_force(2.35e-9 + dh);
+        let fb = b.elastic_force(2.35e-9 + dh);
+        assert!((fa / fb - 1.0).abs() < 1e-3, "{fa} {fb}");
+    }
+}

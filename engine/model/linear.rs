@@ -1,0 +1,174 @@
+//! Linear analysis of the model: the 2-DOF air-bearing modes of paper Eq. 3
+//! (Table 1) and the frequency response of the linearised 3-DOF plant to disk
+//! waviness (SPEC §11 "Linear check").
+
+use nalgebra::{Complex, Matrix3, Vector3};
+
+use super::plant::Plant;
+
+/// One row of paper Table 2: identified 2-DOF air-bearing parameters.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TwoDofRow {
+    /// Flying height at the pole tip (nm).
+    pub fh_nm: f64,
+    /// Trailing stiffness `k*` (N/m).
+    pub k_star: f64,
+    /// Leading stiffness `k_l` (N/m).
+    pub k_l: f64,
+    /// Trailing damping `c*` (N·s/m).
+    pub c_star: f64,
+    /// Leading damping `c_l` (N·s/m).
+    pub c_l: f64,
+    /// `d_l` (m).
+    pub d_l: f64,
+    /// `d_t` (m).
+    pub d_t: f64,
+}
+
+/// Paper Table 2 (five flying heights).
+pub const TABLE2: [TwoDofRow; 5] = [
+    TwoDofRow { fh_nm: 0.41, k_star: 1.080e6, k_l: 0.214400e6, c_star: 0.00648, c_l: 0.0462, d_l: 0.2418e-3, d_t: 0.5440e-3 },
+    TwoDofRow { fh_nm: 0.70, k_star: 0.960e6, k_l: 0.203172e6, c_star: 0.0075, c_l: 0.0443, d_l: 0.2650e-3, d_t: 0.5415e-3 },
+    TwoDofRow { fh_nm: 2.35, k_star: 0.625e6, k_l: 0.194725e6, c_star: 0.01554, c_l: 0.04386, d_l: 0.2717e-3, d_t: 0.5358e-3 },
+    TwoDofRow { fh_nm: 3.07, k_star: 0.590e6, k_l: 0.182977e6, c_star: 0.01767, c_l: 0.0393, d_l: 0.2966e-3, d_t: 0.5126e-3 },
+    TwoDofRow { fh_nm: 20.22, k_star: 0.310e6, k_l: 0.180145e6, c_star: 0.025, c_l: 0.055, d_l: 0.2872e-3, d_t: 0.4610e-3 },
+];
+
+/// Paper Table 1: (FH nm, f1 kHz, f2 kHz, ζ1 %, ζ2 %).
+pub const TABLE1: [(f64, f64, f64, f64, f64); 5] = [
+    (0.41, 70.0, 232.0, 4.7817, 0.4452),
+    (0.70, 70.0, 217.0, 4.7304, 0.6563),
+    (2.35, 69.0, 175.0, 4.8100, 1.4600),
+    (3.07, 69.0, 165.0, 4.8500, 1.7500),
+    (20.22, 68.0, 112.0, 5.2300, 2.6800),
+];
+
+/// A mode of a linear system: natural frequency (Hz) and damping ratio, from an
+/// eigenvalue `λ` as `|λ|/2π` and `-Re λ/|λ|`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Mode {
+    /// Natural frequency (Hz).
+    pub freq_hz: f64,
+    /// Damping ratio (-).
+    pub zeta: f64,
+}
+
+impl Mode {
+    /// The mode of eigenvalue `re + j im` (rad/s).
+    pub fn from_eigenvalue(re: f64, im: f64) -> Self {
+        let w = re.hypot(im);
+        Mode {
+            freq_hz: w / (2.0 * std::f64::consts::PI),
+            zeta: -re / w,
+        }
+    }
+}
+
+/// Eigenvalues of a real square matrix given row by row (faer's dense EVD).
+pub fn eigenvalues(n: usize, a: impl Fn(usize, usize) -> f64) -> Vec<(f64, f64)> {
+    let m = faer::Mat::<f64>::from_fn(n, n, a);
+    m.eigenvalues()
+        .expect("eigenvalues of a finite matrix")
+        .into_iter()
+        .map(|c| (c.re, c.im))
+        .collect()
+}
+
+/// Underdamped modes (one per complex pair, `Im λ > 0`) sorted by frequency.
+pub fn modes_of(eig: &[(f64, f64)]) -> Vec<Mode> {
+    let mut modes: Vec<Mode> = eig
+        .iter()
+        .filter(|(_, im)| *im > 0.0)
+        .map(|&(re, im)| Mode::from_eigenvalue(re, im))
+        .collect();
+    modes.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz));
+    modes
+}
+
+/// Modes of the 2-DOF air bearing of paper Eq. 3 for one Table 2 row, with slider
+/// mass `mass` (kg) and inertia `inertia` (kg·m²).
+pub fn two_dof_modes(r: &TwoDofRow, mass: f64, inertia: f64) -> Vec<Mode> {
+    let k = [
+        [r.k_star + r.k_l, -(r.d_t * r.k_star - r.d_l * r.k_l)],
+        [-(r.d_t * r.k_star - r.d_l * r.k_l), r.d_t * r.d_t * r.k_star + r.d_l * r.d_l * r.k_l],
+    ];
+    let c = [
+        [r.c_star + r.c_l, -(r.d_t * r.c_star - r.d_l * r.c_l)],
+        [-(r.d_t * r.c_star - r.d_l * r.c_l), r.d_t * r.d_t * r.c_star + r.d_l * r.d_l * r.c_l],
+    ];
+    let minv = [1.0 / mass, 1.0 / inertia];
+    let eig = eigenvalues(4, |i, j| match (i, j) {
+        (0, 2) | (1, 3) => 1.0,
+        (0 | 1, _) => 0.0,
+        (i, j) if j < 2 => -minv[i - 2] * k[i - 2][j],
+        (i, j) => -minv[i - 2] * c[i - 2][j - 2],
+    });
+    modes_of(&eig)
+}
+
+/// `|H(jω)|`: steady gap-modulation amplitude over disk-waviness amplitude of the
+/// plant linearised at `FH0` (centre pad `k(FH0)`, `c(FH0)`, no short-range
+/// forces, open loop), for a harmonic of wavelength `wavelength` (m) seen by the
+/// three pads with their delays (SPEC §11).
+pub fn gap_response(p: &Plant, wavelength: f64) -> f64 {
+    let fh0_nm = p.fh0 * 1e9;
+    let k = p.air.stiffness(fh0_nm);
+    let c = p.air.damping(fh0_nm);
+    let kc = p.cantilever.k_c;
+    let cc = p.c_c;
+    let w = 2.0 * std::f64::consts::PI * p.velocity / wavelength;
+    let j = Complex::new(0.0, 1.0);
+    let s = j * w;
+    // Disk phasors at the pads, relative to the disk height under the mass centre.
+    let phase = |pos: f64| (j * w * pos / p.velocity).exp();
+    let (zl, zt, zd) = (phase(p.d_l), phase(-p.d_t), phase(-p.l));
+    // Stiffness/damping matrices in q = [z_M, θ, z_m] (SPEC §2 linearised).
+    let kk = Matrix3::new(
+        p.k_t + p.k_l + kc,
+        -(p.d_t * p.k_t - p.d_l * p.k_l + p.l * kc),
+        -kc,
+        -(p.d_t * p.k_t - p.d_l * p.k_l + p.l * kc),
+        p.d_t * p.d_t * p.k_t + p.d_l * p.d_l * p.k_l + p.l * p.l * kc,
+        p.l * kc,
+        -kc,
+        p.l * kc,
+        k + kc,
+    );
+    let cm = Matrix3::new(
+        p.c_t + p.c_l + cc,
+        -(p.d_t * p.c_t - p.d_l * p.c_l + p.l * cc),
+        -cc,
+        -(p.d_t * p.c_t - p.d_l * p.c_l + p.l * cc),
+        p.d_t * p.d_t * p.c_t + p.d_l * p.d_l * p.c_l + p.l * p.l * cc,
+        p.l * cc,
+        -cc,
+        p.l * cc,
+        c + cc,
+    );
+    let mm = Matrix3::from_diagonal(&Vector3::new(p.m_body, p.inertia, p.cantilever.m));
+    let dyn_stiff = mm.map(|v| Complex::new(v, 0.0)) * (s * s)
+        + cm.map(|v| Complex::new(v, 0.0)) * s
+        + kk.map(|v| Complex::new(v, 0.0));
+    let ft = (s * p.c_t + p.k_t) * zt;
+    let fl = (s * p.c_l + p.k_l) * zl;
+    let f = Vector3::new(ft + fl, -ft * p.d_t + fl * p.d_l, (s * c + k) * zd);
+    let q = dyn_stiff.lu().solve(&f).expect("dynamic stiffness is regular");
+    (q[2] - zd).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn table1_from_table2_within_1_5_percent() {
+        for (row, t1) in TABLE2.iter().zip(TABLE1.iter()) {
+            let m = two_dof_modes(row, 1.6e-6, 2.2e-13);
+            assert_eq!(m.len(), 2);
+            let f1 = m[0].freq_hz / 1e3;
+            let f2 = m[1].freq_hz / 1e3;
+            assert!((f1 / t1.1 - 1.0).abs() < 0.015, "FH {}: f1 {f1} vs {}", t1.0, t1.1);
+            assert!((f2 / t1.2 - 1.0).abs() < 0.015, "FH {}: f2 {f2} vs {}", t1.0, t1.2);
+        }
+    }
+}

@@ -1,0 +1,190 @@
+//! Nominal parameters of the slider, its air bearing, forces, contact and
+//! cantilever (SPEC §2–6, paper Tables 2–3 and §2.1–2.3). All SI.
+
+/// Slider body and air-bearing pads (SPEC §2, paper Table 3 at FH_pt = 2.35 nm).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Slider {
+    /// Slider mass `M` (kg), paper §2.2.
+    pub mass: f64,
+    /// Pitch moment of inertia `I_θ` (kg·m²), paper §2.2.
+    pub inertia: f64,
+    /// Side trailing-pad stiffness `k_t` (N/m), Table 3.
+    pub k_t: f64,
+    /// Side trailing-pad damping `c_t` (N·s/m); 0 by the **chosen** reading of Table 3.
+    pub c_t: f64,
+    /// Leading-pad stiffness `k_l` (N/m), Table 3.
+    pub k_l: f64,
+    /// Leading-pad damping `c_l` (N·s/m), Table 3.
+    pub c_l: f64,
+    /// Mass centre to leading pads `d_l` (m), Table 3.
+    pub d_l: f64,
+    /// Mass centre to side trailing pads `d_t` (m), Table 3.
+    pub d_t: f64,
+    /// Mass centre to the pole tip `l` (m), paper §2.2.
+    pub l: f64,
+    /// Passive (force-free) gap at the pole tip `FH0` (m), SPEC §1.
+    pub fh0: f64,
+}
+
+/// Which centre-pad force law to use (SPEC §3, study key `air_bearing.law`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AirBearingLaw {
+    /// `F = -∫_{FH0}^{h} k(s) ds - c(h) ḣ`: tangent stiffness `k(h)` (default, **chosen**).
+    Integrated,
+    /// `F = -k(h)(h - FH0) - c(h) ḣ`: the paper's Eq. 8 with a state-dependent `k`.
+    Paper,
+}
+
+impl AirBearingLaw {
+    /// The study-file spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            AirBearingLaw::Integrated => "integrated",
+            AirBearingLaw::Paper => "paper",
+        }
+    }
+}
+
+/// Centre trailing-pad air bearing fits (paper Eq. 4, 5; SPEC §3).
+#[derive(Clone, Debug, PartialEq)]
+pub struct AirBearing {
+    /// Force law.
+    pub law: AirBearingLaw,
+    /// `β_k` of Eq. 4 (N/m per ln nm).
+    pub beta_k: f64,
+    /// `α_k` of Eq. 4 (N/m).
+    pub alpha_k: f64,
+    /// Stiffness floor (N/m), **chosen** = Table 3 value at 9.02 nm.
+    pub k_floor: f64,
+    /// `β_c` of Eq. 5 (N·s/m per nm).
+    pub beta_c: f64,
+    /// `α_c` of Eq. 5 (N·s/m).
+    pub alpha_c: f64,
+    /// Gap above which `c` is constant (nm), paper: "almost constant between 3 and 9".
+    pub c_knee_nm: f64,
+}
+
+/// Intermolecular and electrostatic forces on the tip (paper Eq. 6, 7; SPEC §4).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ShortRange {
+    /// Whether `F_sr` acts at all (plant and controller model alike).
+    pub enabled: bool,
+    /// Hamaker-type constant `A'` (N·m).
+    pub a_prime: f64,
+    /// Repulsive constant `B'` (N·m⁷).
+    pub b_prime: f64,
+    /// Equivalent electrostatic area `A_eq` (m²), **chosen** 3.3e-9.
+    pub a_eq: f64,
+    /// Dielectric constant of the medium `k_e` (1 for air).
+    pub k_e: f64,
+    /// Slider–disk bias potential `V_b` (V).
+    pub bias_v: f64,
+}
+
+/// Vacuum permittivity `ε₀` (F/m) as the paper uses it (Eq. 7).
+pub const EPSILON_0: f64 = 8.85e-12;
+
+/// Contact penalty (SPEC §5, **chosen**).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Contact {
+    /// Contact threshold `h_contact` (m).
+    pub h_contact: f64,
+    /// Penalty stiffness `k_k` (N/m).
+    pub k_contact: f64,
+    /// Damping ratio of the penalty: `c_k = 2 ζ sqrt(k_k m)`.
+    pub zeta: f64,
+}
+
+/// Piezoelectric composite cantilever (paper Eq. 1, 2; SPEC §6).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Cantilever {
+    /// Beam length `L` (m), **chosen** 0.5 mm.
+    pub length: f64,
+    /// Beam width `w` (m), **chosen** 0.3 mm.
+    pub width: f64,
+    /// PZT thickness `t_p` (m), Fig. 6.
+    pub t_pzt: f64,
+    /// Slider-material thickness `t_s` (m), Fig. 6.
+    pub t_slider: f64,
+    /// PZT Young's modulus `E_p` (Pa), Fig. 5.
+    pub e_pzt: f64,
+    /// Slider Young's modulus `E_s` (Pa), Fig. 5.
+    pub e_slider: f64,
+    /// Piezoelectric coefficient `d31` (m/V), Fig. 5.
+    pub d31: f64,
+    /// First natural frequency of the nominal beam `f_n` (Hz), Fig. 6 (538 kHz, **corrected**).
+    pub f_n: f64,
+    /// Cantilever damping `c_c` (N·s/m), 0 (paper §2.1).
+    pub c_c: f64,
+}
+
+/// Every physical parameter of one run (or of the design point).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Params {
+    /// Slider body and pads.
+    pub slider: Slider,
+    /// Centre-pad air bearing.
+    pub air_bearing: AirBearing,
+    /// Short-range forces.
+    pub forces: ShortRange,
+    /// Contact penalty.
+    pub contact: Contact,
+    /// Cantilever actuator.
+    pub cantilever: Cantilever,
+    /// Disk linear velocity `V` (m/s), paper §2.2.
+    pub velocity: f64,
+}
+
+impl Default for Params {
+    /// SPEC defaults: Table 3 at 2.35 nm and the **chosen** values of SPEC §3–6.
+    fn default() -> Self {
+        Params {
+            slider: Slider {
+                mass: 1.6e-6,
+                inertia: 2.2e-13,
+                k_t: 0.3e6,
+                c_t: 0.0,
+                k_l: 0.194725e6,
+                c_l: 0.04386,
+                d_l: 0.2717e-3,
+                d_t: 0.5358e-3,
+                l: 0.595e-3,
+                fh0: 2.35e-9,
+            },
+            air_bearing: AirBearing {
+                law: AirBearingLaw::Integrated,
+                beta_k: -211456.0,
+                alpha_k: 460671.0,
+                k_floor: 0.04e6,
+                beta_c: 0.0044,
+                alpha_c: 0.005,
+                c_knee_nm: 3.0,
+            },
+            forces: ShortRange {
+                enabled: true,
+                a_prime: 1.8e-30,
+                b_prime: 2.7e-88,
+                a_eq: 3.3e-9,
+                k_e: 1.0,
+                bias_v: 0.5,
+            },
+            contact: Contact {
+                h_contact: 0.5e-9,
+                k_contact: 1e9,
+                zeta: 0.3,
+            },
+            cantilever: Cantilever {
+                length: 0.5e-3,
+                width: 0.3e-3,
+                t_pzt: 80e-6,
+                t_slider: 300e-6,
+                e_pzt: 62e9,
+                e_slider: 398e9,
+                d31: -360e-12,
+                f_n: 538e3,
+                c_c: 0.0,
+            },
+            velocity: 15.0,
+        }
+    }
+}

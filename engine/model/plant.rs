@@ -1,0 +1,136 @@
+//! The nonlinear 3-DOF plant of SPEC §2 (paper Eq. 8 written out) in physical
+//! coordinates: states `[z_M, ż_M, θ, θ̇, z_m, ż_m]`, deviations from the
+//! force-free equilibrium at `h = FH0`.
+
+use super::air_bearing::AirBearingModel;
+use super::cantilever::CantileverLumped;
+use super::contact::ContactModel;
+use super::params::Params;
+use super::short_range::ShortRangeModel;
+
+/// Disk surface heights and rates under the three pad positions at one instant
+/// (SPEC §7): leading pads (`s = +d_l`), side trailing pads (`s = -d_t`) and the
+/// pole tip (`s = -l`). Metres and m/s.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct DiskInput {
+    /// Height under the leading pads `z_dl` (m).
+    pub z_l: f64,
+    /// Rate under the leading pads `ż_dl` (m/s).
+    pub v_l: f64,
+    /// Height under the side trailing pads `z_dt` (m).
+    pub z_t: f64,
+    /// Rate under the side trailing pads `ż_dt` (m/s).
+    pub v_t: f64,
+    /// Height under the pole tip `z_d` (m).
+    pub z_tip: f64,
+    /// Rate under the pole tip `ż_d` (m/s).
+    pub v_tip: f64,
+}
+
+/// What the tip feels at one instant, beside the state derivative.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TipState {
+    /// Gap `h = FH0 + z_m - z_d` (m), SPEC §1.
+    pub h: f64,
+    /// Gap rate `ḣ = ż_m - ż_d` (m/s).
+    pub hdot: f64,
+    /// Short-range force `F_sr` (N).
+    pub f_sr: f64,
+}
+
+/// One run's plant: the slider's own (sampled) parameters, with the cantilever's
+/// lumped quantities and the force laws prepared (SPEC §2–6).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Plant {
+    /// Slider mass `M` (kg).
+    pub m_body: f64,
+    /// Pitch inertia `I_θ` (kg·m²).
+    pub inertia: f64,
+    /// Side trailing pads `k_t` (N/m), `c_t` (N·s/m).
+    pub k_t: f64,
+    /// See `k_t`.
+    pub c_t: f64,
+    /// Leading pads `k_l` (N/m), `c_l` (N·s/m).
+    pub k_l: f64,
+    /// See `k_l`.
+    pub c_l: f64,
+    /// Lever arms `d_l`, `d_t`, `l` (m).
+    pub d_l: f64,
+    /// See `d_l`.
+    pub d_t: f64,
+    /// See `d_l`.
+    pub l: f64,
+    /// Passive gap `FH0` (m).
+    pub fh0: f64,
+    /// Cantilever lumped quantities (`k_c`, `b`, `m`, `g`).
+    pub cantilever: CantileverLumped,
+    /// Cantilever damping `c_c` (N·s/m).
+    pub c_c: f64,
+    /// Centre-pad air bearing.
+    pub air: AirBearingModel,
+    /// Short-range forces at this run's bias.
+    pub short_range: ShortRangeModel,
+    /// Contact penalty.
+    pub contact: ContactModel,
+    /// Disk velocity `V` (m/s).
+    pub velocity: f64,
+}
+
+impl Plant {
+    /// The plant of a run with parameters `p`; `nominal` supplies the reference
+    /// cantilever of the mass volume rule (SPEC §6).
+    pub fn new(p: &Params, nominal: &Params) -> Self {
+        let cantilever = CantileverLumped::new(&p.cantilever, &nominal.cantilever);
+        let s = &p.slider;
+        Plant {
+            m_body: s.mass,
+            inertia: s.inertia,
+            k_t: s.k_t,
+            c_t: s.c_t,
+            k_l: s.k_l,
+            c_l: s.c_l,
+            d_l: s.d_l,
+            d_t: s.d_t,
+            l: s.l,
+            fh0: s.fh0,
+            cantilever,
+            c_c: p.cantilever.c_c,
+            air: AirBearingModel::new(&p.air_bearing, s.fh0, p.contact.h_contact),
+            short_range: ShortRangeModel::new(&p.forces, p.forces.bias_v, p.contact.h_contact),
+            contact: ContactModel::new(&p.contact, cantilever.m),
+            velocity: p.velocity,
+        }
+    }
+
+    /// Gap and gap rate at the tip for plant state `x` over disk `d`.
+    #[inline(always)]
+    pub fn tip(&self, x: &[f64; 6], d: &DiskInput) -> TipState {
+        let h = self.fh0 + x[4] - d.z_tip;
+        let hdot = x[5] - d.v_tip;
+        TipState {
+            h,
+            hdot,
+            f_sr: self.short_range.force(h),
+        }
+    }
+
+    /// State derivative of SPEC §2 with actuator force `f_u` (N) on the tip;
+    /// `tip` must be [`Plant::tip`] of the same `x` and `d`.
+    #[inline(always)]
+    pub fn derivatives(&self, x: &[f64; 6], d: &DiskInput, tip: &TipState, f_u: f64) -> [f64; 6] {
+        let [z, zd, th, thd, zm, zmd] = *x;
+        let f_t = -self.k_t * (z - self.d_t * th - d.z_t) - self.c_t * (zd - self.d_t * thd - d.v_t);
+        let f_l = -self.k_l * (z + self.d_l * th - d.z_l) - self.c_l * (zd + self.d_l * thd - d.v_l);
+        let f_c = -self.cantilever.k_c * (zm - (z - self.l * th)) - self.c_c * (zmd - (zd - self.l * thd));
+        let f_ab = self.air.force(tip.h, tip.hdot);
+        let f_k = self.contact.force(tip.h, tip.hdot);
+        [
+            zd,
+            (f_t + f_l - f_c) / self.m_body,
+            thd,
+            (self.d_l * f_l - self.d_t * f_t + self.l * f_c) / self.inertia,
+            zmd,
+            (f_c + f_ab + tip.f_sr + f_k + f_u) / self.cantilever.m,
+        ]
+    }
+}

@@ -1,0 +1,273 @@
+//! Per-run statistics of SPEC §10, accumulated while stepping (no stored time
+//! series), and the run status.
+
+/// Outcome class of a run (SPEC §10); the worst wins, in this order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum Status {
+    /// FHM within ±10 % of FH0ᵈ and no contact.
+    Ok,
+    /// max |h - FH0ᵈ| > 10 % of FH0ᵈ (the paper's read/write requirement).
+    FhmExceeded,
+    /// At least one contact event.
+    Contact,
+    /// The state became non-finite or the gap left [-100 nm, 1 µm].
+    Diverged,
+}
+
+impl Status {
+    /// The Parquet / JSON spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Status::Ok => "ok",
+            Status::FhmExceeded => "fhm_exceeded",
+            Status::Contact => "contact",
+            Status::Diverged => "diverged",
+        }
+    }
+
+    /// Every status, best first.
+    pub const ALL: [Status; 4] = [Status::Ok, Status::FhmExceeded, Status::Contact, Status::Diverged];
+}
+
+/// The SPEC §10 statistics of one run, in output units (nm, µs, V).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunStats {
+    /// Mean of h - FH0ᵈ (nm).
+    pub fhm_mean_nm: f64,
+    /// Standard deviation of h (nm).
+    pub fhm_rms_nm: f64,
+    /// max h - min h (nm).
+    pub fhm_pkpk_nm: f64,
+    /// max |h - FH0ᵈ| (nm).
+    pub fhm_max_abs_nm: f64,
+    /// min h (nm).
+    pub gap_min_nm: f64,
+    /// max h (nm).
+    pub gap_max_nm: f64,
+    /// Entries into contact (SPEC §5).
+    pub contact_events: i64,
+    /// Time in contact (µs).
+    pub contact_time_us: f64,
+    /// max (h_contact - h) while in contact (nm), 0 without contact.
+    pub max_penetration_nm: f64,
+    /// Mean control voltage (V).
+    pub v_mean_v: f64,
+    /// rms of the control voltage about its mean (V).
+    pub v_rms_v: f64,
+    /// max |V_ctrl| (V).
+    pub v_peak_v: f64,
+    /// max V - min V (V).
+    pub v_pkpk_v: f64,
+    /// Fraction of steps at the amplifier limit.
+    pub v_saturated_frac: f64,
+    /// rms of y - x̂5 (nm); NaN open loop.
+    pub obs_err_rms_nm: f64,
+    /// Outcome class.
+    pub status: Status,
+    /// Time the run was stopped as diverged (µs); NaN otherwise.
+    pub diverged_at_us: f64,
+    /// Steps that entered the statistics.
+    pub samples: i64,
+}
+
+impl RunStats {
+    /// `status = ok`.
+    pub fn pass(&self) -> bool {
+        self.status == Status::Ok
+    }
+}
+
+/// Running sums over the counted steps of one run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StatsAccumulator {
+    n: i64,
+    sum_d: f64,
+    sum_d2: f64,
+    h_min: f64,
+    h_max: f64,
+    max_abs_d: f64,
+    contact_steps: i64,
+    events: i64,
+    prev_contact: bool,
+    max_pen: f64,
+    sum_v: f64,
+    sum_v2: f64,
+    v_min: f64,
+    v_max: f64,
+    sat_steps: i64,
+    sum_e2: f64,
+}
+
+impl Default for StatsAccumulator {
+    fn default() -> Self {
+        StatsAccumulator {
+            n: 0,
+            sum_d: 0.0,
+            sum_d2: 0.0,
+            h_min: f64::INFINITY,
+            h_max: f64::NEG_INFINITY,
+            max_abs_d: 0.0,
+            contact_steps: 0,
+            events: 0,
+            prev_contact: false,
+            max_pen: 0.0,
+            sum_v: 0.0,
+            sum_v2: 0.0,
+            v_min: f64::INFINITY,
+            v_max: f64::NEG_INFINITY,
+            sat_steps: 0,
+            sum_e2: 0.0,
+        }
+    }
+}
+
+/// One counted sample: the state at the start of a step with `t ≥ settle`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sample {
+    /// FHM `h - FH0ᵈ` (m).
+    pub fhm: f64,
+    /// Gap `h` (m).
+    pub h: f64,
+    /// Penetration `h_contact - h` (m); in contact when > 0.
+    pub penetration: f64,
+    /// Control voltage (V).
+    pub v: f64,
+    /// At the amplifier limit.
+    pub saturated: bool,
+    /// Observer error `y - x̂5` (m).
+    pub obs_err: f64,
+}
+
+impl StatsAccumulator {
+    /// Add one counted step.
+    #[inline]
+    pub fn add(&mut self, s: &Sample) {
+        self.n += 1;
+        let d = s.fhm * 1e9;
+        let h = s.h * 1e9;
+        self.sum_d += d;
+        self.sum_d2 += d * d;
+        self.h_min = self.h_min.min(h);
+        self.h_max = self.h_max.max(h);
+        self.max_abs_d = self.max_abs_d.max(d.abs());
+        let contact = s.penetration > 0.0;
+        if contact {
+            self.contact_steps += 1;
+            self.max_pen = self.max_pen.max(s.penetration * 1e9);
+            if !self.prev_contact {
+                self.events += 1;
+            }
+        }
+        self.prev_contact = contact;
+        self.sum_v += s.v;
+        self.sum_v2 += s.v * s.v;
+        self.v_min = self.v_min.min(s.v);
+        self.v_max = self.v_max.max(s.v);
+        self.sat_steps += s.saturated as i64;
+        let e = s.obs_err * 1e9;
+        self.sum_e2 += e * e;
+    }
+
+    /// Final statistics: `dt` (s) converts steps to time, `fh0_design` (m) sets
+    /// the FHM limit, `closed_loop` whether observer columns are defined,
+    /// `diverged_at` the stop time (s) of a diverged run.
+    pub fn finish(&self, dt: f64, fh0_design: f64, closed_loop: bool, diverged_at: Option<f64>) -> RunStats {
+        let n = self.n.max(1) as f64;
+        let nan_if_empty = |v: f64| if self.n == 0 { f64::NAN } else { v };
+        let mean_d = self.sum_d / n;
+        let var_d = (self.sum_d2 / n - mean_d * mean_d).max(0.0);
+        let mean_v = self.sum_v / n;
+        let var_v = (self.sum_v2 / n - mean_v * mean_v).max(0.0);
+        let max_abs_d = nan_if_empty(self.max_abs_d);
+        let mut status = Status::Ok;
+        if max_abs_d > 0.1 * fh0_design * 1e9 {
+            status = Status::FhmExceeded;
+        }
+        if self.events > 0 {
+            status = Status::Contact;
+        }
+        if diverged_at.is_some() {
+            status = Status::Diverged;
+        }
+        let (v_mean, v_rms, v_peak, v_pkpk) = if closed_loop {
+            (
+                nan_if_empty(mean_v),
+                nan_if_empty(var_v.sqrt()),
+                nan_if_empty(self.v_max.max(-self.v_min)),
+                nan_if_empty(self.v_max - self.v_min),
+            )
+        } else {
+            (0.0, 0.0, 0.0, 0.0)
+        };
+        RunStats {
+            fhm_mean_nm: nan_if_empty(mean_d),
+            fhm_rms_nm: nan_if_empty(var_d.sqrt()),
+            fhm_pkpk_nm: nan_if_empty(self.h_max - self.h_min),
+            fhm_max_abs_nm: max_abs_d,
+            gap_min_nm: nan_if_empty(self.h_min),
+            gap_max_nm: nan_if_empty(self.h_max),
+            contact_events: self.events,
+            contact_time_us: self.contact_steps as f64 * dt * 1e6,
+            max_penetration_nm: self.max_pen,
+            v_mean_v: v_mean,
+            v_rms_v: v_rms,
+            v_peak_v: v_peak,
+            v_pkpk_v: v_pkpk,
+            v_saturated_frac: if closed_loop { self.sat_steps as f64 / n } else { 0.0 },
+            obs_err_rms_nm: if closed_loop { nan_if_empty((self.sum_e2 / n).sqrt()) } else { f64::NAN },
+            status,
+            diverged_at_us: diverged_at.map_or(f64::NAN, |t| t * 1e6),
+            samples: self.n,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample(h_nm: f64, v: f64) -> Sample {
+        Sample {
+            fhm: (h_nm - 2.35) * 1e-9,
+            h: h_nm * 1e-9,
+            penetration: (0.5 - h_nm) * 1e-9,
+            v,
+            saturated: false,
+            obs_err: 0.0,
+        }
+    }
+
+    #[test]
+    fn contact_events_count_entries() {
+        let mut acc = StatsAccumulator::default();
+        for h in [0.4, 0.45, 1.0, 0.3, 0.2, 2.0, 0.1] {
+            acc.add(&sample(h, 1.0));
+        }
+        let s = acc.finish(1e-8, 2.35e-9, true, None);
+        assert_eq!(s.contact_events, 3);
+        assert!((s.contact_time_us - 5.0 * 0.01).abs() < 1e-12);
+        assert!((s.max_penetration_nm - 0.4).abs() < 1e-12);
+        assert_eq!(s.status, Status::Contact);
+    }
+
+    #[test]
+    fn moments_and_status() {
+        let mut acc = StatsAccumulator::default();
+        for (h, v) in [(2.3, 1.0), (2.4, 3.0)] {
+            acc.add(&sample(h, v));
+        }
+        let s = acc.finish(1e-8, 2.35e-9, true, None);
+        assert!(s.fhm_mean_nm.abs() < 1e-12);
+        assert!((s.fhm_rms_nm - 0.05).abs() < 1e-9);
+        assert!((s.fhm_pkpk_nm - 0.1).abs() < 1e-9);
+        assert!((s.v_mean_v - 2.0).abs() < 1e-12);
+        assert!((s.v_rms_v - 1.0).abs() < 1e-12);
+        assert_eq!(s.v_peak_v, 3.0);
+        assert_eq!(s.status, Status::Ok);
+        let mut acc = StatsAccumulator::default();
+        acc.add(&sample(2.0, 0.0));
+        assert_eq!(acc.finish(1e-8, 2.35e-9, true, None).status, Status::FhmExceeded);
+        assert_eq!(acc.finish(1e-8, 2.35e-9, true, Some(1e-4)).status, Status::Diverged);
+        assert!(acc.finish(1e-8, 2.35e-9, false, None).obs_err_rms_nm.is_nan());
+    }
+}
