@@ -5,6 +5,6 @@ pub mod single;
 pub mod stability;
 pub mod system;
 
-pub use single::{simulate, TraceRow};
+pub use single::{simulate, simulate_prepared, TraceRow};
 pub use stability::{check_dt, StabilityReport, UnstableDt};
 pub use system::{Numerics, RunModel};

@@ -88,3 +88,13 @@ pub fn simulate(
     }
     acc.finish(dt, model.fh0_design, closed, diverged_at)
 }
+
+/// Simulate a prepared run of a study on the reference path.
+pub fn simulate_prepared(
+    run: &mut crate::study::PreparedRun,
+    num: &Numerics,
+    trace: Option<&mut dyn FnMut(&TraceRow)>,
+) -> RunStats {
+    let noise = &mut run.noise;
+    simulate(&run.model, num, || noise.next_sample(), trace)
+}

@@ -159,7 +159,7 @@ mod tests {
     fn laws_agree_to_first_order() {
         let a = model(AirBearingLaw::Integrated);
         let b = model(AirBearingLaw::Paper);
-        let dh = 1e-3e-9;
+        let dh = 1e-12;
         let fa = a.elastic_force(2.35e-9 + dh);
         let fb = b.elastic_force(2.35e-9 + dh);
         assert!((fa / fb - 1.0).abs() < 1e-3, "{fa} {fb}");

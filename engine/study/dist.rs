@@ -1,0 +1,157 @@
+//! `[vary]` distributions (STUDY-SPEC): normal (`sd` | `rel_sd`, optional
+//! `clip` by redrawing), uniform (`lo`/`hi` | `rel`), lognormal
+//! (`median`/`sigma`) and choice (`values`, optional `weights`). Values are in
+//! the key's file units.
+
+use rand::{Rng, RngExt};
+use rand_distr::{Distribution, StandardNormal};
+
+/// A per-run (or per-bump) distribution.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Dist {
+    /// Normal with optional redraw window.
+    Normal {
+        /// Mean.
+        mean: f64,
+        /// Standard deviation.
+        sd: f64,
+        /// Redraw outside `[lo, hi]`.
+        clip: Option<(f64, f64)>,
+    },
+    /// Uniform on `[lo, hi]`.
+    Uniform {
+        /// Lower bound.
+        lo: f64,
+        /// Upper bound.
+        hi: f64,
+    },
+    /// Lognormal: `median · exp(sigma · N(0,1))`.
+    LogNormal {
+        /// Median.
+        median: f64,
+        /// Standard deviation of the log.
+        sigma: f64,
+    },
+    /// One of `values`, with cumulative weights.
+    Choice {
+        /// The values.
+        values: Vec<f64>,
+        /// Cumulative normalised weights (last = 1).
+        cumulative: Vec<f64>,
+    },
+}
+
+/// Redraws before a clipped normal gives up and clamps (validation keeps the
+/// window's probability well above 1e-6, so this is never reached in practice).
+const MAX_REDRAWS: usize = 100_000;
+
+impl Dist {
+    /// Draw one value.
+    pub fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> f64 {
+        match self {
+            Dist::Normal { mean, sd, clip } => {
+                let draw = |rng: &mut R| -> f64 {
+                    let z: f64 = StandardNormal.sample(rng);
+                    mean + sd * z
+                };
+                match clip {
+                    None => draw(rng),
+                    Some((lo, hi)) => {
+                        for _ in 0..MAX_REDRAWS {
+                            let v: f64 = draw(rng);
+                            if v >= *lo && v <= *hi {
+                                return v;
+                            }
+                        }
+                        mean.clamp(*lo, *hi)
+                    }
+                }
+            }
+            Dist::Uniform { lo, hi } => lo + (hi - lo) * rng.random::<f64>(),
+            Dist::LogNormal { median, sigma } => {
+                let z: f64 = StandardNormal.sample(rng);
+                median * (sigma * z).exp()
+            }
+            Dist::Choice { values, cumulative } => {
+                if values.len() == 1 {
+                    return values[0];
+                }
+                let u: f64 = rng.random();
+                let i = cumulative.iter().position(|&c| u < c).unwrap_or(values.len() - 1);
+                values[i]
+            }
+        }
+    }
+
+    /// The interval that holds every draw (for range validation), given as
+    /// `(lo, hi)`; a normal without clip reports mean ± 6 sd.
+    pub fn support(&self) -> (f64, f64) {
+        match self {
+            Dist::Normal { clip: Some((lo, hi)), .. } => (*lo, *hi),
+            Dist::Normal { mean, sd, clip: None } => (mean - 6.0 * sd, mean + 6.0 * sd),
+            Dist::Uniform { lo, hi } => (*lo, *hi),
+            Dist::LogNormal { median, sigma } => (median * (-6.0 * sigma).exp(), median * (6.0 * sigma).exp()),
+            Dist::Choice { values, .. } => (
+                values.iter().copied().fold(f64::INFINITY, f64::min),
+                values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            ),
+        }
+    }
+
+    /// The distribution's name as written in study files.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Dist::Normal { .. } => "normal",
+            Dist::Uniform { .. } => "uniform",
+            Dist::LogNormal { .. } => "lognormal",
+            Dist::Choice { .. } => "choice",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+
+    fn moments(d: &Dist, n: usize) -> (f64, f64) {
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(11);
+        let v: Vec<f64> = (0..n).map(|_| d.sample(&mut rng)).collect();
+        let m = v.iter().sum::<f64>() / n as f64;
+        let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
+        (m, var.sqrt())
+    }
+
+    #[test]
+    fn sampled_moments_are_right() {
+        let n = 200_000;
+        // Bounds: 5 standard errors of the mean and of the sd.
+        let (m, s) = moments(&Dist::Normal { mean: 3e5, sd: 1.5e4, clip: None }, n);
+        assert!((m - 3e5).abs() < 5.0 * 1.5e4 / (n as f64).sqrt(), "{m}");
+        assert!((s / 1.5e4 - 1.0).abs() < 5.0 / (2.0 * n as f64).sqrt(), "{s}");
+        let (m, s) = moments(&Dist::Uniform { lo: 0.0, hi: 1.0 }, n);
+        assert!((m - 0.5).abs() < 5.0 * 0.2887 / (n as f64).sqrt());
+        assert!((s - 0.2887).abs() < 0.003);
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(5);
+        let ln = Dist::LogNormal { median: 0.3, sigma: 0.4 };
+        let mut logs: Vec<f64> = (0..n).map(|_| ln.sample(&mut rng).ln()).collect();
+        let lm = logs.iter().sum::<f64>() / n as f64;
+        assert!((lm - 0.3f64.ln()).abs() < 5.0 * 0.4 / (n as f64).sqrt());
+        logs.sort_by(f64::total_cmp);
+        assert!((logs[n / 2].exp() / 0.3 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
+    fn clip_redraws_and_choice_weights() {
+        let d = Dist::Normal { mean: 2.35, sd: 0.1, clip: Some((2.3, 2.4)) };
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(1);
+        for _ in 0..10_000 {
+            let v = d.sample(&mut rng);
+            assert!((2.3..=2.4).contains(&v));
+        }
+        let c = Dist::Choice { values: vec![1.0, 2.0], cumulative: vec![0.25, 1.0] };
+        let n = 100_000;
+        let ones = (0..n).filter(|_| c.sample(&mut rng) == 1.0).count() as f64 / n as f64;
+        assert!((ones - 0.25).abs() < 5.0 * (0.25f64 * 0.75 / n as f64).sqrt());
+    }
+}

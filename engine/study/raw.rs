@@ -1,0 +1,311 @@
+//! Stage 1 of reading a study file: the raw serde layer. Every section is a
+//! struct with `deny_unknown_fields` whose fields keep their source spans. All
+//! syntax, unknown-key and type errors are collected in one pass by removing the
+//! offending key and deserializing again.
+
+use std::collections::BTreeMap;
+use std::ops::Range;
+
+use serde::Deserialize;
+use serde_spanned::Spanned;
+use toml::de::{DeTable, DeValue};
+
+use super::error::SpecError;
+use super::keys::suggest;
+
+macro_rules! numeric_section {
+    ($(#[$doc:meta])* $name:ident { $($field:ident),* $(,)? } $(extra { $($(#[$edoc:meta])* $ef:ident : $et:ty),* $(,)? })?) => {
+        $(#[$doc])*
+        #[derive(Debug, Default, Deserialize)]
+        #[serde(deny_unknown_fields)]
+        pub struct $name {
+            $(
+                #[allow(missing_docs)]
+                pub $field: Option<Spanned<f64>>,
+            )*
+            $($($(#[$edoc])* pub $ef: Option<Spanned<$et>>,)*)?
+        }
+
+        impl $name {
+            /// The numeric keys present, with their spans.
+            pub fn numbers(&self) -> Vec<(&'static str, &Spanned<f64>)> {
+                let mut v = Vec::new();
+                $(if let Some(x) = &self.$field { v.push((stringify!($field), x)); })*
+                v
+            }
+
+            /// Every numeric key this section accepts.
+            pub const NUMERIC_KEYS: &'static [&'static str] = &[$(stringify!($field)),*];
+        }
+    };
+}
+
+numeric_section!(
+    /// `[slider]` (SPEC §2).
+    RawSlider { fh0_nm, mass_kg, inertia_kg_m2, k_t_n_per_m, c_t_ns_per_m, k_l_n_per_m, c_l_ns_per_m, d_l_mm, d_t_mm, l_mm }
+);
+numeric_section!(
+    /// `[air_bearing]` (SPEC §3).
+    RawAirBearing { beta_k_n_per_m, alpha_k_n_per_m, k_floor_n_per_m, beta_c_ns_per_m, alpha_c_ns_per_m, c_knee_nm }
+    extra {
+        /// `"integrated"` or `"paper"`.
+        law: String,
+    }
+);
+numeric_section!(
+    /// `[forces]` (SPEC §4).
+    RawForces { a_prime_n_m, b_prime_n_m7, a_eq_m2, k_e, bias_v }
+    extra {
+        /// Short-range forces on or off.
+        enabled: bool,
+    }
+);
+numeric_section!(
+    /// `[contact]` (SPEC §5).
+    RawContact { h_contact_nm, k_contact_n_per_m, zeta_contact }
+);
+numeric_section!(
+    /// `[cantilever]` (SPEC §6).
+    RawCantilever { length_mm, width_mm, t_pzt_um, t_slider_um, e_pzt_gpa, e_slider_gpa, d31_pm_per_v, f_n_khz, c_c_ns_per_m }
+);
+numeric_section!(
+    /// `[controller]` (SPEC §8).
+    RawController { observer_kappa, observer_zeta, lambda_khz, eta_khz, v_max_v, assumed_bias_v }
+    extra {
+        /// Closed loop (true) or passive slider.
+        enabled: bool,
+        /// `"nominal"` or `"per_run"`.
+        design: String,
+    }
+);
+numeric_section!(
+    /// `[sensor]` (SPEC §8).
+    RawSensor { noise_rms_nm }
+);
+numeric_section!(
+    /// `[disk.random]` (SPEC §7).
+    RawRandom { waviness_rms_nm, waviness_tones, waviness_lambda_min_mm, waviness_lambda_max_mm, waviness_slope }
+);
+numeric_section!(
+    /// `[disk.bumps]` (SPEC §7).
+    RawBumps { bumps_per_mm, bump_height_nm, bump_sigma_um }
+);
+
+/// A number or a word (`phase_rad = "random"`).
+#[derive(Debug, Clone, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum NumOrWord {
+    /// A number.
+    Num(f64),
+    /// A word.
+    Word(String),
+}
+
+/// One `[[disk.harmonic]]` entry.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawHarmonic {
+    /// Peak-to-peak amplitude (nm).
+    pub amplitude_pkpk_nm: Option<Spanned<f64>>,
+    /// Wavelength (mm).
+    pub wavelength_mm: Option<Spanned<f64>>,
+    /// Phase (rad) or `"random"`.
+    pub phase_rad: Option<Spanned<NumOrWord>>,
+}
+
+/// `[disk]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDisk {
+    /// Disk velocity (m/s).
+    pub velocity_m_s: Option<Spanned<f64>>,
+    /// Harmonic waviness entries.
+    pub harmonic: Option<Vec<Spanned<RawHarmonic>>>,
+    /// Random waviness.
+    pub random: Option<Spanned<RawRandom>>,
+    /// Bumps.
+    pub bumps: Option<Spanned<RawBumps>>,
+}
+
+/// `[study]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStudyHeader {
+    /// Study name (required).
+    pub name: Option<Spanned<String>>,
+    /// Runs per sweep point.
+    pub runs: Option<Spanned<i64>>,
+    /// Master seed.
+    pub seed: Option<Spanned<i64>>,
+    /// Simulated time per run (ms).
+    pub duration_ms: Option<Spanned<f64>>,
+    /// Start of the statistics (ms).
+    pub settle_ms: Option<Spanned<f64>>,
+    /// RK4 step (ns).
+    pub dt_ns: Option<Spanned<f64>>,
+    /// Also run each run open loop.
+    pub open_loop_baseline: Option<Spanned<bool>>,
+    /// Replicate r of every sweep point draws the same tolerances and disk.
+    pub common_random_numbers: Option<Spanned<bool>>,
+}
+
+/// One `[vary]` distribution.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawDist {
+    /// `normal`, `uniform`, `lognormal` or `choice`.
+    pub dist: Option<Spanned<String>>,
+    /// Normal mean (default: nominal).
+    pub mean: Option<Spanned<f64>>,
+    /// Normal standard deviation.
+    pub sd: Option<Spanned<f64>>,
+    /// Normal standard deviation relative to the mean.
+    pub rel_sd: Option<Spanned<f64>>,
+    /// Redraw outside `[lo, hi]`.
+    pub clip: Option<Spanned<Vec<f64>>>,
+    /// Uniform lower bound.
+    pub lo: Option<Spanned<f64>>,
+    /// Uniform upper bound.
+    pub hi: Option<Spanned<f64>>,
+    /// Uniform nominal ± rel·nominal.
+    pub rel: Option<Spanned<f64>>,
+    /// Lognormal median (default: nominal).
+    pub median: Option<Spanned<f64>>,
+    /// Lognormal sigma (of the log).
+    pub sigma: Option<Spanned<f64>>,
+    /// Choice values.
+    pub values: Option<Spanned<Vec<f64>>>,
+    /// Choice weights (default: equal).
+    pub weights: Option<Spanned<Vec<f64>>>,
+}
+
+/// `[output]`.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOutput {
+    /// Output folder.
+    pub dir: Option<Spanned<String>>,
+    /// Runs whose full time series go to traces.parquet.
+    pub trace_runs: Option<Spanned<Vec<i64>>>,
+    /// Keep every n-th step in traces.
+    pub trace_decimate: Option<Spanned<i64>>,
+}
+
+/// A whole study file as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawStudy {
+    /// `[study]`.
+    pub study: Option<Spanned<RawStudyHeader>>,
+    /// `[slider]`.
+    pub slider: Option<Spanned<RawSlider>>,
+    /// `[air_bearing]`.
+    pub air_bearing: Option<Spanned<RawAirBearing>>,
+    /// `[forces]`.
+    pub forces: Option<Spanned<RawForces>>,
+    /// `[contact]`.
+    pub contact: Option<Spanned<RawContact>>,
+    /// `[cantilever]`.
+    pub cantilever: Option<Spanned<RawCantilever>>,
+    /// `[controller]`.
+    pub controller: Option<Spanned<RawController>>,
+    /// `[sensor]`.
+    pub sensor: Option<Spanned<RawSensor>>,
+    /// `[disk]` and its sub-tables.
+    pub disk: Option<Spanned<RawDisk>>,
+    /// `[vary]`: key → distribution.
+    pub vary: Option<BTreeMap<Spanned<String>, Spanned<RawDist>>>,
+    /// `[sweep]`: key → values.
+    pub sweep: Option<BTreeMap<Spanned<String>, Spanned<Vec<f64>>>>,
+    /// `[output]`.
+    pub output: Option<Spanned<RawOutput>>,
+}
+
+/// What stage 1 found.
+pub struct Parsed {
+    /// The raw study (sections with errors left out).
+    pub raw: RawStudy,
+    /// Every error found.
+    pub errors: Vec<SpecError>,
+    /// Whether the file is not TOML at all (no validation is worth doing).
+    pub syntax: bool,
+}
+
+/// Parse `text`, returning the raw study and every error found.
+pub fn parse(text: &str) -> Parsed {
+    let mut errors = Vec::new();
+    let (mut doc, syntax) = DeTable::parse_recoverable(text);
+    if !syntax.is_empty() {
+        let errors = syntax
+            .iter()
+            .map(|e| SpecError::at(text, e.span(), None, clean_message(e.message())))
+            .collect();
+        return Parsed { raw: RawStudy::default(), errors, syntax: true };
+    }
+    // Each pass either succeeds or removes the offending key, so this ends.
+    loop {
+        let span = doc.span();
+        let value = Spanned::new(span, DeValue::Table(doc.get_ref().clone()));
+        match RawStudy::deserialize(toml::de::ValueDeserializer::from(value)) {
+            Ok(raw) => return Parsed { raw, errors, syntax: false },
+            Err(e) => {
+                let span = e.span();
+                errors.push(SpecError::at(text, span.clone(), None, clean_message(e.message())));
+                let removed = span.is_some_and(|s| remove_at(doc.get_mut(), &s));
+                if !removed {
+                    return Parsed { raw: RawStudy::default(), errors, syntax: true };
+                }
+            }
+        }
+    }
+}
+
+/// Shorten serde's "unknown field" message and add a near-miss suggestion.
+fn clean_message(msg: &str) -> String {
+    let msg = msg.trim();
+    if let Some(rest) = msg.strip_prefix("unknown field `") {
+        if let Some((name, tail)) = rest.split_once('`') {
+            let expected: Vec<&str> = tail.split('`').skip(1).step_by(2).collect();
+            let mut out = format!("unknown key `{name}`");
+            if let Some(s) = suggest(name, expected.iter().copied()) {
+                out.push_str(&format!("; did you mean `{s}`?"));
+            } else if !expected.is_empty() {
+                out.push_str(&format!("; valid keys here: {}", expected.join(", ")));
+            }
+            return out;
+        }
+    }
+    msg.to_string()
+}
+
+fn overlaps(a: &Range<usize>, b: &Range<usize>) -> bool {
+    a.start < b.end.max(b.start + 1) && b.start < a.end
+}
+
+/// Remove the innermost entry of `t` that the error span points at: a key
+/// whose span overlaps it, or a value whose span holds it (tables first, as a
+/// table's own span may cover only its header).
+fn remove_at(t: &mut DeTable<'_>, span: &Range<usize>) -> bool {
+    for (_, v) in t.iter_mut() {
+        let deeper = match v.get_mut() {
+            DeValue::Table(inner) => remove_at(inner, span),
+            DeValue::Array(items) => items.iter_mut().any(|it| match it.get_mut() {
+                DeValue::Table(inner) => remove_at(inner, span),
+                _ => false,
+            }),
+            _ => false,
+        };
+        if deeper {
+            return true;
+        }
+    }
+    let hit = t.iter().find_map(|(k, v)| {
+        let vs = v.span();
+        let holds = vs.start <= span.start && span.end <= vs.end.max(span.start);
+        (overlaps(&k.span(), span) || (holds && !matches!(v.get_ref(), DeValue::Table(_)))).then(|| k.clone())
+    });
+    match hit {
+        Some(key) => t.remove(&key).is_some(),
+        None => false,
+    }
+}

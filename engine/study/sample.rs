@@ -1,0 +1,259 @@
+//! Sampling: each run's draws and the assembly of its [`RunModel`].
+//!
+//! Random streams are keyed by `(seed, replicate)` with common random numbers
+//! (`(seed, run_id)` without) and by the purpose of the draw (one stream per
+//! varied key, one for random waviness, one for bumps, one for sensor noise),
+//! never by thread, batch or shard (STUDY-SPEC "Reproducibility"). Adding a
+//! varied key therefore does not change the draws of the others.
+
+use rand::RngExt;
+use rand::SeedableRng;
+use rand_chacha::ChaCha12Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use super::settings::RunSettings;
+use super::validate::{is_per_bump, spec_hash, Study};
+use crate::control::{Controller, ControllerDesign, DesignError, DesignMode};
+use crate::disk::bumps::{sample_bumps, BUMP_REACH_SIGMAS};
+use crate::disk::waviness::RandomWaviness;
+use crate::disk::{DiskProfile, PadGeometry, Tone};
+use crate::integrate::RunModel;
+use crate::model::Plant;
+use crate::study::keys::{key_id, Key};
+
+/// SplitMix64 step: a well-mixed 64-bit function of its input.
+fn splitmix(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e3779b97f4a7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
+    z ^ (z >> 31)
+}
+
+/// The generator for draws of `purpose` in stream `index` of master `seed`.
+pub fn stream(seed: u64, purpose: &str, index: u64) -> ChaCha12Rng {
+    let p = u64::from_str_radix(&spec_hash(purpose), 16).expect("hex");
+    let mut bytes = [0u8; 32];
+    let mut z = splitmix(seed ^ splitmix(p));
+    for chunk in bytes.chunks_mut(8) {
+        z = splitmix(z);
+        chunk.copy_from_slice(&z.to_le_bytes());
+    }
+    let mut rng = ChaCha12Rng::from_seed(bytes);
+    rng.set_stream(index);
+    rng
+}
+
+/// Per-step Gaussian sensor noise of one run (SPEC §8), rms in m.
+#[derive(Clone, Debug)]
+pub struct SensorNoise {
+    rms: f64,
+    rng: ChaCha12Rng,
+}
+
+impl SensorNoise {
+    /// Noise of rms `rms` (m) from stream `rng`.
+    pub fn new(rms: f64, rng: ChaCha12Rng) -> Self {
+        SensorNoise { rms, rng }
+    }
+
+    /// Next sample (m); 0 without noise (and no draw).
+    #[inline]
+    pub fn next_sample(&mut self) -> f64 {
+        if self.rms == 0.0 {
+            return 0.0;
+        }
+        let z: f64 = StandardNormal.sample(&mut self.rng);
+        self.rms * z
+    }
+}
+
+/// One run ready to simulate.
+#[derive(Clone, Debug)]
+pub struct PreparedRun {
+    /// Global run index: `point · runs + replicate`.
+    pub run_id: u64,
+    /// Sweep point.
+    pub point: u64,
+    /// Replicate within the point.
+    pub replicate: u64,
+    /// Values of [`Study::input_columns`] for this run (file units).
+    pub inputs: Vec<f64>,
+    /// The run's dynamics.
+    pub model: RunModel,
+    /// The run's sensor noise.
+    pub noise: SensorNoise,
+}
+
+/// Per-point design state shared by the point's runs.
+#[derive(Clone, Debug)]
+struct PointDesign {
+    settings: RunSettings,
+    design: Option<ControllerDesign>,
+}
+
+/// Turns run ids into prepared runs. Designs the controller once per sweep
+/// point (`design = "nominal"`) or per run (`"per_run"`).
+#[derive(Clone, Debug)]
+pub struct Sampler<'a> {
+    study: &'a Study,
+    points: Vec<PointDesign>,
+    columns: Vec<Key>,
+}
+
+/// The controller designed on `settings` (volume-rule reference `nominal`).
+fn design_on(settings: &RunSettings, nominal: &RunSettings) -> Result<Option<ControllerDesign>, DesignError> {
+    if !settings.controller.enabled {
+        return Ok(None);
+    }
+    let plant = Plant::new(&settings.params, &nominal.params);
+    ControllerDesign::new(&plant, &settings.params.forces, &settings.controller).map(Some)
+}
+
+fn pads(s: &RunSettings) -> PadGeometry {
+    let sl = &s.params.slider;
+    PadGeometry { d_l: sl.d_l, d_t: sl.d_t, l: sl.l, velocity: s.params.velocity }
+}
+
+/// The nominal (undrawn) run of `settings`, for design and dt checks; random
+/// phases are taken as 0.
+pub fn nominal_model(study: &Study, settings: &RunSettings) -> Result<RunModel, DesignError> {
+    let design = design_on(settings, &study.base)?;
+    let plant = Plant::new(&settings.params, &study.base.params);
+    Ok(RunModel {
+        controller: design.as_ref().map(|d| Controller::new(d, settings.params.forces.bias_v)),
+        fh0_design: settings.params.slider.fh0,
+        disk: DiskProfile {
+            tones: settings
+                .harmonics
+                .iter()
+                .map(|h| Tone::harmonic(h.amplitude_pkpk, h.wavelength, if h.phase.is_nan() { 0.0 } else { h.phase }))
+                .collect(),
+            bumps: Vec::new(),
+        },
+        pads: pads(settings),
+        plant,
+    })
+}
+
+impl<'a> Sampler<'a> {
+    /// Prepare the per-point designs of `study`.
+    pub fn new(study: &'a Study) -> Result<Self, DesignError> {
+        let mut points = Vec::new();
+        for p in 0..study.points() {
+            let settings = study.point_settings(p);
+            let design = match settings.controller.design {
+                DesignMode::Nominal => design_on(&settings, &study.base)?,
+                DesignMode::PerRun => None,
+            };
+            points.push(PointDesign { settings, design });
+        }
+        Ok(Sampler { study, points, columns: study.input_columns() })
+    }
+
+    /// The study being sampled.
+    pub fn study(&self) -> &Study {
+        self.study
+    }
+
+    /// The design used by the runs of point `p` (None for per-run designs or open loop).
+    pub fn point_design(&self, p: u64) -> Option<&ControllerDesign> {
+        self.points[p as usize].design.as_ref()
+    }
+
+    /// Draw and assemble run `run_id`; `closed_loop = false` gives its open-loop
+    /// twin (same draws, controller off).
+    pub fn prepare(&self, run_id: u64, closed_loop: bool) -> Result<PreparedRun, DesignError> {
+        let st = self.study;
+        let point = run_id / st.runs;
+        let replicate = run_id % st.runs;
+        let index = if st.common_random_numbers { replicate } else { run_id };
+        let pd = &self.points[point as usize];
+        let mut s = pd.settings.clone();
+        for v in &st.vary {
+            if is_per_bump(v.key) {
+                continue;
+            }
+            let mut rng = stream(st.seed, &format!("vary:{}", v.key.name()), index);
+            s.set(v.key, v.dist.sample(&mut rng));
+        }
+        let inputs = self.columns.iter().map(|k| s.get(*k)).collect();
+        let plant = Plant::new(&s.params, &st.base.params);
+        let controller = if closed_loop && s.controller.enabled {
+            let owned;
+            let design = match s.controller.design {
+                DesignMode::Nominal => pd.design.as_ref().expect("designed per point"),
+                DesignMode::PerRun => {
+                    owned = design_on(&s, &st.base)?.expect("controller enabled");
+                    &owned
+                }
+            };
+            Some(Controller::new(design, s.params.forces.bias_v))
+        } else {
+            None
+        };
+        let disk = self.disk(&s, index);
+        let noise = SensorNoise::new(s.noise_rms, stream(st.seed, "sensor.noise", index));
+        Ok(PreparedRun {
+            run_id,
+            point,
+            replicate,
+            inputs,
+            model: RunModel {
+                plant,
+                controller,
+                fh0_design: pd.settings.params.slider.fh0,
+                disk,
+                pads: pads(&s),
+            },
+            noise,
+        })
+    }
+
+    fn disk(&self, s: &RunSettings, index: u64) -> DiskProfile {
+        let st = self.study;
+        let mut tones = Vec::with_capacity(s.harmonics.len() + s.waviness_tones as usize);
+        for (i, h) in s.harmonics.iter().enumerate() {
+            let phase = if h.phase.is_nan() {
+                let mut rng = stream(st.seed, &format!("harmonic{i}_phase"), index);
+                2.0 * std::f64::consts::PI * rng.random::<f64>()
+            } else {
+                h.phase
+            };
+            tones.push(Tone::harmonic(h.amplitude_pkpk, h.wavelength, phase));
+        }
+        if s.waviness_rms > 0.0 {
+            let w = RandomWaviness {
+                rms: s.waviness_rms,
+                tones: s.waviness_tones as usize,
+                lambda_min: s.waviness_lambda_min,
+                lambda_max: s.waviness_lambda_max,
+                slope: s.waviness_slope,
+            };
+            w.sample(&mut stream(st.seed, "disk.random", index), &mut tones);
+        }
+        let mut bumps = Vec::new();
+        if s.bumps_per_m > 0.0 {
+            let find = |name: &str| {
+                let id = key_id(name).expect("registry key");
+                st.vary.iter().find(|v| v.key == Key::Param(id)).map(|v| v.dist.clone())
+            };
+            let (hd, sd) = (find("bump_height_nm"), find("bump_sigma_um"));
+            let sigma_max = sd.as_ref().map_or(s.bump_sigma, |d| d.support().1 * 1e-6);
+            let reach = BUMP_REACH_SIGMAS * sigma_max;
+            let sl = &s.params.slider;
+            let lo = -sl.l.max(sl.d_t) - reach;
+            let hi = s.params.velocity * st.duration + sl.d_l + reach;
+            let (h0, s0) = (s.bump_height, s.bump_sigma);
+            sample_bumps(
+                &mut stream(st.seed, "disk.bumps", index),
+                s.bumps_per_m,
+                lo,
+                hi,
+                |r| hd.as_ref().map_or(h0, |d| d.sample(r) * 1e-9),
+                |r| sd.as_ref().map_or(s0, |d| d.sample(r) * 1e-6),
+                &mut bumps,
+            );
+        }
+        DiskProfile { tones, bumps }
+    }
+}

@@ -1,0 +1,77 @@
+//! Bad study files are refused with every error at once, each with its line,
+//! column and valid range.
+
+use cfp_mc::study::{parse_study, StudyError};
+
+fn errors(text: &str) -> Vec<String> {
+    match parse_study(text, "t.toml") {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(StudyError::Invalid { errors, .. }) => errors.iter().map(|e| e.to_string()).collect(),
+        Err(e) => panic!("{e}"),
+    }
+}
+
+#[test]
+fn negative_mass_names_key_line_and_range() {
+    let e = errors("[study]\nname = \"x\"\n[slider]\nmass_kg = -1.6e-6\n");
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert!(e[0].starts_with("4:11:"), "{e:?}");
+    assert!(e[0].contains("mass_kg") && e[0].contains("(0, ∞)"), "{e:?}");
+}
+
+#[test]
+fn unstable_dt_names_the_fastest_eigenvalue() {
+    let e = errors("[study]\nname = \"x\"\ndt_ns = 40.0\n");
+    assert_eq!(e.len(), 1, "{e:?}");
+    assert!(e[0].starts_with("3:9:"), "{e:?}");
+    assert!(e[0].contains("unstable") && e[0].contains("contact penalty") && e[0].contains("rad/s"), "{e:?}");
+}
+
+#[test]
+fn all_errors_at_once() {
+    let text = "\
+[study]
+name = \"x\"
+runs = 0
+settle_ms = 2.0
+[slider]
+k_t_n_per_mm = 3e5
+mass_kg = \"heavy\"
+[air_bearing]
+law = \"integrate\"
+[vary]
+bias_v = { dist = \"uniform\", lo = 1.0, hi = 0.0 }
+fh0_nm = { dist = \"normal\", sd = 0.1, clip = [2.5, 2.7] }
+nope_nm = { dist = \"normal\", sd = 1.0 }
+[sweep]
+harmonic0_wavelength_mm = [1.0]
+";
+    let e = errors(text);
+    let joined = e.join("\n");
+    for want in [
+        "3:8: runs = 0",
+        "4:13: settle_ms = 2",
+        "6:1: unknown key `k_t_n_per_mm`; did you mean `k_t_n_per_m`?",
+        "7:11:",
+        "9:7: law = \"integrate\" is not one of \"integrated\", \"paper\"; did you mean \"integrated\"?",
+        "lo = 1 is above hi = 0",
+        "excludes the mean 2.35",
+        "unknown parameter key `nope_nm`",
+        "harmonic 0, but the study has no [[disk.harmonic]]",
+    ] {
+        assert!(joined.contains(want), "missing {want:?} in\n{joined}");
+    }
+}
+
+#[test]
+fn syntax_error_has_a_position() {
+    let e = errors("[study]\nname = \"x\nruns = 3\n");
+    assert_eq!(e.len(), 1);
+    assert!(e[0].starts_with("2:"), "{e:?}");
+}
+
+#[test]
+fn missing_name_is_an_error() {
+    let e = errors("[study]\nruns = 3\n");
+    assert!(e[0].contains("study.name is required"), "{e:?}");
+}
