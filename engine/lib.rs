@@ -14,6 +14,7 @@
 //! - [`stats`]: per-run statistics (SPEC §10);
 //! - [`study`]: study files to validated studies, sampling;
 //! - [`output`]: Parquet, manifest and summary;
+//! - [`runner`]: executing a study in parallel batches;
 //! - [`cli`]: the `cfp-mc` commands.
 
 #![warn(missing_docs)]
@@ -24,5 +25,6 @@ pub mod disk;
 pub mod integrate;
 pub mod model;
 pub mod output;
+pub mod runner;
 pub mod stats;
 pub mod study;

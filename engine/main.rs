@@ -1,1 +1,42 @@
-fn main(){}
+//! `cfp-mc`: the command-line front end. Errors print their whole chain on
+//! stderr; exit codes are 0 ok, 1 failure, 2 bad input.
+
+use std::io::Write;
+use std::process::ExitCode;
+
+use clap::Parser;
+
+use cfp_mc::cli::{self, BadInput, Cli, Command};
+use cfp_mc::study::StudyError;
+
+fn exit_code(e: &anyhow::Error) -> u8 {
+    for cause in e.chain() {
+        if cause.downcast_ref::<BadInput>().is_some() || matches!(cause.downcast_ref::<StudyError>(), Some(StudyError::Invalid { .. })) {
+            return 2;
+        }
+    }
+    1
+}
+
+fn main() -> ExitCode {
+    let args = Cli::parse();
+    let result = match &args.command {
+        None => cli::run::run(&cli::run::RunArgs { lanes: cfp_mc::integrate::batch::DEFAULT_LANES, ..Default::default() }),
+        Some(Command::Run(a)) => cli::run::run(a),
+        Some(Command::Modal(a)) => cli::modal::run(a).map_err(Into::into),
+        Some(Command::Trace(a)) => cli::trace::run(a),
+    };
+    match result {
+        Ok(text) => {
+            let _ = std::io::stdout().write_all(text.as_bytes());
+            ExitCode::SUCCESS
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            for cause in e.chain().skip(1) {
+                eprintln!("  caused by: {cause}");
+            }
+            ExitCode::from(exit_code(&e))
+        }
+    }
+}

@@ -1,1 +1,59 @@
-//! cli
+//! The `cfp-mc` command line: raw arguments (clap) become validated options,
+//! each command lives in its own file, and `main` prints the error chain.
+
+pub mod modal;
+pub mod run;
+pub mod trace;
+
+use clap::{Parser, Subcommand};
+
+/// The embedded default study (a copy of `specs/default.toml`).
+pub const DEFAULT_STUDY: &str = include_str!("../../specs/default.toml");
+
+/// Monte Carlo reliability and yield studies of controlled-flying-proximity sliders.
+#[derive(Debug, Parser)]
+#[command(name = "cfp-mc", version, about, long_about = None,
+    after_help = "With no command, `cfp-mc` runs the embedded default study (same as `cfp-mc run`).")]
+pub struct Cli {
+    /// The command; none runs the default study.
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+/// The commands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Run a study: one Parquet row per run in results/<name>/.
+    #[command(after_help = "Examples:\n  cfp-mc run                       # the embedded default study\n  cfp-mc run specs/yield-baseline.toml --threads 2\n  cfp-mc run specs/bias-sweep.toml --runs 200 --out /tmp/bias")]
+    Run(run::RunArgs),
+    /// Modal frequencies and damping: paper Table 1 (2-DOF), 3-DOF modes and observer poles.
+    #[command(after_help = "Examples:\n  cfp-mc modal\n  cfp-mc modal --json | jq '.two_dof[0]'")]
+    Modal(modal::ModalArgs),
+    /// Simulate one run of a study and write its time series to Parquet.
+    #[command(after_help = "Examples:\n  cfp-mc trace specs/paper-fig20.toml\n  cfp-mc trace specs/yield-baseline.toml --run-id 17 --out /tmp/run17.parquet")]
+    Trace(trace::TraceArgs),
+}
+
+/// An error that is the user's input (exit code 2) rather than a failure (1).
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct BadInput(pub String);
+
+/// Load the study at `path`, or the embedded default.
+pub fn load_study(path: Option<&std::path::Path>) -> Result<crate::study::Study, crate::study::StudyError> {
+    match path {
+        Some(p) => crate::study::read_study(p),
+        None => crate::study::parse_study(DEFAULT_STUDY, "<embedded specs/default.toml>"),
+    }
+}
+
+/// Print run statistics as aligned `name value` lines.
+pub fn format_stats(s: &crate::stats::RunStats) -> String {
+    let mut out = String::new();
+    out.push_str(&format!("{:<20} {}\n", "status", s.status.name()));
+    for (name, get) in crate::output::parquet::F64_STATS {
+        out.push_str(&format!("{name:<20} {:.6}\n", get(s)));
+    }
+    out.push_str(&format!("{:<20} {}\n", "contact_events", s.contact_events));
+    out
+}

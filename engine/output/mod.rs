@@ -1,1 +1,30 @@
-//! output
+//! Study outputs (STUDY-SPEC "Output folder"): Parquet part files, one row per
+//! run, written atomically; `manifest.json`; `summary.json`; traces.
+
+pub mod parquet;
+pub mod summary;
+
+pub use self::parquet::{write_parquet_atomic, RunRow, TraceTable};
+pub use summary::{PointSummary, Summary};
+
+/// Why output could not be written.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// A file system operation failed.
+    #[error("cannot write {path}")]
+    Io {
+        /// The file concerned.
+        path: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// Arrow or Parquet refused the data.
+    #[error("cannot encode {path} as Parquet: {message}")]
+    Encode {
+        /// The file concerned.
+        path: String,
+        /// The encoder's message.
+        message: String,
+    },
+}

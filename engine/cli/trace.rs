@@ -1,0 +1,77 @@
+//! `cfp-mc trace SPEC [--run-id N] [--out FILE]`: one run's time series to
+//! Parquet (columns `t_us, gap_nm, fhm_nm, disk_nm, zm_nm, v_ctrl_v, zhat5_nm,
+//! f_short_n`), and its statistics.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::integrate::{simulate_prepared, TraceRow};
+use crate::output::parquet::trace_schema;
+use crate::output::{write_parquet_atomic, TraceTable};
+use crate::runner::file_metadata;
+use crate::study::Sampler;
+
+/// `trace` arguments.
+#[derive(Debug, Args)]
+pub struct TraceArgs {
+    /// Study file.
+    pub spec: PathBuf,
+    /// Which run (0-based, as the `run_id` column).
+    #[arg(long, default_value_t = 0)]
+    pub run_id: u64,
+    /// Output file (default: results/<name>/traces/run-<N>.parquet).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Keep every n-th step.
+    #[arg(long, default_value_t = 1)]
+    pub decimate: u64,
+}
+
+/// Run `trace`; returns the text to print.
+pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
+    let study = super::load_study(Some(&args.spec))?;
+    if args.run_id >= study.total_runs() {
+        return Err(super::BadInput(format!("--run-id {}: the study has runs 0..{}", args.run_id, study.total_runs())).into());
+    }
+    if args.decimate == 0 {
+        return Err(super::BadInput("--decimate must be at least 1".into()).into());
+    }
+    let sampler = Sampler::new(&study)?;
+    let mut run = sampler.prepare(args.run_id, true)?;
+    let mut table = TraceTable::default();
+    let mut i = 0u64;
+    let mut rec = |r: &TraceRow| {
+        if i % args.decimate == 0 {
+            table.run_id.push(args.run_id as i64);
+            table.rows.push(*r);
+        }
+        i += 1;
+    };
+    let stats = simulate_prepared(&mut run, &study.numerics(), Some(&mut rec));
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from(study.output.dir.clone().unwrap_or_else(|| format!("results/{}", study.name)))
+            .join("traces")
+            .join(format!("run-{}.parquet", args.run_id))
+    });
+    if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|e| anyhow::anyhow!(e).context(format!("cannot create {}", parent.display())))?;
+    }
+    let batch = table.to_batch(&out.display().to_string())?;
+    write_parquet_atomic(&out, &trace_schema(), &[batch], &file_metadata(&study))?;
+    let mut text = format!("study {} run {} ({} samples) -> {}\n", study.name, args.run_id, table.rows.len(), out.display());
+    let inputs: Vec<String> = study.input_columns().iter().zip(&run.inputs).map(|(k, v)| format!("{} = {v}", k.name())).collect();
+    if !inputs.is_empty() {
+        text.push_str(&format!("inputs: {}\n", inputs.join(", ")));
+    }
+    text.push_str(&super::format_stats(&stats));
+    if study.open_loop_baseline {
+        let mut open = sampler.prepare(args.run_id, false)?;
+        let o = simulate_prepared(&mut open, &study.numerics(), None);
+        text.push_str(&format!(
+            "\nopen loop (controller off, same run): status {}, gap_min_nm {:.4}, contact_events {}, contact_time_us {:.1}\n",
+            o.status.name(), o.gap_min_nm, o.contact_events, o.contact_time_us
+        ));
+    }
+    Ok(text)
+}

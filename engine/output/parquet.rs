@@ -1,0 +1,177 @@
+//! Parquet part files: one row per run with `run_id`, `point`, `replicate`,
+//! every swept or varied key, the SPEC §10 statistics and, with
+//! `open_loop_baseline`, the `open_*` statistics of the same run with the
+//! controller off. Plain types only (f64, i64, i32, bool, utf8), zstd, and the
+//! spec text, its hash and the engine version in the key-value metadata.
+
+use std::fs::File;
+use std::path::Path;
+use std::sync::Arc;
+
+use arrow_array::{ArrayRef, BooleanArray, Float64Array, Int32Array, Int64Array, RecordBatch, StringArray};
+use arrow_schema::{DataType, Field, Schema, SchemaRef};
+use parquet::arrow::ArrowWriter;
+use parquet::basic::{Compression, ZstdLevel};
+use parquet::file::metadata::KeyValue;
+use parquet::file::properties::WriterProperties;
+
+use super::OutputError;
+use crate::integrate::TraceRow;
+use crate::stats::RunStats;
+
+/// One run's output row.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunRow {
+    /// Global run index.
+    pub run_id: u64,
+    /// Sweep point.
+    pub point: u64,
+    /// Replicate within the point.
+    pub replicate: u64,
+    /// Swept and varied inputs (file units), in column order.
+    pub inputs: Vec<f64>,
+    /// Closed-loop (or the study's) statistics.
+    pub stats: RunStats,
+    /// The same run with the controller off, with `open_loop_baseline`.
+    pub open: Option<RunStats>,
+}
+
+/// The f64 statistic columns, in schema order.
+pub const F64_STATS: [(&str, fn(&RunStats) -> f64); 15] = [
+    ("fhm_mean_nm", |s| s.fhm_mean_nm),
+    ("fhm_rms_nm", |s| s.fhm_rms_nm),
+    ("fhm_pkpk_nm", |s| s.fhm_pkpk_nm),
+    ("fhm_max_abs_nm", |s| s.fhm_max_abs_nm),
+    ("gap_min_nm", |s| s.gap_min_nm),
+    ("gap_max_nm", |s| s.gap_max_nm),
+    ("contact_time_us", |s| s.contact_time_us),
+    ("max_penetration_nm", |s| s.max_penetration_nm),
+    ("v_mean_v", |s| s.v_mean_v),
+    ("v_rms_v", |s| s.v_rms_v),
+    ("v_peak_v", |s| s.v_peak_v),
+    ("v_pkpk_v", |s| s.v_pkpk_v),
+    ("v_saturated_frac", |s| s.v_saturated_frac),
+    ("obs_err_rms_nm", |s| s.obs_err_rms_nm),
+    ("diverged_at_us", |s| s.diverged_at_us),
+];
+
+fn stat_fields(prefix: &str, fields: &mut Vec<Field>) {
+    for (name, _) in F64_STATS {
+        fields.push(Field::new(format!("{prefix}{name}"), DataType::Float64, false));
+    }
+    fields.push(Field::new(format!("{prefix}contact_events"), DataType::Int64, false));
+    fields.push(Field::new(format!("{prefix}status"), DataType::Utf8, false));
+    fields.push(Field::new(format!("{prefix}pass"), DataType::Boolean, false));
+}
+
+/// The run-table schema for input columns `inputs`, with `open_*` columns when `open`.
+pub fn run_schema(inputs: &[String], open: bool) -> SchemaRef {
+    let mut fields = vec![
+        Field::new("run_id", DataType::Int64, false),
+        Field::new("point", DataType::Int32, false),
+        Field::new("replicate", DataType::Int64, false),
+    ];
+    for name in inputs {
+        fields.push(Field::new(name, DataType::Float64, false));
+    }
+    stat_fields("", &mut fields);
+    if open {
+        stat_fields("open_", &mut fields);
+    }
+    Arc::new(Schema::new(fields))
+}
+
+fn stat_columns<'a>(stats: impl Iterator<Item = &'a RunStats> + Clone, cols: &mut Vec<ArrayRef>) {
+    for (_, get) in F64_STATS {
+        cols.push(Arc::new(Float64Array::from_iter_values(stats.clone().map(get))));
+    }
+    cols.push(Arc::new(Int64Array::from_iter_values(stats.clone().map(|s| s.contact_events))));
+    cols.push(Arc::new(StringArray::from_iter_values(stats.clone().map(|s| s.status.name()))));
+    cols.push(Arc::new(BooleanArray::from_iter(stats.map(|s| Some(s.pass())))));
+}
+
+/// Rows as one record batch of `schema`.
+pub fn rows_to_batch(schema: &SchemaRef, rows: &[RunRow], path: &str) -> Result<RecordBatch, OutputError> {
+    let mut cols: Vec<ArrayRef> = vec![
+        Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.run_id as i64))),
+        Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| r.point as i32))),
+        Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.replicate as i64))),
+    ];
+    let n_inputs = rows.first().map_or(0, |r| r.inputs.len());
+    for i in 0..n_inputs {
+        cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.inputs[i]))));
+    }
+    stat_columns(rows.iter().map(|r| &r.stats), &mut cols);
+    if rows.first().is_some_and(|r| r.open.is_some()) {
+        stat_columns(rows.iter().map(|r| r.open.as_ref().expect("every row has open stats")), &mut cols);
+    }
+    RecordBatch::try_new(schema.clone(), cols).map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })
+}
+
+/// A traced run's time series, ready to write.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TraceTable {
+    /// Run of each row.
+    pub run_id: Vec<i64>,
+    /// Rows.
+    pub rows: Vec<TraceRow>,
+}
+
+/// The trace schema.
+pub fn trace_schema() -> SchemaRef {
+    let f = |n: &str| Field::new(n, DataType::Float64, false);
+    Arc::new(Schema::new(vec![
+        Field::new("run_id", DataType::Int64, false),
+        f("t_us"),
+        f("gap_nm"),
+        f("fhm_nm"),
+        f("disk_nm"),
+        f("zm_nm"),
+        f("v_ctrl_v"),
+        f("zhat5_nm"),
+        f("f_short_n"),
+    ]))
+}
+
+impl TraceTable {
+    /// As one record batch of [`trace_schema`].
+    pub fn to_batch(&self, path: &str) -> Result<RecordBatch, OutputError> {
+        let col = |g: fn(&TraceRow) -> f64| -> ArrayRef { Arc::new(Float64Array::from_iter_values(self.rows.iter().map(g))) };
+        let cols: Vec<ArrayRef> = vec![
+            Arc::new(Int64Array::from(self.run_id.clone())),
+            col(|r| r.t_us),
+            col(|r| r.gap_nm),
+            col(|r| r.fhm_nm),
+            col(|r| r.disk_nm),
+            col(|r| r.zm_nm),
+            col(|r| r.v_ctrl_v),
+            col(|r| r.zhat5_nm),
+            col(|r| r.f_short_n),
+        ];
+        RecordBatch::try_new(trace_schema(), cols).map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })
+    }
+}
+
+/// Write `batches` to `path` atomically: to `path.tmp`, synced, then renamed,
+/// so that a reader never sees a partial file. zstd, with `metadata` as
+/// key-value metadata.
+pub fn write_parquet_atomic(path: &Path, schema: &SchemaRef, batches: &[RecordBatch], metadata: &[(String, String)]) -> Result<(), OutputError> {
+    let shown = path.display().to_string();
+    let io = |source: std::io::Error| OutputError::Io { path: shown.clone(), source };
+    let enc = |e: parquet::errors::ParquetError| OutputError::Encode { path: shown.clone(), message: e.to_string() };
+    let tmp = path.with_extension("parquet.tmp");
+    let file = File::create(&tmp).map_err(io)?;
+    let props = WriterProperties::builder()
+        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(enc)?))
+        .set_key_value_metadata(Some(metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect()))
+        .build();
+    let mut w = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(enc)?;
+    for b in batches {
+        w.write(b).map_err(enc)?;
+    }
+    let file = w.into_inner().map_err(enc)?;
+    file.sync_all().map_err(io)?;
+    drop(file);
+    std::fs::rename(&tmp, path).map_err(io)?;
+    Ok(())
+}
