@@ -23,6 +23,7 @@ pub mod cli;
 pub mod control;
 pub mod disk;
 pub mod integrate;
+pub mod math;
 pub mod model;
 pub mod output;
 pub mod runner;

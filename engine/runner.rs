@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use crate::control::DesignError;
-use crate::integrate::batch::{simulate_batch, Lane};
+use crate::integrate::lanes::{simulate_lanes, Lane};
 use crate::integrate::simulate_prepared;
 use crate::output::parquet::{rows_to_batch, run_schema, trace_schema};
 use crate::output::summary::PointAccumulator;
@@ -55,7 +55,7 @@ impl RunOptions {
         RunOptions {
             out_dir: PathBuf::from(study.output.dir.clone().unwrap_or_else(|| format!("results/{}", study.name))),
             threads: None,
-            lanes: crate::integrate::batch::DEFAULT_LANES,
+            lanes: crate::integrate::lanes::DEFAULT_LANES,
             part_runs: 16384,
             progress: Progress::Auto,
             force: false,
@@ -119,7 +119,7 @@ fn simulate_ids<const W: usize>(sampler: &Sampler, ids: &[u64], done: &AtomicU64
             };
             let run = |runs: &mut Vec<PreparedRun>| {
                 let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-                simulate_batch::<W>(&mut lanes, &num)
+                simulate_lanes::<W>(&mut lanes, &num)
             };
             let mut closed = prep(true)?;
             let stats = run(&mut closed);

@@ -77,25 +77,29 @@ impl RunStats {
     }
 }
 
-/// Running sums over the counted steps of one run.
+/// Running sums over the counted steps of one run. FHM and voltage sums are
+/// shifted by the run's first counted sample, so that the variance keeps its
+/// precision when the spread is tiny against the mean (a slider in contact).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StatsAccumulator {
-    n: i64,
-    sum_d: f64,
-    sum_d2: f64,
-    h_min: f64,
-    h_max: f64,
-    max_abs_d: f64,
-    contact_steps: i64,
-    events: i64,
-    prev_contact: bool,
-    max_pen: f64,
-    sum_v: f64,
-    sum_v2: f64,
-    v_min: f64,
-    v_max: f64,
-    sat_steps: i64,
-    sum_e2: f64,
+    pub(crate) n: i64,
+    pub(crate) sum_d: f64,
+    pub(crate) sum_d2: f64,
+    pub(crate) h_min: f64,
+    pub(crate) h_max: f64,
+    pub(crate) max_abs_d: f64,
+    pub(crate) contact_steps: i64,
+    pub(crate) events: i64,
+    pub(crate) prev_contact: bool,
+    pub(crate) max_pen: f64,
+    pub(crate) sum_v: f64,
+    pub(crate) sum_v2: f64,
+    pub(crate) v_min: f64,
+    pub(crate) v_max: f64,
+    pub(crate) sat_steps: i64,
+    pub(crate) sum_e2: f64,
+    pub(crate) shift_d: f64,
+    pub(crate) shift_v: f64,
 }
 
 impl Default for StatsAccumulator {
@@ -117,6 +121,8 @@ impl Default for StatsAccumulator {
             v_max: f64::NEG_INFINITY,
             sat_steps: 0,
             sum_e2: 0.0,
+            shift_d: 0.0,
+            shift_v: 0.0,
         }
     }
 }
@@ -142,11 +148,15 @@ impl StatsAccumulator {
     /// Add one counted step.
     #[inline]
     pub fn add(&mut self, s: &Sample) {
-        self.n += 1;
         let d = s.fhm * 1e9;
         let h = s.h * 1e9;
-        self.sum_d += d;
-        self.sum_d2 += d * d;
+        let first = self.n == 0;
+        self.shift_d = if first { d } else { self.shift_d };
+        self.shift_v = if first { s.v } else { self.shift_v };
+        self.n += 1;
+        let dd = d - self.shift_d;
+        self.sum_d += dd;
+        self.sum_d2 += dd * dd;
         self.h_min = self.h_min.min(h);
         self.h_max = self.h_max.max(h);
         self.max_abs_d = self.max_abs_d.max(d.abs());
@@ -159,8 +169,9 @@ impl StatsAccumulator {
             }
         }
         self.prev_contact = contact;
-        self.sum_v += s.v;
-        self.sum_v2 += s.v * s.v;
+        let dv = s.v - self.shift_v;
+        self.sum_v += dv;
+        self.sum_v2 += dv * dv;
         self.v_min = self.v_min.min(s.v);
         self.v_max = self.v_max.max(s.v);
         self.sat_steps += s.saturated as i64;
@@ -174,10 +185,11 @@ impl StatsAccumulator {
     pub fn finish(&self, dt: f64, fh0_design: f64, closed_loop: bool, diverged_at: Option<f64>) -> RunStats {
         let n = self.n.max(1) as f64;
         let nan_if_empty = |v: f64| if self.n == 0 { f64::NAN } else { v };
-        let mean_d = self.sum_d / n;
-        let var_d = (self.sum_d2 / n - mean_d * mean_d).max(0.0);
-        let mean_v = self.sum_v / n;
-        let var_v = (self.sum_v2 / n - mean_v * mean_v).max(0.0);
+        let (md, mv) = (self.sum_d / n, self.sum_v / n);
+        let var_d = (self.sum_d2 / n - md * md).max(0.0);
+        let var_v = (self.sum_v2 / n - mv * mv).max(0.0);
+        let mean_d = self.shift_d + md;
+        let mean_v = self.shift_v + mv;
         let max_abs_d = nan_if_empty(self.max_abs_d);
         let mut status = Status::Ok;
         if max_abs_d > 0.1 * fh0_design * 1e9 {

@@ -24,7 +24,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Lanes per batch of the kernel: 1, 2, 4, 8 or 16.
-    #[arg(long, default_value_t = crate::integrate::batch::DEFAULT_LANES)]
+    #[arg(long, default_value_t = crate::integrate::lanes::DEFAULT_LANES)]
     pub lanes: usize,
     /// Replace an existing study folder.
     #[arg(long)]

@@ -1,7 +1,7 @@
 //! Time integration (SPEC §9): the 12-state plant + observer system, classical
 //! RK4 at fixed `dt`, the scalar single-run reference path, and the dt check.
 
-pub mod batch;
+pub mod lanes;
 pub mod single;
 pub mod stability;
 pub mod system;

@@ -6,8 +6,13 @@
 //! the fits are evaluated at `h = 0` for the `integrated` law (the air film's
 //! force is finite there) and at `h_contact` for the stiffness of the `paper` law
 //! (`k → ∞` as `h → 0`); both **chosen**, SPEC is silent.
+//!
+//! The evaluation is branch-free (both sides of every knee are computed and one
+//! is selected) and uses [`crate::math::ln`], so that the batched kernel
+//! vectorises it across lanes.
 
 use super::params::{AirBearing, AirBearingLaw};
+use crate::math::ln;
 
 /// Conversion m → nm.
 const NM: f64 = 1e9;
@@ -68,7 +73,7 @@ impl AirBearingModel {
     /// Stiffness `k(h) = max(β_k ln h + α_k, k_floor)` (N/m), Eq. 4, `h` in nm.
     #[inline(always)]
     pub fn stiffness(&self, h_nm: f64) -> f64 {
-        (self.beta_k * h_nm.ln() + self.alpha_k).max(self.k_floor)
+        (self.beta_k * ln(h_nm) + self.alpha_k).max(self.k_floor)
     }
 
     /// Damping `c(h) = β_c min(h, knee) + α_c` (N·s/m), Eq. 5, `h` in nm (clamped at 0).
@@ -81,7 +86,8 @@ impl AirBearingModel {
     #[inline(always)]
     fn g_below_knee(&self, h_nm: f64) -> f64 {
         // h ln h → 0 as h → 0: the integral is finite at contact.
-        let hlnh = if h_nm > 0.0 { h_nm * h_nm.ln() } else { 0.0 };
+        let h = h_nm.max(f64::MIN_POSITIVE);
+        let hlnh = h * ln(h);
         self.beta_k * (hlnh - h_nm) + self.alpha_k * h_nm
     }
 
@@ -89,10 +95,12 @@ impl AirBearingModel {
     #[inline(always)]
     pub fn integral(&self, h_nm: f64) -> f64 {
         let h = h_nm.max(0.0);
+        let below = self.g_below_knee(h.min(self.h_star_nm));
+        let above = self.g_star + self.k_floor * (h - self.h_star_nm);
         if h <= self.h_star_nm {
-            self.g_below_knee(h)
+            below
         } else {
-            self.g_star + self.k_floor * (h - self.h_star_nm)
+            above
         }
     }
 
@@ -100,11 +108,12 @@ impl AirBearingModel {
     #[inline(always)]
     pub fn elastic_force(&self, h: f64) -> f64 {
         let h_nm = h * NM;
-        match self.law {
-            AirBearingLaw::Integrated => -(self.integral(h_nm) - self.g_fh0) / NM,
-            AirBearingLaw::Paper => {
-                -self.stiffness(h_nm.max(self.h_min_paper_nm)) * (h_nm - self.fh0_nm) / NM
-            }
+        let integrated = -(self.integral(h_nm) - self.g_fh0) / NM;
+        let paper = -self.stiffness(h_nm.max(self.h_min_paper_nm)) * (h_nm - self.fh0_nm) / NM;
+        if self.law == AirBearingLaw::Paper {
+            paper
+        } else {
+            integrated
         }
     }
 

@@ -27,9 +27,10 @@ pub struct Slider {
 }
 
 /// Which centre-pad force law to use (SPEC §3, study key `air_bearing.law`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum AirBearingLaw {
     /// `F = -∫_{FH0}^{h} k(s) ds - c(h) ḣ`: tangent stiffness `k(h)` (default, **chosen**).
+    #[default]
     Integrated,
     /// `F = -k(h)(h - FH0) - c(h) ḣ`: the paper's Eq. 8 with a state-dependent `k`.
     Paper,

@@ -56,6 +56,11 @@ impl SensorNoise {
         SensorNoise { rms, rng }
     }
 
+    /// Whether samples are drawn at all (`rms > 0`).
+    pub fn is_active(&self) -> bool {
+        self.rms > 0.0
+    }
+
     /// Next sample (m); 0 without noise (and no draw).
     #[inline]
     pub fn next_sample(&mut self) -> f64 {

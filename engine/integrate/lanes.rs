@@ -1,0 +1,415 @@
+//! The batched kernel: `W` runs advance together in structure-of-arrays lanes
+//! (SPEC §9 per lane).
+//!
+//! Every per-lane parameter lives in an `[f64; W]` array (the `*Soa` types
+//! below transpose the model structs), and so do the state, the stage
+//! derivatives and the statistics. Each stage runs one loop over the lanes that
+//! evaluates the same scalar physics as the reference path
+//! ([`super::single::simulate`]) — plant, air bearing, forces, contact,
+//! observer, law — with selects instead of branches, so the compiler
+//! vectorises it. Open-loop lanes and lanes that have diverged are masked: a
+//! frozen lane keeps its state and statistics while its neighbours go on.
+//! Nothing is allocated inside the step loop.
+//!
+//! The disk is evaluated by phasor rotation (one complex multiply per tone,
+//! pad and half step, with an exact `sin_cos` every [`RENORM_HALF_STEPS`]
+//! half steps), and bumps only near the pads; this is the one place the kernel
+//! differs from the reference path, at the 1e-12 level (tested).
+
+use super::system::{Numerics, RunModel, GAP_LIMITS};
+use crate::control::Controller;
+use crate::disk::bumps::BUMP_REACH_SIGMAS;
+use crate::disk::Bump;
+use crate::model::air_bearing::AirBearingModel;
+use crate::model::cantilever::CantileverLumped;
+use crate::model::contact::ContactModel;
+use crate::model::params::AirBearingLaw;
+use crate::model::plant::DiskInput;
+use crate::model::short_range::ShortRangeModel;
+use crate::model::Plant;
+use crate::stats::{RunStats, Sample, StatsAccumulator};
+use crate::study::sample::SensorNoise;
+
+/// Default lane width: 8 f64 fill one AVX-512 register.
+pub const DEFAULT_LANES: usize = 8;
+
+/// Half steps between exact re-evaluations of the disk phasors.
+pub const RENORM_HALF_STEPS: u64 = 256;
+
+/// One lane's inputs: its dynamics and its noise stream.
+pub struct Lane<'a> {
+    /// The run's dynamics.
+    pub model: &'a RunModel,
+    /// The run's sensor noise.
+    pub noise: &'a mut SensorNoise,
+}
+
+/// Generates `$soa<W>`: the struct `$t` with every field as a `[T; W]` array,
+/// and `set`/`get` of lane `l`. Nested structs use their own SoA type.
+macro_rules! soa {
+    ($soa:ident for $t:ident { $($f:ident : $ft:ty),* $(,)? } $(nested { $($n:ident : $nt:ident),* $(,)? })?) => {
+        #[derive(Clone, Copy)]
+        struct $soa<const W: usize> {
+            $($f: [$ft; W],)*
+            $($($n: $nt<W>,)*)?
+        }
+
+        impl<const W: usize> $soa<W> {
+            fn zeroed() -> Self {
+                $soa { $($f: [<$ft>::default(); W],)* $($($n: $nt::zeroed(),)*)? }
+            }
+
+            #[allow(dead_code)]
+            fn set(&mut self, l: usize, v: &$t) {
+                $(self.$f[l] = v.$f;)*
+                $($(self.$n.set(l, &v.$n);)*)?
+            }
+
+            #[inline(always)]
+            fn get(&self, l: usize) -> $t {
+                $t { $($f: self.$f[l],)* $($($n: self.$n.get(l),)*)? }
+            }
+        }
+    };
+}
+
+soa!(CantileverSoa for CantileverLumped { k_c: f64, b: f64, m: f64, g: f64 });
+soa!(AirSoa for AirBearingModel {
+    law: AirBearingLaw, beta_k: f64, alpha_k: f64, k_floor: f64, beta_c: f64, alpha_c: f64, c_knee_nm: f64,
+    h_star_nm: f64, g_star: f64, fh0_nm: f64, g_fh0: f64, h_min_paper_nm: f64,
+});
+soa!(ShortRangeSoa for ShortRangeModel { a_prime: f64, b_prime: f64, elec: f64, h_sat: f64 });
+soa!(ContactSoa for ContactModel { h_contact: f64, k: f64, c: f64 });
+soa!(PlantSoa for Plant {
+    m_body: f64, inertia: f64, k_t: f64, c_t: f64, k_l: f64, c_l: f64, d_l: f64, d_t: f64, l: f64, fh0: f64,
+    c_c: f64, velocity: f64,
+} nested { cantilever: CantileverSoa, air: AirSoa, short_range: ShortRangeSoa, contact: ContactSoa });
+soa!(ControllerSoa for Controller {
+    a_rows: [[f64; 6]; 3], l_gain: [f64; 6], m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
+} nested { f_act: ShortRangeSoa });
+soa!(DiskSoa for DiskInput { z_l: f64, v_l: f64, z_t: f64, v_t: f64, z_tip: f64, v_tip: f64 });
+soa!(StatsSoa for StatsAccumulator {
+    n: i64, sum_d: f64, sum_d2: f64, h_min: f64, h_max: f64, max_abs_d: f64, contact_steps: i64, events: i64,
+    prev_contact: bool, max_pen: f64, sum_v: f64, sum_v2: f64, v_min: f64, v_max: f64, sat_steps: i64, sum_e2: f64,
+    shift_d: f64, shift_v: f64,
+});
+
+/// A controller that computes zeros (for open-loop lanes, whose outputs are masked).
+fn idle_controller() -> Controller {
+    Controller {
+        a_rows: [[0.0; 6]; 3],
+        l_gain: [0.0; 6],
+        m: 1.0,
+        inv_g: 0.0,
+        g: 0.0,
+        fh0: 1e-9,
+        lambda: 0.0,
+        eta: 0.0,
+        v_max: f64::INFINITY,
+        f_act: ShortRangeModel { a_prime: 0.0, b_prime: 0.0, elec: 0.0, h_sat: 1e-9 },
+    }
+}
+
+/// Per-lane side outputs of a stage.
+#[derive(Clone, Copy)]
+struct AuxSoa<const W: usize> {
+    h: [f64; W],
+    v: [f64; W],
+    saturated: [bool; W],
+    obs_err: [f64; W],
+}
+
+type State<const W: usize> = [[f64; W]; 12];
+
+/// The parameters of a batch, transposed.
+struct Params<const W: usize> {
+    plant: PlantSoa<W>,
+    ctrl: ControllerSoa<W>,
+    closed: [bool; W],
+    fh0_design: [f64; W],
+}
+
+impl<const W: usize> Params<W> {
+    /// `dx/dt` of every lane at disk `d` with noise `w` (the per-lane formula of
+    /// [`RunModel::rhs`], with the controller masked instead of optional).
+    #[inline(always)]
+    fn rhs(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
+        for l in 0..W {
+            let plant = self.plant.get(l);
+            let ctrl = self.ctrl.get(l);
+            let xp: [f64; 6] = std::array::from_fn(|i| x[i][l]);
+            let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
+            let di = d.get(l);
+            let tip = plant.tip(&xp, &di);
+            let y = tip.h - self.fh0_design[l] + w[l];
+            let co = ctrl.evaluate(&q, y);
+            let closed = self.closed[l];
+            let v = if closed { co.v } else { 0.0 };
+            let f = plant.derivatives(&xp, &di, &tip, plant.cantilever.g * v);
+            for i in 0..6 {
+                out[i][l] = f[i];
+                out[6 + i][l] = if closed { co.q_dot[i] } else { 0.0 };
+            }
+            aux.h[l] = tip.h;
+            aux.v[l] = v;
+            aux.saturated[l] = closed & co.saturated;
+            aux.obs_err[l] = if closed { y - q[4] } else { f64::NAN };
+        }
+    }
+}
+
+/// Phasor-rotation disk for a batch: tones of every lane (padded with zero
+/// amplitude to the batch's largest count) at the three pads, plus bumps.
+struct DiskLanes<const W: usize> {
+    tones: usize,
+    /// Amplitude `a` and rate amplitude `a k V`, per tone.
+    amp: Vec<[f64; W]>,
+    rate: Vec<[f64; W]>,
+    /// Rotation by `k V dt/2` per half step.
+    rot_c: Vec<[f64; W]>,
+    rot_s: Vec<[f64; W]>,
+    /// Phase advance per half step `k V dt/2` and phase at t = 0 per pad `k s + φ`.
+    omega_half: Vec<[f64; W]>,
+    phase0: [Vec<[f64; W]>; 3],
+    /// Current phasors per pad.
+    cos: [Vec<[f64; W]>; 3],
+    sin: [Vec<[f64; W]>; 3],
+    half_steps: u64,
+    /// Bumps per lane, sorted by where they start to matter, and per pad
+    /// the window `[first, next)` of bumps that may be non-zero.
+    bumps: Vec<Vec<Bump>>,
+    window: [[(usize, usize); W]; 3],
+    any_bumps: bool,
+    /// Pad offsets `s` (m) and velocity per lane.
+    pad_s: [[f64; W]; 3],
+    velocity: [f64; W],
+    dt: f64,
+}
+
+impl<const W: usize> DiskLanes<W> {
+    fn new(models: &[&RunModel; W], dt: f64) -> Self {
+        let tones = models.iter().map(|m| m.disk.tones.len()).max().unwrap_or(0);
+        let zeros = || vec![[0.0; W]; tones];
+        let mut d = DiskLanes {
+            tones,
+            amp: zeros(),
+            rate: zeros(),
+            rot_c: zeros(),
+            rot_s: zeros(),
+            omega_half: zeros(),
+            phase0: [zeros(), zeros(), zeros()],
+            cos: [zeros(), zeros(), zeros()],
+            sin: [zeros(), zeros(), zeros()],
+            half_steps: 0,
+            bumps: Vec::with_capacity(W),
+            window: [[(0, 0); W]; 3],
+            any_bumps: false,
+            pad_s: [[0.0; W]; 3],
+            velocity: [0.0; W],
+            dt,
+        };
+        for (l, m) in models.iter().enumerate() {
+            let v = m.pads.velocity;
+            d.velocity[l] = v;
+            d.pad_s[0][l] = m.pads.d_l;
+            d.pad_s[1][l] = -m.pads.d_t;
+            d.pad_s[2][l] = -m.pads.l;
+            for (j, t) in m.disk.tones.iter().enumerate() {
+                d.amp[j][l] = t.amplitude;
+                d.rate[j][l] = t.amplitude * t.wavenumber * v;
+                let w = t.wavenumber * v * 0.5 * dt;
+                d.omega_half[j][l] = w;
+                let (s, c) = w.sin_cos();
+                d.rot_c[j][l] = c;
+                d.rot_s[j][l] = s;
+                for p in 0..3 {
+                    d.phase0[p][j][l] = t.wavenumber * d.pad_s[p][l] + t.phase;
+                }
+            }
+            let mut b = m.disk.bumps.clone();
+            b.sort_by(|x, y| (x.centre - BUMP_REACH_SIGMAS * x.sigma).total_cmp(&(y.centre - BUMP_REACH_SIGMAS * y.sigma)));
+            d.any_bumps |= !b.is_empty();
+            d.bumps.push(b);
+        }
+        d.exact();
+        d
+    }
+
+    /// Phasors from `sin_cos` at the current half step.
+    fn exact(&mut self) {
+        let n = self.half_steps as f64;
+        for p in 0..3 {
+            for j in 0..self.tones {
+                for l in 0..W {
+                    let (s, c) = (self.omega_half[j][l] * n + self.phase0[p][j][l]).sin_cos();
+                    self.cos[p][j][l] = c;
+                    self.sin[p][j][l] = s;
+                }
+            }
+        }
+    }
+
+    /// Advance half a step.
+    fn advance(&mut self) {
+        self.half_steps += 1;
+        if self.half_steps % RENORM_HALF_STEPS == 0 {
+            self.exact();
+            return;
+        }
+        for p in 0..3 {
+            let (cs, sn) = (&mut self.cos[p], &mut self.sin[p]);
+            for j in 0..self.tones {
+                let (rc, rs) = (&self.rot_c[j], &self.rot_s[j]);
+                for l in 0..W {
+                    let (c, s) = (cs[j][l], sn[j][l]);
+                    cs[j][l] = c * rc[l] - s * rs[l];
+                    sn[j][l] = s * rc[l] + c * rs[l];
+                }
+            }
+        }
+    }
+
+    /// Heights and rates under the pads now.
+    fn sample(&mut self, out: &mut DiskSoa<W>) {
+        let mut z = [[0.0; W]; 3];
+        let mut r = [[0.0; W]; 3];
+        for p in 0..3 {
+            for j in 0..self.tones {
+                for l in 0..W {
+                    z[p][l] += self.amp[j][l] * self.sin[p][j][l];
+                    r[p][l] += self.rate[j][l] * self.cos[p][j][l];
+                }
+            }
+        }
+        if self.any_bumps {
+            let t = self.half_steps as f64 * 0.5 * self.dt;
+            for l in 0..W {
+                let bumps = &self.bumps[l];
+                for p in 0..3 {
+                    let xi = self.velocity[l] * t + self.pad_s[p][l];
+                    let (first, next) = &mut self.window[p][l];
+                    while *next < bumps.len() && bumps[*next].centre - BUMP_REACH_SIGMAS * bumps[*next].sigma <= xi {
+                        *next += 1;
+                    }
+                    while *first < *next && bumps[*first].centre + BUMP_REACH_SIGMAS * bumps[*first].sigma < xi {
+                        *first += 1;
+                    }
+                    for b in &bumps[*first..*next] {
+                        let (h, dh) = b.eval(xi);
+                        z[p][l] += h;
+                        r[p][l] += self.velocity[l] * dh;
+                    }
+                }
+            }
+        }
+        out.z_l = z[0];
+        out.v_l = r[0];
+        out.z_t = z[1];
+        out.v_t = r[1];
+        out.z_tip = z[2];
+        out.v_tip = r[2];
+    }
+}
+
+/// Simulate up to `W` runs together; returns their statistics in lane order.
+/// Fewer than `W` lanes are padded with masked copies of the first lane.
+pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) -> Vec<RunStats> {
+    let n = lanes.len();
+    assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
+    let models: [&RunModel; W] = std::array::from_fn(|l| lanes[l.min(n - 1)].model);
+    let mut par = Params { plant: PlantSoa::zeroed(), ctrl: ControllerSoa::zeroed(), closed: [false; W], fh0_design: [0.0; W] };
+    for (l, m) in models.iter().enumerate() {
+        par.plant.set(l, &m.plant);
+        par.ctrl.set(l, m.controller.as_ref().unwrap_or(&idle_controller()));
+        par.closed[l] = m.controller.is_some();
+        par.fh0_design[l] = m.fh0_design;
+    }
+    let dt = num.dt;
+    let noisy = lanes.iter().any(|l| l.noise.is_active());
+    let mut disk = DiskLanes::new(&models, dt);
+    let mut x: State<W> = [[0.0; W]; 12];
+    let mut k: [State<W>; 4] = [[[0.0; W]; 12]; 4];
+    let mut stage: State<W> = [[0.0; W]; 12];
+    let mut aux = AuxSoa { h: [0.0; W], v: [0.0; W], saturated: [false; W], obs_err: [0.0; W] };
+    let mut active: [bool; W] = std::array::from_fn(|l| l < n);
+    let mut stats = StatsSoa::<W>::zeroed();
+    for l in 0..W {
+        stats.set(l, &StatsAccumulator::default());
+    }
+    let mut diverged_at = [f64::NAN; W];
+    let mut noise = [0.0; W];
+    let mut d0 = DiskSoa::zeroed();
+    let mut dh = DiskSoa::zeroed();
+    disk.sample(&mut d0);
+    for step in 0..=num.steps {
+        let t = step as f64 * dt;
+        if noisy {
+            for l in 0..n {
+                noise[l] = if active[l] { lanes[l].noise.next_sample() } else { 0.0 };
+            }
+        }
+        par.rhs(&x, &d0, &noise, &mut k[0], &mut aux);
+        let mut any = false;
+        for l in 0..W {
+            let finite = (0..12).fold(true, |ok, i| ok & x[i][l].is_finite());
+            let h = aux.h[l];
+            let ok = finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1);
+            diverged_at[l] = if active[l] & !ok { t } else { diverged_at[l] };
+            active[l] &= ok;
+            any |= active[l];
+        }
+        if step == num.steps || !any {
+            break;
+        }
+        if step >= num.settle_step {
+            for l in 0..W {
+                let before = stats.get(l);
+                let mut after = before;
+                after.add(&Sample {
+                    fhm: aux.h[l] - par.fh0_design[l],
+                    h: aux.h[l],
+                    penetration: par.plant.contact.h_contact[l] - aux.h[l],
+                    v: aux.v[l],
+                    saturated: aux.saturated[l],
+                    obs_err: aux.obs_err[l],
+                });
+                stats.set(l, if active[l] { &after } else { &before });
+            }
+        }
+        disk.advance();
+        disk.sample(&mut dh);
+        let (k0, rest) = k.split_at_mut(1);
+        let (k1, rest) = rest.split_at_mut(1);
+        let (k2, k3) = rest.split_at_mut(1);
+        axpy(&x, 0.5 * dt, &k0[0], &mut stage);
+        par.rhs(&stage, &dh, &noise, &mut k1[0], &mut aux);
+        axpy(&x, 0.5 * dt, &k1[0], &mut stage);
+        par.rhs(&stage, &dh, &noise, &mut k2[0], &mut aux);
+        disk.advance();
+        disk.sample(&mut d0);
+        axpy(&x, dt, &k2[0], &mut stage);
+        par.rhs(&stage, &d0, &noise, &mut k3[0], &mut aux);
+        for i in 0..12 {
+            for l in 0..W {
+                let next = x[i][l] + dt / 6.0 * (k0[0][i][l] + 2.0 * k1[0][i][l] + 2.0 * k2[0][i][l] + k3[0][i][l]);
+                x[i][l] = if active[l] { next } else { x[i][l] };
+            }
+        }
+    }
+    (0..n)
+        .map(|l| {
+            let at = (!diverged_at[l].is_nan()).then_some(diverged_at[l]);
+            stats.get(l).finish(dt, par.fh0_design[l], par.closed[l], at)
+        })
+        .collect()
+}
+
+/// `out = x + c k`, lane by lane.
+#[inline(always)]
+fn axpy<const W: usize>(x: &State<W>, c: f64, k: &State<W>, out: &mut State<W>) {
+    for i in 0..12 {
+        for l in 0..W {
+            out[i][l] = x[i][l] + c * k[i][l];
+        }
+    }
+}

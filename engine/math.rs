@@ -1,0 +1,63 @@
+//! Branch-free elementary functions that the compiler can vectorise across
+//! lanes (libm's `ln` is an opaque call that stops vectorisation).
+
+/// Natural logarithm of a positive, normal, finite `x`, branch-free, to within
+/// 2 ulp of `f64::ln` (tested). For other inputs the result is unspecified
+/// (finite garbage for 0 and subnormals, NaN-free): callers select it away.
+///
+/// `x = 2^e m` with `m ∈ [√½, √2)`; `ln m = 2 atanh(u)`, `u = (m-1)/(m+1)`,
+/// `|u| ≤ 0.1716`, by its series to `u²³` (truncation < 1e-19).
+#[inline(always)]
+pub fn ln(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
+    const SQRT2: f64 = std::f64::consts::SQRT_2;
+    let bits = x.to_bits();
+    let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+    let big = m > SQRT2;
+    let m = if big { 0.5 * m } else { m };
+    let e = (e + big as i64) as f64;
+    let u = (m - 1.0) / (m + 1.0);
+    let s = u * u;
+    // 2 atanh(u) = 2u (1 + s/3 + s²/5 + …)
+    let mut p = 1.0 / 23.0;
+    p = p * s + 1.0 / 21.0;
+    p = p * s + 1.0 / 19.0;
+    p = p * s + 1.0 / 17.0;
+    p = p * s + 1.0 / 15.0;
+    p = p * s + 1.0 / 13.0;
+    p = p * s + 1.0 / 11.0;
+    p = p * s + 1.0 / 9.0;
+    p = p * s + 1.0 / 7.0;
+    p = p * s + 1.0 / 5.0;
+    p = p * s + 1.0 / 3.0;
+    let two_u = 2.0 * u;
+    let lnm = two_u + two_u * (s * p);
+    e * LN2_HI + (lnm + e * LN2_LO)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ln_is_within_2_ulp_of_std() {
+        let mut x = 1e-12f64;
+        let mut worst = 0.0f64;
+        while x < 1e12 {
+            for f in [1.0, 1.0000001, 1.41421356, 1.41421357, 1.5, 1.999999] {
+                let v = x * f;
+                let want = v.ln();
+                let got = ln(v);
+                let ulp = want.abs().max(1e-300) * f64::EPSILON;
+                let err = (got - want).abs() / ulp;
+                worst = worst.max(if want == 0.0 { (got - want).abs() / f64::EPSILON } else { err });
+            }
+            x *= 1.37;
+        }
+        assert!(worst <= 2.0, "worst error {worst} ulp");
+        assert_eq!(ln(1.0), 0.0);
+        assert!((ln(2.35) - 2.35f64.ln()).abs() < 1e-15);
+    }
+}
