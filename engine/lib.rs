@@ -18,6 +18,8 @@
 //! - [`cli`]: the `cfp-mc` commands.
 
 #![warn(missing_docs)]
+// `!(x < limit)` is used on purpose: it rejects NaN where `x >= limit` would not.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod cli;
 pub mod control;

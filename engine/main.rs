@@ -1,5 +1,6 @@
 //! `cfp-mc`: the command-line front end. Errors print their whole chain on
-//! stderr; exit codes are 0 ok, 1 failure, 2 bad input.
+//! stderr; exit codes are 0 ok, 1 failure, 2 bad input (a study file that is
+//! missing or invalid, bad arguments).
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -11,7 +12,7 @@ use cfp_mc::study::StudyError;
 
 fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
-        if cause.downcast_ref::<BadInput>().is_some() || matches!(cause.downcast_ref::<StudyError>(), Some(StudyError::Invalid { .. })) {
+        if cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<StudyError>().is_some() {
             return 2;
         }
     }
@@ -21,7 +22,9 @@ fn exit_code(e: &anyhow::Error) -> u8 {
 fn main() -> ExitCode {
     let args = Cli::parse();
     let result = match &args.command {
-        None => cli::run::run(&cli::run::RunArgs { lanes: cfp_mc::integrate::lanes::DEFAULT_LANES, ..Default::default() }),
+        None => {
+            cli::run::run(&cli::run::RunArgs { lanes: cfp_mc::integrate::lanes::DEFAULT_LANES, ..Default::default() })
+        }
         Some(Command::Run(a)) => cli::run::run(a),
         Some(Command::Modal(a)) => cli::modal::run(a).map_err(Into::into),
         Some(Command::Trace(a)) => cli::trace::run(a),

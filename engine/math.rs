@@ -9,7 +9,7 @@
 /// `|u| ≤ 0.1716`, by its series to `u²³` (truncation < 1e-19).
 #[inline(always)]
 pub fn ln(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238_2e-1;
+    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     const SQRT2: f64 = std::f64::consts::SQRT_2;
     let bits = x.to_bits();
@@ -46,7 +46,8 @@ mod tests {
         let mut x = 1e-12f64;
         let mut worst = 0.0f64;
         while x < 1e12 {
-            for f in [1.0, 1.0000001, 1.41421356, 1.41421357, 1.5, 1.999999] {
+            let r2 = std::f64::consts::SQRT_2;
+            for f in [1.0, 1.0000001, r2 * (1.0 - 1e-9), r2 * (1.0 + 1e-9), 1.5, 1.999999] {
                 let v = x * f;
                 let want = v.ln();
                 let got = ln(v);

@@ -118,7 +118,8 @@ fn simulate_ids<const W: usize>(sampler: &Sampler, ids: &[u64], done: &AtomicU64
                     .collect()
             };
             let run = |runs: &mut Vec<PreparedRun>| {
-                let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+                let mut lanes: Vec<Lane> =
+                    runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
                 simulate_lanes::<W>(&mut lanes, &num)
             };
             let mut closed = prep(true)?;
@@ -198,8 +199,10 @@ fn with_progress<T>(total: u64, mode: Progress, done: Arc<AtomicU64>, work: impl
             if std::io::stderr().is_terminal() {
                 let bar = indicatif::ProgressBar::new(total);
                 bar.set_style(
-                    indicatif::ProgressStyle::with_template("{bar:40.cyan/blue} {pos}/{len} runs  {per_sec}  ETA {eta}  {elapsed}")
-                        .expect("valid template"),
+                    indicatif::ProgressStyle::with_template(
+                        "{bar:40.cyan/blue} {pos}/{len} runs  {per_sec}  ETA {eta}  {elapsed}",
+                    )
+                    .expect("valid template"),
                 );
                 while !stop.load(Ordering::Relaxed) {
                     bar.set_position(done.load(Ordering::Relaxed));
@@ -215,7 +218,10 @@ fn with_progress<T>(total: u64, mode: Progress, done: Arc<AtomicU64>, work: impl
                         last = Instant::now();
                         let d = done.load(Ordering::Relaxed);
                         let rate = d as f64 / start.elapsed().as_secs_f64();
-                        eprintln!("cfp-mc: {d}/{total} runs ({:.1} %), {rate:.0} runs/s", 100.0 * d as f64 / total.max(1) as f64);
+                        eprintln!(
+                            "cfp-mc: {d}/{total} runs ({:.1} %), {rate:.0} runs/s",
+                            100.0 * d as f64 / total.max(1) as f64
+                        );
                     }
                 }
             }
@@ -328,7 +334,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     })
 }
 
-/// The `[output] trace_runs` time series, decimated, to `traces/traces.parquet`.
+/// The `[output] trace_runs` time series, decimated, to `_traces/traces.parquet`.
 fn write_traces(study: &Study, sampler: &Sampler, dir: &Path, meta: &[(String, String)]) -> Result<(), RunError> {
     if study.output.trace_runs.is_empty() {
         return Ok(());
@@ -348,8 +354,9 @@ fn write_traces(study: &Study, sampler: &Sampler, dir: &Path, meta: &[(String, S
         };
         simulate_prepared(&mut run, &num, Some(&mut rec));
     }
-    // A subfolder, so that `read_parquet('<dir>/*.parquet')` sees only run rows.
-    let tdir = dir.join("traces");
+    // A subfolder that `read_parquet('<dir>/*.parquet')` (DuckDB) and
+    // `pandas.read_parquet('<dir>')` (pyarrow skips `_` names) leave out.
+    let tdir = dir.join("_traces");
     std::fs::create_dir_all(&tdir).map_err(io_err(&tdir))?;
     let path = tdir.join("traces.parquet");
     let batch = table.to_batch(&path.display().to_string())?;

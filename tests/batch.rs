@@ -38,8 +38,20 @@ bump_height_nm = { dist = "uniform", lo = 0.5, hi = 3.0 }
 
 fn fields(s: &RunStats) -> Vec<f64> {
     vec![
-        s.fhm_mean_nm, s.fhm_rms_nm, s.fhm_pkpk_nm, s.fhm_max_abs_nm, s.gap_min_nm, s.gap_max_nm, s.contact_time_us,
-        s.max_penetration_nm, s.v_mean_v, s.v_rms_v, s.v_peak_v, s.v_pkpk_v, s.v_saturated_frac, s.obs_err_rms_nm,
+        s.fhm_mean_nm,
+        s.fhm_rms_nm,
+        s.fhm_pkpk_nm,
+        s.fhm_max_abs_nm,
+        s.gap_min_nm,
+        s.gap_max_nm,
+        s.contact_time_us,
+        s.max_penetration_nm,
+        s.v_mean_v,
+        s.v_rms_v,
+        s.v_peak_v,
+        s.v_pkpk_v,
+        s.v_saturated_frac,
+        s.obs_err_rms_nm,
     ]
 }
 

@@ -100,7 +100,10 @@ fn halving_dt_changes_statistics_below_1_percent() {
                 (a.v_peak_v, b.v_peak_v, b.v_peak_v, "v_peak"),
             ];
             for (x, y, scale, what) in checks {
-                assert!((x - y).abs() <= 0.01 * scale.abs().max(1e-12), "λ {lam} closed {closed} forces {forces} {what}: {x} vs {y}");
+                assert!(
+                    (x - y).abs() <= 0.01 * scale.abs().max(1e-12),
+                    "λ {lam} closed {closed} forces {forces} {what}: {x} vs {y}"
+                );
             }
         }
     }

@@ -24,13 +24,17 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Run a study: one Parquet row per run in results/<name>/.
-    #[command(after_help = "Examples:\n  cfp-mc run                       # the embedded default study\n  cfp-mc run specs/yield-baseline.toml --threads 2\n  cfp-mc run specs/bias-sweep.toml --runs 200 --out /tmp/bias")]
+    #[command(
+        after_help = "Examples:\n  cfp-mc run                       # the embedded default study\n  cfp-mc run specs/yield-baseline.toml --threads 2\n  cfp-mc run specs/bias-sweep.toml --runs 200 --out /tmp/bias"
+    )]
     Run(run::RunArgs),
     /// Modal frequencies and damping: paper Table 1 (2-DOF), 3-DOF modes and observer poles.
     #[command(after_help = "Examples:\n  cfp-mc modal\n  cfp-mc modal --json | jq '.two_dof[0]'")]
     Modal(modal::ModalArgs),
     /// Simulate one run of a study and write its time series to Parquet.
-    #[command(after_help = "Examples:\n  cfp-mc trace specs/paper-fig20.toml\n  cfp-mc trace specs/yield-baseline.toml --run-id 17 --out /tmp/run17.parquet")]
+    #[command(
+        after_help = "Examples:\n  cfp-mc trace specs/paper-fig20.toml\n  cfp-mc trace specs/yield-baseline.toml --run-id 17 --out /tmp/run17.parquet"
+    )]
     Trace(trace::TraceArgs),
 }
 

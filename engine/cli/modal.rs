@@ -46,7 +46,14 @@ pub fn run(args: &ModalArgs) -> Result<String, crate::control::DesignError> {
     for (fh, m, t) in &rows {
         out.push_str(&format!(
             "  {fh:>5.2}   {:>6.1} ({:>3.0})     {:>6.1} ({:>3.0})     {:>5.2} ({:>5.2})    {:>5.2} ({:>5.2})\n",
-            m[0].freq_hz / 1e3, t.1, m[1].freq_hz / 1e3, t.2, 100.0 * m[0].zeta, t.3, 100.0 * m[1].zeta, t.4
+            m[0].freq_hz / 1e3,
+            t.1,
+            m[1].freq_hz / 1e3,
+            t.2,
+            100.0 * m[0].zeta,
+            t.3,
+            100.0 * m[1].zeta,
+            t.4
         ));
     }
     out.push_str("\n3-DOF nominal plant (A of Eq. 9 at FH0 = 2.35 nm)\n  mode   f kHz     ζ\n");
@@ -55,7 +62,10 @@ pub fn run(args: &ModalArgs) -> Result<String, crate::control::DesignError> {
     }
     out.push_str("\nObserver poles (eigenvalues of A - LC; κ = 3, ζ = 0.7)\n  re rad/s        im rad/s        f kHz\n");
     for (re, im) in &design.observer_eigenvalues {
-        out.push_str(&format!("  {re:>13.6e}  {im:>13.6e}  {:>7.1}\n", re.hypot(*im) / (2.0 * std::f64::consts::PI) / 1e3));
+        out.push_str(&format!(
+            "  {re:>13.6e}  {im:>13.6e}  {:>7.1}\n",
+            re.hypot(*im) / (2.0 * std::f64::consts::PI) / 1e3
+        ));
     }
     Ok(out)
 }

@@ -20,7 +20,7 @@ pub struct TraceArgs {
     /// Which run (0-based, as the `run_id` column).
     #[arg(long, default_value_t = 0)]
     pub run_id: u64,
-    /// Output file (default: results/<name>/traces/run-<N>.parquet).
+    /// Output file (default: results/<name>/_traces/run-<N>.parquet).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Keep every n-th step.
@@ -32,7 +32,9 @@ pub struct TraceArgs {
 pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     let study = super::load_study(Some(&args.spec))?;
     if args.run_id >= study.total_runs() {
-        return Err(super::BadInput(format!("--run-id {}: the study has runs 0..{}", args.run_id, study.total_runs())).into());
+        return Err(
+            super::BadInput(format!("--run-id {}: the study has runs 0..{}", args.run_id, study.total_runs())).into()
+        );
     }
     if args.decimate == 0 {
         return Err(super::BadInput("--decimate must be at least 1".into()).into());
@@ -51,16 +53,19 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     let stats = simulate_prepared(&mut run, &study.numerics(), Some(&mut rec));
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from(study.output.dir.clone().unwrap_or_else(|| format!("results/{}", study.name)))
-            .join("traces")
+            .join("_traces")
             .join(format!("run-{}.parquet", args.run_id))
     });
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent).map_err(|e| anyhow::anyhow!(e).context(format!("cannot create {}", parent.display())))?;
+        std::fs::create_dir_all(parent)
+            .map_err(|e| anyhow::anyhow!(e).context(format!("cannot create {}", parent.display())))?;
     }
     let batch = table.to_batch(&out.display().to_string())?;
     write_parquet_atomic(&out, &trace_schema(), &[batch], &file_metadata(&study))?;
-    let mut text = format!("study {} run {} ({} samples) -> {}\n", study.name, args.run_id, table.rows.len(), out.display());
-    let inputs: Vec<String> = study.input_columns().iter().zip(&run.inputs).map(|(k, v)| format!("{} = {v}", k.name())).collect();
+    let mut text =
+        format!("study {} run {} ({} samples) -> {}\n", study.name, args.run_id, table.rows.len(), out.display());
+    let inputs: Vec<String> =
+        study.input_columns().iter().zip(&run.inputs).map(|(k, v)| format!("{} = {v}", k.name())).collect();
     if !inputs.is_empty() {
         text.push_str(&format!("inputs: {}\n", inputs.join(", ")));
     }

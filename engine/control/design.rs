@@ -105,10 +105,7 @@ fn scaled(a: &Matrix6<f64>) -> Matrix6<f64> {
 /// Eigenvalues (rad/s) of a 6×6 SI system matrix, computed in scaled units.
 fn eig6(a: &Matrix6<f64>) -> Vec<(f64, f64)> {
     let s = scaled(a);
-    eigenvalues(6, |i, j| s[(i, j)])
-        .into_iter()
-        .map(|(re, im)| (re / TAU, im / TAU))
-        .collect()
+    eigenvalues(6, |i, j| s[(i, j)]).into_iter().map(|(re, im)| (re / TAU, im / TAU)).collect()
 }
 
 impl ControllerDesign {
@@ -190,13 +187,7 @@ fn verify_poles(want: &[(f64, f64)], got: &[(f64, f64)]) -> Result<Vec<(f64, f64
         let rel = dist / wr.hypot(wi);
         let (gr, gi) = got[idx];
         if !(rel < POLE_TOLERANCE) {
-            return Err(DesignError::Placement {
-                want_re: wr,
-                want_im: wi,
-                got_re: gr,
-                got_im: gi,
-                rel,
-            });
+            return Err(DesignError::Placement { want_re: wr, want_im: wi, got_re: gr, got_im: gi, rel });
         }
         matched.push((gr, gi));
     }
@@ -238,9 +229,6 @@ mod tests {
         let mut l = d.l_gain;
         l[5] *= 1.001;
         let closed = d.a - l * Vector6::new(0.0, 0.0, 0.0, 0.0, 1.0, 0.0).transpose();
-        assert!(matches!(
-            verify_poles(&d.observer_poles, &eig6(&closed)),
-            Err(DesignError::Placement { .. })
-        ));
+        assert!(matches!(verify_poles(&d.observer_poles, &eig6(&closed)), Err(DesignError::Placement { .. })));
     }
 }

@@ -72,11 +72,8 @@ impl Controller {
         let a6q = dot(&self.a_rows[2]);
         let s = q[5] + self.lambda * q[4];
         // Eq. 14 with m·(A row 6)·x̂ = k_c x̂1 + c_c x̂2 - l k_c x̂3 - l c_c x̂4 - (k+k_c) x̂5 - (c+c_c) x̂6.
-        let u = self.m * a6q
-            + f_act
-            + self.m * self.lambda * (q[5] + l[4] * e)
-            + self.m * l[5] * e
-            + self.m * self.eta * s;
+        let u =
+            self.m * a6q + f_act + self.m * self.lambda * (q[5] + l[4] * e) + self.m * l[5] * e + self.m * self.eta * s;
         let v_raw = -u * self.inv_g;
         let v = v_raw.clamp(-self.v_max, self.v_max);
         let u_applied = -self.g * v;

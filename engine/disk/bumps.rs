@@ -55,11 +55,7 @@ pub fn sample_bumps<R: Rng + ?Sized>(
         let centre = lo + (hi - lo) * rng.random::<f64>();
         let h = height(rng);
         let s = sigma(rng);
-        out.push(Bump {
-            centre,
-            height: h,
-            sigma: s,
-        });
+        out.push(Bump { centre, height: h, sigma: s });
     }
     out[first..].sort_by(|a, b| a.centre.total_cmp(&b.centre));
 }
@@ -71,11 +67,7 @@ mod tests {
 
     #[test]
     fn bump_shape_and_slope() {
-        let b = Bump {
-            centre: 1e-3,
-            height: 2e-9,
-            sigma: 20e-6,
-        };
+        let b = Bump { centre: 1e-3, height: 2e-9, sigma: 20e-6 };
         assert_eq!(b.eval(1e-3).0, 2e-9);
         let d = 1e-9;
         let x = 1.01e-3;

@@ -58,13 +58,6 @@ impl DiskProfile {
         let (z_l, s_l) = self.eval(xi + g.d_l);
         let (z_t, s_t) = self.eval(xi - g.d_t);
         let (z_tip, s_tip) = self.eval(xi - g.l);
-        DiskInput {
-            z_l,
-            v_l: g.velocity * s_l,
-            z_t,
-            v_t: g.velocity * s_t,
-            z_tip,
-            v_tip: g.velocity * s_tip,
-        }
+        DiskInput { z_l, v_l: g.velocity * s_l, z_t, v_t: g.velocity * s_t, z_tip, v_tip: g.velocity * s_tip }
     }
 }

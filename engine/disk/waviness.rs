@@ -18,11 +18,7 @@ pub struct Tone {
 impl Tone {
     /// The harmonic of peak-to-peak amplitude `a_pp` (m), wavelength `lambda` (m) and phase `phi` (rad).
     pub fn harmonic(a_pp: f64, lambda: f64, phi: f64) -> Self {
-        Tone {
-            amplitude: 0.5 * a_pp,
-            wavenumber: 2.0 * std::f64::consts::PI / lambda,
-            phase: phi,
-        }
+        Tone { amplitude: 0.5 * a_pp, wavenumber: 2.0 * std::f64::consts::PI / lambda, phase: phi }
     }
 }
 
@@ -56,17 +52,9 @@ impl RandomWaviness {
             let lambda = (ln_lo + u * (ln_hi - ln_lo)).exp();
             let a = lambda.powf(self.slope);
             sum_sq += a * a;
-            out.push(Tone {
-                amplitude: a,
-                wavenumber: 2.0 * std::f64::consts::PI / lambda,
-                phase,
-            });
+            out.push(Tone { amplitude: a, wavenumber: 2.0 * std::f64::consts::PI / lambda, phase });
         }
-        let scale = if sum_sq > 0.0 {
-            self.rms * (2.0 / sum_sq).sqrt()
-        } else {
-            0.0
-        };
+        let scale = if sum_sq > 0.0 { self.rms * (2.0 / sum_sq).sqrt() } else { 0.0 };
         for t in &mut out[first..] {
             t.amplitude *= scale;
         }
@@ -83,13 +71,7 @@ mod tests {
 
     #[test]
     fn random_tones_have_the_target_rms_and_band() {
-        let w = RandomWaviness {
-            rms: 0.3e-9,
-            tones: 16,
-            lambda_min: 0.1e-3,
-            lambda_max: 2.0e-3,
-            slope: 0.5,
-        };
+        let w = RandomWaviness { rms: 0.3e-9, tones: 16, lambda_min: 0.1e-3, lambda_max: 2.0e-3, slope: 0.5 };
         let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(7);
         let mut tones = Vec::new();
         w.sample(&mut rng, &mut tones);

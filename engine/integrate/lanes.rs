@@ -16,6 +16,9 @@
 //! half steps), and bumps only near the pads; this is the one place the kernel
 //! differs from the reference path, at the 1e-12 level (tested).
 
+// Lane loops index several SoA arrays by the same lane: that is the layout.
+#![allow(clippy::needless_range_loop)]
+
 use super::system::{Numerics, RunModel, GAP_LIMITS};
 use crate::control::Controller;
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
@@ -227,7 +230,9 @@ impl<const W: usize> DiskLanes<W> {
                 }
             }
             let mut b = m.disk.bumps.clone();
-            b.sort_by(|x, y| (x.centre - BUMP_REACH_SIGMAS * x.sigma).total_cmp(&(y.centre - BUMP_REACH_SIGMAS * y.sigma)));
+            b.sort_by(|x, y| {
+                (x.centre - BUMP_REACH_SIGMAS * x.sigma).total_cmp(&(y.centre - BUMP_REACH_SIGMAS * y.sigma))
+            });
             d.any_bumps |= !b.is_empty();
             d.bumps.push(b);
         }
@@ -317,7 +322,8 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
     let n = lanes.len();
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let models: [&RunModel; W] = std::array::from_fn(|l| lanes[l.min(n - 1)].model);
-    let mut par = Params { plant: PlantSoa::zeroed(), ctrl: ControllerSoa::zeroed(), closed: [false; W], fh0_design: [0.0; W] };
+    let mut par =
+        Params { plant: PlantSoa::zeroed(), ctrl: ControllerSoa::zeroed(), closed: [false; W], fh0_design: [0.0; W] };
     for (l, m) in models.iter().enumerate() {
         par.plant.set(l, &m.plant);
         par.ctrl.set(l, m.controller.as_ref().unwrap_or(&idle_controller()));

@@ -46,7 +46,7 @@ pub fn simulate(
         let t = n as f64 * dt;
         let w = noise();
         let (k1, aux) = model.rhs(&x, &d0, w);
-        if !x.iter().all(|v| v.is_finite()) || !(aux.h >= GAP_LIMITS.0 && aux.h <= GAP_LIMITS.1) {
+        if !(x.iter().all(|v| v.is_finite()) && aux.h >= GAP_LIMITS.0 && aux.h <= GAP_LIMITS.1) {
             diverged_at = Some(t);
             break;
         }

@@ -106,11 +106,7 @@ pub fn analyse(model: &RunModel) -> StabilityReport {
     let c = p.contact.c + p.air.damping(p.contact.h_contact * 1e9);
     let re = -c / (2.0 * m);
     let disc = k / m - re * re;
-    let contact_fastest = if disc >= 0.0 {
-        (re, disc.sqrt())
-    } else {
-        (re - (-disc).sqrt(), 0.0)
-    };
+    let contact_fastest = if disc >= 0.0 { (re, disc.sqrt()) } else { (re - (-disc).sqrt(), 0.0) };
     let (lm, cm) = (loop_fastest.0.hypot(loop_fastest.1), contact_fastest.0.hypot(contact_fastest.1));
     StabilityReport {
         loop_fastest,
@@ -131,12 +127,5 @@ pub fn check_dt(model: &RunModel, dt: f64) -> Result<StabilityReport, UnstableDt
         FastestSource::Loop => r.loop_fastest,
         FastestSource::Contact => r.contact_fastest,
     };
-    Err(UnstableDt {
-        dt_ns: dt * 1e9,
-        re,
-        im,
-        origin: r.source,
-        product,
-        dt_max_ns: r.dt_max() * 1e9,
-    })
+    Err(UnstableDt { dt_ns: dt * 1e9, re, im, origin: r.source, product, dt_max_ns: r.dt_max() * 1e9 })
 }

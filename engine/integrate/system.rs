@@ -84,15 +84,6 @@ impl RunModel {
         };
         let f_u = self.plant.cantilever.g * v;
         out[..6].copy_from_slice(&self.plant.derivatives(xp, d, &tip, f_u));
-        (
-            out,
-            Aux {
-                h: tip.h,
-                v,
-                saturated,
-                obs_err,
-                f_sr: tip.f_sr,
-            },
-        )
+        (out, Aux { h: tip.h, v, saturated, obs_err, f_sr: tip.f_sr })
     }
 }

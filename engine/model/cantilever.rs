@@ -20,9 +20,7 @@ pub struct CantileverLumped {
 fn shape_factor(c: &Cantilever) -> f64 {
     let alpha = c.e_slider / c.e_pzt;
     let beta = c.t_slider / c.t_pzt;
-    let den = alpha * alpha * beta.powi(4)
-        + 2.0 * alpha * (2.0 * beta + 3.0 * beta * beta + 2.0 * beta.powi(3))
-        + 1.0;
+    let den = alpha * alpha * beta.powi(4) + 2.0 * alpha * (2.0 * beta + 3.0 * beta * beta + 2.0 * beta.powi(3)) + 1.0;
     alpha * beta * (1.0 + beta) / den
 }
 
@@ -52,12 +50,7 @@ impl CantileverLumped {
         let omega_n = 2.0 * std::f64::consts::PI * c.f_n;
         let m0 = stiffness(nominal) / (omega_n * omega_n);
         let m = m0 * volume(c) / volume(nominal);
-        CantileverLumped {
-            k_c,
-            b,
-            m,
-            g: k_c * b.abs(),
-        }
+        CantileverLumped { k_c, b, m, g: k_c * b.abs() }
     }
 }
 

@@ -16,11 +16,7 @@ pub struct ContactModel {
 impl ContactModel {
     /// Penalty for a tip of mass `m` (kg).
     pub fn new(p: &Contact, m: f64) -> Self {
-        ContactModel {
-            h_contact: p.h_contact,
-            k: p.k_contact,
-            c: 2.0 * p.zeta * (p.k_contact * m).sqrt(),
-        }
+        ContactModel { h_contact: p.h_contact, k: p.k_contact, c: 2.0 * p.zeta * (p.k_contact * m).sqrt() }
     }
 
     /// `F_k = max(k_k (h_c - h) - c_k ḣ, 0)` while `h < h_c`, else 0 (N).

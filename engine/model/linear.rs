@@ -27,11 +27,51 @@ pub struct TwoDofRow {
 
 /// Paper Table 2 (five flying heights).
 pub const TABLE2: [TwoDofRow; 5] = [
-    TwoDofRow { fh_nm: 0.41, k_star: 1.080e6, k_l: 0.214400e6, c_star: 0.00648, c_l: 0.0462, d_l: 0.2418e-3, d_t: 0.5440e-3 },
-    TwoDofRow { fh_nm: 0.70, k_star: 0.960e6, k_l: 0.203172e6, c_star: 0.0075, c_l: 0.0443, d_l: 0.2650e-3, d_t: 0.5415e-3 },
-    TwoDofRow { fh_nm: 2.35, k_star: 0.625e6, k_l: 0.194725e6, c_star: 0.01554, c_l: 0.04386, d_l: 0.2717e-3, d_t: 0.5358e-3 },
-    TwoDofRow { fh_nm: 3.07, k_star: 0.590e6, k_l: 0.182977e6, c_star: 0.01767, c_l: 0.0393, d_l: 0.2966e-3, d_t: 0.5126e-3 },
-    TwoDofRow { fh_nm: 20.22, k_star: 0.310e6, k_l: 0.180145e6, c_star: 0.025, c_l: 0.055, d_l: 0.2872e-3, d_t: 0.4610e-3 },
+    TwoDofRow {
+        fh_nm: 0.41,
+        k_star: 1.080e6,
+        k_l: 0.214400e6,
+        c_star: 0.00648,
+        c_l: 0.0462,
+        d_l: 0.2418e-3,
+        d_t: 0.5440e-3,
+    },
+    TwoDofRow {
+        fh_nm: 0.70,
+        k_star: 0.960e6,
+        k_l: 0.203172e6,
+        c_star: 0.0075,
+        c_l: 0.0443,
+        d_l: 0.2650e-3,
+        d_t: 0.5415e-3,
+    },
+    TwoDofRow {
+        fh_nm: 2.35,
+        k_star: 0.625e6,
+        k_l: 0.194725e6,
+        c_star: 0.01554,
+        c_l: 0.04386,
+        d_l: 0.2717e-3,
+        d_t: 0.5358e-3,
+    },
+    TwoDofRow {
+        fh_nm: 3.07,
+        k_star: 0.590e6,
+        k_l: 0.182977e6,
+        c_star: 0.01767,
+        c_l: 0.0393,
+        d_l: 0.2966e-3,
+        d_t: 0.5126e-3,
+    },
+    TwoDofRow {
+        fh_nm: 20.22,
+        k_star: 0.310e6,
+        k_l: 0.180145e6,
+        c_star: 0.025,
+        c_l: 0.055,
+        d_l: 0.2872e-3,
+        d_t: 0.4610e-3,
+    },
 ];
 
 /// Paper Table 1: (FH nm, f1 kHz, f2 kHz, ζ1 %, ζ2 %).
@@ -57,30 +97,20 @@ impl Mode {
     /// The mode of eigenvalue `re + j im` (rad/s).
     pub fn from_eigenvalue(re: f64, im: f64) -> Self {
         let w = re.hypot(im);
-        Mode {
-            freq_hz: w / (2.0 * std::f64::consts::PI),
-            zeta: -re / w,
-        }
+        Mode { freq_hz: w / (2.0 * std::f64::consts::PI), zeta: -re / w }
     }
 }
 
 /// Eigenvalues of a real square matrix given row by row (faer's dense EVD).
 pub fn eigenvalues(n: usize, a: impl Fn(usize, usize) -> f64) -> Vec<(f64, f64)> {
     let m = faer::Mat::<f64>::from_fn(n, n, a);
-    m.eigenvalues()
-        .expect("eigenvalues of a finite matrix")
-        .into_iter()
-        .map(|c| (c.re, c.im))
-        .collect()
+    m.eigenvalues().expect("eigenvalues of a finite matrix").into_iter().map(|c| (c.re, c.im)).collect()
 }
 
 /// Underdamped modes (one per complex pair, `Im λ > 0`) sorted by frequency.
 pub fn modes_of(eig: &[(f64, f64)]) -> Vec<Mode> {
-    let mut modes: Vec<Mode> = eig
-        .iter()
-        .filter(|(_, im)| *im > 0.0)
-        .map(|&(re, im)| Mode::from_eigenvalue(re, im))
-        .collect();
+    let mut modes: Vec<Mode> =
+        eig.iter().filter(|(_, im)| *im > 0.0).map(|&(re, im)| Mode::from_eigenvalue(re, im)).collect();
     modes.sort_by(|a, b| a.freq_hz.total_cmp(&b.freq_hz));
     modes
 }

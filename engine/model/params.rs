@@ -169,11 +169,7 @@ impl Default for Params {
                 k_e: 1.0,
                 bias_v: 0.5,
             },
-            contact: Contact {
-                h_contact: 0.5e-9,
-                k_contact: 1e9,
-                zeta: 0.3,
-            },
+            contact: Contact { h_contact: 0.5e-9, k_contact: 1e9, zeta: 0.3 },
             cantilever: Cantilever {
                 length: 0.5e-3,
                 width: 0.3e-3,

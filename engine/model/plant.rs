@@ -107,11 +107,7 @@ impl Plant {
     pub fn tip(&self, x: &[f64; 6], d: &DiskInput) -> TipState {
         let h = self.fh0 + x[4] - d.z_tip;
         let hdot = x[5] - d.v_tip;
-        TipState {
-            h,
-            hdot,
-            f_sr: self.short_range.force(h),
-        }
+        TipState { h, hdot, f_sr: self.short_range.force(h) }
     }
 
     /// State derivative of SPEC §2 with actuator force `f_u` (N) on the tip;

@@ -20,12 +20,7 @@ impl ShortRangeModel {
     /// The force law of `p` at bias `bias_v` (V), saturated below `h_contact` (m).
     pub fn new(p: &ShortRange, bias_v: f64, h_contact: f64) -> Self {
         if !p.enabled {
-            return ShortRangeModel {
-                a_prime: 0.0,
-                b_prime: 0.0,
-                elec: 0.0,
-                h_sat: h_contact,
-            };
+            return ShortRangeModel { a_prime: 0.0, b_prime: 0.0, elec: 0.0, h_sat: h_contact };
         }
         ShortRangeModel {
             a_prime: p.a_prime,

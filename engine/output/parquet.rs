@@ -36,8 +36,11 @@ pub struct RunRow {
     pub open: Option<RunStats>,
 }
 
+/// Reads one statistic of a run.
+pub type StatGetter = fn(&RunStats) -> f64;
+
 /// The f64 statistic columns, in schema order.
-pub const F64_STATS: [(&str, fn(&RunStats) -> f64); 15] = [
+pub const F64_STATS: [(&str, StatGetter); 15] = [
     ("fhm_mean_nm", |s| s.fhm_mean_nm),
     ("fhm_rms_nm", |s| s.fhm_rms_nm),
     ("fhm_pkpk_nm", |s| s.fhm_pkpk_nm),
@@ -105,7 +108,8 @@ pub fn rows_to_batch(schema: &SchemaRef, rows: &[RunRow], path: &str) -> Result<
     if rows.first().is_some_and(|r| r.open.is_some()) {
         stat_columns(rows.iter().map(|r| r.open.as_ref().expect("every row has open stats")), &mut cols);
     }
-    RecordBatch::try_new(schema.clone(), cols).map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })
+    RecordBatch::try_new(schema.clone(), cols)
+        .map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })
 }
 
 /// A traced run's time series, ready to write.
@@ -136,7 +140,8 @@ pub fn trace_schema() -> SchemaRef {
 impl TraceTable {
     /// As one record batch of [`trace_schema`].
     pub fn to_batch(&self, path: &str) -> Result<RecordBatch, OutputError> {
-        let col = |g: fn(&TraceRow) -> f64| -> ArrayRef { Arc::new(Float64Array::from_iter_values(self.rows.iter().map(g))) };
+        let col =
+            |g: fn(&TraceRow) -> f64| -> ArrayRef { Arc::new(Float64Array::from_iter_values(self.rows.iter().map(g))) };
         let cols: Vec<ArrayRef> = vec![
             Arc::new(Int64Array::from(self.run_id.clone())),
             col(|r| r.t_us),
@@ -148,18 +153,27 @@ impl TraceTable {
             col(|r| r.zhat5_nm),
             col(|r| r.f_short_n),
         ];
-        RecordBatch::try_new(trace_schema(), cols).map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })
+        RecordBatch::try_new(trace_schema(), cols)
+            .map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })
     }
 }
 
-/// Write `batches` to `path` atomically: to `path.tmp`, synced, then renamed,
+/// Write `batches` to `path` atomically: to a hidden `.NAME.tmp` beside it,
+/// synced, then renamed,
 /// so that a reader never sees a partial file. zstd, with `metadata` as
 /// key-value metadata.
-pub fn write_parquet_atomic(path: &Path, schema: &SchemaRef, batches: &[RecordBatch], metadata: &[(String, String)]) -> Result<(), OutputError> {
+pub fn write_parquet_atomic(
+    path: &Path,
+    schema: &SchemaRef,
+    batches: &[RecordBatch],
+    metadata: &[(String, String)],
+) -> Result<(), OutputError> {
     let shown = path.display().to_string();
     let io = |source: std::io::Error| OutputError::Io { path: shown.clone(), source };
     let enc = |e: parquet::errors::ParquetError| OutputError::Encode { path: shown.clone(), message: e.to_string() };
-    let tmp = path.with_extension("parquet.tmp");
+    // Hidden while incomplete: DuckDB's `*.parquet` glob and pyarrow's folder
+    // discovery both skip it.
+    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()));
     let file = File::create(&tmp).map_err(io)?;
     let props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(enc)?))

@@ -148,10 +148,12 @@ impl Summary {
     /// As a table for a terminal.
     pub fn table(&self) -> String {
         let mut out = String::new();
-        let sweep_names: Vec<String> = self.points.first().map(|p| p.sweep.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
+        let sweep_names: Vec<String> =
+            self.points.first().map(|p| p.sweep.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
         let mut header: Vec<String> = vec!["point".into()];
         header.extend(sweep_names.iter().cloned());
-        header.extend(["runs", "yield", "95% CI", "contact", "fhm_rms p50/p95 nm", "v_peak p50/p95 V"].map(String::from));
+        header
+            .extend(["runs", "yield", "95% CI", "contact", "fhm_rms p50/p95 nm", "v_peak p50/p95 V"].map(String::from));
         let mut rows = vec![header];
         for p in &self.points {
             let mut r = vec![p.point.to_string()];
@@ -164,7 +166,8 @@ impl Summary {
             r.push(format!("{:.3} / {:.3}", p.v_peak_v.p50, p.v_peak_v.p95));
             rows.push(r);
         }
-        let widths: Vec<usize> = (0..rows[0].len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
+        let widths: Vec<usize> =
+            (0..rows[0].len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
         for (i, r) in rows.iter().enumerate() {
             let line: Vec<String> = r.iter().zip(&widths).map(|(s, w)| format!("{s:>w$}")).collect();
             out.push_str(line.join("  ").trim_end());

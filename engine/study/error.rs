@@ -23,12 +23,7 @@ impl SpecError {
             Some(s) => line_col(text, s.start),
             None => (0, 0),
         };
-        SpecError {
-            line,
-            column,
-            key: key.map(str::to_string),
-            message: message.into(),
-        }
+        SpecError { line, column, key: key.map(str::to_string), message: message.into() }
     }
 }
 
@@ -73,9 +68,5 @@ pub enum StudyError {
 }
 
 fn list(path: &str, errors: &[SpecError]) -> String {
-    errors
-        .iter()
-        .map(|e| format!("  {path}:{e}"))
-        .collect::<Vec<_>>()
-        .join("\n")
+    errors.iter().map(|e| format!("  {path}:{e}")).collect::<Vec<_>>().join("\n")
 }

@@ -74,15 +74,51 @@ pub const KEYS: &[KeyDef] = &[
     nonneg("noise_rms_nm", "sensor", 1e-9),
     pos("velocity_m_s", "disk", 1.0),
     nonneg("waviness_rms_nm", "disk.random", 1e-9),
-    KeyDef { name: "waviness_tones", section: "disk.random", to_si: 1.0, min: 1.0, max: 4096.0, min_open: false, integer: true, per_bump: false },
+    KeyDef {
+        name: "waviness_tones",
+        section: "disk.random",
+        to_si: 1.0,
+        min: 1.0,
+        max: 4096.0,
+        min_open: false,
+        integer: true,
+        per_bump: false,
+    },
     pos("waviness_lambda_min_mm", "disk.random", 1e-3),
     pos("waviness_lambda_max_mm", "disk.random", 1e-3),
     range("waviness_slope", "disk.random", 1.0, -4.0, 4.0),
     range("bumps_per_mm", "disk.bumps", 1e3, 0.0, 1e4),
-    KeyDef { name: "bump_height_nm", section: "disk.bumps", to_si: 1e-9, min: -1e3, max: 1e3, min_open: false, integer: false, per_bump: true },
-    KeyDef { name: "bump_sigma_um", section: "disk.bumps", to_si: 1e-6, min: 0.0, max: 1e4, min_open: true, integer: false, per_bump: true },
+    KeyDef {
+        name: "bump_height_nm",
+        section: "disk.bumps",
+        to_si: 1e-9,
+        min: -1e3,
+        max: 1e3,
+        min_open: false,
+        integer: false,
+        per_bump: true,
+    },
+    KeyDef {
+        name: "bump_sigma_um",
+        section: "disk.bumps",
+        to_si: 1e-6,
+        min: 0.0,
+        max: 1e4,
+        min_open: true,
+        integer: false,
+        per_bump: true,
+    },
     pos("observer_kappa", "controller", 1.0),
-    KeyDef { name: "observer_zeta", section: "controller", to_si: 1.0, min: 0.0, max: 1.0, min_open: true, integer: false, per_bump: false },
+    KeyDef {
+        name: "observer_zeta",
+        section: "controller",
+        to_si: 1.0,
+        min: 0.0,
+        max: 1.0,
+        min_open: true,
+        integer: false,
+        per_bump: false,
+    },
     pos("lambda_khz", "controller", 2.0 * std::f64::consts::PI * 1e3),
     pos("eta_khz", "controller", 2.0 * std::f64::consts::PI * 1e3),
     pos("v_max_v", "controller", 1.0),
@@ -193,7 +229,8 @@ impl Key {
 
 /// Human-readable interval.
 pub fn describe_range(min: f64, max: f64, open: bool, integer: bool) -> String {
-    let lo = if min == f64::NEG_INFINITY { "(-∞".to_string() } else { format!("{}{min}", if open { "(" } else { "[" }) };
+    let lo =
+        if min == f64::NEG_INFINITY { "(-∞".to_string() } else { format!("{}{min}", if open { "(" } else { "[" }) };
     let hi = if max == f64::INFINITY { "∞)".to_string() } else { format!("{max}]") };
     format!("{lo}, {hi}{}", if integer { ", whole numbers" } else { "" })
 }

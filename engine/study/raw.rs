@@ -236,10 +236,7 @@ pub fn parse(text: &str) -> Parsed {
     let mut errors = Vec::new();
     let (mut doc, syntax) = DeTable::parse_recoverable(text);
     if !syntax.is_empty() {
-        let errors = syntax
-            .iter()
-            .map(|e| SpecError::at(text, e.span(), None, clean_message(e.message())))
-            .collect();
+        let errors = syntax.iter().map(|e| SpecError::at(text, e.span(), None, clean_message(e.message()))).collect();
         return Parsed { raw: RawStudy::default(), errors, syntax: true };
     }
     // Each pass either succeeds or removes the offending key, so this ends.

@@ -203,13 +203,7 @@ impl<'a> Sampler<'a> {
             point,
             replicate,
             inputs,
-            model: RunModel {
-                plant,
-                controller,
-                fh0_design: pd.settings.params.slider.fh0,
-                disk,
-                pads: pads(&s),
-            },
+            model: RunModel { plant, controller, fh0_design: pd.settings.params.slider.fh0, disk, pads: pads(&s) },
             noise,
         })
     }

@@ -167,9 +167,7 @@ impl RunSettings {
     /// `key` in file units; NaN for an absent optional.
     pub fn get(&self, key: Key) -> f64 {
         match key {
-            Key::Param(id) => {
-                tidy(self.slot(KEYS[id].name) / KEYS[id].to_si)
-            }
+            Key::Param(id) => tidy(self.slot(KEYS[id].name) / KEYS[id].to_si),
             Key::Harmonic(i, f) => {
                 let h = &self.harmonics[i];
                 match f {
@@ -205,12 +203,12 @@ mod tests {
     #[test]
     fn every_key_has_a_slot_and_round_trips() {
         let mut s = RunSettings::default();
-        for id in 0..KEYS.len() {
+        for (id, def) in KEYS.iter().enumerate() {
             let k = Key::Param(id);
             let v = s.get(k);
             let probe = if v.is_finite() && v != 0.0 { v * 1.25 } else { 0.75 };
             s.set(k, probe);
-            assert!((s.get(k) - probe).abs() <= 1e-12 * probe.abs(), "{}", KEYS[id].name);
+            assert!((s.get(k) - probe).abs() <= 1e-12 * probe.abs(), "{}", def.name);
         }
     }
 

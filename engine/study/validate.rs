@@ -164,21 +164,16 @@ pub fn parse_study(text: &str, path: &str) -> Result<Study, StudyError> {
     match study {
         Some(study) if cx.errors.is_empty() => Ok(study),
         _ => {
-        cx.errors.sort_by_key(|e| (e.line, e.column));
-            Err(StudyError::Invalid {
-                path: path.to_string(),
-                errors: cx.errors,
-            })
+            cx.errors.sort_by_key(|e| (e.line, e.column));
+            Err(StudyError::Invalid { path: path.to_string(), errors: cx.errors })
         }
     }
 }
 
 /// Read and validate the study file at `path`.
 pub fn read_study(path: &std::path::Path) -> Result<Study, StudyError> {
-    let text = std::fs::read_to_string(path).map_err(|source| StudyError::Read {
-        path: path.display().to_string(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|source| StudyError::Read { path: path.display().to_string(), source })?;
     parse_study(&text, &path.display().to_string())
 }
 
@@ -237,11 +232,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     if let Some(hs) = raw.disk.as_ref().and_then(|d| d.get_ref().harmonic.as_ref()) {
         for (i, h) in hs.iter().enumerate() {
             let h = h.get_ref();
-            let mut spec = HarmonicSpec {
-                amplitude_pkpk: 2e-9,
-                wavelength: 0.2e-3,
-                phase: 0.0,
-            };
+            let mut spec = HarmonicSpec { amplitude_pkpk: 2e-9, wavelength: 0.2e-3, phase: 0.0 };
             let num = |v: &Option<Spanned<f64>>, f: HarmonicField, slot: &mut f64, scale: f64, cx: &mut Ctx| {
                 if let Some(v) = v {
                     match Key::Harmonic(i, f).check(*v.get_ref()) {
@@ -259,7 +250,9 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
                         Err(m) => cx.err(p, "phase_rad", m),
                     },
                     NumOrWord::Word(w) if w == "random" => spec.phase = f64::NAN,
-                    NumOrWord::Word(w) => cx.err(p, "phase_rad", format!("phase_rad = \"{w}\": give radians or \"random\"")),
+                    NumOrWord::Word(w) => {
+                        cx.err(p, "phase_rad", format!("phase_rad = \"{w}\": give radians or \"random\""))
+                    }
                 }
             }
             base.harmonics.push(spec);
@@ -284,13 +277,19 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let name = match header.and_then(|h| h.name.as_ref()) {
         Some(n) if valid_name(n.get_ref()) => n.get_ref().clone(),
         Some(n) => {
-            cx.err(n, "name", format!("study.name = {:?}: use letters, digits, '-', '_' and '.', not starting with '.'", n.get_ref()));
+            cx.err(
+                n,
+                "name",
+                format!("study.name = {:?}: use letters, digits, '-', '_' and '.', not starting with '.'", n.get_ref()),
+            );
             String::new()
         }
         None => {
             match &raw.study {
                 Some(s) => cx.err(s, "name", "study.name is required (results go to results/<name>/)"),
-                None => cx.err_nospan("name", "a [study] section with `name` is required (results go to results/<name>/)"),
+                None => {
+                    cx.err_nospan("name", "a [study] section with `name` is required (results go to results/<name>/)")
+                }
             }
             String::new()
         }
@@ -309,7 +308,15 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         match v {
             Some(x) if x.get_ref().is_finite() && *x.get_ref() > 0.0 => *x.get_ref(),
             Some(x) => {
-                cx.err(x, key, format!("{key} = {} is out of range: valid is {}", x.get_ref(), describe_range(0.0, f64::INFINITY, true, false)));
+                cx.err(
+                    x,
+                    key,
+                    format!(
+                        "{key} = {} is out of range: valid is {}",
+                        x.get_ref(),
+                        describe_range(0.0, f64::INFINITY, true, false)
+                    ),
+                );
                 default
             }
             None => default,
@@ -352,8 +359,17 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
                 }
             };
             if let Some(dist) = build_dist(&base, key, k, d, cx) {
-                if matches!(key, Key::Param(id) if KEYS[id].section == "controller") && base.controller.design != DesignMode::PerRun {
-                    cx.err(k, k.get_ref(), format!("[vary] {}: controller settings can vary per run only with controller.design = \"per_run\"", k.get_ref()));
+                if matches!(key, Key::Param(id) if KEYS[id].section == "controller")
+                    && base.controller.design != DesignMode::PerRun
+                {
+                    cx.err(
+                        k,
+                        k.get_ref(),
+                        format!(
+                            "[vary] {}: controller settings can vary per run only with controller.design = \"per_run\"",
+                            k.get_ref()
+                        ),
+                    );
                 }
                 vary.push(Varied { key, dist });
             }
@@ -380,7 +396,14 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
                 cx.err(k, k.get_ref(), format!("{} is both varied and swept; choose one", k.get_ref()));
             }
             if is_per_bump(key) {
-                cx.err(k, k.get_ref(), format!("[sweep] {} is drawn per bump; sweep it by varying it per sweep point is not supported", k.get_ref()));
+                cx.err(
+                    k,
+                    k.get_ref(),
+                    format!(
+                        "[sweep] {} is drawn per bump; sweep it by varying it per sweep point is not supported",
+                        k.get_ref()
+                    ),
+                );
             }
             let mut ok = true;
             for v in vals.get_ref() {
@@ -408,13 +431,21 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             if *d.get_ref() >= 1 {
                 output.trace_decimate = *d.get_ref() as u64;
             } else {
-                cx.err(d, "trace_decimate", format!("trace_decimate = {} is out of range: valid is [1, ∞), whole numbers", d.get_ref()));
+                cx.err(
+                    d,
+                    "trace_decimate",
+                    format!("trace_decimate = {} is out of range: valid is [1, ∞), whole numbers", d.get_ref()),
+                );
             }
         }
         if let Some(t) = &o.trace_runs {
             for &r in t.get_ref() {
                 if r < 0 || (r as u64) >= points.saturating_mul(runs) {
-                    cx.err(t, "trace_runs", format!("trace_runs: run {r} does not exist (run ids are 0..{})", points.saturating_mul(runs)));
+                    cx.err(
+                        t,
+                        "trace_runs",
+                        format!("trace_runs: run {r} does not exist (run ids are 0..{})", points.saturating_mul(runs)),
+                    );
                 } else {
                     output.trace_runs.push(r as u64);
                 }
@@ -426,7 +457,11 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let open_loop_baseline = header.and_then(|h| h.open_loop_baseline.as_ref()).is_some_and(|v| *v.get_ref());
     if open_loop_baseline && !base.controller.enabled {
         if let Some(v) = header.and_then(|h| h.open_loop_baseline.as_ref()) {
-            cx.err(v, "open_loop_baseline", "open_loop_baseline needs controller.enabled = true (the runs are already open loop)");
+            cx.err(
+                v,
+                "open_loop_baseline",
+                "open_loop_baseline needs controller.enabled = true (the runs are already open loop)",
+            );
         }
     }
     let study = Study {
@@ -485,7 +520,10 @@ fn valid_name(n: &str) -> bool {
 }
 
 fn word_error(key: &str, got: &str, valid: &[&str]) -> String {
-    let mut m = format!("{key} = \"{got}\" is not one of {}", valid.iter().map(|v| format!("\"{v}\"")).collect::<Vec<_>>().join(", "));
+    let mut m = format!(
+        "{key} = \"{got}\" is not one of {}",
+        valid.iter().map(|v| format!("\"{v}\"")).collect::<Vec<_>>().join(", ")
+    );
     if let Some(s) = suggest(got, valid.iter().copied()) {
         m.push_str(&format!("; did you mean \"{s}\"?"));
     }
@@ -602,23 +640,33 @@ fn build_dist(base: &RunSettings, key: Key, k: &Spanned<String>, d: &Spanned<Raw
                 return None;
             };
             let weights = raw.weights.as_ref().map(|w| w.get_ref().clone()).unwrap_or_else(|| vec![1.0; values.len()]);
-            if weights.len() != values.len() || weights.iter().any(|w| !(*w >= 0.0)) || weights.iter().sum::<f64>() <= 0.0 {
+            if weights.len() != values.len()
+                || weights.iter().any(|w| !(*w >= 0.0))
+                || weights.iter().sum::<f64>() <= 0.0
+            {
                 bad(cx, "weights must be as many as values, ≥ 0, not all 0".into());
                 return None;
             }
             let total: f64 = weights.iter().sum();
             let mut acc = 0.0;
-            let cumulative = weights.iter().map(|w| {
-                acc += w / total;
-                acc
-            }).collect();
+            let cumulative = weights
+                .iter()
+                .map(|w| {
+                    acc += w / total;
+                    acc
+                })
+                .collect();
             Dist::Choice { values, cumulative }
         }
     };
     let (lo, hi) = dist.support();
     for v in [lo, hi] {
         if let Err(m) = key.check(v) {
-            let hint = if matches!(dist, Dist::Normal { clip: None, .. }) { " (a normal without clip is checked at mean ± 6 sd; add clip)" } else { "" };
+            let hint = if matches!(dist, Dist::Normal { clip: None, .. }) {
+                " (a normal without clip is checked at mean ± 6 sd; add clip)"
+            } else {
+                ""
+            };
             bad(cx, format!("draws can leave the valid range: {m}{hint}"));
             return None;
         }
