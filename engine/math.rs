@@ -21,20 +21,25 @@ pub fn ln(x: f64) -> f64 {
     let u = (m - 1.0) / (m + 1.0);
     let s = u * u;
     // 2 atanh(u) = 2u (1 + s/3 + s²/5 + …)
-    let mut p = 1.0 / 23.0;
-    p = p * s + 1.0 / 21.0;
-    p = p * s + 1.0 / 19.0;
-    p = p * s + 1.0 / 17.0;
-    p = p * s + 1.0 / 15.0;
-    p = p * s + 1.0 / 13.0;
-    p = p * s + 1.0 / 11.0;
-    p = p * s + 1.0 / 9.0;
-    p = p * s + 1.0 / 7.0;
-    p = p * s + 1.0 / 5.0;
-    p = p * s + 1.0 / 3.0;
+    // Horner with fused multiply-adds (one instruction each with FMA hardware).
+    let mut p: f64 = 1.0 / 23.0;
+    for c in [
+        1.0 / 21.0,
+        1.0 / 19.0,
+        1.0 / 17.0,
+        1.0 / 15.0,
+        1.0 / 13.0,
+        1.0 / 11.0,
+        1.0 / 9.0,
+        1.0 / 7.0,
+        1.0 / 5.0,
+        1.0 / 3.0,
+    ] {
+        p = p.mul_add(s, c);
+    }
     let two_u = 2.0 * u;
-    let lnm = two_u + two_u * (s * p);
-    e * LN2_HI + (lnm + e * LN2_LO)
+    let lnm = two_u.mul_add(s * p, two_u);
+    e.mul_add(LN2_HI, e.mul_add(LN2_LO, lnm))
 }
 
 #[cfg(test)]

@@ -14,6 +14,8 @@ pub struct Controller {
     pub l_gain: [f64; 6],
     /// Design tip mass `m` (kg).
     pub m: f64,
+    /// `1/m` (1/kg).
+    pub inv_m: f64,
     /// `1 / gᵈ` (V/N): `V_ctrl = -u/gᵈ`.
     pub inv_g: f64,
     /// Design gain `gᵈ` (N/V).
@@ -51,6 +53,7 @@ impl Controller {
             a_rows: [row(1), row(3), row(5)],
             l_gain: std::array::from_fn(|i| design.l_gain[i]),
             m: design.m,
+            inv_m: 1.0 / design.m,
             inv_g: 1.0 / design.g,
             g: design.g,
             fh0: design.fh0,
@@ -75,7 +78,8 @@ impl Controller {
         let u =
             self.m * a6q + f_act + self.m * self.lambda * (q[5] + l[4] * e) + self.m * l[5] * e + self.m * self.eta * s;
         let v_raw = -u * self.inv_g;
-        let v = v_raw.clamp(-self.v_max, self.v_max);
+        // max/min rather than clamp: no panic path, so the lane loop vectorises.
+        let v = v_raw.max(-self.v_max).min(self.v_max);
         let u_applied = -self.g * v;
         ControlOutput {
             v,
@@ -86,7 +90,7 @@ impl Controller {
                 q[3] + l[2] * e,
                 dot(&self.a_rows[1]) + l[3] * e,
                 q[5] + l[4] * e,
-                a6q + (f_act - u_applied) / self.m + l[5] * e,
+                a6q + (f_act - u_applied) * self.inv_m + l[5] * e,
             ],
         }
     }

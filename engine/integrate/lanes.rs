@@ -11,10 +11,11 @@
 //! frozen lane keeps its state and statistics while its neighbours go on.
 //! Nothing is allocated inside the step loop.
 //!
-//! The disk is evaluated by phasor rotation (one complex multiply per tone,
-//! pad and half step, with an exact `sin_cos` every [`RENORM_HALF_STEPS`]
-//! half steps), and bumps only near the pads; this is the one place the kernel
-//! differs from the reference path, at the 1e-12 level (tested).
+//! The disk is evaluated by phasor rotation (one complex multiply per tone and
+//! half step, projected onto the three pads, with an exact `sin_cos` every
+//! [`RENORM_HALF_STEPS`] half steps), and bumps only near the pads; this is the
+//! one place the kernel differs from the reference path, at the 1e-12 level
+//! (tested).
 
 // Lane loops index several SoA arrays by the same lane: that is the layout.
 #![allow(clippy::needless_range_loop)]
@@ -85,10 +86,10 @@ soa!(ShortRangeSoa for ShortRangeModel { a_prime: f64, b_prime: f64, elec: f64, 
 soa!(ContactSoa for ContactModel { h_contact: f64, k: f64, c: f64 });
 soa!(PlantSoa for Plant {
     m_body: f64, inertia: f64, k_t: f64, c_t: f64, k_l: f64, c_l: f64, d_l: f64, d_t: f64, l: f64, fh0: f64,
-    c_c: f64, velocity: f64,
+    c_c: f64, velocity: f64, inv_m_body: f64, inv_inertia: f64, inv_m: f64,
 } nested { cantilever: CantileverSoa, air: AirSoa, short_range: ShortRangeSoa, contact: ContactSoa });
 soa!(ControllerSoa for Controller {
-    a_rows: [[f64; 6]; 3], l_gain: [f64; 6], m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
+    a_rows: [[f64; 6]; 3], l_gain: [f64; 6], m: f64, inv_m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
 } nested { f_act: ShortRangeSoa });
 soa!(DiskSoa for DiskInput { z_l: f64, v_l: f64, z_t: f64, v_t: f64, z_tip: f64, v_tip: f64 });
 soa!(StatsSoa for StatsAccumulator {
@@ -103,6 +104,7 @@ fn idle_controller() -> Controller {
         a_rows: [[0.0; 6]; 3],
         l_gain: [0.0; 6],
         m: 1.0,
+        inv_m: 1.0,
         inv_g: 0.0,
         g: 0.0,
         fh0: 1e-9,
@@ -161,22 +163,28 @@ impl<const W: usize> Params<W> {
     }
 }
 
-/// Phasor-rotation disk for a batch: tones of every lane (padded with zero
-/// amplitude to the batch's largest count) at the three pads, plus bumps.
+/// Phasor-rotation disk for a batch. Each tone keeps one phasor `P = e^{iθ}`
+/// of its phase at the mass centre, `θ = k V t + φ`, rotated by `e^{i k V dt/2}`
+/// per half step; a pad at `s` sees `A sin(θ + k s) = Im(P · A e^{iks})` and the
+/// rate `A k V cos(θ + k s) = Re(P · A k V e^{iks})`, with the complex factors
+/// fixed per pad. Tones are padded with zero amplitude to the batch's largest
+/// count. Bumps are evaluated only while a pad is within their reach.
 struct DiskLanes<const W: usize> {
     tones: usize,
-    /// Amplitude `a` and rate amplitude `a k V`, per tone.
-    amp: Vec<[f64; W]>,
-    rate: Vec<[f64; W]>,
+    /// Phasor per tone.
+    p_cos: Vec<[f64; W]>,
+    p_sin: Vec<[f64; W]>,
     /// Rotation by `k V dt/2` per half step.
     rot_c: Vec<[f64; W]>,
     rot_s: Vec<[f64; W]>,
-    /// Phase advance per half step `k V dt/2` and phase at t = 0 per pad `k s + φ`.
+    /// Phase advance per half step `k V dt/2` and phase at t = 0 `φ`, for the exact re-evaluation.
     omega_half: Vec<[f64; W]>,
-    phase0: [Vec<[f64; W]>; 3],
-    /// Current phasors per pad.
-    cos: [Vec<[f64; W]>; 3],
-    sin: [Vec<[f64; W]>; 3],
+    phase0: Vec<[f64; W]>,
+    /// Per pad: height factor `A e^{iks}` and rate factor `A k V e^{iks}` per tone.
+    h_re: [Vec<[f64; W]>; 3],
+    h_im: [Vec<[f64; W]>; 3],
+    r_re: [Vec<[f64; W]>; 3],
+    r_im: [Vec<[f64; W]>; 3],
     half_steps: u64,
     /// Bumps per lane, sorted by where they start to matter, and per pad
     /// the window `[first, next)` of bumps that may be non-zero.
@@ -195,14 +203,16 @@ impl<const W: usize> DiskLanes<W> {
         let zeros = || vec![[0.0; W]; tones];
         let mut d = DiskLanes {
             tones,
-            amp: zeros(),
-            rate: zeros(),
+            p_cos: zeros(),
+            p_sin: zeros(),
             rot_c: zeros(),
             rot_s: zeros(),
             omega_half: zeros(),
-            phase0: [zeros(), zeros(), zeros()],
-            cos: [zeros(), zeros(), zeros()],
-            sin: [zeros(), zeros(), zeros()],
+            phase0: zeros(),
+            h_re: [zeros(), zeros(), zeros()],
+            h_im: [zeros(), zeros(), zeros()],
+            r_re: [zeros(), zeros(), zeros()],
+            r_im: [zeros(), zeros(), zeros()],
             half_steps: 0,
             bumps: Vec::with_capacity(W),
             window: [[(0, 0); W]; 3],
@@ -218,15 +228,18 @@ impl<const W: usize> DiskLanes<W> {
             d.pad_s[1][l] = -m.pads.d_t;
             d.pad_s[2][l] = -m.pads.l;
             for (j, t) in m.disk.tones.iter().enumerate() {
-                d.amp[j][l] = t.amplitude;
-                d.rate[j][l] = t.amplitude * t.wavenumber * v;
                 let w = t.wavenumber * v * 0.5 * dt;
                 d.omega_half[j][l] = w;
+                d.phase0[j][l] = t.phase;
                 let (s, c) = w.sin_cos();
                 d.rot_c[j][l] = c;
                 d.rot_s[j][l] = s;
                 for p in 0..3 {
-                    d.phase0[p][j][l] = t.wavenumber * d.pad_s[p][l] + t.phase;
+                    let (s, c) = (t.wavenumber * d.pad_s[p][l]).sin_cos();
+                    d.h_re[p][j][l] = t.amplitude * c;
+                    d.h_im[p][j][l] = t.amplitude * s;
+                    d.r_re[p][j][l] = t.amplitude * t.wavenumber * v * c;
+                    d.r_im[p][j][l] = t.amplitude * t.wavenumber * v * s;
                 }
             }
             let mut b = m.disk.bumps.clone();
@@ -243,46 +256,42 @@ impl<const W: usize> DiskLanes<W> {
     /// Phasors from `sin_cos` at the current half step.
     fn exact(&mut self) {
         let n = self.half_steps as f64;
-        for p in 0..3 {
-            for j in 0..self.tones {
-                for l in 0..W {
-                    let (s, c) = (self.omega_half[j][l] * n + self.phase0[p][j][l]).sin_cos();
-                    self.cos[p][j][l] = c;
-                    self.sin[p][j][l] = s;
-                }
+        for j in 0..self.tones {
+            for l in 0..W {
+                let (s, c) = (self.omega_half[j][l] * n + self.phase0[j][l]).sin_cos();
+                self.p_cos[j][l] = c;
+                self.p_sin[j][l] = s;
             }
         }
     }
 
-    /// Advance half a step.
-    fn advance(&mut self) {
+    /// Advance half a step and write the pad heights and rates to `out`.
+    fn advance(&mut self, out: &mut DiskSoa<W>) {
         self.half_steps += 1;
         if self.half_steps % RENORM_HALF_STEPS == 0 {
             self.exact();
-            return;
-        }
-        for p in 0..3 {
-            let (cs, sn) = (&mut self.cos[p], &mut self.sin[p]);
+        } else {
             for j in 0..self.tones {
-                let (rc, rs) = (&self.rot_c[j], &self.rot_s[j]);
                 for l in 0..W {
-                    let (c, s) = (cs[j][l], sn[j][l]);
-                    cs[j][l] = c * rc[l] - s * rs[l];
-                    sn[j][l] = s * rc[l] + c * rs[l];
+                    let (c, s) = (self.p_cos[j][l], self.p_sin[j][l]);
+                    self.p_cos[j][l] = c * self.rot_c[j][l] - s * self.rot_s[j][l];
+                    self.p_sin[j][l] = s * self.rot_c[j][l] + c * self.rot_s[j][l];
                 }
             }
         }
+        self.sample(out);
     }
 
     /// Heights and rates under the pads now.
     fn sample(&mut self, out: &mut DiskSoa<W>) {
         let mut z = [[0.0; W]; 3];
         let mut r = [[0.0; W]; 3];
-        for p in 0..3 {
-            for j in 0..self.tones {
+        for j in 0..self.tones {
+            for p in 0..3 {
                 for l in 0..W {
-                    z[p][l] += self.amp[j][l] * self.sin[p][j][l];
-                    r[p][l] += self.rate[j][l] * self.cos[p][j][l];
+                    let (c, s) = (self.p_cos[j][l], self.p_sin[j][l]);
+                    z[p][l] += s * self.h_re[p][j][l] + c * self.h_im[p][j][l];
+                    r[p][l] += c * self.r_re[p][j][l] - s * self.r_im[p][j][l];
                 }
             }
         }
@@ -382,8 +391,7 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
                 stats.set(l, if active[l] { &after } else { &before });
             }
         }
-        disk.advance();
-        disk.sample(&mut dh);
+        disk.advance(&mut dh);
         let (k0, rest) = k.split_at_mut(1);
         let (k1, rest) = rest.split_at_mut(1);
         let (k2, k3) = rest.split_at_mut(1);
@@ -391,8 +399,7 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         par.rhs(&stage, &dh, &noise, &mut k1[0], &mut aux);
         axpy(&x, 0.5 * dt, &k1[0], &mut stage);
         par.rhs(&stage, &dh, &noise, &mut k2[0], &mut aux);
-        disk.advance();
-        disk.sample(&mut d0);
+        disk.advance(&mut d0);
         axpy(&x, dt, &k2[0], &mut stage);
         par.rhs(&stage, &d0, &noise, &mut k3[0], &mut aux);
         for i in 0..12 {

@@ -74,6 +74,12 @@ pub struct Plant {
     pub contact: ContactModel,
     /// Disk velocity `V` (m/s).
     pub velocity: f64,
+    /// `1/M`, `1/I_θ`, `1/m`: reciprocals, so the step multiplies instead of dividing.
+    pub inv_m_body: f64,
+    /// See `inv_m_body`.
+    pub inv_inertia: f64,
+    /// See `inv_m_body`.
+    pub inv_m: f64,
 }
 
 impl Plant {
@@ -99,6 +105,9 @@ impl Plant {
             short_range: ShortRangeModel::new(&p.forces, p.forces.bias_v, p.contact.h_contact),
             contact: ContactModel::new(&p.contact, cantilever.m),
             velocity: p.velocity,
+            inv_m_body: 1.0 / s.mass,
+            inv_inertia: 1.0 / s.inertia,
+            inv_m: 1.0 / cantilever.m,
         }
     }
 
@@ -122,11 +131,11 @@ impl Plant {
         let f_k = self.contact.force(tip.h, tip.hdot);
         [
             zd,
-            (f_t + f_l - f_c) / self.m_body,
+            (f_t + f_l - f_c) * self.inv_m_body,
             thd,
-            (self.d_l * f_l - self.d_t * f_t + self.l * f_c) / self.inertia,
+            (self.d_l * f_l - self.d_t * f_t + self.l * f_c) * self.inv_inertia,
             zmd,
-            (f_c + f_ab + tip.f_sr + f_k + f_u) / self.cantilever.m,
+            (f_c + f_ab + tip.f_sr + f_k + f_u) * self.inv_m,
         ]
     }
 }

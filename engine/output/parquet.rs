@@ -173,7 +173,8 @@ pub fn write_parquet_atomic(
     let enc = |e: parquet::errors::ParquetError| OutputError::Encode { path: shown.clone(), message: e.to_string() };
     // Hidden while incomplete: DuckDB's `*.parquet` glob and pyarrow's folder
     // discovery both skip it.
-    let tmp = path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()));
+    let tmp =
+        path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()));
     let file = File::create(&tmp).map_err(io)?;
     let props = WriterProperties::builder()
         .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(enc)?))

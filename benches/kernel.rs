@@ -1,0 +1,111 @@
+//! Throughput of the batched kernel (lane-steps per second) on the two
+//! scenarios of the performance targets, on 1 and 2 threads and at several lane
+//! widths, and one end-to-end study. Settings are chosen for stable numbers on
+//! two noisy cores: few samples, flat sampling, a 5 % noise threshold.
+//!
+//! `cargo bench` measures; `cargo test --benches` runs every bench once (CI).
+
+use std::time::Duration;
+
+use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
+use cfp_mc::integrate::Numerics;
+use cfp_mc::runner::{run_study, Progress, RunOptions};
+use cfp_mc::study::{parse_study, PreparedRun, Sampler, Study};
+use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput};
+use rayon::prelude::*;
+
+/// Paper case: closed loop, short-range forces, 0.5 V bias, one harmonic, dt 10 ns.
+const PAPER: &str = r#"
+[study]
+name = "bench-paper"
+runs = 256
+duration_ms = 0.05
+settle_ms = 0.01
+[forces]
+bias_v = 0.5
+[[disk.harmonic]]
+amplitude_pkpk_nm = 2.0
+wavelength_mm = 0.2
+"#;
+
+/// The yield-baseline runs (tolerances, 16-tone random waviness, bumps), shortened.
+fn yield_spec(runs: u64, duration_ms: f64) -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/yield-baseline.toml"))
+        .expect("specs/yield-baseline.toml")
+        .replace("runs = 10000", &format!("runs = {runs}"))
+        .replace("duration_ms = 1.0", &format!("duration_ms = {duration_ms}"))
+        .replace("settle_ms = 0.2", "settle_ms = 0.01")
+        .replace("trace_runs = [0]", "trace_runs = []")
+}
+
+fn prepared(study: &Study) -> Vec<PreparedRun> {
+    let sampler = Sampler::new(study).unwrap();
+    (0..study.total_runs()).map(|i| sampler.prepare(i, true).unwrap()).collect()
+}
+
+fn run_all<const W: usize>(runs: &[PreparedRun], num: &Numerics) -> usize {
+    let mut runs = runs.to_vec();
+    runs.par_chunks_mut(W)
+        .map(|chunk| {
+            let mut lanes: Vec<Lane> =
+                chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+            simulate_lanes::<W>(&mut lanes, num).len()
+        })
+        .sum()
+}
+
+fn kernel(c: &mut Criterion) {
+    for (name, text) in [("paper", PAPER.to_string()), ("yield", yield_spec(256, 0.05))] {
+        let study = parse_study(&text, name).unwrap();
+        let runs = prepared(&study);
+        let num = study.numerics();
+        let lane_steps = study.total_runs() * num.steps as u64;
+        let mut g = c.benchmark_group(format!("kernel/{name}"));
+        g.sampling_mode(SamplingMode::Flat).sample_size(10).measurement_time(Duration::from_secs(8));
+        g.throughput(Throughput::Elements(lane_steps));
+        for threads in [1usize, 2] {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            for lanes in [4usize, 8, 16] {
+                let id = BenchmarkId::new(format!("{threads}t"), format!("w{lanes}"));
+                g.bench_with_input(id, &lanes, |b, &w| {
+                    b.iter(|| {
+                        pool.install(|| match w {
+                            4 => run_all::<4>(&runs, &num),
+                            8 => run_all::<8>(&runs, &num),
+                            _ => run_all::<16>(&runs, &num),
+                        })
+                    })
+                });
+            }
+        }
+        g.finish();
+    }
+}
+
+/// A whole study: sampling, the kernel on 2 threads, Parquet, summary.
+fn end_to_end(c: &mut Criterion) {
+    let study = parse_study(&yield_spec(512, 1.0), "yield-e2e").unwrap();
+    let dir = std::env::temp_dir().join(format!("cfp-mc-bench-{}", std::process::id()));
+    let mut g = c.benchmark_group("study");
+    g.sampling_mode(SamplingMode::Flat).sample_size(10).measurement_time(Duration::from_secs(30));
+    g.throughput(Throughput::Elements(study.total_runs()));
+    g.bench_function("yield-baseline-512-runs-1ms", |b| {
+        b.iter(|| {
+            let mut opts = RunOptions::for_study(&study);
+            opts.out_dir = dir.clone();
+            opts.force = true;
+            opts.threads = Some(2);
+            opts.progress = Progress::Quiet;
+            run_study(&study, &opts).unwrap()
+        })
+    });
+    g.finish();
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().noise_threshold(0.05).warm_up_time(Duration::from_secs(1));
+    targets = kernel, end_to_end
+}
+criterion_main!(benches);
