@@ -346,7 +346,7 @@ fn write_traces(study: &Study, sampler: &Sampler, dir: &Path, meta: &[(String, S
         let mut run = sampler.prepare(id, true).map_err(|source| RunError::Design { run_id: id, source })?;
         let mut i = 0usize;
         let mut rec = |r: &crate::integrate::TraceRow| {
-            if i % every == 0 {
+            if i.is_multiple_of(every) {
                 table.run_id.push(id as i64);
                 table.rows.push(*r);
             }

@@ -44,7 +44,7 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     let mut table = TraceTable::default();
     let mut i = 0u64;
     let mut rec = |r: &TraceRow| {
-        if i % args.decimate == 0 {
+        if i.is_multiple_of(args.decimate) {
             table.run_id.push(args.run_id as i64);
             table.rows.push(*r);
         }

@@ -68,7 +68,13 @@ impl Controller {
     /// measurement `y = h - FH0ᵈ` (m).
     #[inline(always)]
     pub fn evaluate(&self, q: &[f64; 6], y: f64) -> ControlOutput {
-        let dot = |r: &[f64; 6]| r[0] * q[0] + r[1] * q[1] + r[2] * q[2] + r[3] * q[3] + r[4] * q[4] + r[5] * q[5];
+        // Fused multiply-adds: one instruction per term with FMA hardware.
+        let dot = |r: &[f64; 6]| {
+            r[5].mul_add(
+                q[5],
+                r[4].mul_add(q[4], r[3].mul_add(q[3], r[2].mul_add(q[2], r[1].mul_add(q[1], r[0] * q[0])))),
+            )
+        };
         let l = &self.l_gain;
         let e = y - q[4];
         let f_act = self.f_act.force(self.fh0 + q[4]);

@@ -268,14 +268,15 @@ impl<const W: usize> DiskLanes<W> {
     /// Advance half a step and write the pad heights and rates to `out`.
     fn advance(&mut self, out: &mut DiskSoa<W>) {
         self.half_steps += 1;
-        if self.half_steps % RENORM_HALF_STEPS == 0 {
+        if self.half_steps.is_multiple_of(RENORM_HALF_STEPS) {
             self.exact();
         } else {
             for j in 0..self.tones {
                 for l in 0..W {
                     let (c, s) = (self.p_cos[j][l], self.p_sin[j][l]);
-                    self.p_cos[j][l] = c * self.rot_c[j][l] - s * self.rot_s[j][l];
-                    self.p_sin[j][l] = s * self.rot_c[j][l] + c * self.rot_s[j][l];
+                    let (rc, rs) = (self.rot_c[j][l], self.rot_s[j][l]);
+                    self.p_cos[j][l] = c.mul_add(rc, -(s * rs));
+                    self.p_sin[j][l] = s.mul_add(rc, c * rs);
                 }
             }
         }
@@ -290,8 +291,8 @@ impl<const W: usize> DiskLanes<W> {
             for p in 0..3 {
                 for l in 0..W {
                     let (c, s) = (self.p_cos[j][l], self.p_sin[j][l]);
-                    z[p][l] += s * self.h_re[p][j][l] + c * self.h_im[p][j][l];
-                    r[p][l] += c * self.r_re[p][j][l] - s * self.r_im[p][j][l];
+                    z[p][l] = s.mul_add(self.h_re[p][j][l], c.mul_add(self.h_im[p][j][l], z[p][l]));
+                    r[p][l] = c.mul_add(self.r_re[p][j][l], (-s).mul_add(self.r_im[p][j][l], r[p][l]));
                 }
             }
         }

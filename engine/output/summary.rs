@@ -43,6 +43,112 @@ impl Quantiles {
     }
 }
 
+/// Values kept exactly before a [`QuantileSketch`] switches to buckets.
+pub const EXACT_QUANTILE_LIMIT: usize = 65_536;
+
+/// Relative accuracy of the bucketed quantiles.
+pub const SKETCH_RELATIVE_ERROR: f64 = 0.005;
+
+/// Quantiles in bounded memory: exact (every value kept) up to
+/// [`EXACT_QUANTILE_LIMIT`] values, then logarithmic buckets of relative width
+/// `2·SKETCH_RELATIVE_ERROR` per sign (as DDSketch), so that memory stays flat
+/// in the run count and each reported quantile is within 0.5 % of the value of
+/// the requested rank.
+#[derive(Clone, Debug, Default)]
+pub struct QuantileSketch {
+    exact: Vec<f64>,
+    buckets: BTreeMap<i64, u64>,
+    zeros: u64,
+    count: u64,
+    bucketed: bool,
+}
+
+/// Offset that keeps positive keys positive and negative keys negative.
+const KEY_OFFSET: i64 = 1 << 40;
+
+impl QuantileSketch {
+    fn gamma() -> f64 {
+        (1.0 + SKETCH_RELATIVE_ERROR) / (1.0 - SKETCH_RELATIVE_ERROR)
+    }
+
+    /// Bucket key: ordered as the values (negatives, then positives).
+    fn key(v: f64) -> i64 {
+        let k = (v.abs().ln() / Self::gamma().ln()).ceil() as i64 + KEY_OFFSET;
+        if v > 0.0 {
+            k
+        } else {
+            -k
+        }
+    }
+
+    /// The representative value of a bucket (relative error ≤ SKETCH_RELATIVE_ERROR).
+    fn value(key: i64) -> f64 {
+        let g = Self::gamma();
+        let v = 2.0 * g.powi((key.abs() - KEY_OFFSET) as i32) / (g + 1.0);
+        if key > 0 {
+            v
+        } else {
+            -v
+        }
+    }
+
+    fn bucket(&mut self, v: f64) {
+        if v.abs() < 1e-300 {
+            self.zeros += 1;
+        } else {
+            *self.buckets.entry(Self::key(v)).or_insert(0) += 1;
+        }
+    }
+
+    /// Add a value; non-finite values are left out.
+    pub fn add(&mut self, v: f64) {
+        if !v.is_finite() {
+            return;
+        }
+        self.count += 1;
+        if self.bucketed {
+            self.bucket(v);
+            return;
+        }
+        self.exact.push(v);
+        if self.exact.len() > EXACT_QUANTILE_LIMIT {
+            self.bucketed = true;
+            for x in std::mem::take(&mut self.exact) {
+                self.bucket(x);
+            }
+        }
+    }
+
+    /// The `q`-quantile (NaN when empty).
+    pub fn quantile(&self, q: f64) -> f64 {
+        if self.count == 0 {
+            return f64::NAN;
+        }
+        if !self.bucketed {
+            let mut v = self.exact.clone();
+            v.sort_by(f64::total_cmp);
+            return quantile(&v, q);
+        }
+        // Keys sort in value order: negatives, then zero, then positives.
+        let rank = (q * (self.count - 1) as f64).round() as u64;
+        let mut seen = 0u64;
+        let negatives = self.buckets.range(..0i64).map(|(&k, &c)| (k, c));
+        let positives = self.buckets.range(0i64..).map(|(&k, &c)| (k, c));
+        for (k, c) in negatives.chain(std::iter::once((0, self.zeros))).chain(positives) {
+            seen += c;
+            if rank < seen {
+                return if k == 0 { 0.0 } else { Self::value(k) };
+            }
+        }
+        self.buckets.keys().next_back().map_or(0.0, |&k| Self::value(k))
+    }
+
+    /// p50, p95 and p99.
+    pub fn quantiles(&self) -> Quantiles {
+        Quantiles { p50: self.quantile(0.5), p95: self.quantile(0.95), p99: self.quantile(0.99) }
+    }
+}
+
 /// 95 % Wilson score interval of `k` successes in `n` trials.
 pub fn wilson(k: u64, n: u64) -> (f64, f64) {
     if n == 0 {
@@ -106,9 +212,9 @@ pub struct PointAccumulator {
     passes: u64,
     contacts: u64,
     status: [u64; 4],
-    fhm_rms: Vec<f64>,
-    fhm_max: Vec<f64>,
-    v_peak: Vec<f64>,
+    fhm_rms: QuantileSketch,
+    fhm_max: QuantileSketch,
+    v_peak: QuantileSketch,
 }
 
 impl PointAccumulator {
@@ -118,9 +224,9 @@ impl PointAccumulator {
         self.passes += r.stats.pass() as u64;
         self.contacts += (r.stats.contact_events > 0) as u64;
         self.status[Status::ALL.iter().position(|s| *s == r.stats.status).expect("known status")] += 1;
-        self.fhm_rms.push(r.stats.fhm_rms_nm);
-        self.fhm_max.push(r.stats.fhm_max_abs_nm);
-        self.v_peak.push(r.stats.v_peak_v);
+        self.fhm_rms.add(r.stats.fhm_rms_nm);
+        self.fhm_max.add(r.stats.fhm_max_abs_nm);
+        self.v_peak.add(r.stats.v_peak_v);
     }
 
     /// Finish as the summary of `point` with sweep values `sweep`.
@@ -137,9 +243,9 @@ impl PointAccumulator {
             yield_hi: hi,
             contact_rate: self.contacts as f64 / n,
             status: Status::ALL.iter().zip(self.status).map(|(s, c)| (s.name().to_string(), c)).collect(),
-            fhm_rms_nm: Quantiles::of(self.fhm_rms),
-            fhm_max_abs_nm: Quantiles::of(self.fhm_max),
-            v_peak_v: Quantiles::of(self.v_peak),
+            fhm_rms_nm: self.fhm_rms.quantiles(),
+            fhm_max_abs_nm: self.fhm_max.quantiles(),
+            v_peak_v: self.v_peak.quantiles(),
         }
     }
 }
@@ -191,6 +297,31 @@ mod tests {
         let (lo, hi) = wilson(8, 10);
         assert!((lo - 0.4902).abs() < 1e-4 && (hi - 0.9433).abs() < 1e-4, "{lo} {hi}");
         assert_eq!(wilson(0, 5).0, 0.0);
+    }
+
+    #[test]
+    fn sketch_is_exact_when_small_and_within_half_a_percent_when_large() {
+        let mut small = QuantileSketch::default();
+        for v in [4.0, 1.0, 3.0, 2.0, f64::NAN] {
+            small.add(v);
+        }
+        assert_eq!(small.quantile(0.5), 2.5);
+        let mut big = QuantileSketch::default();
+        let n = 300_000;
+        let mut all = Vec::with_capacity(n);
+        for i in 0..n {
+            // A spread-out sample with zeros and negatives.
+            let v = if i % 97 == 0 { 0.0 } else { ((i * 7919) % n) as f64 / n as f64 * 10.0 - 0.5 };
+            big.add(v);
+            all.push(v);
+        }
+        all.sort_by(f64::total_cmp);
+        for q in [0.01, 0.5, 0.95, 0.99] {
+            let want = all[(q * (n - 1) as f64).round() as usize];
+            let got = big.quantile(q);
+            assert!((got - want).abs() <= 0.0051 * want.abs() + 1e-12, "q {q}: {got} vs {want}");
+        }
+        assert!(big.buckets.len() < 3000, "{} buckets", big.buckets.len());
     }
 
     #[test]
