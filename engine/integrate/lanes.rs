@@ -119,6 +119,7 @@ fn idle_controller() -> Controller {
 #[derive(Clone, Copy)]
 struct AuxSoa<const W: usize> {
     h: [f64; W],
+    f_tip: [f64; W],
     v: [f64; W],
     saturated: [bool; W],
     obs_err: [f64; W],
@@ -135,30 +136,38 @@ struct Params<const W: usize> {
 }
 
 impl<const W: usize> Params<W> {
-    /// `dx/dt` of every lane at disk `d` with noise `w` (the per-lane formula of
-    /// [`RunModel::rhs`], with the controller masked instead of optional).
+    /// `dx/dt` of every lane at disk `d` with noise `w`: the per-lane formula of
+    /// [`RunModel::rhs`] (with the controller masked instead of optional), in
+    /// three passes over the lanes — tip forces, controller, body — so that each
+    /// loop keeps few values live and vectorises without spilling.
     #[inline(always)]
     fn rhs(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
+        let xp = |l: usize| -> [f64; 6] { std::array::from_fn(|i| x[i][l]) };
         for l in 0..W {
             let plant = self.plant.get(l);
+            let tip = plant.tip(&xp(l), &d.get(l));
+            aux.h[l] = tip.h;
+            aux.f_tip[l] = plant.tip_forces(&tip);
+        }
+        for l in 0..W {
             let ctrl = self.ctrl.get(l);
-            let xp: [f64; 6] = std::array::from_fn(|i| x[i][l]);
             let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
-            let di = d.get(l);
-            let tip = plant.tip(&xp, &di);
-            let y = tip.h - self.fh0_design[l] + w[l];
+            let y = aux.h[l] - self.fh0_design[l] + w[l];
             let co = ctrl.evaluate(&q, y);
             let closed = self.closed[l];
-            let v = if closed { co.v } else { 0.0 };
-            let f = plant.derivatives(&xp, &di, &tip, plant.cantilever.g * v);
             for i in 0..6 {
-                out[i][l] = f[i];
                 out[6 + i][l] = if closed { co.q_dot[i] } else { 0.0 };
             }
-            aux.h[l] = tip.h;
-            aux.v[l] = v;
+            aux.v[l] = if closed { co.v } else { 0.0 };
             aux.saturated[l] = closed & co.saturated;
             aux.obs_err[l] = if closed { y - q[4] } else { f64::NAN };
+        }
+        for l in 0..W {
+            let plant = self.plant.get(l);
+            let f = plant.body_derivatives(&xp(l), &d.get(l), aux.f_tip[l] + plant.cantilever.g * aux.v[l]);
+            for i in 0..6 {
+                out[i][l] = f[i];
+            }
         }
     }
 }
@@ -346,7 +355,7 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
     let mut x: State<W> = [[0.0; W]; 12];
     let mut k: [State<W>; 4] = [[[0.0; W]; 12]; 4];
     let mut stage: State<W> = [[0.0; W]; 12];
-    let mut aux = AuxSoa { h: [0.0; W], v: [0.0; W], saturated: [false; W], obs_err: [0.0; W] };
+    let mut aux = AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W], saturated: [false; W], obs_err: [0.0; W] };
     let mut active: [bool; W] = std::array::from_fn(|l| l < n);
     let mut stats = StatsSoa::<W>::zeroed();
     for l in 0..W {

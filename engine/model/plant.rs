@@ -119,23 +119,35 @@ impl Plant {
         TipState { h, hdot, f_sr: self.short_range.force(h) }
     }
 
+    /// The gap-dependent forces on the tip (N): air bearing, short-range and
+    /// contact, `F_ab + F_sr + F_k` (SPEC §3–5).
+    #[inline(always)]
+    pub fn tip_forces(&self, tip: &TipState) -> f64 {
+        self.air.force(tip.h, tip.hdot) + tip.f_sr + self.contact.force(tip.h, tip.hdot)
+    }
+
     /// State derivative of SPEC §2 with actuator force `f_u` (N) on the tip;
     /// `tip` must be [`Plant::tip`] of the same `x` and `d`.
     #[inline(always)]
     pub fn derivatives(&self, x: &[f64; 6], d: &DiskInput, tip: &TipState, f_u: f64) -> [f64; 6] {
+        self.body_derivatives(x, d, self.tip_forces(tip) + f_u)
+    }
+
+    /// State derivative of SPEC §2 given the total external force on the tip
+    /// `f_tip = F_ab + F_sr + F_k + F_u` (N).
+    #[inline(always)]
+    pub fn body_derivatives(&self, x: &[f64; 6], d: &DiskInput, f_tip: f64) -> [f64; 6] {
         let [z, zd, th, thd, zm, zmd] = *x;
         let f_t = -self.k_t * (z - self.d_t * th - d.z_t) - self.c_t * (zd - self.d_t * thd - d.v_t);
         let f_l = -self.k_l * (z + self.d_l * th - d.z_l) - self.c_l * (zd + self.d_l * thd - d.v_l);
         let f_c = -self.cantilever.k_c * (zm - (z - self.l * th)) - self.c_c * (zmd - (zd - self.l * thd));
-        let f_ab = self.air.force(tip.h, tip.hdot);
-        let f_k = self.contact.force(tip.h, tip.hdot);
         [
             zd,
             (f_t + f_l - f_c) * self.inv_m_body,
             thd,
             (self.d_l * f_l - self.d_t * f_t + self.l * f_c) * self.inv_inertia,
             zmd,
-            (f_c + f_ab + tip.f_sr + f_k + f_u) * self.inv_m,
+            (f_c + f_tip) * self.inv_m,
         ]
     }
 }
