@@ -152,29 +152,24 @@ pub fn gap_response(p: &Plant, wavelength: f64) -> f64 {
     // Disk phasors at the pads, relative to the disk height under the mass centre.
     let phase = |pos: f64| (j * w * pos / p.velocity).exp();
     let (zl, zt, zd) = (phase(p.d_l), phase(-p.d_t), phase(-p.l));
-    // Stiffness/damping matrices in q = [z_M, θ, z_m] (SPEC §2 linearised).
-    let kk = Matrix3::new(
-        p.k_t + p.k_l + kc,
-        -(p.d_t * p.k_t - p.d_l * p.k_l + p.l * kc),
-        -kc,
-        -(p.d_t * p.k_t - p.d_l * p.k_l + p.l * kc),
-        p.d_t * p.d_t * p.k_t + p.d_l * p.d_l * p.k_l + p.l * p.l * kc,
-        p.l * kc,
-        -kc,
-        p.l * kc,
-        k + kc,
-    );
-    let cm = Matrix3::new(
-        p.c_t + p.c_l + cc,
-        -(p.d_t * p.c_t - p.d_l * p.c_l + p.l * cc),
-        -cc,
-        -(p.d_t * p.c_t - p.d_l * p.c_l + p.l * cc),
-        p.d_t * p.d_t * p.c_t + p.d_l * p.d_l * p.c_l + p.l * p.l * cc,
-        p.l * cc,
-        -cc,
-        p.l * cc,
-        c + cc,
-    );
+    // Stiffness and damping matrices in q = [z_M, θ, z_m] (SPEC §2 linearised):
+    // the same structure with pad, cantilever and centre-pad coefficients.
+    let matrix = |t: f64, lead: f64, cant: f64, centre: f64| {
+        let cross = -(p.d_t * t - p.d_l * lead + p.l * cant);
+        Matrix3::new(
+            t + lead + cant,
+            cross,
+            -cant,
+            cross,
+            p.d_t * p.d_t * t + p.d_l * p.d_l * lead + p.l * p.l * cant,
+            p.l * cant,
+            -cant,
+            p.l * cant,
+            centre + cant,
+        )
+    };
+    let kk = matrix(p.k_t, p.k_l, kc, k);
+    let cm = matrix(p.c_t, p.c_l, cc, c);
     let mm = Matrix3::from_diagonal(&Vector3::new(p.m_body, p.inertia, p.cantilever.m));
     let dyn_stiff = mm.map(|v| Complex::new(v, 0.0)) * (s * s)
         + cm.map(|v| Complex::new(v, 0.0)) * s
