@@ -21,22 +21,21 @@ pub fn ln(x: f64) -> f64 {
     let u = (m - 1.0) / (m + 1.0);
     let s = u * u;
     // 2 atanh(u) = 2u (1 + s/3 + s²/5 + …)
-    // Horner with fused multiply-adds (one instruction each with FMA hardware).
-    let mut p: f64 = 1.0 / 23.0;
-    for c in [
-        1.0 / 21.0,
-        1.0 / 19.0,
-        1.0 / 17.0,
-        1.0 / 15.0,
-        1.0 / 13.0,
-        1.0 / 11.0,
-        1.0 / 9.0,
-        1.0 / 7.0,
-        1.0 / 5.0,
-        1.0 / 3.0,
-    ] {
-        p = p.mul_add(s, c);
-    }
+    // p(s) = Σ_{i=0..10} s^i / (2i + 3) by Estrin's scheme: the terms pair up
+    // independently, so the dependency chain is 4 FMAs deep instead of 10.
+    let c = |i: i32| 1.0 / (2 * i + 3) as f64;
+    let s2 = s * s;
+    let s4 = s2 * s2;
+    let s8 = s4 * s4;
+    let p01 = c(1).mul_add(s, c(0));
+    let p23 = c(3).mul_add(s, c(2));
+    let p45 = c(5).mul_add(s, c(4));
+    let p67 = c(7).mul_add(s, c(6));
+    let p89 = c(9).mul_add(s, c(8));
+    let p0_3 = p23.mul_add(s2, p01);
+    let p4_7 = p67.mul_add(s2, p45);
+    let p8_10 = c(10).mul_add(s2, p89);
+    let p: f64 = p8_10.mul_add(s8, p4_7.mul_add(s4, p0_3));
     let two_u = 2.0 * u;
     let lnm = two_u.mul_add(s * p, two_u);
     e.mul_add(LN2_HI, e.mul_add(LN2_LO, lnm))
