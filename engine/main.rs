@@ -8,11 +8,13 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use cfp_mc::cli::{self, BadInput, Cli, Command};
+use cfp_mc::runner::RunError;
 use cfp_mc::study::StudyError;
 
 fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
-        if cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<StudyError>().is_some() {
+        let usage = matches!(cause.downcast_ref::<RunError>(), Some(RunError::Options(_) | RunError::Exists { .. }));
+        if usage || cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<StudyError>().is_some() {
             return 2;
         }
     }

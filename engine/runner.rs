@@ -244,6 +244,12 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     if ![1, 2, 4, 8, 16].contains(&opts.lanes) {
         return Err(RunError::Options(format!("--lanes {}: use 1, 2, 4, 8 or 16", opts.lanes)));
     }
+    if let Some(&id) = study.output.trace_runs.iter().find(|&&id| id >= study.total_runs()) {
+        return Err(RunError::Options(format!(
+            "[output] trace_runs names run {id}, but the study has runs 0..{} (was --runs lowered?)",
+            study.total_runs()
+        )));
+    }
     let sampler = Sampler::new(study).map_err(|source| RunError::Design { run_id: 0, source })?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
@@ -255,6 +261,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
             let name = entry.file_name().to_string_lossy().to_string();
             if name.starts_with("part-") || name == "summary.json" {
                 std::fs::remove_file(entry.path()).map_err(io_err(&entry.path()))?;
+            } else if name == "_traces" {
+                std::fs::remove_dir_all(entry.path()).map_err(io_err(&entry.path()))?;
             }
         }
     }

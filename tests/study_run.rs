@@ -196,5 +196,12 @@ fn schema_metadata_manifest_summary() {
         },
     );
     assert!(err.unwrap_err().to_string().contains("--force"), "an existing study is not overwritten");
+    // `--runs` lowered below a traced run: refused before anything runs.
+    let mut fewer = parse_study(SMALL, "small.toml").unwrap();
+    fewer.runs = 1;
+    let opts = RunOptions { out_dir: temp_dir("fewer"), progress: Progress::Quiet, ..RunOptions::for_study(&fewer) };
+    let e = run_study(&fewer, &opts).unwrap_err().to_string();
+    assert!(e.contains("trace_runs names run 3"), "{e}");
+    assert!(!opts.out_dir.exists(), "nothing written");
     let _ = std::fs::remove_dir_all(dir);
 }
