@@ -111,10 +111,10 @@ fn simulate_ids<const W: usize>(sampler: &Sampler, ids: &[u64], done: &AtomicU64
     let batches: Vec<Result<Vec<RunRow>, RunError>> = ids
         .par_chunks(W)
         .map(|chunk| {
-            let prep = |closed: bool| -> Result<Vec<PreparedRun>, RunError> {
+            let prep = || -> Result<Vec<PreparedRun>, RunError> {
                 chunk
                     .iter()
-                    .map(|&id| sampler.prepare(id, closed).map_err(|source| RunError::Design { run_id: id, source }))
+                    .map(|&id| sampler.prepare(id, true).map_err(|source| RunError::Design { run_id: id, source }))
                     .collect()
             };
             let run = |runs: &mut Vec<PreparedRun>| {
@@ -122,14 +122,22 @@ fn simulate_ids<const W: usize>(sampler: &Sampler, ids: &[u64], done: &AtomicU64
                     runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
                 simulate_lanes::<W>(&mut lanes, &num)
             };
-            let mut closed = prep(true)?;
+            let mut closed = prep()?;
+            // The open-loop twin is the same prepared run with the controller
+            // removed (as `Sampler::prepare(id, false)` gives), cloned before
+            // the closed run consumes its noise stream.
+            let mut twins: Option<Vec<PreparedRun>> = st.open_loop_baseline.then(|| {
+                closed
+                    .iter()
+                    .cloned()
+                    .map(|mut r| {
+                        r.model.controller = None;
+                        r
+                    })
+                    .collect()
+            });
             let stats = run(&mut closed);
-            let open = if st.open_loop_baseline {
-                let mut o = prep(false)?;
-                Some(run(&mut o))
-            } else {
-                None
-            };
+            let open = twins.as_mut().map(run);
             done.fetch_add(chunk.len() as u64, Ordering::Relaxed);
             Ok(closed
                 .into_iter()

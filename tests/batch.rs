@@ -5,6 +5,7 @@ mod common;
 
 use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::integrate::simulate_prepared;
+use cfp_mc::output::parquet::F64_STATS;
 use cfp_mc::stats::{RunStats, Status};
 use cfp_mc::study::{PreparedRun, Sampler};
 
@@ -36,23 +37,9 @@ bias_v = { dist = "uniform", lo = 0.0, hi = 1.0 }
 bump_height_nm = { dist = "uniform", lo = 0.5, hi = 3.0 }
 "#;
 
+/// Every f64 statistic, in the Parquet column order.
 fn fields(s: &RunStats) -> Vec<f64> {
-    vec![
-        s.fhm_mean_nm,
-        s.fhm_rms_nm,
-        s.fhm_pkpk_nm,
-        s.fhm_max_abs_nm,
-        s.gap_min_nm,
-        s.gap_max_nm,
-        s.contact_time_us,
-        s.max_penetration_nm,
-        s.v_mean_v,
-        s.v_rms_v,
-        s.v_peak_v,
-        s.v_pkpk_v,
-        s.v_saturated_frac,
-        s.obs_err_rms_nm,
-    ]
+    F64_STATS.iter().map(|(_, get)| get(s)).collect()
 }
 
 fn assert_close(a: &RunStats, b: &RunStats, what: &str) {
@@ -70,7 +57,7 @@ fn same(a: &[RunStats], b: &[RunStats]) -> Result<(), String> {
     for (i, (x, y)) in a.iter().zip(b).enumerate() {
         let bits = |s: &RunStats| {
             let mut v: Vec<u64> = fields(s).into_iter().map(f64::to_bits).collect();
-            v.extend([s.diverged_at_us.to_bits(), s.contact_events as u64, s.samples as u64]);
+            v.extend([s.contact_events as u64, s.samples as u64]);
             (v, s.status)
         };
         if bits(x) != bits(y) {
@@ -142,4 +129,17 @@ fn a_diverging_lane_leaves_its_neighbours_alone() {
     assert_eq!(with_bad[1].status, Status::Diverged);
     assert!(with_bad[1].diverged_at_us >= 0.0 && with_bad[1].diverged_at_us < 300.0);
     same(&[with_bad[0], with_bad[2]], &[alone[0], alone[2]]).unwrap();
+}
+
+/// The runner's open-loop twin (a clone with the controller removed) is the
+/// model `Sampler::prepare(id, false)` builds.
+#[test]
+fn open_loop_twin_is_the_prepared_open_run() {
+    let st = common::study(MIXED);
+    let sampler = Sampler::new(&st).unwrap();
+    for id in 0..st.total_runs() {
+        let mut twin = sampler.prepare(id, true).unwrap();
+        twin.model.controller = None;
+        assert_eq!(twin.model, sampler.prepare(id, false).unwrap().model, "run {id}");
+    }
 }

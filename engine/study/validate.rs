@@ -351,12 +351,8 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let mut vary: Vec<Varied> = Vec::new();
     if let Some(v) = &raw.vary {
         for (k, d) in v {
-            let key = match Key::parse(k.get_ref(), harmonics) {
-                Ok(key) => key,
-                Err(m) => {
-                    cx.err(k, k.get_ref(), format!("[vary] {m}"));
-                    continue;
-                }
+            let Some(key) = resolve_key(k, harmonics, "vary", cx) else {
+                continue;
             };
             if let Some(dist) = build_dist(&base, key, k, d, cx) {
                 if matches!(key, Key::Param(id) if KEYS[id].section == "controller")
@@ -381,12 +377,8 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let mut sweep = Vec::new();
     if let Some(s) = &raw.sweep {
         for (k, vals) in s {
-            let key = match Key::parse(k.get_ref(), harmonics) {
-                Ok(key) => key,
-                Err(m) => {
-                    cx.err(k, k.get_ref(), format!("[sweep] {m}"));
-                    continue;
-                }
+            let Some(key) = resolve_key(k, harmonics, "sweep", cx) else {
+                continue;
             };
             if vals.get_ref().is_empty() {
                 cx.err(vals, k.get_ref(), format!("[sweep] {} has no values", k.get_ref()));
@@ -511,6 +503,17 @@ fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
                     return;
                 }
             }
+        }
+    }
+}
+
+/// The key named by a `[vary]` or `[sweep]` entry, or an error at its position.
+fn resolve_key(k: &Spanned<String>, harmonics: usize, section: &str, cx: &mut Ctx) -> Option<Key> {
+    match Key::parse(k.get_ref(), harmonics) {
+        Ok(key) => Some(key),
+        Err(m) => {
+            cx.err(k, k.get_ref(), format!("[{section}] {m}"));
+            None
         }
     }
 }
