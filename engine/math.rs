@@ -1,6 +1,29 @@
 //! Branch-free elementary functions that the compiler can vectorise across
 //! lanes (libm's `ln` is an opaque call that stops vectorisation).
 
+/// `max(a, b)` as one `vmaxpd`: `a` if `a > b`, else `b` (so a NaN `a` gives
+/// `b`, like [`f64::max`]; a NaN `b` is propagated, which callers avoid by
+/// passing the constant bound second). `f64::max` lowers to a compare, a blend
+/// and the max, because it must also ignore a NaN `b`.
+#[inline(always)]
+pub fn max(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+/// `min(a, b)` as one `vminpd`: `a` if `a < b`, else `b` (see [`max`]).
+#[inline(always)]
+pub fn min(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
 /// Natural logarithm of a positive, normal, finite `x`, branch-free, to within
 /// 2 ulp of `f64::ln` (tested). For other inputs the result is unspecified
 /// (finite garbage for 0 and subnormals, NaN-free): callers select it away.

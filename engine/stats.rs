@@ -1,6 +1,8 @@
 //! Per-run statistics of SPEC §10, accumulated while stepping (no stored time
 //! series), and the run status.
 
+use crate::math::{max, min};
+
 /// Outcome class of a run (SPEC §10); the worst wins, in this order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Status {
@@ -157,13 +159,13 @@ impl StatsAccumulator {
         let dd = d - self.shift_d;
         self.sum_d += dd;
         self.sum_d2 += dd * dd;
-        self.h_min = self.h_min.min(h);
-        self.h_max = self.h_max.max(h);
-        self.max_abs_d = self.max_abs_d.max(d.abs());
+        self.h_min = min(h, self.h_min);
+        self.h_max = max(h, self.h_max);
+        self.max_abs_d = max(d.abs(), self.max_abs_d);
         let contact = s.penetration > 0.0;
         if contact {
             self.contact_steps += 1;
-            self.max_pen = self.max_pen.max(s.penetration * 1e9);
+            self.max_pen = max(s.penetration * 1e9, self.max_pen);
             if !self.prev_contact {
                 self.events += 1;
             }
@@ -172,8 +174,8 @@ impl StatsAccumulator {
         let dv = s.v - self.shift_v;
         self.sum_v += dv;
         self.sum_v2 += dv * dv;
-        self.v_min = self.v_min.min(s.v);
-        self.v_max = self.v_max.max(s.v);
+        self.v_min = min(s.v, self.v_min);
+        self.v_max = max(s.v, self.v_max);
         self.sat_steps += s.saturated as i64;
         let e = s.obs_err * 1e9;
         self.sum_e2 += e * e;

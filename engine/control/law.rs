@@ -2,6 +2,7 @@
 //! one run's plant (SPEC §8).
 
 use super::design::ControllerDesign;
+use crate::math::{max, min};
 use crate::model::short_range::ShortRangeModel;
 
 /// A designed controller prepared for one run: the observer's sparse A rows, its
@@ -85,7 +86,7 @@ impl Controller {
             self.m * a6q + f_act + self.m * self.lambda * (q[5] + l[4] * e) + self.m * l[5] * e + self.m * self.eta * s;
         let v_raw = -u * self.inv_g;
         // max/min rather than clamp: no panic path, so the lane loop vectorises.
-        let v = v_raw.max(-self.v_max).min(self.v_max);
+        let v = min(max(v_raw, -self.v_max), self.v_max);
         let u_applied = -self.g * v;
         ControlOutput {
             v,

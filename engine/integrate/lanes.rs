@@ -88,9 +88,69 @@ soa!(PlantSoa for Plant {
     m_body: f64, inertia: f64, k_t: f64, c_t: f64, k_l: f64, c_l: f64, d_l: f64, d_t: f64, l: f64, fh0: f64,
     c_c: f64, velocity: f64, inv_m_body: f64, inv_inertia: f64, inv_m: f64,
 } nested { cantilever: CantileverSoa, air: AirSoa, short_range: ShortRangeSoa, contact: ContactSoa });
-soa!(ControllerSoa for Controller {
-    a_rows: [[f64; 6]; 3], l_gain: [f64; 6], m: f64, inv_m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
+soa!(ControllerScalarsSoa for ControllerScalars {
+    m: f64, inv_m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
 } nested { f_act: ShortRangeSoa });
+
+/// The scalar fields of a [`Controller`] (its matrices are transposed apart).
+struct ControllerScalars {
+    m: f64,
+    inv_m: f64,
+    inv_g: f64,
+    g: f64,
+    fh0: f64,
+    lambda: f64,
+    eta: f64,
+    v_max: f64,
+    f_act: ShortRangeModel,
+}
+
+/// A batch's controllers, with the observer rows and gains stored lane-minor
+/// (`a_rows[r][c][lane]`) so that each coefficient is one contiguous vector
+/// load rather than a gather across lanes.
+#[derive(Clone, Copy)]
+struct ControllerSoa<const W: usize> {
+    a_rows: [[[f64; W]; 6]; 3],
+    l_gain: [[f64; W]; 6],
+    scalars: ControllerScalarsSoa<W>,
+}
+
+impl<const W: usize> ControllerSoa<W> {
+    fn zeroed() -> Self {
+        ControllerSoa { a_rows: [[[0.0; W]; 6]; 3], l_gain: [[0.0; W]; 6], scalars: ControllerScalarsSoa::zeroed() }
+    }
+
+    fn set(&mut self, l: usize, c: &Controller) {
+        for r in 0..3 {
+            for j in 0..6 {
+                self.a_rows[r][j][l] = c.a_rows[r][j];
+            }
+        }
+        for j in 0..6 {
+            self.l_gain[j][l] = c.l_gain[j];
+        }
+        let Controller { m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act, .. } = *c;
+        self.scalars.set(l, &ControllerScalars { m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act });
+    }
+
+    #[inline(always)]
+    fn get(&self, l: usize) -> Controller {
+        let ControllerScalars { m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act } = self.scalars.get(l);
+        Controller {
+            a_rows: std::array::from_fn(|r| std::array::from_fn(|j| self.a_rows[r][j][l])),
+            l_gain: std::array::from_fn(|j| self.l_gain[j][l]),
+            m,
+            inv_m,
+            inv_g,
+            g,
+            fh0,
+            lambda,
+            eta,
+            v_max,
+            f_act,
+        }
+    }
+}
 soa!(DiskSoa for DiskInput { z_l: f64, v_l: f64, z_t: f64, v_t: f64, z_tip: f64, v_tip: f64 });
 soa!(StatsSoa for StatsAccumulator {
     n: i64, sum_d: f64, sum_d2: f64, h_min: f64, h_max: f64, max_abs_d: f64, contact_steps: i64, events: i64,
@@ -139,8 +199,10 @@ impl<const W: usize> Params<W> {
     /// `dx/dt` of every lane at disk `d` with noise `w`: the per-lane formula of
     /// [`RunModel::rhs`] (with the controller masked instead of optional), in
     /// three passes over the lanes — tip forces, controller, body — so that each
-    /// loop keeps few values live and vectorises without spilling.
-    #[inline(always)]
+    /// loop keeps few values live and vectorises without spilling. Not inlined:
+    /// one copy of the code instead of four per step keeps the loop in the
+    /// CPU's decoded-instruction cache.
+    #[inline(never)]
     fn rhs(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
         let xp = |l: usize| -> [f64; 6] { std::array::from_fn(|i| x[i][l]) };
         for l in 0..W {
@@ -412,11 +474,11 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         disk.advance(&mut d0);
         axpy(&x, dt, &k2[0], &mut stage);
         par.rhs(&stage, &d0, &noise, &mut k3[0], &mut aux);
-        for i in 0..12 {
-            for l in 0..W {
-                let next = x[i][l] + dt / 6.0 * (k0[0][i][l] + 2.0 * k1[0][i][l] + 2.0 * k2[0][i][l] + k3[0][i][l]);
-                x[i][l] = if active[l] { next } else { x[i][l] };
-            }
+        // The mask as f64 (1 = active): one compare per row instead of a
+        // bool-to-mask conversion, which kept this loop from vectorising cleanly.
+        let on: [f64; W] = std::array::from_fn(|l| if active[l] { 1.0 } else { 0.0 });
+        for (i, xi) in x.iter_mut().enumerate() {
+            rk4_update(xi, [&k0[0][i], &k1[0][i], &k2[0][i], &k3[0][i]], dt, &on);
         }
     }
     (0..n)
@@ -425,6 +487,18 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
             stats.get(l).finish(dt, par.fh0_design[l], par.closed[l], at)
         })
         .collect()
+}
+
+/// One state row of the RK4 update, `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)`, on
+/// the lanes where `on` is 1; the others keep `x`. Not inlined: inlined into
+/// the loop over rows, LLVM vectorised across rows with interleaving shuffles
+/// (13 % of the kernel); alone, each row is two packed loads, FMAs and a blend.
+#[inline(never)]
+fn rk4_update<const W: usize>(x: &mut [f64; W], k: [&[f64; W]; 4], dt: f64, on: &[f64; W]) {
+    for l in 0..W {
+        let next = x[l] + dt / 6.0 * (k[0][l] + 2.0 * k[1][l] + 2.0 * k[2][l] + k[3][l]);
+        x[l] = if on[l] == 1.0 { next } else { x[l] };
+    }
 }
 
 /// `out = x + c k`, lane by lane.

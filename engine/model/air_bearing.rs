@@ -12,7 +12,7 @@
 //! vectorises it across lanes.
 
 use super::params::{AirBearing, AirBearingLaw};
-use crate::math::ln;
+use crate::math::{ln, max, min};
 
 /// Conversion m → nm.
 const NM: f64 = 1e9;
@@ -75,13 +75,13 @@ impl AirBearingModel {
     /// Stiffness `k(h) = max(β_k ln h + α_k, k_floor)` (N/m), Eq. 4, `h` in nm.
     #[inline(always)]
     pub fn stiffness(&self, h_nm: f64) -> f64 {
-        (self.beta_k * ln(h_nm) + self.alpha_k).max(self.k_floor)
+        max(self.beta_k * ln(h_nm) + self.alpha_k, self.k_floor)
     }
 
     /// Damping `c(h) = β_c min(h, knee) + α_c` (N·s/m), Eq. 5, `h` in nm (clamped at 0).
     #[inline(always)]
     pub fn damping(&self, h_nm: f64) -> f64 {
-        self.beta_c * h_nm.max(0.0).min(self.c_knee_nm) + self.alpha_c
+        self.beta_c * min(max(h_nm, 0.0), self.c_knee_nm) + self.alpha_c
     }
 
     /// `β_k (h ln h - h) + α_k h`, the integral of the log fit from 0 (N/m·nm),
@@ -89,26 +89,26 @@ impl AirBearingModel {
     #[inline(always)]
     fn g_below_knee_ln(&self, h_nm: f64, ln_h: f64) -> f64 {
         // h ln h → 0 as h → 0: the integral is finite at contact.
-        let hlnh = h_nm.max(f64::MIN_POSITIVE) * ln_h;
+        let hlnh = max(h_nm, f64::MIN_POSITIVE) * ln_h;
         self.beta_k * (hlnh - h_nm) + self.alpha_k * h_nm
     }
 
     /// `β_k (h ln h - h) + α_k h` (N/m·nm).
     fn g_below_knee(&self, h_nm: f64) -> f64 {
-        self.g_below_knee_ln(h_nm, ln(h_nm.max(f64::MIN_POSITIVE)))
+        self.g_below_knee_ln(h_nm, ln(max(h_nm, f64::MIN_POSITIVE)))
     }
 
     /// Where the integral's log is taken: `h` clamped to `[0, h*]` (and to the
     /// smallest positive number, so the log is finite).
     #[inline(always)]
     fn integral_arg(&self, h_nm: f64) -> f64 {
-        h_nm.max(0.0).min(self.h_star_nm)
+        min(max(h_nm, 0.0), self.h_star_nm)
     }
 
     /// `G(h)` given `ln_arg = ln(max(integral_arg(h), MIN_POSITIVE))`.
     #[inline(always)]
     fn integral_ln(&self, h_nm: f64, ln_arg: f64) -> f64 {
-        let h = h_nm.max(0.0);
+        let h = max(h_nm, 0.0);
         let below = self.g_below_knee_ln(self.integral_arg(h_nm), ln_arg);
         let above = self.g_star + self.k_floor * (h - self.h_star_nm);
         if h <= self.h_star_nm {
@@ -121,7 +121,7 @@ impl AirBearingModel {
     /// `G(h) = ∫₀^h k(s) ds` (N/m·nm) with the floor knee (SPEC §3), `h` clamped at 0.
     #[inline(always)]
     pub fn integral(&self, h_nm: f64) -> f64 {
-        self.integral_ln(h_nm, ln(self.integral_arg(h_nm).max(f64::MIN_POSITIVE)))
+        self.integral_ln(h_nm, ln(max(self.integral_arg(h_nm), f64::MIN_POSITIVE)))
     }
 
     /// Elastic part of the force on the tip (N) at gap `h` (m).
@@ -131,11 +131,11 @@ impl AirBearingModel {
         // One logarithm, of the argument the law needs; both laws are then
         // evaluated from it and one is selected (branch-free).
         let paper_law = self.law == AirBearingLaw::Paper;
-        let h_paper = h_nm.max(self.h_min_paper_nm);
-        let arg = if paper_law { h_paper } else { self.integral_arg(h_nm).max(f64::MIN_POSITIVE) };
+        let h_paper = max(h_nm, self.h_min_paper_nm);
+        let arg = if paper_law { h_paper } else { max(self.integral_arg(h_nm), f64::MIN_POSITIVE) };
         let ln_arg = ln(arg);
         let integrated = -(self.integral_ln(h_nm, ln_arg) - self.g_fh0) * INV_NM;
-        let k_paper = (self.beta_k * ln_arg + self.alpha_k).max(self.k_floor);
+        let k_paper = max(self.beta_k * ln_arg + self.alpha_k, self.k_floor);
         let paper = -k_paper * (h_nm - self.fh0_nm) * INV_NM;
         if paper_law {
             paper

@@ -1,6 +1,7 @@
 //! Intermolecular and electrostatic forces on the tip (paper Eq. 6, 7; SPEC §4).
 
 use super::params::{ShortRange, EPSILON_0};
+use crate::math::max;
 
 /// Short-range force law prepared for one run (and, separately, for the
 /// controller's model of it).
@@ -33,7 +34,7 @@ impl ShortRangeModel {
     /// `F_sr = -A'/h³ + B'/h⁹ - ½ ε₀ k_e A_eq V_b²/h²` (N) at `h_eff = max(h, h_contact)`, `h` in m.
     #[inline(always)]
     pub fn force(&self, h: f64) -> f64 {
-        let inv = 1.0 / h.max(self.h_sat);
+        let inv = 1.0 / max(h, self.h_sat);
         let inv2 = inv * inv;
         let inv3 = inv2 * inv;
         let inv9 = inv3 * inv3 * inv3;
