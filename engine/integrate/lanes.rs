@@ -412,6 +412,7 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         par.fh0_design[l] = m.fh0_design;
     }
     let dt = num.dt;
+    let dt_6 = dt / 6.0;
     let noisy = lanes.iter().any(|l| l.noise.is_active());
     let mut disk = DiskLanes::new(&models, dt);
     let mut x: State<W> = [[0.0; W]; 12];
@@ -478,7 +479,7 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         // bool-to-mask conversion, which kept this loop from vectorising cleanly.
         let on: [f64; W] = std::array::from_fn(|l| if active[l] { 1.0 } else { 0.0 });
         for (i, xi) in x.iter_mut().enumerate() {
-            rk4_update(xi, [&k0[0][i], &k1[0][i], &k2[0][i], &k3[0][i]], dt, &on);
+            rk4_update(xi, [&k0[0][i], &k1[0][i], &k2[0][i], &k3[0][i]], dt_6, &on);
         }
     }
     (0..n)
@@ -489,14 +490,14 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         .collect()
 }
 
-/// One state row of the RK4 update, `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)`, on
+/// One state row of the RK4 update, `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)` (`dt_6` = dt/6), on
 /// the lanes where `on` is 1; the others keep `x`. Not inlined: inlined into
 /// the loop over rows, LLVM vectorised across rows with interleaving shuffles
 /// (13 % of the kernel); alone, each row is two packed loads, FMAs and a blend.
 #[inline(never)]
-fn rk4_update<const W: usize>(x: &mut [f64; W], k: [&[f64; W]; 4], dt: f64, on: &[f64; W]) {
+fn rk4_update<const W: usize>(x: &mut [f64; W], k: [&[f64; W]; 4], dt_6: f64, on: &[f64; W]) {
     for l in 0..W {
-        let next = x[l] + dt / 6.0 * (k[0][l] + 2.0 * k[1][l] + 2.0 * k[2][l] + k[3][l]);
+        let next = x[l] + dt_6 * (k[0][l] + 2.0 * k[1][l] + 2.0 * k[2][l] + k[3][l]);
         x[l] = if on[l] == 1.0 { next } else { x[l] };
     }
 }
