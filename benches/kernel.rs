@@ -18,8 +18,8 @@ use rayon::prelude::*;
 const PAPER: &str = r#"
 [study]
 name = "bench-paper"
-runs = 256
-duration_ms = 0.05
+runs = 1024
+duration_ms = 0.0125
 settle_ms = 0.01
 [forces]
 bias_v = 0.5
@@ -55,7 +55,7 @@ fn run_all<const W: usize>(runs: &[PreparedRun], num: &Numerics) -> usize {
 }
 
 fn kernel(c: &mut Criterion) {
-    for (name, text) in [("paper", PAPER.to_string()), ("yield", yield_spec(256, 0.05))] {
+    for (name, text) in [("paper", PAPER.to_string()), ("yield", yield_spec(1024, 0.0125))] {
         let study = parse_study(&text, name).unwrap();
         let runs = prepared(&study);
         let num = study.numerics();
