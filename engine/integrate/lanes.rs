@@ -14,8 +14,8 @@
 //! The disk is evaluated by phasor rotation (one complex multiply per tone and
 //! half step, projected onto the three pads, with an exact `sin_cos` every
 //! [`RENORM_HALF_STEPS`] half steps), and bumps only near the pads; this is the
-//! one place the kernel differs from the reference path, at the 1e-12 level
-//! (tested).
+//! one place the kernel differs from the reference path: by about 1e-11
+//! relative at most (a peak-to-peak of nearly equal extremes; tested to 1e-9).
 
 // Lane loops index several SoA arrays by the same lane: that is the layout.
 #![allow(clippy::needless_range_loop)]
@@ -38,7 +38,7 @@ use crate::study::sample::SensorNoise;
 pub const DEFAULT_LANES: usize = 8;
 
 /// Half steps between exact re-evaluations of the disk phasors.
-pub const RENORM_HALF_STEPS: u64 = 256;
+pub const RENORM_HALF_STEPS: u64 = 1024;
 
 /// One lane's inputs: its dynamics and its noise stream.
 pub struct Lane<'a> {
@@ -234,6 +234,40 @@ impl<const W: usize> Params<W> {
     }
 }
 
+/// One tone of every lane of a batch (zero amplitude where a lane has fewer
+/// tones), stored together so that a half step reads each tone's data once.
+#[derive(Clone, Copy)]
+struct ToneLanes<const W: usize> {
+    /// Phasor `P = e^{iθ}` of the phase at the mass centre.
+    p_cos: [f64; W],
+    p_sin: [f64; W],
+    /// Rotation by `k V dt/2` per half step.
+    rot_c: [f64; W],
+    rot_s: [f64; W],
+    /// Phase advance per half step `k V dt/2` and phase at t = 0 `φ`, for the exact re-evaluation.
+    omega_half: [f64; W],
+    phase0: [f64; W],
+    /// Per pad: height factor `A e^{iks}` and rate factor `A k V e^{iks}`.
+    h_re: [[f64; W]; 3],
+    h_im: [[f64; W]; 3],
+    r_re: [[f64; W]; 3],
+    r_im: [[f64; W]; 3],
+}
+
+impl<const W: usize> ToneLanes<W> {
+    /// Add this tone's heights and rates under the three pads to `z` and `r`.
+    #[inline(always)]
+    fn project(&self, z: &mut [[f64; W]; 3], r: &mut [[f64; W]; 3]) {
+        for p in 0..3 {
+            for l in 0..W {
+                let (c, s) = (self.p_cos[l], self.p_sin[l]);
+                z[p][l] = s.mul_add(self.h_re[p][l], c.mul_add(self.h_im[p][l], z[p][l]));
+                r[p][l] = c.mul_add(self.r_re[p][l], (-s).mul_add(self.r_im[p][l], r[p][l]));
+            }
+        }
+    }
+}
+
 /// Phasor-rotation disk for a batch. Each tone keeps one phasor `P = e^{iθ}`
 /// of its phase at the mass centre, `θ = k V t + φ`, rotated by `e^{i k V dt/2}`
 /// per half step; a pad at `s` sees `A sin(θ + k s) = Im(P · A e^{iks})` and the
@@ -241,26 +275,17 @@ impl<const W: usize> Params<W> {
 /// fixed per pad. Tones are padded with zero amplitude to the batch's largest
 /// count. Bumps are evaluated only while a pad is within their reach.
 struct DiskLanes<const W: usize> {
-    tones: usize,
-    /// Phasor per tone.
-    p_cos: Vec<[f64; W]>,
-    p_sin: Vec<[f64; W]>,
-    /// Rotation by `k V dt/2` per half step.
-    rot_c: Vec<[f64; W]>,
-    rot_s: Vec<[f64; W]>,
-    /// Phase advance per half step `k V dt/2` and phase at t = 0 `φ`, for the exact re-evaluation.
-    omega_half: Vec<[f64; W]>,
-    phase0: Vec<[f64; W]>,
-    /// Per pad: height factor `A e^{iks}` and rate factor `A k V e^{iks}` per tone.
-    h_re: [Vec<[f64; W]>; 3],
-    h_im: [Vec<[f64; W]>; 3],
-    r_re: [Vec<[f64; W]>; 3],
-    r_im: [Vec<[f64; W]>; 3],
+    tones: Vec<ToneLanes<W>>,
     half_steps: u64,
     /// Bumps per lane, sorted by where they start to matter, and per pad
     /// the window `[first, next)` of bumps that may be non-zero.
     bumps: Vec<Vec<Bump>>,
     window: [[(usize, usize); W]; 3],
+    /// Per pad and lane: where the next bump's reach begins and the first
+    /// bump's ends (∞ when there is none), and how many windows are non-empty.
+    enter: [[f64; W]; 3],
+    leave: [[f64; W]; 3],
+    occupied: usize,
     any_bumps: bool,
     /// Pad offsets `s` (m) and velocity per lane.
     pad_s: [[f64; W]; 3],
@@ -271,22 +296,27 @@ struct DiskLanes<const W: usize> {
 impl<const W: usize> DiskLanes<W> {
     fn new(models: &[&RunModel; W], dt: f64) -> Self {
         let tones = models.iter().map(|m| m.disk.tones.len()).max().unwrap_or(0);
-        let zeros = || vec![[0.0; W]; tones];
+        let zero = ToneLanes {
+            p_cos: [0.0; W],
+            p_sin: [0.0; W],
+            rot_c: [0.0; W],
+            rot_s: [0.0; W],
+            omega_half: [0.0; W],
+            phase0: [0.0; W],
+            h_re: [[0.0; W]; 3],
+            h_im: [[0.0; W]; 3],
+            r_re: [[0.0; W]; 3],
+            r_im: [[0.0; W]; 3],
+        };
         let mut d = DiskLanes {
-            tones,
-            p_cos: zeros(),
-            p_sin: zeros(),
-            rot_c: zeros(),
-            rot_s: zeros(),
-            omega_half: zeros(),
-            phase0: zeros(),
-            h_re: [zeros(), zeros(), zeros()],
-            h_im: [zeros(), zeros(), zeros()],
-            r_re: [zeros(), zeros(), zeros()],
-            r_im: [zeros(), zeros(), zeros()],
+            tones: vec![zero; tones],
             half_steps: 0,
             bumps: Vec::with_capacity(W),
             window: [[(0, 0); W]; 3],
+            // -∞: the first half step refreshes every window.
+            enter: [[f64::NEG_INFINITY; W]; 3],
+            leave: [[f64::INFINITY; W]; 3],
+            occupied: 0,
             any_bumps: false,
             pad_s: [[0.0; W]; 3],
             velocity: [0.0; W],
@@ -299,18 +329,19 @@ impl<const W: usize> DiskLanes<W> {
             d.pad_s[1][l] = -m.pads.d_t;
             d.pad_s[2][l] = -m.pads.l;
             for (j, t) in m.disk.tones.iter().enumerate() {
+                let tl = &mut d.tones[j];
                 let w = t.wavenumber * v * 0.5 * dt;
-                d.omega_half[j][l] = w;
-                d.phase0[j][l] = t.phase;
+                tl.omega_half[l] = w;
+                tl.phase0[l] = t.phase;
                 let (s, c) = w.sin_cos();
-                d.rot_c[j][l] = c;
-                d.rot_s[j][l] = s;
+                tl.rot_c[l] = c;
+                tl.rot_s[l] = s;
                 for p in 0..3 {
                     let (s, c) = (t.wavenumber * d.pad_s[p][l]).sin_cos();
-                    d.h_re[p][j][l] = t.amplitude * c;
-                    d.h_im[p][j][l] = t.amplitude * s;
-                    d.r_re[p][j][l] = t.amplitude * t.wavenumber * v * c;
-                    d.r_im[p][j][l] = t.amplitude * t.wavenumber * v * s;
+                    tl.h_re[p][l] = t.amplitude * c;
+                    tl.h_im[p][l] = t.amplitude * s;
+                    tl.r_re[p][l] = t.amplitude * t.wavenumber * v * c;
+                    tl.r_im[p][l] = t.amplitude * t.wavenumber * v * s;
                 }
             }
             let mut b = m.disk.bumps.clone();
@@ -327,63 +358,73 @@ impl<const W: usize> DiskLanes<W> {
     /// Phasors from `sin_cos` at the current half step.
     fn exact(&mut self) {
         let n = self.half_steps as f64;
-        for j in 0..self.tones {
+        for t in &mut self.tones {
             for l in 0..W {
-                let (s, c) = (self.omega_half[j][l] * n + self.phase0[j][l]).sin_cos();
-                self.p_cos[j][l] = c;
-                self.p_sin[j][l] = s;
+                let (s, c) = (t.omega_half[l] * n + t.phase0[l]).sin_cos();
+                t.p_cos[l] = c;
+                t.p_sin[l] = s;
             }
         }
     }
 
-    /// Advance half a step and write the pad heights and rates to `out`.
+    /// Advance half a step and write the pad heights and rates to `out`: each
+    /// tone is rotated and projected in one pass over its data.
     fn advance(&mut self, out: &mut DiskSoa<W>) {
         self.half_steps += 1;
         if self.half_steps.is_multiple_of(RENORM_HALF_STEPS) {
             self.exact();
-        } else {
-            for j in 0..self.tones {
-                for l in 0..W {
-                    let (c, s) = (self.p_cos[j][l], self.p_sin[j][l]);
-                    let (rc, rs) = (self.rot_c[j][l], self.rot_s[j][l]);
-                    self.p_cos[j][l] = c.mul_add(rc, -(s * rs));
-                    self.p_sin[j][l] = s.mul_add(rc, c * rs);
-                }
-            }
+            self.sample(out);
+            return;
         }
-        self.sample(out);
+        let mut z = [[0.0; W]; 3];
+        let mut r = [[0.0; W]; 3];
+        for t in &mut self.tones {
+            for l in 0..W {
+                let (c, s) = (t.p_cos[l], t.p_sin[l]);
+                t.p_cos[l] = c.mul_add(t.rot_c[l], -(s * t.rot_s[l]));
+                t.p_sin[l] = s.mul_add(t.rot_c[l], c * t.rot_s[l]);
+            }
+            t.project(&mut z, &mut r);
+        }
+        self.finish(z, r, out);
     }
 
     /// Heights and rates under the pads now.
     fn sample(&mut self, out: &mut DiskSoa<W>) {
         let mut z = [[0.0; W]; 3];
         let mut r = [[0.0; W]; 3];
-        for j in 0..self.tones {
-            for p in 0..3 {
-                for l in 0..W {
-                    let (c, s) = (self.p_cos[j][l], self.p_sin[j][l]);
-                    z[p][l] = s.mul_add(self.h_re[p][j][l], c.mul_add(self.h_im[p][j][l], z[p][l]));
-                    r[p][l] = c.mul_add(self.r_re[p][j][l], (-s).mul_add(self.r_im[p][j][l], r[p][l]));
-                }
-            }
+        for t in &self.tones {
+            t.project(&mut z, &mut r);
         }
+        self.finish(z, r, out);
+    }
+
+    /// Add the bumps near the pads to the tone sums `z`, `r` and write `out`.
+    fn finish(&mut self, mut z: [[f64; W]; 3], mut r: [[f64; W]; 3], out: &mut DiskSoa<W>) {
         if self.any_bumps {
             let t = self.half_steps as f64 * 0.5 * self.dt;
-            for l in 0..W {
-                let bumps = &self.bumps[l];
+            let xi: [[f64; W]; 3] =
+                std::array::from_fn(|p| std::array::from_fn(|l| self.velocity[l] * t + self.pad_s[p][l]));
+            // A window changes when a pad reaches the next bump's reach or
+            // leaves the first one's: one vector compare on most half steps.
+            let mut changed = false;
+            for p in 0..3 {
+                for l in 0..W {
+                    changed |= (xi[p][l] >= self.enter[p][l]) | (xi[p][l] > self.leave[p][l]);
+                }
+            }
+            if changed {
+                self.update_windows(&xi);
+            }
+            if self.occupied > 0 {
                 for p in 0..3 {
-                    let xi = self.velocity[l] * t + self.pad_s[p][l];
-                    let (first, next) = &mut self.window[p][l];
-                    while *next < bumps.len() && bumps[*next].centre - BUMP_REACH_SIGMAS * bumps[*next].sigma <= xi {
-                        *next += 1;
-                    }
-                    while *first < *next && bumps[*first].centre + BUMP_REACH_SIGMAS * bumps[*first].sigma < xi {
-                        *first += 1;
-                    }
-                    for b in &bumps[*first..*next] {
-                        let (h, dh) = b.eval(xi);
-                        z[p][l] += h;
-                        r[p][l] += self.velocity[l] * dh;
+                    for l in 0..W {
+                        let (first, next) = self.window[p][l];
+                        for b in &self.bumps[l][first..next] {
+                            let (h, dh) = b.eval(xi[p][l]);
+                            z[p][l] += h;
+                            r[p][l] += self.velocity[l] * dh;
+                        }
                     }
                 }
             }
@@ -394,6 +435,32 @@ impl<const W: usize> DiskLanes<W> {
         out.v_t = r[1];
         out.z_tip = z[2];
         out.v_tip = r[2];
+    }
+
+    /// Move each pad's window `[first, next)` to the bumps whose reach covers
+    /// `xi`, and refresh the positions where the windows change next.
+    fn update_windows(&mut self, xi: &[[f64; W]; 3]) {
+        self.occupied = 0;
+        for l in 0..W {
+            let bumps = &self.bumps[l];
+            for p in 0..3 {
+                let x = xi[p][l];
+                let (first, next) = &mut self.window[p][l];
+                while *next < bumps.len() && bumps[*next].centre - BUMP_REACH_SIGMAS * bumps[*next].sigma <= x {
+                    *next += 1;
+                }
+                while *first < *next && bumps[*first].centre + BUMP_REACH_SIGMAS * bumps[*first].sigma < x {
+                    *first += 1;
+                }
+                self.enter[p][l] = bumps.get(*next).map_or(f64::INFINITY, |b| b.centre - BUMP_REACH_SIGMAS * b.sigma);
+                self.leave[p][l] = if *first < *next {
+                    bumps[*first].centre + BUMP_REACH_SIGMAS * bumps[*first].sigma
+                } else {
+                    f64::INFINITY
+                };
+                self.occupied += (*first < *next) as usize;
+            }
+        }
     }
 }
 
