@@ -84,34 +84,32 @@ impl AirBearingModel {
         self.beta_c * min(max(h_nm, 0.0), self.c_knee_nm) + self.alpha_c
     }
 
-    /// `β_k (h ln h - h) + α_k h`, the integral of the log fit from 0 (N/m·nm),
-    /// given `ln_h = ln(max(h, MIN_POSITIVE))`.
+    /// `β_k (h ln h - h) + α_k h = h (β_k ln h + α_k - β_k)`, the integral of
+    /// the log fit from 0 (N/m·nm), given `ln_h = ln h` for `h > 0`.
     #[inline(always)]
     fn g_below_knee_ln(&self, h_nm: f64, ln_h: f64) -> f64 {
-        // h ln h → 0 as h → 0: the integral is finite at contact.
-        let hlnh = max(h_nm, f64::MIN_POSITIVE) * ln_h;
-        self.beta_k * (hlnh - h_nm) + self.alpha_k * h_nm
+        h_nm * self.beta_k.mul_add(ln_h, self.alpha_k - self.beta_k)
     }
 
-    /// `β_k (h ln h - h) + α_k h` (N/m·nm).
+    /// `β_k (h ln h - h) + α_k h` (N/m·nm), `h > 0`.
     fn g_below_knee(&self, h_nm: f64) -> f64 {
-        self.g_below_knee_ln(h_nm, ln(max(h_nm, f64::MIN_POSITIVE)))
+        self.g_below_knee_ln(h_nm, ln(h_nm))
     }
 
-    /// Where the integral's log is taken: `h` clamped to `[0, h*]` (and to the
-    /// smallest positive number, so the log is finite).
+    /// Where the integral's log is taken: `h` clamped to `[MIN_POSITIVE, h*]`,
+    /// so that the log is finite (`h ln h → 0` as `h → 0`: the integral is
+    /// finite at contact, and `G(MIN_POSITIVE)` is 0 to within 1e-300).
     #[inline(always)]
     fn integral_arg(&self, h_nm: f64) -> f64 {
-        min(max(h_nm, 0.0), self.h_star_nm)
+        min(max(h_nm, f64::MIN_POSITIVE), self.h_star_nm)
     }
 
-    /// `G(h)` given `ln_arg = ln(max(integral_arg(h), MIN_POSITIVE))`.
+    /// `G(h)` given `arg = integral_arg(h)` and `ln_arg = ln(arg)`.
     #[inline(always)]
-    fn integral_ln(&self, h_nm: f64, ln_arg: f64) -> f64 {
-        let h = max(h_nm, 0.0);
-        let below = self.g_below_knee_ln(self.integral_arg(h_nm), ln_arg);
-        let above = self.g_star + self.k_floor * (h - self.h_star_nm);
-        if h <= self.h_star_nm {
+    fn integral_ln(&self, h_nm: f64, arg: f64, ln_arg: f64) -> f64 {
+        let below = self.g_below_knee_ln(arg, ln_arg);
+        let above = self.k_floor.mul_add(h_nm - self.h_star_nm, self.g_star);
+        if h_nm <= self.h_star_nm {
             below
         } else {
             above
@@ -121,7 +119,8 @@ impl AirBearingModel {
     /// `G(h) = ∫₀^h k(s) ds` (N/m·nm) with the floor knee (SPEC §3), `h` clamped at 0.
     #[inline(always)]
     pub fn integral(&self, h_nm: f64) -> f64 {
-        self.integral_ln(h_nm, ln(max(self.integral_arg(h_nm), f64::MIN_POSITIVE)))
+        let arg = self.integral_arg(h_nm);
+        self.integral_ln(h_nm, arg, ln(arg))
     }
 
     /// Elastic part of the force on the tip (N) at gap `h` (m).
@@ -131,12 +130,12 @@ impl AirBearingModel {
         // One logarithm, of the argument the law needs; both laws are then
         // evaluated from it and one is selected (branch-free).
         let paper_law = self.law == AirBearingLaw::Paper;
-        let h_paper = max(h_nm, self.h_min_paper_nm);
-        let arg = if paper_law { h_paper } else { max(self.integral_arg(h_nm), f64::MIN_POSITIVE) };
+        let arg_int = self.integral_arg(h_nm);
+        let arg = if paper_law { max(h_nm, self.h_min_paper_nm) } else { arg_int };
         let ln_arg = ln(arg);
-        let integrated = -(self.integral_ln(h_nm, ln_arg) - self.g_fh0) * INV_NM;
-        let k_paper = max(self.beta_k * ln_arg + self.alpha_k, self.k_floor);
-        let paper = -k_paper * (h_nm - self.fh0_nm) * INV_NM;
+        let integrated = (self.g_fh0 - self.integral_ln(h_nm, arg_int, ln_arg)) * INV_NM;
+        let k_paper = max(self.beta_k.mul_add(ln_arg, self.alpha_k), self.k_floor);
+        let paper = k_paper * (self.fh0_nm - h_nm) * INV_NM;
         if paper_law {
             paper
         } else {
