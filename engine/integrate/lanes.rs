@@ -24,7 +24,7 @@ use super::system::{Numerics, RunModel, GAP_LIMITS};
 use crate::control::Controller;
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
 use crate::disk::Bump;
-use crate::model::air_bearing::AirBearingModel;
+use crate::model::air_bearing::{AirBearingModel, LawChoice};
 use crate::model::cantilever::CantileverLumped;
 use crate::model::contact::ContactModel;
 use crate::model::params::AirBearingLaw;
@@ -193,6 +193,9 @@ struct Params<const W: usize> {
     ctrl: ControllerSoa<W>,
     closed: [bool; W],
     fh0_design: [f64; W],
+    /// The batch's [`LawChoice`] and whether every lane is closed loop.
+    law: u8,
+    all_closed: bool,
 }
 
 impl<const W: usize> Params<W> {
@@ -202,21 +205,40 @@ impl<const W: usize> Params<W> {
     /// loop keeps few values live and vectorises without spilling. Not inlined:
     /// one copy of the code instead of four per step keeps the loop in the
     /// CPU's decoded-instruction cache.
-    #[inline(never)]
+    ///
+    /// Batches whose lanes share one air-bearing law, or are all closed loop,
+    /// run a copy compiled for that case (no second law, no masks).
     fn rhs(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
+        match (self.law, self.all_closed) {
+            (LawChoice::INTEGRATED, true) => self.rhs_as::<{ LawChoice::INTEGRATED }, true>(x, d, w, out, aux),
+            (LawChoice::PAPER, true) => self.rhs_as::<{ LawChoice::PAPER }, true>(x, d, w, out, aux),
+            _ => self.rhs_as::<{ LawChoice::PER_MODEL }, false>(x, d, w, out, aux),
+        }
+    }
+
+    /// [`Self::rhs`] for law choice `L`; `CLOSED` = every lane is closed loop.
+    #[inline(never)]
+    fn rhs_as<const L: u8, const CLOSED: bool>(
+        &self,
+        x: &State<W>,
+        d: &DiskSoa<W>,
+        w: &[f64; W],
+        out: &mut State<W>,
+        aux: &mut AuxSoa<W>,
+    ) {
         let xp = |l: usize| -> [f64; 6] { std::array::from_fn(|i| x[i][l]) };
         for l in 0..W {
             let plant = self.plant.get(l);
             let tip = plant.tip(&xp(l), &d.get(l));
             aux.h[l] = tip.h;
-            aux.f_tip[l] = plant.tip_forces(&tip);
+            aux.f_tip[l] = plant.tip_forces_as::<L>(&tip);
         }
         for l in 0..W {
             let ctrl = self.ctrl.get(l);
             let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
             let y = aux.h[l] - self.fh0_design[l] + w[l];
             let co = ctrl.evaluate(&q, y);
-            let closed = self.closed[l];
+            let closed = CLOSED || self.closed[l];
             for i in 0..6 {
                 out[6 + i][l] = if closed { co.q_dot[i] } else { 0.0 };
             }
@@ -470,8 +492,15 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
     let n = lanes.len();
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let models: [&RunModel; W] = std::array::from_fn(|l| lanes[l.min(n - 1)].model);
-    let mut par =
-        Params { plant: PlantSoa::zeroed(), ctrl: ControllerSoa::zeroed(), closed: [false; W], fh0_design: [0.0; W] };
+    let law = models[0].plant.air.law;
+    let mut par = Params {
+        plant: PlantSoa::zeroed(),
+        ctrl: ControllerSoa::zeroed(),
+        closed: [false; W],
+        fh0_design: [0.0; W],
+        law: if models.iter().all(|m| m.plant.air.law == law) { LawChoice::fixed(law) } else { LawChoice::PER_MODEL },
+        all_closed: models.iter().all(|m| m.controller.is_some()),
+    };
     for (l, m) in models.iter().enumerate() {
         par.plant.set(l, &m.plant);
         par.ctrl.set(l, m.controller.as_ref().unwrap_or(&idle_controller()));

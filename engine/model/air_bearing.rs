@@ -19,6 +19,37 @@ const NM: f64 = 1e9;
 /// Conversion nm → m (a multiply is cheaper than dividing by [`NM`]).
 const INV_NM: f64 = 1e-9;
 
+/// Which law a caller compiles in, as a const-generic `u8`: the model's own
+/// (`PER_MODEL`, both computed and one selected) or one fixed law.
+pub struct LawChoice;
+
+impl LawChoice {
+    /// Select per model (`AirBearingModel::law`).
+    pub const PER_MODEL: u8 = 0;
+    /// Always the integrated law.
+    pub const INTEGRATED: u8 = 1;
+    /// Always the paper law.
+    pub const PAPER: u8 = 2;
+
+    /// The constant for runs that all use `law`.
+    pub fn fixed(law: AirBearingLaw) -> u8 {
+        match law {
+            AirBearingLaw::Integrated => Self::INTEGRATED,
+            AirBearingLaw::Paper => Self::PAPER,
+        }
+    }
+
+    /// Whether choice `L` evaluates the paper law for a model whose law is `law`.
+    #[inline(always)]
+    fn is_paper<const L: u8>(law: AirBearingLaw) -> bool {
+        match L {
+            Self::INTEGRATED => false,
+            Self::PAPER => true,
+            _ => law == AirBearingLaw::Paper,
+        }
+    }
+}
+
 /// An air-bearing law prepared for one run: the fits plus the constants of the
 /// closed-form integral at this run's `FH0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -126,10 +157,18 @@ impl AirBearingModel {
     /// Elastic part of the force on the tip (N) at gap `h` (m).
     #[inline(always)]
     pub fn elastic_force(&self, h: f64) -> f64 {
+        self.elastic_force_as::<{ LawChoice::PER_MODEL }>(h)
+    }
+
+    /// [`Self::elastic_force`] with the law fixed at compile time by `L` (a
+    /// [`LawChoice`] constant): a batch whose runs share one law computes only
+    /// that law; [`LawChoice::PER_MODEL`] computes both and selects `self.law`.
+    #[inline(always)]
+    pub fn elastic_force_as<const L: u8>(&self, h: f64) -> f64 {
         let h_nm = h * NM;
         // One logarithm, of the argument the law needs; both laws are then
         // evaluated from it and one is selected (branch-free).
-        let paper_law = self.law == AirBearingLaw::Paper;
+        let paper_law = LawChoice::is_paper::<L>(self.law);
         let arg_int = self.integral_arg(h_nm);
         let arg = if paper_law { max(h_nm, self.h_min_paper_nm) } else { arg_int };
         let ln_arg = ln(arg);
@@ -146,7 +185,13 @@ impl AirBearingModel {
     /// Total air-bearing force on the tip (N), `F_ab = elastic(h) - c(h) ḣ`, with `h` in m and `ḣ` in m/s.
     #[inline(always)]
     pub fn force(&self, h: f64, hdot: f64) -> f64 {
-        self.elastic_force(h) - self.damping(h * NM) * hdot
+        self.force_as::<{ LawChoice::PER_MODEL }>(h, hdot)
+    }
+
+    /// [`Self::force`] with the law fixed by `L` (see [`Self::elastic_force_as`]).
+    #[inline(always)]
+    pub fn force_as<const L: u8>(&self, h: f64, hdot: f64) -> f64 {
+        self.elastic_force_as::<L>(h) - self.damping(h * NM) * hdot
     }
 }
 

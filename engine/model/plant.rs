@@ -2,7 +2,7 @@
 //! coordinates: states `[z_M, ż_M, θ, θ̇, z_m, ż_m]`, deviations from the
 //! force-free equilibrium at `h = FH0`.
 
-use super::air_bearing::AirBearingModel;
+use super::air_bearing::{AirBearingModel, LawChoice};
 use super::cantilever::CantileverLumped;
 use super::contact::ContactModel;
 use super::params::Params;
@@ -123,7 +123,13 @@ impl Plant {
     /// contact, `F_ab + F_sr + F_k` (SPEC §3–5).
     #[inline(always)]
     pub fn tip_forces(&self, tip: &TipState) -> f64 {
-        self.air.force(tip.h, tip.hdot) + tip.f_sr + self.contact.force(tip.h, tip.hdot)
+        self.tip_forces_as::<{ LawChoice::PER_MODEL }>(tip)
+    }
+
+    /// [`Self::tip_forces`] with the air-bearing law fixed by `L` (a [`LawChoice`]).
+    #[inline(always)]
+    pub fn tip_forces_as<const L: u8>(&self, tip: &TipState) -> f64 {
+        self.air.force_as::<L>(tip.h, tip.hdot) + tip.f_sr + self.contact.force(tip.h, tip.hdot)
     }
 
     /// State derivative of SPEC §2 with actuator force `f_u` (N) on the tip;
