@@ -516,6 +516,9 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
     let mut stage: State<W> = [[0.0; W]; 12];
     let mut aux = AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W], saturated: [false; W], obs_err: [0.0; W] };
     let mut active: [bool; W] = std::array::from_fn(|l| l < n);
+    // `active` as f64 (1 = active) for every state element, refreshed when a
+    // lane stops: the update is then one flat loop of compares and blends.
+    let mut on = on_mask(&active);
     let mut stats = StatsSoa::<W>::zeroed();
     for l in 0..W {
         stats.set(l, &StatsAccumulator::default());
@@ -534,16 +537,21 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         }
         par.rhs(&x, &d0, &noise, &mut k[0], &mut aux);
         let mut any = false;
+        let mut stopped = false;
         for l in 0..W {
             let finite = (0..12).fold(true, |ok, i| ok & x[i][l].is_finite());
             let h = aux.h[l];
             let ok = finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1);
             diverged_at[l] = if active[l] & !ok { t } else { diverged_at[l] };
+            stopped |= active[l] & !ok;
             active[l] &= ok;
             any |= active[l];
         }
         if step == num.steps || !any {
             break;
+        }
+        if stopped {
+            on = on_mask(&active);
         }
         if step >= num.settle_step {
             for l in 0..W {
@@ -571,12 +579,7 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         disk.advance(&mut d0);
         axpy(&x, dt, &k2[0], &mut stage);
         par.rhs(&stage, &d0, &noise, &mut k3[0], &mut aux);
-        // The mask as f64 (1 = active): one compare per row instead of a
-        // bool-to-mask conversion, which kept this loop from vectorising cleanly.
-        let on: [f64; W] = std::array::from_fn(|l| if active[l] { 1.0 } else { 0.0 });
-        for (i, xi) in x.iter_mut().enumerate() {
-            rk4_update(xi, [&k0[0][i], &k1[0][i], &k2[0][i], &k3[0][i]], dt_6, &on);
-        }
+        rk4_update(&mut x, [&k0[0], &k1[0], &k2[0], &k3[0]], dt_6, &on);
     }
     (0..n)
         .map(|l| {
@@ -586,15 +589,21 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         .collect()
 }
 
-/// One state row of the RK4 update, `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)` (`dt_6` = dt/6), on
-/// the lanes where `on` is 1; the others keep `x`. Not inlined: inlined into
-/// the loop over rows, LLVM vectorised across rows with interleaving shuffles
-/// (13 % of the kernel); alone, each row is two packed loads, FMAs and a blend.
-#[inline(never)]
-fn rk4_update<const W: usize>(x: &mut [f64; W], k: [&[f64; W]; 4], dt_6: f64, on: &[f64; W]) {
-    for l in 0..W {
-        let next = x[l] + dt_6 * (k[0][l] + 2.0 * k[1][l] + 2.0 * k[2][l] + k[3][l]);
-        x[l] = if on[l] == 1.0 { next } else { x[l] };
+/// `active` spread over the 12 state rows as f64 (1 = active, 0 = frozen).
+fn on_mask<const W: usize>(active: &[bool; W]) -> State<W> {
+    [std::array::from_fn(|l| if active[l] { 1.0 } else { 0.0 }); 12]
+}
+
+/// The RK4 update `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)` (`dt_6` = dt/6) on the
+/// elements where `on` is 1; the others keep `x`. One flat loop over the state:
+/// written as loops over rows and lanes, LLVM vectorised across rows with
+/// interleaving shuffles.
+#[inline(always)]
+fn rk4_update<const W: usize>(x: &mut State<W>, k: [&State<W>; 4], dt_6: f64, on: &State<W>) {
+    let (k0, k1, k2, k3) = (k[0].as_flattened(), k[1].as_flattened(), k[2].as_flattened(), k[3].as_flattened());
+    for ((j, x), on) in x.as_flattened_mut().iter_mut().enumerate().zip(on.as_flattened()) {
+        let next = *x + dt_6 * (k0[j] + 2.0 * k1[j] + 2.0 * k2[j] + k3[j]);
+        *x = if *on == 1.0 { next } else { *x };
     }
 }
 
