@@ -11,7 +11,7 @@ use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::integrate::Numerics;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
 use cfp_mc::study::{parse_study, PreparedRun, Sampler, Study};
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput};
+use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, SamplingMode, Throughput};
 use rayon::prelude::*;
 
 /// Paper case: closed loop, short-range forces, 0.5 V bias, one harmonic, dt 10 ns.
@@ -43,8 +43,8 @@ fn prepared(study: &Study) -> Vec<PreparedRun> {
     (0..study.total_runs()).map(|i| sampler.prepare(i, true).unwrap()).collect()
 }
 
-fn run_all<const W: usize>(runs: &[PreparedRun], num: &Numerics) -> usize {
-    let mut runs = runs.to_vec();
+/// The kernel over `runs` (fresh copies: the runs' noise streams advance).
+fn run_all<const W: usize>(mut runs: Vec<PreparedRun>, num: &Numerics) -> usize {
     runs.par_chunks_mut(W)
         .map(|chunk| {
             let mut lanes: Vec<Lane> =
@@ -67,14 +67,19 @@ fn kernel(c: &mut Criterion) {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             for lanes in [4usize, 8, 16] {
                 let id = BenchmarkId::new(format!("{threads}t"), format!("w{lanes}"));
+                // The copy of the runs is set-up, outside the timing.
                 g.bench_with_input(id, &lanes, |b, &w| {
-                    b.iter(|| {
-                        pool.install(|| match w {
-                            4 => run_all::<4>(&runs, &num),
-                            8 => run_all::<8>(&runs, &num),
-                            _ => run_all::<16>(&runs, &num),
-                        })
-                    })
+                    b.iter_batched(
+                        || runs.clone(),
+                        |runs| {
+                            pool.install(|| match w {
+                                4 => run_all::<4>(runs, &num),
+                                8 => run_all::<8>(runs, &num),
+                                _ => run_all::<16>(runs, &num),
+                            })
+                        },
+                        BatchSize::LargeInput,
+                    )
                 });
             }
         }

@@ -20,6 +20,7 @@
 // Lane loops index several SoA arrays by the same lane: that is the layout.
 #![allow(clippy::needless_range_loop)]
 
+use super::single::rk4_combine;
 use super::system::{Numerics, RunModel, GAP_LIMITS};
 use crate::control::Controller;
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
@@ -602,17 +603,17 @@ fn on_mask<const W: usize>(active: &[bool; W]) -> State<W> {
 fn rk4_update<const W: usize>(x: &mut State<W>, k: [&State<W>; 4], dt_6: f64, on: &State<W>) {
     let (k0, k1, k2, k3) = (k[0].as_flattened(), k[1].as_flattened(), k[2].as_flattened(), k[3].as_flattened());
     for ((j, x), on) in x.as_flattened_mut().iter_mut().enumerate().zip(on.as_flattened()) {
-        let next = *x + dt_6 * (k0[j] + 2.0 * k1[j] + 2.0 * k2[j] + k3[j]);
+        let next = rk4_combine(*x, dt_6, k0[j], k1[j], k2[j], k3[j]);
         *x = if *on == 1.0 { next } else { *x };
     }
 }
 
-/// `out = x + c k`, lane by lane.
+/// `out = x + c k`, lane by lane, as a multiply-add.
 #[inline(always)]
 fn axpy<const W: usize>(x: &State<W>, c: f64, k: &State<W>, out: &mut State<W>) {
     for i in 0..12 {
         for l in 0..W {
-            out[i][l] = x[i][l] + c * k[i][l];
+            out[i][l] = c.mul_add(k[i][l], x[i][l]);
         }
     }
 }

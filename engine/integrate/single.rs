@@ -77,12 +77,12 @@ pub fn simulate(
         }
         let dh = model.disk_at(t + 0.5 * dt);
         let d1 = model.disk_at(t + dt);
-        let stage = |k: &[f64; 12], c: f64| -> [f64; 12] { std::array::from_fn(|i| x[i] + c * k[i]) };
+        let stage = |k: &[f64; 12], c: f64| -> [f64; 12] { std::array::from_fn(|i| c.mul_add(k[i], x[i])) };
         let (k2, _) = model.rhs(&stage(&k1, 0.5 * dt), &dh, w);
         let (k3, _) = model.rhs(&stage(&k2, 0.5 * dt), &dh, w);
         let (k4, _) = model.rhs(&stage(&k3, dt), &d1, w);
         for i in 0..12 {
-            x[i] += dt / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+            x[i] = rk4_combine(x[i], dt / 6.0, k1[i], k2[i], k3[i], k4[i]);
         }
         d0 = d1;
     }
@@ -97,4 +97,11 @@ pub fn simulate_prepared(
 ) -> RunStats {
     let noise = &mut run.noise;
     simulate(&run.model, num, || noise.next_sample(), trace)
+}
+
+/// The RK4 update of one state element, `x + dt/6 (k1 + 2 k2 + 2 k3 + k4)`
+/// (`dt_6` = dt/6), as multiply-adds; the batched kernel uses the same.
+#[inline(always)]
+pub fn rk4_combine(x: f64, dt_6: f64, k1: f64, k2: f64, k3: f64, k4: f64) -> f64 {
+    dt_6.mul_add(2.0f64.mul_add(k3, 2.0f64.mul_add(k2, k1)) + k4, x)
 }
