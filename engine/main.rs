@@ -24,9 +24,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
 fn main() -> ExitCode {
     let args = Cli::parse();
     let result = match &args.command {
-        None => {
-            cli::run::run(&cli::run::RunArgs { lanes: cfp_mc::integrate::lanes::DEFAULT_LANES, ..Default::default() })
-        }
+        None => cli::run::run(&cli::run::RunArgs::default()),
         Some(Command::Run(a)) => cli::run::run(a),
         Some(Command::Modal(a)) => cli::modal::run(a).map_err(Into::into),
         Some(Command::Trace(a)) => cli::trace::run(a),

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use crate::control::DesignError;
-use crate::integrate::lanes::{simulate_lanes, Lane};
+use crate::integrate::lanes::{preferred_lanes, simulate_lanes, Lane};
 use crate::integrate::simulate_prepared;
 use crate::output::parquet::{rows_to_batch, run_schema, trace_schema};
 use crate::output::summary::PointAccumulator;
@@ -39,8 +39,9 @@ pub struct RunOptions {
     pub out_dir: PathBuf,
     /// Worker threads; `None` = all cores.
     pub threads: Option<usize>,
-    /// Lane width of the batched kernel (1, 2, 4, 8 or 16).
-    pub lanes: usize,
+    /// Lane width of the batched kernel (1, 2, 4, 8 or 16); `None` = the
+    /// [`preferred_lanes`] for the study's disk. Results do not depend on it.
+    pub lanes: Option<usize>,
     /// Runs per Parquet part (and row group).
     pub part_runs: u64,
     /// Progress display.
@@ -50,12 +51,12 @@ pub struct RunOptions {
 }
 
 impl RunOptions {
-    /// Defaults for `study`: `results/<name>`, all cores, 8 lanes, 16384 runs per part.
+    /// Defaults for `study`: `results/<name>`, all cores, automatic lanes, 16384 runs per part.
     pub fn for_study(study: &Study) -> Self {
         RunOptions {
             out_dir: PathBuf::from(study.output.dir.clone().unwrap_or_else(|| format!("results/{}", study.name))),
             threads: None,
-            lanes: crate::integrate::lanes::DEFAULT_LANES,
+            lanes: None,
             part_runs: 16384,
             progress: Progress::Auto,
             force: false,
@@ -102,6 +103,8 @@ pub struct RunReport {
     pub lane_steps: u64,
     /// Output folder.
     pub out_dir: PathBuf,
+    /// Lane width used.
+    pub lanes: usize,
 }
 
 /// Simulate runs `ids` of `sampler` in batches of `W` lanes, in parallel; rows in id order.
@@ -249,8 +252,8 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     if manifest_path.exists() && !opts.force {
         return Err(RunError::Exists { path: dir.display().to_string() });
     }
-    if ![1, 2, 4, 8, 16].contains(&opts.lanes) {
-        return Err(RunError::Options(format!("--lanes {}: use 1, 2, 4, 8 or 16", opts.lanes)));
+    if let Some(n) = opts.lanes.filter(|n| ![1, 2, 4, 8, 16].contains(n)) {
+        return Err(RunError::Options(format!("--lanes {n}: use 1, 2, 4, 8 or 16")));
     }
     if let Some(&id) = study.output.trace_runs.iter().find(|&&id| id >= study.total_runs()) {
         return Err(RunError::Options(format!(
@@ -259,6 +262,13 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         )));
     }
     let sampler = Sampler::new(study).map_err(|source| RunError::Design { run_id: 0, source })?;
+    let lanes = match opts.lanes {
+        Some(n) => n,
+        None => {
+            let first = sampler.prepare(0, true).map_err(|source| RunError::Design { run_id: 0, source })?;
+            preferred_lanes(first.model.disk.tones.len(), !first.model.disk.bumps.is_empty())
+        }
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(opts.threads.unwrap_or(0))
         .build()
@@ -292,7 +302,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
             "runs_per_point": study.runs,
             "runs_total": total,
             "part_runs": opts.part_runs,
-            "lanes": opts.lanes,
+            "lanes": lanes,
             "columns": input_names,
             "parts": parts,
             "complete": complete,
@@ -307,7 +317,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
             while first < total {
                 let last = (first + part_runs).min(total);
                 let ids: Vec<u64> = (first..last).collect();
-                let rows = simulate_ids_dyn(&sampler, &ids, opts.lanes, &done)?;
+                let rows = simulate_ids_dyn(&sampler, &ids, lanes, &done)?;
                 let index = first / part_runs;
                 let name = format!("part-{index:05}.parquet");
                 let path = dir.join(&name);
@@ -347,6 +357,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         simulated_runs: simulated,
         lane_steps: simulated * study.steps(),
         out_dir: dir.clone(),
+        lanes,
     })
 }
 

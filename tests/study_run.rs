@@ -44,7 +44,7 @@ fn run(threads: usize, lanes: usize, part_runs: u64, tag: &str) -> (PathBuf, Vec
     let mut opts = RunOptions::for_study(&study);
     opts.out_dir = temp_dir(tag);
     opts.threads = Some(threads);
-    opts.lanes = lanes;
+    opts.lanes = Some(lanes);
     opts.part_runs = part_runs;
     opts.progress = Progress::Quiet;
     run_study(&study, &opts).unwrap();

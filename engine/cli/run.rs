@@ -23,9 +23,10 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Lanes per batch of the kernel: 1, 2, 4, 8 or 16.
-    #[arg(long, default_value_t = crate::integrate::lanes::DEFAULT_LANES)]
-    pub lanes: usize,
+    /// Lanes per batch of the kernel: 1, 2, 4, 8 or 16 (default: 4 or 8,
+    /// whichever is faster for the study's disk; results do not depend on it).
+    #[arg(long)]
+    pub lanes: Option<usize>,
     /// Replace an existing study folder.
     #[arg(long)]
     pub force: bool,
@@ -52,8 +53,8 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     if args.threads == Some(0) {
         return Err(super::BadInput("--threads must be at least 1".into()).into());
     }
-    if ![1, 2, 4, 8, 16].contains(&args.lanes) {
-        return Err(super::BadInput(format!("--lanes {}: use 1, 2, 4, 8 or 16", args.lanes)).into());
+    if let Some(n) = args.lanes.filter(|n| ![1, 2, 4, 8, 16].contains(n)) {
+        return Err(super::BadInput(format!("--lanes {n}: use 1, 2, 4, 8 or 16")).into());
     }
     let mut opts = RunOptions::for_study(&study);
     if let Some(o) = &args.out {
@@ -80,7 +81,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         rep.simulated_runs as f64 / rep.seconds,
         rep.lane_steps as f64 / rep.seconds / 1e6,
         threads,
-        args.lanes,
+        rep.lanes,
         rep.summary.table()
     ))
 }

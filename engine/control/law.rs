@@ -83,10 +83,9 @@ impl Controller {
         let s = q[5] + self.lambda * q[4];
         // Eq. 14 with m·(A row 6)·x̂ = k_c x̂1 + c_c x̂2 - l k_c x̂3 - l c_c x̂4 - (k+k_c) x̂5 - (c+c_c) x̂6.
         // u = m (A₆x̂ + l₆e + λ(x̂₆ + l₅e) + η s) + F_act, as multiply-adds.
-        let u = self.m.mul_add(
-            self.eta.mul_add(s, self.lambda.mul_add(l[4].mul_add(e, q[5]), l[5].mul_add(e, a6q))),
-            f_act,
-        );
+        let u = self
+            .m
+            .mul_add(self.eta.mul_add(s, self.lambda.mul_add(l[4].mul_add(e, q[5]), l[5].mul_add(e, a6q))), f_act);
         let v_raw = -u * self.inv_g;
         // max/min rather than clamp: no panic path, so the lane loop vectorises.
         let v = min(max(v_raw, -self.v_max), self.v_max);

@@ -35,8 +35,18 @@ use crate::model::Plant;
 use crate::stats::{RunStats, Sample, StatsAccumulator};
 use crate::study::sample::SensorNoise;
 
-/// Default lane width: 8 f64 fill one AVX-512 register.
-pub const DEFAULT_LANES: usize = 8;
+/// Lane width for runs with `tones` disk tones and (if `bumps`) bumps: the
+/// faster of 4 and 8 on the measured scenarios (`benches/README.md`). With one
+/// tone the right-hand side dominates and runs best at 4 lanes (one 256-bit
+/// vector per value, no spills); with many tones or bumps the disk dominates
+/// and 8 lanes amortise its per-tone loop. Results do not depend on it.
+pub fn preferred_lanes(tones: usize, bumps: bool) -> usize {
+    if tones >= 4 || bumps {
+        8
+    } else {
+        4
+    }
+}
 
 /// Half steps between exact re-evaluations of the disk phasors.
 pub const RENORM_HALF_STEPS: u64 = 1024;
