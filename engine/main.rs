@@ -1,6 +1,7 @@
 //! `cfp-mc`: the command-line front end. Errors print their whole chain on
 //! stderr; exit codes are 0 ok, 1 failure, 2 bad input (a study file that is
-//! missing or invalid, bad arguments).
+//! missing or invalid, bad arguments, an output folder that cannot be created
+//! or belongs to another study).
 
 use std::io::Write;
 use std::process::ExitCode;
@@ -13,7 +14,16 @@ use cfp_mc::study::StudyError;
 
 fn exit_code(e: &anyhow::Error) -> u8 {
     for cause in e.chain() {
-        let usage = matches!(cause.downcast_ref::<RunError>(), Some(RunError::Options(_) | RunError::Exists { .. }));
+        let usage = matches!(
+            cause.downcast_ref::<RunError>(),
+            Some(
+                RunError::Options(_)
+                    | RunError::Exists { .. }
+                    | RunError::Mismatch { .. }
+                    | RunError::OutDir { .. }
+                    | RunError::Manifest(_)
+            )
+        );
         if usage || cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<StudyError>().is_some() {
             return 2;
         }
@@ -28,6 +38,7 @@ fn main() -> ExitCode {
         Some(Command::Run(a)) => cli::run::run(a),
         Some(Command::Modal(a)) => cli::modal::run(a).map_err(Into::into),
         Some(Command::Trace(a)) => cli::trace::run(a),
+        Some(Command::Summarize(a)) => cli::summarize::run(a),
     };
     match result {
         Ok(text) => {

@@ -3,6 +3,7 @@
 
 pub mod modal;
 pub mod run;
+pub mod summarize;
 pub mod trace;
 
 use clap::{Parser, Subcommand};
@@ -25,9 +26,14 @@ pub struct Cli {
 pub enum Command {
     /// Run a study: one Parquet row per run in results/<name>/.
     #[command(
-        after_help = "Examples:\n  cfp-mc run                       # the embedded default study\n  cfp-mc run specs/yield-baseline.toml --threads 2\n  cfp-mc run specs/bias-sweep.toml --runs 200 --out /tmp/bias"
+        after_help = "Examples:\n  cfp-mc run                       # the embedded default study\n  cfp-mc run specs/yield-baseline.toml --threads 2\n  cfp-mc run specs/bias-sweep.toml --runs 200 --out /tmp/bias\n  cfp-mc run specs/yield-baseline.toml --resume     # after an interruption\n  cfp-mc run specs/yield-baseline.toml --shard 2/4  # one of four shards"
     )]
     Run(run::RunArgs),
+    /// Rebuild summary.json and manifest.json from a study folder's parts (after sharded runs).
+    #[command(
+        after_help = "Examples:\n  cfp-mc summarize results/yield-baseline\n  cfp-mc summarize results/yield-baseline --json | jq '.points[0].yield'"
+    )]
+    Summarize(summarize::SummarizeArgs),
     /// Modal frequencies and damping: paper Table 1 (2-DOF), 3-DOF modes and observer poles.
     #[command(after_help = "Examples:\n  cfp-mc modal\n  cfp-mc modal --json | jq '.two_dof[0]'")]
     Modal(modal::ModalArgs),

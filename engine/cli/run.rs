@@ -1,9 +1,11 @@
-//! `cfp-mc run [SPEC] [--out DIR] [--runs N] [--seed S] [--threads N] [--quiet]`.
+//! `cfp-mc run [SPEC] [--out DIR] [--runs N] [--seed S] [--threads N]
+//! [--lanes W] [--shard I/N] [--resume | --force] [--part-runs N] [--quiet] [--json]`.
 
 use std::path::PathBuf;
 
 use clap::Args;
 
+use crate::output::Shard;
 use crate::runner::{run_study, Progress, RunOptions};
 
 /// `run` arguments.
@@ -27,15 +29,30 @@ pub struct RunArgs {
     /// whichever is faster for the study's disk; results do not depend on it).
     #[arg(long)]
     pub lanes: Option<usize>,
-    /// Replace an existing study folder.
+    /// Run only shard I of N (1-based): every N-th part of the study. Shards
+    /// write into one folder; `cfp-mc summarize DIR` merges them.
+    #[arg(long, value_name = "I/N", value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// Complete an interrupted study: keep intact parts of the same spec,
+    /// seed and engine version, redo missing or damaged ones.
+    #[arg(long, conflicts_with = "force")]
+    pub resume: bool,
+    /// Replace an existing study folder (for a shard: its own parts).
     #[arg(long)]
     pub force: bool,
+    /// Runs per Parquet part (default 16384; a shard uses at most ⌈runs/N⌉).
+    #[arg(long, value_name = "N")]
+    pub part_runs: Option<u64>,
     /// No progress and no summary table.
     #[arg(long, short)]
     pub quiet: bool,
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+fn parse_shard(s: &str) -> Result<Shard, String> {
+    s.parse()
 }
 
 /// Run `run`; returns what to print on stdout.
@@ -63,8 +80,22 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     opts.threads = args.threads;
     opts.lanes = args.lanes;
     opts.force = args.force;
+    opts.resume = args.resume;
+    opts.shard = args.shard;
+    if let Some(p) = args.part_runs {
+        if p == 0 {
+            return Err(super::BadInput("--part-runs must be at least 1".into()).into());
+        }
+        opts.part_runs = p;
+    }
     opts.progress = if args.quiet { Progress::Quiet } else { Progress::Auto };
     let rep = run_study(&study, &opts)?;
+    if rep.kept_parts > 0 || !rep.redone_parts.is_empty() {
+        eprintln!("cfp-mc: resumed: kept {} intact parts", rep.kept_parts);
+        for why in &rep.redone_parts {
+            eprintln!("cfp-mc: redid {why}");
+        }
+    }
     if args.json {
         return Ok(serde_json::to_string_pretty(&rep.summary)? + "\n");
     }
@@ -72,8 +103,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         return Ok(String::new());
     }
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
+    let shard = rep.shard.map_or(String::new(), |s| {
+        format!(" (shard {s}; when every shard is done: cfp-mc summarize {})", rep.out_dir.display())
+    });
     Ok(format!(
-        "study {} -> {}\n{} runs in {:.2} s: {:.0} runs/s, {:.2} M lane-steps/s ({} threads, {} lanes)\n\n{}",
+        "study {} -> {}{shard}\n{} runs in {:.2} s: {:.0} runs/s, {:.2} M lane-steps/s ({} threads, {} lanes)\n\n{}",
         study.name,
         rep.out_dir.display(),
         rep.simulated_runs,

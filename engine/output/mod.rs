@@ -1,10 +1,16 @@
 //! Study outputs (STUDY-SPEC "Output folder"): Parquet part files, one row per
 //! run, written atomically; `manifest.json`; `summary.json`; traces.
 
+pub mod layout;
+pub mod manifest;
 pub mod parquet;
+pub mod readback;
 pub mod summary;
 
 pub use self::parquet::{write_parquet_atomic, RunRow, TraceTable};
+pub use layout::{PartPlan, PartSpec, Shard};
+pub use manifest::{Manifest, ManifestError, PartEntry};
+pub use readback::{BadPart, RowDigest};
 pub use summary::{PointSummary, Summary};
 
 /// Why output could not be written.

@@ -176,17 +176,23 @@ pub fn write_parquet_atomic(
     let tmp =
         path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()));
     let file = File::create(&tmp).map_err(io)?;
-    let props = WriterProperties::builder()
-        .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(enc)?))
-        .set_key_value_metadata(Some(metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect()))
-        .build();
-    let mut w = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(enc)?;
-    for b in batches {
-        w.write(b).map_err(enc)?;
+    let written = (|| {
+        let props = WriterProperties::builder()
+            .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(enc)?))
+            .set_key_value_metadata(Some(metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect()))
+            .build();
+        let mut w = ArrowWriter::try_new(file, schema.clone(), Some(props)).map_err(enc)?;
+        for b in batches {
+            w.write(b).map_err(enc)?;
+        }
+        let file = w.into_inner().map_err(enc)?;
+        file.sync_all().map_err(io)?;
+        drop(file);
+        std::fs::rename(&tmp, path).map_err(io)
+    })();
+    // A failed write (a full disk, say) leaves no partial file behind.
+    if written.is_err() {
+        let _ = std::fs::remove_file(&tmp);
     }
-    let file = w.into_inner().map_err(enc)?;
-    file.sync_all().map_err(io)?;
-    drop(file);
-    std::fs::rename(&tmp, path).map_err(io)?;
-    Ok(())
+    written
 }

@@ -6,7 +6,7 @@ use std::collections::BTreeMap;
 
 use serde::Serialize;
 
-use super::parquet::RunRow;
+use super::readback::RowDigest;
 use crate::stats::Status;
 
 /// Quantiles p50/p95/p99 (linear interpolation between order statistics).
@@ -218,15 +218,20 @@ pub struct PointAccumulator {
 }
 
 impl PointAccumulator {
+    /// Runs added so far.
+    pub fn runs(&self) -> u64 {
+        self.runs
+    }
+
     /// Add one run.
-    pub fn add(&mut self, r: &RunRow) {
+    pub fn add(&mut self, r: &RowDigest) {
         self.runs += 1;
-        self.passes += r.stats.pass() as u64;
-        self.contacts += (r.stats.contact_events > 0) as u64;
-        self.status[Status::ALL.iter().position(|s| *s == r.stats.status).expect("known status")] += 1;
-        self.fhm_rms.add(r.stats.fhm_rms_nm);
-        self.fhm_max.add(r.stats.fhm_max_abs_nm);
-        self.v_peak.add(r.stats.v_peak_v);
+        self.passes += r.pass as u64;
+        self.contacts += (r.contact_events > 0) as u64;
+        self.status[Status::ALL.iter().position(|s| *s == r.status).expect("known status")] += 1;
+        self.fhm_rms.add(r.fhm_rms_nm);
+        self.fhm_max.add(r.fhm_max_abs_nm);
+        self.v_peak.add(r.v_peak_v);
     }
 
     /// Finish as the summary of `point` with sweep values `sweep`.

@@ -1,7 +1,12 @@
 //! Executing a study: runs grouped into lane batches, rayon over batches,
 //! results collected in run-id order and streamed into Parquet parts (one part
-//! per block of runs, so memory stays bounded), then `summary.json` and
-//! `manifest.json`.
+//! per fixed block of runs, so memory stays bounded and a killed study can be
+//! resumed part by part), then `summary.json` and `manifest.json`. A shard
+//! (`--shard I/N`) runs every N-th part; [`summarize`] merges the shards.
+
+mod summarize;
+
+pub use summarize::{summarize, SummarizeReport};
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -10,14 +15,18 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use serde_json::json;
 
 use crate::control::DesignError;
 use crate::integrate::lanes::{preferred_lanes, simulate_lanes, Lane};
 use crate::integrate::simulate_prepared;
+use crate::output::layout::shard_manifest_path;
 use crate::output::parquet::{rows_to_batch, run_schema, trace_schema};
+use crate::output::readback::check_part;
 use crate::output::summary::PointAccumulator;
-use crate::output::{write_parquet_atomic, OutputError, RunRow, Summary, TraceTable};
+use crate::output::{
+    write_parquet_atomic, Manifest, ManifestError, OutputError, PartEntry, PartPlan, RowDigest, RunRow, Shard, Summary,
+    TraceTable,
+};
 use crate::study::{PreparedRun, Sampler, Study};
 
 /// The engine version written into outputs.
@@ -46,8 +55,13 @@ pub struct RunOptions {
     pub part_runs: u64,
     /// Progress display.
     pub progress: Progress,
-    /// Replace an existing study folder.
+    /// Replace an existing study folder (or this shard's parts).
     pub force: bool,
+    /// Complete an interrupted study: keep the parts that are intact and
+    /// belong to the same spec, seed and engine version; redo the rest.
+    pub resume: bool,
+    /// Run only this slice of the parts.
+    pub shard: Option<Shard>,
 }
 
 impl RunOptions {
@@ -60,6 +74,8 @@ impl RunOptions {
             part_runs: 16384,
             progress: Progress::Auto,
             force: false,
+            resume: false,
+            shard: None,
         }
     }
 }
@@ -80,11 +96,38 @@ pub enum RunError {
     #[error(transparent)]
     Output(#[from] OutputError),
     /// The folder holds a study already.
-    #[error("{path} already holds a study (manifest.json); pass --force to replace it")]
+    #[error("{path} already holds this study ({manifest}); pass --resume to complete it or --force to replace it")]
     Exists {
         /// The folder.
         path: String,
+        /// The manifest found.
+        manifest: String,
     },
+    /// `--resume` found a manifest of a different study.
+    #[error(
+        "cannot resume {path}: it was written by a different study or engine ({what}); pass --force to replace it"
+    )]
+    Mismatch {
+        /// The manifest.
+        path: String,
+        /// What differs.
+        what: String,
+    },
+    /// The output folder cannot be created.
+    #[error("cannot create the output folder {path}")]
+    OutDir {
+        /// The folder.
+        path: String,
+        /// The cause.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A manifest could not be read.
+    #[error(transparent)]
+    Manifest(#[from] ManifestError),
+    /// `summarize` found no study, or parts that do not make one up.
+    #[error("{0}")]
+    Folder(String),
     /// Bad run options.
     #[error("{0}")]
     Options(String),
@@ -105,6 +148,12 @@ pub struct RunReport {
     pub out_dir: PathBuf,
     /// Lane width used.
     pub lanes: usize,
+    /// The shard run, if any (the summary then covers its runs only).
+    pub shard: Option<Shard>,
+    /// Parts found intact and kept by `--resume`.
+    pub kept_parts: u64,
+    /// Parts `--resume` found unusable and redid, with the reason.
+    pub redone_parts: Vec<String>,
 }
 
 /// Simulate runs `ids` of `sampler` in batches of `W` lanes, in parallel; rows in id order.
@@ -175,14 +224,55 @@ fn simulate_ids_dyn(sampler: &Sampler, ids: &[u64], lanes: usize, done: &AtomicU
     }
 }
 
-/// Key-value metadata of every Parquet file of `study`.
+/// Key-value metadata of every Parquet file of `study`: the spec, its hash,
+/// the engine version, and the seed and runs per point in effect.
 pub fn file_metadata(study: &Study) -> Vec<(String, String)> {
     vec![
         ("cfp_mc.spec".into(), study.text.clone()),
         ("cfp_mc.spec_hash".into(), study.hash()),
         ("cfp_mc.engine_version".into(), ENGINE_VERSION.into()),
         ("cfp_mc.study".into(), study.name.clone()),
+        ("cfp_mc.seed".into(), study.seed.to_string()),
+        ("cfp_mc.runs_per_point".into(), study.runs.to_string()),
     ]
+}
+
+/// The manifest of `study` run with `plan` and `lanes`, listing `parts`.
+fn manifest_of(study: &Study, plan: &PartPlan, lanes: usize, parts: &[PartEntry], complete: bool) -> Manifest {
+    Manifest {
+        engine: "cfp-mc".into(),
+        engine_version: ENGINE_VERSION.into(),
+        study: study.name.clone(),
+        spec_hash: study.hash(),
+        spec: study.text.clone(),
+        seed: study.seed,
+        points: study.points(),
+        runs_per_point: study.runs,
+        runs_total: study.total_runs(),
+        part_runs: plan.part_runs,
+        lanes,
+        columns: study.input_columns().iter().map(|k| k.name()).collect(),
+        shard: plan.shard.map(|s| s.to_string()),
+        parts: parts.to_vec(),
+        complete,
+    }
+}
+
+/// The per-point summary of `points` accumulated for `study`.
+fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summary {
+    Summary {
+        study: study.name.clone(),
+        spec_hash: study.hash(),
+        runs: points.iter().map(|p| p.runs()).sum(),
+        points: points
+            .into_iter()
+            .enumerate()
+            .map(|(p, acc)| {
+                let sweep = study.point_values(p as u64).into_iter().map(|(k, v)| (k.name(), v)).collect();
+                acc.finish(p as u64, sweep)
+            })
+            .collect(),
+    }
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
@@ -190,10 +280,8 @@ fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
 }
 
 fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), RunError> {
-    let tmp = path.with_extension("json.tmp");
-    let text = serde_json::to_string_pretty(value).expect("JSON of plain data");
-    std::fs::write(&tmp, text + "\n").map_err(io_err(&tmp))?;
-    std::fs::rename(&tmp, path).map_err(io_err(path))
+    let text = serde_json::to_string_pretty(value).expect("JSON of plain data") + "\n";
+    Ok(crate::output::manifest::write_atomic(path, text.as_bytes())?)
 }
 
 /// Ticks progress while `work` runs: an indicatif bar on a terminal, a log
@@ -244,22 +332,42 @@ fn with_progress<T>(total: u64, mode: Progress, done: Arc<AtomicU64>, work: impl
     out
 }
 
-/// Run `study` with `opts`: parts, traces, summary and manifest in `opts.out_dir`.
+/// Run `study` with `opts`: parts, traces, summary and manifest in
+/// `opts.out_dir` (a shard writes its parts and `_shards/shard-I-of-N.json`;
+/// `summarize` writes the study's summary once all shards are done). Nothing
+/// is created before the options and the folder's state are checked.
 pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError> {
     let start = Instant::now();
     let dir = &opts.out_dir;
-    let manifest_path = dir.join("manifest.json");
-    if manifest_path.exists() && !opts.force {
-        return Err(RunError::Exists { path: dir.display().to_string() });
-    }
     if let Some(n) = opts.lanes.filter(|n| ![1, 2, 4, 8, 16].contains(n)) {
         return Err(RunError::Options(format!("--lanes {n}: use 1, 2, 4, 8 or 16")));
+    }
+    if opts.resume && opts.force {
+        return Err(RunError::Options("--resume keeps parts and --force replaces them: pass one".into()));
     }
     if let Some(&id) = study.output.trace_runs.iter().find(|&&id| id >= study.total_runs()) {
         return Err(RunError::Options(format!(
             "[output] trace_runs names run {id}, but the study has runs 0..{} (was --runs lowered?)",
             study.total_runs()
         )));
+    }
+    let total = study.total_runs();
+    let mut plan = PartPlan::new(total, opts.part_runs, opts.shard);
+    let manifest_path = plan.manifest_path(dir);
+    if manifest_path.exists() {
+        if opts.resume {
+            let found = Manifest::read(&manifest_path)?;
+            if let Some(what) = manifest_of(study, &plan, 0, &[], false).identity_mismatch(&found) {
+                return Err(RunError::Mismatch { path: manifest_path.display().to_string(), what });
+            }
+            // The parts already written fix the layout.
+            plan.part_runs = found.part_runs.max(1);
+        } else if !opts.force {
+            return Err(RunError::Exists {
+                path: dir.display().to_string(),
+                manifest: manifest_path.display().to_string(),
+            });
+        }
     }
     let sampler = Sampler::new(study).map_err(|source| RunError::Design { run_id: 0, source })?;
     let lanes = match opts.lanes {
@@ -273,84 +381,85 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| RunError::Options(format!("cannot start worker threads: {e}")))?;
-    std::fs::create_dir_all(dir).map_err(io_err(dir))?;
+    let out_dir_err = |source| RunError::OutDir { path: dir.display().to_string(), source };
+    std::fs::create_dir_all(dir).map_err(out_dir_err)?;
+    if let Some(s) = plan.shard {
+        let shards = shard_manifest_path(dir, s);
+        std::fs::create_dir_all(shards.parent().expect("in _shards")).map_err(out_dir_err)?;
+    }
+    let owned = plan.owned();
     if opts.force {
+        // A whole study replaces everything it writes; a shard only its own parts.
+        let whole = plan.shard.is_none();
         for entry in std::fs::read_dir(dir).map_err(io_err(dir))?.flatten() {
             let name = entry.file_name().to_string_lossy().to_string();
-            if name.starts_with("part-") || name == "summary.json" {
+            let mine = if whole {
+                name.starts_with("part-") || name == "summary.json"
+            } else {
+                owned.iter().any(|p| p.file_name() == name)
+            };
+            if mine {
                 std::fs::remove_file(entry.path()).map_err(io_err(&entry.path()))?;
-            } else if name == "_traces" {
+            } else if whole && name == "_traces" {
                 std::fs::remove_dir_all(entry.path()).map_err(io_err(&entry.path()))?;
             }
         }
     }
-    let total = study.total_runs();
     let input_names: Vec<String> = study.input_columns().iter().map(|k| k.name()).collect();
     let schema = run_schema(&input_names, study.open_loop_baseline);
     let meta = file_metadata(study);
+    let hash = study.hash();
     let mut points: Vec<PointAccumulator> = vec![PointAccumulator::default(); study.points() as usize];
-    let mut parts = Vec::new();
-    let manifest = |parts: &Vec<serde_json::Value>, complete: bool| {
-        json!({
-            "engine": "cfp-mc",
-            "engine_version": ENGINE_VERSION,
-            "study": study.name,
-            "spec_hash": study.hash(),
-            "spec": study.text,
-            "seed": study.seed,
-            "points": study.points(),
-            "runs_per_point": study.runs,
-            "runs_total": total,
-            "part_runs": opts.part_runs,
-            "lanes": lanes,
-            "columns": input_names,
-            "parts": parts,
-            "complete": complete,
-        })
-    };
-    write_json(&manifest_path, &manifest(&parts, false))?;
+    let mut parts: Vec<PartEntry> = Vec::new();
+    let (mut kept, mut kept_runs, mut redone) = (0u64, 0u64, Vec::new());
+    manifest_of(study, &plan, lanes, &parts, false).write(&manifest_path)?;
+    let owned_runs: u64 = owned.iter().map(|p| p.runs()).sum();
     let done = Arc::new(AtomicU64::new(0));
-    let result: Result<(), RunError> = with_progress(total, opts.progress, done.clone(), || {
+    let result: Result<(), RunError> = with_progress(owned_runs, opts.progress, done.clone(), || {
         pool.install(|| {
-            let part_runs = opts.part_runs.max(1);
-            let mut first = 0u64;
-            while first < total {
-                let last = (first + part_runs).min(total);
-                let ids: Vec<u64> = (first..last).collect();
+            for part in &owned {
+                let path = dir.join(part.file_name());
+                let entry = PartEntry { file: part.file_name(), first_run: part.first, runs: part.runs() };
+                if opts.resume && path.exists() {
+                    match check_part(&path, &hash, part.first, part.end) {
+                        Ok(digests) => {
+                            for d in &digests {
+                                points[d.point as usize].add(d);
+                            }
+                            kept += 1;
+                            kept_runs += part.runs();
+                            done.fetch_add(part.runs(), Ordering::Relaxed);
+                            parts.push(entry);
+                            manifest_of(study, &plan, lanes, &parts, false).write(&manifest_path)?;
+                            continue;
+                        }
+                        Err(bad) => redone.push(bad.to_string()),
+                    }
+                }
+                let ids: Vec<u64> = (part.first..part.end).collect();
                 let rows = simulate_ids_dyn(&sampler, &ids, lanes, &done)?;
-                let index = first / part_runs;
-                let name = format!("part-{index:05}.parquet");
-                let path = dir.join(&name);
                 let batch = rows_to_batch(&schema, &rows, &path.display().to_string())?;
                 write_parquet_atomic(&path, &schema, &[batch], &meta)?;
                 for r in &rows {
-                    points[r.point as usize].add(r);
+                    points[r.point as usize].add(&RowDigest::from(r));
                 }
-                parts.push(json!({"file": name, "first_run": first, "runs": last - first}));
-                write_json(&manifest_path, &manifest(&parts, false))?;
-                first = last;
+                parts.push(entry);
+                manifest_of(study, &plan, lanes, &parts, false).write(&manifest_path)?;
             }
             Ok(())
         })
     });
     result?;
-    write_traces(study, &sampler, dir, &meta)?;
-    let summary = Summary {
-        study: study.name.clone(),
-        spec_hash: study.hash(),
-        runs: total,
-        points: points
-            .into_iter()
-            .enumerate()
-            .map(|(p, acc)| {
-                let sweep = study.point_values(p as u64).into_iter().map(|(k, v)| (k.name(), v)).collect();
-                acc.finish(p as u64, sweep)
-            })
-            .collect(),
-    };
-    write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
-    write_json(&manifest_path, &manifest(&parts, true))?;
-    let simulated = total * if study.open_loop_baseline { 2 } else { 1 };
+    // Traces belong to the whole study: written by it, or by shard 1.
+    if plan.shard.is_none_or(|s| s.index == 1) {
+        write_traces(study, &sampler, dir, &meta)?;
+    }
+    let summary = summary_of(study, points);
+    if plan.shard.is_none() {
+        write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
+    }
+    manifest_of(study, &plan, lanes, &parts, true).write(&manifest_path)?;
+    let simulated = (owned_runs - kept_runs) * if study.open_loop_baseline { 2 } else { 1 };
     Ok(RunReport {
         summary,
         seconds: start.elapsed().as_secs_f64(),
@@ -358,6 +467,9 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         lane_steps: simulated * study.steps(),
         out_dir: dir.clone(),
         lanes,
+        shard: plan.shard,
+        kept_parts: kept,
+        redone_parts: redone,
     })
 }
 

@@ -1,0 +1,150 @@
+//! Reading parts back: checking that a part on disk is complete and belongs to
+//! the study (for `--resume`), and the few columns the summary needs (for the
+//! end of a run and `cfp-mc summarize`).
+
+use std::fs::File;
+use std::path::Path;
+
+use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ProjectionMask;
+
+use super::RunRow;
+use crate::stats::Status;
+
+/// What the summary needs of one row.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RowDigest {
+    /// Global run index.
+    pub run_id: u64,
+    /// Sweep point.
+    pub point: u64,
+    /// Run status.
+    pub status: Status,
+    /// Whether the run passed.
+    pub pass: bool,
+    /// Contact events.
+    pub contact_events: i64,
+    /// RMS FHM (nm).
+    pub fhm_rms_nm: f64,
+    /// max |FHM| (nm).
+    pub fhm_max_abs_nm: f64,
+    /// Peak |V_ctrl| (V).
+    pub v_peak_v: f64,
+}
+
+impl From<&RunRow> for RowDigest {
+    fn from(r: &RunRow) -> Self {
+        RowDigest {
+            run_id: r.run_id,
+            point: r.point,
+            status: r.stats.status,
+            pass: r.stats.pass(),
+            contact_events: r.stats.contact_events,
+            fhm_rms_nm: r.stats.fhm_rms_nm,
+            fhm_max_abs_nm: r.stats.fhm_max_abs_nm,
+            v_peak_v: r.stats.v_peak_v,
+        }
+    }
+}
+
+/// A part that cannot be used.
+#[derive(Debug, thiserror::Error)]
+#[error("{path}: {reason}")]
+pub struct BadPart {
+    /// The file.
+    pub path: String,
+    /// Why.
+    pub reason: String,
+}
+
+/// The key-value metadata of the Parquet file at `path`.
+pub fn file_metadata(path: &Path) -> Result<Vec<(String, String)>, BadPart> {
+    let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
+    let f = File::open(path).map_err(|e| bad(e.to_string()))?;
+    let b =
+        ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| bad(format!("not a complete Parquet file ({e})")))?;
+    Ok(b.metadata()
+        .file_metadata()
+        .key_value_metadata()
+        .map(|kv| kv.iter().map(|k| (k.key.clone(), k.value.clone().unwrap_or_default())).collect())
+        .unwrap_or_default())
+}
+
+/// Read the summary columns of the part at `path`, checking that its footer is
+/// intact and, when `spec_hash` is given, that it was written for that spec.
+pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDigest>, BadPart> {
+    let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
+    let f = File::open(path).map_err(|e| bad(e.to_string()))?;
+    let b =
+        ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| bad(format!("not a complete Parquet file ({e})")))?;
+    if let Some(want) = spec_hash {
+        let got = b
+            .metadata()
+            .file_metadata()
+            .key_value_metadata()
+            .and_then(|kv| kv.iter().find(|k| k.key == "cfp_mc.spec_hash").and_then(|k| k.value.clone()));
+        if got.as_deref() != Some(want) {
+            return Err(bad(format!("written for spec {}, not {want}", got.as_deref().unwrap_or("(none)"))));
+        }
+    }
+    let names = ["run_id", "point", "status", "pass", "contact_events", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v"];
+    let mask = ProjectionMask::columns(b.parquet_schema(), names);
+    let reader = b.with_projection(mask).build().map_err(|e| bad(e.to_string()))?;
+    let mut out = Vec::new();
+    for batch in reader {
+        let batch = batch.map_err(|e| bad(format!("unreadable ({e})")))?;
+        let col = |name: &str| batch.column_by_name(name).ok_or_else(|| bad(format!("no column {name}")));
+        macro_rules! typed {
+            ($name:literal, $t:ty) => {
+                col($name)?
+                    .as_any()
+                    .downcast_ref::<$t>()
+                    .ok_or_else(|| bad(format!("column {} has the wrong type", $name)))?
+            };
+        }
+        let run_id = typed!("run_id", Int64Array);
+        let point = typed!("point", Int32Array);
+        let status = typed!("status", StringArray);
+        let pass = typed!("pass", BooleanArray);
+        let events = typed!("contact_events", Int64Array);
+        let rms = typed!("fhm_rms_nm", Float64Array);
+        let max_abs = typed!("fhm_max_abs_nm", Float64Array);
+        let v_peak = typed!("v_peak_v", Float64Array);
+        for i in 0..batch.num_rows() {
+            let name = status.value(i);
+            let status = Status::ALL
+                .into_iter()
+                .find(|s| s.name() == name)
+                .ok_or_else(|| bad(format!("unknown status {name:?}")))?;
+            out.push(RowDigest {
+                run_id: run_id.value(i) as u64,
+                point: point.value(i) as u64,
+                status,
+                pass: pass.value(i),
+                contact_events: events.value(i),
+                fhm_rms_nm: rms.value(i),
+                fhm_max_abs_nm: max_abs.value(i),
+                v_peak_v: v_peak.value(i),
+            });
+        }
+        if batch.column(0).null_count() > 0 {
+            return Err(bad("null run_id".into()));
+        }
+    }
+    Ok(out)
+}
+
+/// Check that the part at `path` holds exactly runs `first..end` of the spec
+/// `spec_hash`, in order, and return their digests.
+pub fn check_part(path: &Path, spec_hash: &str, first: u64, end: u64) -> Result<Vec<RowDigest>, BadPart> {
+    let rows = read_digests(path, Some(spec_hash))?;
+    let in_order = rows.len() as u64 == end - first && rows.iter().zip(first..end).all(|(r, id)| r.run_id == id);
+    if !in_order {
+        return Err(BadPart {
+            path: path.display().to_string(),
+            reason: format!("holds {} rows, not runs {first}..{end} in order", rows.len()),
+        });
+    }
+    Ok(rows)
+}

@@ -1,0 +1,141 @@
+//! `cfp-mc summarize DIR`: rebuild `summary.json` and a complete
+//! `manifest.json` from the parts in a study folder — after the shards of a
+//! sharded study have all finished, or for any study folder. Every run of the
+//! study must be in exactly one part, written for the same spec.
+
+use std::path::{Path, PathBuf};
+
+use super::{manifest_of, summary_of, write_json, RunError};
+use crate::output::readback::read_digests;
+use crate::output::summary::PointAccumulator;
+use crate::output::{Manifest, PartEntry, PartPlan, Summary};
+use crate::study::{parse_study, Study};
+
+/// What `summarize` found and wrote.
+#[derive(Debug, Clone)]
+pub struct SummarizeReport {
+    /// The study, as its manifests describe it.
+    pub study: Study,
+    /// The rebuilt summary (also in `summary.json`).
+    pub summary: Summary,
+    /// Part files read.
+    pub parts: u64,
+}
+
+/// The manifests in `dir`: `manifest.json` and every `_shards/*.json`.
+fn manifests(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, RunError> {
+    let mut paths = Vec::new();
+    let top = dir.join("manifest.json");
+    if top.exists() {
+        paths.push(top);
+    }
+    if let Ok(entries) = std::fs::read_dir(dir.join("_shards")) {
+        let mut shard: Vec<PathBuf> =
+            entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
+        shard.sort();
+        paths.extend(shard);
+    }
+    paths.into_iter().map(|p| Manifest::read(&p).map(|m| (p, m)).map_err(RunError::from)).collect()
+}
+
+/// Rebuild `dir`'s `summary.json` and `manifest.json` from its parts.
+pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
+    let shown = dir.display().to_string();
+    let found = manifests(dir)?;
+    let Some((first_path, first)) = found.first().cloned() else {
+        return Err(RunError::Folder(format!("{shown} holds no cfp-mc study (no manifest.json, no _shards/*.json)")));
+    };
+    for (path, m) in &found[1..] {
+        if let Some(what) = first.identity_mismatch(m) {
+            return Err(RunError::Folder(format!(
+                "{} and {} describe different studies ({what})",
+                first_path.display(),
+                path.display()
+            )));
+        }
+    }
+    let mut study = parse_study(&first.spec, &format!("{} (spec)", first_path.display()))
+        .map_err(|e| RunError::Folder(format!("the spec in {} does not parse: {e}", first_path.display())))?;
+    study.seed = first.seed;
+    study.runs = first.runs_per_point;
+    let total = study.total_runs();
+    let mut names: Vec<String> = std::fs::read_dir(dir)
+        .map_err(|source| RunError::OutDir { path: shown.clone(), source })?
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .filter(|n| n.starts_with("part-") && n.ends_with(".parquet"))
+        .collect();
+    names.sort();
+    let mut seen = vec![false; total as usize];
+    let mut duplicates = 0u64;
+    let mut points: Vec<PointAccumulator> = vec![PointAccumulator::default(); study.points() as usize];
+    let mut parts = Vec::new();
+    for name in &names {
+        let rows =
+            read_digests(&dir.join(name), Some(&first.spec_hash)).map_err(|e| RunError::Folder(e.to_string()))?;
+        for r in &rows {
+            match seen.get_mut(r.run_id as usize) {
+                Some(s) if !*s => *s = true,
+                Some(_) => duplicates += 1,
+                None => {
+                    return Err(RunError::Folder(format!("{name}: run {} is beyond the study's {total}", r.run_id)))
+                }
+            }
+            points[r.point as usize].add(r);
+        }
+        parts.push(PartEntry {
+            file: name.clone(),
+            first_run: rows.first().map_or(0, |r| r.run_id),
+            runs: rows.len() as u64,
+        });
+    }
+    if duplicates > 0 {
+        return Err(RunError::Folder(format!("{shown}: {duplicates} runs appear in more than one part")));
+    }
+    let missing = missing_ranges(&seen);
+    if !missing.is_empty() {
+        let count: u64 = missing.iter().map(|(a, b)| b - a).sum();
+        let shown_ranges: Vec<String> = missing.iter().take(5).map(|(a, b)| format!("{a}..{b}")).collect();
+        return Err(RunError::Folder(format!(
+            "{shown}: {count} of {total} runs are missing (runs {}{}); finish the shards (or run with --resume) first",
+            shown_ranges.join(", "),
+            if missing.len() > 5 { ", …" } else { "" }
+        )));
+    }
+    let summary = summary_of(&study, points);
+    write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
+    let plan = PartPlan::new(total, first.part_runs, None);
+    manifest_of(&study, &plan, first.lanes, &parts, true).write(&dir.join("manifest.json"))?;
+    Ok(SummarizeReport { study, summary, parts: names.len() as u64 })
+}
+
+/// Ranges `a..b` of run ids not seen.
+fn missing_ranges(seen: &[bool]) -> Vec<(u64, u64)> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, &s) in seen.iter().enumerate() {
+        match (s, start) {
+            (false, None) => start = Some(i as u64),
+            (true, Some(a)) => {
+                out.push((a, i as u64));
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(a) = start {
+        out.push((a, seen.len() as u64));
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::missing_ranges;
+
+    #[test]
+    fn missing_ranges_are_half_open() {
+        assert_eq!(missing_ranges(&[true, false, false, true, false]), vec![(1, 3), (4, 5)]);
+        assert!(missing_ranges(&[true, true]).is_empty());
+    }
+}
