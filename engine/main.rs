@@ -22,6 +22,7 @@ fn exit_code(e: &anyhow::Error) -> u8 {
                     | RunError::Mismatch { .. }
                     | RunError::OutDir { .. }
                     | RunError::Manifest(_)
+                    | RunError::NoStudy(_)
             )
         );
         if usage || cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<StudyError>().is_some() {

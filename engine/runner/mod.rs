@@ -125,9 +125,12 @@ pub enum RunError {
     /// A manifest could not be read.
     #[error(transparent)]
     Manifest(#[from] ManifestError),
-    /// `summarize` found no study, or parts that do not make one up.
+    /// `summarize` found parts that do not make up the study.
     #[error("{0}")]
     Folder(String),
+    /// `summarize` was pointed at a folder that holds no study.
+    #[error("{0}")]
+    NoStudy(String),
     /// Bad run options.
     #[error("{0}")]
     Options(String),

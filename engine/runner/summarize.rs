@@ -43,7 +43,7 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
     let shown = dir.display().to_string();
     let found = manifests(dir)?;
     let Some((first_path, first)) = found.first().cloned() else {
-        return Err(RunError::Folder(format!("{shown} holds no cfp-mc study (no manifest.json, no _shards/*.json)")));
+        return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no _shards/*.json)")));
     };
     for (path, m) in &found[1..] {
         if let Some(what) = first.identity_mismatch(m) {

@@ -6,9 +6,9 @@ use std::ops::Range;
 /// One problem in a study file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpecError {
-    /// 1-based line, 0 when unknown.
+    /// 1-based line (1 for something missing from the file).
     pub line: usize,
-    /// 1-based column (characters), 0 when unknown.
+    /// 1-based column (characters).
     pub column: usize,
     /// The key concerned, when there is one.
     pub key: Option<String>,
@@ -17,11 +17,12 @@ pub struct SpecError {
 }
 
 impl SpecError {
-    /// An error at byte span `span` of `text`.
+    /// An error at byte span `span` of `text`; without a span (something
+    /// missing from the file) it is placed at 1:1, the start of the file.
     pub fn at(text: &str, span: Option<Range<usize>>, key: Option<&str>, message: impl Into<String>) -> Self {
         let (line, column) = match span {
             Some(s) => line_col(text, s.start),
-            None => (0, 0),
+            None => (1, 1),
         };
         SpecError { line, column, key: key.map(str::to_string), message: message.into() }
     }
@@ -38,10 +39,7 @@ pub fn line_col(text: &str, pos: usize) -> (usize, usize) {
 
 impl fmt::Display for SpecError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        if self.line > 0 {
-            write!(f, "{}:{}: ", self.line, self.column)?;
-        }
-        f.write_str(&self.message)
+        write!(f, "{}:{}: {}", self.line, self.column, self.message)
     }
 }
 

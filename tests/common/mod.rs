@@ -31,3 +31,58 @@ pub fn paper_case(lambda_mm: f64, closed: bool, forces: bool, bias: f64) -> Stri
          [[disk.harmonic]]\namplitude_pkpk_nm = 2.0\nwavelength_mm = {lambda_mm}\nphase_rad = 0.0\n"
     )
 }
+
+/// Every row of the Parquet parts in `dir`, each as strings (f64 by bit
+/// pattern), sorted by `run_id` (the first column): equal values, equal rows.
+pub fn rows(dir: &std::path::Path) -> Vec<Vec<String>> {
+    use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+    let mut names: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("part-"))
+        .collect();
+    names.sort();
+    let mut out = Vec::new();
+    for path in names {
+        let reader =
+            ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap();
+        for batch in reader {
+            let batch = batch.unwrap();
+            for i in 0..batch.num_rows() {
+                let row = batch
+                    .columns()
+                    .iter()
+                    .map(|c| {
+                        let a = c.as_any();
+                        if let Some(v) = a.downcast_ref::<Int64Array>() {
+                            v.value(i).to_string()
+                        } else if let Some(v) = a.downcast_ref::<Int32Array>() {
+                            v.value(i).to_string()
+                        } else if let Some(v) = a.downcast_ref::<Float64Array>() {
+                            format!("{:016x}", v.value(i).to_bits())
+                        } else if let Some(v) = a.downcast_ref::<BooleanArray>() {
+                            v.value(i).to_string()
+                        } else if let Some(v) = a.downcast_ref::<StringArray>() {
+                            v.value(i).to_string()
+                        } else {
+                            panic!("unexpected column type {:?}", c.data_type())
+                        }
+                    })
+                    .collect();
+                out.push(row);
+            }
+        }
+    }
+    out.sort_by_key(|r: &Vec<String>| r[0].parse::<i64>().unwrap());
+    out
+}
+
+/// A fresh empty folder under the system temp dir.
+pub fn temp_dir(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("cfp-mc-test-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
