@@ -40,6 +40,7 @@ fn main() -> ExitCode {
         Some(Command::Modal(a)) => cli::modal::run(a).map_err(Into::into),
         Some(Command::Trace(a)) => cli::trace::run(a),
         Some(Command::Summarize(a)) => cli::summarize::run(a),
+        Some(Command::Check(a)) => cli::check::run(a),
     };
     match result {
         Ok(text) => {

@@ -1,6 +1,7 @@
 //! The `cfp-mc` command line: raw arguments (clap) become validated options,
 //! each command lives in its own file, and `main` prints the error chain.
 
+pub mod check;
 pub mod modal;
 pub mod run;
 pub mod summarize;
@@ -34,6 +35,11 @@ pub enum Command {
         after_help = "Examples:\n  cfp-mc summarize results/yield-baseline\n  cfp-mc summarize results/yield-baseline --json | jq '.points[0].yield'"
     )]
     Summarize(summarize::SummarizeArgs),
+    /// Validate a study file and show what it will run: parameters, modes, dt margin, run-time estimate.
+    #[command(
+        after_help = "Examples:\n  cfp-mc check specs/yield-baseline.toml\n  cfp-mc check specs/bias-sweep.toml --json | jq .estimated_seconds"
+    )]
+    Check(check::CheckArgs),
     /// Modal frequencies and damping: paper Table 1 (2-DOF), 3-DOF modes and observer poles.
     #[command(after_help = "Examples:\n  cfp-mc modal\n  cfp-mc modal --json | jq '.two_dof[0]'")]
     Modal(modal::ModalArgs),

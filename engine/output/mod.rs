@@ -26,7 +26,7 @@ pub enum OutputError {
         source: std::io::Error,
     },
     /// Arrow or Parquet refused the data.
-    #[error("cannot encode {path} as Parquet: {message}")]
+    #[error("cannot write {path} as Parquet: {message}")]
     Encode {
         /// The file concerned.
         path: String,

@@ -106,7 +106,7 @@ pub struct Sampler<'a> {
 }
 
 /// The controller designed on `settings` (volume-rule reference `nominal`).
-fn design_on(settings: &RunSettings, nominal: &RunSettings) -> Result<Option<ControllerDesign>, DesignError> {
+pub fn design_on(settings: &RunSettings, nominal: &RunSettings) -> Result<Option<ControllerDesign>, DesignError> {
     if !settings.controller.enabled {
         return Ok(None);
     }

@@ -1,0 +1,192 @@
+//! `cfp-mc check SPEC [--json] [--no-calibrate]`: validate a study file (the
+//! same errors as `run`) and say what it will do — resolved nominal
+//! parameters, the cantilever's lumped quantities, nominal modes and observer
+//! poles, the RK4 stability margin of dt, the run count and an estimated run
+//! time from a short calibration on this machine — before any compute is spent.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use rayon::prelude::*;
+use serde_json::json;
+
+use crate::integrate::lanes::{preferred_lanes, simulate_lanes, Lane};
+use crate::integrate::{check_dt, Numerics};
+use crate::study::keys::{Key, KEYS};
+use crate::study::sample::{design_on, nominal_model};
+use crate::study::{read_study, PreparedRun, Sampler, Study};
+
+/// `check` arguments.
+#[derive(Debug, Args)]
+pub struct CheckArgs {
+    /// Study file.
+    pub spec: PathBuf,
+    /// Print what was found as JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Skip the calibration run (no run-time estimate).
+    #[arg(long)]
+    pub no_calibrate: bool,
+    /// Worker threads for the calibration and the estimate (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+}
+
+/// Lane-steps per second of the kernel on a sample of `study`'s runs, on `threads`.
+fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
+    let sampler = Sampler::new(study)?;
+    let full = study.numerics();
+    let steps = full.steps.min(4000);
+    let num = Numerics { dt: full.dt, steps, settle_step: full.settle_step.min(steps / 2) };
+    let n = study.total_runs().min(256);
+    let runs: Vec<PreparedRun> = (0..n).map(|i| sampler.prepare(i, true)).collect::<Result<_, _>>()?;
+    let lanes = preferred_lanes(runs[0].model.disk.tones.len(), !runs[0].model.disk.bumps.is_empty());
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
+    let mut runs = runs;
+    let start = Instant::now();
+    pool.install(|| {
+        runs.par_chunks_mut(lanes).for_each(|chunk| {
+            let mut l: Vec<Lane> = chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+            match lanes {
+                4 => drop(simulate_lanes::<4>(&mut l, &num)),
+                _ => drop(simulate_lanes::<8>(&mut l, &num)),
+            }
+        })
+    });
+    Ok((n * steps as u64) as f64 / start.elapsed().as_secs_f64())
+}
+
+/// Run `check`; returns what to print on stdout.
+pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
+    let study = read_study(&args.spec)?;
+    let base = &study.base;
+    let model = nominal_model(&study, base)?;
+    let design = design_on(base, base)?;
+    let stab = check_dt(&model, study.dt).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let cant = model.plant.cantilever;
+    let total = study.total_runs();
+    let steps = study.steps();
+    let twins = if study.open_loop_baseline { 2 } else { 1 };
+    let lane_steps = total * steps * twins;
+    let rate = if args.no_calibrate { None } else { Some(calibrate(&study, args.threads)?) };
+    let estimate_s = rate.map(|r| lane_steps as f64 / r);
+    let params: Vec<(&str, &str, f64)> = KEYS
+        .iter()
+        .enumerate()
+        .filter(|(_, k)| !k.per_bump)
+        .map(|(id, k)| (k.section, k.name, base.get(Key::Param(id))))
+        .filter(|(_, _, v)| !v.is_nan())
+        .collect();
+    let modes: Vec<(f64, f64)> =
+        design.as_ref().map(|d| d.plant_modes.iter().map(|m| (m.freq_hz / 1e3, m.zeta)).collect()).unwrap_or_default();
+    let poles: Vec<(f64, f64)> = design.as_ref().map(|d| d.observer_eigenvalues.clone()).unwrap_or_default();
+    let varied: Vec<String> = study.vary.iter().map(|v| v.key.name()).collect();
+    if args.json {
+        let v = json!({
+            "study": study.name,
+            "spec_hash": study.hash(),
+            "points": study.points(),
+            "runs_per_point": study.runs,
+            "runs_total": total,
+            "open_loop_baseline": study.open_loop_baseline,
+            "steps_per_run": steps,
+            "dt_s": study.dt,
+            "lane_steps": lane_steps,
+            "varied": varied,
+            "swept": study.sweep.iter().map(|s| s.key.name()).collect::<Vec<_>>(),
+            "nominal": params.iter().map(|(s, n, v)| json!({"section": s, "key": n, "value": v})).collect::<Vec<_>>(),
+            "cantilever": {"k_c_n_per_m": cant.k_c, "b_m": cant.b, "m_kg": cant.m, "g_n_per_v": cant.g},
+            "modes": modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
+            "observer_poles": poles.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
+            "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt, "fastest": stab.source.to_string(),
+                    "lambda_max_rad_s": stab.lambda_max},
+            "calibration_lane_steps_per_s": rate,
+            "estimated_seconds": estimate_s,
+        });
+        return Ok(serde_json::to_string_pretty(&v)? + "\n");
+    }
+    let mut o = String::new();
+    o.push_str(&format!("study {} ({}): valid\n\n", study.name, args.spec.display()));
+    o.push_str(&format!(
+        "runs       {} sweep point{} × {} runs = {} runs{}\n",
+        study.points(),
+        if study.points() == 1 { "" } else { "s" },
+        study.runs,
+        total,
+        if study.open_loop_baseline { ", each also open loop" } else { "" }
+    ));
+    o.push_str(&format!(
+        "time       {} ms per run ({} ms settling), dt {} ns: {} steps; {:.3e} lane-steps in all\n",
+        study.duration * 1e3,
+        study.settle * 1e3,
+        study.dt * 1e9,
+        steps,
+        lane_steps as f64
+    ));
+    if !varied.is_empty() {
+        o.push_str(&format!("varied     {}\n", varied.join(", ")));
+    }
+    if !study.sweep.is_empty() {
+        let swept: Vec<String> = study.sweep.iter().map(|s| s.key.name()).collect();
+        o.push_str(&format!("swept      {}\n", swept.join(", ")));
+    }
+    o.push_str("\nnominal parameters (file units)\n");
+    let mut section = "";
+    for (s, n, v) in &params {
+        if *s != section {
+            o.push_str(&format!("  [{s}]\n"));
+            section = s;
+        }
+        o.push_str(&format!("    {n:<28} {}\n", number(*v)));
+    }
+    o.push_str(&format!(
+        "\ncantilever  k_c {:.4e} N/m, b {:.4e} m, m {:.4e} kg, g {:.4e} N/V\n",
+        cant.k_c, cant.b, cant.m, cant.g
+    ));
+    if design.is_some() {
+        let m: Vec<String> = modes.iter().map(|(f, z)| format!("{f:.1} kHz (ζ {:.1} %)", z * 100.0)).collect();
+        o.push_str(&format!("modes       {}\n", m.join(", ")));
+        let p: Vec<String> = poles.iter().map(|(re, im)| format!("{re:.3e}{im:+.3e}j")).collect();
+        o.push_str(&format!("observer    poles {} rad/s\n", p.join(", ")));
+    } else {
+        o.push_str("controller  off (open loop)\n");
+    }
+    o.push_str(&format!(
+        "RK4         dt {} ns, stable up to {:.2} ns ({}): margin {:.1}×\n",
+        study.dt * 1e9,
+        stab.dt_max() * 1e9,
+        stab.source,
+        stab.dt_max() / study.dt
+    ));
+    match (rate, estimate_s) {
+        (Some(r), Some(s)) => o.push_str(&format!(
+            "estimate    {:.1} M lane-steps/s here (calibration on {} threads): about {}\n",
+            r / 1e6,
+            args.threads.map_or_else(|| rayon::current_num_threads().to_string(), |t| t.to_string()),
+            human_duration(s)
+        )),
+        _ => o.push_str("estimate    skipped (--no-calibrate)\n"),
+    }
+    Ok(o)
+}
+
+/// `v` plainly when that is short, else in exponent form.
+fn number(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-3..1e7).contains(&v.abs()) {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+/// `s` seconds as `12 s`, `3.4 min` or `2.1 h`.
+fn human_duration(s: f64) -> String {
+    if s < 120.0 {
+        format!("{s:.0} s")
+    } else if s < 7200.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
+}

@@ -1,0 +1,49 @@
+//! `cfp-mc check`: the same validation as `run`, and what a study will do.
+
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_cfp-mc");
+
+#[test]
+fn check_reports_what_the_study_will_run() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/bias-sweep.toml");
+    let o = Command::new(BIN).args(["check", spec, "--json"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["points"], 5);
+    assert_eq!(v["runs_total"], 2500);
+    assert_eq!(v["lane_steps"].as_u64().unwrap(), 2500 * v["steps_per_run"].as_u64().unwrap());
+    assert_eq!(v["swept"][0], "bias_v");
+    let modes = v["modes"].as_array().unwrap();
+    assert_eq!(modes.len(), 3);
+    assert!((modes[0]["f_khz"].as_f64().unwrap() - 68.8).abs() < 0.1, "{modes:?}");
+    assert_eq!(v["observer_poles"].as_array().unwrap().len(), 6);
+    let margin = v["rk4"]["margin"].as_f64().unwrap();
+    assert!(margin > 1.0 && v["rk4"]["dt_max_s"].as_f64().unwrap() > 1e-8, "{}", v["rk4"]);
+    assert!(v["cantilever"]["k_c_n_per_m"].as_f64().unwrap() > 1e6);
+    assert!(v["calibration_lane_steps_per_s"].as_f64().unwrap() > 1e5);
+    assert!(v["estimated_seconds"].as_f64().unwrap() > 0.0);
+    // The text form names the same things.
+    let o = Command::new(BIN).args(["check", spec, "--no-calibrate"]).output().unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    for want in ["valid", "5 sweep points × 500 runs = 2500 runs", "swept      bias_v", "[cantilever]", "RK4", "margin"]
+    {
+        assert!(text.contains(want), "missing {want:?} in\n{text}");
+    }
+}
+
+#[test]
+fn check_rejects_what_run_rejects() {
+    let dir = std::env::temp_dir().join(format!("cfp-mc-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let bad = dir.join("bad.toml");
+    std::fs::write(&bad, "[study]\nname = \"x\"\nruns = 10\nduration_ms = 0.1\nsettle_ms = 0.2\n[slider]\nk_t = 3\n")
+        .unwrap();
+    let check = Command::new(BIN).args(["check", bad.to_str().unwrap()]).output().unwrap();
+    let run = Command::new(BIN).current_dir(&dir).args(["run", bad.to_str().unwrap()]).output().unwrap();
+    assert_eq!(check.status.code(), Some(2));
+    assert_eq!(run.status.code(), Some(2));
+    assert_eq!(check.stderr, run.stderr, "check and run report the same errors");
+    let err = String::from_utf8_lossy(&check.stderr);
+    assert!(err.contains("settle_ms") && err.contains("k_t"), "{err}");
+}
