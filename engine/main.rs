@@ -24,6 +24,9 @@ fn exit_code(e: &anyhow::Error) -> u8 {
                     | RunError::Manifest(_)
                     | RunError::NoStudy(_)
             )
+        ) || matches!(
+            cause.downcast_ref::<cfp_mc::output::report::ReportError>(),
+            Some(cfp_mc::output::report::ReportError::Folder(_))
         );
         if usage || cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<StudyError>().is_some() {
             return 2;
@@ -41,6 +44,7 @@ fn main() -> ExitCode {
         Some(Command::Trace(a)) => cli::trace::run(a),
         Some(Command::Summarize(a)) => cli::summarize::run(a),
         Some(Command::Check(a)) => cli::check::run(a),
+        Some(Command::Report(a)) => cli::report::run(a),
     };
     match result {
         Ok(text) => {

@@ -3,6 +3,7 @@
 
 pub mod check;
 pub mod modal;
+pub mod report;
 pub mod run;
 pub mod summarize;
 pub mod trace;
@@ -30,6 +31,11 @@ pub enum Command {
         after_help = "Examples:\n  cfp-mc run                       # the embedded default study\n  cfp-mc run specs/yield-baseline.toml --threads 2\n  cfp-mc run specs/bias-sweep.toml --runs 200 --out /tmp/bias\n  cfp-mc run specs/yield-baseline.toml --resume     # after an interruption\n  cfp-mc run specs/yield-baseline.toml --shard 2/4  # one of four shards"
     )]
     Run(run::RunArgs),
+    /// Write DIR/report/: SVG figures and a self-contained index.html for a finished study.
+    #[command(
+        after_help = "Examples:\n  cfp-mc report results/default\n  cfp-mc report results/yield-baseline --spec specs/yield-baseline.toml"
+    )]
+    Report(report::ReportArgs),
     /// Rebuild summary.json and manifest.json from a study folder's parts (after sharded runs).
     #[command(
         after_help = "Examples:\n  cfp-mc summarize results/yield-baseline\n  cfp-mc summarize results/yield-baseline --json | jq '.points[0].yield'"

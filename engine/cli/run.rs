@@ -43,6 +43,9 @@ pub struct RunArgs {
     /// Runs per Parquet part (default 16384; a shard uses at most ⌈runs/N⌉).
     #[arg(long, value_name = "N")]
     pub part_runs: Option<u64>,
+    /// Write the report (DIR/report/index.html and SVG figures) at the end.
+    #[arg(long)]
+    pub report: bool,
     /// No progress and no summary table.
     #[arg(long, short)]
     pub quiet: bool,
@@ -90,6 +93,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     }
     opts.progress = if args.quiet { Progress::Quiet } else { Progress::Auto };
     let rep = run_study(&study, &opts)?;
+    let report = if args.report && rep.shard.is_none() {
+        let spec = args.spec.as_ref().map(|p| p.display().to_string());
+        let r = crate::output::report::write_report(&rep.out_dir, spec.as_deref())?;
+        format!("report: {}\n", r.index.display())
+    } else {
+        String::new()
+    };
     if rep.kept_parts > 0 || !rep.redone_parts.is_empty() {
         eprintln!("cfp-mc: resumed: kept {} intact parts", rep.kept_parts);
         for why in &rep.redone_parts {
@@ -100,7 +110,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         return Ok(serde_json::to_string_pretty(&rep.summary)? + "\n");
     }
     if args.quiet {
-        return Ok(String::new());
+        return Ok(report);
     }
     let threads = args.threads.unwrap_or_else(rayon::current_num_threads);
     let shard = rep.shard.map_or(String::new(), |s| {
@@ -117,5 +127,5 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         threads,
         rep.lanes,
         rep.summary.table()
-    ))
+    ) + &report)
 }

@@ -5,7 +5,10 @@ pub mod layout;
 pub mod manifest;
 pub mod parquet;
 pub mod readback;
+pub mod report;
+pub mod sensitivity;
 pub mod summary;
+pub mod table;
 
 pub use self::parquet::{write_parquet_atomic, RunRow, TraceTable};
 pub use layout::{PartPlan, PartSpec, Shard};

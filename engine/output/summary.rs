@@ -7,6 +7,7 @@ use std::collections::BTreeMap;
 use serde::Serialize;
 
 use super::readback::RowDigest;
+use super::sensitivity::Sensitivity;
 use crate::stats::Status;
 
 /// Quantiles p50/p95/p99 (linear interpolation between order statistics).
@@ -203,6 +204,9 @@ pub struct Summary {
     pub runs: u64,
     /// Per point.
     pub points: Vec<PointSummary>,
+    /// The varied inputs ranked by their effect on `pass` (Spearman ρ), largest first.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub sensitivity: Vec<Sensitivity>,
 }
 
 /// Accumulates rows of one point.
@@ -287,6 +291,11 @@ impl Summary {
                 out.push_str(&widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
                 out.push('\n');
             }
+        }
+        if !self.sensitivity.is_empty() {
+            let top: Vec<String> =
+                self.sensitivity.iter().take(5).map(|s| format!("{} {:+.2}", s.key, s.rho_pass)).collect();
+            out.push_str(&format!("\nwhat costs yield (Spearman ρ with pass): {}\n", top.join(", ")));
         }
         out
     }

@@ -275,7 +275,14 @@ fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summary {
                 acc.finish(p as u64, sweep)
             })
             .collect(),
+        sensitivity: Vec::new(),
     }
+}
+
+/// The varied inputs of `study` that have a column (swept keys are fixed per point).
+fn varied_columns(study: &Study) -> Vec<String> {
+    let swept: Vec<String> = study.sweep.iter().map(|s| s.key.name()).collect();
+    study.input_columns().iter().map(|k| k.name()).filter(|k| !swept.contains(k)).collect()
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
@@ -457,8 +464,10 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     if plan.shard.is_none_or(|s| s.index == 1) {
         write_traces(study, &sampler, dir, &meta)?;
     }
-    let summary = summary_of(study, points);
+    let mut summary = summary_of(study, points);
     if plan.shard.is_none() {
+        summary.sensitivity = crate::output::sensitivity::from_parts(dir, &varied_columns(study))
+            .map_err(|e| RunError::Folder(e.to_string()))?;
         write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
     }
     manifest_of(study, &plan, lanes, &parts, true).write(&manifest_path)?;

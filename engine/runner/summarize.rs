@@ -102,7 +102,9 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
             if missing.len() > 5 { ", …" } else { "" }
         )));
     }
-    let summary = summary_of(&study, points);
+    let mut summary = summary_of(&study, points);
+    summary.sensitivity = crate::output::sensitivity::from_parts(dir, &super::varied_columns(&study))
+        .map_err(|e| RunError::Folder(e.to_string()))?;
     write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
     let plan = PartPlan::new(total, first.part_runs, None);
     manifest_of(&study, &plan, first.lanes, &parts, true).write(&dir.join("manifest.json"))?;

@@ -1,0 +1,24 @@
+//! `cfp-mc report DIR`: figures and a self-contained `index.html` in `DIR/report/`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use crate::output::report::write_report;
+
+/// `report` arguments.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// The study folder (a finished study, or a sharded one after `summarize`).
+    pub dir: PathBuf,
+    /// The study file, shown in the worst runs' `cfp-mc trace` commands.
+    #[arg(long)]
+    pub spec: Option<PathBuf>,
+}
+
+/// Run `report`; returns what to print on stdout.
+pub fn run(args: &ReportArgs) -> anyhow::Result<String> {
+    let spec = args.spec.as_ref().map(|p| p.display().to_string());
+    let rep = write_report(&args.dir, spec.as_deref())?;
+    Ok(format!("report: {} ({} figures)\n", rep.index.display(), rep.figures.len()))
+}

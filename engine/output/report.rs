@@ -1,0 +1,452 @@
+//! `DIR/report/`: SVG figures drawn with plotters (SVG backend, no system
+//! fonts) and a self-contained `index.html` that inlines them — yield with its
+//! 95 % interval against each swept key, histograms of FHM and voltage with
+//! the ±10 %-of-FH0 limit, the contact-event rate, the traced runs' gap and
+//! voltage against time (the paper's Fig. 18–20 style), the worst runs with
+//! their sampled inputs, and the sensitivity ranking.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use plotters::prelude::*;
+
+use super::sensitivity::{rank_inputs, Sensitivity, SENSITIVITY_ROWS};
+use super::table::{read_columns, read_files};
+use super::{Manifest, OutputError};
+
+/// Rows read for the histograms and the worst-run table at most.
+pub const REPORT_ROWS: usize = 1_000_000;
+
+/// Why a report could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ReportError {
+    /// The folder is not a finished study.
+    #[error("{0}")]
+    Folder(String),
+    /// A part could not be read.
+    #[error(transparent)]
+    Part(#[from] super::BadPart),
+    /// A figure could not be drawn.
+    #[error("cannot draw {figure}: {message}")]
+    Draw {
+        /// The figure.
+        figure: String,
+        /// plotters' message.
+        message: String,
+    },
+    /// Writing failed.
+    #[error(transparent)]
+    Output(#[from] OutputError),
+}
+
+/// What the report holds.
+#[derive(Debug, Clone)]
+pub struct Report {
+    /// The `index.html` written.
+    pub index: PathBuf,
+    /// The SVG figures written, by file name.
+    pub figures: Vec<String>,
+}
+
+type Svg = Result<String, ReportError>;
+
+fn draw_err<E: std::fmt::Debug>(figure: &str) -> impl Fn(E) -> ReportError + '_ {
+    move |e| ReportError::Draw { figure: figure.to_string(), message: format!("{e:?}") }
+}
+
+const W: u32 = 640;
+const H: u32 = 360;
+
+/// Yield ± 95 % interval against `x` (one point per sweep point).
+fn yield_figure(name: &str, xlabel: &str, pts: &[(f64, f64, f64, f64)]) -> Svg {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(name))?;
+        let (lo, hi) = pts.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let pad = if hi > lo { 0.08 * (hi - lo) } else { 0.5 };
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("Yield against {xlabel} (95 % Wilson interval)"), ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d((lo - pad)..(hi + pad), 0.0..1.0)
+            .map_err(draw_err(name))?;
+        chart.configure_mesh().x_desc(xlabel).y_desc("yield").draw().map_err(draw_err(name))?;
+        chart
+            .draw_series(pts.iter().map(|&(x, _, l, h)| PathElement::new(vec![(x, l), (x, h)], BLUE.stroke_width(2))))
+            .map_err(draw_err(name))?;
+        chart.draw_series(LineSeries::new(pts.iter().map(|p| (p.0, p.1)), BLUE)).map_err(draw_err(name))?;
+        chart
+            .draw_series(pts.iter().map(|&(x, y, _, _)| Circle::new((x, y), 4, BLUE.filled())))
+            .map_err(draw_err(name))?;
+        root.present().map_err(draw_err(name))?;
+    }
+    Ok(svg)
+}
+
+/// Histogram of `values` on log-spaced bins, with a vertical `limit` line.
+fn histogram_figure(name: &str, label: &str, values: &[f64], limit: Option<f64>) -> Svg {
+    let positive: Vec<f64> = values.iter().copied().filter(|v| v.is_finite() && *v > 0.0).collect();
+    let (mut lo, mut hi) = positive.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    if let Some(l) = limit {
+        lo = lo.min(l);
+        hi = hi.max(l);
+    }
+    if !lo.is_finite() {
+        (lo, hi) = (1e-3, 1.0);
+    }
+    let (l0, l1) = (lo.log10().floor(), hi.log10().ceil().max(lo.log10().floor() + 1.0));
+    let bins = 40usize;
+    let width = (l1 - l0) / bins as f64;
+    let mut counts = vec![0u64; bins];
+    for v in &positive {
+        let b = (((v.log10() - l0) / width) as usize).min(bins - 1);
+        counts[b] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.1;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(name))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("{label}: {} runs", values.len()), ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d((10f64.powf(l0)..10f64.powf(l1)).log_scale(), 0.0..top)
+            .map_err(draw_err(name))?;
+        chart.configure_mesh().x_desc(label).y_desc("runs").draw().map_err(draw_err(name))?;
+        chart
+            .draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(i, &c)| {
+                let a = 10f64.powf(l0 + i as f64 * width);
+                let b = 10f64.powf(l0 + (i + 1) as f64 * width);
+                Rectangle::new([(a, 0.0), (b, c as f64)], BLUE.mix(0.6).filled())
+            }))
+            .map_err(draw_err(name))?;
+        if let Some(l) = limit {
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(l, 0.0), (l, top)], RED.stroke_width(2))))
+                .map_err(draw_err(name))?
+                .label(format!("10 % of FH0 = {l:.3} nm"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED.stroke_width(2)));
+            chart
+                .configure_series_labels()
+                .background_style(WHITE)
+                .border_style(BLACK)
+                .draw()
+                .map_err(draw_err(name))?;
+        }
+        root.present().map_err(draw_err(name))?;
+    }
+    Ok(svg)
+}
+
+/// A bar per sweep point of `values` (fractions).
+fn bars_figure(name: &str, title: &str, values: &[f64]) -> Svg {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(name))?;
+        let top = values.iter().copied().fold(0.0f64, f64::max).max(0.01) * 1.15;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-0.5..(values.len() as f64 - 0.5), 0.0..top)
+            .map_err(draw_err(name))?;
+        chart.configure_mesh().x_desc("sweep point").y_desc("fraction of runs").draw().map_err(draw_err(name))?;
+        chart
+            .draw_series(values.iter().enumerate().map(|(i, &v)| {
+                Rectangle::new([(i as f64 - 0.35, 0.0), (i as f64 + 0.35, v)], RGBColor(200, 80, 40).filled())
+            }))
+            .map_err(draw_err(name))?;
+        root.present().map_err(draw_err(name))?;
+    }
+    Ok(svg)
+}
+
+/// `y` against `t` for each traced run.
+fn trace_figure(name: &str, ylabel: &str, series: &[(i64, Vec<(f64, f64)>)]) -> Svg {
+    let all = series.iter().flat_map(|(_, s)| s.iter());
+    let (t0, t1, y0, y1) = all
+        .fold((f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY), |a, &(t, y)| {
+            (a.0.min(t), a.1.max(t), a.2.min(y), a.3.max(y))
+        });
+    let pad = if y1 > y0 { 0.05 * (y1 - y0) } else { 0.5 };
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(name))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("{ylabel} against time, traced runs"), ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d(t0..t1.max(t0 + 1.0), (y0 - pad)..(y1 + pad))
+            .map_err(draw_err(name))?;
+        chart.configure_mesh().x_desc("t (µs)").y_desc(ylabel).draw().map_err(draw_err(name))?;
+        for (k, (id, s)) in series.iter().enumerate() {
+            let color = Palette99::pick(k).to_rgba();
+            chart
+                .draw_series(LineSeries::new(s.iter().copied(), color))
+                .map_err(draw_err(name))?
+                .label(format!("run {id}"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color));
+        }
+        chart.configure_series_labels().background_style(WHITE).border_style(BLACK).draw().map_err(draw_err(name))?;
+        root.present().map_err(draw_err(name))?;
+    }
+    Ok(svg)
+}
+
+/// Sensitivity: ρ with pass per input.
+fn sensitivity_figure(name: &str, ranking: &[Sensitivity]) -> Svg {
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(name))?;
+        let n = ranking.len().max(1);
+        let mut chart = ChartBuilder::on(&root)
+            .caption("Which input costs yield: Spearman ρ with pass", ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(10)
+            .build_cartesian_2d(-1.0..1.0, 0.0..n as f64)
+            .map_err(draw_err(name))?;
+        chart.configure_mesh().x_desc("ρ (input, pass)").disable_y_axis().draw().map_err(draw_err(name))?;
+        chart
+            .draw_series(ranking.iter().enumerate().map(|(i, s)| {
+                let y = n as f64 - i as f64;
+                let color = if s.rho_pass < 0.0 { RGBColor(200, 60, 40) } else { RGBColor(40, 120, 200) };
+                Rectangle::new([(0.0, y - 0.8), (s.rho_pass, y - 0.2)], color.filled())
+            }))
+            .map_err(draw_err(name))?;
+        chart
+            .draw_series(ranking.iter().enumerate().map(|(i, s)| {
+                let y = n as f64 - i as f64 - 0.5;
+                Text::new(format!("{} ({:+.2})", s.key, s.rho_pass), (-0.98, y), ("sans-serif", 13))
+            }))
+            .map_err(draw_err(name))?;
+        root.present().map_err(draw_err(name))?;
+    }
+    Ok(svg)
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
+}
+
+/// Write `dir/report/` for the finished study in `dir`; `spec_path` is shown
+/// in the re-run commands of the worst-run table.
+pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, ReportError> {
+    let manifest = Manifest::read(&dir.join("manifest.json")).map_err(|e| ReportError::Folder(e.to_string()))?;
+    let summary_text = std::fs::read_to_string(dir.join("summary.json")).map_err(|_| {
+        ReportError::Folder(format!(
+            "{} has no summary.json: finish the study (a sharded one with `cfp-mc summarize`)",
+            dir.display()
+        ))
+    })?;
+    let summary: serde_json::Value =
+        serde_json::from_str(&summary_text).map_err(|e| ReportError::Folder(format!("summary.json: {e}")))?;
+    let study = crate::study::parse_study(&manifest.spec, "manifest.json")
+        .map_err(|e| ReportError::Folder(format!("the spec in manifest.json does not parse: {e}")))?;
+    let fh0_nm = study.base.params.slider.fh0 * 1e9;
+    let limit = 0.1 * fh0_nm;
+    let points = summary["points"].as_array().cloned().unwrap_or_default();
+    let swept: Vec<String> = study.sweep.iter().map(|s| s.key.name()).collect();
+    let varied: Vec<String> = manifest.columns.iter().filter(|c| !swept.contains(c)).cloned().collect();
+
+    let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "pass", "contact_events", "status"];
+    let mut names: Vec<&str> = stats.to_vec();
+    names.extend(manifest.columns.iter().map(String::as_str));
+    let cols = read_columns(dir, &names, REPORT_ROWS)?;
+
+    let out = dir.join("report");
+    std::fs::create_dir_all(&out).map_err(|source| OutputError::Io { path: out.display().to_string(), source })?;
+    let mut figures: Vec<(String, String, String)> = Vec::new(); // (file, title, svg)
+
+    // Yield against each swept key, or against the point index.
+    let yield_pts = |key: Option<&str>| -> Vec<(f64, f64, f64, f64)> {
+        points
+            .iter()
+            .map(|p| {
+                let x = match key {
+                    Some(k) => p["sweep"]
+                        .as_array()
+                        .and_then(|s| s.iter().find(|e| e[0] == k))
+                        .and_then(|e| e[1].as_f64())
+                        .unwrap_or(f64::NAN),
+                    None => p["point"].as_f64().unwrap_or(0.0),
+                };
+                let f = |n: &str| p[n].as_f64().unwrap_or(f64::NAN);
+                (x, f("yield"), f("yield_lo"), f("yield_hi"))
+            })
+            .collect()
+    };
+    if swept.is_empty() {
+        figures.push(("yield.svg".into(), "Yield".into(), yield_figure("yield.svg", "sweep point", &yield_pts(None))?));
+    }
+    for k in &swept {
+        let file = format!("yield_vs_{k}.svg");
+        figures.push((file.clone(), format!("Yield against {k}"), yield_figure(&file, k, &yield_pts(Some(k)))?));
+    }
+    for (col, label, lim) in [
+        ("fhm_rms_nm", "fhm_rms_nm (nm)", Some(limit)),
+        ("fhm_max_abs_nm", "fhm_max_abs_nm (nm)", Some(limit)),
+        ("v_peak_v", "v_peak_v (V)", None),
+    ] {
+        let file = format!("hist_{col}.svg");
+        figures.push((
+            file.clone(),
+            format!("Distribution of {col}"),
+            histogram_figure(&file, label, cols.get(col), lim)?,
+        ));
+    }
+    let contact: Vec<f64> = points.iter().map(|p| p["contact_rate"].as_f64().unwrap_or(0.0)).collect();
+    figures.push((
+        "contact_rate.svg".into(),
+        "Contact-event rate".into(),
+        bars_figure("contact_rate.svg", "Runs with at least one contact event", &contact)?,
+    ));
+    // Traced runs.
+    let traces = dir.join("_traces").join("traces.parquet");
+    let tcols = if traces.exists() {
+        read_files(&[traces], &["run_id", "t_us", "gap_nm", "v_ctrl_v"], usize::MAX)?
+    } else {
+        Default::default()
+    };
+    if tcols.rows() > 0 {
+        let mut ids: Vec<i64> = tcols.get("run_id").iter().map(|v| *v as i64).collect();
+        ids.dedup();
+        for (col, label) in [("gap_nm", "gap h (nm)"), ("v_ctrl_v", "control voltage (V)")] {
+            let series: Vec<(i64, Vec<(f64, f64)>)> = ids
+                .iter()
+                .map(|&id| {
+                    let s = (0..tcols.rows())
+                        .filter(|&i| tcols.get("run_id")[i] as i64 == id)
+                        .map(|i| (tcols.get("t_us")[i], tcols.get(col)[i]))
+                        .collect();
+                    (id, s)
+                })
+                .collect();
+            let file = format!("trace_{col}.svg");
+            figures.push((file.clone(), format!("Traced runs: {label}"), trace_figure(&file, label, &series)?));
+        }
+    }
+    // Sensitivity.
+    let pass = cols.get("pass");
+    let n_sens = pass.len().min(SENSITIVITY_ROWS);
+    let inputs: Vec<(String, &[f64])> = varied.iter().map(|k| (k.clone(), &cols.get(k)[..n_sens])).collect();
+    let ranking = rank_inputs(&inputs, &pass[..n_sens], &cols.get("fhm_rms_nm")[..n_sens]);
+    if !ranking.is_empty() {
+        figures.push((
+            "sensitivity.svg".into(),
+            "Sensitivity".into(),
+            sensitivity_figure("sensitivity.svg", &ranking)?,
+        ));
+    }
+    for (file, _, svg) in &figures {
+        let p = out.join(file);
+        super::manifest::write_atomic(&p, svg.as_bytes())?;
+    }
+
+    // Worst runs by max |FHM|.
+    let mut order: Vec<usize> = (0..cols.rows()).collect();
+    let fmax = cols.get("fhm_max_abs_nm");
+    order.sort_by(|&a, &b| fmax[b].total_cmp(&fmax[a]));
+    let spec_shown = spec_path.unwrap_or("SPEC");
+    let mut worst = String::from("<table><tr><th>run_id</th><th>point</th><th>status</th><th>fhm_max_abs_nm</th><th>fhm_rms_nm</th><th>v_peak_v</th>");
+    for c in &manifest.columns {
+        let _ = write!(worst, "<th>{}</th>", esc(c));
+    }
+    worst.push_str("<th>re-run</th></tr>\n");
+    for &i in order.iter().take(15) {
+        let id = cols.get("run_id")[i] as i64;
+        let _ = write!(
+            worst,
+            "<tr><td>{id}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.3}</td>",
+            cols.get("point")[i],
+            esc(cols.status.get(i).map_or("", String::as_str)),
+            fmax[i],
+            cols.get("fhm_rms_nm")[i],
+            cols.get("v_peak_v")[i]
+        );
+        for c in &manifest.columns {
+            let _ = write!(worst, "<td>{:.6}</td>", cols.get(c)[i]);
+        }
+        let _ = writeln!(worst, "<td><code>cfp-mc trace {} --run-id {id}</code></td></tr>", esc(spec_shown));
+    }
+    worst.push_str("</table>");
+    let mut sens =
+        String::from("<table><tr><th>input</th><th>ρ with pass</th><th>ρ with fhm_rms_nm</th><th>runs</th></tr>\n");
+    for s in &ranking {
+        let _ = writeln!(
+            sens,
+            "<tr><td>{}</td><td>{:+.3}</td><td>{:+.3}</td><td>{}</td></tr>",
+            esc(&s.key),
+            s.rho_pass,
+            s.rho_fhm_rms,
+            s.runs
+        );
+    }
+    sens.push_str("</table>");
+    let mut pts = String::from("<table><tr><th>point</th><th>sweep</th><th>runs</th><th>yield</th><th>95 % CI</th><th>contact</th><th>status</th></tr>\n");
+    for p in &points {
+        let sweep: Vec<String> = p["sweep"]
+            .as_array()
+            .map(|s| s.iter().map(|e| format!("{} = {}", e[0].as_str().unwrap_or(""), e[1])).collect())
+            .unwrap_or_default();
+        let f = |n: &str| p[n].as_f64().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            pts,
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1}–{:.1} %</td><td>{:.1} %</td><td>{}</td></tr>",
+            p["point"],
+            esc(&sweep.join(", ")),
+            p["runs"],
+            100.0 * f("yield"),
+            100.0 * f("yield_lo"),
+            100.0 * f("yield_hi"),
+            100.0 * f("contact_rate"),
+            esc(&p["status"]
+                .as_object()
+                .map(|m| m.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "))
+                .unwrap_or_default())
+        );
+    }
+    pts.push_str("</table>");
+
+    let mut html = String::new();
+    let _ = write!(
+        html,
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>cfp-mc report: {name}</title>\n\
+         <style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}}\
+         table{{border-collapse:collapse;font-size:13px;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 6px;text-align:right}}\
+         th{{background:#f3f3f3}}figure{{margin:1.5em 0}}figcaption{{font-weight:bold}}code{{font-size:12px}}\
+         pre{{background:#f7f7f7;padding:1em;overflow-x:auto;font-size:12px}}</style></head><body>\n\
+         <h1>Study {name}</h1>\n<p>{runs} runs, {npts} sweep point(s); spec hash {hash}, engine {ver}, seed {seed}. \
+         A run passes when max |FHM| stays within 10 % of FH0 ({limit:.3} nm at the nominal FH0) and it never touches the disk.</p>\n\
+         <h2>Sweep points</h2>\n{pts}\n",
+        name = esc(&study.name),
+        runs = summary["runs"],
+        npts = points.len(),
+        hash = esc(&manifest.spec_hash),
+        ver = esc(&manifest.engine_version),
+        seed = manifest.seed,
+    );
+    for (file, title, svg) in &figures {
+        let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
+        let _ = writeln!(html, "<figure id=\"{file}\"><figcaption>{}</figcaption>\n{body}\n</figure>", esc(title));
+    }
+    let _ = write!(
+        html,
+        "<h2>Which input costs yield</h2>\n<p>Spearman rank correlation of each varied input with pass (1) / fail (0) \
+         and with fhm_rms_nm, over the first {n_sens} runs; largest |ρ with pass| first.</p>\n{sens}\n\
+         <h2>Worst runs by max |FHM|</h2>\n{worst}\n<h2>Spec</h2>\n<pre>{spec}</pre>\n</body></html>\n",
+        spec = esc(&manifest.spec)
+    );
+    let index = out.join("index.html");
+    super::manifest::write_atomic(&index, html.as_bytes())?;
+    Ok(Report { index, figures: figures.into_iter().map(|f| f.0).collect() })
+}

@@ -1,0 +1,104 @@
+//! Whole columns of a study folder's parts, for the report and the
+//! sensitivity ranking: numeric columns as f64 (integers and booleans
+//! converted), `status` as text.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::path::Path;
+
+use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
+use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::ProjectionMask;
+
+use super::readback::BadPart;
+
+/// Columns read from a study's parts, in run-id order of the part files.
+#[derive(Clone, Debug, Default)]
+pub struct Columns {
+    /// Numeric columns by name.
+    pub numeric: BTreeMap<String, Vec<f64>>,
+    /// The `status` column, when asked for.
+    pub status: Vec<String>,
+}
+
+impl Columns {
+    /// Column `name` (empty if absent).
+    pub fn get(&self, name: &str) -> &[f64] {
+        self.numeric.get(name).map_or(&[], |v| v.as_slice())
+    }
+
+    /// Rows read.
+    pub fn rows(&self) -> usize {
+        self.numeric.values().next().map_or(self.status.len(), Vec::len)
+    }
+}
+
+/// The part files of `dir`, sorted.
+pub fn part_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut v: Vec<_> = std::fs::read_dir(dir)
+        .map(|it| {
+            it.flatten()
+                .map(|e| e.path())
+                .filter(|p| {
+                    let n = p.file_name().unwrap_or_default().to_string_lossy();
+                    n.starts_with("part-") && n.ends_with(".parquet")
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Read `names` (and `status` if listed) from the parts of `dir`, at most
+/// `max_rows` rows (the first parts first).
+pub fn read_columns(dir: &Path, names: &[&str], max_rows: usize) -> Result<Columns, BadPart> {
+    read_files(&part_files(dir), names, max_rows)
+}
+
+/// [`read_columns`] over the Parquet `files`, in order.
+pub fn read_files(files: &[std::path::PathBuf], names: &[&str], max_rows: usize) -> Result<Columns, BadPart> {
+    let mut out = Columns::default();
+    for n in names.iter().filter(|n| **n != "status") {
+        out.numeric.insert(n.to_string(), Vec::new());
+    }
+    let mut rows = 0usize;
+    for path in files {
+        if rows >= max_rows {
+            break;
+        }
+        let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
+        let f = File::open(path).map_err(|e| bad(e.to_string()))?;
+        let b = ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| bad(e.to_string()))?;
+        let mask = ProjectionMask::columns(b.parquet_schema(), names.iter().copied());
+        for batch in b.with_projection(mask).build().map_err(|e| bad(e.to_string()))? {
+            let batch = batch.map_err(|e| bad(e.to_string()))?;
+            let take = batch.num_rows().min(max_rows - rows);
+            for name in names {
+                let Some(col) = batch.column_by_name(name) else { continue };
+                let a = col.as_any();
+                if *name == "status" {
+                    if let Some(s) = a.downcast_ref::<StringArray>() {
+                        out.status.extend((0..take).map(|i| s.value(i).to_string()));
+                    }
+                    continue;
+                }
+                let dst = out.numeric.get_mut(*name).expect("inserted above");
+                if let Some(v) = a.downcast_ref::<Float64Array>() {
+                    dst.extend((0..take).map(|i| v.value(i)));
+                } else if let Some(v) = a.downcast_ref::<Int64Array>() {
+                    dst.extend((0..take).map(|i| v.value(i) as f64));
+                } else if let Some(v) = a.downcast_ref::<Int32Array>() {
+                    dst.extend((0..take).map(|i| v.value(i) as f64));
+                } else if let Some(v) = a.downcast_ref::<BooleanArray>() {
+                    dst.extend((0..take).map(|i| if v.value(i) { 1.0 } else { 0.0 }));
+                }
+            }
+            rows += take;
+            if rows >= max_rows {
+                break;
+            }
+        }
+    }
+    Ok(out)
+}

@@ -1,0 +1,91 @@
+//! `cfp-mc run --report` / `cfp-mc report`: every figure is there, each SVG
+//! parses as XML and holds data marks, and `index.html` is self-contained.
+
+use std::process::Command;
+
+const BIN: &str = env!("CARGO_BIN_EXE_cfp-mc");
+
+const SPEC: &str = r#"
+[study]
+name = "report"
+runs = 40
+seed = 3
+duration_ms = 0.05
+settle_ms = 0.01
+
+[[disk.harmonic]]
+amplitude_pkpk_nm = 2.0
+wavelength_mm = 0.2
+
+[vary]
+length_mm = { dist = "uniform", rel = 0.02 }
+fh0_nm = { dist = "normal", sd = 0.05, clip = [2.2, 2.5] }
+
+[sweep]
+bias_v = [0.0, 1.0]
+
+[output]
+trace_runs = [0, 41]
+trace_decimate = 5
+"#;
+
+/// Elements that carry data in plotters' SVG output.
+fn marks(doc: &roxmltree::Document) -> usize {
+    doc.descendants()
+        .filter(|n| matches!(n.tag_name().name(), "rect" | "circle" | "polyline" | "path" | "line"))
+        .count()
+}
+
+#[test]
+fn the_report_has_every_figure_as_valid_svg_with_data() {
+    let dir = std::env::temp_dir().join(format!("cfp-mc-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("spec.toml");
+    std::fs::write(&spec, SPEC).unwrap();
+    let out = dir.join("study");
+    let o = Command::new(BIN)
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--report", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report = out.join("report");
+    let figures = [
+        "yield_vs_bias_v.svg",
+        "hist_fhm_rms_nm.svg",
+        "hist_fhm_max_abs_nm.svg",
+        "hist_v_peak_v.svg",
+        "contact_rate.svg",
+        "trace_gap_nm.svg",
+        "trace_v_ctrl_v.svg",
+        "sensitivity.svg",
+    ];
+    let html = std::fs::read_to_string(report.join("index.html")).unwrap();
+    for f in figures {
+        let text = std::fs::read_to_string(report.join(f)).unwrap_or_else(|e| panic!("{f}: {e}"));
+        let doc = roxmltree::Document::parse(&text).unwrap_or_else(|e| panic!("{f} is not XML: {e}"));
+        assert_eq!(doc.root_element().tag_name().name(), "svg", "{f}");
+        assert!(marks(&doc) > 10, "{f} holds {} marks", marks(&doc));
+        assert!(html.contains(&format!("<figure id=\"{f}\">")), "index.html lacks {f}");
+    }
+    // The ±10 %-of-FH0 limit is marked on the FHM histograms.
+    let hist = std::fs::read_to_string(report.join("hist_fhm_max_abs_nm.svg")).unwrap();
+    assert!(hist.contains("10 % of FH0 = 0.235 nm"), "limit not marked");
+    // Self-contained: no external resources, no scripts.
+    for external in ["http://", "https://", "<script", "<link", "src="] {
+        assert!(!html.replace("http://www.w3.org", "").contains(external), "index.html has {external}");
+    }
+    // The worst-run table offers the re-run command, and the sensitivity table names the varied inputs.
+    assert!(html.contains("cfp-mc trace ") && html.contains("--run-id "), "no re-run commands");
+    assert!(html.contains("length_mm") && html.contains("fh0_nm") && html.contains("ρ with pass"));
+    // summary.json ranks the same inputs.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let keys: Vec<&str> =
+        summary["sensitivity"].as_array().unwrap().iter().map(|s| s["key"].as_str().unwrap()).collect();
+    assert_eq!(keys.len(), 2);
+    assert!(keys.contains(&"length_mm") && keys.contains(&"fh0_nm"), "{keys:?}");
+    // `cfp-mc report` on a folder that is not a study: exit 2.
+    let o = Command::new(BIN).args(["report", dir.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+}
