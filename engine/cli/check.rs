@@ -43,18 +43,24 @@ fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
     let runs: Vec<PreparedRun> = (0..n).map(|i| sampler.prepare(i, true)).collect::<Result<_, _>>()?;
     let lanes = preferred_lanes(runs[0].model.disk.tones.len(), !runs[0].model.disk.bumps.is_empty());
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
-    let mut runs = runs;
-    let start = Instant::now();
-    pool.install(|| {
-        runs.par_chunks_mut(lanes).for_each(|chunk| {
-            let mut l: Vec<Lane> = chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-            match lanes {
-                4 => drop(simulate_lanes::<4>(&mut l, &num)),
-                _ => drop(simulate_lanes::<8>(&mut l, &num)),
-            }
-        })
-    });
-    Ok((n * steps as u64) as f64 / start.elapsed().as_secs_f64())
+    // Twice: the first pass warms up the threads, caches and clock.
+    let mut best = 0.0f64;
+    for _ in 0..2 {
+        let mut runs = runs.clone();
+        let start = Instant::now();
+        pool.install(|| {
+            runs.par_chunks_mut(lanes).for_each(|chunk| {
+                let mut l: Vec<Lane> =
+                    chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+                match lanes {
+                    4 => drop(simulate_lanes::<4>(&mut l, &num)),
+                    _ => drop(simulate_lanes::<8>(&mut l, &num)),
+                }
+            })
+        });
+        best = best.max((n * steps as u64) as f64 / start.elapsed().as_secs_f64());
+    }
+    Ok(best)
 }
 
 /// Run `check`; returns what to print on stdout.
