@@ -92,8 +92,9 @@ impl Manifest {
         write_atomic(path, text.as_bytes())
     }
 
-    /// How this manifest differs from `other` in what determines the rows
-    /// (spec, engine version, seed, runs); `None` when they agree.
+    /// How this manifest (the run asked for) differs from `other` (the one
+    /// found) in what determines the rows (spec, engine version, seed, runs),
+    /// as `what: asked vs found`; `None` when they agree.
     pub fn identity_mismatch(&self, other: &Manifest) -> Option<String> {
         let mut diffs = Vec::new();
         if self.spec_hash != other.spec_hash {
@@ -108,7 +109,7 @@ impl Manifest {
         if self.runs_per_point != other.runs_per_point {
             diffs.push(format!("runs per point {} vs {}", self.runs_per_point, other.runs_per_point));
         }
-        (!diffs.is_empty()).then(|| diffs.join(", "))
+        (!diffs.is_empty()).then(|| format!("asked vs found: {}", diffs.join(", ")))
     }
 }
 
