@@ -11,8 +11,9 @@ use clap::Args;
 use rayon::prelude::*;
 use serde_json::json;
 
-use crate::integrate::lanes::{preferred_lanes, simulate_lanes, Lane};
+use crate::integrate::lanes::lanes_for;
 use crate::integrate::{check_dt, Numerics};
+use crate::runner::simulate_batch;
 use crate::study::keys::{Key, KEYS};
 use crate::study::sample::{design_on, nominal_model};
 use crate::study::{read_study, PreparedRun, Sampler, Study};
@@ -41,23 +42,14 @@ fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
     let num = Numerics { dt: full.dt, steps, settle_step: full.settle_step.min(steps / 2) };
     let n = study.total_runs().min(256);
     let runs: Vec<PreparedRun> = (0..n).map(|i| sampler.prepare(i, true)).collect::<Result<_, _>>()?;
-    let lanes = preferred_lanes(runs[0].model.disk.tones.len(), !runs[0].model.disk.bumps.is_empty());
+    let lanes = lanes_for(&runs[0].model);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
     // Twice: the first pass warms up the threads, caches and clock.
     let mut best = 0.0f64;
     for _ in 0..2 {
         let mut runs = runs.clone();
         let start = Instant::now();
-        pool.install(|| {
-            runs.par_chunks_mut(lanes).for_each(|chunk| {
-                let mut l: Vec<Lane> =
-                    chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-                match lanes {
-                    4 => drop(simulate_lanes::<4>(&mut l, &num)),
-                    _ => drop(simulate_lanes::<8>(&mut l, &num)),
-                }
-            })
-        });
+        pool.install(|| runs.par_chunks_mut(lanes).for_each(|chunk| drop(simulate_batch(chunk, lanes, &num))));
         best = best.max((n * steps as u64) as f64 / start.elapsed().as_secs_f64());
     }
     Ok(best)

@@ -48,6 +48,11 @@ pub fn preferred_lanes(tones: usize, bumps: bool) -> usize {
     }
 }
 
+/// [`preferred_lanes`] for runs like `model`.
+pub fn lanes_for(model: &RunModel) -> usize {
+    preferred_lanes(model.disk.tones.len(), !model.disk.bumps.is_empty())
+}
+
 /// Half steps between exact re-evaluations of the disk phasors.
 pub const RENORM_HALF_STEPS: u64 = 1024;
 

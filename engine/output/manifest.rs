@@ -116,8 +116,7 @@ impl Manifest {
 /// Write `bytes` to `path` through a temporary file beside it, synced and
 /// renamed; the temporary file is removed if anything fails.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let tmp =
-        path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()));
+    let tmp = super::temp_path(path);
     let io = |p: &Path| {
         let shown = p.display().to_string();
         move |source| OutputError::Io { path: shown, source }

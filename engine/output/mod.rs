@@ -37,3 +37,9 @@ pub enum OutputError {
         message: String,
     },
 }
+
+/// The hidden temporary name `.NAME.tmp` beside `path` that atomic writes use
+/// (DuckDB's `*.parquet` glob and pyarrow's folder discovery skip it).
+pub fn temp_path(path: &std::path::Path) -> std::path::PathBuf {
+    path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()))
+}

@@ -173,8 +173,7 @@ pub fn write_parquet_atomic(
     let enc = |e: parquet::errors::ParquetError| OutputError::Encode { path: shown.clone(), message: e.to_string() };
     // Hidden while incomplete: DuckDB's `*.parquet` glob and pyarrow's folder
     // discovery both skip it.
-    let tmp =
-        path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()));
+    let tmp = super::temp_path(path);
     let file = File::create(&tmp).map_err(io)?;
     let written = (|| {
         let props = WriterProperties::builder()

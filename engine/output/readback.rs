@@ -6,7 +6,7 @@ use std::fs::File;
 use std::path::Path;
 
 use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
+use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 use parquet::arrow::ProjectionMask;
 
 use super::RunRow;
@@ -58,39 +58,38 @@ pub struct BadPart {
     pub reason: String,
 }
 
-/// The key-value metadata of the Parquet file at `path`.
-pub fn file_metadata(path: &Path) -> Result<Vec<(String, String)>, BadPart> {
+/// A reader of `names` in the Parquet file at `path`, with the file's
+/// key-value metadata; a file whose footer does not read is not complete.
+pub fn open_projected(
+    path: &Path,
+    names: &[&str],
+) -> Result<(Vec<(String, String)>, ParquetRecordBatchReader), BadPart> {
     let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
     let f = File::open(path).map_err(|e| bad(e.to_string()))?;
     let b =
         ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| bad(format!("not a complete Parquet file ({e})")))?;
-    Ok(b.metadata()
+    let meta = b
+        .metadata()
         .file_metadata()
         .key_value_metadata()
         .map(|kv| kv.iter().map(|k| (k.key.clone(), k.value.clone().unwrap_or_default())).collect())
-        .unwrap_or_default())
+        .unwrap_or_default();
+    let mask = ProjectionMask::columns(b.parquet_schema(), names.iter().copied());
+    Ok((meta, b.with_projection(mask).build().map_err(|e| bad(e.to_string()))?))
 }
 
 /// Read the summary columns of the part at `path`, checking that its footer is
 /// intact and, when `spec_hash` is given, that it was written for that spec.
 pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDigest>, BadPart> {
     let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
-    let f = File::open(path).map_err(|e| bad(e.to_string()))?;
-    let b =
-        ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| bad(format!("not a complete Parquet file ({e})")))?;
+    let names = ["run_id", "point", "status", "pass", "contact_events", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v"];
+    let (meta, reader) = open_projected(path, &names)?;
     if let Some(want) = spec_hash {
-        let got = b
-            .metadata()
-            .file_metadata()
-            .key_value_metadata()
-            .and_then(|kv| kv.iter().find(|k| k.key == "cfp_mc.spec_hash").and_then(|k| k.value.clone()));
-        if got.as_deref() != Some(want) {
-            return Err(bad(format!("written for spec {}, not {want}", got.as_deref().unwrap_or("(none)"))));
+        let got = meta.iter().find(|(k, _)| k == "cfp_mc.spec_hash").map(|(_, v)| v.as_str());
+        if got != Some(want) {
+            return Err(bad(format!("written for spec {}, not {want}", got.unwrap_or("(none)"))));
         }
     }
-    let names = ["run_id", "point", "status", "pass", "contact_events", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v"];
-    let mask = ProjectionMask::columns(b.parquet_schema(), names);
-    let reader = b.with_projection(mask).build().map_err(|e| bad(e.to_string()))?;
     let mut out = Vec::new();
     for batch in reader {
         let batch = batch.map_err(|e| bad(format!("unreadable ({e})")))?;

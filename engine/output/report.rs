@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 
 use plotters::prelude::*;
 
-use super::sensitivity::{rank_inputs, Sensitivity, SENSITIVITY_ROWS};
+use super::sensitivity::Sensitivity;
 use super::table::{read_columns, read_files};
 use super::{Manifest, OutputError};
 
@@ -256,9 +256,8 @@ pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, Repor
     let limit = 0.1 * fh0_nm;
     let points = summary["points"].as_array().cloned().unwrap_or_default();
     let swept: Vec<String> = study.sweep.iter().map(|s| s.key.name()).collect();
-    let varied: Vec<String> = manifest.columns.iter().filter(|c| !swept.contains(c)).cloned().collect();
 
-    let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "pass", "contact_events", "status"];
+    let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "status"];
     let mut names: Vec<&str> = stats.to_vec();
     names.extend(manifest.columns.iter().map(String::as_str));
     let cols = read_columns(dir, &names, REPORT_ROWS)?;
@@ -335,11 +334,9 @@ pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, Repor
             figures.push((file.clone(), format!("Traced runs: {label}"), trace_figure(&file, label, &series)?));
         }
     }
-    // Sensitivity.
-    let pass = cols.get("pass");
-    let n_sens = pass.len().min(SENSITIVITY_ROWS);
-    let inputs: Vec<(String, &[f64])> = varied.iter().map(|k| (k.clone(), &cols.get(k)[..n_sens])).collect();
-    let ranking = rank_inputs(&inputs, &pass[..n_sens], &cols.get("fhm_rms_nm")[..n_sens]);
+    // Sensitivity: the ranking `summary.json` holds (computed when the summary was written).
+    let ranking: Vec<Sensitivity> = serde_json::from_value(summary["sensitivity"].clone()).unwrap_or_default();
+    let n_sens = ranking.first().map_or(0, |s| s.runs);
     if !ranking.is_empty() {
         figures.push((
             "sensitivity.svg".into(),

@@ -2,13 +2,13 @@
 //! input with `pass` and with `fhm_rms_nm`, over the study's runs (the first
 //! [`SENSITIVITY_ROWS`] of them, so memory stays bounded).
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// Runs used for the ranking at most.
 pub const SENSITIVITY_ROWS: usize = 50_000;
 
 /// One varied input's effect.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sensitivity {
     /// The input column.
     pub key: String,

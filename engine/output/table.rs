@@ -3,14 +3,10 @@
 //! converted), `status` as text.
 
 use std::collections::BTreeMap;
-use std::fs::File;
 use std::path::Path;
 
+use super::readback::{open_projected, BadPart};
 use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
-use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-use parquet::arrow::ProjectionMask;
-
-use super::readback::BadPart;
 
 /// Columns read from a study's parts, in run-id order of the part files.
 #[derive(Clone, Debug, Default)]
@@ -68,10 +64,8 @@ pub fn read_files(files: &[std::path::PathBuf], names: &[&str], max_rows: usize)
             break;
         }
         let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
-        let f = File::open(path).map_err(|e| bad(e.to_string()))?;
-        let b = ParquetRecordBatchReaderBuilder::try_new(f).map_err(|e| bad(e.to_string()))?;
-        let mask = ProjectionMask::columns(b.parquet_schema(), names.iter().copied());
-        for batch in b.with_projection(mask).build().map_err(|e| bad(e.to_string()))? {
+        let (_, reader) = open_projected(path, names)?;
+        for batch in reader {
             let batch = batch.map_err(|e| bad(e.to_string()))?;
             let take = batch.num_rows().min(max_rows - rows);
             for name in names {

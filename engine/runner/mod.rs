@@ -17,8 +17,8 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use crate::control::DesignError;
-use crate::integrate::lanes::{preferred_lanes, simulate_lanes, Lane};
-use crate::integrate::simulate_prepared;
+use crate::integrate::lanes::{lanes_for, simulate_lanes, Lane};
+use crate::integrate::{simulate_prepared, Numerics};
 use crate::output::layout::shard_manifest_path;
 use crate::output::parquet::{rows_to_batch, run_schema, trace_schema};
 use crate::output::readback::check_part;
@@ -27,6 +27,7 @@ use crate::output::{
     write_parquet_atomic, Manifest, ManifestError, OutputError, PartEntry, PartPlan, RowDigest, RunRow, Shard, Summary,
     TraceTable,
 };
+use crate::stats::RunStats;
 use crate::study::{PreparedRun, Sampler, Study};
 
 /// The engine version written into outputs.
@@ -159,12 +160,26 @@ pub struct RunReport {
     pub redone_parts: Vec<String>,
 }
 
-/// Simulate runs `ids` of `sampler` in batches of `W` lanes, in parallel; rows in id order.
-fn simulate_ids<const W: usize>(sampler: &Sampler, ids: &[u64], done: &AtomicU64) -> Result<Vec<RunRow>, RunError> {
+/// The batched kernel on up to `lanes` prepared runs (`lanes` ∈ {1, 2, 4, 8, 16},
+/// checked by [`run_study`]); statistics in run order.
+pub fn simulate_batch(runs: &mut [PreparedRun], lanes: usize, num: &Numerics) -> Vec<RunStats> {
+    let mut l: Vec<Lane> = runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+    match lanes {
+        1 => simulate_lanes::<1>(&mut l, num),
+        2 => simulate_lanes::<2>(&mut l, num),
+        4 => simulate_lanes::<4>(&mut l, num),
+        8 => simulate_lanes::<8>(&mut l, num),
+        16 => simulate_lanes::<16>(&mut l, num),
+        n => panic!("lane width {n}: use 1, 2, 4, 8 or 16"),
+    }
+}
+
+/// Simulate runs `ids` of `sampler` in batches of `lanes`, in parallel; rows in id order.
+fn simulate_ids(sampler: &Sampler, ids: &[u64], lanes: usize, done: &AtomicU64) -> Result<Vec<RunRow>, RunError> {
     let st = sampler.study();
     let num = st.numerics();
     let batches: Vec<Result<Vec<RunRow>, RunError>> = ids
-        .par_chunks(W)
+        .par_chunks(lanes)
         .map(|chunk| {
             let prep = || -> Result<Vec<PreparedRun>, RunError> {
                 chunk
@@ -172,11 +187,7 @@ fn simulate_ids<const W: usize>(sampler: &Sampler, ids: &[u64], done: &AtomicU64
                     .map(|&id| sampler.prepare(id, true).map_err(|source| RunError::Design { run_id: id, source }))
                     .collect()
             };
-            let run = |runs: &mut Vec<PreparedRun>| {
-                let mut lanes: Vec<Lane> =
-                    runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-                simulate_lanes::<W>(&mut lanes, &num)
-            };
+            let run = |runs: &mut Vec<PreparedRun>| simulate_batch(runs, lanes, &num);
             let mut closed = prep()?;
             // The open-loop twin is the same prepared run with the controller
             // removed (as `Sampler::prepare(id, false)` gives), cloned before
@@ -214,17 +225,6 @@ fn simulate_ids<const W: usize>(sampler: &Sampler, ids: &[u64], done: &AtomicU64
         rows.extend(b?);
     }
     Ok(rows)
-}
-
-fn simulate_ids_dyn(sampler: &Sampler, ids: &[u64], lanes: usize, done: &AtomicU64) -> Result<Vec<RunRow>, RunError> {
-    match lanes {
-        1 => simulate_ids::<1>(sampler, ids, done),
-        2 => simulate_ids::<2>(sampler, ids, done),
-        4 => simulate_ids::<4>(sampler, ids, done),
-        8 => simulate_ids::<8>(sampler, ids, done),
-        16 => simulate_ids::<16>(sampler, ids, done),
-        n => Err(RunError::Options(format!("--lanes {n}: use 1, 2, 4, 8 or 16"))),
-    }
 }
 
 /// Key-value metadata of every Parquet file of `study`: the spec, its hash,
@@ -277,12 +277,6 @@ fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summary {
             .collect(),
         sensitivity: Vec::new(),
     }
-}
-
-/// The varied inputs of `study` that have a column (swept keys are fixed per point).
-fn varied_columns(study: &Study) -> Vec<String> {
-    let swept: Vec<String> = study.sweep.iter().map(|s| s.key.name()).collect();
-    study.input_columns().iter().map(|k| k.name()).filter(|k| !swept.contains(k)).collect()
 }
 
 fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
@@ -384,7 +378,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         Some(n) => n,
         None => {
             let first = sampler.prepare(0, true).map_err(|source| RunError::Design { run_id: 0, source })?;
-            preferred_lanes(first.model.disk.tones.len(), !first.model.disk.bumps.is_empty())
+            lanes_for(&first.model)
         }
     };
     let pool = rayon::ThreadPoolBuilder::new()
@@ -447,7 +441,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
                     }
                 }
                 let ids: Vec<u64> = (part.first..part.end).collect();
-                let rows = simulate_ids_dyn(&sampler, &ids, lanes, &done)?;
+                let rows = simulate_ids(&sampler, &ids, lanes, &done)?;
                 let batch = rows_to_batch(&schema, &rows, &path.display().to_string())?;
                 write_parquet_atomic(&path, &schema, &[batch], &meta)?;
                 for r in &rows {
@@ -466,7 +460,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     }
     let mut summary = summary_of(study, points);
     if plan.shard.is_none() {
-        summary.sensitivity = crate::output::sensitivity::from_parts(dir, &varied_columns(study))
+        summary.sensitivity = crate::output::sensitivity::from_parts(dir, &study.varied_columns())
             .map_err(|e| RunError::Folder(e.to_string()))?;
         write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
     }

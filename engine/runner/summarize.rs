@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 use super::{manifest_of, summary_of, write_json, RunError};
 use crate::output::readback::read_digests;
 use crate::output::summary::PointAccumulator;
+use crate::output::table::part_files;
 use crate::output::{Manifest, PartEntry, PartPlan, Summary};
 use crate::study::{parse_study, Study};
 
@@ -59,13 +60,8 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
     study.seed = first.seed;
     study.runs = first.runs_per_point;
     let total = study.total_runs();
-    let mut names: Vec<String> = std::fs::read_dir(dir)
-        .map_err(|source| RunError::OutDir { path: shown.clone(), source })?
-        .flatten()
-        .map(|e| e.file_name().to_string_lossy().to_string())
-        .filter(|n| n.starts_with("part-") && n.ends_with(".parquet"))
-        .collect();
-    names.sort();
+    let names: Vec<String> =
+        part_files(dir).iter().map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
     let mut seen = vec![false; total as usize];
     let mut duplicates = 0u64;
     let mut points: Vec<PointAccumulator> = vec![PointAccumulator::default(); study.points() as usize];
@@ -103,7 +99,7 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
         )));
     }
     let mut summary = summary_of(&study, points);
-    summary.sensitivity = crate::output::sensitivity::from_parts(dir, &super::varied_columns(&study))
+    summary.sensitivity = crate::output::sensitivity::from_parts(dir, &study.varied_columns())
         .map_err(|e| RunError::Folder(e.to_string()))?;
     write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
     let plan = PartPlan::new(total, first.part_runs, None);

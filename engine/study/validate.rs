@@ -121,6 +121,13 @@ impl Study {
         v
     }
 
+    /// The columns of the varied inputs (`[vary]` keys drawn per run; swept
+    /// keys are fixed per point).
+    pub fn varied_columns(&self) -> Vec<String> {
+        let swept: Vec<String> = self.sweep.iter().map(|s| s.key.name()).collect();
+        self.input_columns().iter().map(|k| k.name()).filter(|k| !swept.contains(k)).collect()
+    }
+
     /// FNV-1a 64-bit hash of the study text, as 16 hex digits.
     pub fn hash(&self) -> String {
         spec_hash(&self.text)
