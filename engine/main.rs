@@ -8,32 +8,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 
-use cfp_mc::cli::{self, BadInput, Cli, Command};
-use cfp_mc::runner::RunError;
-use cfp_mc::study::StudyError;
-
-fn exit_code(e: &anyhow::Error) -> u8 {
-    for cause in e.chain() {
-        let usage = matches!(
-            cause.downcast_ref::<RunError>(),
-            Some(
-                RunError::Options(_)
-                    | RunError::Exists { .. }
-                    | RunError::Mismatch { .. }
-                    | RunError::OutDir { .. }
-                    | RunError::Manifest(_)
-                    | RunError::NoStudy(_)
-            )
-        ) || matches!(
-            cause.downcast_ref::<cfp_mc::output::report::ReportError>(),
-            Some(cfp_mc::output::report::ReportError::Folder(_))
-        );
-        if usage || cause.downcast_ref::<BadInput>().is_some() || cause.downcast_ref::<StudyError>().is_some() {
-            return 2;
-        }
-    }
-    1
-}
+use cfp_mc::cli::{self, exit_code, Cli, Command};
 
 fn main() -> ExitCode {
     let args = Cli::parse();

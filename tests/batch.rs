@@ -4,7 +4,6 @@
 mod common;
 
 use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
-use cfp_mc::integrate::simulate_prepared;
 use cfp_mc::output::parquet::F64_STATS;
 use cfp_mc::stats::{RunStats, Status};
 use cfp_mc::study::{PreparedRun, Sampler};
@@ -88,7 +87,7 @@ fn lanes_match_the_reference_path() {
         for closed in [true, false] {
             let mut a: Vec<PreparedRun> = (0..st.total_runs()).map(|i| sampler.prepare(i, closed).unwrap()).collect();
             let mut b = a.clone();
-            let reference: Vec<RunStats> = b.iter_mut().map(|r| simulate_prepared(r, &num, None)).collect();
+            let reference: Vec<RunStats> = b.iter_mut().map(|r| common::simulate_prepared(r, &num)).collect();
             let batched = lanes::<8>(&mut a, &num);
             if closed {
                 assert!(reference.iter().any(|s| s.status == Status::Ok));

@@ -202,7 +202,7 @@ fn bad_arguments_exit_2_and_create_nothing() {
         (vec!["run", spec_s, "--out", out_s, "--runs", "0"], "--runs must be at least 1"),
         (vec!["run", spec_s, "--out", out_s, "--shard", "3/2"], "1 ≤ I ≤ N"),
         (vec!["run", spec_s, "--out", out_s, "--shard", "0/2"], "1 ≤ I ≤ N"),
-        (vec!["run", spec_s, "--out", out_s, "--lanes", "3"], "--lanes 3"),
+        (vec!["run", spec_s, "--out", out_s, "--lanes", "3"], "invalid value '3' for '--lanes"),
         (vec!["run", spec_s, "--out", out_s, "--resume", "--force"], "cannot be used with"),
         (vec!["run", spec_s, "--out", out_s, "--part-runs", "0"], "--part-runs"),
         (vec!["run", spec_s, "--out", "/proc/cfp-mc-cannot-be-here"], "cannot create the output folder"),

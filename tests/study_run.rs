@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use arrow_array::RecordBatch;
 use arrow_schema::DataType;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
-use cfp_mc::study::parse_study;
+use cfp_mc::study::{parse_study, Overrides};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
 const SMALL: &str = r#"
@@ -44,7 +44,7 @@ fn run(threads: usize, lanes: usize, part_runs: u64, tag: &str) -> (PathBuf, Vec
     let mut opts = RunOptions::for_study(&study);
     opts.out_dir = temp_dir(tag);
     opts.threads = Some(threads);
-    opts.lanes = Some(lanes);
+    opts.lanes = Some(cfp_mc::integrate::lanes::LaneWidth::from_lanes(lanes).unwrap());
     opts.part_runs = part_runs;
     opts.progress = Progress::Quiet;
     run_study(&study, &opts).unwrap();
@@ -197,11 +197,8 @@ fn schema_metadata_manifest_summary() {
     );
     assert!(err.unwrap_err().to_string().contains("--force"), "an existing study is not overwritten");
     // `--runs` lowered below a traced run: refused before anything runs.
-    let mut fewer = parse_study(SMALL, "small.toml").unwrap();
-    fewer.runs = 1;
-    let opts = RunOptions { out_dir: temp_dir("fewer"), progress: Progress::Quiet, ..RunOptions::for_study(&fewer) };
-    let e = run_study(&fewer, &opts).unwrap_err().to_string();
+    let fewer = parse_study(SMALL, "small.toml").unwrap();
+    let e = fewer.with_overrides(Overrides { runs: Some(1), seed: None }).unwrap_err().to_string();
     assert!(e.contains("trace_runs names run 3"), "{e}");
-    assert!(!opts.out_dir.exists(), "nothing written");
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -12,9 +12,9 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use crate::integrate::lanes::lanes_for;
-use crate::integrate::{check_dt, Numerics};
-use crate::runner::simulate_batch;
-use crate::study::keys::{Key, KEYS};
+use crate::integrate::{check_dt, NoTrace, Numerics};
+use crate::runner::simulate_runs;
+use crate::study::keys::{Key, ParamKey};
 use crate::study::sample::{design_on, nominal_model};
 use crate::study::{read_study, PreparedRun, Sampler, Study};
 
@@ -49,7 +49,9 @@ fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
     for _ in 0..2 {
         let mut runs = runs.clone();
         let start = Instant::now();
-        pool.install(|| runs.par_chunks_mut(lanes).for_each(|chunk| drop(simulate_batch(chunk, lanes, &num))));
+        pool.install(|| {
+            runs.par_chunks_mut(lanes.lanes()).for_each(|chunk| drop(simulate_runs(chunk, lanes, &num, &mut NoTrace)))
+        });
         best = best.max((n * steps as u64) as f64 / start.elapsed().as_secs_f64());
     }
     Ok(best)
@@ -69,11 +71,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let lane_steps = total * steps * twins;
     let rate = if args.no_calibrate { None } else { Some(calibrate(&study, args.threads)?) };
     let estimate_s = rate.map(|r| lane_steps as f64 / r);
-    let params: Vec<(&str, &str, f64)> = KEYS
+    let params: Vec<(&str, &str, f64)> = ParamKey::ALL
         .iter()
-        .enumerate()
-        .filter(|(_, k)| !k.per_bump)
-        .map(|(id, k)| (k.section, k.name, base.get(Key::Param(id))))
+        .filter(|p| !p.per_bump())
+        .map(|&p| (p.def().section.name(), p.name(), base.get(Key::Param(p))))
         .filter(|(_, _, v)| !v.is_nan())
         .collect();
     let modes: Vec<(f64, f64)> =

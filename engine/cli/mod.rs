@@ -10,6 +10,12 @@ pub mod trace;
 
 use clap::{Parser, Subcommand};
 
+use crate::control::DesignError;
+use crate::integrate::lanes::LaneWidth;
+use crate::output::report::ReportError;
+use crate::runner::RunError;
+use crate::study::StudyError;
+
 /// The embedded default study (a copy of `specs/default.toml`).
 pub const DEFAULT_STUDY: &str = include_str!("../../specs/default.toml");
 
@@ -26,7 +32,7 @@ pub struct Cli {
 /// The commands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
-    /// Run a study: one Parquet row per run in results/<name>/.
+    /// Run a study: one Parquet row per run in `results/NAME/`.
     #[command(
         after_help = "Examples:\n  cfp-mc run                       # the embedded default study\n  cfp-mc run specs/yield-baseline.toml --threads 2\n  cfp-mc run specs/bias-sweep.toml --runs 200 --out /tmp/bias\n  cfp-mc run specs/yield-baseline.toml --resume     # after an interruption\n  cfp-mc run specs/yield-baseline.toml --shard 2/4  # one of four shards"
     )]
@@ -60,6 +66,110 @@ pub enum Command {
 #[derive(Debug, thiserror::Error)]
 #[error("{0}")]
 pub struct BadInput(pub String);
+
+/// `--lanes`: the kernel's lane widths, checked by clap.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Lanes {
+    /// 1 lane.
+    #[value(name = "1")]
+    L1,
+    /// 2 lanes.
+    #[value(name = "2")]
+    L2,
+    /// 4 lanes.
+    #[value(name = "4")]
+    L4,
+    /// 8 lanes.
+    #[value(name = "8")]
+    L8,
+    /// 16 lanes.
+    #[value(name = "16")]
+    L16,
+}
+
+impl Lanes {
+    /// The kernel's width.
+    pub fn width(self) -> LaneWidth {
+        match self {
+            Lanes::L1 => LaneWidth::W1,
+            Lanes::L2 => LaneWidth::W2,
+            Lanes::L4 => LaneWidth::W4,
+            Lanes::L8 => LaneWidth::W8,
+            Lanes::L16 => LaneWidth::W16,
+        }
+    }
+}
+
+/// Whether an error is the user's input (exit code 2) rather than a failure
+/// (1). Every error type of the library says so for each of its variants, by
+/// an exhaustive match: a new variant must be classified to compile.
+pub trait Usage {
+    /// `true` for bad input: a study file, an argument or a folder the user named.
+    fn is_usage(&self) -> bool;
+}
+
+impl Usage for BadInput {
+    fn is_usage(&self) -> bool {
+        true
+    }
+}
+
+impl Usage for StudyError {
+    fn is_usage(&self) -> bool {
+        match self {
+            StudyError::Read { .. } | StudyError::Invalid { .. } | StudyError::Override { .. } => true,
+        }
+    }
+}
+
+impl Usage for RunError {
+    fn is_usage(&self) -> bool {
+        match self {
+            RunError::Options(_)
+            | RunError::Exists { .. }
+            | RunError::Mismatch { .. }
+            | RunError::OutDir { .. }
+            | RunError::Manifest(_)
+            | RunError::NoStudy(_) => true,
+            RunError::Design { .. } | RunError::Output(_) | RunError::Folder(_) => false,
+        }
+    }
+}
+
+impl Usage for ReportError {
+    fn is_usage(&self) -> bool {
+        match self {
+            ReportError::Folder(_) => true,
+            ReportError::Part(_) | ReportError::Draw { .. } | ReportError::Output(_) => false,
+        }
+    }
+}
+
+impl Usage for DesignError {
+    fn is_usage(&self) -> bool {
+        match self {
+            DesignError::NotObservable | DesignError::Modes { .. } | DesignError::Placement { .. } => false,
+        }
+    }
+}
+
+/// The exit code of `e`: 2 when any error in its chain is the user's input
+/// ([`Usage`]), else 1.
+pub fn exit_code(e: &anyhow::Error) -> u8 {
+    fn usage(cause: &(dyn std::error::Error + 'static)) -> bool {
+        let of = |u: Option<&dyn Usage>| u.is_some_and(Usage::is_usage);
+        of(cause.downcast_ref::<BadInput>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<StudyError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<RunError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<ReportError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<DesignError>().map(|e| e as &dyn Usage))
+    }
+    if e.chain().any(usage) {
+        2
+    } else {
+        1
+    }
+}
 
 /// Load the study at `path`, or the embedded default.
 pub fn load_study(path: Option<&std::path::Path>) -> Result<crate::study::Study, crate::study::StudyError> {

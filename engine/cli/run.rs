@@ -7,13 +7,14 @@ use clap::Args;
 
 use crate::output::Shard;
 use crate::runner::{run_study, Progress, RunOptions};
+use crate::study::Overrides;
 
 /// `run` arguments.
 #[derive(Debug, Args, Default)]
 pub struct RunArgs {
     /// Study file (default: the embedded specs/default.toml).
     pub spec: Option<PathBuf>,
-    /// Output folder (default: [output] dir, else results/<name>).
+    /// Output folder (default: the `[output]` dir, else `results/NAME`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Runs per sweep point, overriding study.runs.
@@ -25,10 +26,10 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Lanes per batch of the kernel: 1, 2, 4, 8 or 16 (default: 4 or 8,
-    /// whichever is faster for the study's disk; results do not depend on it).
+    /// Lanes per batch of the kernel (default: 4 or 8, whichever is faster
+    /// for the study's disk; results do not depend on it).
     #[arg(long)]
-    pub lanes: Option<usize>,
+    pub lanes: Option<super::Lanes>,
     /// Run only shard I of N (1-based): every N-th part of the study. Shards
     /// write into one folder; `cfp-mc summarize DIR` merges them.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
@@ -60,28 +61,17 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
 
 /// Run `run`; returns what to print on stdout.
 pub fn run(args: &RunArgs) -> anyhow::Result<String> {
-    let mut study = super::load_study(args.spec.as_deref())?;
-    if let Some(r) = args.runs {
-        if r == 0 {
-            return Err(super::BadInput("--runs must be at least 1".into()).into());
-        }
-        study.runs = r;
-    }
-    if let Some(s) = args.seed {
-        study.seed = s;
-    }
+    let study =
+        super::load_study(args.spec.as_deref())?.with_overrides(Overrides { runs: args.runs, seed: args.seed })?;
     if args.threads == Some(0) {
         return Err(super::BadInput("--threads must be at least 1".into()).into());
-    }
-    if let Some(n) = args.lanes.filter(|n| ![1, 2, 4, 8, 16].contains(n)) {
-        return Err(super::BadInput(format!("--lanes {n}: use 1, 2, 4, 8 or 16")).into());
     }
     let mut opts = RunOptions::for_study(&study);
     if let Some(o) = &args.out {
         opts.out_dir = o.clone();
     }
     opts.threads = args.threads;
-    opts.lanes = args.lanes;
+    opts.lanes = args.lanes.map(super::Lanes::width);
     opts.force = args.force;
     opts.resume = args.resume;
     opts.shard = args.shard;

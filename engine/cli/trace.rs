@@ -6,10 +6,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::integrate::{simulate_prepared, TraceRow};
 use crate::output::parquet::trace_schema;
-use crate::output::{write_parquet_atomic, TraceTable};
-use crate::runner::file_metadata;
+use crate::output::{write_parquet_atomic, StudyFolder, TraceTable};
+use crate::runner::{file_metadata, trace_run};
 use crate::study::Sampler;
 
 /// `trace` arguments.
@@ -20,7 +19,7 @@ pub struct TraceArgs {
     /// Which run (0-based, as the `run_id` column).
     #[arg(long, default_value_t = 0)]
     pub run_id: u64,
-    /// Output file (default: results/<name>/_traces/run-<N>.parquet).
+    /// Output file (default: `results/NAME/_traces/run-N.parquet`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Keep every n-th step.
@@ -40,22 +39,10 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
         return Err(super::BadInput("--decimate must be at least 1".into()).into());
     }
     let sampler = Sampler::new(&study)?;
-    let mut run = sampler.prepare(args.run_id, true)?;
-    let mut table = TraceTable::default();
-    let mut i = 0u64;
-    let mut rec = |r: &TraceRow| {
-        if i.is_multiple_of(args.decimate) {
-            table.run_id.push(args.run_id as i64);
-            table.rows.push(*r);
-        }
-        i += 1;
-    };
-    let stats = simulate_prepared(&mut run, &study.numerics(), Some(&mut rec));
-    let out = args.out.clone().unwrap_or_else(|| {
-        PathBuf::from(study.output.dir.clone().unwrap_or_else(|| format!("results/{}", study.name)))
-            .join("_traces")
-            .join(format!("run-{}.parquet", args.run_id))
-    });
+    let traced = trace_run(&sampler, args.run_id, true, args.decimate)?;
+    let table = TraceTable { run_id: vec![args.run_id as i64; traced.rows.len()], rows: traced.rows };
+    let (run, stats) = (traced.run, traced.stats);
+    let out = args.out.clone().unwrap_or_else(|| StudyFolder::new(study.out_dir()).trace_of_run(args.run_id));
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
         std::fs::create_dir_all(parent)
             .map_err(|e| anyhow::anyhow!(e).context(format!("cannot create {}", parent.display())))?;
@@ -71,8 +58,7 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     }
     text.push_str(&super::format_stats(&stats));
     if study.open_loop_baseline {
-        let mut open = sampler.prepare(args.run_id, false)?;
-        let o = simulate_prepared(&mut open, &study.numerics(), None);
+        let o = trace_run(&sampler, args.run_id, false, u64::MAX)?.stats;
         text.push_str(&format!(
             "\nopen loop (controller off, same run): status {}, gap_min_nm {:.4}, contact_events {}, contact_time_us {:.1}\n",
             o.status.name(), o.gap_min_nm, o.contact_events, o.contact_time_us

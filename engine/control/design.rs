@@ -30,13 +30,13 @@ pub enum DesignError {
          A - LC has {got_re:.6e}{got_im:+.6e}j (relative error {rel:.2e} > {POLE_TOLERANCE:e})"
     )]
     Placement {
-        /// Requested pole (rad/s).
+        /// Real part of the requested pole (rad/s).
         want_re: f64,
-        /// See `want_re`.
+        /// Imaginary part of the requested pole (rad/s).
         want_im: f64,
-        /// Nearest eigenvalue of A - LC (rad/s).
+        /// Real part of the nearest eigenvalue of A - LC (rad/s).
         got_re: f64,
-        /// See `got_re`.
+        /// Imaginary part of the nearest eigenvalue of A - LC (rad/s).
         got_im: f64,
         /// Relative error.
         rel: f64,

@@ -4,8 +4,8 @@
 //! Every per-lane parameter lives in an `[f64; W]` array (the `*Soa` types
 //! below transpose the model structs), and so do the state, the stage
 //! derivatives and the statistics. Each stage runs one loop over the lanes that
-//! evaluates the same scalar physics as the reference path
-//! ([`super::single::simulate`]) — plant, air bearing, forces, contact,
+//! evaluates the same scalar physics as the oracle
+//! ([`super::oracle::simulate`]) — plant, air bearing, forces, contact,
 //! observer, law — with selects instead of branches, so the compiler
 //! vectorises it. Open-loop lanes and lanes that have diverged are masked: a
 //! frozen lane keeps its state and statistics while its neighbours go on.
@@ -14,14 +14,16 @@
 //! The disk is evaluated by phasor rotation (one complex multiply per tone and
 //! half step, projected onto the three pads, with an exact `sin_cos` every
 //! [`RENORM_HALF_STEPS`] half steps), and bumps only near the pads; this is the
-//! one place the kernel differs from the reference path: by about 1e-11
+//! one place the kernel differs from the oracle: by about 1e-11
 //! relative at most (a peak-to-peak of nearly equal extremes; tested to 1e-9).
 
 // Lane loops index several SoA arrays by the same lane: that is the layout.
 #![allow(clippy::needless_range_loop)]
 
-use super::single::rk4_combine;
+use super::noise::SensorNoise;
+use super::rk4::rk4_combine;
 use super::system::{Numerics, RunModel, GAP_LIMITS};
+use super::trace::{NoTrace, StepObserver, TraceRow};
 use crate::control::Controller;
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
 use crate::disk::Bump;
@@ -33,24 +35,84 @@ use crate::model::plant::DiskInput;
 use crate::model::short_range::ShortRangeModel;
 use crate::model::Plant;
 use crate::stats::{RunStats, Sample, StatsAccumulator};
-use crate::study::sample::SensorNoise;
+
+/// The lane widths the kernel is compiled for. Results do not depend on the
+/// width (tested); only speed does.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum LaneWidth {
+    /// One run at a time.
+    W1,
+    /// 2 lanes.
+    W2,
+    /// 4 lanes (one 256-bit vector per value).
+    W4,
+    /// 8 lanes.
+    W8,
+    /// 16 lanes.
+    W16,
+}
+
+impl LaneWidth {
+    /// Every width, narrowest first.
+    pub const ALL: [LaneWidth; 5] = [LaneWidth::W1, LaneWidth::W2, LaneWidth::W4, LaneWidth::W8, LaneWidth::W16];
+
+    /// Lanes per batch.
+    pub const fn lanes(self) -> usize {
+        match self {
+            LaneWidth::W1 => 1,
+            LaneWidth::W2 => 2,
+            LaneWidth::W4 => 4,
+            LaneWidth::W8 => 8,
+            LaneWidth::W16 => 16,
+        }
+    }
+
+    /// The width of `n` lanes, if the kernel is compiled for it.
+    pub fn from_lanes(n: usize) -> Option<Self> {
+        LaneWidth::ALL.into_iter().find(|w| w.lanes() == n)
+    }
+}
+
+impl std::fmt::Display for LaneWidth {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}", self.lanes())
+    }
+}
 
 /// Lane width for runs with `tones` disk tones and (if `bumps`) bumps: the
 /// faster of 4 and 8 on the measured scenarios (`benches/README.md`). With one
 /// tone the right-hand side dominates and runs best at 4 lanes (one 256-bit
 /// vector per value, no spills); with many tones or bumps the disk dominates
 /// and 8 lanes amortise its per-tone loop. Results do not depend on it.
-pub fn preferred_lanes(tones: usize, bumps: bool) -> usize {
+pub fn preferred_lanes(tones: usize, bumps: bool) -> LaneWidth {
     if tones >= 4 || bumps {
-        8
+        LaneWidth::W8
     } else {
-        4
+        LaneWidth::W4
     }
 }
 
 /// [`preferred_lanes`] for runs like `model`.
-pub fn lanes_for(model: &RunModel) -> usize {
+pub fn lanes_for(model: &RunModel) -> LaneWidth {
     preferred_lanes(model.disk.tones.len(), !model.disk.bumps.is_empty())
+}
+
+/// Simulate `lanes` (at most `width` of them) as one batch of the kernel
+/// compiled for `width`, with `observer` at every step start; statistics in
+/// lane order.
+pub fn simulate_batch<O: StepObserver>(
+    lanes: &mut [Lane<'_>],
+    width: LaneWidth,
+    num: &Numerics,
+    observer: &mut O,
+) -> Vec<RunStats> {
+    match width {
+        LaneWidth::W1 => simulate_lanes_observed::<1, O>(lanes, num, observer),
+        LaneWidth::W2 => simulate_lanes_observed::<2, O>(lanes, num, observer),
+        LaneWidth::W4 => simulate_lanes_observed::<4, O>(lanes, num, observer),
+        LaneWidth::W8 => simulate_lanes_observed::<8, O>(lanes, num, observer),
+        LaneWidth::W16 => simulate_lanes_observed::<16, O>(lanes, num, observer),
+    }
 }
 
 /// Half steps between exact re-evaluations of the disk phasors.
@@ -503,8 +565,18 @@ impl<const W: usize> DiskLanes<W> {
 }
 
 /// Simulate up to `W` runs together; returns their statistics in lane order.
-/// Fewer than `W` lanes are padded with masked copies of the first lane.
+/// Fewer than `W` lanes are padded with masked copies of the last lane.
 pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) -> Vec<RunStats> {
+    simulate_lanes_observed::<W, NoTrace>(lanes, num, &mut NoTrace)
+}
+
+/// [`simulate_lanes`] with `observer` receiving every step start of every
+/// active lane (after the divergence check, as the statistics see it).
+pub fn simulate_lanes_observed<const W: usize, O: StepObserver>(
+    lanes: &mut [Lane<'_>],
+    num: &Numerics,
+    observer: &mut O,
+) -> Vec<RunStats> {
     let n = lanes.len();
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let models: [&RunModel; W] = std::array::from_fn(|l| lanes[l.min(n - 1)].model);
@@ -568,6 +640,25 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
         }
         if stopped {
             on = on_mask(&active);
+        }
+        if O::ACTIVE {
+            for l in 0..n {
+                if active[l] {
+                    let plant = par.plant.get(l);
+                    let xp: [f64; 6] = std::array::from_fn(|i| x[i][l]);
+                    let row = TraceRow {
+                        t_us: t * 1e6,
+                        gap_nm: aux.h[l] * 1e9,
+                        fhm_nm: (aux.h[l] - par.fh0_design[l]) * 1e9,
+                        disk_nm: d0.z_tip[l] * 1e9,
+                        zm_nm: x[4][l] * 1e9,
+                        v_ctrl_v: aux.v[l],
+                        zhat5_nm: x[10][l] * 1e9,
+                        f_short_n: plant.tip(&xp, &d0.get(l)).f_sr,
+                    };
+                    observer.observe(l, step as u64, &row);
+                }
+            }
         }
         if step >= num.settle_step {
             for l in 0..W {

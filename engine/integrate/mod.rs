@@ -1,11 +1,17 @@
 //! Time integration (SPEC §9): the 12-state plant + observer system, classical
-//! RK4 at fixed `dt`, the scalar single-run reference path, and the dt check.
+//! RK4 at fixed `dt` in structure-of-arrays lanes (the one production path,
+//! for rows and traces alike), the dt check, and the scalar oracle the lane
+//! kernel is tested against.
 
 pub mod lanes;
-pub mod single;
+pub mod noise;
+pub mod oracle;
+pub mod rk4;
 pub mod stability;
 pub mod system;
+pub mod trace;
 
-pub use single::{simulate, simulate_prepared, TraceRow};
+pub use noise::SensorNoise;
 pub use stability::{check_dt, StabilityReport, UnstableDt};
 pub use system::{Numerics, RunModel};
+pub use trace::{NoTrace, StepObserver, TraceRecorder, TraceRow};

@@ -61,9 +61,9 @@ impl StabilityReport {
 pub struct UnstableDt {
     /// Requested step (ns).
     pub dt_ns: f64,
-    /// Fastest eigenvalue (rad/s).
+    /// Real part of the fastest eigenvalue (rad/s).
     pub re: f64,
-    /// See `re`.
+    /// Imaginary part of the fastest eigenvalue (rad/s).
     pub im: f64,
     /// Where it comes from.
     pub origin: FastestSource,

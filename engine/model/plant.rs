@@ -46,19 +46,19 @@ pub struct Plant {
     pub m_body: f64,
     /// Pitch inertia `I_θ` (kg·m²).
     pub inertia: f64,
-    /// Side trailing pads `k_t` (N/m), `c_t` (N·s/m).
+    /// Side trailing-pad stiffness `k_t` (N/m), SPEC §2 `F_t`.
     pub k_t: f64,
-    /// See `k_t`.
+    /// Side trailing-pad damping `c_t` (N·s/m), SPEC §2 `F_t`.
     pub c_t: f64,
-    /// Leading pads `k_l` (N/m), `c_l` (N·s/m).
+    /// Leading-pad stiffness `k_l` (N/m), SPEC §2 `F_l`.
     pub k_l: f64,
-    /// See `k_l`.
+    /// Leading-pad damping `c_l` (N·s/m), SPEC §2 `F_l`.
     pub c_l: f64,
-    /// Lever arms `d_l`, `d_t`, `l` (m).
+    /// Mass centre to the leading pads `d_l` (m), SPEC §1.
     pub d_l: f64,
-    /// See `d_l`.
+    /// Mass centre to the side trailing pads `d_t` (m), SPEC §1.
     pub d_t: f64,
-    /// See `d_l`.
+    /// Mass centre to the pole tip `l` (m), SPEC §1.
     pub l: f64,
     /// Passive gap `FH0` (m).
     pub fh0: f64,
@@ -74,11 +74,11 @@ pub struct Plant {
     pub contact: ContactModel,
     /// Disk velocity `V` (m/s).
     pub velocity: f64,
-    /// `1/M`, `1/I_θ`, `1/m`: reciprocals, so the step multiplies instead of dividing.
+    /// `1/M` (1/kg): reciprocals, so the step multiplies instead of dividing.
     pub inv_m_body: f64,
-    /// See `inv_m_body`.
+    /// `1/I_θ` (1/(kg·m²)).
     pub inv_inertia: f64,
-    /// See `inv_m_body`.
+    /// `1/m` (1/kg) of the cantilever tip mass.
     pub inv_m: f64,
 }
 

@@ -2,7 +2,9 @@
 //! shard owns, and the manifest of a (sharded) run. Parts are named by their
 //! index, so shards of one study write disjoint files into one folder.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
+
+use super::folder::StudyFolder;
 
 /// A slice `I/N` of a study (1-based, as nextest and Playwright number shards).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -48,7 +50,7 @@ pub struct PartSpec {
 impl PartSpec {
     /// The part's file name.
     pub fn file_name(&self) -> String {
-        format!("part-{:05}.parquet", self.index)
+        super::folder::part_file_name(self.index)
     }
 
     /// Runs in the part.
@@ -96,17 +98,12 @@ impl PartPlan {
 
     /// The manifest this process keeps: `manifest.json` for a whole study,
     /// `_shards/shard-I-of-N.json` for a shard (a folder readers skip).
-    pub fn manifest_path(&self, dir: &Path) -> PathBuf {
+    pub fn manifest_path(&self, folder: &StudyFolder) -> PathBuf {
         match self.shard {
-            None => dir.join("manifest.json"),
-            Some(s) => shard_manifest_path(dir, s),
+            None => folder.manifest(),
+            Some(s) => folder.shard_manifest(s),
         }
     }
-}
-
-/// Where shard `s` keeps its manifest.
-pub fn shard_manifest_path(dir: &Path, s: Shard) -> PathBuf {
-    dir.join("_shards").join(format!("shard-{}-of-{}.json", s.index, s.count))
 }
 
 #[cfg(test)]

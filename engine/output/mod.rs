@@ -1,6 +1,7 @@
 //! Study outputs (STUDY-SPEC "Output folder"): Parquet part files, one row per
 //! run, written atomically; `manifest.json`; `summary.json`; traces.
 
+pub mod folder;
 pub mod layout;
 pub mod manifest;
 pub mod parquet;
@@ -11,6 +12,7 @@ pub mod summary;
 pub mod table;
 
 pub use self::parquet::{write_parquet_atomic, RunRow, TraceTable};
+pub use folder::StudyFolder;
 pub use layout::{PartPlan, PartSpec, Shard};
 pub use manifest::{Manifest, ManifestError, PartEntry};
 pub use readback::{BadPart, RowDigest};

@@ -11,8 +11,10 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::sensitivity::Sensitivity;
-use super::table::{read_columns, read_files};
-use super::{Manifest, OutputError};
+use super::summary::PointSummary;
+use super::table::{read_columns, read_files, Columns};
+use super::{Manifest, OutputError, StudyFolder, Summary};
+use crate::study::Study;
 
 /// Rows read for the histograms and the worst-run table at most.
 pub const REPORT_ROWS: usize = 1_000_000;
@@ -238,124 +240,137 @@ fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
-/// Write `dir/report/` for the finished study in `dir`; `spec_path` is shown
-/// in the re-run commands of the worst-run table.
-pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, ReportError> {
-    let manifest = Manifest::read(&dir.join("manifest.json")).map_err(|e| ReportError::Folder(e.to_string()))?;
-    let summary_text = std::fs::read_to_string(dir.join("summary.json")).map_err(|_| {
-        ReportError::Folder(format!(
-            "{} has no summary.json: finish the study (a sharded one with `cfp-mc summarize`)",
-            dir.display()
-        ))
-    })?;
-    let summary: serde_json::Value =
-        serde_json::from_str(&summary_text).map_err(|e| ReportError::Folder(format!("summary.json: {e}")))?;
-    let study = crate::study::parse_study(&manifest.spec, "manifest.json")
-        .map_err(|e| ReportError::Folder(format!("the spec in manifest.json does not parse: {e}")))?;
-    let fh0_nm = study.base.params.slider.fh0 * 1e9;
-    let limit = 0.1 * fh0_nm;
-    let points = summary["points"].as_array().cloned().unwrap_or_default();
-    let swept: Vec<String> = study.sweep.iter().map(|s| s.key.name()).collect();
+/// What a report is drawn from: the study folder's manifest, summary, spec,
+/// rows and traces.
+struct Inputs {
+    manifest: Manifest,
+    summary: Summary,
+    study: Study,
+    /// Run columns (the listed statistics and every input column).
+    cols: Columns,
+    /// Trace columns (`run_id`, `t_us`, `gap_nm`, `v_ctrl_v`); empty without traces.
+    traces: Columns,
+}
 
-    let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "status"];
-    let mut names: Vec<&str> = stats.to_vec();
-    names.extend(manifest.columns.iter().map(String::as_str));
-    let cols = read_columns(dir, &names, REPORT_ROWS)?;
+/// One figure: its file name, its caption and its SVG text.
+struct Figure {
+    file: String,
+    title: String,
+    svg: String,
+}
 
-    let out = dir.join("report");
-    std::fs::create_dir_all(&out).map_err(|source| OutputError::Io { path: out.display().to_string(), source })?;
-    let mut figures: Vec<(String, String, String)> = Vec::new(); // (file, title, svg)
+impl Inputs {
+    /// Read what the report needs from the finished study in `folder`.
+    fn read(folder: &StudyFolder) -> Result<Self, ReportError> {
+        let dir = folder.root();
+        let manifest = Manifest::read(&folder.manifest()).map_err(|e| ReportError::Folder(e.to_string()))?;
+        let summary_text = std::fs::read_to_string(folder.summary()).map_err(|_| {
+            ReportError::Folder(format!(
+                "{} has no summary.json: finish the study (a sharded one with `cfp-mc summarize`)",
+                dir.display()
+            ))
+        })?;
+        let summary: Summary =
+            serde_json::from_str(&summary_text).map_err(|e| ReportError::Folder(format!("summary.json: {e}")))?;
+        let study = crate::study::parse_study(&manifest.spec, "manifest.json")
+            .map_err(|e| ReportError::Folder(format!("the spec in manifest.json does not parse: {e}")))?;
+        let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "status"];
+        let mut names: Vec<&str> = stats.to_vec();
+        names.extend(manifest.columns.iter().map(String::as_str));
+        let cols = read_columns(&folder.parts_dir(), &names, REPORT_ROWS)?;
+        let traces = folder.traces();
+        let traces = if traces.exists() {
+            read_files(&[traces], &["run_id", "t_us", "gap_nm", "v_ctrl_v"], usize::MAX)?
+        } else {
+            Columns::default()
+        };
+        Ok(Inputs { manifest, summary, study, cols, traces })
+    }
 
+    /// 10 % of the nominal FH0 (nm): the FHM limit.
+    fn limit_nm(&self) -> f64 {
+        0.1 * self.study.base.params.slider.fh0 * 1e9
+    }
+}
+
+/// Every figure of the report.
+fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
+    let mut figures = Vec::new();
+    let mut add = |file: String, title: String, svg: String| figures.push(Figure { file, title, svg });
+    let points = &inp.summary.points;
     // Yield against each swept key, or against the point index.
     let yield_pts = |key: Option<&str>| -> Vec<(f64, f64, f64, f64)> {
         points
             .iter()
             .map(|p| {
                 let x = match key {
-                    Some(k) => p["sweep"]
-                        .as_array()
-                        .and_then(|s| s.iter().find(|e| e[0] == k))
-                        .and_then(|e| e[1].as_f64())
-                        .unwrap_or(f64::NAN),
-                    None => p["point"].as_f64().unwrap_or(0.0),
+                    Some(k) => p.sweep.iter().find(|(n, _)| n == k).map_or(f64::NAN, |(_, v)| *v),
+                    None => p.point as f64,
                 };
-                let f = |n: &str| p[n].as_f64().unwrap_or(f64::NAN);
-                (x, f("yield"), f("yield_lo"), f("yield_hi"))
+                (x, p.yield_, p.yield_lo, p.yield_hi)
             })
             .collect()
     };
+    let swept: Vec<String> = inp.study.sweep.iter().map(|s| s.key.name()).collect();
     if swept.is_empty() {
-        figures.push(("yield.svg".into(), "Yield".into(), yield_figure("yield.svg", "sweep point", &yield_pts(None))?));
+        add("yield.svg".into(), "Yield".into(), yield_figure("yield.svg", "sweep point", &yield_pts(None))?);
     }
     for k in &swept {
         let file = format!("yield_vs_{k}.svg");
-        figures.push((file.clone(), format!("Yield against {k}"), yield_figure(&file, k, &yield_pts(Some(k)))?));
+        let svg = yield_figure(&file, k, &yield_pts(Some(k)))?;
+        add(file, format!("Yield against {k}"), svg);
     }
+    let limit = inp.limit_nm();
     for (col, label, lim) in [
         ("fhm_rms_nm", "fhm_rms_nm (nm)", Some(limit)),
         ("fhm_max_abs_nm", "fhm_max_abs_nm (nm)", Some(limit)),
         ("v_peak_v", "v_peak_v (V)", None),
     ] {
         let file = format!("hist_{col}.svg");
-        figures.push((
-            file.clone(),
-            format!("Distribution of {col}"),
-            histogram_figure(&file, label, cols.get(col), lim)?,
-        ));
+        let svg = histogram_figure(&file, label, inp.cols.get(col), lim)?;
+        add(file, format!("Distribution of {col}"), svg);
     }
-    let contact: Vec<f64> = points.iter().map(|p| p["contact_rate"].as_f64().unwrap_or(0.0)).collect();
-    figures.push((
-        "contact_rate.svg".into(),
-        "Contact-event rate".into(),
-        bars_figure("contact_rate.svg", "Runs with at least one contact event", &contact)?,
-    ));
-    // Traced runs.
-    let traces = dir.join("_traces").join("traces.parquet");
-    let tcols = if traces.exists() {
-        read_files(&[traces], &["run_id", "t_us", "gap_nm", "v_ctrl_v"], usize::MAX)?
-    } else {
-        Default::default()
-    };
-    if tcols.rows() > 0 {
-        let mut ids: Vec<i64> = tcols.get("run_id").iter().map(|v| *v as i64).collect();
+    let contact: Vec<f64> = points.iter().map(|p| p.contact_rate).collect();
+    let svg = bars_figure("contact_rate.svg", "Runs with at least one contact event", &contact)?;
+    add("contact_rate.svg".into(), "Contact-event rate".into(), svg);
+    let t = &inp.traces;
+    if t.rows() > 0 {
+        let mut ids: Vec<i64> = t.get("run_id").iter().map(|v| *v as i64).collect();
         ids.dedup();
         for (col, label) in [("gap_nm", "gap h (nm)"), ("v_ctrl_v", "control voltage (V)")] {
             let series: Vec<(i64, Vec<(f64, f64)>)> = ids
                 .iter()
                 .map(|&id| {
-                    let s = (0..tcols.rows())
-                        .filter(|&i| tcols.get("run_id")[i] as i64 == id)
-                        .map(|i| (tcols.get("t_us")[i], tcols.get(col)[i]))
+                    let s = (0..t.rows())
+                        .filter(|&i| t.get("run_id")[i] as i64 == id)
+                        .map(|i| (t.get("t_us")[i], t.get(col)[i]))
                         .collect();
                     (id, s)
                 })
                 .collect();
             let file = format!("trace_{col}.svg");
-            figures.push((file.clone(), format!("Traced runs: {label}"), trace_figure(&file, label, &series)?));
+            let svg = trace_figure(&file, label, &series)?;
+            add(file, format!("Traced runs: {label}"), svg);
         }
     }
     // Sensitivity: the ranking `summary.json` holds (computed when the summary was written).
-    let ranking: Vec<Sensitivity> = serde_json::from_value(summary["sensitivity"].clone()).unwrap_or_default();
-    let n_sens = ranking.first().map_or(0, |s| s.runs);
-    if !ranking.is_empty() {
-        figures.push((
-            "sensitivity.svg".into(),
-            "Sensitivity".into(),
-            sensitivity_figure("sensitivity.svg", &ranking)?,
-        ));
+    if !inp.summary.sensitivity.is_empty() {
+        let svg = sensitivity_figure("sensitivity.svg", &inp.summary.sensitivity)?;
+        add("sensitivity.svg".into(), "Sensitivity".into(), svg);
     }
-    for (file, _, svg) in &figures {
-        let p = out.join(file);
-        super::manifest::write_atomic(&p, svg.as_bytes())?;
-    }
+    Ok(figures)
+}
 
-    // Worst runs by max |FHM|.
+/// The worst runs by max |FHM|, with their inputs and re-run commands.
+fn worst_table(inp: &Inputs, spec_path: Option<&str>) -> String {
+    let cols = &inp.cols;
+    let columns = &inp.manifest.columns;
     let mut order: Vec<usize> = (0..cols.rows()).collect();
     let fmax = cols.get("fhm_max_abs_nm");
     order.sort_by(|&a, &b| fmax[b].total_cmp(&fmax[a]));
     let spec_shown = spec_path.unwrap_or("SPEC");
     let mut worst = String::from("<table><tr><th>run_id</th><th>point</th><th>status</th><th>fhm_max_abs_nm</th><th>fhm_rms_nm</th><th>v_peak_v</th>");
-    for c in &manifest.columns {
+    for c in columns {
         let _ = write!(worst, "<th>{}</th>", esc(c));
     }
     worst.push_str("<th>re-run</th></tr>\n");
@@ -370,15 +385,20 @@ pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, Repor
             cols.get("fhm_rms_nm")[i],
             cols.get("v_peak_v")[i]
         );
-        for c in &manifest.columns {
+        for c in columns {
             let _ = write!(worst, "<td>{:.6}</td>", cols.get(c)[i]);
         }
         let _ = writeln!(worst, "<td><code>cfp-mc trace {} --run-id {id}</code></td></tr>", esc(spec_shown));
     }
     worst.push_str("</table>");
+    worst
+}
+
+/// The sensitivity ranking as a table.
+fn sensitivity_table(ranking: &[Sensitivity]) -> String {
     let mut sens =
         String::from("<table><tr><th>input</th><th>ρ with pass</th><th>ρ with fhm_rms_nm</th><th>runs</th></tr>\n");
-    for s in &ranking {
+    for s in ranking {
         let _ = writeln!(
             sens,
             "<tr><td>{}</td><td>{:+.3}</td><td>{:+.3}</td><td>{}</td></tr>",
@@ -389,31 +409,36 @@ pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, Repor
         );
     }
     sens.push_str("</table>");
+    sens
+}
+
+/// One row per sweep point: yield, interval, contact rate and status counts.
+fn points_table(points: &[PointSummary]) -> String {
     let mut pts = String::from("<table><tr><th>point</th><th>sweep</th><th>runs</th><th>yield</th><th>95 % CI</th><th>contact</th><th>status</th></tr>\n");
-    for p in &points {
-        let sweep: Vec<String> = p["sweep"]
-            .as_array()
-            .map(|s| s.iter().map(|e| format!("{} = {}", e[0].as_str().unwrap_or(""), e[1])).collect())
-            .unwrap_or_default();
-        let f = |n: &str| p[n].as_f64().unwrap_or(f64::NAN);
+    for p in points {
+        let sweep: Vec<String> = p.sweep.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        let status: Vec<String> = p.status.iter().map(|(k, v)| format!("{k} {v}")).collect();
         let _ = writeln!(
             pts,
             "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1}–{:.1} %</td><td>{:.1} %</td><td>{}</td></tr>",
-            p["point"],
+            p.point,
             esc(&sweep.join(", ")),
-            p["runs"],
-            100.0 * f("yield"),
-            100.0 * f("yield_lo"),
-            100.0 * f("yield_hi"),
-            100.0 * f("contact_rate"),
-            esc(&p["status"]
-                .as_object()
-                .map(|m| m.iter().map(|(k, v)| format!("{k} {v}")).collect::<Vec<_>>().join(", "))
-                .unwrap_or_default())
+            p.runs,
+            100.0 * p.yield_,
+            100.0 * p.yield_lo,
+            100.0 * p.yield_hi,
+            100.0 * p.contact_rate,
+            esc(&status.join(", "))
         );
     }
     pts.push_str("</table>");
+    pts
+}
 
+/// The self-contained page: header, tables and the figures inlined.
+fn page(inp: &Inputs, figures: &[Figure], spec_path: Option<&str>) -> String {
+    let (m, summary) = (&inp.manifest, &inp.summary);
+    let n_sens = summary.sensitivity.first().map_or(0, |s| s.runs);
     let mut html = String::new();
     let _ = write!(
         html,
@@ -425,25 +450,44 @@ pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, Repor
          <h1>Study {name}</h1>\n<p>{runs} runs, {npts} sweep point(s); spec hash {hash}, engine {ver}, seed {seed}. \
          A run passes when max |FHM| stays within 10 % of FH0 ({limit:.3} nm at the nominal FH0) and it never touches the disk.</p>\n\
          <h2>Sweep points</h2>\n{pts}\n",
-        name = esc(&study.name),
-        runs = summary["runs"],
-        npts = points.len(),
-        hash = esc(&manifest.spec_hash),
-        ver = esc(&manifest.engine_version),
-        seed = manifest.seed,
+        name = esc(&inp.study.name),
+        runs = summary.runs,
+        npts = summary.points.len(),
+        hash = esc(&m.spec_hash),
+        ver = esc(&m.engine_version),
+        seed = m.seed,
+        limit = inp.limit_nm(),
+        pts = points_table(&summary.points),
     );
-    for (file, title, svg) in &figures {
-        let body = svg.find("<svg").map_or(svg.as_str(), |i| &svg[i..]);
-        let _ = writeln!(html, "<figure id=\"{file}\"><figcaption>{}</figcaption>\n{body}\n</figure>", esc(title));
+    for f in figures {
+        let body = f.svg.find("<svg").map_or(f.svg.as_str(), |i| &f.svg[i..]);
+        let _ =
+            writeln!(html, "<figure id=\"{}\"><figcaption>{}</figcaption>\n{body}\n</figure>", f.file, esc(&f.title));
     }
     let _ = write!(
         html,
         "<h2>Which input costs yield</h2>\n<p>Spearman rank correlation of each varied input with pass (1) / fail (0) \
          and with fhm_rms_nm, over the first {n_sens} runs; largest |ρ with pass| first.</p>\n{sens}\n\
          <h2>Worst runs by max |FHM|</h2>\n{worst}\n<h2>Spec</h2>\n<pre>{spec}</pre>\n</body></html>\n",
-        spec = esc(&manifest.spec)
+        sens = sensitivity_table(&summary.sensitivity),
+        worst = worst_table(inp, spec_path),
+        spec = esc(&m.spec)
     );
-    let index = out.join("index.html");
-    super::manifest::write_atomic(&index, html.as_bytes())?;
-    Ok(Report { index, figures: figures.into_iter().map(|f| f.0).collect() })
+    html
+}
+
+/// Write `dir/report/` for the finished study in `dir`; `spec_path` is shown
+/// in the re-run commands of the worst-run table.
+pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, ReportError> {
+    let folder = StudyFolder::new(dir);
+    let inp = Inputs::read(&folder)?;
+    let out = folder.report_dir();
+    std::fs::create_dir_all(&out).map_err(|source| OutputError::Io { path: out.display().to_string(), source })?;
+    let figures = figures(&inp)?;
+    for f in &figures {
+        super::manifest::write_atomic(&out.join(&f.file), f.svg.as_bytes())?;
+    }
+    let index = out.join(super::folder::REPORT_INDEX);
+    super::manifest::write_atomic(&index, page(&inp, &figures, spec_path).as_bytes())?;
+    Ok(Report { index, figures: figures.into_iter().map(|f| f.file).collect() })
 }

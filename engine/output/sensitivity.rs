@@ -13,8 +13,10 @@ pub struct Sensitivity {
     /// The input column.
     pub key: String,
     /// Spearman ρ with `pass` (1 = pass): negative means larger values fail more.
+    #[serde(deserialize_with = "super::summary::nan_if_null")]
     pub rho_pass: f64,
     /// Spearman ρ with `fhm_rms_nm`.
+    #[serde(deserialize_with = "super::summary::nan_if_null")]
     pub rho_fhm_rms: f64,
     /// Runs used.
     pub runs: usize,

@@ -4,21 +4,29 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::readback::RowDigest;
 use super::sensitivity::Sensitivity;
 use crate::stats::Status;
 
 /// Quantiles p50/p95/p99 (linear interpolation between order statistics).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Quantiles {
     /// Median.
+    #[serde(deserialize_with = "nan_if_null")]
     pub p50: f64,
     /// 95th percentile.
+    #[serde(deserialize_with = "nan_if_null")]
     pub p95: f64,
     /// 99th percentile.
+    #[serde(deserialize_with = "nan_if_null")]
     pub p99: f64,
+}
+
+/// A number that JSON may hold as `null` (serde_json writes NaN so): NaN.
+pub fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
 }
 
 /// `q`-quantile of sorted `v` (type 7); NaN when empty.
@@ -164,7 +172,7 @@ pub fn wilson(k: u64, n: u64) -> (f64, f64) {
 }
 
 /// One sweep point's summary.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PointSummary {
     /// Sweep point index.
     pub point: u64,
@@ -194,7 +202,7 @@ pub struct PointSummary {
 }
 
 /// The whole study's summary.
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
     /// Study name.
     pub study: String,
@@ -205,7 +213,7 @@ pub struct Summary {
     /// Per point.
     pub points: Vec<PointSummary>,
     /// The varied inputs ranked by their effect on `pass` (Spearman ρ), largest first.
-    #[serde(skip_serializing_if = "Vec::is_empty")]
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensitivity: Vec<Sensitivity>,
 }
 

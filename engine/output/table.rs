@@ -29,7 +29,7 @@ impl Columns {
     }
 }
 
-/// The part files of `dir`, sorted.
+/// The part files in the parts folder `dir` ([`super::StudyFolder::parts_dir`]), sorted.
 pub fn part_files(dir: &Path) -> Vec<std::path::PathBuf> {
     let mut v: Vec<_> = std::fs::read_dir(dir)
         .map(|it| {
@@ -37,7 +37,7 @@ pub fn part_files(dir: &Path) -> Vec<std::path::PathBuf> {
                 .map(|e| e.path())
                 .filter(|p| {
                     let n = p.file_name().unwrap_or_default().to_string_lossy();
-                    n.starts_with("part-") && n.ends_with(".parquet")
+                    super::folder::is_part_file_name(&n)
                 })
                 .collect()
         })

@@ -5,12 +5,13 @@
 
 use std::path::{Path, PathBuf};
 
-use super::{manifest_of, summary_of, write_json, RunError};
+use super::record::{manifest_of, summary_of, write_json};
+use super::RunError;
 use crate::output::readback::read_digests;
 use crate::output::summary::PointAccumulator;
 use crate::output::table::part_files;
-use crate::output::{Manifest, PartEntry, PartPlan, Summary};
-use crate::study::{parse_study, Study};
+use crate::output::{Manifest, PartEntry, PartPlan, StudyFolder, Summary};
+use crate::study::{parse_study, Overrides, Study};
 
 /// What `summarize` found and wrote.
 #[derive(Debug, Clone)]
@@ -24,13 +25,13 @@ pub struct SummarizeReport {
 }
 
 /// The manifests in `dir`: `manifest.json` and every `_shards/*.json`.
-fn manifests(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, RunError> {
+fn manifests(folder: &StudyFolder) -> Result<Vec<(PathBuf, Manifest)>, RunError> {
     let mut paths = Vec::new();
-    let top = dir.join("manifest.json");
+    let top = folder.manifest();
     if top.exists() {
         paths.push(top);
     }
-    if let Ok(entries) = std::fs::read_dir(dir.join("_shards")) {
+    if let Ok(entries) = std::fs::read_dir(folder.shards_dir()) {
         let mut shard: Vec<PathBuf> =
             entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
         shard.sort();
@@ -42,7 +43,8 @@ fn manifests(dir: &Path) -> Result<Vec<(PathBuf, Manifest)>, RunError> {
 /// Rebuild `dir`'s `summary.json` and `manifest.json` from its parts.
 pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
     let shown = dir.display().to_string();
-    let found = manifests(dir)?;
+    let folder = StudyFolder::new(dir);
+    let found = manifests(&folder)?;
     let Some((first_path, first)) = found.first().cloned() else {
         return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no _shards/*.json)")));
     };
@@ -55,20 +57,21 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
             )));
         }
     }
-    let mut study = parse_study(&first.spec, &format!("{} (spec)", first_path.display()))
+    let study = parse_study(&first.spec, &format!("{} (spec)", first_path.display()))
+        .and_then(|s| s.with_overrides(Overrides { runs: Some(first.runs_per_point), seed: Some(first.seed) }))
         .map_err(|e| RunError::Folder(format!("the spec in {} does not parse: {e}", first_path.display())))?;
-    study.seed = first.seed;
-    study.runs = first.runs_per_point;
     let total = study.total_runs();
-    let names: Vec<String> =
-        part_files(dir).iter().map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned()).collect();
+    let names: Vec<String> = part_files(&folder.parts_dir())
+        .iter()
+        .map(|p| p.file_name().unwrap_or_default().to_string_lossy().into_owned())
+        .collect();
     let mut seen = vec![false; total as usize];
     let mut duplicates = 0u64;
     let mut points: Vec<PointAccumulator> = vec![PointAccumulator::default(); study.points() as usize];
     let mut parts = Vec::new();
     for name in &names {
-        let rows =
-            read_digests(&dir.join(name), Some(&first.spec_hash)).map_err(|e| RunError::Folder(e.to_string()))?;
+        let rows = read_digests(&folder.parts_dir().join(name), Some(&first.spec_hash))
+            .map_err(|e| RunError::Folder(e.to_string()))?;
         for r in &rows {
             match seen.get_mut(r.run_id as usize) {
                 Some(s) if !*s => *s = true,
@@ -99,11 +102,11 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
         )));
     }
     let mut summary = summary_of(&study, points);
-    summary.sensitivity = crate::output::sensitivity::from_parts(dir, &study.varied_columns())
+    summary.sensitivity = crate::output::sensitivity::from_parts(&folder.parts_dir(), &study.varied_columns())
         .map_err(|e| RunError::Folder(e.to_string()))?;
-    write_json(&dir.join("summary.json"), &serde_json::to_value(&summary).expect("serialisable"))?;
+    write_json(&folder.summary(), &serde_json::to_value(&summary).expect("serialisable"))?;
     let plan = PartPlan::new(total, first.part_runs, None);
-    manifest_of(&study, &plan, first.lanes, &parts, true).write(&dir.join("manifest.json"))?;
+    manifest_of(&study, &plan, first.lanes, &parts, true).write(&folder.manifest())?;
     Ok(SummarizeReport { study, summary, parts: names.len() as u64 })
 }
 

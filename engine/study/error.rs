@@ -3,6 +3,10 @@
 use std::fmt;
 use std::ops::Range;
 
+use serde_spanned::Spanned;
+
+use super::keys::suggest;
+
 /// One problem in a study file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SpecError {
@@ -63,8 +67,47 @@ pub enum StudyError {
         /// Every error found.
         errors: Vec<SpecError>,
     },
+    /// A command-line value that replaces the file's is not valid.
+    #[error("{message}")]
+    Override {
+        /// The flag, e.g. `--runs`.
+        flag: String,
+        /// What is wrong.
+        message: String,
+    },
 }
 
 fn list(path: &str, errors: &[SpecError]) -> String {
     errors.iter().map(|e| format!("  {path}:{e}")).collect::<Vec<_>>().join("\n")
+}
+
+/// Collects the errors of one study file, each placed at its span.
+pub(super) struct Ctx<'a> {
+    /// The file's text.
+    pub text: &'a str,
+    /// Every error so far.
+    pub errors: Vec<SpecError>,
+}
+
+impl Ctx<'_> {
+    /// An error at `at`, about `key`.
+    pub fn err<T>(&mut self, at: &Spanned<T>, key: &str, msg: impl Into<String>) {
+        self.errors.push(SpecError::at(self.text, Some(at.span()), Some(key), msg));
+    }
+    /// An error about `key`, which has no place in the file.
+    pub fn err_nospan(&mut self, key: &str, msg: impl Into<String>) {
+        self.errors.push(SpecError::at(self.text, None, Some(key), msg));
+    }
+}
+
+/// `key = "got"` is not one of `valid`, with a near miss suggested.
+pub(super) fn word_error(key: &str, got: &str, valid: &[&str]) -> String {
+    let mut m = format!(
+        "{key} = \"{got}\" is not one of {}",
+        valid.iter().map(|v| format!("\"{v}\"")).collect::<Vec<_>>().join(", ")
+    );
+    if let Some(s) = suggest(got, valid.iter().copied()) {
+        m.push_str(&format!("; did you mean \"{s}\"?"));
+    }
+    m
 }

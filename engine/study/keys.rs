@@ -1,20 +1,31 @@
-//! The registry of numeric parameter keys (STUDY-SPEC "Sections and keys"):
-//! each key's section, unit, SI factor and valid range. Keys are globally
-//! unique, so `[vary]` and `[sweep]` name them bare and each becomes a Parquet
-//! column of the same name.
+//! The one table of numeric parameter keys (STUDY-SPEC "Sections and keys").
+//!
+//! Each key is declared once, in the `define_keys!` invocation below: its
+//! section, name (with its unit), valid range, SI factor, the [`RunSettings`]
+//! slot it sets, and its documentation. From that one line the macro
+//! generates
+//! - the registry [`KEYS`] (name, section, unit factor, range, doc),
+//! - the typed id [`ParamKey`] (one variant per key, in registry order),
+//! - the raw serde field of its section (`RawSlider::fh0_nm`, …, with
+//!   `deny_unknown_fields`), and
+//! - the exhaustive accessors `RunSettings::slot` / `slot_mut`.
+//!
+//! Adding a key is one line here plus the physics that reads its slot. Keys
+//! are globally unique, so `[vary]` and `[sweep]` name them bare and each
+//! becomes a Parquet column of the same name.
 
-/// Where a key lives and what values it takes.
+use serde::Deserialize;
+use serde_spanned::Spanned;
+
+use super::raw::RawHarmonic;
+use super::settings::RunSettings;
+
+/// Valid values of a key, in file units.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct KeyDef {
-    /// Key name with its unit, e.g. `k_t_n_per_m`.
-    pub name: &'static str,
-    /// Study-file section, e.g. `slider`.
-    pub section: &'static str,
-    /// Multiply by this to get SI.
-    pub to_si: f64,
-    /// Smallest valid value (file units).
+pub struct Bounds {
+    /// Smallest valid value.
     pub min: f64,
-    /// Largest valid value (file units).
+    /// Largest valid value.
     pub max: f64,
     /// Whether `min` itself is excluded.
     pub min_open: bool,
@@ -26,107 +37,230 @@ pub struct KeyDef {
 
 const INF: f64 = f64::INFINITY;
 
-const fn pos(name: &'static str, section: &'static str, to_si: f64) -> KeyDef {
-    KeyDef { name, section, to_si, min: 0.0, max: INF, min_open: true, integer: false, per_bump: false }
-}
-const fn nonneg(name: &'static str, section: &'static str, to_si: f64) -> KeyDef {
-    KeyDef { name, section, to_si, min: 0.0, max: INF, min_open: false, integer: false, per_bump: false }
-}
-const fn range(name: &'static str, section: &'static str, to_si: f64, min: f64, max: f64) -> KeyDef {
-    KeyDef { name, section, to_si, min, max, min_open: false, integer: false, per_bump: false }
+impl Bounds {
+    /// `(0, ∞)`.
+    pub const fn pos() -> Self {
+        Bounds { min: 0.0, max: INF, min_open: true, integer: false, per_bump: false }
+    }
+    /// `[0, ∞)`.
+    pub const fn nonneg() -> Self {
+        Bounds { min: 0.0, max: INF, min_open: false, integer: false, per_bump: false }
+    }
+    /// `[min, max]`.
+    pub const fn range(min: f64, max: f64) -> Self {
+        Bounds { min, max, min_open: false, integer: false, per_bump: false }
+    }
+    /// `(min, max]`.
+    pub const fn open_range(min: f64, max: f64) -> Self {
+        Bounds { min, max, min_open: true, integer: false, per_bump: false }
+    }
+    /// Whole numbers in `[min, max]`.
+    pub const fn whole(min: f64, max: f64) -> Self {
+        Bounds { min, max, min_open: false, integer: true, per_bump: false }
+    }
+    /// `[min, max]`, drawn per bump.
+    pub const fn per_bump(min: f64, max: f64) -> Self {
+        Bounds { min, max, min_open: false, integer: false, per_bump: true }
+    }
+    /// `(min, max]`, drawn per bump.
+    pub const fn per_bump_open(min: f64, max: f64) -> Self {
+        Bounds { min, max, min_open: true, integer: false, per_bump: true }
+    }
 }
 
-/// Every numeric per-run parameter, in column order. Indexes into this table are [`KeyId`]s.
-pub const KEYS: &[KeyDef] = &[
-    range("fh0_nm", "slider", 1e-9, 0.6, 50.0),
-    pos("mass_kg", "slider", 1.0),
-    pos("inertia_kg_m2", "slider", 1.0),
-    pos("k_t_n_per_m", "slider", 1.0),
-    nonneg("c_t_ns_per_m", "slider", 1.0),
-    pos("k_l_n_per_m", "slider", 1.0),
-    nonneg("c_l_ns_per_m", "slider", 1.0),
-    pos("d_l_mm", "slider", 1e-3),
-    pos("d_t_mm", "slider", 1e-3),
-    pos("l_mm", "slider", 1e-3),
-    range("beta_k_n_per_m", "air_bearing", 1.0, -INF, 0.0),
-    pos("alpha_k_n_per_m", "air_bearing", 1.0),
-    pos("k_floor_n_per_m", "air_bearing", 1.0),
-    nonneg("beta_c_ns_per_m", "air_bearing", 1.0),
-    nonneg("alpha_c_ns_per_m", "air_bearing", 1.0),
-    pos("c_knee_nm", "air_bearing", 1.0),
-    nonneg("a_prime_n_m", "forces", 1.0),
-    nonneg("b_prime_n_m7", "forces", 1.0),
-    nonneg("a_eq_m2", "forces", 1.0),
-    pos("k_e", "forces", 1.0),
-    range("bias_v", "forces", 1.0, -100.0, 100.0),
-    pos("h_contact_nm", "contact", 1e-9),
-    pos("k_contact_n_per_m", "contact", 1.0),
-    nonneg("zeta_contact", "contact", 1.0),
-    pos("length_mm", "cantilever", 1e-3),
-    pos("width_mm", "cantilever", 1e-3),
-    pos("t_pzt_um", "cantilever", 1e-6),
-    pos("t_slider_um", "cantilever", 1e-6),
-    pos("e_pzt_gpa", "cantilever", 1e9),
-    pos("e_slider_gpa", "cantilever", 1e9),
-    range("d31_pm_per_v", "cantilever", 1e-12, -INF, INF),
-    pos("f_n_khz", "cantilever", 1e3),
-    nonneg("c_c_ns_per_m", "cantilever", 1.0),
-    nonneg("noise_rms_nm", "sensor", 1e-9),
-    pos("velocity_m_s", "disk", 1.0),
-    nonneg("waviness_rms_nm", "disk.random", 1e-9),
-    KeyDef {
-        name: "waviness_tones",
-        section: "disk.random",
-        to_si: 1.0,
-        min: 1.0,
-        max: 4096.0,
-        min_open: false,
-        integer: true,
-        per_bump: false,
-    },
-    pos("waviness_lambda_min_mm", "disk.random", 1e-3),
-    pos("waviness_lambda_max_mm", "disk.random", 1e-3),
-    range("waviness_slope", "disk.random", 1.0, -4.0, 4.0),
-    range("bumps_per_mm", "disk.bumps", 1e3, 0.0, 1e4),
-    KeyDef {
-        name: "bump_height_nm",
-        section: "disk.bumps",
-        to_si: 1e-9,
-        min: -1e3,
-        max: 1e3,
-        min_open: false,
-        integer: false,
-        per_bump: true,
-    },
-    KeyDef {
-        name: "bump_sigma_um",
-        section: "disk.bumps",
-        to_si: 1e-6,
-        min: 0.0,
-        max: 1e4,
-        min_open: true,
-        integer: false,
-        per_bump: true,
-    },
-    pos("observer_kappa", "controller", 1.0),
-    KeyDef {
-        name: "observer_zeta",
-        section: "controller",
-        to_si: 1.0,
-        min: 0.0,
-        max: 1.0,
-        min_open: true,
-        integer: false,
-        per_bump: false,
-    },
-    pos("lambda_khz", "controller", 2.0 * std::f64::consts::PI * 1e3),
-    pos("eta_khz", "controller", 2.0 * std::f64::consts::PI * 1e3),
-    pos("v_max_v", "controller", 1.0),
-    range("assumed_bias_v", "controller", 1.0, -100.0, 100.0),
-];
+/// Where a key lives and what values it takes.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct KeyDef {
+    /// Key name with its unit, e.g. `k_t_n_per_m`.
+    pub name: &'static str,
+    /// Study-file section.
+    pub section: Section,
+    /// Multiply by this to get SI.
+    pub to_si: f64,
+    /// Valid values (file units).
+    pub bounds: Bounds,
+    /// What the key is, with its unit and the SPEC section or paper equation.
+    pub doc: &'static str,
+}
 
-/// Index of a key in [`KEYS`].
-pub type KeyId = usize;
+macro_rules! define_keys {
+    ($(
+        $(#[$sdoc:meta])*
+        $sec:ident $sname:literal => $raw:ident {
+            $( $key:ident : $b:ident ( $($barg:expr),* ), $to_si:expr, $($slot:ident).+, $kdoc:literal; )*
+        } $( + extra { $( $(#[$edoc:meta])* $ef:ident : $et:ty ),* $(,)? } )?
+    )*) => {
+        /// A study-file section that holds numeric keys.
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum Section {
+            $( $(#[$sdoc])* $sec, )*
+        }
+
+        impl Section {
+            /// The section as written in study files (`disk.random`, …).
+            pub const fn name(self) -> &'static str {
+                match self { $( Section::$sec => $sname, )* }
+            }
+        }
+
+        /// A numeric key, by its name; the order is the registry's (and the
+        /// column order of varied inputs).
+        #[allow(non_camel_case_types)]
+        #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+        pub enum ParamKey {
+            $( $( #[doc = $kdoc] $key, )* )*
+        }
+
+        impl ParamKey {
+            /// Every key, in registry order.
+            pub const ALL: &'static [ParamKey] = &[ $( $( ParamKey::$key, )* )* ];
+        }
+
+        /// Every numeric per-run parameter, in [`ParamKey`] order.
+        pub const KEYS: &[KeyDef] = &[ $( $(
+            KeyDef {
+                name: stringify!($key),
+                section: Section::$sec,
+                to_si: $to_si,
+                bounds: Bounds::$b($($barg),*),
+                doc: $kdoc,
+            },
+        )* )* ];
+
+        $(
+            $(#[$sdoc])*
+            #[derive(Debug, Default, Deserialize)]
+            #[serde(deny_unknown_fields)]
+            pub struct $raw {
+                $( #[doc = $kdoc] pub $key: Option<Spanned<f64>>, )*
+                $( $( $(#[$edoc])* pub $ef: $et, )* )?
+            }
+
+            impl $raw {
+                /// The numeric keys present, with their spans.
+                pub fn numbers(&self) -> Vec<(ParamKey, &Spanned<f64>)> {
+                    let mut v = Vec::new();
+                    $( if let Some(x) = &self.$key { v.push((ParamKey::$key, x)); } )*
+                    v
+                }
+            }
+        )*
+
+        impl RunSettings {
+            /// The SI slot of `key`.
+            pub(super) fn slot_mut(&mut self, key: ParamKey) -> &mut f64 {
+                match key { $( $( ParamKey::$key => &mut self.$($slot).+, )* )* }
+            }
+
+            /// The SI value of `key`.
+            pub(super) fn slot(&self, key: ParamKey) -> f64 {
+                match key { $( $( ParamKey::$key => self.$($slot).+, )* )* }
+            }
+        }
+    };
+}
+
+const TWO_PI_KHZ: f64 = 2.0 * std::f64::consts::PI * 1e3;
+
+define_keys! {
+    /// `[slider]`: slider body and air-bearing pads (SPEC §2, paper Table 3).
+    Slider "slider" => RawSlider {
+        fh0_nm: range(0.6, 50.0), 1e-9, params.slider.fh0, "Passive (force-free) gap at the pole tip FH0 (nm), SPEC §1.";
+        mass_kg: pos(), 1.0, params.slider.mass, "Slider mass M (kg), paper §2.2.";
+        inertia_kg_m2: pos(), 1.0, params.slider.inertia, "Pitch moment of inertia I_θ (kg·m²), paper §2.2.";
+        k_t_n_per_m: pos(), 1.0, params.slider.k_t, "Side trailing-pad stiffness k_t (N/m), Table 3.";
+        c_t_ns_per_m: nonneg(), 1.0, params.slider.c_t, "Side trailing-pad damping c_t (N·s/m), SPEC §2 (0 by the chosen reading of Table 3).";
+        k_l_n_per_m: pos(), 1.0, params.slider.k_l, "Leading-pad stiffness k_l (N/m), Table 3.";
+        c_l_ns_per_m: nonneg(), 1.0, params.slider.c_l, "Leading-pad damping c_l (N·s/m), Table 3.";
+        d_l_mm: pos(), 1e-3, params.slider.d_l, "Mass centre to the leading pads d_l (mm), Table 3.";
+        d_t_mm: pos(), 1e-3, params.slider.d_t, "Mass centre to the side trailing pads d_t (mm), Table 3.";
+        l_mm: pos(), 1e-3, params.slider.l, "Mass centre to the pole tip l (mm), paper §2.2.";
+    }
+    /// `[air_bearing]`: the centre-pad air bearing (SPEC §3, paper Eq. 4–5).
+    AirBearing "air_bearing" => RawAirBearing {
+        beta_k_n_per_m: range(-INF, 0.0), 1.0, params.air_bearing.beta_k, "β_k of Eq. 4 (N/m per ln nm).";
+        alpha_k_n_per_m: pos(), 1.0, params.air_bearing.alpha_k, "α_k of Eq. 4 (N/m).";
+        k_floor_n_per_m: pos(), 1.0, params.air_bearing.k_floor, "Stiffness floor k_floor (N/m), SPEC §3 (chosen).";
+        beta_c_ns_per_m: nonneg(), 1.0, params.air_bearing.beta_c, "β_c of Eq. 5 (N·s/m per nm).";
+        alpha_c_ns_per_m: nonneg(), 1.0, params.air_bearing.alpha_c, "α_c of Eq. 5 (N·s/m).";
+        c_knee_nm: pos(), 1.0, params.air_bearing.c_knee_nm, "Gap above which c(h) is constant (nm), SPEC §3.";
+    } + extra {
+        /// `"integrated"` or `"paper"` (SPEC §3).
+        law: Option<Spanned<String>>,
+    }
+    /// `[forces]`: intermolecular and electrostatic forces (SPEC §4, paper Eq. 6–7).
+    Forces "forces" => RawForces {
+        a_prime_n_m: nonneg(), 1.0, params.forces.a_prime, "Attractive constant A' (N·m), Eq. 6.";
+        b_prime_n_m7: nonneg(), 1.0, params.forces.b_prime, "Repulsive constant B' (N·m⁷), Eq. 6.";
+        a_eq_m2: nonneg(), 1.0, params.forces.a_eq, "Equivalent electrostatic area A_eq (m²), SPEC §4 (chosen).";
+        k_e: pos(), 1.0, params.forces.k_e, "Dielectric constant of the medium k_e (-), Eq. 7.";
+        bias_v: range(-100.0, 100.0), 1.0, params.forces.bias_v, "Slider–disk bias potential V_b (V), Eq. 7.";
+    } + extra {
+        /// Short-range forces on (default) or off, in plant and controller alike (SPEC §4).
+        enabled: Option<Spanned<bool>>,
+    }
+    /// `[contact]`: the contact penalty (SPEC §5, chosen).
+    Contact "contact" => RawContact {
+        h_contact_nm: pos(), 1e-9, params.contact.h_contact, "Contact threshold h_contact (nm), SPEC §5.";
+        k_contact_n_per_m: pos(), 1.0, params.contact.k_contact, "Penalty stiffness k_k (N/m), SPEC §5.";
+        zeta_contact: nonneg(), 1.0, params.contact.zeta, "Penalty damping ratio: c_k = 2ζ sqrt(k_k m), SPEC §5.";
+    }
+    /// `[cantilever]`: the piezoelectric cantilever actuator (SPEC §6, paper Eq. 1–2).
+    Cantilever "cantilever" => RawCantilever {
+        length_mm: pos(), 1e-3, params.cantilever.length, "Beam length L (mm), SPEC §6 (chosen).";
+        width_mm: pos(), 1e-3, params.cantilever.width, "Beam width w (mm), SPEC §6 (chosen).";
+        t_pzt_um: pos(), 1e-6, params.cantilever.t_pzt, "PZT thickness t_p (µm), Fig. 6.";
+        t_slider_um: pos(), 1e-6, params.cantilever.t_slider, "Slider-material thickness t_s (µm), Fig. 6.";
+        e_pzt_gpa: pos(), 1e9, params.cantilever.e_pzt, "PZT Young's modulus E_p (GPa), Fig. 5.";
+        e_slider_gpa: pos(), 1e9, params.cantilever.e_slider, "Slider Young's modulus E_s (GPa), Fig. 5.";
+        d31_pm_per_v: range(-INF, INF), 1e-12, params.cantilever.d31, "Piezoelectric coefficient d31 (pm/V), Fig. 5.";
+        f_n_khz: pos(), 1e3, params.cantilever.f_n, "First natural frequency of the nominal beam f_n (kHz), Eq. 2 (538, corrected).";
+        c_c_ns_per_m: nonneg(), 1.0, params.cantilever.c_c, "Cantilever damping c_c (N·s/m), paper §2.1.";
+    }
+    /// `[sensor]`: the read-back measurement (SPEC §8).
+    Sensor "sensor" => RawSensor {
+        noise_rms_nm: nonneg(), 1e-9, noise_rms, "Gaussian sensor noise rms per step (nm), SPEC §8.";
+    }
+    /// `[disk]`: the disk and its morphology (SPEC §7).
+    Disk "disk" => RawDisk {
+        velocity_m_s: pos(), 1.0, params.velocity, "Disk linear velocity V (m/s), paper §2.2.";
+    } + extra {
+        /// `[[disk.harmonic]]` entries.
+        harmonic: Option<Vec<Spanned<RawHarmonic>>>,
+        /// `[disk.random]`.
+        random: Option<Spanned<RawRandom>>,
+        /// `[disk.bumps]`.
+        bumps: Option<Spanned<RawBumps>>,
+    }
+    /// `[disk.random]`: band-limited random waviness (SPEC §7).
+    Random "disk.random" => RawRandom {
+        waviness_rms_nm: nonneg(), 1e-9, waviness_rms, "Rms of the random waviness (nm), SPEC §7.";
+        waviness_tones: whole(1.0, 4096.0), 1.0, waviness_tones, "Number of random tones K, SPEC §7.";
+        waviness_lambda_min_mm: pos(), 1e-3, waviness_lambda_min, "Shortest random wavelength (mm), SPEC §7.";
+        waviness_lambda_max_mm: pos(), 1e-3, waviness_lambda_max, "Longest random wavelength (mm), SPEC §7.";
+        waviness_slope: range(-4.0, 4.0), 1.0, waviness_slope, "Amplitude slope γ: amplitudes ∝ λ^γ, SPEC §7.";
+    }
+    /// `[disk.bumps]`: Gaussian asperities (SPEC §7).
+    Bumps "disk.bumps" => RawBumps {
+        bumps_per_mm: range(0.0, 1e4), 1e3, bumps_per_m, "Poisson rate of bumps along the track (per mm), SPEC §7.";
+        bump_height_nm: per_bump(-1e3, 1e3), 1e-9, bump_height, "Bump height H (nm), drawn per bump, SPEC §7.";
+        bump_sigma_um: per_bump_open(0.0, 1e4), 1e-6, bump_sigma, "Bump width σ (µm), drawn per bump, SPEC §7.";
+    }
+    /// `[controller]`: observer and sliding-mode law (SPEC §8, paper Eq. 9–15).
+    Controller "controller" => RawController {
+        observer_kappa: pos(), 1.0, controller.observer_kappa, "Observer pole radius factor κ, SPEC §8 (chosen 3).";
+        observer_zeta: open_range(0.0, 1.0), 1.0, controller.observer_zeta, "Observer pole damping ζ, SPEC §8 (chosen 0.7).";
+        lambda_khz: pos(), TWO_PI_KHZ, controller.lambda, "Sliding-surface slope λ/2π (kHz), Eq. 12 (chosen 150).";
+        eta_khz: pos(), TWO_PI_KHZ, controller.eta, "Reaching rate η/2π (kHz), Eq. 14 (chosen 150).";
+        v_max_v: pos(), 1.0, v_max, "Amplifier limit |V_ctrl| ≤ v_max (V), SPEC §6; none by default.";
+        assumed_bias_v: range(-100.0, 100.0), 1.0, assumed_bias, "Bias the controller assumes (V), SPEC §8; the run's own by default.";
+    } + extra {
+        /// Closed loop (default) or the passive slider.
+        enabled: Option<Spanned<bool>>,
+        /// `"nominal"` or `"per_run"` (SPEC §8).
+        design: Option<Spanned<String>>,
+    }
+}
 
 /// Field of a `[[disk.harmonic]]` entry.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -166,7 +300,7 @@ impl HarmonicField {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Key {
     /// A registry parameter.
-    Param(KeyId),
+    Param(ParamKey),
     /// Field of harmonic number `i` (`harmonic<i>_*`).
     Harmonic(usize, HarmonicField),
 }
@@ -175,23 +309,28 @@ impl Key {
     /// The key's name as written in files and columns.
     pub fn name(&self) -> String {
         match *self {
-            Key::Param(id) => KEYS[id].name.to_string(),
+            Key::Param(p) => p.name().to_string(),
             Key::Harmonic(i, f) => format!("harmonic{i}_{}", f.suffix()),
         }
+    }
+
+    /// Whether `[vary]` draws this key per bump rather than per run.
+    pub fn per_bump(&self) -> bool {
+        matches!(self, Key::Param(p) if p.per_bump())
     }
 
     /// Valid range `(min, max, min_open)` in file units.
     pub fn range(&self) -> (f64, f64, bool) {
         match *self {
-            Key::Param(id) => (KEYS[id].min, KEYS[id].max, KEYS[id].min_open),
+            Key::Param(p) => (p.def().bounds.min, p.def().bounds.max, p.def().bounds.min_open),
             Key::Harmonic(_, f) => f.range(),
         }
     }
 
     /// Resolve `name` against the registry and `harmonics` entries.
     pub fn parse(name: &str, harmonics: usize) -> Result<Key, String> {
-        if let Some(id) = key_id(name) {
-            return Ok(Key::Param(id));
+        if let Some(p) = ParamKey::from_name(name) {
+            return Ok(Key::Param(p));
         }
         if let Some(rest) = name.strip_prefix("harmonic") {
             let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
@@ -217,7 +356,7 @@ impl Key {
     /// Whether `v` (file units) is valid for this key; the message states the range.
     pub fn check(&self, v: f64) -> Result<(), String> {
         let (min, max, open) = self.range();
-        let integer = matches!(self, Key::Param(id) if KEYS[*id].integer);
+        let integer = matches!(self, Key::Param(p) if p.def().bounds.integer);
         let ok = v.is_finite() && (if open { v > min } else { v >= min }) && v <= max && (!integer || v.fract() == 0.0);
         if ok {
             Ok(())
@@ -235,9 +374,26 @@ pub fn describe_range(min: f64, max: f64, open: bool, integer: bool) -> String {
     format!("{lo}, {hi}{}", if integer { ", whole numbers" } else { "" })
 }
 
-/// Registry index of `name`.
-pub fn key_id(name: &str) -> Option<KeyId> {
-    KEYS.iter().position(|k| k.name == name)
+impl ParamKey {
+    /// The key's registry entry.
+    pub fn def(self) -> &'static KeyDef {
+        &KEYS[self as usize]
+    }
+
+    /// The key's name as written in files and columns.
+    pub fn name(self) -> &'static str {
+        self.def().name
+    }
+
+    /// The key called `name`, if any.
+    pub fn from_name(name: &str) -> Option<ParamKey> {
+        ParamKey::ALL.iter().copied().find(|p| p.name() == name)
+    }
+
+    /// Whether `[vary]` draws this key per bump rather than per run.
+    pub fn per_bump(self) -> bool {
+        self.def().bounds.per_bump
+    }
 }
 
 fn all_names(harmonics: usize) -> Vec<String> {
@@ -250,24 +406,10 @@ fn all_names(harmonics: usize) -> Vec<String> {
     v
 }
 
-/// Levenshtein distance.
-fn distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1; b.len() + 1];
-        for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + (ca != *cb) as usize).min(prev[j + 1] + 1).min(cur[j] + 1);
-        }
-        prev = cur;
-    }
-    prev[b.len()]
-}
-
 /// The closest candidate to `name` if it is a near miss (a third of its length or less).
 pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<&'a str> {
     candidates
-        .map(|c| (distance(name, c), c))
+        .map(|c| (strsim::levenshtein(name, c), c))
         .filter(|(d, c)| *d <= (name.len().max(c.len()) / 3).max(1))
         .min_by_key(|(d, _)| *d)
         .map(|(_, c)| c)
@@ -279,8 +421,10 @@ mod tests {
 
     #[test]
     fn names_are_unique_and_resolve() {
-        for (i, k) in KEYS.iter().enumerate() {
-            assert_eq!(key_id(k.name), Some(i));
+        assert_eq!(KEYS.len(), ParamKey::ALL.len());
+        for (i, p) in ParamKey::ALL.iter().enumerate() {
+            assert_eq!(*p as usize, i);
+            assert_eq!(ParamKey::from_name(p.name()), Some(*p));
         }
         assert_eq!(Key::parse("harmonic0_wavelength_mm", 1), Ok(Key::Harmonic(0, HarmonicField::Wavelength)));
         assert!(Key::parse("harmonic1_wavelength_mm", 1).unwrap_err().contains("harmonic 1, but the study has 1"));
@@ -290,7 +434,7 @@ mod tests {
 
     #[test]
     fn range_check_names_the_range() {
-        let k = Key::Param(key_id("mass_kg").unwrap());
+        let k = Key::Param(ParamKey::mass_kg);
         assert!(k.check(1e-6).is_ok());
         let e = k.check(-1.0).unwrap_err();
         assert!(e.contains("(0, ∞)"), "{e}");

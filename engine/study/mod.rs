@@ -1,15 +1,20 @@
 //! Study files (STUDY-SPEC): read in two stages — a raw serde layer
-//! ([`raw`]) and validation into a [`Study`] in SI units ([`validate`]) — and
-//! sampled into runs ([`sample`]).
+//! ([`raw`]) and validation ([`validate`]) into a [`Study`] in SI units
+//! ([`validated`]) — and sampled into runs ([`sample`]). Every numeric key is
+//! declared once, in [`keys`].
 
 pub mod dist;
 pub mod error;
 pub mod keys;
+mod physics;
 pub mod raw;
 pub mod sample;
 pub mod settings;
 pub mod validate;
+pub mod validated;
+mod vary;
 
 pub use error::{SpecError, StudyError};
 pub use sample::{PreparedRun, Sampler};
-pub use validate::{parse_study, read_study, Study};
+pub use validate::{parse_study, read_study};
+pub use validated::{spec_hash, OutputSettings, Overrides, Study, Swept, Varied};

@@ -1,5 +1,7 @@
 //! Stage 1 of reading a study file: the raw serde layer. Every section is a
-//! struct with `deny_unknown_fields` whose fields keep their source spans. All
+//! struct with `deny_unknown_fields` whose fields keep their source spans; the
+//! sections of numeric keys are generated from the key table
+//! ([`super::keys`]). All
 //! syntax, unknown-key and type errors are collected in one pass by removing the
 //! offending key and deserializing again.
 
@@ -13,83 +15,10 @@ use toml::de::{DeTable, DeValue};
 use super::error::SpecError;
 use super::keys::suggest;
 
-macro_rules! numeric_section {
-    ($(#[$doc:meta])* $name:ident { $($field:ident),* $(,)? } $(extra { $($(#[$edoc:meta])* $ef:ident : $et:ty),* $(,)? })?) => {
-        $(#[$doc])*
-        #[derive(Debug, Default, Deserialize)]
-        #[serde(deny_unknown_fields)]
-        pub struct $name {
-            $(
-                #[allow(missing_docs)]
-                pub $field: Option<Spanned<f64>>,
-            )*
-            $($($(#[$edoc])* pub $ef: Option<Spanned<$et>>,)*)?
-        }
-
-        impl $name {
-            /// The numeric keys present, with their spans.
-            pub fn numbers(&self) -> Vec<(&'static str, &Spanned<f64>)> {
-                let mut v = Vec::new();
-                $(if let Some(x) = &self.$field { v.push((stringify!($field), x)); })*
-                v
-            }
-
-            /// Every numeric key this section accepts.
-            pub const NUMERIC_KEYS: &'static [&'static str] = &[$(stringify!($field)),*];
-        }
-    };
-}
-
-numeric_section!(
-    /// `[slider]` (SPEC §2).
-    RawSlider { fh0_nm, mass_kg, inertia_kg_m2, k_t_n_per_m, c_t_ns_per_m, k_l_n_per_m, c_l_ns_per_m, d_l_mm, d_t_mm, l_mm }
-);
-numeric_section!(
-    /// `[air_bearing]` (SPEC §3).
-    RawAirBearing { beta_k_n_per_m, alpha_k_n_per_m, k_floor_n_per_m, beta_c_ns_per_m, alpha_c_ns_per_m, c_knee_nm }
-    extra {
-        /// `"integrated"` or `"paper"`.
-        law: String,
-    }
-);
-numeric_section!(
-    /// `[forces]` (SPEC §4).
-    RawForces { a_prime_n_m, b_prime_n_m7, a_eq_m2, k_e, bias_v }
-    extra {
-        /// Short-range forces on or off.
-        enabled: bool,
-    }
-);
-numeric_section!(
-    /// `[contact]` (SPEC §5).
-    RawContact { h_contact_nm, k_contact_n_per_m, zeta_contact }
-);
-numeric_section!(
-    /// `[cantilever]` (SPEC §6).
-    RawCantilever { length_mm, width_mm, t_pzt_um, t_slider_um, e_pzt_gpa, e_slider_gpa, d31_pm_per_v, f_n_khz, c_c_ns_per_m }
-);
-numeric_section!(
-    /// `[controller]` (SPEC §8).
-    RawController { observer_kappa, observer_zeta, lambda_khz, eta_khz, v_max_v, assumed_bias_v }
-    extra {
-        /// Closed loop (true) or passive slider.
-        enabled: bool,
-        /// `"nominal"` or `"per_run"`.
-        design: String,
-    }
-);
-numeric_section!(
-    /// `[sensor]` (SPEC §8).
-    RawSensor { noise_rms_nm }
-);
-numeric_section!(
-    /// `[disk.random]` (SPEC §7).
-    RawRandom { waviness_rms_nm, waviness_tones, waviness_lambda_min_mm, waviness_lambda_max_mm, waviness_slope }
-);
-numeric_section!(
-    /// `[disk.bumps]` (SPEC §7).
-    RawBumps { bumps_per_mm, bump_height_nm, bump_sigma_um }
-);
+pub use super::keys::{
+    RawAirBearing, RawBumps, RawCantilever, RawContact, RawController, RawDisk, RawForces, RawRandom, RawSensor,
+    RawSlider,
+};
 
 /// A number or a word (`phase_rad = "random"`).
 #[derive(Debug, Clone, Deserialize, PartialEq)]
@@ -111,20 +40,6 @@ pub struct RawHarmonic {
     pub wavelength_mm: Option<Spanned<f64>>,
     /// Phase (rad) or `"random"`.
     pub phase_rad: Option<Spanned<NumOrWord>>,
-}
-
-/// `[disk]`.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawDisk {
-    /// Disk velocity (m/s).
-    pub velocity_m_s: Option<Spanned<f64>>,
-    /// Harmonic waviness entries.
-    pub harmonic: Option<Vec<Spanned<RawHarmonic>>>,
-    /// Random waviness.
-    pub random: Option<Spanned<RawRandom>>,
-    /// Bumps.
-    pub bumps: Option<Spanned<RawBumps>>,
 }
 
 /// `[study]`.

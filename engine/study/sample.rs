@@ -9,17 +9,17 @@
 use rand::RngExt;
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
-use rand_distr::{Distribution, StandardNormal};
 
+use super::keys::{Key, ParamKey};
 use super::settings::RunSettings;
-use super::validate::{is_per_bump, spec_hash, Study};
+use super::validated::{spec_hash, Study};
 use crate::control::{Controller, ControllerDesign, DesignError, DesignMode};
 use crate::disk::bumps::{sample_bumps, BUMP_REACH_SIGMAS};
 use crate::disk::waviness::RandomWaviness;
 use crate::disk::{DiskProfile, PadGeometry, Tone};
 use crate::integrate::RunModel;
+use crate::integrate::SensorNoise;
 use crate::model::Plant;
-use crate::study::keys::{key_id, Key};
 
 /// SplitMix64 step: a well-mixed 64-bit function of its input.
 fn splitmix(mut z: u64) -> u64 {
@@ -41,35 +41,6 @@ pub fn stream(seed: u64, purpose: &str, index: u64) -> ChaCha12Rng {
     let mut rng = ChaCha12Rng::from_seed(bytes);
     rng.set_stream(index);
     rng
-}
-
-/// Per-step Gaussian sensor noise of one run (SPEC §8), rms in m.
-#[derive(Clone, Debug)]
-pub struct SensorNoise {
-    rms: f64,
-    rng: ChaCha12Rng,
-}
-
-impl SensorNoise {
-    /// Noise of rms `rms` (m) from stream `rng`.
-    pub fn new(rms: f64, rng: ChaCha12Rng) -> Self {
-        SensorNoise { rms, rng }
-    }
-
-    /// Whether samples are drawn at all (`rms > 0`).
-    pub fn is_active(&self) -> bool {
-        self.rms > 0.0
-    }
-
-    /// Next sample (m); 0 without noise (and no draw).
-    #[inline]
-    pub fn next_sample(&mut self) -> f64 {
-        if self.rms == 0.0 {
-            return 0.0;
-        }
-        let z: f64 = StandardNormal.sample(&mut self.rng);
-        self.rms * z
-    }
 }
 
 /// One run ready to simulate.
@@ -175,7 +146,7 @@ impl<'a> Sampler<'a> {
         let pd = &self.points[point as usize];
         let mut s = pd.settings.clone();
         for v in &st.vary {
-            if is_per_bump(v.key) {
+            if v.key.per_bump() {
                 continue;
             }
             let mut rng = stream(st.seed, &format!("vary:{}", v.key.name()), index);
@@ -232,12 +203,10 @@ impl<'a> Sampler<'a> {
         }
         let mut bumps = Vec::new();
         if s.bumps_per_m > 0.0 {
-            let find = |name: &str| {
-                let id = key_id(name).expect("registry key");
-                st.vary.iter().find(|v| v.key == Key::Param(id)).map(|v| v.dist.clone())
-            };
-            let (hd, sd) = (find("bump_height_nm"), find("bump_sigma_um"));
-            let sigma_max = sd.as_ref().map_or(s.bump_sigma, |d| d.support().1 * 1e-6);
+            let find =
+                |p: ParamKey| st.vary.iter().find(|v| v.key == Key::Param(p)).map(|v| (v.dist.clone(), p.def().to_si));
+            let (hd, sd) = (find(ParamKey::bump_height_nm), find(ParamKey::bump_sigma_um));
+            let sigma_max = sd.as_ref().map_or(s.bump_sigma, |(d, si)| d.support().1 * si);
             let reach = BUMP_REACH_SIGMAS * sigma_max;
             let sl = &s.params.slider;
             let lo = -sl.l.max(sl.d_t) - reach;
@@ -248,8 +217,8 @@ impl<'a> Sampler<'a> {
                 s.bumps_per_m,
                 lo,
                 hi,
-                |r| hd.as_ref().map_or(h0, |d| d.sample(r) * 1e-9),
-                |r| sd.as_ref().map_or(s0, |d| d.sample(r) * 1e-6),
+                |r| hd.as_ref().map_or(h0, |(d, si)| d.sample(r) * si),
+                |r| sd.as_ref().map_or(s0, |(d, si)| d.sample(r) * si),
                 &mut bumps,
             );
         }

@@ -1,7 +1,7 @@
-//! One run's complete configuration in SI units, and the mapping from the key
-//! registry onto it.
+//! One run's complete configuration in SI units. The key table
+//! ([`super::keys`]) generates the mapping from each key onto its slot here.
 
-use super::keys::{HarmonicField, Key, KEYS};
+use super::keys::{HarmonicField, Key};
 use crate::control::ControllerSettings;
 use crate::model::Params;
 
@@ -70,87 +70,12 @@ impl Default for RunSettings {
     }
 }
 
-/// One list of `key => field` pairs generates both accessors.
-macro_rules! slots {
-    ($($name:ident => $($f:ident).+,)*) => {
-        impl RunSettings {
-            /// The SI slot of registry key `name`.
-            fn slot_mut(&mut self, name: &str) -> &mut f64 {
-                match name {
-                    $(stringify!($name) => &mut self.$($f).+,)*
-                    other => unreachable!("key `{other}` is in the registry but has no slot"),
-                }
-            }
-
-            /// The SI value of registry key `name`.
-            fn slot(&self, name: &str) -> f64 {
-                match name {
-                    $(stringify!($name) => self.$($f).+,)*
-                    other => unreachable!("key `{other}` is in the registry but has no slot"),
-                }
-            }
-        }
-    };
-}
-
-slots! {
-    fh0_nm => params.slider.fh0,
-    mass_kg => params.slider.mass,
-    inertia_kg_m2 => params.slider.inertia,
-    k_t_n_per_m => params.slider.k_t,
-    c_t_ns_per_m => params.slider.c_t,
-    k_l_n_per_m => params.slider.k_l,
-    c_l_ns_per_m => params.slider.c_l,
-    d_l_mm => params.slider.d_l,
-    d_t_mm => params.slider.d_t,
-    l_mm => params.slider.l,
-    beta_k_n_per_m => params.air_bearing.beta_k,
-    alpha_k_n_per_m => params.air_bearing.alpha_k,
-    k_floor_n_per_m => params.air_bearing.k_floor,
-    beta_c_ns_per_m => params.air_bearing.beta_c,
-    alpha_c_ns_per_m => params.air_bearing.alpha_c,
-    c_knee_nm => params.air_bearing.c_knee_nm,
-    a_prime_n_m => params.forces.a_prime,
-    b_prime_n_m7 => params.forces.b_prime,
-    a_eq_m2 => params.forces.a_eq,
-    k_e => params.forces.k_e,
-    bias_v => params.forces.bias_v,
-    h_contact_nm => params.contact.h_contact,
-    k_contact_n_per_m => params.contact.k_contact,
-    zeta_contact => params.contact.zeta,
-    length_mm => params.cantilever.length,
-    width_mm => params.cantilever.width,
-    t_pzt_um => params.cantilever.t_pzt,
-    t_slider_um => params.cantilever.t_slider,
-    e_pzt_gpa => params.cantilever.e_pzt,
-    e_slider_gpa => params.cantilever.e_slider,
-    d31_pm_per_v => params.cantilever.d31,
-    f_n_khz => params.cantilever.f_n,
-    c_c_ns_per_m => params.cantilever.c_c,
-    noise_rms_nm => noise_rms,
-    velocity_m_s => params.velocity,
-    waviness_rms_nm => waviness_rms,
-    waviness_tones => waviness_tones,
-    waviness_lambda_min_mm => waviness_lambda_min,
-    waviness_lambda_max_mm => waviness_lambda_max,
-    waviness_slope => waviness_slope,
-    bumps_per_mm => bumps_per_m,
-    bump_height_nm => bump_height,
-    bump_sigma_um => bump_sigma,
-    observer_kappa => controller.observer_kappa,
-    observer_zeta => controller.observer_zeta,
-    lambda_khz => controller.lambda,
-    eta_khz => controller.eta,
-    v_max_v => v_max,
-    assumed_bias_v => assumed_bias,
-}
-
 impl RunSettings {
     /// Set `key` to `v` in file units (nm, mm, …).
     pub fn set(&mut self, key: Key, v: f64) {
         match key {
-            Key::Param(id) => {
-                *self.slot_mut(KEYS[id].name) = v * KEYS[id].to_si;
+            Key::Param(p) => {
+                *self.slot_mut(p) = v * p.def().to_si;
                 self.sync();
             }
             Key::Harmonic(i, f) => {
@@ -167,7 +92,7 @@ impl RunSettings {
     /// `key` in file units; NaN for an absent optional.
     pub fn get(&self, key: Key) -> f64 {
         match key {
-            Key::Param(id) => tidy(self.slot(KEYS[id].name) / KEYS[id].to_si),
+            Key::Param(p) => tidy(self.slot(p) / p.def().to_si),
             Key::Harmonic(i, f) => {
                 let h = &self.harmonics[i];
                 match f {
@@ -198,13 +123,14 @@ fn tidy(v: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
+    use super::super::keys::{ParamKey, KEYS};
     use super::*;
 
     #[test]
     fn every_key_has_a_slot_and_round_trips() {
         let mut s = RunSettings::default();
-        for (id, def) in KEYS.iter().enumerate() {
-            let k = Key::Param(id);
+        for (&p, def) in ParamKey::ALL.iter().zip(KEYS) {
+            let k = Key::Param(p);
             let v = s.get(k);
             let probe = if v.is_finite() && v != 0.0 { v * 1.25 } else { 0.75 };
             s.set(k, probe);
@@ -215,10 +141,10 @@ mod tests {
     #[test]
     fn defaults_in_file_units() {
         let s = RunSettings::default();
-        let get = |n: &str| s.get(Key::Param(super::super::keys::key_id(n).unwrap()));
-        assert!((get("fh0_nm") - 2.35).abs() < 1e-12);
-        assert!((get("lambda_khz") - 150.0).abs() < 1e-9);
-        assert!((get("c_knee_nm") - 3.0).abs() < 1e-12);
-        assert!((get("f_n_khz") - 538.0).abs() < 1e-9);
+        let get = |p: ParamKey| s.get(Key::Param(p));
+        assert!((get(ParamKey::fh0_nm) - 2.35).abs() < 1e-12);
+        assert!((get(ParamKey::lambda_khz) - 150.0).abs() < 1e-9);
+        assert!((get(ParamKey::c_knee_nm) - 3.0).abs() < 1e-12);
+        assert!((get(ParamKey::f_n_khz) - 538.0).abs() < 1e-9);
     }
 }

@@ -1,167 +1,20 @@
 //! Stage 2 of reading a study file: the raw layer becomes a validated
 //! [`Study`] in SI units. Every problem is collected with its line, column and
-//! valid range; nothing runs unless there are none.
+//! valid range; nothing runs unless there are none. Each section has its own
+//! function below; the `[vary]` distributions are built in `study/vary.rs` and
+//! the physics checks are in `study/physics.rs`.
 
 use serde_spanned::Spanned;
 
-use super::dist::Dist;
-use super::error::{SpecError, StudyError};
-use super::keys::{describe_range, key_id, suggest, HarmonicField, Key, KEYS};
-use super::raw::{self, NumOrWord, RawDist, RawStudy};
+use super::error::{word_error, Ctx, StudyError};
+use super::keys::{describe_range, HarmonicField, Key, ParamKey, Section};
+use super::physics::check_physics;
+use super::raw::{self, NumOrWord, RawStudy, RawStudyHeader};
 use super::settings::{HarmonicSpec, RunSettings};
+use super::validated::{OutputSettings, Study, Swept, Varied};
+use super::vary::build_dist;
 use crate::control::DesignMode;
 use crate::model::AirBearingLaw;
-
-/// A varied input: a key and its distribution.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Varied {
-    /// The key.
-    pub key: Key,
-    /// Its distribution (file units).
-    pub dist: Dist,
-}
-
-/// A swept key and its values (file units).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Swept {
-    /// The key.
-    pub key: Key,
-    /// Values, one per sweep coordinate.
-    pub values: Vec<f64>,
-}
-
-/// `[output]` settings.
-#[derive(Clone, Debug, PartialEq, Default)]
-pub struct OutputSettings {
-    /// Output folder; `results/<name>` when absent.
-    pub dir: Option<String>,
-    /// Runs whose time series go to `traces.parquet`.
-    pub trace_runs: Vec<u64>,
-    /// Keep every n-th step in traces.
-    pub trace_decimate: u64,
-}
-
-/// A validated study: what to simulate, what varies, where results go. SI units.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Study {
-    /// `study.name`.
-    pub name: String,
-    /// The study file's text, as read (kept in outputs for provenance).
-    pub text: String,
-    /// Runs per sweep point.
-    pub runs: u64,
-    /// Master seed.
-    pub seed: u64,
-    /// Simulated time per run (s).
-    pub duration: f64,
-    /// Start of statistics (s).
-    pub settle: f64,
-    /// RK4 step (s).
-    pub dt: f64,
-    /// Also run each run with the controller off (`open_*` columns).
-    pub open_loop_baseline: bool,
-    /// Replicate r of every sweep point draws the same tolerances and disk.
-    pub common_random_numbers: bool,
-    /// The nominal point (before sweeps and draws).
-    pub base: RunSettings,
-    /// Per-run random inputs, in registry order.
-    pub vary: Vec<Varied>,
-    /// Sweep axes; the first varies slowest.
-    pub sweep: Vec<Swept>,
-    /// Output settings.
-    pub output: OutputSettings,
-}
-
-impl Study {
-    /// Number of sweep points (1 without a sweep).
-    pub fn points(&self) -> u64 {
-        self.sweep.iter().map(|s| s.values.len() as u64).product()
-    }
-
-    /// Total runs: points × runs per point.
-    pub fn total_runs(&self) -> u64 {
-        self.points() * self.runs
-    }
-
-    /// The swept values `(key, value)` of point `p`.
-    pub fn point_values(&self, p: u64) -> Vec<(Key, f64)> {
-        let mut rem = p;
-        let mut out = vec![(Key::Param(0), 0.0); self.sweep.len()];
-        for (i, s) in self.sweep.iter().enumerate().rev() {
-            let n = s.values.len() as u64;
-            out[i] = (s.key, s.values[(rem % n) as usize]);
-            rem /= n;
-        }
-        out
-    }
-
-    /// The nominal settings of point `p` (swept keys applied): the design point
-    /// of that sweep point.
-    pub fn point_settings(&self, p: u64) -> RunSettings {
-        let mut s = self.base.clone();
-        for (k, v) in self.point_values(p) {
-            s.set(k, v);
-        }
-        s
-    }
-
-    /// Steps per run.
-    pub fn steps(&self) -> u64 {
-        (self.duration / self.dt).round() as u64
-    }
-
-    /// Columns for the sampled inputs: swept keys then varied per-run keys.
-    pub fn input_columns(&self) -> Vec<Key> {
-        let mut v: Vec<Key> = self.sweep.iter().map(|s| s.key).collect();
-        for x in &self.vary {
-            if !is_per_bump(x.key) && !v.contains(&x.key) {
-                v.push(x.key);
-            }
-        }
-        v
-    }
-
-    /// The columns of the varied inputs (`[vary]` keys drawn per run; swept
-    /// keys are fixed per point).
-    pub fn varied_columns(&self) -> Vec<String> {
-        let swept: Vec<String> = self.sweep.iter().map(|s| s.key.name()).collect();
-        self.input_columns().iter().map(|k| k.name()).filter(|k| !swept.contains(k)).collect()
-    }
-
-    /// FNV-1a 64-bit hash of the study text, as 16 hex digits.
-    pub fn hash(&self) -> String {
-        spec_hash(&self.text)
-    }
-}
-
-/// FNV-1a 64-bit hash of `text` as 16 hex digits (identifies a spec in manifests).
-pub fn spec_hash(text: &str) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    format!("{h:016x}")
-}
-
-/// Whether `key` is drawn per bump rather than per run.
-pub fn is_per_bump(key: Key) -> bool {
-    matches!(key, Key::Param(id) if KEYS[id].per_bump)
-}
-
-struct Ctx<'a> {
-    text: &'a str,
-    errors: Vec<SpecError>,
-}
-
-impl Ctx<'_> {
-    fn err<T>(&mut self, at: &Spanned<T>, key: &str, msg: impl Into<String>) {
-        self.errors.push(SpecError::at(self.text, Some(at.span()), Some(key), msg));
-    }
-    fn err_nospan(&mut self, key: &str, msg: impl Into<String>) {
-        self.errors.push(SpecError::at(self.text, None, Some(key), msg));
-    }
-}
 
 /// Read and validate study `text`; `path` names it in errors.
 pub fn parse_study(text: &str, path: &str) -> Result<Study, StudyError> {
@@ -184,10 +37,66 @@ pub fn read_study(path: &std::path::Path) -> Result<Study, StudyError> {
     parse_study(&text, &path.display().to_string())
 }
 
+/// The `[study]` header's run counts and times, in file units.
+struct Header {
+    name: String,
+    runs: u64,
+    seed: u64,
+    duration_ms: f64,
+    settle_ms: f64,
+    dt_ns: f64,
+}
+
 fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let mut base = RunSettings::default();
-    // Numeric sections.
-    let sections: Vec<Vec<(&'static str, &Spanned<f64>)>> = vec![
+    numeric_keys(raw, &mut base, cx);
+    words(raw, &mut base, cx);
+    harmonics(raw, &mut base, cx);
+    let harmonics = base.harmonics.len();
+    let header = raw.study.as_ref().map(|s| s.get_ref());
+    let h = study_header(raw, header, cx);
+    let vary = vary(raw, &base, harmonics, cx);
+    let sweep = sweep(raw, &vary, harmonics, cx);
+    let points: u64 = sweep.iter().map(|s| s.values.len() as u64).product();
+    if points.saturating_mul(h.runs) > 1u64 << 40 {
+        cx.err_nospan("runs", format!("{points} sweep points × {} runs is too many", h.runs));
+    }
+    let output = output(raw, points.saturating_mul(h.runs), cx);
+    let common_random_numbers = header.and_then(|h| h.common_random_numbers.as_ref()).is_none_or(|v| *v.get_ref());
+    let open_loop_baseline = header.and_then(|h| h.open_loop_baseline.as_ref()).is_some_and(|v| *v.get_ref());
+    if open_loop_baseline && !base.controller.enabled {
+        if let Some(v) = header.and_then(|h| h.open_loop_baseline.as_ref()) {
+            cx.err(
+                v,
+                "open_loop_baseline",
+                "open_loop_baseline needs controller.enabled = true (the runs are already open loop)",
+            );
+        }
+    }
+    let study = Study {
+        name: h.name,
+        text: cx.text.to_string(),
+        runs: h.runs,
+        seed: h.seed,
+        duration: h.duration_ms * 1e-3,
+        settle: h.settle_ms * 1e-3,
+        dt: h.dt_ns * 1e-9,
+        open_loop_baseline,
+        common_random_numbers,
+        base,
+        vary,
+        sweep,
+        output,
+    };
+    if cx.errors.is_empty() {
+        check_physics(&study, raw, cx);
+    }
+    study
+}
+
+/// The numeric keys of every section, range-checked, into `base`.
+fn numeric_keys(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
+    let sections: Vec<Vec<(ParamKey, &Spanned<f64>)>> = vec![
         raw.slider.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.air_bearing.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.forces.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
@@ -198,18 +107,19 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         raw.disk.as_ref().and_then(|d| d.get_ref().random.as_ref()).map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.disk.as_ref().and_then(|d| d.get_ref().bumps.as_ref()).map(|s| s.get_ref().numbers()).unwrap_or_default(),
     ];
-    let mut numbers: Vec<(&'static str, &Spanned<f64>)> = sections.into_iter().flatten().collect();
-    if let Some(v) = raw.disk.as_ref().and_then(|d| d.get_ref().velocity_m_s.as_ref()) {
-        numbers.push(("velocity_m_s", v));
-    }
-    for (name, v) in numbers {
-        let key = Key::Param(key_id(name).expect("raw section keys are registry keys"));
+    let mut numbers: Vec<(ParamKey, &Spanned<f64>)> = sections.into_iter().flatten().collect();
+    numbers.extend(raw.disk.as_ref().map(|d| d.get_ref().numbers()).unwrap_or_default());
+    for (p, v) in numbers {
+        let key = Key::Param(p);
         match key.check(*v.get_ref()) {
             Ok(()) => base.set(key, *v.get_ref()),
-            Err(m) => cx.err(v, name, m),
+            Err(m) => cx.err(v, p.name(), m),
         }
     }
-    // Words and switches.
+}
+
+/// The words and switches: `air_bearing.law`, `forces.enabled`, `controller.enabled` and `.design`.
+fn words(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
     if let Some(ab) = &raw.air_bearing {
         if let Some(law) = &ab.get_ref().law {
             match law.get_ref().as_str() {
@@ -235,7 +145,10 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             }
         }
     }
-    // Harmonics.
+}
+
+/// The `[[disk.harmonic]]` entries, and the random-waviness band.
+fn harmonics(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
     if let Some(hs) = raw.disk.as_ref().and_then(|d| d.get_ref().harmonic.as_ref()) {
         for (i, h) in hs.iter().enumerate() {
             let h = h.get_ref();
@@ -277,10 +190,10 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             None => cx.err_nospan("waviness_lambda_min_mm", msg),
         }
     }
-    let harmonics = base.harmonics.len();
+}
 
-    // [study].
-    let header = raw.study.as_ref().map(|s| s.get_ref());
+/// `[study]`: name, runs, seed, duration, settle and dt.
+fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: &mut Ctx) -> Header {
     let name = match header.and_then(|h| h.name.as_ref()) {
         Some(n) if valid_name(n.get_ref()) => n.get_ref().clone(),
         Some(n) => {
@@ -353,16 +266,19 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             cx.err(x, "duration_ms", format!("{steps_per_run:.3e} steps per run is more than 1e10"));
         }
     }
+    Header { name, runs, seed, duration_ms, settle_ms, dt_ns }
+}
 
-    // [vary].
+/// `[vary]`: each key's distribution, in registry order.
+fn vary(raw: &RawStudy, base: &RunSettings, harmonics: usize, cx: &mut Ctx) -> Vec<Varied> {
     let mut vary: Vec<Varied> = Vec::new();
     if let Some(v) = &raw.vary {
         for (k, d) in v {
             let Some(key) = resolve_key(k, harmonics, "vary", cx) else {
                 continue;
             };
-            if let Some(dist) = build_dist(&base, key, k, d, cx) {
-                if matches!(key, Key::Param(id) if KEYS[id].section == "controller")
+            if let Some(dist) = build_dist(base, key, k, d, cx) {
+                if matches!(key, Key::Param(p) if p.def().section == Section::Controller)
                     && base.controller.design != DesignMode::PerRun
                 {
                     cx.err(
@@ -379,8 +295,11 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         }
     }
     vary.sort_by_key(|v| v.key);
+    vary
+}
 
-    // [sweep].
+/// `[sweep]`: each key's values.
+fn sweep(raw: &RawStudy, vary: &[Varied], harmonics: usize, cx: &mut Ctx) -> Vec<Swept> {
     let mut sweep = Vec::new();
     if let Some(s) = &raw.sweep {
         for (k, vals) in s {
@@ -394,7 +313,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             if vary.iter().any(|v| v.key == key) {
                 cx.err(k, k.get_ref(), format!("{} is both varied and swept; choose one", k.get_ref()));
             }
-            if is_per_bump(key) {
+            if key.per_bump() {
                 cx.err(
                     k,
                     k.get_ref(),
@@ -416,12 +335,11 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             }
         }
     }
-    let points: u64 = sweep.iter().map(|s| s.values.len() as u64).product();
-    if points.saturating_mul(runs) > 1u64 << 40 {
-        cx.err_nospan("runs", format!("{points} sweep points × {runs} runs is too many"));
-    }
+    sweep
+}
 
-    // [output].
+/// `[output]`, with trace runs checked against the study's `total_runs`.
+fn output(raw: &RawStudy, total_runs: u64, cx: &mut Ctx) -> OutputSettings {
     let mut output = OutputSettings { dir: None, trace_runs: Vec::new(), trace_decimate: 1 };
     if let Some(o) = &raw.output {
         let o = o.get_ref();
@@ -439,11 +357,11 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         }
         if let Some(t) = &o.trace_runs {
             for &r in t.get_ref() {
-                if r < 0 || (r as u64) >= points.saturating_mul(runs) {
+                if r < 0 || (r as u64) >= total_runs {
                     cx.err(
                         t,
                         "trace_runs",
-                        format!("trace_runs: run {r} does not exist (run ids are 0..{})", points.saturating_mul(runs)),
+                        format!("trace_runs: run {r} does not exist (run ids are 0..{})", total_runs),
                     );
                 } else {
                     output.trace_runs.push(r as u64);
@@ -451,67 +369,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             }
         }
     }
-
-    let common_random_numbers = header.and_then(|h| h.common_random_numbers.as_ref()).is_none_or(|v| *v.get_ref());
-    let open_loop_baseline = header.and_then(|h| h.open_loop_baseline.as_ref()).is_some_and(|v| *v.get_ref());
-    if open_loop_baseline && !base.controller.enabled {
-        if let Some(v) = header.and_then(|h| h.open_loop_baseline.as_ref()) {
-            cx.err(
-                v,
-                "open_loop_baseline",
-                "open_loop_baseline needs controller.enabled = true (the runs are already open loop)",
-            );
-        }
-    }
-    let study = Study {
-        name,
-        text: cx.text.to_string(),
-        runs,
-        seed,
-        duration: duration_ms * 1e-3,
-        settle: settle_ms * 1e-3,
-        dt: dt_ns * 1e-9,
-        open_loop_baseline,
-        common_random_numbers,
-        base,
-        vary,
-        sweep,
-        output,
-    };
-    if cx.errors.is_empty() {
-        check_physics(&study, raw, cx);
-    }
-    study
-}
-
-/// Design the controller and check dt at every sweep point's nominal run.
-fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
-    let dt_span = raw.study.as_ref().and_then(|s| s.get_ref().dt_ns.clone());
-    for p in 0..study.points() {
-        let at = if study.sweep.is_empty() {
-            String::new()
-        } else {
-            let vals: Vec<String> = study.point_values(p).iter().map(|(k, v)| format!("{} = {v}", k.name())).collect();
-            format!(" (sweep point {p}: {})", vals.join(", "))
-        };
-        let settings = study.point_settings(p);
-        match super::sample::nominal_model(study, &settings) {
-            Err(e) => {
-                cx.err_nospan("controller", format!("controller design failed{at}: {e}"));
-                return;
-            }
-            Ok(model) => {
-                if let Err(e) = crate::integrate::check_dt(&model, study.dt) {
-                    let msg = format!("{e}{at}");
-                    match &dt_span {
-                        Some(s) => cx.err(s, "dt_ns", msg),
-                        None => cx.err_nospan("dt_ns", msg),
-                    }
-                    return;
-                }
-            }
-        }
-    }
+    output
 }
 
 /// The key named by a `[vary]` or `[sweep]` entry, or an error at its position.
@@ -527,166 +385,4 @@ fn resolve_key(k: &Spanned<String>, harmonics: usize, section: &str, cx: &mut Ct
 
 fn valid_name(n: &str) -> bool {
     !n.is_empty() && !n.starts_with('.') && n.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
-}
-
-fn word_error(key: &str, got: &str, valid: &[&str]) -> String {
-    let mut m = format!(
-        "{key} = \"{got}\" is not one of {}",
-        valid.iter().map(|v| format!("\"{v}\"")).collect::<Vec<_>>().join(", ")
-    );
-    if let Some(s) = suggest(got, valid.iter().copied()) {
-        m.push_str(&format!("; did you mean \"{s}\"?"));
-    }
-    m
-}
-
-fn build_dist(base: &RunSettings, key: Key, k: &Spanned<String>, d: &Spanned<RawDist>, cx: &mut Ctx) -> Option<Dist> {
-    let name = k.get_ref().as_str();
-    let raw = d.get_ref();
-    let nominal = base.get(key);
-    let f = |x: &Option<Spanned<f64>>| x.as_ref().map(|v| *v.get_ref());
-    let bad = |cx: &mut Ctx, msg: String| {
-        cx.err(d, name, format!("[vary] {name}: {msg}"));
-    };
-    let Some(kind) = &raw.dist else {
-        bad(cx, "`dist` is required: \"normal\", \"uniform\", \"lognormal\" or \"choice\"".into());
-        return None;
-    };
-    let allowed: &[&str] = match kind.get_ref().as_str() {
-        "normal" => &["mean", "sd", "rel_sd", "clip"],
-        "uniform" => &["lo", "hi", "rel"],
-        "lognormal" => &["median", "sigma"],
-        "choice" => &["values", "weights"],
-        other => {
-            cx.err(kind, name, word_error("dist", other, &["normal", "uniform", "lognormal", "choice"]));
-            return None;
-        }
-    };
-    let present = [
-        ("mean", raw.mean.is_some()),
-        ("sd", raw.sd.is_some()),
-        ("rel_sd", raw.rel_sd.is_some()),
-        ("clip", raw.clip.is_some()),
-        ("lo", raw.lo.is_some()),
-        ("hi", raw.hi.is_some()),
-        ("rel", raw.rel.is_some()),
-        ("median", raw.median.is_some()),
-        ("sigma", raw.sigma.is_some()),
-        ("values", raw.values.is_some()),
-        ("weights", raw.weights.is_some()),
-    ];
-    for (p, is) in present {
-        if is && !allowed.contains(&p) {
-            bad(cx, format!("`{p}` does not apply to dist = \"{}\" (it takes {})", kind.get_ref(), allowed.join(", ")));
-            return None;
-        }
-    }
-    let dist = match kind.get_ref().as_str() {
-        "normal" => {
-            let mean = f(&raw.mean).unwrap_or(nominal);
-            let sd = match (f(&raw.sd), f(&raw.rel_sd)) {
-                (Some(sd), None) => sd,
-                (None, Some(r)) => r * mean.abs(),
-                _ => {
-                    bad(cx, "normal needs exactly one of `sd` or `rel_sd`".into());
-                    return None;
-                }
-            };
-            if !(sd >= 0.0 && sd.is_finite()) {
-                bad(cx, format!("sd = {sd} must be ≥ 0"));
-                return None;
-            }
-            let clip = match &raw.clip {
-                None => None,
-                Some(c) if c.get_ref().len() == 2 && c.get_ref()[0] <= c.get_ref()[1] => {
-                    let (lo, hi) = (c.get_ref()[0], c.get_ref()[1]);
-                    if !(lo <= mean && mean <= hi) {
-                        bad(cx, format!("clip = [{lo}, {hi}] excludes the mean {mean}"));
-                        return None;
-                    }
-                    Some((lo, hi))
-                }
-                Some(_) => {
-                    bad(cx, "clip must be [lo, hi] with lo ≤ hi".into());
-                    return None;
-                }
-            };
-            Dist::Normal { mean, sd, clip }
-        }
-        "uniform" => {
-            let (lo, hi) = match (f(&raw.lo), f(&raw.hi), f(&raw.rel)) {
-                (Some(lo), Some(hi), None) => (lo, hi),
-                (None, None, Some(r)) if r >= 0.0 => (nominal - r * nominal.abs(), nominal + r * nominal.abs()),
-                (None, None, Some(r)) => {
-                    bad(cx, format!("rel = {r} must be ≥ 0"));
-                    return None;
-                }
-                _ => {
-                    bad(cx, "uniform needs `lo` and `hi`, or `rel`".into());
-                    return None;
-                }
-            };
-            if lo > hi {
-                bad(cx, format!("lo = {lo} is above hi = {hi}"));
-                return None;
-            }
-            Dist::Uniform { lo, hi }
-        }
-        "lognormal" => {
-            let median = f(&raw.median).unwrap_or(nominal);
-            let Some(sigma) = f(&raw.sigma) else {
-                bad(cx, "lognormal needs `sigma`".into());
-                return None;
-            };
-            if !(median > 0.0) || !(sigma >= 0.0) {
-                bad(cx, format!("lognormal needs median > 0 and sigma ≥ 0 (got median {median}, sigma {sigma})"));
-                return None;
-            }
-            Dist::LogNormal { median, sigma }
-        }
-        _ => {
-            let Some(values) = raw.values.as_ref().map(|v| v.get_ref().clone()).filter(|v| !v.is_empty()) else {
-                bad(cx, "choice needs a non-empty `values` list".into());
-                return None;
-            };
-            let weights = raw.weights.as_ref().map(|w| w.get_ref().clone()).unwrap_or_else(|| vec![1.0; values.len()]);
-            if weights.len() != values.len()
-                || weights.iter().any(|w| !(*w >= 0.0))
-                || weights.iter().sum::<f64>() <= 0.0
-            {
-                bad(cx, "weights must be as many as values, ≥ 0, not all 0".into());
-                return None;
-            }
-            let total: f64 = weights.iter().sum();
-            let mut acc = 0.0;
-            let cumulative = weights
-                .iter()
-                .map(|w| {
-                    acc += w / total;
-                    acc
-                })
-                .collect();
-            Dist::Choice { values, cumulative }
-        }
-    };
-    let (lo, hi) = dist.support();
-    for v in [lo, hi] {
-        if let Err(m) = key.check(v) {
-            let hint = if matches!(dist, Dist::Normal { clip: None, .. }) {
-                " (a normal without clip is checked at mean ± 6 sd; add clip)"
-            } else {
-                ""
-            };
-            bad(cx, format!("draws can leave the valid range: {m}{hint}"));
-            return None;
-        }
-    }
-    Some(dist)
-}
-
-impl Study {
-    /// The fixed-step settings of every run.
-    pub fn numerics(&self) -> crate::integrate::Numerics {
-        crate::integrate::Numerics::new(self.dt, self.duration, self.settle)
-    }
 }

@@ -1,21 +1,27 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
-use cfp_mc::integrate::simulate_prepared;
+use cfp_mc::integrate::{oracle, Numerics};
 use cfp_mc::stats::RunStats;
-use cfp_mc::study::{parse_study, Sampler, Study};
+use cfp_mc::study::{parse_study, PreparedRun, Sampler, Study};
 
 /// Parse a study from text, panicking with its errors.
 pub fn study(text: &str) -> Study {
     parse_study(text, "<test>").unwrap_or_else(|e| panic!("{e}"))
 }
 
-/// Run `run_id` of `text` on the single-run reference path.
+/// A prepared run on the scalar oracle path (`integrate::oracle`).
+pub fn simulate_prepared(run: &mut PreparedRun, num: &Numerics) -> RunStats {
+    let noise = &mut run.noise;
+    oracle::simulate(&run.model, num, || noise.next_sample(), None)
+}
+
+/// Run `run_id` of `text` on the scalar oracle path.
 pub fn single(text: &str, run_id: u64, closed: bool) -> RunStats {
     let st = study(text);
     let sampler = Sampler::new(&st).unwrap();
     let mut run = sampler.prepare(run_id, closed).unwrap();
-    simulate_prepared(&mut run, &st.numerics(), None)
+    simulate_prepared(&mut run, &st.numerics())
 }
 
 /// `|got - want| ≤ max(rel·|want|, abs)`.

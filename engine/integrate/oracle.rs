@@ -1,30 +1,13 @@
-//! The scalar single-run reference path: classical RK4 at fixed `dt` over the
-//! 12-state system (SPEC §9), statistics accumulated at each step start
-//! (SPEC §10), divergence detection. The batched kernel is tested against it.
+//! The scalar single-run path, kept as a test oracle (as faer keeps its naive
+//! kernels): classical RK4 at fixed `dt` over the 12-state system (SPEC §9),
+//! statistics accumulated at each step start (SPEC §10), divergence detection,
+//! written as plainly as the SPEC reads. Production runs and traces use the
+//! lane kernel ([`super::lanes`]) only; the tests check it against this path.
 
+use super::rk4::rk4_combine;
 use super::system::{Numerics, RunModel, GAP_LIMITS};
+use super::trace::TraceRow;
 use crate::stats::{RunStats, Sample, StatsAccumulator};
-
-/// One time-series sample for `trace` output, taken at a step start.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TraceRow {
-    /// Time (µs).
-    pub t_us: f64,
-    /// Gap h (nm).
-    pub gap_nm: f64,
-    /// FHM h - FH0ᵈ (nm).
-    pub fhm_nm: f64,
-    /// Disk height under the tip (nm).
-    pub disk_nm: f64,
-    /// Cantilever tip displacement z_m (nm).
-    pub zm_nm: f64,
-    /// Applied control voltage (V).
-    pub v_ctrl_v: f64,
-    /// Observer estimate x̂5 (nm).
-    pub zhat5_nm: f64,
-    /// Short-range force (N).
-    pub f_short_n: f64,
-}
 
 /// Simulate one run from rest (`x = 0`, `x̂ = 0`). `noise` gives one sensor
 /// noise sample (m) per step, held over its four stages; `trace` receives every
@@ -87,21 +70,4 @@ pub fn simulate(
         d0 = d1;
     }
     acc.finish(dt, model.fh0_design, closed, diverged_at)
-}
-
-/// Simulate a prepared run of a study on the reference path.
-pub fn simulate_prepared(
-    run: &mut crate::study::PreparedRun,
-    num: &Numerics,
-    trace: Option<&mut dyn FnMut(&TraceRow)>,
-) -> RunStats {
-    let noise = &mut run.noise;
-    simulate(&run.model, num, || noise.next_sample(), trace)
-}
-
-/// The RK4 update of one state element, `x + dt/6 (k1 + 2 k2 + 2 k3 + k4)`
-/// (`dt_6` = dt/6), as multiply-adds; the batched kernel uses the same.
-#[inline(always)]
-pub fn rk4_combine(x: f64, dt_6: f64, k1: f64, k2: f64, k3: f64, k4: f64) -> f64 {
-    dt_6.mul_add(2.0f64.mul_add(k3, 2.0f64.mul_add(k2, k1)) + k4, x)
 }

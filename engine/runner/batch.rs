@@ -1,0 +1,107 @@
+//! Runs to statistics on the lane kernel, the one production integrator:
+//! batches of prepared runs in parallel (rayon over batches, rows back in run
+//! order), and traced runs as a batch of one with a step observer.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use rayon::prelude::*;
+
+use super::RunError;
+use crate::integrate::lanes::{simulate_batch, Lane, LaneWidth};
+use crate::integrate::{Numerics, StepObserver, TraceRecorder, TraceRow};
+use crate::output::RunRow;
+use crate::stats::RunStats;
+use crate::study::{PreparedRun, Sampler};
+
+/// The lane kernel of `width` on prepared `runs` (at most `width`), with
+/// `observer` at every step start; statistics in run order.
+pub fn simulate_runs<O: StepObserver>(
+    runs: &mut [PreparedRun],
+    width: LaneWidth,
+    num: &Numerics,
+    observer: &mut O,
+) -> Vec<RunStats> {
+    let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+    simulate_batch(&mut lanes, width, num, observer)
+}
+
+/// Prepare run `id` of `sampler` (`closed_loop = false`: its open-loop twin).
+pub fn prepare(sampler: &Sampler, id: u64, closed_loop: bool) -> Result<PreparedRun, RunError> {
+    sampler.prepare(id, closed_loop).map_err(|source| RunError::Design { run_id: id, source })
+}
+
+/// Simulate runs `ids` of `sampler` in batches of `width`, in parallel; rows in
+/// id order. `done` counts finished runs for the progress display.
+pub fn simulate_ids(
+    sampler: &Sampler,
+    ids: &[u64],
+    width: LaneWidth,
+    done: &AtomicU64,
+) -> Result<Vec<RunRow>, RunError> {
+    let st = sampler.study();
+    let num = st.numerics();
+    let batches: Vec<Result<Vec<RunRow>, RunError>> = ids
+        .par_chunks(width.lanes())
+        .map(|chunk| {
+            let mut closed: Vec<PreparedRun> =
+                chunk.iter().map(|&id| prepare(sampler, id, true)).collect::<Result<_, _>>()?;
+            // The open-loop twin is the same prepared run with the controller
+            // removed (as `Sampler::prepare(id, false)` gives), cloned before
+            // the closed run consumes its noise stream.
+            let mut twins: Option<Vec<PreparedRun>> = st.open_loop_baseline.then(|| {
+                closed
+                    .iter()
+                    .cloned()
+                    .map(|mut r| {
+                        r.model.controller = None;
+                        r
+                    })
+                    .collect()
+            });
+            let run = |runs: &mut Vec<PreparedRun>| simulate_runs(runs, width, &num, &mut crate::integrate::NoTrace);
+            let stats = run(&mut closed);
+            let open = twins.as_mut().map(run);
+            done.fetch_add(chunk.len() as u64, Ordering::Relaxed);
+            Ok(closed
+                .into_iter()
+                .zip(stats)
+                .enumerate()
+                .map(|(i, (r, s))| RunRow {
+                    run_id: r.run_id,
+                    point: r.point,
+                    replicate: r.replicate,
+                    inputs: r.inputs,
+                    stats: s,
+                    open: open.as_ref().map(|o| o[i]),
+                })
+                .collect())
+        })
+        .collect();
+    let mut rows = Vec::with_capacity(ids.len());
+    for b in batches {
+        rows.extend(b?);
+    }
+    Ok(rows)
+}
+
+/// One traced run: its statistics (equal to its row's, bit for bit) and every
+/// `decimate`-th step start, from the lane kernel with a step observer.
+#[derive(Clone, Debug)]
+pub struct TracedRun {
+    /// The run as prepared (its inputs, model and noise stream at the start).
+    pub run: PreparedRun,
+    /// Its statistics.
+    pub stats: RunStats,
+    /// Its time series.
+    pub rows: Vec<TraceRow>,
+}
+
+/// Trace run `id` of `sampler` (`closed_loop = false`: its open-loop twin).
+pub fn trace_run(sampler: &Sampler, id: u64, closed_loop: bool, decimate: u64) -> Result<TracedRun, RunError> {
+    let run = prepare(sampler, id, closed_loop)?;
+    let mut runs = [run.clone()];
+    let mut rec = TraceRecorder::new(1, decimate);
+    let stats = simulate_runs(&mut runs, LaneWidth::W1, &sampler.study().numerics(), &mut rec)[0];
+    let rows = rec.rows.pop().unwrap_or_default();
+    Ok(TracedRun { run, stats, rows })
+}

@@ -1,0 +1,76 @@
+//! What a run records beside its rows: the Parquet key-value metadata, the
+//! manifest and the summary (STUDY-SPEC "Output folder").
+
+use std::path::Path;
+
+use super::{RunError, ENGINE_VERSION};
+use crate::output::summary::PointAccumulator;
+use crate::output::{Manifest, OutputError, PartEntry, PartPlan, Summary};
+use crate::study::Study;
+
+/// Key-value metadata of every Parquet file of `study`: the spec, its hash,
+/// the engine version, and the seed and runs per point in effect.
+pub fn file_metadata(study: &Study) -> Vec<(String, String)> {
+    vec![
+        ("cfp_mc.spec".into(), study.text.clone()),
+        ("cfp_mc.spec_hash".into(), study.hash()),
+        ("cfp_mc.engine_version".into(), ENGINE_VERSION.into()),
+        ("cfp_mc.study".into(), study.name.clone()),
+        ("cfp_mc.seed".into(), study.seed.to_string()),
+        ("cfp_mc.runs_per_point".into(), study.runs.to_string()),
+    ]
+}
+
+/// The manifest of `study` run with `plan` and `lanes`, listing `parts`.
+pub(super) fn manifest_of(
+    study: &Study,
+    plan: &PartPlan,
+    lanes: usize,
+    parts: &[PartEntry],
+    complete: bool,
+) -> Manifest {
+    Manifest {
+        engine: "cfp-mc".into(),
+        engine_version: ENGINE_VERSION.into(),
+        study: study.name.clone(),
+        spec_hash: study.hash(),
+        spec: study.text.clone(),
+        seed: study.seed,
+        points: study.points(),
+        runs_per_point: study.runs,
+        runs_total: study.total_runs(),
+        part_runs: plan.part_runs,
+        lanes,
+        columns: study.input_columns().iter().map(|k| k.name()).collect(),
+        shard: plan.shard.map(|s| s.to_string()),
+        parts: parts.to_vec(),
+        complete,
+    }
+}
+
+/// The per-point summary of `points` accumulated for `study`.
+pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summary {
+    Summary {
+        study: study.name.clone(),
+        spec_hash: study.hash(),
+        runs: points.iter().map(|p| p.runs()).sum(),
+        points: points
+            .into_iter()
+            .enumerate()
+            .map(|(p, acc)| {
+                let sweep = study.point_values(p as u64).into_iter().map(|(k, v)| (k.name(), v)).collect();
+                acc.finish(p as u64, sweep)
+            })
+            .collect(),
+        sensitivity: Vec::new(),
+    }
+}
+
+pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
+    move |source| RunError::Output(OutputError::Io { path: path.display().to_string(), source })
+}
+
+pub(super) fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), RunError> {
+    let text = serde_json::to_string_pretty(value).expect("JSON of plain data") + "\n";
+    Ok(crate::output::manifest::write_atomic(path, text.as_bytes())?)
+}

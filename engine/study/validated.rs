@@ -1,0 +1,190 @@
+//! The validated study: what to simulate, what varies and where results go,
+//! in SI units (built from a study file by [`super::validate`]).
+
+use super::dist::Dist;
+use super::error::StudyError;
+use super::keys::{Key, ParamKey};
+use super::settings::RunSettings;
+
+/// A varied input: a key and its distribution.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Varied {
+    /// The key.
+    pub key: Key,
+    /// Its distribution (file units).
+    pub dist: Dist,
+}
+
+/// A swept key and its values (file units).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Swept {
+    /// The key.
+    pub key: Key,
+    /// Values, one per sweep coordinate.
+    pub values: Vec<f64>,
+}
+
+/// `[output]` settings.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct OutputSettings {
+    /// Output folder; `results/<name>` when absent.
+    pub dir: Option<String>,
+    /// Runs whose time series go to `traces.parquet`.
+    pub trace_runs: Vec<u64>,
+    /// Keep every n-th step in traces.
+    pub trace_decimate: u64,
+}
+
+/// A validated study: what to simulate, what varies, where results go. SI units.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Study {
+    /// `study.name`.
+    pub name: String,
+    /// The study file's text, as read (kept in outputs for provenance).
+    pub text: String,
+    /// Runs per sweep point.
+    pub runs: u64,
+    /// Master seed.
+    pub seed: u64,
+    /// Simulated time per run (s).
+    pub duration: f64,
+    /// Start of statistics (s).
+    pub settle: f64,
+    /// RK4 step (s).
+    pub dt: f64,
+    /// Also run each run with the controller off (`open_*` columns).
+    pub open_loop_baseline: bool,
+    /// Replicate r of every sweep point draws the same tolerances and disk.
+    pub common_random_numbers: bool,
+    /// The nominal point (before sweeps and draws).
+    pub base: RunSettings,
+    /// Per-run random inputs, in registry order.
+    pub vary: Vec<Varied>,
+    /// Sweep axes; the first varies slowest.
+    pub sweep: Vec<Swept>,
+    /// Output settings.
+    pub output: OutputSettings,
+}
+
+impl Study {
+    /// Number of sweep points (1 without a sweep).
+    pub fn points(&self) -> u64 {
+        self.sweep.iter().map(|s| s.values.len() as u64).product()
+    }
+
+    /// Total runs: points × runs per point.
+    pub fn total_runs(&self) -> u64 {
+        self.points() * self.runs
+    }
+
+    /// The swept values `(key, value)` of point `p`.
+    pub fn point_values(&self, p: u64) -> Vec<(Key, f64)> {
+        let mut rem = p;
+        let mut out = vec![(Key::Param(ParamKey::ALL[0]), 0.0); self.sweep.len()];
+        for (i, s) in self.sweep.iter().enumerate().rev() {
+            let n = s.values.len() as u64;
+            out[i] = (s.key, s.values[(rem % n) as usize]);
+            rem /= n;
+        }
+        out
+    }
+
+    /// The nominal settings of point `p` (swept keys applied): the design point
+    /// of that sweep point.
+    pub fn point_settings(&self, p: u64) -> RunSettings {
+        let mut s = self.base.clone();
+        for (k, v) in self.point_values(p) {
+            s.set(k, v);
+        }
+        s
+    }
+
+    /// Steps per run.
+    pub fn steps(&self) -> u64 {
+        (self.duration / self.dt).round() as u64
+    }
+
+    /// Columns for the sampled inputs: swept keys then varied per-run keys.
+    pub fn input_columns(&self) -> Vec<Key> {
+        let mut v: Vec<Key> = self.sweep.iter().map(|s| s.key).collect();
+        for x in &self.vary {
+            if !x.key.per_bump() && !v.contains(&x.key) {
+                v.push(x.key);
+            }
+        }
+        v
+    }
+
+    /// The columns of the varied inputs (`[vary]` keys drawn per run; swept
+    /// keys are fixed per point).
+    pub fn varied_columns(&self) -> Vec<String> {
+        let swept: Vec<String> = self.sweep.iter().map(|s| s.key.name()).collect();
+        self.input_columns().iter().map(|k| k.name()).filter(|k| !swept.contains(k)).collect()
+    }
+
+    /// The output folder: `[output] dir`, else `results/<name>`.
+    pub fn out_dir(&self) -> std::path::PathBuf {
+        std::path::PathBuf::from(self.output.dir.clone().unwrap_or_else(|| format!("results/{}", self.name)))
+    }
+
+    /// FNV-1a 64-bit hash of the study text, as 16 hex digits.
+    pub fn hash(&self) -> String {
+        spec_hash(&self.text)
+    }
+}
+
+/// FNV-1a 64-bit hash of `text` as 16 hex digits (identifies a spec in manifests).
+pub fn spec_hash(text: &str) -> String {
+    let mut h: u64 = 0xcbf29ce484222325;
+    for b in text.bytes() {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x100000001b3);
+    }
+    format!("{h:016x}")
+}
+
+/// Values given on the command line that replace the study file's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Overrides {
+    /// Runs per sweep point (`--runs`).
+    pub runs: Option<u64>,
+    /// Master seed (`--seed`).
+    pub seed: Option<u64>,
+}
+
+impl Study {
+    /// This study with `o` applied, checked as the file's own values are: at
+    /// least one run, and every `[output] trace_runs` id still a run.
+    pub fn with_overrides(mut self, o: Overrides) -> Result<Study, StudyError> {
+        if let Some(r) = o.runs {
+            if r == 0 {
+                return Err(StudyError::Override {
+                    flag: "--runs".into(),
+                    message: "--runs must be at least 1".into(),
+                });
+            }
+            self.runs = r;
+        }
+        if let Some(s) = o.seed {
+            self.seed = s;
+        }
+        if let Some(message) = self.missing_trace_run() {
+            return Err(StudyError::Override { flag: "--runs".into(), message });
+        }
+        Ok(self)
+    }
+
+    /// What is wrong when an `[output] trace_runs` id is not a run of the study.
+    pub fn missing_trace_run(&self) -> Option<String> {
+        let id = self.output.trace_runs.iter().find(|&&id| id >= self.total_runs())?;
+        Some(format!(
+            "[output] trace_runs names run {id}, but the study has runs 0..{} (was --runs lowered?)",
+            self.total_runs()
+        ))
+    }
+
+    /// The fixed-step settings of every run.
+    pub fn numerics(&self) -> crate::integrate::Numerics {
+        crate::integrate::Numerics::new(self.dt, self.duration, self.settle)
+    }
+}

@@ -1,0 +1,160 @@
+//! The `[vary]` distribution builder: one raw entry becomes a [`Dist`] in
+//! file units, checked against the key's valid range (STUDY-SPEC `[vary]`).
+
+use serde_spanned::Spanned;
+
+use super::dist::Dist;
+use super::error::{word_error, Ctx};
+use super::keys::Key;
+use super::raw::RawDist;
+use super::settings::RunSettings;
+
+pub(super) fn build_dist(
+    base: &RunSettings,
+    key: Key,
+    k: &Spanned<String>,
+    d: &Spanned<RawDist>,
+    cx: &mut Ctx,
+) -> Option<Dist> {
+    let name = k.get_ref().as_str();
+    let raw = d.get_ref();
+    let nominal = base.get(key);
+    let f = |x: &Option<Spanned<f64>>| x.as_ref().map(|v| *v.get_ref());
+    let bad = |cx: &mut Ctx, msg: String| {
+        cx.err(d, name, format!("[vary] {name}: {msg}"));
+    };
+    let Some(kind) = &raw.dist else {
+        bad(cx, "`dist` is required: \"normal\", \"uniform\", \"lognormal\" or \"choice\"".into());
+        return None;
+    };
+    let allowed: &[&str] = match kind.get_ref().as_str() {
+        "normal" => &["mean", "sd", "rel_sd", "clip"],
+        "uniform" => &["lo", "hi", "rel"],
+        "lognormal" => &["median", "sigma"],
+        "choice" => &["values", "weights"],
+        other => {
+            cx.err(kind, name, word_error("dist", other, &["normal", "uniform", "lognormal", "choice"]));
+            return None;
+        }
+    };
+    let present = [
+        ("mean", raw.mean.is_some()),
+        ("sd", raw.sd.is_some()),
+        ("rel_sd", raw.rel_sd.is_some()),
+        ("clip", raw.clip.is_some()),
+        ("lo", raw.lo.is_some()),
+        ("hi", raw.hi.is_some()),
+        ("rel", raw.rel.is_some()),
+        ("median", raw.median.is_some()),
+        ("sigma", raw.sigma.is_some()),
+        ("values", raw.values.is_some()),
+        ("weights", raw.weights.is_some()),
+    ];
+    for (p, is) in present {
+        if is && !allowed.contains(&p) {
+            bad(cx, format!("`{p}` does not apply to dist = \"{}\" (it takes {})", kind.get_ref(), allowed.join(", ")));
+            return None;
+        }
+    }
+    let dist = match kind.get_ref().as_str() {
+        "normal" => {
+            let mean = f(&raw.mean).unwrap_or(nominal);
+            let sd = match (f(&raw.sd), f(&raw.rel_sd)) {
+                (Some(sd), None) => sd,
+                (None, Some(r)) => r * mean.abs(),
+                _ => {
+                    bad(cx, "normal needs exactly one of `sd` or `rel_sd`".into());
+                    return None;
+                }
+            };
+            if !(sd >= 0.0 && sd.is_finite()) {
+                bad(cx, format!("sd = {sd} must be ≥ 0"));
+                return None;
+            }
+            let clip = match &raw.clip {
+                None => None,
+                Some(c) if c.get_ref().len() == 2 && c.get_ref()[0] <= c.get_ref()[1] => {
+                    let (lo, hi) = (c.get_ref()[0], c.get_ref()[1]);
+                    if !(lo <= mean && mean <= hi) {
+                        bad(cx, format!("clip = [{lo}, {hi}] excludes the mean {mean}"));
+                        return None;
+                    }
+                    Some((lo, hi))
+                }
+                Some(_) => {
+                    bad(cx, "clip must be [lo, hi] with lo ≤ hi".into());
+                    return None;
+                }
+            };
+            Dist::Normal { mean, sd, clip }
+        }
+        "uniform" => {
+            let (lo, hi) = match (f(&raw.lo), f(&raw.hi), f(&raw.rel)) {
+                (Some(lo), Some(hi), None) => (lo, hi),
+                (None, None, Some(r)) if r >= 0.0 => (nominal - r * nominal.abs(), nominal + r * nominal.abs()),
+                (None, None, Some(r)) => {
+                    bad(cx, format!("rel = {r} must be ≥ 0"));
+                    return None;
+                }
+                _ => {
+                    bad(cx, "uniform needs `lo` and `hi`, or `rel`".into());
+                    return None;
+                }
+            };
+            if lo > hi {
+                bad(cx, format!("lo = {lo} is above hi = {hi}"));
+                return None;
+            }
+            Dist::Uniform { lo, hi }
+        }
+        "lognormal" => {
+            let median = f(&raw.median).unwrap_or(nominal);
+            let Some(sigma) = f(&raw.sigma) else {
+                bad(cx, "lognormal needs `sigma`".into());
+                return None;
+            };
+            if !(median > 0.0) || !(sigma >= 0.0) {
+                bad(cx, format!("lognormal needs median > 0 and sigma ≥ 0 (got median {median}, sigma {sigma})"));
+                return None;
+            }
+            Dist::LogNormal { median, sigma }
+        }
+        _ => {
+            let Some(values) = raw.values.as_ref().map(|v| v.get_ref().clone()).filter(|v| !v.is_empty()) else {
+                bad(cx, "choice needs a non-empty `values` list".into());
+                return None;
+            };
+            let weights = raw.weights.as_ref().map(|w| w.get_ref().clone()).unwrap_or_else(|| vec![1.0; values.len()]);
+            if weights.len() != values.len()
+                || weights.iter().any(|w| !(*w >= 0.0))
+                || weights.iter().sum::<f64>() <= 0.0
+            {
+                bad(cx, "weights must be as many as values, ≥ 0, not all 0".into());
+                return None;
+            }
+            let total: f64 = weights.iter().sum();
+            let mut acc = 0.0;
+            let cumulative = weights
+                .iter()
+                .map(|w| {
+                    acc += w / total;
+                    acc
+                })
+                .collect();
+            Dist::Choice { values, cumulative }
+        }
+    };
+    let (lo, hi) = dist.support();
+    for v in [lo, hi] {
+        if let Err(m) = key.check(v) {
+            let hint = if matches!(dist, Dist::Normal { clip: None, .. }) {
+                " (a normal without clip is checked at mean ± 6 sd; add clip)"
+            } else {
+                ""
+            };
+            bad(cx, format!("draws can leave the valid range: {m}{hint}"));
+            return None;
+        }
+    }
+    Some(dist)
+}
