@@ -10,10 +10,18 @@ pub enum Status {
     Ok,
     /// max |h - FH0ᵈ| > 10 % of FH0ᵈ (the paper's read/write requirement).
     FhmExceeded,
+    /// Linearly unstable at its own equilibrium (SPEC §12: `margin_per_s < 0`),
+    /// or no equilibrium out of contact: it fails given time, however well it
+    /// did during the run.
+    Unstable,
     /// At least one contact event.
     Contact,
     /// The state became non-finite or the gap left [-100 nm, 1 µm].
     Diverged,
+    /// The run's own fastest eigenvalue breaks RK4's limit at the study's `dt`
+    /// (SPEC §9, checked per run): its statistics are not to be trusted.
+    /// Ranked worst (**chosen**).
+    DtUnstable,
 }
 
 impl Status {
@@ -22,13 +30,29 @@ impl Status {
         match self {
             Status::Ok => "ok",
             Status::FhmExceeded => "fhm_exceeded",
+            Status::Unstable => "unstable",
             Status::Contact => "contact",
             Status::Diverged => "diverged",
+            Status::DtUnstable => "dt_unstable",
         }
     }
 
     /// Every status, best first.
-    pub const ALL: [Status; 4] = [Status::Ok, Status::FhmExceeded, Status::Contact, Status::Diverged];
+    pub const ALL: [Status; 6] =
+        [Status::Ok, Status::FhmExceeded, Status::Unstable, Status::Contact, Status::Diverged, Status::DtUnstable];
+}
+
+/// What a run's linearisation says (computed by `integrate::margin`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stability {
+    /// `-max Re λ` (1/s); NaN without an equilibrium out of contact.
+    pub margin_per_s: f64,
+    /// `|Im λ|/2π` of the least-stable eigenvalue (kHz).
+    pub critical_mode_khz: f64,
+    /// `-Re λ/|λ|` of the least-stable eigenvalue.
+    pub critical_zeta: f64,
+    /// The run's fastest eigenvalue breaks RK4's limit at the study's step.
+    pub dt_unstable: bool,
 }
 
 /// The SPEC §10 statistics of one run, in output units (nm, µs, V).
@@ -70,9 +94,31 @@ pub struct RunStats {
     pub diverged_at_us: f64,
     /// Steps that entered the statistics.
     pub samples: i64,
+    /// Linear stability margin `-max Re λ` (1/s), SPEC §12; NaN without an
+    /// equilibrium out of contact.
+    pub margin_per_s: f64,
+    /// Frequency `|Im λ|/2π` of the least-stable eigenvalue (kHz), SPEC §12.
+    pub critical_mode_khz: f64,
+    /// Damping ratio `-Re λ/|λ|` of the least-stable eigenvalue, SPEC §12.
+    pub critical_zeta: f64,
 }
 
 impl RunStats {
+    /// These statistics with the run's linear stability `s` (SPEC §12, and
+    /// its own RK4 check of SPEC §9) folded into the status.
+    pub fn with_stability(mut self, s: &Stability) -> Self {
+        self.margin_per_s = s.margin_per_s;
+        self.critical_mode_khz = s.critical_mode_khz;
+        self.critical_zeta = s.critical_zeta;
+        if !(s.margin_per_s >= 0.0) {
+            self.status = self.status.max(Status::Unstable);
+        }
+        if s.dt_unstable {
+            self.status = Status::DtUnstable;
+        }
+        self
+    }
+
     /// `status = ok`.
     pub fn pass(&self) -> bool {
         self.status == Status::Ok
@@ -232,6 +278,9 @@ impl StatsAccumulator {
             status,
             diverged_at_us: diverged_at.map_or(f64::NAN, |t| t * 1e6),
             samples: self.n,
+            margin_per_s: f64::NAN,
+            critical_mode_khz: f64::NAN,
+            critical_zeta: f64::NAN,
         }
     }
 }

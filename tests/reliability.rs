@@ -258,8 +258,9 @@ fn shards_add_up_to_the_whole_study() {
 #[test]
 fn runs_that_blow_up_are_written_as_diverged_and_leave_their_neighbours_alone() {
     // About half the runs get a trailing-pad stiffness whose mode RK4 cannot
-    // follow at dt = 10 ns: they blow up within a few steps. The same study with
-    // the stiffness at its nominal value for every run is the control.
+    // follow at dt = 10 ns: they blow up within a few steps, and the per-run
+    // RK4 check (SPEC §9) marks them `dt_unstable`, the worst status. The same
+    // study with the stiffness at its nominal value for every run is the control.
     let study = |stiff: &str| {
         format!(
             "[study]\nname = \"blowup\"\nruns = 64\nseed = 5\nduration_ms = 0.05\nsettle_ms = 0.01\n\
@@ -282,7 +283,7 @@ fn runs_that_blow_up_are_written_as_diverged_and_leave_their_neighbours_alone() 
         let (mut blown, mut same) = (0, 0);
         for (b, g) in bad.iter().zip(&good) {
             if b[3] == stiff {
-                assert!(b.contains(&"diverged".to_string()), "run {} should diverge: {b:?}", b[0]);
+                assert!(b.contains(&"dt_unstable".to_string()), "run {} should be dt_unstable: {b:?}", b[0]);
                 blown += 1;
             } else {
                 assert_eq!(b, g, "run {} changed because a neighbour blew up", b[0]);

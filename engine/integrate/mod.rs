@@ -4,6 +4,7 @@
 //! kernel is tested against.
 
 pub mod lanes;
+pub mod margin;
 pub mod noise;
 pub mod oracle;
 pub mod rk4;
@@ -11,6 +12,7 @@ pub mod stability;
 pub mod system;
 pub mod trace;
 
+pub use margin::{margin, Margin};
 pub use noise::SensorNoise;
 pub use stability::{check_dt, StabilityReport, UnstableDt};
 pub use system::{Numerics, RunModel};

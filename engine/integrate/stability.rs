@@ -100,19 +100,29 @@ pub fn analyse(model: &RunModel) -> StabilityReport {
         .map(|(re, im)| (re * 1e6, im * 1e6))
         .max_by(|a, b| a.0.hypot(a.1).total_cmp(&b.0.hypot(b.1)))
         .unwrap_or((0.0, 0.0));
-    let p = &model.plant;
-    let m = p.cantilever.m;
-    let k = p.contact.k + p.cantilever.k_c + p.air.stiffness(p.contact.h_contact * 1e9);
-    let c = p.contact.c + p.air.damping(p.contact.h_contact * 1e9);
-    let re = -c / (2.0 * m);
-    let disc = k / m - re * re;
-    let contact_fastest = if disc >= 0.0 { (re, disc.sqrt()) } else { (re - (-disc).sqrt(), 0.0) };
+    let contact_fastest = contact_eigenvalue(model);
     let (lm, cm) = (loop_fastest.0.hypot(loop_fastest.1), contact_fastest.0.hypot(contact_fastest.1));
     StabilityReport {
         loop_fastest,
         contact_fastest,
         lambda_max: lm.max(cm),
         source: if lm >= cm { FastestSource::Loop } else { FastestSource::Contact },
+    }
+}
+
+/// The faster eigenvalue `(re, im)` (rad/s) of the contact penalty
+/// oscillator `m s² + (c_k + c(h_c)) s + (k_k + k_c + k(h_c))` of `model`'s tip.
+pub fn contact_eigenvalue(model: &RunModel) -> (f64, f64) {
+    let p = &model.plant;
+    let m = p.cantilever.m;
+    let k = p.contact.k + p.cantilever.k_c + p.air.stiffness(p.contact.h_contact * 1e9);
+    let c = p.contact.c + p.air.damping(p.contact.h_contact * 1e9);
+    let re = -c / (2.0 * m);
+    let disc = k / m - re * re;
+    if disc >= 0.0 {
+        (re, disc.sqrt())
+    } else {
+        (re - (-disc).sqrt(), 0.0)
     }
 }
 

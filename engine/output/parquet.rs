@@ -40,7 +40,7 @@ pub struct RunRow {
 pub type StatGetter = fn(&RunStats) -> f64;
 
 /// The f64 statistic columns, in schema order.
-pub const F64_STATS: [(&str, StatGetter); 15] = [
+pub const F64_STATS: [(&str, StatGetter); 18] = [
     ("fhm_mean_nm", |s| s.fhm_mean_nm),
     ("fhm_rms_nm", |s| s.fhm_rms_nm),
     ("fhm_pkpk_nm", |s| s.fhm_pkpk_nm),
@@ -56,6 +56,9 @@ pub const F64_STATS: [(&str, StatGetter); 15] = [
     ("v_saturated_frac", |s| s.v_saturated_frac),
     ("obs_err_rms_nm", |s| s.obs_err_rms_nm),
     ("diverged_at_us", |s| s.diverged_at_us),
+    ("margin_per_s", |s| s.margin_per_s),
+    ("critical_mode_khz", |s| s.critical_mode_khz),
+    ("critical_zeta", |s| s.critical_zeta),
 ];
 
 fn stat_fields(prefix: &str, fields: &mut Vec<Field>) {

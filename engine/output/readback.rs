@@ -31,6 +31,8 @@ pub struct RowDigest {
     pub fhm_max_abs_nm: f64,
     /// Peak |V_ctrl| (V).
     pub v_peak_v: f64,
+    /// Linear stability margin (1/s), SPEC §12.
+    pub margin_per_s: f64,
 }
 
 impl From<&RunRow> for RowDigest {
@@ -44,6 +46,7 @@ impl From<&RunRow> for RowDigest {
             fhm_rms_nm: r.stats.fhm_rms_nm,
             fhm_max_abs_nm: r.stats.fhm_max_abs_nm,
             v_peak_v: r.stats.v_peak_v,
+            margin_per_s: r.stats.margin_per_s,
         }
     }
 }
@@ -82,7 +85,17 @@ pub fn open_projected(
 /// intact and, when `spec_hash` is given, that it was written for that spec.
 pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDigest>, BadPart> {
     let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
-    let names = ["run_id", "point", "status", "pass", "contact_events", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v"];
+    let names = [
+        "run_id",
+        "point",
+        "status",
+        "pass",
+        "contact_events",
+        "fhm_rms_nm",
+        "fhm_max_abs_nm",
+        "v_peak_v",
+        "margin_per_s",
+    ];
     let (meta, reader) = open_projected(path, &names)?;
     if let Some(want) = spec_hash {
         let got = meta.iter().find(|(k, _)| k == "cfp_mc.spec_hash").map(|(_, v)| v.as_str());
@@ -110,6 +123,7 @@ pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDiges
         let rms = typed!("fhm_rms_nm", Float64Array);
         let max_abs = typed!("fhm_max_abs_nm", Float64Array);
         let v_peak = typed!("v_peak_v", Float64Array);
+        let margin = typed!("margin_per_s", Float64Array);
         for i in 0..batch.num_rows() {
             let name = status.value(i);
             let status = Status::ALL
@@ -125,6 +139,7 @@ pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDiges
                 fhm_rms_nm: rms.value(i),
                 fhm_max_abs_nm: max_abs.value(i),
                 v_peak_v: v_peak.value(i),
+                margin_per_s: if margin.is_null(i) { f64::NAN } else { margin.value(i) },
             });
         }
         if batch.column(0).null_count() > 0 {

@@ -144,6 +144,52 @@ fn histogram_figure(name: &str, label: &str, values: &[f64], limit: Option<f64>)
     Ok(svg)
 }
 
+/// Histogram of the stability margin (1/s, signed, linear bins) with the
+/// stability boundary at 0 (SPEC §12).
+fn margin_figure(name: &str, values: &[f64]) -> Svg {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    let (lo, hi) = finite.iter().fold((0.0f64, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
+    let (lo, hi) = if hi > lo { (lo - 0.05 * (hi - lo), hi + 0.05 * (hi - lo)) } else { (-1.0, 1.0) };
+    let bins = 50usize;
+    let width = (hi - lo) / bins as f64;
+    let mut counts = vec![0u64; bins];
+    for v in &finite {
+        counts[(((v - lo) / width) as usize).min(bins - 1)] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(0).max(1) as f64 * 1.1;
+    let unstable = values.iter().filter(|v| !(**v >= 0.0)).count();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(name))?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(
+                format!("Stability margin: {unstable} of {} runs unstable (margin < 0 or none)", values.len()),
+                ("sans-serif", 16),
+            )
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(lo..hi, 0.0..top)
+            .map_err(draw_err(name))?;
+        chart.configure_mesh().x_desc("margin_per_s (1/s)").y_desc("runs").draw().map_err(draw_err(name))?;
+        chart
+            .draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(i, &c)| {
+                let a = lo + i as f64 * width;
+                let color = if a + width <= 0.0 { RGBColor(200, 60, 40) } else { RGBColor(40, 120, 200) };
+                Rectangle::new([(a, 0.0), (a + width, c as f64)], color.mix(0.7).filled())
+            }))
+            .map_err(draw_err(name))?;
+        if lo < 0.0 && hi > 0.0 {
+            chart
+                .draw_series(std::iter::once(PathElement::new(vec![(0.0, 0.0), (0.0, top)], BLACK.stroke_width(2))))
+                .map_err(draw_err(name))?;
+        }
+        root.present().map_err(draw_err(name))?;
+    }
+    Ok(svg)
+}
+
 /// A bar per sweep point of `values` (fractions).
 fn bars_figure(name: &str, title: &str, values: &[f64]) -> Svg {
     let mut svg = String::new();
@@ -274,7 +320,7 @@ impl Inputs {
             serde_json::from_str(&summary_text).map_err(|e| ReportError::Folder(format!("summary.json: {e}")))?;
         let study = crate::study::parse_study(&manifest.spec, "manifest.json")
             .map_err(|e| ReportError::Folder(format!("the spec in manifest.json does not parse: {e}")))?;
-        let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "status"];
+        let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "margin_per_s", "status"];
         let mut names: Vec<&str> = stats.to_vec();
         names.extend(manifest.columns.iter().map(String::as_str));
         let cols = read_columns(&folder.parts_dir(), &names, REPORT_ROWS)?;
@@ -330,6 +376,8 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
         let svg = histogram_figure(&file, label, inp.cols.get(col), lim)?;
         add(file, format!("Distribution of {col}"), svg);
     }
+    let svg = margin_figure("hist_margin_per_s.svg", inp.cols.get("margin_per_s"))?;
+    add("hist_margin_per_s.svg".into(), "Distribution of the stability margin (SPEC §12)".into(), svg);
     let contact: Vec<f64> = points.iter().map(|p| p.contact_rate).collect();
     let svg = bars_figure("contact_rate.svg", "Runs with at least one contact event", &contact)?;
     add("contact_rate.svg".into(), "Contact-event rate".into(), svg);
@@ -397,14 +445,15 @@ fn worst_table(inp: &Inputs, spec_path: Option<&str>) -> String {
 /// The sensitivity ranking as a table.
 fn sensitivity_table(ranking: &[Sensitivity]) -> String {
     let mut sens =
-        String::from("<table><tr><th>input</th><th>ρ with pass</th><th>ρ with fhm_rms_nm</th><th>runs</th></tr>\n");
+        String::from("<table><tr><th>input</th><th>ρ with pass</th><th>ρ with fhm_rms_nm</th><th>ρ with margin_per_s</th><th>runs</th></tr>\n");
     for s in ranking {
         let _ = writeln!(
             sens,
-            "<tr><td>{}</td><td>{:+.3}</td><td>{:+.3}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{:+.3}</td><td>{:+.3}</td><td>{:+.3}</td><td>{}</td></tr>",
             esc(&s.key),
             s.rho_pass,
             s.rho_fhm_rms,
+            s.rho_margin,
             s.runs
         );
     }
@@ -414,13 +463,13 @@ fn sensitivity_table(ranking: &[Sensitivity]) -> String {
 
 /// One row per sweep point: yield, interval, contact rate and status counts.
 fn points_table(points: &[PointSummary]) -> String {
-    let mut pts = String::from("<table><tr><th>point</th><th>sweep</th><th>runs</th><th>yield</th><th>95 % CI</th><th>contact</th><th>status</th></tr>\n");
+    let mut pts = String::from("<table><tr><th>point</th><th>sweep</th><th>runs</th><th>yield</th><th>95 % CI</th><th>contact</th><th>unstable</th><th>margin p05 (1/s)</th><th>status</th></tr>\n");
     for p in points {
         let sweep: Vec<String> = p.sweep.iter().map(|(k, v)| format!("{k} = {v}")).collect();
         let status: Vec<String> = p.status.iter().map(|(k, v)| format!("{k} {v}")).collect();
         let _ = writeln!(
             pts,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1}–{:.1} %</td><td>{:.1} %</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1}–{:.1} %</td><td>{:.1} %</td><td>{:.1} %</td><td>{:.0}</td><td>{}</td></tr>",
             p.point,
             esc(&sweep.join(", ")),
             p.runs,
@@ -428,6 +477,8 @@ fn points_table(points: &[PointSummary]) -> String {
             100.0 * p.yield_lo,
             100.0 * p.yield_hi,
             100.0 * p.contact_rate,
+            100.0 * p.unstable_rate,
+            p.margin_per_s.p05,
             esc(&status.join(", "))
         );
     }
@@ -448,7 +499,8 @@ fn page(inp: &Inputs, figures: &[Figure], spec_path: Option<&str>) -> String {
          th{{background:#f3f3f3}}figure{{margin:1.5em 0}}figcaption{{font-weight:bold}}code{{font-size:12px}}\
          pre{{background:#f7f7f7;padding:1em;overflow-x:auto;font-size:12px}}</style></head><body>\n\
          <h1>Study {name}</h1>\n<p>{runs} runs, {npts} sweep point(s); spec hash {hash}, engine {ver}, seed {seed}. \
-         A run passes when max |FHM| stays within 10 % of FH0 ({limit:.3} nm at the nominal FH0) and it never touches the disk.</p>\n\
+         A run passes when max |FHM| stays within 10 % of FH0 ({limit:.3} nm at the nominal FH0), it never touches the disk, \
+         and it is linearly stable at its own equilibrium (stability margin ≥ 0, SPEC §12), so the yield does not depend on the run length.</p>\n\
          <h2>Sweep points</h2>\n{pts}\n",
         name = esc(&inp.study.name),
         runs = summary.runs,

@@ -18,6 +18,10 @@ pub struct Sensitivity {
     /// Spearman ρ with `fhm_rms_nm`.
     #[serde(deserialize_with = "super::summary::nan_if_null")]
     pub rho_fhm_rms: f64,
+    /// Spearman ρ with `margin_per_s` (SPEC §12): negative means larger
+    /// values are less stable.
+    #[serde(default, deserialize_with = "super::summary::nan_if_null")]
+    pub rho_margin: f64,
     /// Runs used.
     pub runs: usize,
 }
@@ -73,21 +77,22 @@ pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Sensit
     if inputs.is_empty() {
         return Ok(Vec::new());
     }
-    let mut names: Vec<&str> = vec!["pass", "fhm_rms_nm"];
+    let mut names: Vec<&str> = vec!["pass", "fhm_rms_nm", "margin_per_s"];
     names.extend(inputs.iter().map(String::as_str));
     let cols = super::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
     let pairs: Vec<(String, &[f64])> = inputs.iter().map(|k| (k.clone(), cols.get(k))).collect();
-    Ok(rank_inputs(&pairs, cols.get("pass"), cols.get("fhm_rms_nm")))
+    Ok(rank_inputs(&pairs, cols.get("pass"), cols.get("fhm_rms_nm"), cols.get("margin_per_s")))
 }
 
 /// Rank `inputs` (name, values) by |ρ| with `pass`, largest first.
-pub fn rank_inputs(inputs: &[(String, &[f64])], pass: &[f64], fhm_rms: &[f64]) -> Vec<Sensitivity> {
+pub fn rank_inputs(inputs: &[(String, &[f64])], pass: &[f64], fhm_rms: &[f64], margin: &[f64]) -> Vec<Sensitivity> {
     let mut out: Vec<Sensitivity> = inputs
         .iter()
         .map(|(key, v)| Sensitivity {
             key: key.clone(),
             rho_pass: spearman(v, pass),
             rho_fhm_rms: spearman(v, fhm_rms),
+            rho_margin: spearman(v, margin),
             runs: v.len(),
         })
         .collect();
@@ -115,7 +120,7 @@ mod tests {
         let a: Vec<f64> = (0..200).map(|i| i as f64).collect();
         let b: Vec<f64> = (0..200).map(|i| ((i * 37) % 200) as f64).collect();
         let pass: Vec<f64> = a.iter().map(|v| if *v > 100.0 { 1.0 } else { 0.0 }).collect();
-        let r = rank_inputs(&[("b".into(), &b), ("a".into(), &a)], &pass, &a);
+        let r = rank_inputs(&[("b".into(), &b), ("a".into(), &a)], &pass, &a, &b);
         assert_eq!(r[0].key, "a");
         assert!(r[0].rho_pass > 0.8 && r[1].rho_pass.abs() < 0.2, "{r:?}");
     }

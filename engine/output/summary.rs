@@ -24,6 +24,21 @@ pub struct Quantiles {
     pub p99: f64,
 }
 
+/// Low quantiles of the stability margin (1/s): the tail that matters is the
+/// least stable.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LowQuantiles {
+    /// 1st percentile.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub p01: f64,
+    /// 5th percentile.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub p05: f64,
+    /// Median.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub p50: f64,
+}
+
 /// A number that JSON may hold as `null` (serde_json writes NaN so): NaN.
 pub fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
     Ok(Option::<f64>::deserialize(d)?.unwrap_or(f64::NAN))
@@ -199,6 +214,14 @@ pub struct PointSummary {
     pub fhm_max_abs_nm: Quantiles,
     /// Voltage peak quantiles (V).
     pub v_peak_v: Quantiles,
+    /// Fraction of runs that are linearly unstable at their own equilibrium
+    /// (`margin_per_s < 0`, or no equilibrium out of contact), SPEC §12:
+    /// whatever else happened in the run, these fail given time.
+    #[serde(default)]
+    pub unstable_rate: f64,
+    /// Low quantiles of `margin_per_s` (1/s), SPEC §12.
+    #[serde(default)]
+    pub margin_per_s: LowQuantiles,
 }
 
 /// The whole study's summary.
@@ -223,10 +246,12 @@ pub struct PointAccumulator {
     runs: u64,
     passes: u64,
     contacts: u64,
-    status: [u64; 4],
+    status: [u64; Status::ALL.len()],
     fhm_rms: QuantileSketch,
     fhm_max: QuantileSketch,
     v_peak: QuantileSketch,
+    unstable: u64,
+    margin: QuantileSketch,
 }
 
 impl PointAccumulator {
@@ -244,6 +269,8 @@ impl PointAccumulator {
         self.fhm_rms.add(r.fhm_rms_nm);
         self.fhm_max.add(r.fhm_max_abs_nm);
         self.v_peak.add(r.v_peak_v);
+        self.unstable += !(r.margin_per_s >= 0.0) as u64;
+        self.margin.add(r.margin_per_s);
     }
 
     /// Finish as the summary of `point` with sweep values `sweep`.
@@ -263,6 +290,12 @@ impl PointAccumulator {
             fhm_rms_nm: self.fhm_rms.quantiles(),
             fhm_max_abs_nm: self.fhm_max.quantiles(),
             v_peak_v: self.v_peak.quantiles(),
+            unstable_rate: self.unstable as f64 / n,
+            margin_per_s: LowQuantiles {
+                p01: self.margin.quantile(0.01),
+                p05: self.margin.quantile(0.05),
+                p50: self.margin.quantile(0.5),
+            },
         }
     }
 }
@@ -275,8 +308,19 @@ impl Summary {
             self.points.first().map(|p| p.sweep.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
         let mut header: Vec<String> = vec!["point".into()];
         header.extend(sweep_names.iter().cloned());
-        header
-            .extend(["runs", "yield", "95% CI", "contact", "fhm_rms p50/p95 nm", "v_peak p50/p95 V"].map(String::from));
+        header.extend(
+            [
+                "runs",
+                "yield",
+                "95% CI",
+                "contact",
+                "unstable",
+                "margin p05 1/s",
+                "fhm_rms p50/p95 nm",
+                "v_peak p50/p95 V",
+            ]
+            .map(String::from),
+        );
         let mut rows = vec![header];
         for p in &self.points {
             let mut r = vec![p.point.to_string()];
@@ -285,6 +329,8 @@ impl Summary {
             r.push(format!("{:.1} %", 100.0 * p.yield_));
             r.push(format!("{:.1}–{:.1} %", 100.0 * p.yield_lo, 100.0 * p.yield_hi));
             r.push(format!("{:.1} %", 100.0 * p.contact_rate));
+            r.push(format!("{:.1} %", 100.0 * p.unstable_rate));
+            r.push(format!("{:.0}", p.margin_per_s.p05));
             r.push(format!("{:.4} / {:.4}", p.fhm_rms_nm.p50, p.fhm_rms_nm.p95));
             r.push(format!("{:.3} / {:.3}", p.v_peak_v.p50, p.v_peak_v.p95));
             rows.push(r);

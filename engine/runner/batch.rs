@@ -8,21 +8,25 @@ use rayon::prelude::*;
 
 use super::RunError;
 use crate::integrate::lanes::{simulate_batch, Lane, LaneWidth};
-use crate::integrate::{Numerics, StepObserver, TraceRecorder, TraceRow};
+use crate::integrate::{margin, Numerics, StepObserver, TraceRecorder, TraceRow};
 use crate::output::RunRow;
 use crate::stats::RunStats;
 use crate::study::{PreparedRun, Sampler};
 
 /// The lane kernel of `width` on prepared `runs` (at most `width`), with
-/// `observer` at every step start; statistics in run order.
+/// `observer` at every step start; statistics in run order, each with its
+/// run's stability margin (SPEC §12) and own RK4 check (SPEC §9).
 pub fn simulate_runs<O: StepObserver>(
     runs: &mut [PreparedRun],
     width: LaneWidth,
     num: &Numerics,
     observer: &mut O,
 ) -> Vec<RunStats> {
+    let dt = num.dt;
+    let stability: Vec<_> = runs.iter().map(|r| margin(&r.model).stability(dt)).collect();
     let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-    simulate_batch(&mut lanes, width, num, observer)
+    let stats = simulate_batch(&mut lanes, width, num, observer);
+    stats.into_iter().zip(&stability).map(|(s, m)| s.with_stability(m)).collect()
 }
 
 /// Prepare run `id` of `sampler` (`closed_loop = false`: its open-loop twin).

@@ -1,0 +1,166 @@
+//! The linear stability margin of a run (SPEC §12): the closed-loop right-hand
+//! side (plant + observer + law, 12 states; open loop the 6 plant states) is
+//! linearised about the run's own equilibrium, with the disk flat and the
+//! contact penalty inactive, and its eigenvalues (faer) give
+//! `margin = -max Re λ`. Unlike a run's statistics, the margin does not depend
+//! on how long the run is: a slider whose least-damped mode grows at
+//! 1.5·10³ s⁻¹ "passes" a 1 ms run and fails a few ms later.
+//!
+//! The same eigenvalues give the run's own RK4 step check (SPEC §9): the
+//! fastest of them, and of the contact penalty oscillator, against
+//! `|λ|·dt < 2.78`.
+//!
+//! The equilibrium is found by Newton's method on the right-hand side from the
+//! zero state; the Jacobian is taken by central differences of the real
+//! right-hand side (the same code the runs integrate), in scaled units (nm,
+//! µs) for conditioning.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::stability::{contact_eigenvalue, RK4_LIMIT};
+use super::system::RunModel;
+use crate::model::linear::eigenvalues;
+use crate::model::plant::DiskInput;
+use crate::stats::Stability;
+
+/// Scale of each plant (and observer) state: m, m/s, rad, rad/s.
+pub const STATE_SCALE: [f64; 6] = [1e-9, 1e-4, 1e-6, 1.0, 1e-9, 1e-4];
+
+/// Newton iterations at most.
+const NEWTON_STEPS: usize = 30;
+
+/// The least-stable eigenvalue of a run's linearisation and what it means.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Margin {
+    /// `-max Re λ` (1/s): positive = linearly stable; NaN without an equilibrium.
+    pub margin_per_s: f64,
+    /// `|Im λ| / 2π` of that eigenvalue (kHz).
+    pub critical_mode_khz: f64,
+    /// `-Re λ / |λ|` of that eigenvalue.
+    pub critical_zeta: f64,
+    /// The fastest `|λ|` (rad/s) of the linearisation and the contact penalty,
+    /// for the run's own RK4 step check.
+    pub lambda_max: f64,
+    /// Gap at the equilibrium (m); NaN when Newton found none.
+    pub equilibrium_gap: f64,
+}
+
+impl Margin {
+    /// No equilibrium was found: nothing to linearise about.
+    pub const NONE: Margin = Margin {
+        margin_per_s: f64::NAN,
+        critical_mode_khz: f64::NAN,
+        critical_zeta: f64::NAN,
+        lambda_max: f64::NAN,
+        equilibrium_gap: f64::NAN,
+    };
+
+    /// Whether RK4 at step `dt` (s) is unstable for this run (SPEC §9).
+    pub fn dt_unstable(&self, dt: f64) -> bool {
+        self.lambda_max * dt >= RK4_LIMIT
+    }
+
+    /// What a row records of this margin, for a study at step `dt` (s).
+    pub fn stability(&self, dt: f64) -> Stability {
+        Stability {
+            margin_per_s: self.margin_per_s,
+            critical_mode_khz: self.critical_mode_khz,
+            critical_zeta: self.critical_zeta,
+            dt_unstable: self.dt_unstable(dt),
+        }
+    }
+}
+
+/// The model with the contact penalty off (the margin is taken out of contact).
+fn without_contact(model: &RunModel) -> RunModel {
+    let mut m = model.clone();
+    m.plant.contact.k = 0.0;
+    m.plant.contact.c = 0.0;
+    m
+}
+
+/// States of `model`: 12 closed loop, 6 open loop.
+fn states(model: &RunModel) -> usize {
+    if model.controller.is_some() {
+        12
+    } else {
+        6
+    }
+}
+
+/// `dx/dt` at `x` (scaled units: state / scale, time in µs) on a flat disk.
+fn rhs_scaled(model: &RunModel, n: usize, xs: &[f64]) -> DVector<f64> {
+    let mut x = [0.0; 12];
+    for i in 0..n {
+        x[i] = xs[i] * STATE_SCALE[i % 6];
+    }
+    let (f, _) = model.rhs(&x, &DiskInput::default(), 0.0);
+    DVector::from_fn(n, |i, _| f[i] / STATE_SCALE[i % 6] * 1e-6)
+}
+
+/// Jacobian of [`rhs_scaled`] at `xs` by central differences.
+fn jacobian_scaled(model: &RunModel, n: usize, xs: &[f64]) -> DMatrix<f64> {
+    let mut jac = DMatrix::zeros(n, n);
+    let mut xp = xs.to_vec();
+    for j in 0..n {
+        let delta = 1e-4;
+        xp[j] = xs[j] + delta;
+        let fp = rhs_scaled(model, n, &xp);
+        xp[j] = xs[j] - delta;
+        let fm = rhs_scaled(model, n, &xp);
+        xp[j] = xs[j];
+        jac.set_column(j, &((fp - fm) / (2.0 * delta)));
+    }
+    jac
+}
+
+/// The equilibrium of `model` (scaled units) by Newton from the zero state, if
+/// it converges.
+fn equilibrium(model: &RunModel, n: usize) -> Option<Vec<f64>> {
+    let mut xs = vec![0.0; n];
+    for _ in 0..NEWTON_STEPS {
+        let f = rhs_scaled(model, n, &xs);
+        let step = jacobian_scaled(model, n, &xs).lu().solve(&(-f))?;
+        for (x, d) in xs.iter_mut().zip(step.iter()) {
+            *x += d;
+        }
+        if !xs.iter().all(|v| v.is_finite()) {
+            return None;
+        }
+        if step.amax() < 1e-10 {
+            return Some(xs);
+        }
+    }
+    None
+}
+
+/// The SPEC §12 margin of `model` (its own plant, controller and bias).
+pub fn margin(model: &RunModel) -> Margin {
+    let free = without_contact(model);
+    let n = states(&free);
+    let Some(xs) = equilibrium(&free, n) else {
+        return Margin::NONE;
+    };
+    let gap = model.plant.fh0 + xs[4] * STATE_SCALE[4];
+    if !(gap >= model.plant.contact.h_contact) {
+        // The only balance is in contact (the slider snaps in): nothing to
+        // linearise out of contact.
+        return Margin::NONE;
+    }
+    let jac = jacobian_scaled(&free, n, &xs);
+    let eig = eigenvalues(n, |i, j| jac[(i, j)]);
+    let (re, im) = eig
+        .iter()
+        .map(|&(re, im)| (re * 1e6, im * 1e6))
+        .max_by(|a, b| a.0.total_cmp(&b.0).then(a.1.abs().total_cmp(&b.1.abs())))
+        .unwrap_or((f64::NAN, f64::NAN));
+    let fastest = eig.iter().map(|&(re, im)| re.hypot(im) * 1e6).fold(0.0, f64::max);
+    let (cr, ci) = contact_eigenvalue(model);
+    Margin {
+        margin_per_s: -re,
+        critical_mode_khz: im.abs() / (2.0 * std::f64::consts::PI) / 1e3,
+        critical_zeta: -re / re.hypot(im),
+        lambda_max: fastest.max(cr.hypot(ci)),
+        equilibrium_gap: gap,
+    }
+}
