@@ -15,7 +15,7 @@ fn main() -> ExitCode {
     let result = match &args.command {
         None => cli::run::run(&cli::run::RunArgs::default()),
         Some(Command::Run(a)) => cli::run::run(a),
-        Some(Command::Modal(a)) => cli::modal::run(a).map_err(Into::into),
+        Some(Command::Modal(a)) => cli::modal::run(a),
         Some(Command::Trace(a)) => cli::trace::run(a),
         Some(Command::Summarize(a)) => cli::summarize::run(a),
         Some(Command::Check(a)) => cli::check::run(a),

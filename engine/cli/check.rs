@@ -12,10 +12,13 @@ use rayon::prelude::*;
 use serde_json::json;
 
 use crate::integrate::lanes::lanes_for;
-use crate::integrate::{check_dt, NoTrace, Numerics};
+use crate::integrate::{check_dt, margin, Margin, NoTrace, Numerics};
+use crate::model::cantilever::CantileverLumped;
+use crate::model::params::Word;
 use crate::runner::simulate_runs;
 use crate::study::keys::{Key, ParamKey};
 use crate::study::sample::{design_on, nominal_model};
+use crate::study::settings::RunSettings;
 use crate::study::{read_study, PreparedRun, Sampler, Study};
 
 /// `check` arguments.
@@ -57,6 +60,114 @@ fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
     Ok(best)
 }
 
+/// The nominal slider of one physics (SPEC §13): its cantilever, modes and
+/// closed-loop stability margin (SPEC §12).
+pub struct PhysicsView {
+    /// `"paper"`, `"corrected"` or the study's own mix.
+    pub label: String,
+    /// The four options, as words.
+    pub options: [(&'static str, &'static str); 4],
+    /// Cantilever lumped quantities.
+    pub cantilever: CantileverLumped,
+    /// Body mass and inertia the plant carries (kg, kg·m²).
+    pub body: (f64, f64),
+    /// Modes of the design plant `(f kHz, ζ)`.
+    pub modes: Vec<(f64, f64)>,
+    /// The nominal run's margin (closed loop when the controller is on).
+    pub margin: Margin,
+}
+
+impl PhysicsView {
+    /// As JSON.
+    pub fn json(&self) -> serde_json::Value {
+        let c = &self.cantilever;
+        json!({
+            "physics": self.label,
+            "options": self.options.iter().map(|(k, v)| (k.to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
+            "cantilever": {"k_c_n_per_m": c.k_c, "b_m": c.b, "m_kg": c.m, "g_n_per_v": c.g, "f_c_khz": c.frequency_hz() / 1e3},
+            "body": {"mass_kg": self.body.0, "inertia_kg_m2": self.body.1},
+            "modes": self.modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
+            "margin": {"margin_per_s": self.margin.margin_per_s, "critical_mode_khz": self.margin.critical_mode_khz,
+                       "critical_zeta": self.margin.critical_zeta},
+        })
+    }
+
+    /// As text lines.
+    pub fn text(&self) -> String {
+        let c = &self.cantilever;
+        let opts: Vec<String> = self.options.iter().map(|(k, v)| format!("{k} = {v}")).collect();
+        let modes: Vec<String> = self.modes.iter().map(|(f, z)| format!("{f:.1} kHz (ζ {:.2} %)", z * 100.0)).collect();
+        format!(
+            "  {:<10} {}
+             cantilever k_c {:.4e} N/m, m {:.4e} kg, g {:.4e} N/V, mode {:.0} kHz; body M {:.4e} kg, I {:.4e} kg·m²
+             plant modes {}
+             margin {:.1} 1/s at {:.1} kHz (ζ {:.2e})
+",
+            self.label,
+            opts.join(", "),
+            c.k_c,
+            c.m,
+            c.g,
+            c.frequency_hz() / 1e3,
+            self.body.0,
+            self.body.1,
+            modes.join(", "),
+            self.margin.margin_per_s,
+            self.margin.critical_mode_khz,
+            self.margin.critical_zeta
+        )
+    }
+}
+
+/// The nominal slider of `study` under `settings`' physics.
+pub fn physics_view(study: &Study, settings: &RunSettings, label: &str) -> anyhow::Result<PhysicsView> {
+    let model = nominal_model(study, settings)?;
+    let design = design_on(settings, &study.base)?;
+    let p = &settings.params;
+    Ok(PhysicsView {
+        label: label.to_string(),
+        options: [
+            ("compliance", p.cantilever.compliance.word()),
+            ("actuator", p.cantilever.actuator.word()),
+            ("tip_mass", p.cantilever.tip_mass.word()),
+            ("body_mass", p.slider.body_mass.word()),
+        ],
+        cantilever: model.plant.cantilever,
+        body: (model.plant.m_body, model.plant.inertia),
+        modes: design
+            .as_ref()
+            .map(|d| d.plant_modes.iter().map(|m| (m.freq_hz / 1e3, m.zeta)).collect())
+            .unwrap_or_default(),
+        margin: margin(&model),
+    })
+}
+
+/// The nominal slider of `study` as it is, and under the paper's and the
+/// corrected physics (SPEC §13; damping as given).
+pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
+    let mut paper = study.base.clone();
+    let d = crate::model::Params::default();
+    paper.params.cantilever.compliance = d.cantilever.compliance;
+    paper.params.cantilever.actuator = d.cantilever.actuator;
+    paper.params.cantilever.tip_mass = d.cantilever.tip_mass;
+    paper.params.slider.body_mass = d.slider.body_mass;
+    let mut corrected = study.base.clone();
+    corrected.params.correct();
+    let own = physics_view(study, &study.base, "study")?;
+    let mut views = Vec::new();
+    for (label, s) in [("paper", paper), ("corrected", corrected)] {
+        let mut v = physics_view(study, &s, label)?;
+        if v.options == own.options {
+            v.label = format!("{label} (the study's)");
+        }
+        views.push(v);
+    }
+    if views.iter().all(|v| v.options != own.options) {
+        views.insert(0, own);
+    }
+    Ok(views)
+}
+
 /// Run `check`; returns what to print on stdout.
 pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let study = read_study(&args.spec)?;
@@ -64,6 +175,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let model = nominal_model(&study, base)?;
     let design = design_on(base, base)?;
     let stab = check_dt(&model, study.dt).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let views = physics_views(&study)?;
     let cant = model.plant.cantilever;
     let total = study.total_runs();
     let steps = study.steps();
@@ -95,7 +207,9 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "varied": varied,
             "swept": study.sweep.iter().map(|s| s.key.name()).collect::<Vec<_>>(),
             "nominal": params.iter().map(|(s, n, v)| json!({"section": s, "key": n, "value": v})).collect::<Vec<_>>(),
-            "cantilever": {"k_c_n_per_m": cant.k_c, "b_m": cant.b, "m_kg": cant.m, "g_n_per_v": cant.g},
+            "cantilever": {"k_c_n_per_m": cant.k_c, "b_m": cant.b, "m_kg": cant.m, "g_n_per_v": cant.g,
+                           "f_c_khz": cant.frequency_hz() / 1e3},
+            "physics": views.iter().map(PhysicsView::json).collect::<Vec<_>>(),
             "modes": modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
             "observer_poles": poles.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
             "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt, "fastest": stab.source.to_string(),
@@ -140,8 +254,12 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         o.push_str(&format!("    {n:<28} {}\n", number(*v)));
     }
     o.push_str(&format!(
-        "\ncantilever  k_c {:.4e} N/m, b {:.4e} m, m {:.4e} kg, g {:.4e} N/V\n",
-        cant.k_c, cant.b, cant.m, cant.g
+        "\ncantilever  k_c {:.4e} N/m, b {:.4e} m, m {:.4e} kg, g {:.4e} N/V, mode {:.0} kHz\n",
+        cant.k_c,
+        cant.b,
+        cant.m,
+        cant.g,
+        cant.frequency_hz() / 1e3
     ));
     if design.is_some() {
         let m: Vec<String> = modes.iter().map(|(f, z)| format!("{f:.1} kHz (ζ {:.1} %)", z * 100.0)).collect();
@@ -150,6 +268,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         o.push_str(&format!("observer    poles {} rad/s\n", p.join(", ")));
     } else {
         o.push_str("controller  off (open loop)\n");
+    }
+    o.push_str("physics     the nominal slider as the study has it, and under the paper's and the corrected physics (SPEC §13)\n");
+    for v in &views {
+        o.push_str(&v.text());
     }
     o.push_str(&format!(
         "RK4         dt {} ns, stable up to {:.2} ns ({}): margin {:.1}×\n",

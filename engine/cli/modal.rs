@@ -1,5 +1,6 @@
 //! `cfp-mc modal`: paper Table 1 from Table 2's parameters, the nominal 3-DOF
-//! modes and the observer poles.
+//! modes and the observer poles, and the nominal slider under the paper's and
+//! the corrected physics (SPEC §13) with its stability margin (SPEC §12).
 
 use clap::Args;
 use serde_json::json;
@@ -17,7 +18,9 @@ pub struct ModalArgs {
 }
 
 /// Run `modal`, returning what to print.
-pub fn run(args: &ModalArgs) -> Result<String, crate::control::DesignError> {
+pub fn run(args: &ModalArgs) -> anyhow::Result<String> {
+    let default = crate::study::parse_study(super::DEFAULT_STUDY, "<embedded specs/default.toml>")?;
+    let views = super::check::physics_views(&default)?;
     let p = Params::default();
     let plant = Plant::new(&p, &p);
     let design = ControllerDesign::new(&plant, &p.forces, &ControllerSettings::default())?;
@@ -38,6 +41,7 @@ pub fn run(args: &ModalArgs) -> Result<String, crate::control::DesignError> {
                 "zeta": design.plant_modes.iter().map(|m| m.zeta).collect::<Vec<_>>(),
             },
             "observer_poles": design.observer_eigenvalues.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
+            "physics": views.iter().map(super::check::PhysicsView::json).collect::<Vec<_>>(),
         });
         return Ok(serde_json::to_string_pretty(&v).expect("plain JSON") + "\n");
     }
@@ -66,6 +70,12 @@ pub fn run(args: &ModalArgs) -> Result<String, crate::control::DesignError> {
             "  {re:>13.6e}  {im:>13.6e}  {:>7.1}\n",
             re.hypot(*im) / (2.0 * std::f64::consts::PI) / 1e3
         ));
+    }
+    out.push_str(
+        "\nThe default study's nominal slider under each physics (SPEC §13), closed loop, with its margin (SPEC §12)\n",
+    );
+    for v in &views {
+        out.push_str(&v.text());
     }
     Ok(out)
 }

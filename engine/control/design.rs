@@ -58,6 +58,9 @@ pub struct ControllerDesign {
     pub l_gain: Vector6<f64>,
     /// Design tip mass `m` (kg), in `B = [0,…,-1/m]`.
     pub m: f64,
+    /// `B` of the design plant for `u = -F_u`: `[0, r/M, 0, -r l/I_θ, 0, -1/m]`,
+    /// `r` = 1 when the actuator reacts on the body (SPEC §13), else 0.
+    pub b: Vector6<f64>,
     /// Design actuator gain `gᵈ` (N/V).
     pub g: f64,
     /// Design gap `FH0ᵈ` (m).
@@ -98,6 +101,12 @@ pub fn a_matrix(p: &Plant) -> Matrix6<f64> {
     a
 }
 
+/// `B` of the plant `p` for the paper's input `u = -F_u` (Eq. 9, with the
+/// actuator's reaction on the body of SPEC §13).
+pub fn b_vector(p: &Plant) -> Vector6<f64> {
+    Vector6::new(0.0, p.reaction / p.m_body, 0.0, -p.reaction * p.l / p.inertia, 0.0, -1.0 / p.cantilever.m)
+}
+
 fn scaled(a: &Matrix6<f64>) -> Matrix6<f64> {
     Matrix6::from_fn(|i, j| a[(i, j)] * SCALE[i] / SCALE[j] * TAU)
 }
@@ -132,6 +141,7 @@ impl ControllerDesign {
         Ok(ControllerDesign {
             a,
             l_gain,
+            b: b_vector(p),
             m: p.cantilever.m,
             g: p.cantilever.g,
             fh0: p.fh0,

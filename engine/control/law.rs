@@ -1,5 +1,8 @@
 //! The observer (paper Eq. 10) and sliding-mode law (Eq. 12–14) as they run on
-//! one run's plant (SPEC §8).
+//! one run's plant (SPEC §8). The observer is `x̂' = A x̂ + B u + f(x̂) + L e`
+//! with `B = [0, r/M, 0, -r l/I_θ, 0, -1/m]` (`r` = 1 for an internal actuator,
+//! SPEC §13); the law only involves rows 5 and 6, which `B`'s body rows leave
+//! unchanged.
 
 use super::design::ControllerDesign;
 use crate::math::{max, min};
@@ -13,6 +16,11 @@ pub struct Controller {
     pub a_rows: [[f64; 6]; 3],
     /// Observer gain `L`.
     pub l_gain: [f64; 6],
+    /// `B` rows 2 and 4 (the actuator's reaction on the body, SPEC §13):
+    /// `r/M` and `-r l/I_θ` of the design plant, 0 for a tip-force actuator.
+    pub b_z: f64,
+    /// See `b_z`: row 4, `-r l/I_θ` (1/(kg·m)).
+    pub b_theta: f64,
     /// Design tip mass `m` (kg).
     pub m: f64,
     /// `1/m` (1/kg).
@@ -53,6 +61,8 @@ impl Controller {
         Controller {
             a_rows: [row(1), row(3), row(5)],
             l_gain: std::array::from_fn(|i| design.l_gain[i]),
+            b_z: design.b[1],
+            b_theta: design.b[3],
             m: design.m,
             inv_m: 1.0 / design.m,
             inv_g: 1.0 / design.g,
@@ -93,11 +103,12 @@ impl Controller {
         ControlOutput {
             v,
             saturated: v_raw.abs() >= self.v_max,
+            // Rows 2 and 4 carry B u: zero unless the actuator reacts on the body.
             q_dot: [
                 q[1] + l[0] * e,
-                dot(&self.a_rows[0]) + l[1] * e,
+                self.b_z.mul_add(u_applied, dot(&self.a_rows[0]) + l[1] * e),
                 q[3] + l[2] * e,
-                dot(&self.a_rows[1]) + l[3] * e,
+                self.b_theta.mul_add(u_applied, dot(&self.a_rows[1]) + l[3] * e),
                 q[5] + l[4] * e,
                 a6q + (f_act - u_applied) * self.inv_m + l[5] * e,
             ],

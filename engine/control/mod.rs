@@ -17,6 +17,10 @@ pub enum DesignMode {
     PerRun,
 }
 
+impl crate::model::params::Word for DesignMode {
+    const WORDS: &'static [(&'static str, Self)] = &[("nominal", DesignMode::Nominal), ("per_run", DesignMode::PerRun)];
+}
+
 /// Controller settings (study section `[controller]`), SI units.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerSettings {

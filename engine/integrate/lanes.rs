@@ -164,14 +164,16 @@ soa!(ShortRangeSoa for ShortRangeModel { a_prime: f64, b_prime: f64, elec: f64, 
 soa!(ContactSoa for ContactModel { h_contact: f64, k: f64, c: f64 });
 soa!(PlantSoa for Plant {
     m_body: f64, inertia: f64, k_t: f64, c_t: f64, k_l: f64, c_l: f64, d_l: f64, d_t: f64, l: f64, fh0: f64,
-    c_c: f64, velocity: f64, inv_m_body: f64, inv_inertia: f64, inv_m: f64,
+    c_c: f64, reaction: f64, velocity: f64, inv_m_body: f64, inv_inertia: f64, inv_m: f64,
 } nested { cantilever: CantileverSoa, air: AirSoa, short_range: ShortRangeSoa, contact: ContactSoa });
 soa!(ControllerScalarsSoa for ControllerScalars {
-    m: f64, inv_m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
+    b_z: f64, b_theta: f64, m: f64, inv_m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
 } nested { f_act: ShortRangeSoa });
 
 /// The scalar fields of a [`Controller`] (its matrices are transposed apart).
 struct ControllerScalars {
+    b_z: f64,
+    b_theta: f64,
     m: f64,
     inv_m: f64,
     inv_g: f64,
@@ -207,16 +209,19 @@ impl<const W: usize> ControllerSoa<W> {
         for j in 0..6 {
             self.l_gain[j][l] = c.l_gain[j];
         }
-        let Controller { m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act, .. } = *c;
-        self.scalars.set(l, &ControllerScalars { m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act });
+        let Controller { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act, .. } = *c;
+        self.scalars.set(l, &ControllerScalars { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act });
     }
 
     #[inline(always)]
     fn get(&self, l: usize) -> Controller {
-        let ControllerScalars { m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act } = self.scalars.get(l);
+        let ControllerScalars { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act } =
+            self.scalars.get(l);
         Controller {
             a_rows: std::array::from_fn(|r| std::array::from_fn(|j| self.a_rows[r][j][l])),
             l_gain: std::array::from_fn(|j| self.l_gain[j][l]),
+            b_z,
+            b_theta,
             m,
             inv_m,
             inv_g,
@@ -241,6 +246,8 @@ fn idle_controller() -> Controller {
     Controller {
         a_rows: [[0.0; 6]; 3],
         l_gain: [0.0; 6],
+        b_z: 0.0,
+        b_theta: 0.0,
         m: 1.0,
         inv_m: 1.0,
         inv_g: 0.0,
@@ -326,7 +333,7 @@ impl<const W: usize> Params<W> {
         }
         for l in 0..W {
             let plant = self.plant.get(l);
-            let f = plant.body_derivatives(&xp(l), &d.get(l), aux.f_tip[l] + plant.cantilever.g * aux.v[l]);
+            let f = plant.body_derivatives(&xp(l), &d.get(l), aux.f_tip[l], plant.cantilever.g * aux.v[l]);
             for i in 0..6 {
                 out[i][l] = f[i];
             }

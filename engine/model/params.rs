@@ -24,6 +24,85 @@ pub struct Slider {
     pub l: f64,
     /// Passive (force-free) gap at the pole tip `FH0` (m), SPEC §1.
     pub fh0: f64,
+    /// Which body carries the tip mass (SPEC §13 `slider.body_mass`).
+    pub body_mass: BodyMass,
+    /// Side-pad damping as a fraction of critical, `c_t = 2 ζ_t sqrt(k_t M)`
+    /// (SPEC §13); NaN = not given (then `c_t` stands).
+    pub zeta_t: f64,
+}
+
+/// What the slider body's `M` and `I_θ` stand for (SPEC §13 `slider.body_mass`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BodyMass {
+    /// The whole slider's `M`, `I_θ` (the paper's model: the tip mass counted twice).
+    #[default]
+    Whole,
+    /// The body less the tip: `M - m`, `I_θ - m l²`.
+    LessTip,
+}
+
+/// The cantilever compliance `a = 1/k_c` (SPEC §13 `cantilever.compliance`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Compliance {
+    /// Eq. 1 as printed: `αβ(1+β)` in the numerator (the `b` numerator).
+    #[default]
+    Paper,
+    /// The Euler–Bernoulli two-layer beam: `(1+αβ)` in the numerator.
+    Bilayer,
+}
+
+/// Where the actuator force acts (SPEC §13 `cantilever.actuator`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Actuator {
+    /// `F_u` on the tip only (the paper's model).
+    #[default]
+    TipForce,
+    /// `F_u` on the tip and `-F_u` on the body at `s = -l` (the beam bends
+    /// against the slider it is built into).
+    Internal,
+}
+
+/// The cantilever's equivalent tip mass (SPEC §13 `cantilever.tip_mass`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TipMass {
+    /// Eq. 2, `m = k_c⁰/ω_n²` with the FEA `f_n`, scaled by volume (SPEC §6).
+    #[default]
+    Paper,
+    /// Rayleigh's first-mode tip mass of a uniform cantilever,
+    /// `m = (33/140) L w (ρ_s t_s + ρ_p t_p)`.
+    Beam,
+}
+
+/// A study-file word of one of the option enums.
+pub trait Word: Sized + Copy + 'static {
+    /// Every value with its spelling.
+    const WORDS: &'static [(&'static str, Self)];
+
+    /// The spelling of `self`.
+    fn word(self) -> &'static str
+    where
+        Self: PartialEq,
+    {
+        Self::WORDS.iter().find(|(_, v)| *v == self).map(|(w, _)| *w).expect("every value has a word")
+    }
+}
+
+impl Word for AirBearingLaw {
+    const WORDS: &'static [(&'static str, Self)] =
+        &[("integrated", AirBearingLaw::Integrated), ("paper", AirBearingLaw::Paper)];
+}
+impl Word for BodyMass {
+    const WORDS: &'static [(&'static str, Self)] = &[("whole", BodyMass::Whole), ("less_tip", BodyMass::LessTip)];
+}
+impl Word for Compliance {
+    const WORDS: &'static [(&'static str, Self)] = &[("paper", Compliance::Paper), ("bilayer", Compliance::Bilayer)];
+}
+impl Word for Actuator {
+    const WORDS: &'static [(&'static str, Self)] =
+        &[("tip_force", Actuator::TipForce), ("internal", Actuator::Internal)];
+}
+impl Word for TipMass {
+    const WORDS: &'static [(&'static str, Self)] = &[("paper", TipMass::Paper), ("beam", TipMass::Beam)];
 }
 
 /// Which centre-pad force law to use (SPEC §3, study key `air_bearing.law`).
@@ -34,16 +113,6 @@ pub enum AirBearingLaw {
     Integrated,
     /// `F = -k(h)(h - FH0) - c(h) ḣ`: the paper's Eq. 8 with a state-dependent `k`.
     Paper,
-}
-
-impl AirBearingLaw {
-    /// The study-file spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            AirBearingLaw::Integrated => "integrated",
-            AirBearingLaw::Paper => "paper",
-        }
-    }
 }
 
 /// Centre trailing-pad air bearing fits (paper Eq. 4, 5; SPEC §3).
@@ -117,6 +186,19 @@ pub struct Cantilever {
     pub f_n: f64,
     /// Cantilever damping `c_c` (N·s/m), 0 (paper §2.1).
     pub c_c: f64,
+    /// Cantilever damping as a fraction of critical, `c_c = 2 ζ_c sqrt(k_c m)`
+    /// (SPEC §13); NaN = not given (then `c_c` stands).
+    pub zeta_c: f64,
+    /// Compliance formula (SPEC §13).
+    pub compliance: Compliance,
+    /// Where the actuator force acts (SPEC §13).
+    pub actuator: Actuator,
+    /// Tip-mass rule (SPEC §13).
+    pub tip_mass: TipMass,
+    /// Density of the slider material `ρ_s` (kg/m³), for `tip_mass = "beam"` (AlTiC, 4250).
+    pub rho_slider: f64,
+    /// Density of the PZT `ρ_p` (kg/m³), for `tip_mass = "beam"` (7600).
+    pub rho_pzt: f64,
 }
 
 /// Every physical parameter of one run (or of the design point).
@@ -136,6 +218,18 @@ pub struct Params {
     pub velocity: f64,
 }
 
+impl Params {
+    /// SPEC §13 `physics = "corrected"`: every correction on (bilayer
+    /// compliance, internal actuator, beam tip mass, body less the tip); the
+    /// damping stays as given.
+    pub fn correct(&mut self) {
+        self.cantilever.compliance = Compliance::Bilayer;
+        self.cantilever.actuator = Actuator::Internal;
+        self.cantilever.tip_mass = TipMass::Beam;
+        self.slider.body_mass = BodyMass::LessTip;
+    }
+}
+
 impl Default for Params {
     /// SPEC defaults: Table 3 at 2.35 nm and the **chosen** values of SPEC §3–6.
     fn default() -> Self {
@@ -151,6 +245,8 @@ impl Default for Params {
                 d_t: 0.5358e-3,
                 l: 0.595e-3,
                 fh0: 2.35e-9,
+                body_mass: BodyMass::Whole,
+                zeta_t: f64::NAN,
             },
             air_bearing: AirBearing {
                 law: AirBearingLaw::Integrated,
@@ -180,6 +276,12 @@ impl Default for Params {
                 d31: -360e-12,
                 f_n: 538e3,
                 c_c: 0.0,
+                zeta_c: f64::NAN,
+                compliance: Compliance::Paper,
+                actuator: Actuator::TipForce,
+                tip_mass: TipMass::Paper,
+                rho_slider: 4250.0,
+                rho_pzt: 7600.0,
             },
             velocity: 15.0,
         }

@@ -5,7 +5,7 @@
 use super::air_bearing::{AirBearingModel, LawChoice};
 use super::cantilever::CantileverLumped;
 use super::contact::ContactModel;
-use super::params::Params;
+use super::params::{Actuator, BodyMass, Params};
 use super::short_range::ShortRangeModel;
 
 /// Disk surface heights and rates under the three pad positions at one instant
@@ -42,9 +42,9 @@ pub struct TipState {
 /// lumped quantities and the force laws prepared (SPEC §2–6).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plant {
-    /// Slider mass `M` (kg).
+    /// Body mass (kg): `M`, or `M - m` with `body_mass = "less_tip"` (SPEC §13).
     pub m_body: f64,
-    /// Pitch inertia `I_θ` (kg·m²).
+    /// Body pitch inertia (kg·m²): `I_θ`, or `I_θ - m l²` with `"less_tip"`.
     pub inertia: f64,
     /// Side trailing-pad stiffness `k_t` (N/m), SPEC §2 `F_t`.
     pub k_t: f64,
@@ -64,8 +64,11 @@ pub struct Plant {
     pub fh0: f64,
     /// Cantilever lumped quantities (`k_c`, `b`, `m`, `g`).
     pub cantilever: CantileverLumped,
-    /// Cantilever damping `c_c` (N·s/m).
+    /// Cantilever damping `c_c` (N·s/m): as given, or `2 ζ_c sqrt(k_c m)` (SPEC §13).
     pub c_c: f64,
+    /// The actuator's reaction on the body: 1 with `actuator = "internal"`
+    /// (`-F_u` at `s = -l`), 0 with `"tip_force"` (SPEC §13).
+    pub reaction: f64,
     /// Centre-pad air bearing.
     pub air: AirBearingModel,
     /// Short-range forces at this run's bias.
@@ -85,14 +88,27 @@ pub struct Plant {
 impl Plant {
     /// The plant of a run with parameters `p`; `nominal` supplies the reference
     /// cantilever of the mass volume rule (SPEC §6).
+    ///
+    /// The options of SPEC §13 apply here: the body carries `M - m` and
+    /// `I_θ - m l²` with `body_mass = "less_tip"` (the tip is a mass of its
+    /// own), damping ratios give `c_t = 2 ζ_t sqrt(k_t M_body)` and
+    /// `c_c = 2 ζ_c sqrt(k_c m)`, and an `"internal"` actuator pushes back on
+    /// the body. A non-positive body mass or inertia is refused at validation.
     pub fn new(p: &Params, nominal: &Params) -> Self {
         let cantilever = CantileverLumped::new(&p.cantilever, &nominal.cantilever);
         let s = &p.slider;
+        let (m_body, inertia) = match s.body_mass {
+            BodyMass::Whole => (s.mass, s.inertia),
+            BodyMass::LessTip => (s.mass - cantilever.m, s.inertia - cantilever.m * s.l * s.l),
+        };
+        let c_t = if s.zeta_t.is_nan() { s.c_t } else { 2.0 * s.zeta_t * (s.k_t * m_body).sqrt() };
+        let c = &p.cantilever;
+        let c_c = if c.zeta_c.is_nan() { c.c_c } else { 2.0 * c.zeta_c * (cantilever.k_c * cantilever.m).sqrt() };
         Plant {
-            m_body: s.mass,
-            inertia: s.inertia,
+            m_body,
+            inertia,
             k_t: s.k_t,
-            c_t: s.c_t,
+            c_t,
             k_l: s.k_l,
             c_l: s.c_l,
             d_l: s.d_l,
@@ -100,13 +116,17 @@ impl Plant {
             l: s.l,
             fh0: s.fh0,
             cantilever,
-            c_c: p.cantilever.c_c,
+            c_c,
+            reaction: match c.actuator {
+                Actuator::TipForce => 0.0,
+                Actuator::Internal => 1.0,
+            },
             air: AirBearingModel::new(&p.air_bearing, s.fh0, p.contact.h_contact),
             short_range: ShortRangeModel::new(&p.forces, p.forces.bias_v, p.contact.h_contact),
             contact: ContactModel::new(&p.contact, cantilever.m),
             velocity: p.velocity,
-            inv_m_body: 1.0 / s.mass,
-            inv_inertia: 1.0 / s.inertia,
+            inv_m_body: 1.0 / m_body,
+            inv_inertia: 1.0 / inertia,
             inv_m: 1.0 / cantilever.m,
         }
     }
@@ -136,24 +156,27 @@ impl Plant {
     /// `tip` must be [`Plant::tip`] of the same `x` and `d`.
     #[inline(always)]
     pub fn derivatives(&self, x: &[f64; 6], d: &DiskInput, tip: &TipState, f_u: f64) -> [f64; 6] {
-        self.body_derivatives(x, d, self.tip_forces(tip) + f_u)
+        self.body_derivatives(x, d, self.tip_forces(tip), f_u)
     }
 
-    /// State derivative of SPEC §2 given the total external force on the tip
-    /// `f_tip = F_ab + F_sr + F_k + F_u` (N).
+    /// State derivative of SPEC §2 given the gap forces on the tip
+    /// `f_tip = F_ab + F_sr + F_k` (N) and the actuator force `f_u` (N): on the
+    /// tip, and with an internal actuator `-f_u` on the body at `s = -l`
+    /// (SPEC §13: `M z̈_M` gains `-F_u`, `I_θ θ̈` gains `+l F_u`).
     #[inline(always)]
-    pub fn body_derivatives(&self, x: &[f64; 6], d: &DiskInput, f_tip: f64) -> [f64; 6] {
+    pub fn body_derivatives(&self, x: &[f64; 6], d: &DiskInput, f_tip: f64, f_u: f64) -> [f64; 6] {
         let [z, zd, th, thd, zm, zmd] = *x;
         let f_t = -self.k_t * (z - self.d_t * th - d.z_t) - self.c_t * (zd - self.d_t * thd - d.v_t);
         let f_l = -self.k_l * (z + self.d_l * th - d.z_l) - self.c_l * (zd + self.d_l * thd - d.v_l);
         let f_c = -self.cantilever.k_c * (zm - (z - self.l * th)) - self.c_c * (zmd - (zd - self.l * thd));
+        let f_r = self.reaction * f_u;
         [
             zd,
-            (f_t + f_l - f_c) * self.inv_m_body,
+            (f_t + f_l - f_c - f_r) * self.inv_m_body,
             thd,
-            (self.d_l * f_l - self.d_t * f_t + self.l * f_c) * self.inv_inertia,
+            self.l.mul_add(f_r, self.d_l * f_l - self.d_t * f_t + self.l * f_c) * self.inv_inertia,
             zmd,
-            (f_c + f_tip) * self.inv_m,
+            (f_c + (f_tip + f_u)) * self.inv_m,
         ]
     }
 }

@@ -175,6 +175,10 @@ define_keys! {
         d_l_mm: pos(), 1e-3, params.slider.d_l, "Mass centre to the leading pads d_l (mm), Table 3.";
         d_t_mm: pos(), 1e-3, params.slider.d_t, "Mass centre to the side trailing pads d_t (mm), Table 3.";
         l_mm: pos(), 1e-3, params.slider.l, "Mass centre to the pole tip l (mm), paper §2.2.";
+        zeta_t: range(0.0, 1.0), 1.0, params.slider.zeta_t, "Side-pad damping ratio ζ_t: c_t = 2ζ_t sqrt(k_t M), SPEC §13 (instead of c_t_ns_per_m).";
+    } + extra {
+        /// `"whole"` or `"less_tip"` (SPEC §13).
+        body_mass: Option<Spanned<String>>,
     }
     /// `[air_bearing]`: the centre-pad air bearing (SPEC §3, paper Eq. 4–5).
     AirBearing "air_bearing" => RawAirBearing {
@@ -216,6 +220,16 @@ define_keys! {
         d31_pm_per_v: range(-INF, INF), 1e-12, params.cantilever.d31, "Piezoelectric coefficient d31 (pm/V), Fig. 5.";
         f_n_khz: pos(), 1e3, params.cantilever.f_n, "First natural frequency of the nominal beam f_n (kHz), Eq. 2 (538, corrected).";
         c_c_ns_per_m: nonneg(), 1.0, params.cantilever.c_c, "Cantilever damping c_c (N·s/m), paper §2.1.";
+        zeta_c: range(0.0, 1.0), 1.0, params.cantilever.zeta_c, "Cantilever damping ratio ζ_c: c_c = 2ζ_c sqrt(k_c m), SPEC §13 (instead of c_c_ns_per_m).";
+        rho_slider_kg_m3: pos(), 1.0, params.cantilever.rho_slider, "Slider-material density ρ_s (kg/m³) for tip_mass = \"beam\", SPEC §13 (AlTiC 4250).";
+        rho_pzt_kg_m3: pos(), 1.0, params.cantilever.rho_pzt, "PZT density ρ_p (kg/m³) for tip_mass = \"beam\", SPEC §13 (7600).";
+    } + extra {
+        /// `"paper"` or `"bilayer"` (SPEC §13).
+        compliance: Option<Spanned<String>>,
+        /// `"tip_force"` or `"internal"` (SPEC §13).
+        actuator: Option<Spanned<String>>,
+        /// `"paper"` or `"beam"` (SPEC §13).
+        tip_mass: Option<Spanned<String>>,
     }
     /// `[sensor]`: the read-back measurement (SPEC §8).
     Sensor "sensor" => RawSensor {

@@ -1,13 +1,76 @@
-//! The physics checks of a study before anything runs: the controller can be
-//! designed and RK4 is stable at `dt` at every sweep point's nominal run
-//! (SPEC §8, §9).
+//! The physics checks of a study before anything runs: a damping is given in
+//! one form only, the body keeps a positive mass and inertia (SPEC §13), the
+//! controller can be designed and RK4 is stable at `dt` at every sweep point's
+//! nominal run (SPEC §8, §9).
 
 use super::error::Ctx;
+use super::keys::{Key, ParamKey};
 use super::raw::RawStudy;
 use super::validated::Study;
+use crate::model::params::Word;
+use crate::model::Plant;
+
+/// Whether `key` is given anywhere: its section, `[vary]` or `[sweep]`.
+fn given(study: &Study, raw: &RawStudy, key: ParamKey) -> bool {
+    let in_section = match key {
+        ParamKey::c_c_ns_per_m => raw.cantilever.as_ref().is_some_and(|c| c.get_ref().c_c_ns_per_m.is_some()),
+        ParamKey::zeta_c => raw.cantilever.as_ref().is_some_and(|c| c.get_ref().zeta_c.is_some()),
+        ParamKey::c_t_ns_per_m => raw.slider.as_ref().is_some_and(|c| c.get_ref().c_t_ns_per_m.is_some()),
+        ParamKey::zeta_t => raw.slider.as_ref().is_some_and(|c| c.get_ref().zeta_t.is_some()),
+        _ => false,
+    };
+    in_section
+        || study.vary.iter().any(|v| v.key == Key::Param(key))
+        || study.sweep.iter().any(|s| s.key == Key::Param(key))
+}
+
+/// A damping given both as an absolute value and as a ratio (SPEC §13).
+fn check_damping_forms(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
+    for (abs, ratio, what) in [
+        (ParamKey::c_c_ns_per_m, ParamKey::zeta_c, "the cantilever"),
+        (ParamKey::c_t_ns_per_m, ParamKey::zeta_t, "the side trailing pads"),
+    ] {
+        if given(study, raw, abs) && given(study, raw, ratio) {
+            cx.err_nospan(
+                ratio.name(),
+                format!(
+                    "{} and {} both give the damping of {what}: give one (the ratio sets {} = 2 ζ sqrt(k m))",
+                    abs.name(),
+                    ratio.name(),
+                    abs.name()
+                ),
+            );
+        }
+    }
+}
+
+/// The body less the tip must keep a positive mass and inertia (SPEC §13).
+fn check_body(study: &Study, p: u64, at: &str, cx: &mut Ctx) -> bool {
+    let s = study.point_settings(p);
+    let plant = Plant::new(&s.params, &study.base.params);
+    if plant.m_body > 0.0 && plant.inertia > 0.0 {
+        return true;
+    }
+    let c = &s.params.cantilever;
+    let (what, value, unit) =
+        if plant.m_body > 0.0 { ("I_θ - m l²", plant.inertia, "kg·m²") } else { ("M - m", plant.m_body, "kg") };
+    cx.err_nospan(
+        "body_mass",
+        format!(
+            "slider.body_mass = \"less_tip\" leaves the body {what} = {value:.4e} {unit} ≤ 0{at}: the tip mass m = {:.4e} kg \
+             (cantilever.tip_mass = \"{}\", compliance = \"{}\") is too heavy for mass_kg and inertia_kg_m2; \
+             use tip_mass = \"beam\" or body_mass = \"whole\"",
+            plant.cantilever.m,
+            c.tip_mass.word(),
+            c.compliance.word()
+        ),
+    );
+    false
+}
 
 /// Design the controller and check dt at every sweep point's nominal run.
 pub(super) fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
+    check_damping_forms(study, raw, cx);
     let dt_span = raw.study.as_ref().and_then(|s| s.get_ref().dt_ns.clone());
     for p in 0..study.points() {
         let at = if study.sweep.is_empty() {
@@ -16,6 +79,9 @@ pub(super) fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
             let vals: Vec<String> = study.point_values(p).iter().map(|(k, v)| format!("{} = {v}", k.name())).collect();
             format!(" (sweep point {p}: {})", vals.join(", "))
         };
+        if !check_body(study, p, &at, cx) {
+            return;
+        }
         let settings = study.point_settings(p);
         match super::sample::nominal_model(study, &settings) {
             Err(e) => {

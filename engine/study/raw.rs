@@ -62,6 +62,8 @@ pub struct RawStudyHeader {
     pub open_loop_baseline: Option<Spanned<bool>>,
     /// Replicate r of every sweep point draws the same tolerances and disk.
     pub common_random_numbers: Option<Spanned<bool>>,
+    /// `"paper"` (default) or `"corrected"`: every SPEC §13 correction at once.
+    pub physics: Option<Spanned<String>>,
 }
 
 /// One `[vary]` distribution.

@@ -14,7 +14,7 @@ use super::settings::{HarmonicSpec, RunSettings};
 use super::validated::{OutputSettings, Study, Swept, Varied};
 use super::vary::build_dist;
 use crate::control::DesignMode;
-use crate::model::AirBearingLaw;
+use crate::model::params::Word;
 
 /// Read and validate study `text`; `path` names it in errors.
 pub fn parse_study(text: &str, path: &str) -> Result<Study, StudyError> {
@@ -120,29 +120,48 @@ fn numeric_keys(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
 
 /// The words and switches: `air_bearing.law`, `forces.enabled`, `controller.enabled` and `.design`.
 fn words(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
-    if let Some(ab) = &raw.air_bearing {
-        if let Some(law) = &ab.get_ref().law {
-            match law.get_ref().as_str() {
-                "integrated" => base.params.air_bearing.law = AirBearingLaw::Integrated,
-                "paper" => base.params.air_bearing.law = AirBearingLaw::Paper,
-                other => cx.err(law, "law", word_error("law", other, &["integrated", "paper"])),
-            }
+    let header = raw.study.as_ref().map(|s| s.get_ref());
+    // The preset first: an option given on its own then overrides it.
+    if let Some(p) = header.and_then(|h| h.physics.as_ref()) {
+        match p.get_ref().as_str() {
+            "paper" => {}
+            "corrected" => base.params.correct(),
+            other => cx.err(p, "physics", word_error("physics", other, &["paper", "corrected"])),
         }
     }
+    let p = &mut base.params;
+    if let Some(ab) = &raw.air_bearing {
+        word(ab.get_ref().law.as_ref(), "law", &mut p.air_bearing.law, cx);
+    }
     if let Some(f) = raw.forces.as_ref().and_then(|f| f.get_ref().enabled.as_ref()) {
-        base.params.forces.enabled = *f.get_ref();
+        p.forces.enabled = *f.get_ref();
+    }
+    if let Some(s) = &raw.slider {
+        word(s.get_ref().body_mass.as_ref(), "body_mass", &mut p.slider.body_mass, cx);
+    }
+    if let Some(c) = &raw.cantilever {
+        let c = c.get_ref();
+        word(c.compliance.as_ref(), "compliance", &mut p.cantilever.compliance, cx);
+        word(c.actuator.as_ref(), "actuator", &mut p.cantilever.actuator, cx);
+        word(c.tip_mass.as_ref(), "tip_mass", &mut p.cantilever.tip_mass, cx);
     }
     if let Some(c) = &raw.controller {
         let c = c.get_ref();
         if let Some(e) = &c.enabled {
             base.controller.enabled = *e.get_ref();
         }
-        if let Some(d) = &c.design {
-            match d.get_ref().as_str() {
-                "nominal" => base.controller.design = DesignMode::Nominal,
-                "per_run" => base.controller.design = DesignMode::PerRun,
-                other => cx.err(d, "design", word_error("design", other, &["nominal", "per_run"])),
-            }
+        word(c.design.as_ref(), "design", &mut base.controller.design, cx);
+    }
+}
+
+/// Set `slot` from the word `w` of `key`, if given; an error names the valid words.
+fn word<T: Word + PartialEq>(w: Option<&Spanned<String>>, key: &str, slot: &mut T, cx: &mut Ctx) {
+    let Some(w) = w else { return };
+    match T::WORDS.iter().find(|(name, _)| *name == w.get_ref().as_str()) {
+        Some((_, v)) => *slot = *v,
+        None => {
+            let valid: Vec<&str> = T::WORDS.iter().map(|(n, _)| *n).collect();
+            cx.err(w, key, word_error(key, w.get_ref(), &valid));
         }
     }
 }
