@@ -56,3 +56,55 @@ fn the_passive_slider_without_forces_is_stable_at_fh0() {
     // (SPEC §11 Table 1: 68.8 kHz at 2.35 nm, ζ ≈ 4.8 %), damped by c_l only.
     assert!(m.margin_per_s > 0.0 && m.critical_zeta > 0.0 && m.critical_zeta < 0.1, "{m:?}");
 }
+
+/// The growth (or decay) rate (1/s) of the oscillation envelope over
+/// `[t0, t1]` µs of a trace: a least-squares line through the log of the
+/// largest step-to-step change of the tip deflection |Δz_m| in each 50 µs
+/// window (the difference takes out the equilibrium, and z_m, a small number,
+/// keeps its digits where the gap near 2.35 nm would round them away).
+fn envelope_rate(rows: &[cfp_mc::integrate::TraceRow], t0: f64, t1: f64) -> f64 {
+    let window = 50.0;
+    let mut pts: Vec<(f64, f64)> = Vec::new();
+    let mut start = t0;
+    while start + window <= t1 {
+        let peak = rows
+            .windows(2)
+            .filter(|w| w[0].t_us >= start && w[1].t_us < start + window)
+            .map(|w| (w[1].zm_nm - w[0].zm_nm).abs())
+            .fold(0.0, f64::max);
+        pts.push(((start + 0.5 * window) * 1e-6, peak.ln()));
+        start += window;
+    }
+    let n = pts.len() as f64;
+    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    sxy / sxx
+}
+
+#[test]
+fn margins_agree_with_the_time_domain_growth_and_decay_rates() {
+    // A flat disk, closed loop, forces at 0.5 V: the run starts from rest away
+    // from its equilibrium, so its own transient excites every mode; after
+    // 1 ms the least-stable one dominates the envelope.
+    for f in [0.996, 0.997, 1.003, 1.004] {
+        let text = format!(
+            "[study]\nname = \"v\"\nruns = 1\nduration_ms = 5.0\nsettle_ms = 0.1\n\
+             [vary]\nlength_mm = {{ dist = \"uniform\", lo = {l}, hi = {l} }}\n",
+            l = 0.5 * f
+        );
+        let st = common::study(&text);
+        let sampler = Sampler::new(&st).unwrap();
+        let traced = cfp_mc::runner::trace_run(&sampler, 0, true, 1).unwrap();
+        let m = margin(&traced.run.model);
+        let rate = envelope_rate(&traced.rows, 1000.0, 5000.0);
+        eprintln!("length x{f}: margin {:.1} 1/s, envelope rate {rate:.1} 1/s", m.margin_per_s);
+        assert!(m.margin_per_s.abs() > 1000.0 && m.margin_per_s.abs() < 10000.0, "{m:?}");
+        assert!(
+            (rate + m.margin_per_s).abs() <= 0.1 * m.margin_per_s.abs(),
+            "length x{f}: envelope {rate} vs -margin {}",
+            -m.margin_per_s
+        );
+        assert_eq!(traced.stats.margin_per_s, m.margin_per_s);
+    }
+}
