@@ -19,6 +19,14 @@ pub struct DiskProfile {
     pub bumps: Vec<Bump>,
 }
 
+impl DiskProfile {
+    /// Bumps whose centre passes under the pole tip (at `s = -l`) while the
+    /// track position of the mass centre runs over `[from, to)` (m).
+    pub fn bumps_under_tip(&self, pads: &PadGeometry, from: f64, to: f64) -> u64 {
+        self.bumps.iter().filter(|b| (from - pads.l..to - pads.l).contains(&b.centre)).count() as u64
+    }
+}
+
 /// Pad positions along the slider (m from the mass centre, positive toward the
 /// leading edge, SPEC §1) and the disk velocity (m/s).
 #[derive(Clone, Copy, Debug, PartialEq)]

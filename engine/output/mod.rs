@@ -11,7 +11,7 @@ pub mod sensitivity;
 pub mod summary;
 pub mod table;
 
-pub use self::parquet::{write_parquet_atomic, RunRow, TraceTable};
+pub use self::parquet::{write_parquet_atomic, Exposure, RunRow, TraceTable};
 pub use folder::StudyFolder;
 pub use layout::{PartPlan, PartSpec, Shard};
 pub use manifest::{Manifest, ManifestError, PartEntry};

@@ -30,10 +30,23 @@ pub struct RunRow {
     pub replicate: u64,
     /// Swept and varied inputs (file units), in column order.
     pub inputs: Vec<f64>,
+    /// What the run was exposed to while its statistics were taken.
+    pub exposure: Exposure,
     /// Closed-loop (or the study's) statistics.
     pub stats: RunStats,
     /// The same run with the controller off, with `open_loop_baseline`.
     pub open: Option<RunStats>,
+}
+
+/// A run's exposure over its statistics window `[settle, duration)`: the
+/// track its pole tip flew over and the bumps it met there. Rates per bump
+/// and per mm of track do not depend on the run length; counts do.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Exposure {
+    /// Bumps whose centre passed under the pole tip.
+    pub bumps_met: u64,
+    /// Track flown, `V (duration - settle)` (mm).
+    pub track_mm: f64,
 }
 
 /// Reads one statistic of a run.
@@ -80,6 +93,8 @@ pub fn run_schema(inputs: &[String], open: bool) -> SchemaRef {
     for name in inputs {
         fields.push(Field::new(name, DataType::Float64, false));
     }
+    fields.push(Field::new("bumps_met", DataType::Int64, false));
+    fields.push(Field::new("track_mm", DataType::Float64, false));
     stat_fields("", &mut fields);
     if open {
         stat_fields("open_", &mut fields);
@@ -107,6 +122,8 @@ pub fn rows_to_batch(schema: &SchemaRef, rows: &[RunRow], path: &str) -> Result<
     for i in 0..n_inputs {
         cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.inputs[i]))));
     }
+    cols.push(Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.exposure.bumps_met as i64))));
+    cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.exposure.track_mm))));
     stat_columns(rows.iter().map(|r| &r.stats), &mut cols);
     if rows.first().is_some_and(|r| r.open.is_some()) {
         stat_columns(rows.iter().map(|r| r.open.as_ref().expect("every row has open stats")), &mut cols);

@@ -33,6 +33,10 @@ pub struct RowDigest {
     pub v_peak_v: f64,
     /// Linear stability margin (1/s), SPEC §12.
     pub margin_per_s: f64,
+    /// Bumps met over the statistics window.
+    pub bumps_met: u64,
+    /// Track flown over the statistics window (mm).
+    pub track_mm: f64,
 }
 
 impl From<&RunRow> for RowDigest {
@@ -47,6 +51,8 @@ impl From<&RunRow> for RowDigest {
             fhm_max_abs_nm: r.stats.fhm_max_abs_nm,
             v_peak_v: r.stats.v_peak_v,
             margin_per_s: r.stats.margin_per_s,
+            bumps_met: r.exposure.bumps_met,
+            track_mm: r.exposure.track_mm,
         }
     }
 }
@@ -95,6 +101,8 @@ pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDiges
         "fhm_max_abs_nm",
         "v_peak_v",
         "margin_per_s",
+        "bumps_met",
+        "track_mm",
     ];
     let (meta, reader) = open_projected(path, &names)?;
     if let Some(want) = spec_hash {
@@ -124,6 +132,8 @@ pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDiges
         let max_abs = typed!("fhm_max_abs_nm", Float64Array);
         let v_peak = typed!("v_peak_v", Float64Array);
         let margin = typed!("margin_per_s", Float64Array);
+        let bumps = typed!("bumps_met", Int64Array);
+        let track = typed!("track_mm", Float64Array);
         for i in 0..batch.num_rows() {
             let name = status.value(i);
             let status = Status::ALL
@@ -140,6 +150,8 @@ pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDiges
                 fhm_max_abs_nm: max_abs.value(i),
                 v_peak_v: v_peak.value(i),
                 margin_per_s: if margin.is_null(i) { f64::NAN } else { margin.value(i) },
+                bumps_met: bumps.value(i) as u64,
+                track_mm: track.value(i),
             });
         }
         if batch.column(0).null_count() > 0 {

@@ -222,6 +222,72 @@ pub struct PointSummary {
     /// Low quantiles of `margin_per_s` (1/s), SPEC §12.
     #[serde(default)]
     pub margin_per_s: LowQuantiles,
+    /// Contact events per bump met and per mm of track, with 95 % intervals:
+    /// exposure rates that do not depend on the run length (present when the
+    /// runs met bumps).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bump_rates: Option<BumpRates>,
+}
+
+/// Contact events against the exposure of the runs (SPEC §7 bumps): a longer
+/// run meets more bumps, which is real exposure; these rates are per bump and
+/// per mm of track, so they are properties of the slider and the disk.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct BumpRates {
+    /// Bumps met by all runs.
+    pub bumps_met: u64,
+    /// Track flown by all runs (mm).
+    pub track_mm: f64,
+    /// Contact events of all runs.
+    pub contact_events: u64,
+    /// Contact events per bump met.
+    pub events_per_bump: f64,
+    /// 95 % interval of `events_per_bump` (Poisson, Wilson–Hilferty).
+    pub events_per_bump_ci: (f64, f64),
+    /// Contact events per mm of track.
+    pub events_per_mm: f64,
+    /// 95 % interval of `events_per_mm`.
+    pub events_per_mm_ci: (f64, f64),
+}
+
+/// 95 % interval of a Poisson mean from `k` events: the exact (Garwood)
+/// limits by bisection on the Poisson distribution function for k ≤ 100, the
+/// Wilson–Hilferty approximation of the chi-square limits above (within 0.1 %
+/// there).
+pub fn poisson_interval(k: u64) -> (f64, f64) {
+    if k > 100 {
+        let z = 1.959963984540054;
+        let (kl, ku) = (k as f64, k as f64 + 1.0);
+        let lo = kl * (1.0 - 1.0 / (9.0 * kl) - z / (3.0 * kl.sqrt())).powi(3);
+        let hi = ku * (1.0 - 1.0 / (9.0 * ku) + z / (3.0 * ku.sqrt())).powi(3);
+        return (lo, hi);
+    }
+    // P(X ≤ n; μ), summed in log space.
+    let cdf = |n: u64, mu: f64| -> f64 {
+        let mut term = -mu;
+        let mut sum = term.exp();
+        for i in 1..=n {
+            term += mu.ln() - (i as f64).ln();
+            sum += term.exp();
+        }
+        sum
+    };
+    // The μ at which `f` (decreasing in μ) crosses `target`.
+    let solve = |f: &dyn Fn(f64) -> f64, target: f64| {
+        let (mut a, mut b) = (0.0f64, 10.0 + 4.0 * k as f64);
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if f(m) > target {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let lo = if k == 0 { 0.0 } else { solve(&|mu| cdf(k - 1, mu), 0.975) };
+    let hi = solve(&|mu| cdf(k, mu), 0.025);
+    (lo, hi)
 }
 
 /// The whole study's summary.
@@ -252,6 +318,9 @@ pub struct PointAccumulator {
     v_peak: QuantileSketch,
     unstable: u64,
     margin: QuantileSketch,
+    bumps_met: u64,
+    track_mm: f64,
+    events: u64,
 }
 
 impl PointAccumulator {
@@ -271,6 +340,9 @@ impl PointAccumulator {
         self.v_peak.add(r.v_peak_v);
         self.unstable += !(r.margin_per_s >= 0.0) as u64;
         self.margin.add(r.margin_per_s);
+        self.bumps_met += r.bumps_met;
+        self.track_mm += r.track_mm;
+        self.events += r.contact_events.max(0) as u64;
     }
 
     /// Finish as the summary of `point` with sweep values `sweep`.
@@ -296,6 +368,19 @@ impl PointAccumulator {
                 p05: self.margin.quantile(0.05),
                 p50: self.margin.quantile(0.5),
             },
+            bump_rates: (self.bumps_met > 0).then(|| {
+                let (lo, hi) = poisson_interval(self.events);
+                let (b, mm) = (self.bumps_met as f64, self.track_mm);
+                BumpRates {
+                    bumps_met: self.bumps_met,
+                    track_mm: mm,
+                    contact_events: self.events,
+                    events_per_bump: self.events as f64 / b,
+                    events_per_bump_ci: (lo / b, hi / b),
+                    events_per_mm: self.events as f64 / mm,
+                    events_per_mm_ci: (lo / mm, hi / mm),
+                }
+            }),
         }
     }
 }
@@ -346,6 +431,26 @@ impl Summary {
                 out.push('\n');
             }
         }
+        for p in &self.points {
+            if let Some(b) = &p.bump_rates {
+                out.push_str(&format!(
+                    "\npoint {}: {} contact events over {} bumps and {:.1} mm of track: {:.3e} per bump [{:.3e}, {:.3e}], {:.3e} per mm [{:.3e}, {:.3e}] (95 %)",
+                    p.point,
+                    b.contact_events,
+                    b.bumps_met,
+                    b.track_mm,
+                    b.events_per_bump,
+                    b.events_per_bump_ci.0,
+                    b.events_per_bump_ci.1,
+                    b.events_per_mm,
+                    b.events_per_mm_ci.0,
+                    b.events_per_mm_ci.1
+                ));
+            }
+        }
+        if self.points.iter().any(|p| p.bump_rates.is_some()) {
+            out.push('\n');
+        }
         if !self.sensitivity.is_empty() {
             let top: Vec<String> =
                 self.sensitivity.iter().take(5).map(|s| format!("{} {:+.2}", s.key, s.rho_pass)).collect();
@@ -390,6 +495,20 @@ mod tests {
             assert!((got - want).abs() <= 0.0051 * want.abs() + 1e-12, "q {q}: {got} vs {want}");
         }
         assert!(big.buckets.len() < 3000, "{} buckets", big.buckets.len());
+    }
+
+    #[test]
+    fn poisson_interval_matches_the_exact_limits() {
+        // Exact 95 % limits (Garwood): k = 0: (0, 3.6889); 1: (0.02532, 5.5716); 10: (4.7954, 18.390).
+        let (lo, hi) = poisson_interval(0);
+        assert!(lo == 0.0 && (hi - 3.6889).abs() < 1e-4, "{hi}");
+        let (lo, hi) = poisson_interval(1);
+        assert!((lo - 0.02532).abs() < 1e-5 && (hi - 5.5716).abs() < 1e-4, "{lo} {hi}");
+        let (lo, hi) = poisson_interval(10);
+        assert!((lo - 4.7954).abs() < 1e-3 && (hi - 18.390).abs() < 1e-3, "{lo} {hi}");
+        // The approximation takes over smoothly.
+        let (a, b) = (poisson_interval(100), poisson_interval(101));
+        assert!(b.0 > a.0 && b.1 > a.1 && (b.1 - a.1) < 2.0, "{a:?} {b:?}");
     }
 
     #[test]

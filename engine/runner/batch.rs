@@ -9,7 +9,7 @@ use rayon::prelude::*;
 use super::RunError;
 use crate::integrate::lanes::{simulate_batch, Lane, LaneWidth};
 use crate::integrate::{margin, Numerics, StepObserver, TraceRecorder, TraceRow};
-use crate::output::RunRow;
+use crate::output::{Exposure, RunRow};
 use crate::stats::RunStats;
 use crate::study::{PreparedRun, Sampler};
 
@@ -74,6 +74,7 @@ pub fn simulate_ids(
                     run_id: r.run_id,
                     point: r.point,
                     replicate: r.replicate,
+                    exposure: exposure(&r, &num),
                     inputs: r.inputs,
                     stats: s,
                     open: open.as_ref().map(|o| o[i]),
@@ -86,6 +87,14 @@ pub fn simulate_ids(
         rows.extend(b?);
     }
     Ok(rows)
+}
+
+/// What run `r` meets over its statistics window (from step `settle_step` to
+/// the last step start).
+pub fn exposure(r: &PreparedRun, num: &Numerics) -> Exposure {
+    let from = num.settle_step as f64 * num.dt * r.model.pads.velocity;
+    let to = num.steps as f64 * num.dt * r.model.pads.velocity;
+    Exposure { bumps_met: r.model.disk.bumps_under_tip(&r.model.pads, from, to), track_mm: (to - from) * 1e3 }
 }
 
 /// One traced run: its statistics (equal to its row's, bit for bit) and every
