@@ -231,7 +231,9 @@ pub struct PointSummary {
 
 /// Contact events against the exposure of the runs (SPEC §7 bumps): a longer
 /// run meets more bumps, which is real exposure; these rates are per bump and
-/// per mm of track, so they are properties of the slider and the disk.
+/// per mm of track, so they are properties of the slider and the disk. They
+/// are taken over the linearly stable runs (`margin_per_s ≥ 0`): an unstable
+/// slider's contacts come from its instability, and it fails anyway.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BumpRates {
     /// Bumps met by all runs.
@@ -248,6 +250,67 @@ pub struct BumpRates {
     pub events_per_mm: f64,
     /// 95 % interval of `events_per_mm`.
     pub events_per_mm_ci: (f64, f64),
+    /// Stable runs that failed (any status but ok).
+    pub failed_runs: u64,
+    /// Of those, runs that met no bump (failures the bump model cannot explain).
+    pub failed_without_bump: u64,
+    /// Probability that one bump makes a run fail: the maximum-likelihood `p`
+    /// of `P(run passes) = (1-p)^N` for a run that meets `N` bumps (runs that
+    /// failed without a bump left out).
+    pub failure_per_bump: f64,
+    /// 95 % likelihood-ratio interval of `failure_per_bump`.
+    pub failure_per_bump_ci: (f64, f64),
+    /// Failures per mm of track: `λ` of `P(run passes) = exp(-λ L)` for a run
+    /// that flies `L` mm (the mean track of the runs).
+    pub failure_per_mm: f64,
+    /// 95 % interval of `failure_per_mm` (from the Wilson interval of the
+    /// failed fraction).
+    pub failure_per_mm_ci: (f64, f64),
+}
+
+/// The maximum-likelihood per-bump failure probability, with its 95 %
+/// likelihood-ratio interval, from `(bumps met, passed runs, failed runs)`
+/// groups: `log L(p) = Σ pass·N ln(1-p) + Σ fail·ln(1 - (1-p)^N)`.
+pub fn per_bump_failure(groups: &[(u64, u64, u64)]) -> (f64, (f64, f64)) {
+    let ll = |p: f64| -> f64 {
+        let q = (1.0 - p).max(1e-300);
+        groups
+            .iter()
+            .map(|&(n, ok, fail)| {
+                let n = n as f64;
+                ok as f64 * n * q.ln()
+                    + if fail > 0 { fail as f64 * (-(n * q.ln()).exp_m1()).max(1e-300).ln() } else { 0.0 }
+            })
+            .sum()
+    };
+    // log L is concave in p: golden-section search for its maximum on [0, 1).
+    let (mut a, mut b) = (0.0f64, 1.0 - 1e-12);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..200 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if ll(c) >= ll(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let p = 0.5 * (a + b);
+    let p = if p < 1e-12 { 0.0 } else { p };
+    let top = ll(p);
+    // 2 (log L(p̂) - log L(p)) = 3.841 on each side.
+    let edge = |mut inside: f64, mut outside: f64| {
+        for _ in 0..200 {
+            let m = 0.5 * (inside + outside);
+            if 2.0 * (top - ll(m)) < 3.841458820694124 {
+                inside = m;
+            } else {
+                outside = m;
+            }
+        }
+        0.5 * (inside + outside)
+    };
+    let lo = if p <= 1e-12 { 0.0 } else { edge(p, 0.0) };
+    (p, (lo, edge(p, 1.0 - 1e-12)))
 }
 
 /// 95 % interval of a Poisson mean from `k` events: the exact (Garwood)
@@ -321,6 +384,9 @@ pub struct PointAccumulator {
     bumps_met: u64,
     track_mm: f64,
     events: u64,
+    stable_runs: u64,
+    /// Stable runs by bumps met: (passed, failed).
+    by_bumps: BTreeMap<u64, (u64, u64)>,
 }
 
 impl PointAccumulator {
@@ -340,9 +406,20 @@ impl PointAccumulator {
         self.v_peak.add(r.v_peak_v);
         self.unstable += !(r.margin_per_s >= 0.0) as u64;
         self.margin.add(r.margin_per_s);
-        self.bumps_met += r.bumps_met;
-        self.track_mm += r.track_mm;
-        self.events += r.contact_events.max(0) as u64;
+        // Exposure rates over the linearly stable runs: an unstable slider's
+        // contacts come from its instability, not from the disk.
+        if r.margin_per_s >= 0.0 {
+            self.bumps_met += r.bumps_met;
+            self.track_mm += r.track_mm;
+            self.events += r.contact_events.max(0) as u64;
+            self.stable_runs += 1;
+            let g = self.by_bumps.entry(r.bumps_met).or_insert((0, 0));
+            if r.pass {
+                g.0 += 1;
+            } else {
+                g.1 += 1;
+            }
+        }
     }
 
     /// Finish as the summary of `point` with sweep values `sweep`.
@@ -371,7 +448,21 @@ impl PointAccumulator {
             bump_rates: (self.bumps_met > 0).then(|| {
                 let (lo, hi) = poisson_interval(self.events);
                 let (b, mm) = (self.bumps_met as f64, self.track_mm);
+                let failed_runs: u64 = self.by_bumps.values().map(|g| g.1).sum();
+                let failed_without_bump = self.by_bumps.get(&0).map_or(0, |g| g.1);
+                let groups: Vec<(u64, u64, u64)> =
+                    self.by_bumps.iter().filter(|(n, _)| **n > 0).map(|(&n, &(ok, fail))| (n, ok, fail)).collect();
+                let (p, p_ci) = per_bump_failure(&groups);
+                let l = mm / self.stable_runs.max(1) as f64;
+                let per_mm = |frac: f64| -(-frac).ln_1p() / l;
+                let (flo, fhi) = wilson(failed_runs, self.stable_runs);
                 BumpRates {
+                    failed_runs,
+                    failed_without_bump,
+                    failure_per_bump: p,
+                    failure_per_bump_ci: p_ci,
+                    failure_per_mm: per_mm(failed_runs as f64 / self.stable_runs.max(1) as f64),
+                    failure_per_mm_ci: (per_mm(flo), per_mm(fhi)),
                     bumps_met: self.bumps_met,
                     track_mm: mm,
                     contact_events: self.events,
@@ -434,7 +525,23 @@ impl Summary {
         for p in &self.points {
             if let Some(b) = &p.bump_rates {
                 out.push_str(&format!(
-                    "\npoint {}: {} contact events over {} bumps and {:.1} mm of track: {:.3e} per bump [{:.3e}, {:.3e}], {:.3e} per mm [{:.3e}, {:.3e}] (95 %)",
+                    "\npoint {}, stable runs: {} failed; per bump met {:.3e} [{:.3e}, {:.3e}], per mm of track {:.3e} [{:.3e}, {:.3e}] (95 %){}",
+                    p.point,
+                    b.failed_runs,
+                    b.failure_per_bump,
+                    b.failure_per_bump_ci.0,
+                    b.failure_per_bump_ci.1,
+                    b.failure_per_mm,
+                    b.failure_per_mm_ci.0,
+                    b.failure_per_mm_ci.1,
+                    if b.failed_without_bump > 0 {
+                        format!("; {} failed without meeting a bump", b.failed_without_bump)
+                    } else {
+                        String::new()
+                    }
+                ));
+                out.push_str(&format!(
+                    "\npoint {}, stable runs: {} contact events over {} bumps and {:.1} mm of track: {:.3e} per bump [{:.3e}, {:.3e}], {:.3e} per mm [{:.3e}, {:.3e}] (95 %)",
                     p.point,
                     b.contact_events,
                     b.bumps_met,
@@ -509,6 +616,24 @@ mod tests {
         // The approximation takes over smoothly.
         let (a, b) = (poisson_interval(100), poisson_interval(101));
         assert!(b.0 > a.0 && b.1 > a.1 && (b.1 - a.1) < 2.0, "{a:?} {b:?}");
+    }
+
+    #[test]
+    fn per_bump_failure_recovers_a_known_probability() {
+        // Runs meeting 1..=6 bumps, each bump failing with p = 0.05, in expectation.
+        let p = 0.05f64;
+        let groups: Vec<(u64, u64, u64)> = (1..=6u64)
+            .map(|n| {
+                let fail = (10000.0 * (1.0 - (1.0 - p).powi(n as i32))).round() as u64;
+                (n, 10000 - fail, fail)
+            })
+            .collect();
+        let (got, (lo, hi)) = per_bump_failure(&groups);
+        assert!((got - p).abs() < 2e-4, "{got}");
+        assert!(lo < p && p < hi && hi - lo < 0.01, "{lo} {hi}");
+        // No failure: 0, with an upper bound of about 3/(bumps met)... (LR: 1.92/N).
+        let (zero, (lo, hi)) = per_bump_failure(&[(2, 1000, 0)]);
+        assert!(zero < 1e-9 && lo == 0.0 && (hi * 2000.0 - 1.92).abs() < 0.05, "{zero} {hi}");
     }
 
     #[test]
