@@ -87,6 +87,21 @@ fn kernel(c: &mut Criterion) {
     }
 }
 
+/// The SPEC §12 margin of one run (Newton equilibrium, Jacobian, 12×12
+/// eigenvalues), against the kernel's cost of a default 1 ms run (100,000
+/// steps of the same run in a batch of 8, per run) on one thread.
+fn margin(c: &mut Criterion) {
+    let study = parse_study(&yield_spec(64, 1.0), "yield-margin").unwrap();
+    let runs = prepared(&study);
+    let mut g = c.benchmark_group("margin");
+    g.sampling_mode(SamplingMode::Flat).sample_size(10).measurement_time(Duration::from_secs(5));
+    g.throughput(Throughput::Elements(runs.len() as u64));
+    g.bench_function("yield-baseline-run", |b| {
+        b.iter(|| runs.iter().map(|r| cfp_mc::integrate::margin(&r.model).margin_per_s).sum::<f64>())
+    });
+    g.finish();
+}
+
 /// A whole study: sampling, the kernel on 2 threads, Parquet, summary.
 fn end_to_end(c: &mut Criterion) {
     let study = parse_study(&yield_spec(512, 1.0), "yield-e2e").unwrap();
@@ -111,6 +126,6 @@ fn end_to_end(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().noise_threshold(0.05).warm_up_time(Duration::from_secs(1));
-    targets = kernel, end_to_end
+    targets = kernel, margin, end_to_end
 }
 criterion_main!(benches);
