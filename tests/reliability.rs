@@ -81,7 +81,7 @@ fn sigkill_then_resume_equals_the_uninterrupted_study() {
             .spawn()
             .unwrap();
         let start = Instant::now();
-        while !out.join("part-00000.parquet").exists() && start.elapsed() < Duration::from_secs(60) {
+        while !out.join("parts").join("part-00000.parquet").exists() && start.elapsed() < Duration::from_secs(60) {
             std::thread::sleep(Duration::from_millis(5));
         }
         std::thread::sleep(Duration::from_millis(delay_ms));
@@ -118,11 +118,11 @@ fn resume_redoes_truncated_and_missing_parts() {
     assert!(run(&spec, &reference, &["--part-runs", "100"]).status.success());
     let out = base.join("damaged");
     assert!(run(&spec, &out, &["--part-runs", "100"]).status.success());
-    let p1 = out.join("part-00001.parquet");
+    let p1 = out.join("parts").join("part-00001.parquet");
     let len = std::fs::metadata(&p1).unwrap().len();
     let f = std::fs::OpenOptions::new().write(true).open(&p1).unwrap();
     f.set_len(len / 2).unwrap();
-    std::fs::remove_file(out.join("part-00003.parquet")).unwrap();
+    std::fs::remove_file(out.join("parts").join("part-00003.parquet")).unwrap();
     let o = run(&spec, &out, &["--part-runs", "100", "--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
     let err = stderr(&o);
@@ -168,21 +168,29 @@ fn a_write_error_stops_the_study_and_leaves_only_complete_parts() {
     let base = temp_dir("write-error");
     let spec = write_spec(&base, SPEC);
     let out = base.join("out");
-    std::fs::create_dir_all(&out).unwrap();
-    // A directory where part 2's temporary file must go: creating it fails.
-    std::fs::create_dir(out.join(".part-00002.parquet.tmp")).unwrap();
-    let o = run(&spec, &out, &["--part-runs", "100"]);
+    assert!(run(&spec, &out, &["--part-runs", "100"]).status.success());
+    // Parts 2.. lost; a directory where part 2 must go: renaming its
+    // temporary file there fails.
+    for i in 2..6 {
+        std::fs::remove_file(out.join("parts").join(format!("part-0000{i}.parquet"))).unwrap();
+    }
+    std::fs::remove_file(out.join("summary.json")).unwrap();
+    std::fs::create_dir_all(out.join("parts").join("part-00002.parquet")).unwrap();
+    let o = run(&spec, &out, &["--part-runs", "100", "--resume"]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     assert!(stderr(&o).contains("cannot write") && stderr(&o).contains("part-00002.parquet"), "{}", stderr(&o));
-    let names: Vec<String> =
-        std::fs::read_dir(&out).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
-    let mut parts: Vec<&String> = names.iter().filter(|n| n.starts_with("part-")).collect();
-    parts.sort();
-    assert_eq!(parts, ["part-00000.parquet", "part-00001.parquet"]);
-    assert!(!names.iter().any(|n| n == "summary.json"));
+    let names = |d: &std::path::Path| -> Vec<String> {
+        let mut v: Vec<String> =
+            std::fs::read_dir(d).unwrap().flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect();
+        v.sort();
+        v
+    };
+    assert_eq!(names(&out.join("parts")), ["part-00000.parquet", "part-00001.parquet", "part-00002.parquet"]);
+    assert!(out.join("parts").join("part-00002.parquet").is_dir(), "the obstacle is still a folder");
+    assert!(!names(&out).iter().any(|n| n == "summary.json" || n.ends_with(".tmp")), "{:?}", names(&out));
     assert_eq!(rows(&out).len(), 200, "the complete parts read back");
     // Once the fault is gone, --resume completes the study.
-    std::fs::remove_dir(out.join(".part-00002.parquet.tmp")).unwrap();
+    std::fs::remove_dir(out.join("parts").join("part-00002.parquet")).unwrap();
     let o = run(&spec, &out, &["--part-runs", "100", "--resume"]);
     assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(rows(&out).len(), 600);
@@ -236,7 +244,7 @@ fn shards_add_up_to_the_whole_study() {
         let shard = format!("{i}/3");
         let o = run(&spec, &sharded, &["--shard", &shard]);
         assert!(o.status.success(), "{}", stderr(&o));
-        assert!(sharded.join(format!("_shards/shard-{i}-of-3.json")).exists());
+        assert!(sharded.join(format!("shards/shard-{i}-of-3.json")).exists());
         if i < 3 {
             // Not all shards done: summarize says which runs are missing.
             let o = cfp(&["summarize", sharded.to_str().unwrap()]);

@@ -48,7 +48,7 @@ fn run(threads: usize, lanes: usize, part_runs: u64, tag: &str) -> (PathBuf, Vec
     opts.part_runs = part_runs;
     opts.progress = Progress::Quiet;
     run_study(&study, &opts).unwrap();
-    let mut parts: Vec<PathBuf> = std::fs::read_dir(&opts.out_dir)
+    let mut parts: Vec<PathBuf> = std::fs::read_dir(opts.out_dir.join("parts"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .filter(|p| p.extension().is_some_and(|e| e == "parquet"))
@@ -157,7 +157,10 @@ fn schema_metadata_manifest_summary() {
             f.name(),
             f.data_type()
         );
-        assert!(!f.is_nullable(), "{} is nullable", f.name());
+        // Only "not applicable" values are nulls (STUDY-SPEC): the divergence
+        // time of a run that did not diverge, the observer error open loop.
+        let may_be_null = ["diverged_at_us", "obs_err_rms_nm"].iter().any(|n| f.name().ends_with(n));
+        assert_eq!(f.is_nullable(), may_be_null, "{} nullable: {}", f.name(), f.is_nullable());
     }
     let rows = rows_text(&batches);
     // Point 1 is bias 1 V; common random numbers: replicate r has the same k_t at both points.
@@ -165,7 +168,7 @@ fn schema_metadata_manifest_summary() {
     let kt = |r: &str| r.split(';').find(|c| c.starts_with("k_t_n_per_m=")).unwrap().to_string();
     assert_eq!(kt(&rows[2]), kt(&rows[11]));
     assert!(rows.iter().all(|r| r.contains("open_status=contact;")), "the open loop with forces touches down");
-    let part = std::fs::File::open(dir.join("part-00000.parquet")).unwrap();
+    let part = std::fs::File::open(dir.join("parts").join("part-00000.parquet")).unwrap();
     let meta = ParquetRecordBatchReaderBuilder::try_new(part).unwrap().metadata().clone();
     let kv = meta.file_metadata().key_value_metadata().unwrap();
     let get = |k: &str| kv.iter().find(|e| e.key == k).and_then(|e| e.value.clone()).unwrap();
@@ -186,7 +189,7 @@ fn schema_metadata_manifest_summary() {
         assert!(lo <= y && y <= hi);
         assert_eq!(p["runs"], 9);
     }
-    assert!(dir.join("_traces").join("traces.parquet").exists());
+    assert!(dir.join("traces").join("traces.parquet").exists());
     let err = run_study(
         &parse_study(SMALL, "small.toml").unwrap(),
         &RunOptions {
@@ -201,4 +204,23 @@ fn schema_metadata_manifest_summary() {
     let e = fewer.with_overrides(Overrides { runs: Some(1), seed: None }).unwrap_err().to_string();
     assert!(e.contains("trace_runs names run 3"), "{e}");
     let _ = std::fs::remove_dir_all(dir);
+}
+
+#[test]
+fn not_applicable_values_are_nulls() {
+    // A closed-loop study with open-loop twins: no run diverges, the twins
+    // have no observer.
+    let study = parse_study(SMALL, "small.toml").unwrap();
+    let mut opts = RunOptions::for_study(&study);
+    opts.out_dir = temp_dir("nulls");
+    opts.progress = Progress::Quiet;
+    run_study(&study, &opts).unwrap();
+    let f = std::fs::File::open(opts.out_dir.join("parts").join("part-00000.parquet")).unwrap();
+    let batch = ParquetRecordBatchReaderBuilder::try_new(f).unwrap().build().unwrap().next().unwrap().unwrap();
+    let nulls = |name: &str| batch.column_by_name(name).unwrap().null_count();
+    let n = batch.num_rows();
+    assert_eq!(nulls("diverged_at_us"), n);
+    assert_eq!(nulls("open_obs_err_rms_nm"), n);
+    assert_eq!(nulls("obs_err_rms_nm"), 0);
+    let _ = std::fs::remove_dir_all(&opts.out_dir);
 }

@@ -130,7 +130,12 @@ impl Usage for RunError {
             | RunError::Mismatch { .. }
             | RunError::OutDir { .. }
             | RunError::Manifest(_)
-            | RunError::NoStudy(_) => true,
+            | RunError::NoStudy(_)
+            | RunError::UnsafeDir { .. }
+            | RunError::Busy { .. }
+            | RunError::NotOurs { .. }
+            | RunError::Foreign { .. }
+            | RunError::Stray { .. } => true,
             RunError::Design { .. } | RunError::Output(_) | RunError::Folder(_) => false,
         }
     }

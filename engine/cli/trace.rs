@@ -48,7 +48,8 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
             .map_err(|e| anyhow::anyhow!(e).context(format!("cannot create {}", parent.display())))?;
     }
     let batch = table.to_batch(&out.display().to_string())?;
-    write_parquet_atomic(&out, &trace_schema(), &[batch], &file_metadata(&study))?;
+    let tmp_dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
+    write_parquet_atomic(&out, tmp_dir, &trace_schema(), &[batch], &file_metadata(&study))?;
     let mut text =
         format!("study {} run {} ({} samples) -> {}\n", study.name, args.run_id, table.rows.len(), out.display());
     let inputs: Vec<String> =

@@ -1,6 +1,19 @@
 //! The study folder's file names (STUDY-SPEC "Output folder"), in one place:
 //! every reader and writer of a study folder asks [`StudyFolder`] for its
 //! paths.
+//!
+//! ```text
+//! results/<name>/
+//!   parts/part-NNNNN.parquet   the rows; nothing else lives here, so DuckDB,
+//!                              pandas, pyarrow and polars read the folder plainly
+//!   manifest.json              spec, hash, engine, seed, parts with digests
+//!   summary.json               per sweep point yield, rates, quantiles
+//!   traces/ shards/ report/    time series, shard manifests, the report
+//!   .lock                      held by the process writing the folder
+//! ```
+//!
+//! Temporary files are created in the folder itself (hidden, unique names),
+//! never in `parts/`, and renamed into place.
 
 use std::path::{Path, PathBuf};
 
@@ -10,12 +23,18 @@ use super::layout::Shard;
 pub const MANIFEST: &str = "manifest.json";
 /// `summary.json`: per sweep point yield, rates and quantiles.
 pub const SUMMARY: &str = "summary.json";
-/// The traced runs' folder (pyarrow and DuckDB's `*.parquet` skip `_` names).
-pub const TRACES_DIR: &str = "_traces";
+/// The rows' folder.
+pub const PARTS_DIR: &str = "parts";
+/// The traced runs' folder.
+pub const TRACES_DIR: &str = "traces";
 /// The `[output] trace_runs` time series.
 pub const TRACES_FILE: &str = "traces.parquet";
 /// The shard manifests' folder.
-pub const SHARDS_DIR: &str = "_shards";
+pub const SHARDS_DIR: &str = "shards";
+/// The lock file a writer holds (`run`, `--resume`, `summarize`).
+pub const LOCK: &str = ".lock";
+/// Prefix of the temporary files of atomic writes.
+pub const TEMP_PREFIX: &str = ".cfp-mc-";
 /// The report's folder.
 pub const REPORT_DIR: &str = "report";
 /// The report's page.
@@ -54,7 +73,12 @@ impl StudyFolder {
 
     /// Where the parts live.
     pub fn parts_dir(&self) -> PathBuf {
-        self.root.clone()
+        self.root.join(PARTS_DIR)
+    }
+
+    /// The lock file.
+    pub fn lock(&self) -> PathBuf {
+        self.root.join(LOCK)
     }
 
     /// Part number `index`.

@@ -17,6 +17,9 @@ pub struct PartEntry {
     pub first_run: u64,
     /// Runs in the part.
     pub runs: u64,
+    /// xxh3-64 digest of the file as written (16 hex digits).
+    #[serde(default)]
+    pub digest: String,
 }
 
 /// The manifest of a study folder or of one shard.
@@ -97,6 +100,9 @@ impl Manifest {
     /// as `what: asked vs found`; `None` when they agree.
     pub fn identity_mismatch(&self, other: &Manifest) -> Option<String> {
         let mut diffs = Vec::new();
+        if self.study != other.study {
+            diffs.push(format!("study {} vs {}", self.study, other.study));
+        }
         if self.spec_hash != other.spec_hash {
             diffs.push(format!("spec hash {} vs {}", self.spec_hash, other.spec_hash));
         }
@@ -113,23 +119,12 @@ impl Manifest {
     }
 }
 
-/// Write `bytes` to `path` through a temporary file beside it, synced and
-/// renamed; the temporary file is removed if anything fails.
+/// Write `bytes` to `path` atomically, the temporary file beside it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let tmp = super::temp_path(path);
-    let io = |p: &Path| {
-        let shown = p.display().to_string();
-        move |source| OutputError::Io { path: shown, source }
-    };
-    let result = (|| {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    super::write_atomic_with(path, dir, |mut f| {
         use std::io::Write;
-        let mut f = std::fs::File::create(&tmp).map_err(io(&tmp))?;
-        f.write_all(bytes).map_err(io(&tmp))?;
-        f.sync_all().map_err(io(&tmp))?;
-        std::fs::rename(&tmp, path).map_err(io(path))
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+        f.write_all(bytes).map_err(|source| OutputError::Io { path: path.display().to_string(), source })?;
+        Ok(f)
+    })
 }

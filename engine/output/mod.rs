@@ -40,8 +40,46 @@ pub enum OutputError {
     },
 }
 
-/// The hidden temporary name `.NAME.tmp` beside `path` that atomic writes use
-/// (DuckDB's `*.parquet` glob and pyarrow's folder discovery skip it).
-pub fn temp_path(path: &std::path::Path) -> std::path::PathBuf {
-    path.with_file_name(format!(".{}.tmp", path.file_name().map(|n| n.to_string_lossy()).unwrap_or_default()))
+/// Write a file atomically: `fill` writes into a fresh temporary file in
+/// `tmp_dir`, created exclusively under a unique hidden name (`O_EXCL`, so a
+/// symlink placed there is never written through), which is then synced,
+/// renamed to `path` and the folder synced. A reader never sees a partial
+/// file, and a failed write (a full disk, say) leaves no temporary behind.
+pub fn write_atomic_with(
+    path: &std::path::Path,
+    tmp_dir: &std::path::Path,
+    fill: impl FnOnce(std::fs::File) -> Result<std::fs::File, OutputError>,
+) -> Result<(), OutputError> {
+    let io = |p: &std::path::Path| {
+        let shown = p.display().to_string();
+        move |source| OutputError::Io { path: shown, source }
+    };
+    let named =
+        tempfile::Builder::new().prefix(folder::TEMP_PREFIX).suffix(".tmp").tempfile_in(tmp_dir).map_err(io(path))?;
+    let (file, temp) = named.into_parts();
+    let file = fill(file)?;
+    file.sync_all().map_err(io(path))?;
+    drop(file);
+    temp.persist(path).map_err(|e| io(path)(e.error))?;
+    if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::File::open(dir).and_then(|d| d.sync_all()).map_err(io(dir))?;
+    }
+    Ok(())
+}
+
+/// The xxh3-64 digest of the file at `path`, as 16 hex digits: what the
+/// manifest records of each part, checked before a part is kept or read.
+pub fn file_digest(path: &std::path::Path) -> std::io::Result<String> {
+    use std::io::Read;
+    let mut h = twox_hash::XxHash3_64::new();
+    let mut f = std::fs::File::open(path)?;
+    let mut buf = vec![0u8; 1 << 16];
+    loop {
+        let n = f.read(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        std::hash::Hasher::write(&mut h, &buf[..n]);
+    }
+    Ok(format!("{:016x}", std::hash::Hasher::finish(&h)))
 }

@@ -74,9 +74,14 @@ pub const F64_STATS: [(&str, StatGetter); 18] = [
     ("critical_zeta", |s| s.critical_zeta),
 ];
 
+/// The statistic columns that may be "not applicable" (STUDY-SPEC: a null,
+/// not a NaN): the divergence time of a run that did not diverge, the
+/// observer error of an open-loop run.
+pub const NULLABLE_STATS: [&str; 2] = ["diverged_at_us", "obs_err_rms_nm"];
+
 fn stat_fields(prefix: &str, fields: &mut Vec<Field>) {
     for (name, _) in F64_STATS {
-        fields.push(Field::new(format!("{prefix}{name}"), DataType::Float64, false));
+        fields.push(Field::new(format!("{prefix}{name}"), DataType::Float64, NULLABLE_STATS.contains(&name)));
     }
     fields.push(Field::new(format!("{prefix}contact_events"), DataType::Int64, false));
     fields.push(Field::new(format!("{prefix}status"), DataType::Utf8, false));
@@ -103,8 +108,12 @@ pub fn run_schema(inputs: &[String], open: bool) -> SchemaRef {
 }
 
 fn stat_columns<'a>(stats: impl Iterator<Item = &'a RunStats> + Clone, cols: &mut Vec<ArrayRef>) {
-    for (_, get) in F64_STATS {
-        cols.push(Arc::new(Float64Array::from_iter_values(stats.clone().map(get))));
+    for (name, get) in F64_STATS {
+        if NULLABLE_STATS.contains(&name) {
+            cols.push(Arc::new(Float64Array::from_iter(stats.clone().map(|s| Some(get(s)).filter(|v| !v.is_nan())))));
+        } else {
+            cols.push(Arc::new(Float64Array::from_iter_values(stats.clone().map(get))));
+        }
     }
     cols.push(Arc::new(Int64Array::from_iter_values(stats.clone().map(|s| s.contact_events))));
     cols.push(Arc::new(StringArray::from_iter_values(stats.clone().map(|s| s.status.name()))));
@@ -178,24 +187,20 @@ impl TraceTable {
     }
 }
 
-/// Write `batches` to `path` atomically: to a hidden `.NAME.tmp` beside it,
-/// synced, then renamed,
-/// so that a reader never sees a partial file. zstd, with `metadata` as
-/// key-value metadata.
+/// Write `batches` to `path` atomically (see [`super::write_atomic_with`]),
+/// the temporary file in `tmp_dir`: zstd, with `metadata` as key-value
+/// metadata (parquet 60 writes no page checksums; the manifest holds a
+/// digest of every part instead).
 pub fn write_parquet_atomic(
     path: &Path,
+    tmp_dir: &Path,
     schema: &SchemaRef,
     batches: &[RecordBatch],
     metadata: &[(String, String)],
 ) -> Result<(), OutputError> {
     let shown = path.display().to_string();
-    let io = |source: std::io::Error| OutputError::Io { path: shown.clone(), source };
     let enc = |e: parquet::errors::ParquetError| OutputError::Encode { path: shown.clone(), message: e.to_string() };
-    // Hidden while incomplete: DuckDB's `*.parquet` glob and pyarrow's folder
-    // discovery both skip it.
-    let tmp = super::temp_path(path);
-    let file = File::create(&tmp).map_err(io)?;
-    let written = (|| {
+    super::write_atomic_with(path, tmp_dir, |file: File| {
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(enc)?))
             .set_key_value_metadata(Some(metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect()))
@@ -204,14 +209,6 @@ pub fn write_parquet_atomic(
         for b in batches {
             w.write(b).map_err(enc)?;
         }
-        let file = w.into_inner().map_err(enc)?;
-        file.sync_all().map_err(io)?;
-        drop(file);
-        std::fs::rename(&tmp, path).map_err(io)
-    })();
-    // A failed write (a full disk, say) leaves no partial file behind.
-    if written.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    written
+        w.into_inner().map_err(enc)
+    })
 }

@@ -87,9 +87,53 @@ pub fn open_projected(
     Ok((meta, b.with_projection(mask).build().map_err(|e| bad(e.to_string()))?))
 }
 
+/// What a part must be to belong to a study: written for its spec, seed,
+/// runs per point and engine version, and (when the manifest recorded it)
+/// bit for bit the file that was written.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartIdentity {
+    /// `cfp_mc.spec_hash`.
+    pub spec_hash: String,
+    /// `cfp_mc.seed`.
+    pub seed: u64,
+    /// `cfp_mc.runs_per_point`.
+    pub runs_per_point: u64,
+    /// `cfp_mc.engine_version`.
+    pub engine_version: String,
+    /// The file's xxh3 digest as the manifest recorded it, if it did.
+    pub digest: Option<String>,
+}
+
+impl PartIdentity {
+    /// Why the part at `path` with key-value metadata `meta` is not this one.
+    fn mismatch(&self, path: &Path, meta: &[(String, String)]) -> Option<String> {
+        let get = |k: &str| meta.iter().find(|(key, _)| key == k).map(|(_, v)| v.as_str()).unwrap_or("(none)");
+        let want: [(&str, String); 4] = [
+            ("cfp_mc.spec_hash", self.spec_hash.clone()),
+            ("cfp_mc.seed", self.seed.to_string()),
+            ("cfp_mc.runs_per_point", self.runs_per_point.to_string()),
+            ("cfp_mc.engine_version", self.engine_version.clone()),
+        ];
+        for (k, v) in want {
+            if get(k) != v {
+                let what = k.trim_start_matches("cfp_mc.").replace('_', " ");
+                return Some(format!("written with {what} {}, not {v}", get(k)));
+            }
+        }
+        if let Some(d) = &self.digest {
+            match super::file_digest(path) {
+                Ok(got) if &got == d => {}
+                Ok(got) => return Some(format!("its content digest is {got}, not the {d} the manifest recorded")),
+                Err(e) => return Some(e.to_string()),
+            }
+        }
+        None
+    }
+}
+
 /// Read the summary columns of the part at `path`, checking that its footer is
-/// intact and, when `spec_hash` is given, that it was written for that spec.
-pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDigest>, BadPart> {
+/// intact and, when `expect` is given, that it is that study's part.
+pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<RowDigest>, BadPart> {
     let bad = |reason: String| BadPart { path: path.display().to_string(), reason };
     let names = [
         "run_id",
@@ -105,11 +149,8 @@ pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDiges
         "track_mm",
     ];
     let (meta, reader) = open_projected(path, &names)?;
-    if let Some(want) = spec_hash {
-        let got = meta.iter().find(|(k, _)| k == "cfp_mc.spec_hash").map(|(_, v)| v.as_str());
-        if got != Some(want) {
-            return Err(bad(format!("written for spec {}, not {want}", got.unwrap_or("(none)"))));
-        }
+    if let Some(why) = expect.and_then(|e| e.mismatch(path, &meta)) {
+        return Err(bad(why));
     }
     let mut out = Vec::new();
     for batch in reader {
@@ -161,10 +202,10 @@ pub fn read_digests(path: &Path, spec_hash: Option<&str>) -> Result<Vec<RowDiges
     Ok(out)
 }
 
-/// Check that the part at `path` holds exactly runs `first..end` of the spec
-/// `spec_hash`, in order, and return their digests.
-pub fn check_part(path: &Path, spec_hash: &str, first: u64, end: u64) -> Result<Vec<RowDigest>, BadPart> {
-    let rows = read_digests(path, Some(spec_hash))?;
+/// Check that the part at `path` is `expect`'s and holds exactly runs
+/// `first..end`, in order, and return their digests.
+pub fn check_part(path: &Path, expect: &PartIdentity, first: u64, end: u64) -> Result<Vec<RowDigest>, BadPart> {
+    let rows = read_digests(path, Some(expect))?;
     let in_order = rows.len() as u64 == end - first && rows.iter().zip(first..end).all(|(r, id)| r.run_id == id);
     if !in_order {
         return Err(BadPart {

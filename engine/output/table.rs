@@ -79,7 +79,8 @@ pub fn read_files(files: &[std::path::PathBuf], names: &[&str], max_rows: usize)
                 }
                 let dst = out.numeric.get_mut(*name).expect("inserted above");
                 if let Some(v) = a.downcast_ref::<Float64Array>() {
-                    dst.extend((0..take).map(|i| v.value(i)));
+                    // A null ("not applicable") reads as NaN.
+                    dst.extend((0..take).map(|i| if v.is_null(i) { f64::NAN } else { v.value(i) }));
                 } else if let Some(v) = a.downcast_ref::<Int64Array>() {
                     dst.extend((0..take).map(|i| v.value(i) as f64));
                 } else if let Some(v) = a.downcast_ref::<Int32Array>() {

@@ -9,6 +9,7 @@
 //! summary and manifest.
 
 mod batch;
+pub mod folder;
 mod progress;
 mod record;
 mod summarize;
@@ -26,11 +27,11 @@ use std::time::Instant;
 use crate::control::DesignError;
 use crate::integrate::lanes::{lanes_for, LaneWidth};
 use crate::output::parquet::{rows_to_batch, run_schema, trace_schema};
-use crate::output::readback::check_part;
+use crate::output::readback::{check_part, PartIdentity};
 use crate::output::summary::PointAccumulator;
 use crate::output::{
-    write_parquet_atomic, Manifest, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard,
-    StudyFolder, Summary, TraceTable,
+    write_parquet_atomic, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard, StudyFolder,
+    Summary, TraceTable,
 };
 use crate::study::{Sampler, Study};
 use progress::with_progress;
@@ -102,10 +103,8 @@ pub enum RunError {
         /// The manifest found.
         manifest: String,
     },
-    /// `--resume` found a manifest of a different study.
-    #[error(
-        "cannot resume {path}: it was written by a different study or engine ({what}); pass --force to replace it"
-    )]
+    /// The folder holds a different study (or one of another engine).
+    #[error("{path} holds a different study or one written by another engine ({what}); choose another --out, or pass --force to replace it")]
     Mismatch {
         /// The manifest.
         path: String,
@@ -133,6 +132,52 @@ pub enum RunError {
     /// Bad run options.
     #[error("{0}")]
     Options(String),
+    /// The output folder is not one to write into.
+    #[error("refusing to write into {path}: {why}")]
+    UnsafeDir {
+        /// The folder.
+        path: String,
+        /// Why.
+        why: String,
+    },
+    /// Another process writes the folder.
+    #[error("{path} is being written by {holder}; wait for it to finish (or stop it) and try again")]
+    Busy {
+        /// The folder.
+        path: String,
+        /// Who holds the lock.
+        holder: String,
+    },
+    /// The folder holds files but no cfp-mc study.
+    #[error(
+        "{path} holds files cfp-mc did not write (no manifest.json); cfp-mc writes only into an empty or new \
+         folder, or its own study folder: choose another --out"
+    )]
+    NotOurs {
+        /// The folder.
+        path: String,
+    },
+    /// A file in `parts/` that cfp-mc did not write.
+    #[error("{path} was not written by cfp-mc; remove it (nothing but parts lives in parts/)")]
+    Foreign {
+        /// The file.
+        path: String,
+    },
+    /// Parts that do not belong to the study's layout.
+    #[error(
+        "{path} holds parts that do not belong to this study's layout ({} runs per part): {}; \
+         pass --force to replace the folder",
+        part_runs,
+        parts.join(", ")
+    )]
+    Stray {
+        /// The parts folder.
+        path: String,
+        /// The stray part files.
+        parts: Vec<String>,
+        /// The plan's runs per part.
+        part_runs: u64,
+    },
 }
 
 /// What a finished study reports.
@@ -180,11 +225,19 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         .num_threads(opts.threads.unwrap_or(0))
         .build()
         .map_err(|e| RunError::Options(format!("cannot start worker threads: {e}")))?;
-    let plan = open_folder(study, opts, &folder, lanes)?;
+    let (plan, _lock, vouched) = open_folder(study, opts, &folder, lanes)?;
     let owned = plan.owned();
     let owned_runs: u64 = owned.iter().map(|p| p.runs()).sum();
     let done = Arc::new(AtomicU64::new(0));
-    let ctx = PartsRun { study, sampler: &sampler, folder: &folder, plan: &plan, lanes, resume: opts.resume };
+    let ctx = PartsRun {
+        study,
+        sampler: &sampler,
+        folder: &folder,
+        plan: &plan,
+        lanes,
+        resume: opts.resume,
+        vouched: &vouched,
+    };
     let parts =
         with_progress(owned_runs, opts.progress, done.clone(), || pool.install(|| run_parts(&ctx, &owned, &done)))?;
     // Traces belong to the whole study: written by it, or by shard 1.
@@ -212,57 +265,76 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     })
 }
 
-/// Check the folder against `opts` (an existing study is refused unless
-/// `--resume` matches it or `--force` replaces it), create it, and clear what
-/// `--force` replaces. Returns the part plan in force (a resumed study keeps
-/// the layout its parts were written with).
-fn open_folder(study: &Study, opts: &RunOptions, folder: &StudyFolder, lanes: LaneWidth) -> Result<PartPlan, RunError> {
+/// Check the folder against `opts` and take its lock ([`folder`]): a
+/// folder that is unsafe, holds files cfp-mc did not write, or holds another
+/// study is refused; an existing study is refused unless `--resume` matches
+/// it or `--force` replaces it; parts that do not belong to the plan are
+/// refused. Returns the part plan in force (a resumed study keeps the layout
+/// its parts were written with), the lock, and the parts the study's own
+/// manifest lists (with their digests, for `--resume`).
+fn open_folder(
+    study: &Study,
+    opts: &RunOptions,
+    folder: &StudyFolder,
+    lanes: LaneWidth,
+) -> Result<(PartPlan, folder::FolderLock, Vec<PartEntry>), RunError> {
     let dir = folder.root();
+    folder::check_out_dir(dir)?;
     let mut plan = PartPlan::new(study.total_runs(), opts.part_runs, opts.shard);
-    let manifest_path = plan.manifest_path(folder);
-    if manifest_path.exists() {
-        if opts.resume {
-            let found = Manifest::read(&manifest_path)?;
-            if let Some(what) = manifest_of(study, &plan, 0, &[], false).identity_mismatch(&found) {
-                return Err(RunError::Mismatch { path: manifest_path.display().to_string(), what });
-            }
-            // The parts already written fix the layout.
-            plan.part_runs = found.part_runs.max(1);
-        } else if !opts.force {
-            return Err(RunError::Exists {
-                path: dir.display().to_string(),
-                manifest: manifest_path.display().to_string(),
-            });
-        }
-    }
+    folder::check_ours(folder, &folder::manifests(folder)?)?;
     let out_dir_err = |source| RunError::OutDir { path: dir.display().to_string(), source };
-    std::fs::create_dir_all(dir).map_err(out_dir_err)?;
+    std::fs::create_dir_all(folder.parts_dir()).map_err(out_dir_err)?;
     if plan.shard.is_some() {
         std::fs::create_dir_all(folder.shards_dir()).map_err(out_dir_err)?;
     }
-    if opts.force {
-        // A whole study replaces everything it writes; a shard only its own parts.
-        let whole = plan.shard.is_none();
-        let owned = plan.owned();
-        let summary = folder.summary();
-        for entry in std::fs::read_dir(folder.parts_dir()).map_err(io_err(dir))?.flatten() {
-            let name = entry.file_name().to_string_lossy().to_string();
-            let mine = if whole {
-                crate::output::folder::is_part_file_name(&name) || entry.path() == summary
-            } else {
-                owned.iter().any(|p| p.file_name() == name)
-            };
-            if mine {
-                std::fs::remove_file(entry.path()).map_err(io_err(&entry.path()))?;
+    let lock = folder::lock(folder, plan.shard)?;
+    // Read again under the lock: what another writer left is now settled.
+    let found = folder::manifests(folder)?;
+    let manifest_path = plan.manifest_path(folder);
+    let asked = manifest_of(study, &plan, 0, &[], false);
+    if !opts.force {
+        for (path, m) in &found {
+            if let Some(what) = asked.identity_mismatch(m) {
+                return Err(RunError::Mismatch { path: path.display().to_string(), what });
             }
         }
-        let traces = folder.traces_dir();
-        if whole && traces.exists() {
-            std::fs::remove_dir_all(&traces).map_err(io_err(&traces))?;
+        match found.iter().find(|(p, _)| *p == manifest_path) {
+            Some((_, m)) if opts.resume => plan.part_runs = m.part_runs.max(1),
+            Some(_) => {
+                return Err(RunError::Exists {
+                    path: dir.display().to_string(),
+                    manifest: manifest_path.display().to_string(),
+                })
+            }
+            None if plan.shard.is_none() && !found.is_empty() => {
+                return Err(RunError::Exists {
+                    path: dir.display().to_string(),
+                    manifest: found[0].0.display().to_string(),
+                })
+            }
+            None => {}
         }
+    } else {
+        let own: Option<Vec<String>> = plan.shard.map(|_| plan.owned().iter().map(|p| p.file_name()).collect());
+        folder::force_clear(folder, &found, own.as_deref())?;
     }
+    folder::remove_temporaries(folder);
+    let names: Vec<String> = plan.all().map(|p| p.file_name()).collect();
+    let stray = folder::stray_parts(folder, &names);
+    if !stray.is_empty() {
+        return Err(RunError::Stray {
+            path: folder.parts_dir().display().to_string(),
+            parts: stray,
+            part_runs: plan.part_runs,
+        });
+    }
+    // The parts the study's manifest vouches for (by digest), for `--resume`.
+    let vouched = match found.into_iter().find(|(p, _)| *p == manifest_path) {
+        Some((_, m)) if opts.resume => m.parts,
+        _ => Vec::new(),
+    };
     manifest_of(study, &plan, lanes.lanes(), &[], false).write(&manifest_path)?;
-    Ok(plan)
+    Ok((plan, lock, vouched))
 }
 
 /// What [`run_parts`] needs beside the parts.
@@ -273,6 +345,8 @@ struct PartsRun<'a> {
     plan: &'a PartPlan,
     lanes: LaneWidth,
     resume: bool,
+    /// The parts the study's manifest listed before this run, with digests.
+    vouched: &'a [PartEntry],
 }
 
 /// What [`run_parts`] did.
@@ -291,8 +365,14 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
     let input_names: Vec<String> = study.input_columns().iter().map(|k| k.name()).collect();
     let schema = run_schema(&input_names, study.open_loop_baseline);
     let meta = file_metadata(study);
-    let hash = study.hash();
     let manifest_path = cx.plan.manifest_path(cx.folder);
+    let identity = |digest: Option<String>| PartIdentity {
+        spec_hash: study.hash(),
+        seed: study.seed,
+        runs_per_point: study.runs,
+        engine_version: ENGINE_VERSION.to_string(),
+        digest,
+    };
     let mut out = PartsDone {
         points: vec![PointAccumulator::default(); study.points() as usize],
         entries: Vec::new(),
@@ -302,10 +382,21 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
     };
     for part in owned {
         let path = cx.folder.part(part.index);
-        let entry = PartEntry { file: part.file_name(), first_run: part.first, runs: part.runs() };
+        let mut entry =
+            PartEntry { file: part.file_name(), first_run: part.first, runs: part.runs(), digest: String::new() };
+        // Kept only when the manifest vouches for it, bit for bit.
+        let vouched = cx.vouched.iter().find(|e| e.file == entry.file && !e.digest.is_empty());
         if cx.resume && path.exists() {
-            match check_part(&path, &hash, part.first, part.end) {
+            let checked = match vouched {
+                Some(v) => check_part(&path, &identity(Some(v.digest.clone())), part.first, part.end),
+                None => Err(crate::output::BadPart {
+                    path: path.display().to_string(),
+                    reason: "not listed with a digest in the manifest (written as the run was stopped?)".into(),
+                }),
+            };
+            match checked {
                 Ok(digests) => {
+                    entry.digest = vouched.map(|v| v.digest.clone()).unwrap_or_default();
                     for d in &digests {
                         out.points[d.point as usize].add(d);
                     }
@@ -322,7 +413,8 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
         let ids: Vec<u64> = (part.first..part.end).collect();
         let rows = simulate_ids(cx.sampler, &ids, cx.lanes, done)?;
         let batch = rows_to_batch(&schema, &rows, &path.display().to_string())?;
-        write_parquet_atomic(&path, &schema, &[batch], &meta)?;
+        write_parquet_atomic(&path, cx.folder.root(), &schema, &[batch], &meta)?;
+        entry.digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
         for r in &rows {
             out.points[r.point as usize].add(&RowDigest::from(r));
         }
@@ -348,6 +440,6 @@ fn write_traces(study: &Study, sampler: &Sampler, folder: &StudyFolder) -> Resul
     std::fs::create_dir_all(&tdir).map_err(io_err(&tdir))?;
     let path = folder.traces();
     let batch = table.to_batch(&path.display().to_string())?;
-    write_parquet_atomic(&path, &trace_schema(), &[batch], &file_metadata(study))?;
+    write_parquet_atomic(&path, folder.root(), &trace_schema(), &[batch], &file_metadata(study))?;
     Ok(())
 }

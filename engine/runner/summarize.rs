@@ -3,14 +3,15 @@
 //! sharded study have all finished, or for any study folder. Every run of the
 //! study must be in exactly one part, written for the same spec.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
+use super::folder::{lock, manifests};
 use super::record::{manifest_of, summary_of, write_json};
-use super::RunError;
-use crate::output::readback::read_digests;
+use super::{RunError, ENGINE_VERSION};
+use crate::output::readback::{read_digests, PartIdentity};
 use crate::output::summary::PointAccumulator;
 use crate::output::table::part_files;
-use crate::output::{Manifest, PartEntry, PartPlan, StudyFolder, Summary};
+use crate::output::{PartEntry, PartPlan, StudyFolder, Summary};
 use crate::study::{parse_study, Overrides, Study};
 
 /// What `summarize` found and wrote.
@@ -24,30 +25,27 @@ pub struct SummarizeReport {
     pub parts: u64,
 }
 
-/// The manifests in `dir`: `manifest.json` and every `_shards/*.json`.
-fn manifests(folder: &StudyFolder) -> Result<Vec<(PathBuf, Manifest)>, RunError> {
-    let mut paths = Vec::new();
-    let top = folder.manifest();
-    if top.exists() {
-        paths.push(top);
-    }
-    if let Ok(entries) = std::fs::read_dir(folder.shards_dir()) {
-        let mut shard: Vec<PathBuf> =
-            entries.flatten().map(|e| e.path()).filter(|p| p.extension().is_some_and(|x| x == "json")).collect();
-        shard.sort();
-        paths.extend(shard);
-    }
-    paths.into_iter().map(|p| Manifest::read(&p).map(|m| (p, m)).map_err(RunError::from)).collect()
-}
-
 /// Rebuild `dir`'s `summary.json` and `manifest.json` from its parts.
 pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
     let shown = dir.display().to_string();
     let folder = StudyFolder::new(dir);
+    if manifests(&folder)?.is_empty() {
+        return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no shards/*.json)")));
+    }
+    let _lock = lock(&folder, None)?;
     let found = manifests(&folder)?;
     let Some((first_path, first)) = found.first().cloned() else {
-        return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no _shards/*.json)")));
+        return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no shards/*.json)")));
     };
+    for (path, m) in &found {
+        if crate::study::spec_hash(&m.spec) != m.spec_hash {
+            return Err(RunError::Folder(format!(
+                "{}: its spec text does not match its spec hash {} (edited by hand?)",
+                path.display(),
+                m.spec_hash
+            )));
+        }
+    }
     for (path, m) in &found[1..] {
         if let Some(what) = first.identity_mismatch(m) {
             return Err(RunError::Folder(format!(
@@ -70,7 +68,21 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
     let mut points: Vec<PointAccumulator> = vec![PointAccumulator::default(); study.points() as usize];
     let mut parts = Vec::new();
     for name in &names {
-        let rows = read_digests(&folder.parts_dir().join(name), Some(&first.spec_hash))
+        // Every part must be vouched for by a manifest, bit for bit.
+        let Some(listed) = found.iter().flat_map(|(_, m)| m.parts.iter()).find(|p| p.file == *name) else {
+            return Err(RunError::Folder(format!(
+                "{}: no manifest lists it (a stale part of another layout?); remove it or run the study again with --force",
+                folder.parts_dir().join(name).display()
+            )));
+        };
+        let identity = PartIdentity {
+            spec_hash: first.spec_hash.clone(),
+            seed: first.seed,
+            runs_per_point: first.runs_per_point,
+            engine_version: ENGINE_VERSION.to_string(),
+            digest: (!listed.digest.is_empty()).then(|| listed.digest.clone()),
+        };
+        let rows = read_digests(&folder.parts_dir().join(name), Some(&identity))
             .map_err(|e| RunError::Folder(e.to_string()))?;
         for r in &rows {
             match seen.get_mut(r.run_id as usize) {
@@ -86,6 +98,7 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
             file: name.clone(),
             first_run: rows.first().map_or(0, |r| r.run_id),
             runs: rows.len() as u64,
+            digest: listed.digest.clone(),
         });
     }
     if duplicates > 0 {

@@ -43,11 +43,11 @@ pub fn paper_case(lambda_mm: f64, closed: bool, forces: bool, bias: f64) -> Stri
 pub fn rows(dir: &std::path::Path) -> Vec<Vec<String>> {
     use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
     use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
-    let mut names: Vec<_> = std::fs::read_dir(dir)
+    let mut names: Vec<_> = std::fs::read_dir(dir.join("parts"))
         .unwrap()
         .flatten()
         .map(|e| e.path())
-        .filter(|p| p.file_name().unwrap().to_string_lossy().starts_with("part-"))
+        .filter(|p| p.is_file() && p.file_name().unwrap().to_string_lossy().starts_with("part-"))
         .collect();
     names.sort();
     let mut out = Vec::new();
@@ -62,7 +62,9 @@ pub fn rows(dir: &std::path::Path) -> Vec<Vec<String>> {
                     .iter()
                     .map(|c| {
                         let a = c.as_any();
-                        if let Some(v) = a.downcast_ref::<Int64Array>() {
+                        if c.is_null(i) {
+                            "null".to_string()
+                        } else if let Some(v) = a.downcast_ref::<Int64Array>() {
                             v.value(i).to_string()
                         } else if let Some(v) = a.downcast_ref::<Int32Array>() {
                             v.value(i).to_string()
