@@ -166,21 +166,23 @@ fn shard_holders(folder: &StudyFolder) -> Option<String> {
     (!pids.is_empty()).then(|| format!("its shards ({})", pids.join(", ")))
 }
 
-/// Whether `dir` holds anything but what this run may create.
-fn has_files(dir: &Path) -> bool {
-    std::fs::read_dir(dir).is_ok_and(|mut it| it.any(|_| true))
-}
-
-/// Refuse a folder that holds files but no cfp-mc manifest.
+/// Refuse a folder that holds files but no cfp-mc manifest. What a cfp-mc
+/// writer creates before its first manifest (the lock, `parts/`, `shards/`,
+/// its temporaries) does not count: shards starting together see each
+/// other's.
 pub fn check_ours(folder: &StudyFolder, found: &[(PathBuf, Manifest)]) -> Result<(), RunError> {
-    let root = folder.root();
-    if found.is_empty() && has_files(root) {
-        let lock_only = std::fs::read_dir(root)
-            .map(|it| it.flatten().all(|e| e.file_name() == crate::output::folder::LOCK))
-            .unwrap_or(false);
-        if !lock_only {
-            return Err(RunError::NotOurs { path: root.display().to_string() });
-        }
+    if !found.is_empty() {
+        return Ok(());
+    }
+    use crate::output::folder::{LOCK, PARTS_DIR, SHARDS_DIR};
+    let foreign = std::fs::read_dir(folder.root()).is_ok_and(|it| {
+        it.flatten().any(|e| {
+            let n = e.file_name().to_string_lossy().to_string();
+            !(n == LOCK || n == PARTS_DIR || n == SHARDS_DIR || n.starts_with(TEMP_PREFIX))
+        })
+    });
+    if foreign {
+        return Err(RunError::NotOurs { path: folder.root().display().to_string() });
     }
     Ok(())
 }
