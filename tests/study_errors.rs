@@ -75,3 +75,32 @@ fn missing_name_is_an_error() {
     let e = errors("[study]\nruns = 3\n");
     assert!(e[0].contains("study.name is required"), "{e:?}");
 }
+
+/// Studies that used to give silently wrong rows, or panic, are refused.
+#[test]
+fn silently_wrong_or_panicking_studies_are_refused() {
+    let cases: &[(&str, &str)] = &[
+        ("[study]\nname = \"x\"\nduration_ms = 0.2\nsettle_ms = 0.199999\n", "shorter than one step"),
+        ("[study]\nname = \"x\"\n[vary]\nbias_v = { dist = \"choice\", values = [0.0, 1.0], weights = [inf, 1.0] }\n", "finite"),
+        ("[study]\nname = \"x\"\n[vary]\nbias_v = { dist = \"choice\", values = [0.0, 1.0], weights = [0.0, 0.0] }\n", "not all 0"),
+        ("[study]\nname = \"x\"\n[vary]\nbias_v = { dist = \"choice\", values = [nan, 1.0] }\n", "finite"),
+        (
+            "[study]\nname = \"x\"\n[vary]\nk_t_n_per_m = { dist = \"normal\", mean = 3e5, sd = 1.0, clip = [3e5, 3.000000000001e5] }\n",
+            "of the normal's mass",
+        ),
+        ("[study]\nname = \"x\"\ndt_ns = 1e-6\n", "steps per run"),
+        ("[study]\nname = \"x\"\n[slider]\nk_t_n_per_m = 1e308\n", "controller design failed"),
+        ("[study]\nname = \"x\"\n[contact]\nk_contact_n_per_m = 1e308\n", "unstable for RK4"),
+    ];
+    for (text, want) in cases {
+        let e = errors(text).join("\n");
+        assert!(e.contains(want), "{text}\n-> {e}");
+    }
+}
+
+#[test]
+fn runs_from_the_command_line_obey_the_files_limits() {
+    let st = parse_study("[study]\nname = \"x\"\n[sweep]\nbias_v = [0.0, 1.0]\n", "t.toml").unwrap();
+    let e = st.with_overrides(cfp_mc::study::Overrides { runs: Some(9223372036854775808), seed: None }).unwrap_err();
+    assert!(e.to_string().contains("too many"), "{e}");
+}

@@ -105,7 +105,9 @@ pub fn analyse(model: &RunModel) -> StabilityReport {
     StabilityReport {
         loop_fastest,
         contact_fastest,
-        lambda_max: lm.max(cm),
+        // A NaN eigenvalue (a parameter too large for f64) must fail the
+        // check, not be skipped by `max`.
+        lambda_max: if lm.is_nan() || cm.is_nan() { f64::NAN } else { lm.max(cm) },
         source: if lm >= cm { FastestSource::Loop } else { FastestSource::Contact },
     }
 }

@@ -102,9 +102,19 @@ impl Mode {
 }
 
 /// Eigenvalues of a real square matrix given row by row (faer's dense EVD).
+/// A matrix with non-finite entries, or one the iteration does not converge
+/// on (entries near the f64 limits), gives NaN eigenvalues, which every
+/// caller refuses (design, the dt check) or reports (the margin): never a
+/// panic.
 pub fn eigenvalues(n: usize, a: impl Fn(usize, usize) -> f64) -> Vec<(f64, f64)> {
     let m = faer::Mat::<f64>::from_fn(n, n, a);
-    m.eigenvalues().expect("eigenvalues of a finite matrix").into_iter().map(|c| (c.re, c.im)).collect()
+    if !(0..n).all(|j| (0..n).all(|i| m[(i, j)].is_finite())) {
+        return vec![(f64::NAN, f64::NAN); n];
+    }
+    match m.eigenvalues() {
+        Ok(ev) => ev.into_iter().map(|c| (c.re, c.im)).collect(),
+        Err(_) => vec![(f64::NAN, f64::NAN); n],
+    }
 }
 
 /// Underdamped modes (one per complex pair, `Im λ > 0`) sorted by frequency.

@@ -281,8 +281,25 @@ fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: &mut Ctx) -
     }
     let steps_per_run = duration_ms * 1e6 / dt_ns;
     if steps_per_run > 1e10 {
-        if let Some(x) = header.and_then(|h| h.duration_ms.as_ref()) {
-            cx.err(x, "duration_ms", format!("{steps_per_run:.3e} steps per run is more than 1e10"));
+        let msg = format!(
+            "{steps_per_run:.3e} steps per run (duration_ms = {duration_ms} at dt_ns = {dt_ns}) is more than 1e10"
+        );
+        match header.and_then(|h| h.duration_ms.as_ref().or(h.dt_ns.as_ref())) {
+            Some(x) => cx.err(x, "duration_ms", msg),
+            None => cx.err_nospan("duration_ms", msg),
+        }
+    }
+    // The statistics need at least one counted step: a shorter window gives
+    // NaN statistics that would read as `ok`.
+    let counted = ((duration_ms - settle_ms) * 1e6 / dt_ns).floor();
+    if dt_ns * 1e-6 <= duration_ms && counted < 1.0 {
+        let msg = format!(
+            "duration_ms - settle_ms = {} ms is shorter than one step (dt_ns = {dt_ns}): no step would be counted",
+            duration_ms - settle_ms
+        );
+        match header.and_then(|h| h.settle_ms.as_ref().or(h.duration_ms.as_ref())) {
+            Some(x) => cx.err(x, "settle_ms", msg),
+            None => cx.err_nospan("settle_ms", msg),
         }
     }
     Header { name, runs, seed, duration_ms, settle_ms, dt_ns }

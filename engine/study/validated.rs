@@ -163,6 +163,16 @@ impl Study {
                     message: "--runs must be at least 1".into(),
                 });
             }
+            // The same limit as `study.runs`: points × runs at most 2^40.
+            if self.points().checked_mul(r).is_none_or(|t| t > 1u64 << 40) {
+                return Err(StudyError::Override {
+                    flag: "--runs".into(),
+                    message: format!(
+                        "--runs {r}: {} sweep points × {r} runs is too many (at most 2^40)",
+                        self.points()
+                    ),
+                });
+            }
             self.runs = r;
         }
         if let Some(s) = o.seed {

@@ -79,6 +79,14 @@ pub(super) fn build_dist(
                         bad(cx, format!("clip = [{lo}, {hi}] excludes the mean {mean}"));
                         return None;
                     }
+                    let mass = normal_mass(mean, sd, lo, hi);
+                    if sd > 0.0 && mass < 1e-6 {
+                        bad(
+                            cx,
+                            format!("clip = [{lo}, {hi}] holds {mass:.2e} of the normal's mass (< 1e-6): widen it"),
+                        );
+                        return None;
+                    }
                     Some((lo, hi))
                 }
                 Some(_) => {
@@ -125,11 +133,15 @@ pub(super) fn build_dist(
                 return None;
             };
             let weights = raw.weights.as_ref().map(|w| w.get_ref().clone()).unwrap_or_else(|| vec![1.0; values.len()]);
+            if values.iter().any(|v| !v.is_finite()) {
+                bad(cx, "values must be finite numbers".into());
+                return None;
+            }
             if weights.len() != values.len()
-                || weights.iter().any(|w| !(*w >= 0.0))
-                || weights.iter().sum::<f64>() <= 0.0
+                || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0))
+                || !(weights.iter().sum::<f64>() > 0.0)
             {
-                bad(cx, "weights must be as many as values, ≥ 0, not all 0".into());
+                bad(cx, "weights must be as many as values, finite, ≥ 0, not all 0".into());
                 return None;
             }
             let total: f64 = weights.iter().sum();
@@ -157,4 +169,42 @@ pub(super) fn build_dist(
         }
     }
     Some(dist)
+}
+
+/// `erfc(x)` with fractional error below 1.2e-7 everywhere (Numerical
+/// Recipes' Chebyshev fit).
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.26551223
+        + t * (1.00002368
+            + t * (0.37409196
+                + t * (0.09678418
+                    + t * (-0.18628806
+                        + t * (0.27886807
+                            + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
+}
+
+/// The probability mass of `N(mean, sd²)` in `[lo, hi]`, from the tails so
+/// that a small mass keeps its digits.
+fn normal_mass(mean: f64, sd: f64, lo: f64, hi: f64) -> f64 {
+    let upper_tail = |x: f64| 0.5 * erfc((x - mean) / (sd * std::f64::consts::SQRT_2));
+    (upper_tail(lo) - upper_tail(hi)).clamp(0.0, 1.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::normal_mass;
+
+    #[test]
+    fn normal_mass_is_exact_enough() {
+        assert!((normal_mass(0.0, 1.0, -1.959963984540054, 1.959963984540054) - 0.95).abs() < 1e-6);
+        assert!((normal_mass(0.0, 1.0, 5.0, f64::INFINITY) / 2.866515718791939e-7 - 1.0).abs() < 1e-5);
+    }
 }
