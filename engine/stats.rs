@@ -20,8 +20,11 @@ pub enum Status {
     Diverged,
     /// The run's own fastest eigenvalue breaks RK4's limit at the study's `dt`
     /// (SPEC §9, checked per run): its statistics are not to be trusted.
-    /// Ranked worst (**chosen**).
+    /// Ranked above `diverged` (**chosen**).
     DtUnstable,
+    /// The run's own controller could not be designed (`design = "per_run"`):
+    /// it has no statistics. Ranked worst.
+    DesignFailed,
 }
 
 impl Status {
@@ -34,12 +37,20 @@ impl Status {
             Status::Contact => "contact",
             Status::Diverged => "diverged",
             Status::DtUnstable => "dt_unstable",
+            Status::DesignFailed => "design_failed",
         }
     }
 
     /// Every status, best first.
-    pub const ALL: [Status; 6] =
-        [Status::Ok, Status::FhmExceeded, Status::Unstable, Status::Contact, Status::Diverged, Status::DtUnstable];
+    pub const ALL: [Status; 7] = [
+        Status::Ok,
+        Status::FhmExceeded,
+        Status::Unstable,
+        Status::Contact,
+        Status::Diverged,
+        Status::DtUnstable,
+        Status::DesignFailed,
+    ];
 }
 
 /// What a run's linearisation says (computed by `integrate::margin`).
@@ -104,6 +115,32 @@ pub struct RunStats {
 }
 
 impl RunStats {
+    /// The row of a run whose controller could not be designed: every
+    /// statistic NaN, status `design_failed`.
+    pub fn design_failed(self) -> Self {
+        RunStats {
+            fhm_mean_nm: f64::NAN,
+            fhm_rms_nm: f64::NAN,
+            fhm_pkpk_nm: f64::NAN,
+            fhm_max_abs_nm: f64::NAN,
+            gap_min_nm: f64::NAN,
+            gap_max_nm: f64::NAN,
+            contact_events: 0,
+            contact_time_us: f64::NAN,
+            max_penetration_nm: f64::NAN,
+            v_mean_v: f64::NAN,
+            v_rms_v: f64::NAN,
+            v_peak_v: f64::NAN,
+            v_pkpk_v: f64::NAN,
+            v_saturated_frac: f64::NAN,
+            obs_err_rms_nm: f64::NAN,
+            status: Status::DesignFailed,
+            diverged_at_us: f64::NAN,
+            samples: 0,
+            ..self
+        }
+    }
+
     /// These statistics with the run's linear stability `s` (SPEC §12, and
     /// its own RK4 check of SPEC §9) folded into the status.
     pub fn with_stability(mut self, s: &Stability) -> Self {
@@ -114,7 +151,7 @@ impl RunStats {
             self.status = self.status.max(Status::Unstable);
         }
         if s.dt_unstable {
-            self.status = Status::DtUnstable;
+            self.status = self.status.max(Status::DtUnstable);
         }
         self
     }

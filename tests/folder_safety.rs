@@ -224,3 +224,24 @@ fn a_folder_holding_another_study_says_so() {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("holds a different study") && !stderr(&o).contains("--resume"), "{}", stderr(&o));
 }
+
+#[test]
+fn messages_say_what_is_wrong() {
+    let base = temp_dir("messages");
+    let s = spec(&base, SPEC);
+    let study = base.join("study");
+    assert!(run(&s, &study, &["--part-runs", "100"]).status.success());
+    std::fs::remove_file(study.join("parts").join("part-00001.parquet")).unwrap();
+    let o = Command::new(BIN).args(["report", study.to_str().unwrap()]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("part-00001.parquet") && stderr(&o).contains("missing"), "{}", stderr(&o));
+    // A physics error names the keys the file sets, at the first one's place.
+    let bad = spec_named(&base, "big.toml", "[study]\nname = \"x\"\n[slider]\nk_t_n_per_m = 1e308\n");
+    let o = Command::new(BIN).args(["check", bad.to_str().unwrap(), "--no-calibrate"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains(":4:15:") && stderr(&o).contains("k_t_n_per_m = 1e308"), "{}", stderr(&o));
+    // A tiny largest step is printed with its digits.
+    let fine = spec_named(&base, "fine.toml", "[study]\nname = \"x\"\n[contact]\nk_contact_n_per_m = 1e21\n");
+    let o = Command::new(BIN).args(["check", fine.to_str().unwrap(), "--no-calibrate"]).output().unwrap();
+    assert!(!stderr(&o).contains("< 0.000\n") && stderr(&o).contains("use dt_ns < 0.00"), "{}", stderr(&o));
+}

@@ -224,3 +224,21 @@ fn not_applicable_values_are_nulls() {
     assert_eq!(nulls("obs_err_rms_nm"), 0);
     let _ = std::fs::remove_dir_all(&opts.out_dir);
 }
+
+#[test]
+fn a_failed_per_run_design_is_a_row_not_the_end_of_the_study() {
+    let text = "[study]\nname = \"pr\"\nruns = 16\nseed = 2\nduration_ms = 0.02\nsettle_ms = 0.005\n\
+                [controller]\ndesign = \"per_run\"\n\
+                [vary]\nk_t_n_per_m = { dist = \"choice\", values = [3.0e5, 1.0e300] }\n";
+    let study = parse_study(text, "pr.toml").unwrap();
+    let mut opts = RunOptions::for_study(&study);
+    opts.out_dir = temp_dir("design-failed");
+    opts.progress = Progress::Quiet;
+    let rep = run_study(&study, &opts).unwrap();
+    let p = &rep.summary.points[0];
+    assert_eq!(p.runs, 16);
+    let failed = p.status["design_failed"];
+    assert!(failed > 0 && failed < 16, "{:?}", p.status);
+    assert_eq!(p.passes + failed, 16, "the others fly: {:?}", p.status);
+    let _ = std::fs::remove_dir_all(&opts.out_dir);
+}

@@ -55,8 +55,19 @@ impl StabilityReport {
 /// A step RK4 cannot hold stable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error(
-    "dt = {dt_ns} ns is unstable for RK4: the fastest eigenvalue ({origin}) is \
-     {re:.4e}{im:+.4e}j rad/s, |λ|·dt = {product:.3} ≥ {RK4_LIMIT}; use dt_ns < {dt_max_ns:.3}"
+    "{}",
+    if re.is_finite() && im.is_finite() {
+        format!(
+            "dt = {dt_ns} ns is unstable for RK4: the fastest eigenvalue ({origin}) is \
+             {re:.4e}{im:+.4e}j rad/s, |λ|·dt = {product:.3} ≥ {RK4_LIMIT}; use dt_ns < {}",
+            significant(*dt_max_ns)
+        )
+    } else {
+        format!(
+            "the {origin} has no finite eigenvalues: a parameter is beyond what f64 arithmetic can hold; \
+             bring it back to a physical value"
+        )
+    }
 )]
 pub struct UnstableDt {
     /// Requested step (ns).
@@ -71,6 +82,15 @@ pub struct UnstableDt {
     pub product: f64,
     /// Largest stable step (ns).
     pub dt_max_ns: f64,
+}
+
+/// `v` with four significant digits, however small (`0.0003421`, not `0.000`).
+fn significant(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (3 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
 }
 
 /// Eigenvalues bounding the step for `model`.

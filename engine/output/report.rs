@@ -320,6 +320,20 @@ impl Inputs {
             serde_json::from_str(&summary_text).map_err(|e| ReportError::Folder(format!("summary.json: {e}")))?;
         let study = crate::study::parse_study(&manifest.spec, "manifest.json")
             .map_err(|e| ReportError::Folder(format!("the spec in manifest.json does not parse: {e}")))?;
+        let missing: Vec<&str> = manifest
+            .parts
+            .iter()
+            .filter(|p| !folder.parts_dir().join(&p.file).is_file())
+            .map(|p| p.file.as_str())
+            .collect();
+        if !missing.is_empty() {
+            return Err(ReportError::Folder(format!(
+                "{}: the manifest lists parts that are missing ({}); the report would leave their runs out: \
+                 run the study again with --resume",
+                dir.display(),
+                missing.join(", ")
+            )));
+        }
         let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "margin_per_s", "status"];
         let mut names: Vec<&str> = stats.to_vec();
         names.extend(manifest.columns.iter().map(String::as_str));

@@ -26,7 +26,12 @@ pub fn simulate_runs<O: StepObserver>(
     let stability: Vec<_> = runs.iter().map(|r| margin(&r.model).stability(dt)).collect();
     let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
     let stats = simulate_batch(&mut lanes, width, num, observer);
-    stats.into_iter().zip(&stability).map(|(s, m)| s.with_stability(m)).collect()
+    stats
+        .into_iter()
+        .zip(&stability)
+        .zip(runs.iter())
+        .map(|((s, m), r)| if r.design_failed.is_some() { s.design_failed() } else { s.with_stability(m) })
+        .collect()
 }
 
 /// Prepare run `id` of `sampler` (`closed_loop = false`: its open-loop twin).

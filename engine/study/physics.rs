@@ -85,19 +85,36 @@ pub(super) fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
         let settings = study.point_settings(p);
         match super::sample::nominal_model(study, &settings) {
             Err(e) => {
-                cx.err_nospan("controller", format!("controller design failed{at}: {e}"));
+                let msg = format!("controller design failed{at}: {e}");
+                blame_set_keys(raw, "controller", msg, cx);
                 return;
             }
             Ok(model) => {
                 if let Err(e) = crate::integrate::check_dt(&model, study.dt) {
                     let msg = format!("{e}{at}");
-                    match &dt_span {
-                        Some(s) => cx.err(s, "dt_ns", msg),
-                        None => cx.err_nospan("dt_ns", msg),
+                    match (&dt_span, e.re.is_finite()) {
+                        (Some(s), true) => cx.err(s, "dt_ns", msg),
+                        (None, true) => cx.err_nospan("dt_ns", msg),
+                        // Not a matter of the step: a parameter is out of range.
+                        (_, false) => blame_set_keys(raw, "dt_ns", msg, cx),
                     }
                     return;
                 }
             }
         }
     }
+}
+
+/// An error about the physics as a whole: placed at the first numeric key the
+/// file sets, and naming every key it sets, since one of them is the cause
+/// (the defaults design and integrate).
+fn blame_set_keys(raw: &RawStudy, key: &str, msg: String, cx: &mut Ctx) {
+    let set = raw.numbers();
+    if set.is_empty() {
+        cx.err_nospan(key, msg);
+        return;
+    }
+    let names: Vec<String> = set.iter().map(|(k, v)| format!("{} = {:?}", k.name(), v.get_ref())).collect();
+    let first = set[0].1;
+    cx.err(first, key, format!("{msg}; the keys this file sets: {}", names.join(", ")));
 }

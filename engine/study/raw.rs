@@ -138,6 +138,31 @@ pub struct RawStudy {
     pub output: Option<Spanned<RawOutput>>,
 }
 
+impl RawStudy {
+    /// Every numeric key the file sets, in file order, with its span.
+    pub fn numbers(&self) -> Vec<(super::keys::ParamKey, &Spanned<f64>)> {
+        let disk = self.disk.as_ref().map(|d| d.get_ref());
+        let mut v: Vec<(super::keys::ParamKey, &Spanned<f64>)> = [
+            self.slider.as_ref().map(|s| s.get_ref().numbers()),
+            self.air_bearing.as_ref().map(|s| s.get_ref().numbers()),
+            self.forces.as_ref().map(|s| s.get_ref().numbers()),
+            self.contact.as_ref().map(|s| s.get_ref().numbers()),
+            self.cantilever.as_ref().map(|s| s.get_ref().numbers()),
+            self.controller.as_ref().map(|s| s.get_ref().numbers()),
+            self.sensor.as_ref().map(|s| s.get_ref().numbers()),
+            disk.map(|d| d.numbers()),
+            disk.and_then(|d| d.random.as_ref()).map(|s| s.get_ref().numbers()),
+            disk.and_then(|d| d.bumps.as_ref()).map(|s| s.get_ref().numbers()),
+        ]
+        .into_iter()
+        .flatten()
+        .flatten()
+        .collect();
+        v.sort_by_key(|(_, s)| s.span().start);
+        v
+    }
+}
+
 /// What stage 1 found.
 pub struct Parsed {
     /// The raw study (sections with errors left out).

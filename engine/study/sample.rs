@@ -58,6 +58,9 @@ pub struct PreparedRun {
     pub model: RunModel,
     /// The run's sensor noise.
     pub noise: SensorNoise,
+    /// Why the run's own controller design failed (`design = "per_run"`);
+    /// such a run is written with status `design_failed`.
+    pub design_failed: Option<String>,
 }
 
 /// Per-point design state shared by the point's runs.
@@ -154,16 +157,22 @@ impl<'a> Sampler<'a> {
         }
         let inputs = self.columns.iter().map(|k| s.get(*k)).collect();
         let plant = Plant::new(&s.params, &st.base.params);
+        let mut design_failed = None;
         let controller = if closed_loop && s.controller.enabled {
-            let owned;
-            let design = match s.controller.design {
-                DesignMode::Nominal => pd.design.as_ref().expect("designed per point"),
-                DesignMode::PerRun => {
-                    owned = design_on(&s, &st.base)?.expect("controller enabled");
-                    &owned
+            match s.controller.design {
+                DesignMode::Nominal => {
+                    Some(Controller::new(pd.design.as_ref().expect("designed per point"), s.params.forces.bias_v))
                 }
-            };
-            Some(Controller::new(design, s.params.forces.bias_v))
+                // One drawn run whose own design fails is a row of its own
+                // (status `design_failed`), not the end of the study.
+                DesignMode::PerRun => match design_on(&s, &st.base) {
+                    Ok(d) => Some(Controller::new(&d.expect("controller enabled"), s.params.forces.bias_v)),
+                    Err(e) => {
+                        design_failed = Some(e.to_string());
+                        None
+                    }
+                },
+            }
         } else {
             None
         };
@@ -176,6 +185,7 @@ impl<'a> Sampler<'a> {
             inputs,
             model: RunModel { plant, controller, fh0_design: pd.settings.params.slider.fh0, disk, pads: pads(&s) },
             noise,
+            design_failed,
         })
     }
 
