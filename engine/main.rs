@@ -13,13 +13,14 @@ use cfp_mc::cli::{self, exit_code, Cli, Command};
 fn main() -> ExitCode {
     let args = Cli::parse();
     let result = match &args.command {
-        None => cli::run::run(&cli::run::RunArgs::default()),
+        None => cli::run::run(&args.run),
         Some(Command::Run(a)) => cli::run::run(a),
         Some(Command::Modal(a)) => cli::modal::run(a),
         Some(Command::Trace(a)) => cli::trace::run(a),
         Some(Command::Summarize(a)) => cli::summarize::run(a),
         Some(Command::Check(a)) => cli::check::run(a),
         Some(Command::Report(a)) => cli::report::run(a),
+        Some(Command::Keys(a)) => cli::keys::run(a),
     };
     match result {
         Ok(text) => {

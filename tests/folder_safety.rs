@@ -245,3 +245,20 @@ fn messages_say_what_is_wrong() {
     let o = Command::new(BIN).args(["check", fine.to_str().unwrap(), "--no-calibrate"]).output().unwrap();
     assert!(!stderr(&o).contains("< 0.000\n") && stderr(&o).contains("use dt_ns < 0.00"), "{}", stderr(&o));
 }
+
+#[test]
+fn the_bare_command_takes_runs_options_and_resume_says_complete() {
+    let base = temp_dir("bare");
+    let s = spec(&base, SPEC);
+    let study = base.join("study");
+    let o =
+        Command::new(BIN).args([s.to_str().unwrap(), "--quiet", "--out", study.to_str().unwrap()]).output().unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = Command::new(BIN)
+        .args([s.to_str().unwrap(), "--quiet", "--force", "--out", study.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "cfp-mc --force: {}", stderr(&o));
+    let o = run(&s, &study, &["--resume"]);
+    assert!(o.status.success() && stderr(&o).contains("already complete"), "{}", stderr(&o));
+}

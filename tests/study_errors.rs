@@ -104,3 +104,11 @@ fn runs_from_the_command_line_obey_the_files_limits() {
     let e = st.with_overrides(cfp_mc::study::Overrides { runs: Some(9223372036854775808), seed: None }).unwrap_err();
     assert!(e.to_string().contains("too many"), "{e}");
 }
+
+#[test]
+fn common_slips_get_a_hint() {
+    let e = errors("[study]\nname = \"x\"\nruns = 5e3\n").join("\n");
+    assert!(e.contains("write a whole number"), "{e}");
+    let e = errors("[study]\nname = \"x\"\n[disk.harmonic]\nwavelength_mm = 0.2\n").join("\n");
+    assert!(e.contains("[[disk.harmonic]]"), "{e}");
+}

@@ -2,6 +2,7 @@
 //! each command lives in its own file, and `main` prints the error chain.
 
 pub mod check;
+pub mod keys;
 pub mod modal;
 pub mod report;
 pub mod run;
@@ -21,12 +22,16 @@ pub const DEFAULT_STUDY: &str = include_str!("../../specs/default.toml");
 
 /// Monte Carlo reliability and yield studies of controlled-flying-proximity sliders.
 #[derive(Debug, Parser)]
-#[command(name = "cfp-mc", version, about, long_about = None,
-    after_help = "With no command, `cfp-mc` runs the embedded default study (same as `cfp-mc run`).")]
+#[command(name = "cfp-mc", version, about, long_about = None, args_conflicts_with_subcommands = true,
+    after_help = "With no command, `cfp-mc` runs a study as `cfp-mc run` does, with the same options \
+    (`cfp-mc --force` replaces the default study's folder).")]
 pub struct Cli {
-    /// The command; none runs the default study.
+    /// The command; none runs a study (the embedded default without a file).
     #[command(subcommand)]
     pub command: Option<Command>,
+    /// `run`'s arguments, when no command is given.
+    #[command(flatten)]
+    pub run: run::RunArgs,
 }
 
 /// The commands.
@@ -60,6 +65,9 @@ pub enum Command {
         after_help = "Examples:\n  cfp-mc trace specs/paper-fig20.toml\n  cfp-mc trace specs/yield-baseline.toml --run-id 17 --out /tmp/run17.parquet"
     )]
     Trace(trace::TraceArgs),
+    /// Every study-file key with its unit, default, valid range and meaning, as an annotated study file.
+    #[command(after_help = "Examples:\n  cfp-mc keys > specs/my-study.toml\n  cfp-mc keys | grep bias")]
+    Keys(keys::KeysArgs),
 }
 
 /// An error that is the user's input (exit code 2) rather than a failure (1).

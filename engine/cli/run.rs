@@ -90,7 +90,9 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     } else {
         String::new()
     };
-    if rep.kept_parts > 0 || !rep.redone_parts.is_empty() {
+    if rep.redone_parts.is_empty() && rep.simulated_runs == 0 && rep.kept_parts > 0 {
+        eprintln!("cfp-mc: the study was already complete: all {} parts intact, nothing to redo", rep.kept_parts);
+    } else if rep.kept_parts > 0 || !rep.redone_parts.is_empty() {
         eprintln!("cfp-mc: resumed: kept {} intact parts", rep.kept_parts);
         for why in &rep.redone_parts {
             eprintln!("cfp-mc: redid {why}");

@@ -25,6 +25,15 @@ impl DiskProfile {
     pub fn bumps_under_tip(&self, pads: &PadGeometry, from: f64, to: f64) -> u64 {
         self.bumps.iter().filter(|b| (from - pads.l..to - pads.l).contains(&b.centre)).count() as u64
     }
+
+    /// The tallest of those bumps (m); 0 when there is none.
+    pub fn tallest_bump_under_tip(&self, pads: &PadGeometry, from: f64, to: f64) -> f64 {
+        self.bumps
+            .iter()
+            .filter(|b| (from - pads.l..to - pads.l).contains(&b.centre))
+            .map(|b| b.height)
+            .fold(0.0, f64::max)
+    }
 }
 
 /// Pad positions along the slider (m from the mass centre, positive toward the

@@ -47,6 +47,8 @@ pub struct Exposure {
     pub bumps_met: u64,
     /// Track flown, `V (duration - settle)` (mm).
     pub track_mm: f64,
+    /// The tallest bump met (nm); 0 without bumps. Tells the worst runs apart by cause.
+    pub bump_max_nm: f64,
 }
 
 /// Reads one statistic of a run.
@@ -100,6 +102,7 @@ pub fn run_schema(inputs: &[String], open: bool) -> SchemaRef {
     }
     fields.push(Field::new("bumps_met", DataType::Int64, false));
     fields.push(Field::new("track_mm", DataType::Float64, false));
+    fields.push(Field::new("bump_max_nm", DataType::Float64, false));
     stat_fields("", &mut fields);
     if open {
         stat_fields("open_", &mut fields);
@@ -133,6 +136,7 @@ pub fn rows_to_batch(schema: &SchemaRef, rows: &[RunRow], path: &str) -> Result<
     }
     cols.push(Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.exposure.bumps_met as i64))));
     cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.exposure.track_mm))));
+    cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.exposure.bump_max_nm))));
     stat_columns(rows.iter().map(|r| &r.stats), &mut cols);
     if rows.first().is_some_and(|r| r.open.is_some()) {
         stat_columns(rows.iter().map(|r| r.open.as_ref().expect("every row has open stats")), &mut cols);

@@ -99,7 +99,12 @@ pub fn simulate_ids(
 pub fn exposure(r: &PreparedRun, num: &Numerics) -> Exposure {
     let from = num.settle_step as f64 * num.dt * r.model.pads.velocity;
     let to = num.steps as f64 * num.dt * r.model.pads.velocity;
-    Exposure { bumps_met: r.model.disk.bumps_under_tip(&r.model.pads, from, to), track_mm: (to - from) * 1e3 }
+    let disk = &r.model.disk;
+    Exposure {
+        bumps_met: disk.bumps_under_tip(&r.model.pads, from, to),
+        track_mm: (to - from) * 1e3,
+        bump_max_nm: disk.tallest_bump_under_tip(&r.model.pads, from, to) * 1e9,
+    }
 }
 
 /// One traced run: its statistics (equal to its row's, bit for bit) and every

@@ -189,13 +189,26 @@ pub fn parse(text: &str) -> Parsed {
             Ok(raw) => return Parsed { raw, errors, syntax: false },
             Err(e) => {
                 let span = e.span();
-                errors.push(SpecError::at(text, span.clone(), None, clean_message(e.message())));
+                errors.push(SpecError::at(text, span.clone(), None, hint(text, &span, clean_message(e.message()))));
                 let removed = span.is_some_and(|s| remove_at(doc.get_mut(), &s));
                 if !removed {
                     return Parsed { raw: RawStudy::default(), errors, syntax: true };
                 }
             }
         }
+    }
+}
+
+/// A hint for the common slips: a float where a whole number goes, and a
+/// single `[disk.harmonic]` table where an array of tables goes.
+fn hint(text: &str, span: &Option<Range<usize>>, msg: String) -> String {
+    let at = span.as_ref().map_or("", |s| text.get(s.start..).unwrap_or(""));
+    if msg.contains("invalid type: floating point") && msg.contains("expected i64") {
+        format!("{msg}; write a whole number (5000, not 5e3 or 5000.0)")
+    } else if msg.contains("expected a sequence") && at.trim_start().starts_with("[disk.harmonic]") {
+        format!("{msg}; write [[disk.harmonic]] (double brackets: one table per harmonic)")
+    } else {
+        msg
     }
 }
 

@@ -1,0 +1,178 @@
+//! `cfp-mc keys`: every study-file key with its unit, default, valid range and
+//! meaning, printed as an annotated study file that is itself valid (the
+//! defaults commented out), straight from the key table (`study/keys.rs`), so
+//! it cannot drift from what the engine accepts.
+
+use clap::Args;
+
+use crate::model::params::{Actuator, BodyMass, Compliance, TipMass, Word};
+use crate::model::AirBearingLaw;
+use crate::study::keys::{describe_range, Key, ParamKey, Section};
+use crate::study::settings::RunSettings;
+
+/// `keys` arguments.
+#[derive(Debug, Args)]
+pub struct KeysArgs {}
+
+/// The spellings of `T`'s words.
+fn all<T: Word>(w: &'static [(&'static str, T)]) -> Vec<&'static str> {
+    w.iter().map(|(n, _)| *n).collect()
+}
+
+/// The word options of `section`: `(key, valid words, default, meaning)`.
+fn words(section: Section) -> Vec<(&'static str, Vec<&'static str>, &'static str, &'static str)> {
+    match section {
+        Section::Slider => vec![(
+            "body_mass",
+            all(BodyMass::WORDS),
+            BodyMass::default().word(),
+            "what M and I_θ stand for: the whole slider, or the body less the tip (SPEC §13)",
+        )],
+        Section::AirBearing => vec![(
+            "law",
+            all(AirBearingLaw::WORDS),
+            AirBearingLaw::default().word(),
+            "centre-pad force: ∫k(h)dh (chosen) or the paper's k(h)·(h - FH0) (SPEC §3)",
+        )],
+        Section::Cantilever => vec![
+            (
+                "compliance",
+                all(Compliance::WORDS),
+                Compliance::default().word(),
+                "Eq. 1 as printed, or the two-layer beam (SPEC §13)",
+            ),
+            (
+                "actuator",
+                all(Actuator::WORDS),
+                Actuator::default().word(),
+                "F_u on the tip only, or also -F_u on the body (SPEC §13)",
+            ),
+            (
+                "tip_mass",
+                all(TipMass::WORDS),
+                TipMass::default().word(),
+                "Eq. 2 with f_n, or Rayleigh's uniform-beam tip mass (SPEC §13)",
+            ),
+        ],
+        Section::Controller => vec![(
+            "design",
+            vec!["nominal", "per_run"],
+            "nominal",
+            "design on the nominal parameters (the robustness question) or on each run's own (SPEC §8)",
+        )],
+        _ => Vec::new(),
+    }
+}
+
+/// The annotated study file.
+pub fn annotated() -> String {
+    let base = RunSettings::default();
+    let mut o = String::from(
+        "# Every cfp-mc study key, with its default, unit and valid range (from engine/study/keys.rs).\n\
+         # This file is a valid study as it stands: uncomment a key to set it. A numeric key may also\n\
+         # be drawn per run under [vary] or swept under [sweep], by its bare name.\n\n\
+         [study]\n\
+         name = \"my-study\"           # required: results go to results/<name>/\n\
+         # runs = 1000               # runs per sweep point\n\
+         # seed = 1                  # master seed of every random stream\n\
+         # duration_ms = 1.0         # simulated time per run (ms)\n\
+         # settle_ms = 0.2           # statistics from here on (ms)\n\
+         # dt_ns = 10.0              # RK4 step (ns), checked against RK4's stability limit\n\
+         # open_loop_baseline = false  # also run each run with the controller off (open_* columns)\n\
+         # common_random_numbers = true  # replicate r of every sweep point draws the same tolerances and disk\n\
+         # physics = \"paper\"         # \"paper\" | \"corrected\": every SPEC §13 correction at once\n",
+    );
+    let mut section: Option<Section> = None;
+    for &p in ParamKey::ALL {
+        let def = p.def();
+        if section != Some(def.section) {
+            section = Some(def.section);
+            o.push_str(&format!("\n[{}]\n", def.section.name()));
+            if def.section == Section::Controller {
+                o.push_str("# enabled = true            # the closed loop; false: the passive slider\n");
+            }
+            if def.section == Section::Forces {
+                o.push_str("# enabled = true            # short-range forces in plant and controller alike\n");
+            }
+            for (k, valid, default, doc) in words(def.section) {
+                let choices: Vec<String> = valid.iter().map(|w| format!("\"{w}\"")).collect();
+                o.push_str(&format!("# {k} = \"{default}\"  # {}: {doc}\n", choices.join(" | ")));
+            }
+        }
+        let v = base.get(Key::Param(p));
+        let value = if v.is_finite() { format!("{v:?}") } else { "(none)".to_string() };
+        let b = def.bounds;
+        o.push_str(&format!(
+            "# {} = {value}  # {} Valid: {}{}\n",
+            p.name(),
+            def.doc,
+            describe_range(b.min, b.max, b.min_open, b.integer),
+            if b.per_bump { "; drawn per bump under [vary]" } else { "" }
+        ));
+        if def.section == Section::Disk {
+            o.push_str(
+                "# [[disk.harmonic]]          # harmonic waviness, one table per component (SPEC §7)\n\
+                 # amplitude_pkpk_nm = 2.0    # peak-to-peak amplitude (nm)\n\
+                 # wavelength_mm = 0.2        # wavelength (mm)\n\
+                 # phase_rad = 0.0            # phase (rad), or \"random\" per run\n",
+            );
+        }
+    }
+    o.push_str(
+        "\n[output]\n\
+         # dir = \"results/my-study\"  # the study folder (default results/<name>)\n\
+         # trace_runs = [0]           # runs whose time series go to traces/traces.parquet\n\
+         # trace_decimate = 10        # keep every n-th step in traces\n\n\
+         # [vary]                     # per-run draws, e.g.\n\
+         # length_mm = { dist = \"uniform\", rel = 0.02 }\n\
+         # k_t_n_per_m = { dist = \"normal\", rel_sd = 0.05, clip = [2.4e5, 3.6e5] }\n\
+         # bias_v = { dist = \"choice\", values = [0.0, 1.0], weights = [3.0, 1.0] }\n\
+         # waviness_rms_nm = { dist = \"lognormal\", median = 0.3, sigma = 0.4 }\n\n\
+         # [sweep]                    # a design per point, e.g.\n\
+         # zeta_c = [0.0, 0.01]\n",
+    );
+    o
+}
+
+/// Run `keys`.
+pub fn run(_: &KeysArgs) -> anyhow::Result<String> {
+    Ok(annotated())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_annotated_file_is_a_valid_study_naming_every_key() {
+        let text = annotated();
+        let study = crate::study::parse_study(&text, "keys").unwrap_or_else(|e| panic!("{e}"));
+        assert_eq!(study.name, "my-study");
+        for &p in ParamKey::ALL {
+            assert!(text.contains(&format!("# {} = ", p.name())), "{} missing", p.name());
+        }
+        // Uncommenting every default still gives a valid study.
+        let all: String = text
+            .lines()
+            .map(|l| match l.strip_prefix("# ") {
+                Some(rest) if !rest.contains("(none)") && rest.contains(" = ") && !rest.starts_with('[') => {
+                    let (kv, _) = rest.split_once("  #").unwrap_or((rest, ""));
+                    format!("{kv}\n")
+                }
+                _ if l.starts_with('[') => format!("{l}\n"),
+                _ => String::new(),
+            })
+            .filter(|l| !l.starts_with("amplitude") && !l.starts_with("wavelength") && !l.starts_with("phase"))
+            .filter(|l| {
+                !l.starts_with("trace_runs")
+                    && !l.starts_with("length_mm")
+                    && !l.starts_with("k_t_n")
+                    && !l.starts_with("bias_v = {")
+                    && !l.starts_with("waviness_rms_nm = {")
+                    && !l.starts_with("zeta_c = [")
+            })
+            .collect();
+        let name = all.replacen("[study]\n", "[study]\nname = \"all\"\n", 1).replacen("name = \"my-study\"\n", "", 1);
+        crate::study::parse_study(&name, "all").unwrap_or_else(|e| panic!("{e}\n{name}"));
+    }
+}
