@@ -44,7 +44,7 @@ pub enum Command {
     Run(run::RunArgs),
     /// Write DIR/report/: SVG figures and a self-contained index.html for a finished study.
     #[command(
-        after_help = "Examples:\n  cfp-mc report results/default\n  cfp-mc report results/yield-baseline --spec specs/yield-baseline.toml"
+        after_help = "Examples:\n  cfp-mc report results/default\n  cfp-mc trace results/yield-baseline --run-id 17   # a worst run, from the folder"
     )]
     Report(report::ReportArgs),
     /// Rebuild summary.json and manifest.json from a study folder's parts (after sharded runs).

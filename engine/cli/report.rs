@@ -11,14 +11,10 @@ use crate::output::report::write_report;
 pub struct ReportArgs {
     /// The study folder (a finished study, or a sharded one after `summarize`).
     pub dir: PathBuf,
-    /// The study file, shown in the worst runs' `cfp-mc trace` commands.
-    #[arg(long)]
-    pub spec: Option<PathBuf>,
 }
 
 /// Run `report`; returns what to print on stdout.
 pub fn run(args: &ReportArgs) -> anyhow::Result<String> {
-    let spec = args.spec.as_ref().map(|p| p.display().to_string());
-    let rep = write_report(&args.dir, spec.as_deref())?;
+    let rep = write_report(&args.dir)?;
     Ok(format!("report: {} ({} figures)\n", rep.index.display(), rep.figures.len()))
 }

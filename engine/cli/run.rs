@@ -84,8 +84,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     opts.progress = if args.quiet { Progress::Quiet } else { Progress::Auto };
     let rep = run_study(&study, &opts)?;
     let report = if args.report && rep.shard.is_none() {
-        let spec = args.spec.as_ref().map(|p| p.display().to_string());
-        let r = crate::output::report::write_report(&rep.out_dir, spec.as_deref())?;
+        let r = crate::output::report::write_report(&rep.out_dir)?;
         format!("report: {}\n", r.index.display())
     } else {
         String::new()

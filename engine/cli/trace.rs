@@ -14,7 +14,7 @@ use crate::study::Sampler;
 /// `trace` arguments.
 #[derive(Debug, Args)]
 pub struct TraceArgs {
-    /// Study file.
+    /// Study file, or a study folder (its manifest's spec is used).
     pub spec: PathBuf,
     /// Which run (0-based, as the `run_id` column).
     #[arg(long, default_value_t = 0)]
@@ -27,9 +27,27 @@ pub struct TraceArgs {
     pub decimate: u64,
 }
 
+/// The study of `path`: a study file, or a study folder (its manifest's spec,
+/// seed and runs per point, so run ids name the folder's rows).
+fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
+    let folder = StudyFolder::new(path);
+    if !path.is_dir() {
+        return Ok(super::load_study(Some(path))?);
+    }
+    let m = crate::output::Manifest::read(&folder.manifest())
+        .map_err(|e| super::BadInput(format!("{} is a folder but not a finished study: {e}", path.display())))?;
+    let study = crate::study::parse_study(&m.spec, &folder.manifest().display().to_string())?
+        .with_overrides(crate::study::Overrides { runs: Some(m.runs_per_point), seed: Some(m.seed) })?;
+    // The traces go into that folder, whatever its spec's [output] dir says.
+    Ok(crate::study::Study {
+        output: crate::study::OutputSettings { dir: Some(path.display().to_string()), ..study.output.clone() },
+        ..study
+    })
+}
+
 /// Run `trace`; returns the text to print.
 pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
-    let study = super::load_study(Some(&args.spec))?;
+    let study = load(&args.spec)?;
     if args.run_id >= study.total_runs() {
         return Err(
             super::BadInput(format!("--run-id {}: the study has runs 0..{}", args.run_id, study.total_runs())).into()

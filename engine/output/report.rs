@@ -87,6 +87,28 @@ fn yield_figure(name: &str, xlabel: &str, pts: &[(f64, f64, f64, f64)]) -> Svg {
     Ok(svg)
 }
 
+/// Bins of the yield-against-input figures.
+const YIELD_BINS: usize = 10;
+
+/// Yield with its 95 % Wilson interval in `bins` bins of equal counts of `x`:
+/// `(mean x of the bin, yield, lo, hi)`; fewer bins when `x` takes fewer values.
+fn binned_yield(x: &[f64], pass: &[f64], bins: usize) -> Vec<(f64, f64, f64, f64)> {
+    let mut idx: Vec<usize> = (0..x.len().min(pass.len())).filter(|&i| x[i].is_finite()).collect();
+    idx.sort_by(|&a, &b| x[a].total_cmp(&x[b]));
+    if idx.is_empty() {
+        return Vec::new();
+    }
+    let per = idx.len().div_ceil(bins).max(1);
+    idx.chunks(per)
+        .map(|c| {
+            let k = c.iter().filter(|&&i| pass[i] == 1.0).count() as u64;
+            let (lo, hi) = super::summary::wilson(k, c.len() as u64);
+            let mean = c.iter().map(|&i| x[i]).sum::<f64>() / c.len() as f64;
+            (mean, k as f64 / c.len() as f64, lo, hi)
+        })
+        .collect()
+}
+
 /// Histogram of `values` on log-spaced bins, with a vertical `limit` line.
 fn histogram_figure(name: &str, label: &str, values: &[f64], limit: Option<f64>) -> Svg {
     let positive: Vec<f64> = values.iter().copied().filter(|v| v.is_finite() && *v > 0.0).collect();
@@ -118,7 +140,13 @@ fn histogram_figure(name: &str, label: &str, values: &[f64], limit: Option<f64>)
             .y_label_area_size(50)
             .build_cartesian_2d((10f64.powf(l0)..10f64.powf(l1)).log_scale(), 0.0..top)
             .map_err(draw_err(name))?;
-        chart.configure_mesh().x_desc(label).y_desc("runs").draw().map_err(draw_err(name))?;
+        chart
+            .configure_mesh()
+            .x_desc(label)
+            .y_desc("runs")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .draw()
+            .map_err(draw_err(name))?;
         chart
             .draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(i, &c)| {
                 let a = 10f64.powf(l0 + i as f64 * width);
@@ -172,7 +200,13 @@ fn margin_figure(name: &str, values: &[f64]) -> Svg {
             .y_label_area_size(50)
             .build_cartesian_2d(lo..hi, 0.0..top)
             .map_err(draw_err(name))?;
-        chart.configure_mesh().x_desc("margin_per_s (1/s)").y_desc("runs").draw().map_err(draw_err(name))?;
+        chart
+            .configure_mesh()
+            .x_desc("margin_per_s (1/s)")
+            .y_desc("runs")
+            .y_label_formatter(&|v| format!("{v:.0}"))
+            .draw()
+            .map_err(draw_err(name))?;
         chart
             .draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(i, &c)| {
                 let a = lo + i as f64 * width;
@@ -334,7 +368,18 @@ impl Inputs {
                 missing.join(", ")
             )));
         }
-        let stats = ["run_id", "point", "fhm_rms_nm", "fhm_max_abs_nm", "v_peak_v", "margin_per_s", "status"];
+        let stats = [
+            "run_id",
+            "point",
+            "replicate",
+            "pass",
+            "fhm_rms_nm",
+            "fhm_max_abs_nm",
+            "v_peak_v",
+            "margin_per_s",
+            "bump_max_nm",
+            "status",
+        ];
         let mut names: Vec<&str> = stats.to_vec();
         names.extend(manifest.columns.iter().map(String::as_str));
         let cols = read_columns(&folder.parts_dir(), &names, REPORT_ROWS)?;
@@ -372,7 +417,18 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
             .collect()
     };
     let swept: Vec<String> = inp.study.sweep.iter().map(|s| s.key.name()).collect();
-    if swept.is_empty() {
+    // A tolerance study: yield against each varied input, in bins of equal
+    // counts, drawn whether or not there is a sweep.
+    let pass = inp.cols.get("pass");
+    for k in inp.study.varied_columns() {
+        let pts = binned_yield(inp.cols.get(&k), pass, YIELD_BINS);
+        if pts.len() > 1 {
+            let file = format!("yield_by_{k}.svg");
+            let svg = yield_figure(&file, &k, &pts)?;
+            add(file, format!("Yield against the drawn {k} ({YIELD_BINS} bins of equal counts)"), svg);
+        }
+    }
+    if swept.is_empty() && points.len() > 1 {
         add("yield.svg".into(), "Yield".into(), yield_figure("yield.svg", "sweep point", &yield_pts(None))?);
     }
     for k in &swept {
@@ -381,8 +437,9 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
         add(file, format!("Yield against {k}"), svg);
     }
     let limit = inp.limit_nm();
+    // The limit line only where the pass rule uses it: max |FHM|.
     for (col, label, lim) in [
-        ("fhm_rms_nm", "fhm_rms_nm (nm)", Some(limit)),
+        ("fhm_rms_nm", "fhm_rms_nm (nm)", None),
         ("fhm_max_abs_nm", "fhm_max_abs_nm (nm)", Some(limit)),
         ("v_peak_v", "v_peak_v (V)", None),
     ] {
@@ -424,14 +481,19 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
 }
 
 /// The worst runs by max |FHM|, with their inputs and re-run commands.
-fn worst_table(inp: &Inputs, spec_path: Option<&str>) -> String {
+fn worst_table(inp: &Inputs, folder: &Path) -> String {
     let cols = &inp.cols;
     let columns = &inp.manifest.columns;
     let mut order: Vec<usize> = (0..cols.rows()).collect();
     let fmax = cols.get("fhm_max_abs_nm");
     order.sort_by(|&a, &b| fmax[b].total_cmp(&fmax[a]));
-    let spec_shown = spec_path.unwrap_or("SPEC");
-    let mut worst = String::from("<table><tr><th>run_id</th><th>point</th><th>status</th><th>fhm_max_abs_nm</th><th>fhm_rms_nm</th><th>v_peak_v</th>");
+    // With common random numbers replicate r is the same slider at every
+    // sweep point: show each slider once, at its worst.
+    if inp.study.common_random_numbers && inp.study.points() > 1 {
+        let mut seen = std::collections::BTreeSet::new();
+        order.retain(|&i| seen.insert(cols.get("replicate")[i] as i64));
+    }
+    let mut worst = String::from("<table><tr><th>run_id</th><th>point</th><th>status</th><th>fhm_max_abs_nm</th><th>fhm_rms_nm</th><th>v_peak_v</th><th>margin_per_s</th><th>bump_max_nm</th>");
     for c in columns {
         let _ = write!(worst, "<th>{}</th>", esc(c));
     }
@@ -440,20 +502,43 @@ fn worst_table(inp: &Inputs, spec_path: Option<&str>) -> String {
         let id = cols.get("run_id")[i] as i64;
         let _ = write!(
             worst,
-            "<tr><td>{id}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.3}</td>",
+            "<tr><td>{id}</td><td>{}</td><td>{}</td><td>{:.4}</td><td>{:.4}</td><td>{:.3}</td><td>{:.0}</td><td>{:.2}</td>",
             cols.get("point")[i],
             esc(cols.status.get(i).map_or("", String::as_str)),
             fmax[i],
             cols.get("fhm_rms_nm")[i],
-            cols.get("v_peak_v")[i]
+            cols.get("v_peak_v")[i],
+            cols.get("margin_per_s")[i],
+            cols.get("bump_max_nm")[i]
         );
         for c in columns {
-            let _ = write!(worst, "<td>{:.6}</td>", cols.get(c)[i]);
+            let _ = write!(worst, "<td>{}</td>", significant(cols.get(c)[i], 6));
         }
-        let _ = writeln!(worst, "<td><code>cfp-mc trace {} --run-id {id}</code></td></tr>", esc(spec_shown));
+        let _ = writeln!(
+            worst,
+            "<td><code>cfp-mc trace {} --run-id {id}</code></td></tr>",
+            esc(&folder.display().to_string())
+        );
     }
     worst.push_str("</table>");
     worst
+}
+
+/// `v` with `digits` significant digits, without trailing zeros.
+fn significant(v: f64, digits: i32) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let decimals = (digits - 1 - v.abs().log10().floor() as i32).max(0) as usize;
+    if !(1e-4..1e7).contains(&v.abs()) {
+        return format!("{v:.*e}", (digits - 1) as usize);
+    }
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// The sensitivity ranking as a table.
@@ -501,7 +586,7 @@ fn points_table(points: &[PointSummary]) -> String {
 }
 
 /// The self-contained page: header, tables and the figures inlined.
-fn page(inp: &Inputs, figures: &[Figure], spec_path: Option<&str>) -> String {
+fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
     let (m, summary) = (&inp.manifest, &inp.summary);
     let n_sens = summary.sensitivity.first().map_or(0, |s| s.runs);
     let mut html = String::new();
@@ -536,15 +621,16 @@ fn page(inp: &Inputs, figures: &[Figure], spec_path: Option<&str>) -> String {
          and with fhm_rms_nm, over the first {n_sens} runs; largest |ρ with pass| first.</p>\n{sens}\n\
          <h2>Worst runs by max |FHM|</h2>\n{worst}\n<h2>Spec</h2>\n<pre>{spec}</pre>\n</body></html>\n",
         sens = sensitivity_table(&summary.sensitivity),
-        worst = worst_table(inp, spec_path),
+        worst = worst_table(inp, folder),
         spec = esc(&m.spec)
     );
     html
 }
 
-/// Write `dir/report/` for the finished study in `dir`; `spec_path` is shown
-/// in the re-run commands of the worst-run table.
-pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, ReportError> {
+/// Write `dir/report/` for the finished study in `dir` (the spec comes from
+/// its manifest; the worst runs' re-run commands name the folder itself,
+/// which `cfp-mc trace` accepts).
+pub fn write_report(dir: &Path) -> Result<Report, ReportError> {
     let folder = StudyFolder::new(dir);
     let inp = Inputs::read(&folder)?;
     let out = folder.report_dir();
@@ -554,6 +640,6 @@ pub fn write_report(dir: &Path, spec_path: Option<&str>) -> Result<Report, Repor
         super::manifest::write_atomic(&out.join(&f.file), f.svg.as_bytes())?;
     }
     let index = out.join(super::folder::REPORT_INDEX);
-    super::manifest::write_atomic(&index, page(&inp, &figures, spec_path).as_bytes())?;
+    super::manifest::write_atomic(&index, page(&inp, &figures, dir).as_bytes())?;
     Ok(Report { index, figures: figures.into_iter().map(|f| f.file).collect() })
 }
