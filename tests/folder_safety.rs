@@ -172,6 +172,13 @@ fn shards_of_one_study_hold_the_folder_together() {
         let o = k.wait_with_output().unwrap();
         assert!(o.status.success(), "{}", stderr(&o));
     }
+    // A whole run into a folder of shards says what to do instead.
+    let other = base.join("partial");
+    let o = run(&s, &other, &["--shard", "1/3"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = run(&s, &other, &["--resume"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("holds shards of this study") && stderr(&o).contains("summarize"), "{}", stderr(&o));
     assert!(Command::new(BIN).args(["summarize", study.to_str().unwrap()]).output().unwrap().status.success());
 }
 

@@ -307,10 +307,13 @@ fn open_folder(
                 })
             }
             None if plan.shard.is_none() && !found.is_empty() => {
-                return Err(RunError::Exists {
-                    path: dir.display().to_string(),
-                    manifest: found[0].0.display().to_string(),
-                })
+                return Err(RunError::Options(format!(
+                    "{} holds shards of this study ({}): run the remaining shards with --shard I/N and merge \
+                     them with `cfp-mc summarize {}`, or pass --force to replace them with a whole run",
+                    dir.display(),
+                    found[0].0.display(),
+                    dir.display()
+                )))
             }
             None => {}
         }
