@@ -47,3 +47,19 @@ fn check_rejects_what_run_rejects() {
     let err = String::from_utf8_lossy(&check.stderr);
     assert!(err.contains("settle_ms") && err.contains("k_t"), "{err}");
 }
+
+#[test]
+fn check_warns_without_an_amplifier_limit() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/bias-sweep.toml");
+    let o = Command::new(BIN).args(["check", spec, "--json", "--no-calibrate"]).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(v["warnings"][0].as_str().unwrap().contains("v_max_v"), "{}", v["warnings"]);
+    let dir = std::env::temp_dir().join(format!("cfp-mc-check-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let limited = dir.join("limited.toml");
+    std::fs::write(&limited, "[study]\nname = \"l\"\n[controller]\nv_max_v = 20.0\n").unwrap();
+    let o = Command::new(BIN).args(["check", limited.to_str().unwrap(), "--json", "--no-calibrate"]).output().unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["warnings"].as_array().unwrap().len(), 0, "{}", v["warnings"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -174,6 +174,11 @@ fn schema_metadata_manifest_summary() {
     let get = |k: &str| kv.iter().find(|e| e.key == k).and_then(|e| e.value.clone()).unwrap();
     assert_eq!(get("cfp_mc.spec"), SMALL);
     assert_eq!(get("cfp_mc.engine_version"), env!("CARGO_PKG_VERSION"));
+    // The build's provenance beside the version: the commit (12 hex digits in
+    // a checkout) and the vector features it was compiled for.
+    let commit = get("cfp_mc.git_commit");
+    assert!(commit == "unknown" || (commit.len() == 12 && commit.chars().all(|c| c.is_ascii_hexdigit())), "{commit}");
+    assert!(get("cfp_mc.target_features").contains("sse2") || cfg!(not(target_arch = "x86_64")));
     assert_eq!(get("cfp_mc.spec_hash").len(), 16);
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();

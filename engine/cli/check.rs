@@ -215,6 +215,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt, "fastest": stab.source.to_string(),
                     "lambda_max_rad_s": stab.lambda_max},
             "calibration_lane_steps_per_s": rate,
+            "warnings": warnings(&study),
             "estimated_seconds": estimate_s,
         });
         return Ok(serde_json::to_string_pretty(&v)? + "\n");
@@ -289,7 +290,23 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         )),
         _ => o.push_str("estimate    skipped (--no-calibrate)\n"),
     }
+    for w in warnings(&study) {
+        o.push_str(&format!("warning     {w}\n"));
+    }
     Ok(o)
+}
+
+/// What a study may have left out that a drive would not.
+pub fn warnings(study: &Study) -> Vec<String> {
+    let mut w = Vec::new();
+    if study.base.controller.enabled && study.base.controller.v_max.is_none() {
+        w.push(
+            "no amplifier limit ([controller] v_max_v): the control voltage is unbounded, as no drive's is; \
+             runs that would saturate a real amplifier pass here"
+                .to_string(),
+        );
+    }
+    w
 }
 
 /// `v` plainly when that is short, else in exponent form.

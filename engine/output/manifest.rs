@@ -29,6 +29,12 @@ pub struct Manifest {
     pub engine: String,
     /// Engine version that wrote the parts.
     pub engine_version: String,
+    /// Git commit the engine was built from.
+    #[serde(default)]
+    pub git_commit: String,
+    /// CPU vector features the engine was built for.
+    #[serde(default)]
+    pub target_features: String,
     /// Study name.
     pub study: String,
     /// Hash of the spec text.

@@ -40,6 +40,12 @@ use record::{io_err, manifest_of, summary_of, write_json};
 /// The engine version written into outputs.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
 
+/// The git commit the engine was built from (`unknown` outside a checkout).
+pub const GIT_COMMIT: &str = env!("CFP_MC_GIT_COMMIT");
+
+/// The CPU vector features the engine was built for (`avx2,fma,avx512f,…`).
+pub const TARGET_FEATURES: &str = env!("CFP_MC_TARGET_FEATURES");
+
 /// How to run a study.
 #[derive(Clone, Debug)]
 pub struct RunOptions {

@@ -15,6 +15,8 @@ pub fn file_metadata(study: &Study) -> Vec<(String, String)> {
         ("cfp_mc.spec".into(), study.text.clone()),
         ("cfp_mc.spec_hash".into(), study.hash()),
         ("cfp_mc.engine_version".into(), ENGINE_VERSION.into()),
+        ("cfp_mc.git_commit".into(), super::GIT_COMMIT.into()),
+        ("cfp_mc.target_features".into(), super::TARGET_FEATURES.into()),
         ("cfp_mc.study".into(), study.name.clone()),
         ("cfp_mc.seed".into(), study.seed.to_string()),
         ("cfp_mc.runs_per_point".into(), study.runs.to_string()),
@@ -32,6 +34,8 @@ pub(super) fn manifest_of(
     Manifest {
         engine: "cfp-mc".into(),
         engine_version: ENGINE_VERSION.into(),
+        git_commit: super::GIT_COMMIT.into(),
+        target_features: super::TARGET_FEATURES.into(),
         study: study.name.clone(),
         spec_hash: study.hash(),
         spec: study.text.clone(),
