@@ -2,6 +2,7 @@
 //! each command lives in its own file, and `main` prints the error chain.
 
 pub mod check;
+pub mod compare;
 pub mod keys;
 pub mod modal;
 pub mod report;
@@ -68,6 +69,11 @@ pub enum Command {
     /// Every study-file key with its unit, default, valid range and meaning, as an annotated study file.
     #[command(after_help = "Examples:\n  cfp-mc keys > specs/my-study.toml\n  cfp-mc keys | grep bias")]
     Keys(keys::KeysArgs),
+    /// The yield difference per sweep point between two finished studies (paired when they share draws).
+    #[command(
+        after_help = "Examples:\n  cfp-mc compare results/yield-baseline results/yield-physical\n  cfp-mc compare results/a results/b --json | jq '.points[0].ci'"
+    )]
+    Compare(compare::CompareArgs),
 }
 
 /// An error that is the user's input (exit code 2) rather than a failure (1).
@@ -158,6 +164,12 @@ impl Usage for ReportError {
     }
 }
 
+impl Usage for crate::output::compare::CompareError {
+    fn is_usage(&self) -> bool {
+        true
+    }
+}
+
 impl Usage for DesignError {
     fn is_usage(&self) -> bool {
         match self {
@@ -176,6 +188,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || of(cause.downcast_ref::<RunError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<ReportError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<DesignError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<crate::output::compare::CompareError>().map(|e| e as &dyn Usage))
     }
     if e.chain().any(usage) {
         2

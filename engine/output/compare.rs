@@ -1,0 +1,186 @@
+//! `cfp-mc compare A B`: what changing one design knob did. Per sweep point,
+//! the yield of B minus the yield of A with a 95 % interval — paired when the
+//! two studies share their draws (same seed, runs per point and points: run
+//! `i` of A is the same slider as run `i` of B), unpaired otherwise — and the
+//! varied inputs whose sensitivity changed.
+//!
+//! Paired: with `n10` sliders that pass in A and fail in B and `n01` the other
+//! way, `d = (n01 - n10)/n`, and the Wald interval of the paired difference
+//! `d ± z sqrt(n10 + n01 - n d²)/n` (the McNemar setting). Unpaired:
+//! Newcombe's hybrid score interval from the two Wilson intervals.
+
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::summary::wilson;
+use super::table::read_columns;
+use super::{Manifest, StudyFolder, Summary};
+
+/// The 95 % normal quantile.
+const Z: f64 = 1.959963984540054;
+
+/// One sweep point's comparison.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct PointComparison {
+    /// Sweep point index (the same in both).
+    pub point: u64,
+    /// Yield of A.
+    pub yield_a: f64,
+    /// Yield of B.
+    pub yield_b: f64,
+    /// `yield_b - yield_a`.
+    pub difference: f64,
+    /// 95 % interval of the difference.
+    pub ci: (f64, f64),
+    /// Sliders that pass in A and fail in B (paired only).
+    pub lost: Option<u64>,
+    /// Sliders that fail in A and pass in B (paired only).
+    pub gained: Option<u64>,
+}
+
+/// An input whose Spearman ρ with `pass` moved.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SensitivityChange {
+    /// The input column.
+    pub key: String,
+    /// ρ with pass in A (NaN when A does not vary it).
+    pub rho_a: f64,
+    /// ρ with pass in B.
+    pub rho_b: f64,
+}
+
+/// The whole comparison.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Comparison {
+    /// Study names.
+    pub a: String,
+    /// See `a`.
+    pub b: String,
+    /// Whether the runs were paired (shared draws).
+    pub paired: bool,
+    /// Per sweep point.
+    pub points: Vec<PointComparison>,
+    /// Inputs whose ρ with pass moved by more than 0.1, largest move first.
+    pub sensitivity: Vec<SensitivityChange>,
+}
+
+/// Why two folders cannot be compared.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct CompareError(pub String);
+
+fn read(folder: &StudyFolder) -> Result<(Manifest, Summary), CompareError> {
+    let bad = |e: String| CompareError(format!("{}: {e}", folder.root().display()));
+    let m = Manifest::read(&folder.manifest()).map_err(|e| bad(e.to_string()))?;
+    let text =
+        std::fs::read_to_string(folder.summary()).map_err(|_| bad("no summary.json: finish the study first".into()))?;
+    let s: Summary = serde_json::from_str(&text).map_err(|e| bad(format!("summary.json: {e}")))?;
+    Ok((m, s))
+}
+
+/// Pass (1/0) by run id, for every run of the folder.
+fn passes(folder: &StudyFolder) -> Result<Vec<(i64, f64)>, CompareError> {
+    let c =
+        read_columns(&folder.parts_dir(), &["run_id", "pass"], usize::MAX).map_err(|e| CompareError(e.to_string()))?;
+    let mut v: Vec<(i64, f64)> = c.get("run_id").iter().map(|&r| r as i64).zip(c.get("pass").iter().copied()).collect();
+    v.sort_by_key(|p| p.0);
+    Ok(v)
+}
+
+/// Compare the finished studies in `a` and `b`.
+pub fn compare(a: &Path, b: &Path) -> Result<Comparison, CompareError> {
+    let (fa, fb) = (StudyFolder::new(a), StudyFolder::new(b));
+    let ((ma, sa), (mb, sb)) = (read(&fa)?, read(&fb)?);
+    if sa.points.len() != sb.points.len() {
+        return Err(CompareError(format!(
+            "{} has {} sweep points and {} has {}: compare studies of the same points",
+            a.display(),
+            sa.points.len(),
+            b.display(),
+            sb.points.len()
+        )));
+    }
+    let paired = ma.seed == mb.seed && ma.runs_per_point == mb.runs_per_point && ma.runs_total == mb.runs_total;
+    let (pa, pb) = if paired { (passes(&fa)?, passes(&fb)?) } else { (Vec::new(), Vec::new()) };
+    let mut points = Vec::new();
+    for (p, q) in sa.points.iter().zip(&sb.points) {
+        let d = q.yield_ - p.yield_;
+        let (ci, lost, gained) = if paired {
+            let range = p.point * ma.runs_per_point..(p.point + 1) * ma.runs_per_point;
+            let (mut n10, mut n01) = (0u64, 0u64);
+            for ((ra, xa), (_, xb)) in pa.iter().zip(&pb).filter(|((r, _), _)| range.contains(&(*r as u64))) {
+                debug_assert!(*ra >= 0);
+                n10 += (*xa == 1.0 && *xb == 0.0) as u64;
+                n01 += (*xa == 0.0 && *xb == 1.0) as u64;
+            }
+            let n = p.runs.max(1) as f64;
+            let dp = (n01 as f64 - n10 as f64) / n;
+            let se = ((n10 + n01) as f64 - n * dp * dp).max(0.0).sqrt() / n;
+            ((dp - Z * se, dp + Z * se), Some(n10), Some(n01))
+        } else {
+            let (l1, u1) = wilson(p.passes, p.runs);
+            let (l2, u2) = wilson(q.passes, q.runs);
+            let lo = d - ((q.yield_ - l2).powi(2) + (u1 - p.yield_).powi(2)).sqrt();
+            let hi = d + ((u2 - q.yield_).powi(2) + (p.yield_ - l1).powi(2)).sqrt();
+            ((lo, hi), None, None)
+        };
+        points.push(PointComparison {
+            point: p.point,
+            yield_a: p.yield_,
+            yield_b: q.yield_,
+            difference: d,
+            ci,
+            lost,
+            gained,
+        });
+    }
+    let mut keys: Vec<String> = sa.sensitivity.iter().chain(&sb.sensitivity).map(|s| s.key.clone()).collect();
+    keys.sort();
+    keys.dedup();
+    let rho = |s: &Summary, k: &str| s.sensitivity.iter().find(|x| x.key == k).map_or(f64::NAN, |x| x.rho_pass);
+    let mut sensitivity: Vec<SensitivityChange> = keys
+        .into_iter()
+        .map(|k| SensitivityChange { rho_a: rho(&sa, &k), rho_b: rho(&sb, &k), key: k })
+        .filter(|c| !((c.rho_b - c.rho_a).abs() <= 0.1))
+        .collect();
+    sensitivity.sort_by(|x, y| {
+        let m = |c: &SensitivityChange| (c.rho_b - c.rho_a).abs();
+        m(y).total_cmp(&m(x))
+    });
+    Ok(Comparison { a: sa.study, b: sb.study, paired, points, sensitivity })
+}
+
+impl Comparison {
+    /// As a table for a terminal.
+    pub fn table(&self) -> String {
+        let mut o = format!(
+            "B = {} minus A = {}, {} (95 % intervals)\n\npoint  yield A  yield B  difference            95 % CI{}\n",
+            self.b,
+            self.a,
+            if self.paired { "paired: the same sliders in both" } else { "unpaired (different draws)" },
+            if self.paired { "   lost  gained" } else { "" }
+        );
+        for p in &self.points {
+            o.push_str(&format!(
+                "{:>5}  {:>6.1} %  {:>6.1} %  {:>+8.1} pts  [{:+.1}, {:+.1}] pts",
+                p.point,
+                100.0 * p.yield_a,
+                100.0 * p.yield_b,
+                100.0 * p.difference,
+                100.0 * p.ci.0,
+                100.0 * p.ci.1
+            ));
+            if let (Some(l), Some(g)) = (p.lost, p.gained) {
+                o.push_str(&format!("  {l:>5}  {g:>6}"));
+            }
+            o.push('\n');
+        }
+        if !self.sensitivity.is_empty() {
+            let moved: Vec<String> =
+                self.sensitivity.iter().map(|c| format!("{} {:+.2} → {:+.2}", c.key, c.rho_a, c.rho_b)).collect();
+            o.push_str(&format!("\nsensitivity moved (ρ with pass, A → B): {}\n", moved.join(", ")));
+        }
+        o
+    }
+}
