@@ -56,6 +56,11 @@ fn draw_err<E: std::fmt::Debug>(figure: &str) -> impl Fn(E) -> ReportError + '_ 
     move |e| ReportError::Draw { figure: figure.to_string(), message: format!("{e:?}") }
 }
 
+/// Run counts on an axis: whole numbers.
+fn whole(v: &f64) -> String {
+    format!("{v:.0}")
+}
+
 const W: u32 = 640;
 const H: u32 = 360;
 
@@ -140,13 +145,7 @@ fn histogram_figure(name: &str, label: &str, values: &[f64], limit: Option<f64>)
             .y_label_area_size(50)
             .build_cartesian_2d((10f64.powf(l0)..10f64.powf(l1)).log_scale(), 0.0..top)
             .map_err(draw_err(name))?;
-        chart
-            .configure_mesh()
-            .x_desc(label)
-            .y_desc("runs")
-            .y_label_formatter(&|v| format!("{v:.0}"))
-            .draw()
-            .map_err(draw_err(name))?;
+        chart.configure_mesh().x_desc(label).y_desc("runs").y_label_formatter(&whole).draw().map_err(draw_err(name))?;
         chart
             .draw_series(counts.iter().enumerate().filter(|(_, c)| **c > 0).map(|(i, &c)| {
                 let a = 10f64.powf(l0 + i as f64 * width);
@@ -204,7 +203,7 @@ fn margin_figure(name: &str, values: &[f64]) -> Svg {
             .configure_mesh()
             .x_desc("margin_per_s (1/s)")
             .y_desc("runs")
-            .y_label_formatter(&|v| format!("{v:.0}"))
+            .y_label_formatter(&whole)
             .draw()
             .map_err(draw_err(name))?;
         chart
