@@ -9,10 +9,12 @@ use std::process::ExitCode;
 use clap::Parser;
 
 use cfp_mc::cli::{self, exit_code, Cli, Command};
+use cfp_mc::integrate::isa::Isa;
 
 fn main() -> ExitCode {
     let args = Cli::parse();
-    let result = match &args.command {
+    // A kernel level forced by CFP_MC_ISA that this CPU lacks is bad input.
+    let result = Isa::from_env().map_err(anyhow::Error::from).and_then(|_| match &args.command {
         None => cli::run::run(&args.run),
         Some(Command::Run(a)) => cli::run::run(a),
         Some(Command::Modal(a)) => cli::modal::run(a),
@@ -22,7 +24,7 @@ fn main() -> ExitCode {
         Some(Command::Report(a)) => cli::report::run(a),
         Some(Command::Keys(a)) => cli::keys::run(a),
         Some(Command::Compare(a)) => cli::compare::run(a),
-    };
+    });
     match result {
         Ok(text) => {
             let _ = std::io::stdout().write_all(text.as_bytes());

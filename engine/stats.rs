@@ -231,7 +231,7 @@ pub struct Sample {
 
 impl StatsAccumulator {
     /// Add one counted step.
-    #[inline]
+    #[inline(always)]
     pub fn add(&mut self, s: &Sample) {
         let d = s.fhm * 1e9;
         let h = s.h * 1e9;

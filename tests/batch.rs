@@ -3,7 +3,9 @@
 
 mod common;
 
-use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
+use cfp_mc::integrate::isa::Isa;
+use cfp_mc::integrate::lanes::{simulate_lanes, simulate_lanes_at, Lane};
+use cfp_mc::integrate::NoTrace;
 use cfp_mc::output::parquet::F64_STATS;
 use cfp_mc::stats::{RunStats, Status};
 use cfp_mc::study::{PreparedRun, Sampler};
@@ -110,6 +112,40 @@ fn lane_widths_give_identical_statistics() {
     let w16 = lanes::<16>(&mut runs.clone(), &num);
     same(&w1, &w4).unwrap();
     same(&w1, &w16).unwrap();
+}
+
+/// Every kernel level this CPU has (baseline, AVX2 + FMA, AVX-512) gives the
+/// same bits, closed and open loop, at two widths: the kernel's fused
+/// multiply-adds round once at every level.
+#[test]
+fn kernel_levels_give_identical_statistics() {
+    let st = common::study(MIXED);
+    let sampler = Sampler::new(&st).unwrap();
+    let num = st.numerics();
+    let levels = Isa::available();
+    eprintln!("kernel levels checked: {levels:?}");
+    for closed in [true, false] {
+        let runs: Vec<PreparedRun> = (0..st.total_runs()).map(|i| sampler.prepare(i, closed).unwrap()).collect();
+        let at = |isa: Isa, w: usize| -> Vec<RunStats> {
+            let mut runs = runs.clone();
+            let mut out = Vec::new();
+            for chunk in runs.chunks_mut(w) {
+                let mut l: Vec<Lane> =
+                    chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+                out.extend(match w {
+                    4 => simulate_lanes_at::<4, NoTrace>(isa, &mut l, &num, &mut NoTrace),
+                    _ => simulate_lanes_at::<8, NoTrace>(isa, &mut l, &num, &mut NoTrace),
+                });
+            }
+            out
+        };
+        let base = at(Isa::Baseline, 4);
+        for &isa in &levels {
+            for w in [4, 8] {
+                same(&base, &at(isa, w)).unwrap_or_else(|e| panic!("{isa} at {w} lanes, closed {closed}: {e}"));
+            }
+        }
+    }
 }
 
 /// A lane that blows up is frozen and reported; its neighbours are untouched.

@@ -15,6 +15,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
+use cfp_mc::integrate::isa::{Isa, ISA_ENV};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
 const RECORD: &str = "tests/data/digests.txt";
@@ -130,20 +131,27 @@ fn spec_runs(path: &Path) -> u64 {
     table["study"].get("runs").and_then(|v| v.as_integer()).unwrap_or(1000) as u64
 }
 
-/// Digest lines (`spec kind name value`) of every shipped spec.
-fn digest_lines(tmp: &Path) -> Vec<String> {
+/// Digest lines (`spec kind name value`) of `specs`, run at the kernel level
+/// `isa` (`CFP_MC_ISA`; `None`: the best this CPU has).
+fn digest_lines(tmp: &Path, specs: &[PathBuf], isa: Option<Isa>) -> Vec<String> {
     let bin = env!("CARGO_BIN_EXE_cfp-mc");
     let mut lines = Vec::new();
-    for spec in shipped_specs() {
+    for spec in specs {
         let stem = spec.file_stem().unwrap().to_string_lossy().to_string();
         let out = tmp.join(&stem);
-        let runs = spec_runs(&spec).min(MAX_RUNS);
-        let status = Command::new(bin)
-            .args(["run", spec.to_str().unwrap(), "--quiet", "--threads", "2", "--runs", &runs.to_string(), "--out"])
-            .arg(&out)
-            .status()
-            .unwrap();
+        let runs = spec_runs(spec).min(MAX_RUNS);
+        let mut cmd = Command::new(bin);
+        cmd.args(["run", spec.to_str().unwrap(), "--quiet", "--threads", "2", "--runs", &runs.to_string(), "--out"])
+            .arg(&out);
+        if let Some(isa) = isa {
+            cmd.env(ISA_ENV, isa.name());
+        }
+        let status = cmd.status().unwrap();
         assert!(status.success(), "cfp-mc run {} failed", spec.display());
+        let manifest: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("manifest.json")).unwrap()).unwrap();
+        let want = isa.unwrap_or_else(Isa::best).name();
+        assert_eq!(manifest["kernel_isa"], want, "{stem}: the manifest names the level the parts ran at");
         for (col, h) in column_digests(&part_files(&out)) {
             lines.push(format!("{stem} column {col} {h:016x}"));
         }
@@ -165,7 +173,7 @@ fn digest_lines(tmp: &Path) -> Vec<String> {
 fn shipped_specs_match_stored_digests() {
     let tmp = std::env::temp_dir().join(format!("cfp-mc-digests-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
-    let lines = digest_lines(&tmp);
+    let lines = digest_lines(&tmp, &shipped_specs(), None);
     let _ = std::fs::remove_dir_all(&tmp);
     if std::env::var_os("CFP_MC_RECORD_DIGESTS").is_some() {
         std::fs::create_dir_all("tests/data").unwrap();
@@ -173,6 +181,32 @@ fn shipped_specs_match_stored_digests() {
         return;
     }
     let stored = std::fs::read_to_string(RECORD).expect("tests/data/digests.txt (record with CFP_MC_RECORD_DIGESTS=1)");
+    check_against(&lines, stored.lines());
+}
+
+/// The portable binary forced to each kernel level this CPU has (baseline,
+/// x86-64-v3, x86-64-v4) writes the stored rows bit for bit: a study with
+/// tolerances, random waviness and bumps, and the paper's contact case.
+#[test]
+fn every_kernel_level_matches_the_stored_digests() {
+    let specs: Vec<PathBuf> = ["specs/yield-physical.toml", "specs/paper-fig24.toml"].map(PathBuf::from).to_vec();
+    let stored = std::fs::read_to_string(RECORD).expect("tests/data/digests.txt (record with CFP_MC_RECORD_DIGESTS=1)");
+    let ours =
+        |l: &&str| specs.iter().any(|p| l.starts_with(&format!("{} ", p.file_stem().unwrap().to_string_lossy())));
+    let wanted: Vec<&str> = stored.lines().filter(ours).collect();
+    assert!(wanted.len() > 40, "the stored digests cover both specs");
+    eprintln!("kernel levels checked: {:?}", Isa::available());
+    for isa in Isa::available() {
+        let tmp = std::env::temp_dir().join(format!("cfp-mc-digests-{}-{}", isa.name(), std::process::id()));
+        let _ = std::fs::remove_dir_all(&tmp);
+        let lines = digest_lines(&tmp, &specs, Some(isa));
+        let _ = std::fs::remove_dir_all(&tmp);
+        check_against(&lines, wanted.iter().copied());
+    }
+}
+
+/// Every stored line in `stored` is matched by `lines` (traces within 1e-9).
+fn check_against<'a>(lines: &[String], stored: impl Iterator<Item = &'a str>) {
     let got: BTreeMap<String, String> = lines
         .iter()
         .map(|l| {
@@ -181,7 +215,7 @@ fn shipped_specs_match_stored_digests() {
         })
         .collect();
     let mut bad = Vec::new();
-    for want in stored.lines().filter(|l| !l.trim().is_empty()) {
+    for want in stored.filter(|l| !l.trim().is_empty()) {
         let parts: Vec<&str> = want.split(' ').collect();
         if parts[1] == "trace" {
             let key = parts[..3].join(" ");

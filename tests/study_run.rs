@@ -179,6 +179,9 @@ fn schema_metadata_manifest_summary() {
     let commit = get("cfp_mc.git_commit");
     assert!(commit == "unknown" || (commit.len() == 12 && commit.chars().all(|c| c.is_ascii_hexdigit())), "{commit}");
     assert!(get("cfp_mc.target_features").contains("sse2") || cfg!(not(target_arch = "x86_64")));
+    // The portable build: no AVX in the compile-time features; the level is chosen at run time.
+    assert!(!get("cfp_mc.target_features").contains("avx"), "{}", get("cfp_mc.target_features"));
+    assert_eq!(get("cfp_mc.kernel_isa"), cfp_mc::integrate::isa::Isa::active().name());
     assert_eq!(get("cfp_mc.spec_hash").len(), 16);
     let manifest: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("manifest.json")).unwrap()).unwrap();

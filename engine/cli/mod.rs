@@ -122,6 +122,12 @@ pub trait Usage {
     fn is_usage(&self) -> bool;
 }
 
+impl Usage for crate::integrate::isa::IsaError {
+    fn is_usage(&self) -> bool {
+        true
+    }
+}
+
 impl Usage for BadInput {
     fn is_usage(&self) -> bool {
         true
@@ -189,6 +195,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || of(cause.downcast_ref::<ReportError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<DesignError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::output::compare::CompareError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<crate::integrate::isa::IsaError>().map(|e| e as &dyn Usage))
     }
     if e.chain().any(usage) {
         2

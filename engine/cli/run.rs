@@ -26,8 +26,8 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Lanes per batch of the kernel (default: 4 or 8, whichever is faster
-    /// for the study's disk; results do not depend on it).
+    /// Lanes per batch of the kernel (default: 8, or 4 for a one-tone disk
+    /// on a CPU without FMA; results do not depend on it).
     #[arg(long)]
     pub lanes: Option<super::Lanes>,
     /// Run only shard I of N (1-based): every N-th part of the study. Shards
@@ -108,7 +108,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         format!(" (shard {s}; when every shard is done: cfp-mc summarize {})", rep.out_dir.display())
     });
     Ok(format!(
-        "study {} -> {}{shard}\n{} runs in {:.2} s: {:.0} runs/s, {:.2} M lane-steps/s ({} threads, {} lanes)\n\n{}",
+        "study {} -> {}{shard}\n{} runs in {:.2} s: {:.0} runs/s, {:.2} M lane-steps/s ({} threads, {} lanes, {})\n\n{}",
         study.name,
         rep.out_dir.display(),
         rep.simulated_runs,
@@ -117,6 +117,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         rep.lane_steps as f64 / rep.seconds / 1e6,
         threads,
         rep.lanes,
+        crate::integrate::isa::Isa::active(),
         rep.summary.table()
     ) + &report)
 }

@@ -20,6 +20,7 @@
 // Lane loops index several SoA arrays by the same lane: that is the layout.
 #![allow(clippy::needless_range_loop)]
 
+use super::isa::Isa;
 use super::noise::SensorNoise;
 use super::rk4::rk4_combine;
 use super::system::{Numerics, RunModel, GAP_LIMITS};
@@ -79,22 +80,24 @@ impl std::fmt::Display for LaneWidth {
     }
 }
 
-/// Lane width for runs with `tones` disk tones and (if `bumps`) bumps: the
-/// faster of 4 and 8 on the measured scenarios (`benches/README.md`). With one
-/// tone the right-hand side dominates and runs best at 4 lanes (one 256-bit
-/// vector per value, no spills); with many tones or bumps the disk dominates
-/// and 8 lanes amortise its per-tone loop. Results do not depend on it.
-pub fn preferred_lanes(tones: usize, bumps: bool) -> LaneWidth {
-    if tones >= 4 || bumps {
+/// Lane width for runs with `tones` disk tones and (if `bumps`) bumps at
+/// kernel level `isa`: the fastest on the measured scenarios
+/// (`benches/README.md`). With FMA (x86-64-v3 and v4) 8 lanes are fastest or
+/// within noise of it on both scenarios (one 512-bit vector per value with
+/// AVX-512). The baseline (no FMA; a fallback) keeps the earlier rule, not
+/// re-measured: 4 lanes for one tone (the right-hand side dominates), 8 for
+/// many tones or bumps (the disk dominates). Results do not depend on it.
+pub fn preferred_lanes(tones: usize, bumps: bool, isa: Isa) -> LaneWidth {
+    if isa >= Isa::V3 || tones >= 4 || bumps {
         LaneWidth::W8
     } else {
         LaneWidth::W4
     }
 }
 
-/// [`preferred_lanes`] for runs like `model`.
+/// [`preferred_lanes`] for runs like `model` at the active kernel level.
 pub fn lanes_for(model: &RunModel) -> LaneWidth {
-    preferred_lanes(model.disk.tones.len(), !model.disk.bumps.is_empty())
+    preferred_lanes(model.disk.tones.len(), !model.disk.bumps.is_empty(), Isa::active())
 }
 
 /// Simulate `lanes` (at most `width` of them) as one batch of the kernel
@@ -287,23 +290,50 @@ impl<const W: usize> Params<W> {
     /// `dx/dt` of every lane at disk `d` with noise `w`: the per-lane formula of
     /// [`RunModel::rhs`] (with the controller masked instead of optional), in
     /// three passes over the lanes — tip forces, controller, body — so that each
-    /// loop keeps few values live and vectorises without spilling. Not inlined:
-    /// one copy of the code instead of four per step keeps the loop in the
-    /// CPU's decoded-instruction cache.
+    /// loop keeps few values live and vectorises without spilling. The body is
+    /// not inlined into the step ([`rhs_at_baseline`] and its twins per
+    /// [`Isa`]): one copy of the code instead of four per step keeps the loop in
+    /// the CPU's decoded-instruction cache.
     ///
     /// Batches whose lanes share one air-bearing law, or are all closed loop,
     /// run a copy compiled for that case (no second law, no masks).
-    fn rhs(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
+    #[inline(always)]
+    fn rhs<const ISA: u8>(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
         match (self.law, self.all_closed) {
-            (LawChoice::INTEGRATED, true) => self.rhs_as::<{ LawChoice::INTEGRATED }, true>(x, d, w, out, aux),
-            (LawChoice::PAPER, true) => self.rhs_as::<{ LawChoice::PAPER }, true>(x, d, w, out, aux),
-            _ => self.rhs_as::<{ LawChoice::PER_MODEL }, false>(x, d, w, out, aux),
+            (LawChoice::INTEGRATED, true) => self.rhs_at::<ISA, { LawChoice::INTEGRATED }, true>(x, d, w, out, aux),
+            (LawChoice::PAPER, true) => self.rhs_at::<ISA, { LawChoice::PAPER }, true>(x, d, w, out, aux),
+            _ => self.rhs_at::<ISA, { LawChoice::PER_MODEL }, false>(x, d, w, out, aux),
         }
     }
 
-    /// [`Self::rhs`] for law choice `L`; `CLOSED` = every lane is closed loop.
-    #[inline(never)]
-    fn rhs_as<const L: u8, const CLOSED: bool>(
+    /// [`Self::rhs`] for law choice `L` (`CLOSED` = every lane is closed loop)
+    /// in the copy compiled for level `ISA`.
+    #[inline(always)]
+    fn rhs_at<const ISA: u8, const L: u8, const CLOSED: bool>(
+        &self,
+        x: &State<W>,
+        d: &DiskSoa<W>,
+        w: &[f64; W],
+        out: &mut State<W>,
+        aux: &mut AuxSoa<W>,
+    ) {
+        match ISA {
+            // SAFETY: `kernel::<_, _, ISA>` with ISA = V3 or V4 runs only inside
+            // `kernel_v3`/`kernel_v4`, which `simulate_lanes_at` enters after
+            // asserting the CPU has the level (and `kernel` debug-asserts it).
+            #[cfg(target_arch = "x86_64")]
+            ISA_V4 => unsafe { rhs_at_v4::<W, L, CLOSED>(self, x, d, w, out, aux) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, for V3.
+            ISA_V3 => unsafe { rhs_at_v3::<W, L, CLOSED>(self, x, d, w, out, aux) },
+            _ => rhs_at_baseline::<W, L, CLOSED>(self, x, d, w, out, aux),
+        }
+    }
+
+    /// The body of [`Self::rhs`] for law choice `L`; `CLOSED` = every lane is
+    /// closed loop. Inlined into one non-inlined copy per level.
+    #[inline(always)]
+    fn rhs_body<const L: u8, const CLOSED: bool>(
         &self,
         x: &State<W>,
         d: &DiskSoa<W>,
@@ -476,6 +506,7 @@ impl<const W: usize> DiskLanes<W> {
 
     /// Advance half a step and write the pad heights and rates to `out`: each
     /// tone is rotated and projected in one pass over its data.
+    #[inline(always)]
     fn advance(&mut self, out: &mut DiskSoa<W>) {
         self.half_steps += 1;
         if self.half_steps.is_multiple_of(RENORM_HALF_STEPS) {
@@ -497,6 +528,7 @@ impl<const W: usize> DiskLanes<W> {
     }
 
     /// Heights and rates under the pads now.
+    #[inline(always)]
     fn sample(&mut self, out: &mut DiskSoa<W>) {
         let mut z = [[0.0; W]; 3];
         let mut r = [[0.0; W]; 3];
@@ -507,6 +539,7 @@ impl<const W: usize> DiskLanes<W> {
     }
 
     /// Add the bumps near the pads to the tone sums `z`, `r` and write `out`.
+    #[inline(always)]
     fn finish(&mut self, mut z: [[f64; W]; 3], mut r: [[f64; W]; 3], out: &mut DiskSoa<W>) {
         if self.any_bumps {
             let t = self.half_steps as f64 * 0.5 * self.dt;
@@ -578,12 +611,116 @@ pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) ->
 }
 
 /// [`simulate_lanes`] with `observer` receiving every step start of every
-/// active lane (after the divergence check, as the statistics see it).
+/// active lane (after the divergence check, as the statistics see it), at the
+/// process's kernel level ([`Isa::active`]).
 pub fn simulate_lanes_observed<const W: usize, O: StepObserver>(
     lanes: &mut [Lane<'_>],
     num: &Numerics,
     observer: &mut O,
 ) -> Vec<RunStats> {
+    simulate_lanes_at::<W, O>(Isa::active(), lanes, num, observer)
+}
+
+/// [`simulate_lanes_observed`] in the kernel copy compiled for `isa`.
+///
+/// # Panics
+/// If this CPU lacks `isa` ([`Isa::supported`]).
+pub fn simulate_lanes_at<const W: usize, O: StepObserver>(
+    isa: Isa,
+    lanes: &mut [Lane<'_>],
+    num: &Numerics,
+    observer: &mut O,
+) -> Vec<RunStats> {
+    assert!(isa.supported(), "this CPU cannot run the {isa} kernel");
+    match isa {
+        // SAFETY: the CPU has every feature of the level (asserted above).
+        #[cfg(target_arch = "x86_64")]
+        Isa::V4 => unsafe { kernel_v4::<W, O>(lanes, num, observer) },
+        // SAFETY: as above.
+        #[cfg(target_arch = "x86_64")]
+        Isa::V3 => unsafe { kernel_v3::<W, O>(lanes, num, observer) },
+        _ => kernel::<W, O, ISA_BASELINE>(lanes, num, observer),
+    }
+}
+
+/// [`Isa`] as a const parameter of the kernel.
+const ISA_BASELINE: u8 = 0;
+#[cfg(target_arch = "x86_64")]
+const ISA_V3: u8 = 1;
+#[cfg(target_arch = "x86_64")]
+const ISA_V4: u8 = 2;
+
+/// The level a kernel const parameter stands for.
+const fn isa_of(isa: u8) -> Isa {
+    match isa {
+        1 => Isa::V3,
+        2 => Isa::V4,
+        _ => Isa::Baseline,
+    }
+}
+
+/// The baseline copy of [`Params::rhs_body`].
+#[inline(never)]
+fn rhs_at_baseline<const W: usize, const L: u8, const CLOSED: bool>(
+    par: &Params<W>,
+    x: &State<W>,
+    d: &DiskSoa<W>,
+    w: &[f64; W],
+    out: &mut State<W>,
+    aux: &mut AuxSoa<W>,
+) {
+    par.rhs_body::<L, CLOSED>(x, d, w, out, aux)
+}
+
+/// The kernel and its right-hand side compiled for the CPU features
+/// `$features` of level `$isa`: `$kernel` is the step loop, `$rhs` the one
+/// non-inlined copy of [`Params::rhs_body`] it calls.
+macro_rules! kernel_at_level {
+    ($kernel:ident, $rhs:ident, $isa:ident, $features:literal) => {
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        fn $kernel<const W: usize, O: StepObserver>(
+            lanes: &mut [Lane<'_>],
+            num: &Numerics,
+            observer: &mut O,
+        ) -> Vec<RunStats> {
+            kernel::<W, O, $isa>(lanes, num, observer)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[inline(never)]
+        #[target_feature(enable = $features)]
+        fn $rhs<const W: usize, const L: u8, const CLOSED: bool>(
+            par: &Params<W>,
+            x: &State<W>,
+            d: &DiskSoa<W>,
+            w: &[f64; W],
+            out: &mut State<W>,
+            aux: &mut AuxSoa<W>,
+        ) {
+            par.rhs_body::<L, CLOSED>(x, d, w, out, aux)
+        }
+    };
+}
+
+kernel_at_level!(kernel_v3, rhs_at_v3, ISA_V3, "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c");
+kernel_at_level!(
+    kernel_v4,
+    rhs_at_v4,
+    ISA_V4,
+    "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,avx512f,avx512bw,avx512cd,avx512dq,avx512vl"
+);
+
+/// The step loop of [`simulate_lanes_at`], inlined into one function per
+/// level (`ISA`, see [`isa_of`]) so that it is compiled with that level's
+/// features.
+#[inline(always)]
+fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
+    lanes: &mut [Lane<'_>],
+    num: &Numerics,
+    observer: &mut O,
+) -> Vec<RunStats> {
+    debug_assert!(isa_of(ISA).supported());
     let n = lanes.len();
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let models: [&RunModel; W] = std::array::from_fn(|l| lanes[l.min(n - 1)].model);
@@ -630,7 +767,7 @@ pub fn simulate_lanes_observed<const W: usize, O: StepObserver>(
                 noise[l] = if active[l] { lanes[l].noise.next_sample() } else { 0.0 };
             }
         }
-        par.rhs(&x, &d0, &noise, &mut k[0], &mut aux);
+        par.rhs::<ISA>(&x, &d0, &noise, &mut k[0], &mut aux);
         let mut any = false;
         let mut stopped = false;
         for l in 0..W {
@@ -687,12 +824,12 @@ pub fn simulate_lanes_observed<const W: usize, O: StepObserver>(
         let (k1, rest) = rest.split_at_mut(1);
         let (k2, k3) = rest.split_at_mut(1);
         axpy(&x, 0.5 * dt, &k0[0], &mut stage);
-        par.rhs(&stage, &dh, &noise, &mut k1[0], &mut aux);
+        par.rhs::<ISA>(&stage, &dh, &noise, &mut k1[0], &mut aux);
         axpy(&x, 0.5 * dt, &k1[0], &mut stage);
-        par.rhs(&stage, &dh, &noise, &mut k2[0], &mut aux);
+        par.rhs::<ISA>(&stage, &dh, &noise, &mut k2[0], &mut aux);
         disk.advance(&mut d0);
         axpy(&x, dt, &k2[0], &mut stage);
-        par.rhs(&stage, &d0, &noise, &mut k3[0], &mut aux);
+        par.rhs::<ISA>(&stage, &d0, &noise, &mut k3[0], &mut aux);
         rk4_update(&mut x, [&k0[0], &k1[0], &k2[0], &k3[0]], dt_6, &on);
     }
     (0..n)

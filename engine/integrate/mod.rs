@@ -3,6 +3,7 @@
 //! for rows and traces alike), the dt check, and the scalar oracle the lane
 //! kernel is tested against.
 
+pub mod isa;
 pub mod lanes;
 pub mod margin;
 pub mod noise;

@@ -32,9 +32,14 @@ pub struct Manifest {
     /// Git commit the engine was built from.
     #[serde(default)]
     pub git_commit: String,
-    /// CPU vector features the engine was built for.
+    /// CPU vector features the engine was built for (the baseline of a
+    /// portable build).
     #[serde(default)]
     pub target_features: String,
+    /// The kernel level the parts were simulated at (`baseline`, `x86-64-v3`,
+    /// `x86-64-v4`; chosen at run time, `CFP_MC_ISA`). Rows do not depend on it.
+    #[serde(default)]
+    pub kernel_isa: String,
     /// Study name.
     pub study: String,
     /// Hash of the spec text.

@@ -4,6 +4,7 @@
 use std::path::Path;
 
 use super::{RunError, ENGINE_VERSION};
+use crate::integrate::isa::Isa;
 use crate::output::summary::PointAccumulator;
 use crate::output::{Manifest, OutputError, PartEntry, PartPlan, Summary};
 use crate::study::Study;
@@ -17,6 +18,7 @@ pub fn file_metadata(study: &Study) -> Vec<(String, String)> {
         ("cfp_mc.engine_version".into(), ENGINE_VERSION.into()),
         ("cfp_mc.git_commit".into(), super::GIT_COMMIT.into()),
         ("cfp_mc.target_features".into(), super::TARGET_FEATURES.into()),
+        ("cfp_mc.kernel_isa".into(), Isa::active().name().into()),
         ("cfp_mc.study".into(), study.name.clone()),
         ("cfp_mc.seed".into(), study.seed.to_string()),
         ("cfp_mc.runs_per_point".into(), study.runs.to_string()),
@@ -36,6 +38,7 @@ pub(super) fn manifest_of(
         engine_version: ENGINE_VERSION.into(),
         git_commit: super::GIT_COMMIT.into(),
         target_features: super::TARGET_FEATURES.into(),
+        kernel_isa: Isa::active().name().into(),
         study: study.name.clone(),
         spec_hash: study.hash(),
         spec: study.text.clone(),
