@@ -50,10 +50,18 @@ fn check_rejects_what_run_rejects() {
 
 #[test]
 fn check_warns_without_an_amplifier_limit() {
-    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/bias-sweep.toml");
-    let o = Command::new(BIN).args(["check", spec, "--json", "--no-calibrate"]).output().unwrap();
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert!(v["warnings"][0].as_str().unwrap().contains("v_max_v"), "{}", v["warnings"]);
+    let warnings = |spec: &str| -> serde_json::Value {
+        let o = Command::new(BIN).args(["check", spec, "--json", "--no-calibrate"]).output().unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["warnings"].clone()
+    };
+    let w = warnings(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/margin-map.toml"));
+    assert!(w[0].as_str().unwrap().contains("v_max_v"), "{w}");
+    // The shipped yield studies set a limit.
+    for spec in ["yield-baseline", "yield-physical", "bias-sweep"] {
+        let w = warnings(&format!("{}/specs/{spec}.toml", env!("CARGO_MANIFEST_DIR")));
+        assert_eq!(w.as_array().unwrap().len(), 0, "{spec}: {w}");
+    }
     let dir = std::env::temp_dir().join(format!("cfp-mc-check-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let limited = dir.join("limited.toml");

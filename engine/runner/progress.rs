@@ -30,9 +30,15 @@ pub(super) fn with_progress<T>(total: u64, mode: Progress, done: Arc<AtomicU64>,
                 let bar = indicatif::ProgressBar::new(total);
                 bar.set_style(
                     indicatif::ProgressStyle::with_template(
-                        "{bar:40.cyan/blue} {pos}/{len} runs  {per_sec}  ETA {eta}  {elapsed}",
+                        "{bar:40.cyan/blue} {pos}/{len} runs  {rate}  elapsed {elapsed}  ETA {eta}",
                     )
-                    .expect("valid template"),
+                    .expect("valid template")
+                    .with_key(
+                        "rate",
+                        |s: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                            let _ = write!(w, "{}", rate_text(s.per_sec()));
+                        },
+                    ),
                 );
                 while !stop.load(Ordering::Relaxed) {
                     bar.set_position(done.load(Ordering::Relaxed));
@@ -47,10 +53,11 @@ pub(super) fn with_progress<T>(total: u64, mode: Progress, done: Arc<AtomicU64>,
                     if last.elapsed() >= Duration::from_secs(10) {
                         last = Instant::now();
                         let d = done.load(Ordering::Relaxed);
-                        let rate = d as f64 / start.elapsed().as_secs_f64();
+                        let elapsed = start.elapsed().as_secs_f64();
                         eprintln!(
-                            "cfp-mc: {d}/{total} runs ({:.1} %), {rate:.0} runs/s",
-                            100.0 * d as f64 / total.max(1) as f64
+                            "cfp-mc: {d}/{total} runs ({:.1} %), {}, elapsed {elapsed:.0} s",
+                            100.0 * d as f64 / total.max(1) as f64,
+                            rate_text(d as f64 / elapsed)
                         );
                     }
                 }
@@ -61,4 +68,27 @@ pub(super) fn with_progress<T>(total: u64, mode: Progress, done: Arc<AtomicU64>,
     stop.store(true, Ordering::Relaxed);
     let _ = ticker.join();
     out
+}
+
+/// A run rate with digits that mean something: `470 runs/s`, `12.3 runs/s`,
+/// `0.84 runs/s`.
+fn rate_text(per_sec: f64) -> String {
+    let digits = if per_sec >= 100.0 {
+        0
+    } else if per_sec >= 10.0 {
+        1
+    } else {
+        2
+    };
+    format!("{per_sec:.digits$} runs/s")
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn rates_have_sensible_digits() {
+        assert_eq!(super::rate_text(470.2349), "470 runs/s");
+        assert_eq!(super::rate_text(12.345), "12.3 runs/s");
+        assert_eq!(super::rate_text(0.8412), "0.84 runs/s");
+    }
 }
