@@ -5,6 +5,7 @@
 
 use clap::Args;
 
+use crate::control::{DesignMode, Law};
 use crate::model::params::{Actuator, BodyMass, Compliance, TipMass, Word};
 use crate::model::AirBearingLaw;
 use crate::study::keys::{describe_range, Key, ParamKey, Section};
@@ -54,12 +55,20 @@ fn words(section: Section) -> Vec<(&'static str, Vec<&'static str>, &'static str
                 "Eq. 2 with f_n, or Rayleigh's uniform-beam tip mass (SPEC §13)",
             ),
         ],
-        Section::Controller => vec![(
-            "design",
-            vec!["nominal", "per_run"],
-            "nominal",
-            "design on the nominal parameters (the robustness question) or on each run's own (SPEC §8)",
-        )],
+        Section::Controller => vec![
+            (
+                "design",
+                all(DesignMode::WORDS),
+                "nominal",
+                "design on the nominal parameters (the robustness question), on each run's own (SPEC §8), or on them as a calibration measured them ([calibration])",
+            ),
+            (
+                "law",
+                all(Law::WORDS),
+                "paper",
+                "Eq. 14, Slotine's boundary layer, integral sliding mode, or an extended-state (disturbance) observer (engine/control/README.md)",
+            ),
+        ],
         _ => Vec::new(),
     }
 }
@@ -172,7 +181,11 @@ mod tests {
                     && !l.starts_with("zeta_c = [")
             })
             .collect();
-        let name = all.replacen("[study]\n", "[study]\nname = \"all\"\n", 1).replacen("name = \"my-study\"\n", "", 1);
+        // Every key at once: the calibration errors need a calibrated design.
+        let name = all
+            .replacen("[study]\n", "[study]\nname = \"all\"\n", 1)
+            .replacen("name = \"my-study\"\n", "", 1)
+            .replacen("design = \"nominal\"", "design = \"calibrated\"", 1);
         crate::study::parse_study(&name, "all").unwrap_or_else(|e| panic!("{e}\n{name}"));
     }
 }

@@ -2,9 +2,10 @@
 //! paper Eq. 9, its modes, and observer gains `L` by pole placement (Ackermann
 //! in scaled units), verified by an eigen-decomposition of `A - L C`.
 
-use nalgebra::{Matrix6, Vector6};
+use nalgebra::{Matrix6, SMatrix, SVector, Vector6};
 
-use super::ControllerSettings;
+use super::law::LawTerms;
+use super::{ControllerSettings, Law};
 use crate::model::linear::{eigenvalues, modes_of, Mode};
 use crate::model::params::ShortRange;
 use crate::model::Plant;
@@ -77,6 +78,9 @@ pub struct ControllerDesign {
     pub observer_poles: Vec<(f64, f64)>,
     /// Eigenvalues of `A - L C` (rad/s), matched to `observer_poles`.
     pub observer_eigenvalues: Vec<(f64, f64)>,
+    /// The law's coefficients ([`LawTerms`]); for the disturbance observer
+    /// `l_gain` and the poles are those of the 7-state extended observer.
+    pub terms: LawTerms,
 }
 
 /// `A` of paper Eq. 9 for the plant `p`, centre pad at `k(FH0)`, `c(FH0)`.
@@ -134,10 +138,35 @@ impl ControllerDesign {
             poles.push((-zeta * w, im));
             poles.push((-zeta * w, -im));
         }
-        let l_gain = place_observer(&a, &poles)?;
-        let closed = a - l_gain * Vector6::new(0.0, 0.0, 0.0, 0.0, 1.0, 0.0).transpose();
-        let got = eig6(&closed);
-        let observer_eigenvalues = verify_poles(&poles, &got)?;
+        let s = settings;
+        let (l_gain, observer_eigenvalues, terms) = match s.law {
+            Law::DisturbanceObserver => {
+                poles.push((-s.disturbance_omega, 0.0));
+                let (l_gain, l7, got) = place_extended(&a, &poles)?;
+                let terms = LawTerms { a_e: l7, d_in: 1.0, z_scale: 1.0, ..LawTerms::default() };
+                (l_gain, verify_poles(&poles, &got)?, terms)
+            }
+            law => {
+                let l_gain = place_observer(&a, &poles)?;
+                let closed = a - l_gain * Vector6::new(0.0, 0.0, 0.0, 0.0, 1.0, 0.0).transpose();
+                let terms = match law {
+                    Law::BoundaryLayer => LawTerms {
+                        rho: s.switching_gain,
+                        inv_phi: 1.0 / s.boundary_layer,
+                        z_scale: 1.0,
+                        ..LawTerms::default()
+                    },
+                    Law::Integral => LawTerms {
+                        k_z: s.integral_omega * s.lambda,
+                        a_y: 1.0,
+                        z_scale: INTEGRAL_SCALE,
+                        ..LawTerms::default()
+                    },
+                    _ => LawTerms { z_scale: 1.0, ..LawTerms::default() },
+                };
+                (l_gain, verify_poles(&poles, &eig6(&closed))?, terms)
+            }
+        };
         Ok(ControllerDesign {
             a,
             l_gain,
@@ -151,6 +180,7 @@ impl ControllerDesign {
             plant_modes,
             observer_poles: poles,
             observer_eigenvalues,
+            terms,
         })
     }
 }
@@ -178,6 +208,55 @@ fn place_observer(a: &Matrix6<f64>, poles: &[(f64, f64)]) -> Result<Vector6<f64>
     let ls = phi * x;
     // Back to SI: x̂' ⊃ L e with e in m; scaled e_s = 1e9 e.
     Ok(Vector6::from_fn(|i, _| ls[i] / SCALE[i] * SCALE[4] / TAU))
+}
+
+/// Scale of the integral law's state `∫y dt` (m·s) for the margin's Jacobian.
+const INTEGRAL_SCALE: f64 = 1e-15;
+/// Scaled unit of the disturbance state: m/s² in nm/µs².
+const SCALE_D: f64 = 1e-3;
+
+/// `L` (SI), `l₇` (1/s²) and the eigenvalues of `A_e - L_e C` (rad/s).
+type ExtendedGains = (Vector6<f64>, f64, Vec<(f64, f64)>);
+
+/// The extended-state observer (paper Eq. 10 with a seventh state `d̂`, the
+/// lumped unmodelled acceleration of the tip: `x̂₆' ⊃ d̂`, `d̂' = l₇ e`):
+/// Ackermann's formula on `A_e = [A e₆; 0 0]`, `C = e₅ᵀ`, for the six
+/// observer poles and the real pole `poles[6]`, in scaled units. Returns the
+/// gains `L` (SI), `l₇` (1/s²) and the eigenvalues of `A_e - L_e C` (rad/s).
+fn place_extended(a: &Matrix6<f64>, poles: &[(f64, f64)]) -> Result<ExtendedGains, DesignError> {
+    let scale = |i: usize| if i < 6 { SCALE[i] } else { SCALE_D };
+    let mut ae = SMatrix::<f64, 7, 7>::zeros();
+    for i in 0..6 {
+        for j in 0..6 {
+            ae[(i, j)] = a[(i, j)];
+        }
+    }
+    ae[(5, 6)] = 1.0;
+    let s = SMatrix::<f64, 7, 7>::from_fn(|i, j| ae[(i, j)] * scale(i) / scale(j) * TAU);
+    let id = SMatrix::<f64, 7, 7>::identity();
+    let mut obs = SMatrix::<f64, 7, 7>::zeros();
+    let mut row = SVector::<f64, 7>::from_fn(|i, _| if i == 4 { 1.0 } else { 0.0 }).transpose();
+    for i in 0..7 {
+        obs.set_row(i, &row);
+        row *= s;
+    }
+    let mut phi = id;
+    for pair in poles[..6].chunks(2) {
+        let (re, im) = (pair[0].0 * TAU, pair[0].1 * TAU);
+        phi *= s * s - s * (2.0 * re) + id * (re * re + im * im);
+    }
+    phi *= s - id * (poles[6].0 * TAU);
+    let e7 = SVector::<f64, 7>::from_fn(|i, _| if i == 6 { 1.0 } else { 0.0 });
+    let x = obs.lu().solve(&e7).ok_or(DesignError::NotObservable)?;
+    let ls = phi * x;
+    let l = SVector::<f64, 7>::from_fn(|i, _| ls[i] / scale(i) * SCALE[4] / TAU);
+    let mut closed = ae;
+    for i in 0..7 {
+        closed[(i, 4)] -= l[i];
+    }
+    let cs = SMatrix::<f64, 7, 7>::from_fn(|i, j| closed[(i, j)] * scale(i) / scale(j) * TAU);
+    let got = eigenvalues(7, |i, j| cs[(i, j)]).into_iter().map(|(re, im)| (re / TAU, im / TAU)).collect();
+    Ok((Vector6::from_fn(|i, _| l[i]), l[6], got))
 }
 
 /// Match each requested pole to the nearest unused eigenvalue; fail above

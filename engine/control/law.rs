@@ -39,6 +39,37 @@ pub struct Controller {
     pub v_max: f64,
     /// The controller's `F_act` model: design constants at the run's (or assumed) bias.
     pub f_act: ShortRangeModel,
+    /// The coefficients that make Eq. 14 one of the laws of [`super::Law`].
+    pub terms: LawTerms,
+}
+
+/// The law as coefficients of one branch-free formula (all zero for the
+/// paper's Eq. 14), with `z` the law's own state (`x[12]`), `y` the measured
+/// gap error and `e = y - x̂₅`:
+///
+/// - `s = x̂₆ + λ x̂₅ + k_z z`;
+/// - `z' = a_y y + a_e e`;
+/// - `x̂₆' = A₆x̂ + (F_act - u)/m + l₆ e + d_in z`;
+/// - `u = m (A₆x̂ + l₆e + d_in z + λ(x̂₆ + l₅e) + k_z z' + η s + ρ sat(σ/φ)) + F_act`,
+///   with `σ = s + λ e` the surface on the measured gap,
+///
+/// so that `s' = -η s - ρ sat(σ/φ)` on the observer (`engine/control/README.md`).
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub struct LawTerms {
+    /// Switching gain ρ (m/s²).
+    pub rho: f64,
+    /// `1/φ`, φ the boundary-layer width (s/m); 0 without a switching term.
+    pub inv_phi: f64,
+    /// Weight of `z` in `s` (1/s²): `ω_I λ` for the integral law.
+    pub k_z: f64,
+    /// `z'` per unit measured error `y` (dimensionless): 1 for the integral law.
+    pub a_y: f64,
+    /// `z'` per unit innovation `e` (1/s²): the disturbance state's gain `l₇`.
+    pub a_e: f64,
+    /// Weight of `z` in `x̂₆'`: 1 for the disturbance observer.
+    pub d_in: f64,
+    /// Scale of `z` for the margin's Jacobian (its unit per O(1) value).
+    pub z_scale: f64,
 }
 
 /// What the controller computes at one instant.
@@ -50,6 +81,8 @@ pub struct ControlOutput {
     pub saturated: bool,
     /// Observer derivative `x̂'`.
     pub q_dot: [f64; 6],
+    /// Derivative of the law's state `z'` (0 for stateless laws).
+    pub z_dot: f64,
 }
 
 impl Controller {
@@ -72,13 +105,20 @@ impl Controller {
             eta: design.settings.eta,
             v_max: design.settings.v_max.unwrap_or(f64::INFINITY),
             f_act: ShortRangeModel::new(&design.forces, bias, design.h_contact),
+            terms: design.terms,
         }
     }
 
-    /// Observer derivative and control voltage for observer state `q` and
-    /// measurement `y = h - FH0ᵈ` (m).
+    /// Whether the law has a state of its own (`x[12]` moves).
+    pub fn has_state(&self) -> bool {
+        self.terms.a_y != 0.0 || self.terms.a_e != 0.0
+    }
+
+    /// Observer derivative, law-state derivative and control voltage for
+    /// observer state `q`, law state `z` ([`LawTerms`]) and measurement
+    /// `y = h - FH0ᵈ` (m).
     #[inline(always)]
-    pub fn evaluate(&self, q: &[f64; 6], y: f64) -> ControlOutput {
+    pub fn evaluate(&self, q: &[f64; 6], z: f64, y: f64) -> ControlOutput {
         // Fused multiply-adds: one instruction per term with FMA hardware.
         let dot = |r: &[f64; 6]| {
             r[5].mul_add(
@@ -90,12 +130,19 @@ impl Controller {
         let e = y - q[4];
         let f_act = self.f_act.force(self.fh0 + q[4]);
         let a6q = dot(&self.a_rows[2]);
-        let s = q[5] + self.lambda * q[4];
+        let t = &self.terms;
+        let s = (q[5] + self.lambda * q[4]) + t.k_z * z;
+        let z_dot = t.a_y.mul_add(y, t.a_e * e);
+        // The other laws' terms (exactly 0 for the paper's): ρ sat(σ/φ), k_z z', d_in z.
+        // The switching surface is σ = s + λe = x̂₆ + λy + k_z z, on the measured
+        // gap: on the observer s' = -ηs holds exactly whatever the plant, so
+        // s ≡ 0 from x̂(0) = 0 and a switching term in s would never act.
+        let sat = min(max(self.lambda.mul_add(e, s) * t.inv_phi, -1.0), 1.0);
+        let extra = t.rho.mul_add(sat, t.k_z.mul_add(z_dot, t.d_in * z));
         // Eq. 14 with m·(A row 6)·x̂ = k_c x̂1 + c_c x̂2 - l k_c x̂3 - l c_c x̂4 - (k+k_c) x̂5 - (c+c_c) x̂6.
-        // u = m (A₆x̂ + l₆e + λ(x̂₆ + l₅e) + η s) + F_act, as multiply-adds.
-        let u = self
-            .m
-            .mul_add(self.eta.mul_add(s, self.lambda.mul_add(l[4].mul_add(e, q[5]), l[5].mul_add(e, a6q))), f_act);
+        // u = m (A₆x̂ + l₆e + λ(x̂₆ + l₅e) + η s + extra) + F_act, as multiply-adds.
+        let inner = self.eta.mul_add(s, self.lambda.mul_add(l[4].mul_add(e, q[5]), l[5].mul_add(e, a6q)));
+        let u = self.m.mul_add(inner + extra, f_act);
         let v_raw = -u * self.inv_g;
         // max/min rather than clamp: no panic path, so the lane loop vectorises.
         let v = min(max(v_raw, -self.v_max), self.v_max);
@@ -110,8 +157,9 @@ impl Controller {
                 q[3] + l[2] * e,
                 self.b_theta.mul_add(u_applied, dot(&self.a_rows[1]) + l[3] * e),
                 q[5] + l[4] * e,
-                a6q + (f_act - u_applied) * self.inv_m + l[5] * e,
+                (a6q + (f_act - u_applied) * self.inv_m + l[5] * e) + t.d_in * z,
             ],
+            z_dot,
         }
     }
 }

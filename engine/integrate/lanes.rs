@@ -23,9 +23,9 @@
 use super::isa::Isa;
 use super::noise::SensorNoise;
 use super::rk4::rk4_combine;
-use super::system::{Numerics, RunModel, GAP_LIMITS};
+use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
 use super::trace::{NoTrace, StepObserver, TraceRow};
-use crate::control::Controller;
+use crate::control::{Controller, LawTerms};
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
 use crate::disk::Bump;
 use crate::model::air_bearing::{AirBearingModel, LawChoice};
@@ -169,9 +169,10 @@ soa!(PlantSoa for Plant {
     m_body: f64, inertia: f64, k_t: f64, c_t: f64, k_l: f64, c_l: f64, d_l: f64, d_t: f64, l: f64, fh0: f64,
     c_c: f64, reaction: f64, velocity: f64, inv_m_body: f64, inv_inertia: f64, inv_m: f64,
 } nested { cantilever: CantileverSoa, air: AirSoa, short_range: ShortRangeSoa, contact: ContactSoa });
+soa!(LawTermsSoa for LawTerms { rho: f64, inv_phi: f64, k_z: f64, a_y: f64, a_e: f64, d_in: f64, z_scale: f64 });
 soa!(ControllerScalarsSoa for ControllerScalars {
     b_z: f64, b_theta: f64, m: f64, inv_m: f64, inv_g: f64, g: f64, fh0: f64, lambda: f64, eta: f64, v_max: f64,
-} nested { f_act: ShortRangeSoa });
+} nested { f_act: ShortRangeSoa, terms: LawTermsSoa });
 
 /// The scalar fields of a [`Controller`] (its matrices are transposed apart).
 struct ControllerScalars {
@@ -186,6 +187,7 @@ struct ControllerScalars {
     eta: f64,
     v_max: f64,
     f_act: ShortRangeModel,
+    terms: LawTerms,
 }
 
 /// A batch's controllers, with the observer rows and gains stored lane-minor
@@ -212,13 +214,14 @@ impl<const W: usize> ControllerSoa<W> {
         for j in 0..6 {
             self.l_gain[j][l] = c.l_gain[j];
         }
-        let Controller { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act, .. } = *c;
-        self.scalars.set(l, &ControllerScalars { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act });
+        let Controller { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act, terms, .. } = *c;
+        self.scalars
+            .set(l, &ControllerScalars { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act, terms });
     }
 
     #[inline(always)]
     fn get(&self, l: usize) -> Controller {
-        let ControllerScalars { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act } =
+        let ControllerScalars { b_z, b_theta, m, inv_m, inv_g, g, fh0, lambda, eta, v_max, f_act, terms } =
             self.scalars.get(l);
         Controller {
             a_rows: std::array::from_fn(|r| std::array::from_fn(|j| self.a_rows[r][j][l])),
@@ -234,6 +237,7 @@ impl<const W: usize> ControllerSoa<W> {
             eta,
             v_max,
             f_act,
+            terms,
         }
     }
 }
@@ -260,6 +264,7 @@ fn idle_controller() -> Controller {
         eta: 0.0,
         v_max: f64::INFINITY,
         f_act: ShortRangeModel { a_prime: 0.0, b_prime: 0.0, elec: 0.0, h_sat: 1e-9 },
+        terms: LawTerms::default(),
     }
 }
 
@@ -273,7 +278,7 @@ struct AuxSoa<const W: usize> {
     obs_err: [f64; W],
 }
 
-type State<const W: usize> = [[f64; W]; 12];
+type State<const W: usize> = [[f64; W]; STATES];
 
 /// The parameters of a batch, transposed.
 struct Params<const W: usize> {
@@ -352,11 +357,12 @@ impl<const W: usize> Params<W> {
             let ctrl = self.ctrl.get(l);
             let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
             let y = aux.h[l] - self.fh0_design[l] + w[l];
-            let co = ctrl.evaluate(&q, y);
+            let co = ctrl.evaluate(&q, x[12][l], y);
             let closed = CLOSED || self.closed[l];
             for i in 0..6 {
                 out[6 + i][l] = if closed { co.q_dot[i] } else { 0.0 };
             }
+            out[12][l] = if closed { co.z_dot } else { 0.0 };
             aux.v[l] = if closed { co.v } else { 0.0 };
             aux.saturated[l] = closed & co.saturated;
             aux.obs_err[l] = if closed { y - q[4] } else { f64::NAN };
@@ -743,9 +749,9 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let dt_6 = dt / 6.0;
     let noisy = lanes.iter().any(|l| l.noise.is_active());
     let mut disk = DiskLanes::new(&models, dt);
-    let mut x: State<W> = [[0.0; W]; 12];
-    let mut k: [State<W>; 4] = [[[0.0; W]; 12]; 4];
-    let mut stage: State<W> = [[0.0; W]; 12];
+    let mut x: State<W> = [[0.0; W]; STATES];
+    let mut k: [State<W>; 4] = [[[0.0; W]; STATES]; 4];
+    let mut stage: State<W> = [[0.0; W]; STATES];
     let mut aux = AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W], saturated: [false; W], obs_err: [0.0; W] };
     let mut active: [bool; W] = std::array::from_fn(|l| l < n);
     // `active` as f64 (1 = active) for every state element, refreshed when a
@@ -771,7 +777,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         let mut any = false;
         let mut stopped = false;
         for l in 0..W {
-            let finite = (0..12).fold(true, |ok, i| ok & x[i][l].is_finite());
+            let finite = (0..STATES).fold(true, |ok, i| ok & x[i][l].is_finite());
             let h = aux.h[l];
             let ok = finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1);
             diverged_at[l] = if active[l] & !ok { t } else { diverged_at[l] };
@@ -840,9 +846,9 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         .collect()
 }
 
-/// `active` spread over the 12 state rows as f64 (1 = active, 0 = frozen).
+/// `active` spread over the state rows as f64 (1 = active, 0 = frozen).
 fn on_mask<const W: usize>(active: &[bool; W]) -> State<W> {
-    [std::array::from_fn(|l| if active[l] { 1.0 } else { 0.0 }); 12]
+    [std::array::from_fn(|l| if active[l] { 1.0 } else { 0.0 }); STATES]
 }
 
 /// The RK4 update `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)` (`dt_6` = dt/6) on the
@@ -861,7 +867,7 @@ fn rk4_update<const W: usize>(x: &mut State<W>, k: [&State<W>; 4], dt_6: f64, on
 /// `out = x + c k`, lane by lane, as a multiply-add.
 #[inline(always)]
 fn axpy<const W: usize>(x: &State<W>, c: f64, k: &State<W>, out: &mut State<W>) {
-    for i in 0..12 {
+    for i in 0..STATES {
         for l in 0..W {
             out[i][l] = c.mul_add(k[i][l], x[i][l]);
         }

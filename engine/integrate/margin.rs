@@ -1,5 +1,6 @@
 //! The linear stability margin of a run (SPEC §12): the closed-loop right-hand
-//! side (plant + observer + law, 12 states; open loop the 6 plant states) is
+//! side (plant + observer + law: 12 states, 13 with the law's own state; open
+//! loop the 6 plant states) is
 //! linearised about the run's own equilibrium, with the disk flat and the
 //! contact penalty inactive, and its eigenvalues (faer) give
 //! `margin = -max Re λ`. Unlike a run's statistics, the margin does not depend
@@ -18,13 +19,10 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::stability::{contact_eigenvalue, RK4_LIMIT};
-use super::system::RunModel;
+use super::system::{RunModel, STATES};
 use crate::model::linear::eigenvalues;
 use crate::model::plant::DiskInput;
 use crate::stats::Stability;
-
-/// Scale of each plant (and observer) state: m, m/s, rad, rad/s.
-pub const STATE_SCALE: [f64; 6] = [1e-9, 1e-4, 1e-6, 1.0, 1e-9, 1e-4];
 
 /// Newton iterations at most.
 const NEWTON_STEPS: usize = 30;
@@ -79,23 +77,19 @@ fn without_contact(model: &RunModel) -> RunModel {
     m
 }
 
-/// States of `model`: 12 closed loop, 6 open loop.
+/// States of `model` ([`RunModel::states`]).
 fn states(model: &RunModel) -> usize {
-    if model.controller.is_some() {
-        12
-    } else {
-        6
-    }
+    model.states()
 }
 
 /// `dx/dt` at `x` (scaled units: state / scale, time in µs) on a flat disk.
 fn rhs_scaled(model: &RunModel, n: usize, xs: &[f64]) -> DVector<f64> {
-    let mut x = [0.0; 12];
+    let mut x = [0.0; STATES];
     for i in 0..n {
-        x[i] = xs[i] * STATE_SCALE[i % 6];
+        x[i] = xs[i] * model.state_scale(i);
     }
     let (f, _) = model.rhs(&x, &DiskInput::default(), 0.0);
-    DVector::from_fn(n, |i, _| f[i] / STATE_SCALE[i % 6] * 1e-6)
+    DVector::from_fn(n, |i, _| f[i] / model.state_scale(i) * 1e-6)
 }
 
 /// Jacobian of [`rhs_scaled`] at `xs` by central differences.
@@ -114,10 +108,10 @@ fn jacobian_scaled(model: &RunModel, n: usize, xs: &[f64]) -> DMatrix<f64> {
     jac
 }
 
-/// The equilibrium of `model` (scaled units) by Newton from the zero state, if
-/// it converges.
-fn equilibrium(model: &RunModel, n: usize) -> Option<Vec<f64>> {
-    let mut xs = vec![0.0; n];
+/// The equilibrium of `model` (scaled units) by Newton from `start`, if it
+/// converges.
+fn equilibrium(model: &RunModel, n: usize, start: Vec<f64>) -> Option<Vec<f64>> {
+    let mut xs = start;
     for _ in 0..NEWTON_STEPS {
         let f = rhs_scaled(model, n, &xs);
         let step = jacobian_scaled(model, n, &xs).lu().solve(&(-f))?;
@@ -138,10 +132,18 @@ fn equilibrium(model: &RunModel, n: usize) -> Option<Vec<f64>> {
 pub fn margin(model: &RunModel) -> Margin {
     let free = without_contact(model);
     let n = states(&free);
-    let Some(xs) = equilibrium(&free, n) else {
+    // The switching term `ρ sat(σ/φ)` is flat outside its layer, where a
+    // Newton step from rest can stall; it vanishes at the equilibrium of the
+    // same law without it (σ = s + λe = 0 there), so start from that one.
+    let mut smooth = free.clone();
+    if let Some(c) = &mut smooth.controller {
+        c.terms.rho = 0.0;
+    }
+    let start = if smooth == free { Some(vec![0.0; n]) } else { equilibrium(&smooth, n, vec![0.0; n]) };
+    let Some(xs) = start.and_then(|s| equilibrium(&free, n, s)) else {
         return Margin::NONE;
     };
-    let gap = model.plant.fh0 + xs[4] * STATE_SCALE[4];
+    let gap = model.plant.fh0 + xs[4] * model.state_scale(4);
     if !(gap >= model.plant.contact.h_contact) {
         // The only balance is in contact (the slider snaps in): nothing to
         // linearise out of contact.

@@ -1,11 +1,11 @@
 //! The scalar single-run path, kept as a test oracle (as faer keeps its naive
-//! kernels): classical RK4 at fixed `dt` over the 12-state system (SPEC §9),
+//! kernels): classical RK4 at fixed `dt` over the combined system (SPEC §9),
 //! statistics accumulated at each step start (SPEC §10), divergence detection,
 //! written as plainly as the SPEC reads. Production runs and traces use the
 //! lane kernel ([`super::lanes`]) only; the tests check it against this path.
 
 use super::rk4::rk4_combine;
-use super::system::{Numerics, RunModel, GAP_LIMITS};
+use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
 use super::trace::TraceRow;
 use crate::stats::{RunStats, Sample, StatsAccumulator};
 
@@ -19,7 +19,7 @@ pub fn simulate(
     mut trace: Option<&mut dyn FnMut(&TraceRow)>,
 ) -> RunStats {
     let dt = num.dt;
-    let mut x = [0.0f64; 12];
+    let mut x = [0.0f64; STATES];
     let mut acc = StatsAccumulator::default();
     let mut diverged_at = None;
     let closed = model.controller.is_some();
@@ -60,11 +60,11 @@ pub fn simulate(
         }
         let dh = model.disk_at(t + 0.5 * dt);
         let d1 = model.disk_at(t + dt);
-        let stage = |k: &[f64; 12], c: f64| -> [f64; 12] { std::array::from_fn(|i| c.mul_add(k[i], x[i])) };
+        let stage = |k: &[f64; STATES], c: f64| -> [f64; STATES] { std::array::from_fn(|i| c.mul_add(k[i], x[i])) };
         let (k2, _) = model.rhs(&stage(&k1, 0.5 * dt), &dh, w);
         let (k3, _) = model.rhs(&stage(&k2, 0.5 * dt), &dh, w);
         let (k4, _) = model.rhs(&stage(&k3, dt), &d1, w);
-        for i in 0..12 {
+        for i in 0..STATES {
             x[i] = rk4_combine(x[i], dt / 6.0, k1[i], k2[i], k3[i], k4[i]);
         }
         d0 = d1;

@@ -2,7 +2,7 @@
 //! eigenvalue of the closed loop (plant + observer + law, linearised at rest by
 //! central differences of the real right-hand side) and of the contact penalty.
 
-use super::system::RunModel;
+use super::system::{RunModel, STATES};
 use crate::model::linear::eigenvalues;
 use crate::model::plant::DiskInput;
 
@@ -95,15 +95,15 @@ fn significant(v: f64) -> String {
 
 /// Eigenvalues bounding the step for `model`.
 pub fn analyse(model: &RunModel) -> StabilityReport {
-    let n = if model.controller.is_some() { 12 } else { 6 };
+    let n = model.states();
     // Perturbation sizes matched to each state's scale (m, m/s, rad, rad/s).
-    let scale = [1e-9, 1e-4, 1e-6, 1.0, 1e-9, 1e-4];
+    let scale: Vec<f64> = (0..n).map(|i| model.state_scale(i)).collect();
     let rest = DiskInput::default();
     let mut jac = vec![0.0; n * n];
     for j in 0..n {
-        let delta = 1e-4 * scale[j % 6];
-        let mut xp = [0.0; 12];
-        let mut xm = [0.0; 12];
+        let delta = 1e-4 * scale[j];
+        let mut xp = [0.0; STATES];
+        let mut xm = [0.0; STATES];
         xp[j] = delta;
         xm[j] = -delta;
         let (fp, _) = model.rhs(&xp, &rest, 0.0);
@@ -113,7 +113,7 @@ pub fn analyse(model: &RunModel) -> StabilityReport {
         }
     }
     // Eigenvalues are similarity-invariant: scale to nm, µs for conditioning.
-    let s = |i: usize| 1.0 / scale[i % 6];
+    let s = |i: usize| 1.0 / scale[i];
     let eig = eigenvalues(n, |i, j| jac[i * n + j] * s(i) / s(j) * 1e-6);
     let loop_fastest = eig
         .into_iter()

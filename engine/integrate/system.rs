@@ -1,10 +1,19 @@
-//! The combined 12-state ODE of one run: plant (SPEC §2) in `x[0..6]`, observer
-//! (SPEC §8) in `x[6..12]`, with the controller evaluated at every stage.
+//! The combined ODE of one run: plant (SPEC §2) in `x[0..6]`, observer
+//! (SPEC §8) in `x[6..12]` and the law's own state in `x[12]` (the integral
+//! or the disturbance estimate; 0 for the paper's law), with the controller
+//! evaluated at every stage.
 
 use crate::control::Controller;
 use crate::disk::{DiskProfile, PadGeometry};
 use crate::model::plant::DiskInput;
 use crate::model::Plant;
+
+/// States of the combined system: 6 plant, 6 observer, 1 law state.
+pub const STATES: usize = 13;
+
+/// Scale of each plant (and observer) state for the linearisations: m, m/s,
+/// rad, rad/s of a typical excursion.
+pub const STATE_SCALE: [f64; 6] = [1e-9, 1e-4, 1e-6, 1.0, 1e-9, 1e-4];
 
 /// Gap range outside which a run is stopped as diverged (m), SPEC §9.
 pub const GAP_LIMITS: (f64, f64) = (-100e-9, 1e-6);
@@ -60,24 +69,41 @@ pub struct Aux {
 }
 
 impl RunModel {
+    /// States that move: 6 open loop, 12 closed loop, 13 with a law state.
+    pub fn states(&self) -> usize {
+        match &self.controller {
+            None => 6,
+            Some(c) => 12 + c.has_state() as usize,
+        }
+    }
+
+    /// Typical size of state `i` ([`STATE_SCALE`]; the law state's own).
+    pub fn state_scale(&self, i: usize) -> f64 {
+        match (&self.controller, i) {
+            (Some(c), 12) => c.terms.z_scale,
+            _ => STATE_SCALE[i % 6],
+        }
+    }
+
     /// Disk inputs at time `t` (s).
     #[inline]
     pub fn disk_at(&self, t: f64) -> DiskInput {
         self.disk.input(&self.pads, t)
     }
 
-    /// `dx/dt` of the 12-state system at disk input `d`, with measurement noise `noise` (m).
+    /// `dx/dt` of the [`STATES`]-state system at disk input `d`, with measurement noise `noise` (m).
     #[inline(always)]
-    pub fn rhs(&self, x: &[f64; 12], d: &DiskInput, noise: f64) -> ([f64; 12], Aux) {
+    pub fn rhs(&self, x: &[f64; STATES], d: &DiskInput, noise: f64) -> ([f64; STATES], Aux) {
         let xp: &[f64; 6] = x[..6].try_into().expect("6 plant states");
         let tip = self.plant.tip(xp, d);
-        let mut out = [0.0; 12];
+        let mut out = [0.0; STATES];
         let (v, saturated, obs_err) = match &self.controller {
             Some(c) => {
-                let q: &[f64; 6] = x[6..].try_into().expect("6 observer states");
+                let q: &[f64; 6] = x[6..12].try_into().expect("6 observer states");
                 let y = tip.h - self.fh0_design + noise;
-                let co = c.evaluate(q, y);
-                out[6..].copy_from_slice(&co.q_dot);
+                let co = c.evaluate(q, x[12], y);
+                out[6..12].copy_from_slice(&co.q_dot);
+                out[12] = co.z_dot;
                 (co.v, co.saturated, y - q[4])
             }
             None => (0.0, false, f64::NAN),

@@ -231,6 +231,14 @@ define_keys! {
         /// `"paper"` or `"beam"` (SPEC §13).
         tip_mass: Option<Spanned<String>>,
     }
+    /// `[calibration]`: per-unit calibration errors for `controller.design = "calibrated"`.
+    Calibration "calibration" => RawCalibration {
+        length_rel_sd: range(0.0, 0.5), 1.0, calibration.length_rel_sd, "Relative sd of the calibrated cantilever length the design uses (design = \"calibrated\").";
+        t_pzt_rel_sd: range(0.0, 0.5), 1.0, calibration.t_pzt_rel_sd, "Relative sd of the calibrated PZT thickness the design uses (design = \"calibrated\").";
+        k_t_rel_sd: range(0.0, 0.5), 1.0, calibration.k_t_rel_sd, "Relative sd of the calibrated trailing-pad stiffness the design uses (design = \"calibrated\").";
+        k_l_rel_sd: range(0.0, 0.5), 1.0, calibration.k_l_rel_sd, "Relative sd of the calibrated leading-pad stiffness the design uses (design = \"calibrated\").";
+        fh0_rel_sd: range(0.0, 0.5), 1.0, calibration.fh0_rel_sd, "Relative sd of the calibrated flying height the design uses (design = \"calibrated\").";
+    }
     /// `[sensor]`: the read-back measurement (SPEC §8).
     Sensor "sensor" => RawSensor {
         noise_rms_nm: nonneg(), 1e-9, noise_rms, "Gaussian sensor noise rms per step (nm), SPEC §8.";
@@ -268,11 +276,17 @@ define_keys! {
         eta_khz: pos(), TWO_PI_KHZ, controller.eta, "Reaching rate η/2π (kHz), Eq. 14 (chosen 150).";
         v_max_v: pos(), 1.0, v_max, "Amplifier limit |V_ctrl| ≤ v_max (V), SPEC §6; none by default.";
         assumed_bias_v: range(-100.0, 100.0), 1.0, assumed_bias, "Bias the controller assumes (V), SPEC §8; the run's own by default.";
+        switching_gain_m_s2: nonneg(), 1.0, controller.switching_gain, "Switching gain ρ of law = \"boundary_layer\" (m/s²), engine/control/README.md (chosen 1000).";
+        boundary_layer_um_s: pos(), 1e-6, controller.boundary_layer, "Boundary-layer width φ of law = \"boundary_layer\" (µm/s, on σ = s + λe), engine/control/README.md (chosen 20).";
+        integral_khz: pos(), TWO_PI_KHZ, controller.integral_omega, "Integral corner ω_I/2π of law = \"integral\" (kHz), engine/control/README.md (chosen 30).";
+        disturbance_khz: pos(), TWO_PI_KHZ, controller.disturbance_omega, "Real pole ω_d/2π of the disturbance state, law = \"disturbance_observer\" (kHz), engine/control/README.md (chosen 50).";
     } + extra {
         /// Closed loop (default) or the passive slider.
         enabled: Option<Spanned<bool>>,
-        /// `"nominal"` or `"per_run"` (SPEC §8).
+        /// `"nominal"`, `"per_run"` (SPEC §8) or `"calibrated"`.
         design: Option<Spanned<String>>,
+        /// `"paper"`, `"boundary_layer"`, `"integral"` or `"disturbance_observer"`.
+        law: Option<Spanned<String>>,
     }
 }
 

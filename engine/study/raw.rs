@@ -16,8 +16,8 @@ use super::error::SpecError;
 use super::keys::suggest;
 
 pub use super::keys::{
-    RawAirBearing, RawBumps, RawCantilever, RawContact, RawController, RawDisk, RawForces, RawRandom, RawSensor,
-    RawSlider,
+    RawAirBearing, RawBumps, RawCalibration, RawCantilever, RawContact, RawController, RawDisk, RawForces, RawRandom,
+    RawSensor, RawSlider,
 };
 
 /// A number or a word (`phase_rad = "random"`).
@@ -126,6 +126,8 @@ pub struct RawStudy {
     pub cantilever: Option<Spanned<RawCantilever>>,
     /// `[controller]`.
     pub controller: Option<Spanned<RawController>>,
+    /// `[calibration]`.
+    pub calibration: Option<Spanned<RawCalibration>>,
     /// `[sensor]`.
     pub sensor: Option<Spanned<RawSensor>>,
     /// `[disk]` and its sub-tables.
@@ -149,6 +151,7 @@ impl RawStudy {
             self.contact.as_ref().map(|s| s.get_ref().numbers()),
             self.cantilever.as_ref().map(|s| s.get_ref().numbers()),
             self.controller.as_ref().map(|s| s.get_ref().numbers()),
+            self.calibration.as_ref().map(|s| s.get_ref().numbers()),
             self.sensor.as_ref().map(|s| s.get_ref().numbers()),
             disk.map(|d| d.numbers()),
             disk.and_then(|d| d.random.as_ref()).map(|s| s.get_ref().numbers()),

@@ -114,6 +114,30 @@ pub fn nominal_model(study: &Study, settings: &RunSettings) -> Result<RunModel, 
     })
 }
 
+/// The run `s` as its calibration measured it (`design = "calibrated"`):
+/// each calibrated quantity times `1 + ε`, `ε ~ N(0, sd²)` from its own
+/// stream keyed by (seed, quantity, replicate or run).
+fn calibrated(st: &Study, s: &RunSettings, index: u64) -> RunSettings {
+    let c = &s.calibration;
+    let mut m = s.clone();
+    for (key, sd) in [
+        (ParamKey::length_mm, c.length_rel_sd),
+        (ParamKey::t_pzt_um, c.t_pzt_rel_sd),
+        (ParamKey::k_t_n_per_m, c.k_t_rel_sd),
+        (ParamKey::k_l_n_per_m, c.k_l_rel_sd),
+        (ParamKey::fh0_nm, c.fh0_rel_sd),
+    ] {
+        if sd == 0.0 {
+            // Measured exactly (and no unit round trip of the value).
+            continue;
+        }
+        let mut rng = stream(st.seed, &format!("calibration:{}", key.name()), index);
+        let eps: f64 = rand_distr::Distribution::sample(&rand_distr::StandardNormal, &mut rng);
+        m.set(Key::Param(key), s.get(Key::Param(key)) * sd.mul_add(eps, 1.0));
+    }
+    m
+}
+
 impl<'a> Sampler<'a> {
     /// Prepare the per-point designs of `study`.
     pub fn new(study: &'a Study) -> Result<Self, DesignError> {
@@ -122,7 +146,7 @@ impl<'a> Sampler<'a> {
             let settings = study.point_settings(p);
             let design = match settings.controller.design {
                 DesignMode::Nominal => design_on(&settings, &study.base)?,
-                DesignMode::PerRun => None,
+                DesignMode::PerRun | DesignMode::Calibrated => None,
             };
             points.push(PointDesign { settings, design });
         }
@@ -165,13 +189,20 @@ impl<'a> Sampler<'a> {
                 }
                 // One drawn run whose own design fails is a row of its own
                 // (status `design_failed`), not the end of the study.
-                DesignMode::PerRun => match design_on(&s, &st.base) {
-                    Ok(d) => Some(Controller::new(&d.expect("controller enabled"), s.params.forces.bias_v)),
-                    Err(e) => {
-                        design_failed = Some(e.to_string());
-                        None
+                DesignMode::PerRun | DesignMode::Calibrated => {
+                    let measured = if s.controller.design == DesignMode::Calibrated {
+                        calibrated(st, &s, index)
+                    } else {
+                        s.clone()
+                    };
+                    match design_on(&measured, &st.base) {
+                        Ok(d) => Some(Controller::new(&d.expect("controller enabled"), s.params.forces.bias_v)),
+                        Err(e) => {
+                            design_failed = Some(e.to_string());
+                            None
+                        }
                     }
-                },
+                }
             }
         } else {
             None

@@ -47,6 +47,8 @@ pub struct RunSettings {
     pub v_max: f64,
     /// Bias assumed by the controller (V), NaN when absent.
     pub assumed_bias: f64,
+    /// Per-unit calibration errors (`design = "calibrated"`).
+    pub calibration: crate::control::CalibrationErrors,
 }
 
 impl Default for RunSettings {
@@ -66,6 +68,7 @@ impl Default for RunSettings {
             bump_sigma: 20e-6,
             v_max: f64::INFINITY,
             assumed_bias: f64::NAN,
+            calibration: Default::default(),
         }
     }
 }

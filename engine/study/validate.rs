@@ -103,6 +103,7 @@ fn numeric_keys(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
         raw.contact.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.cantilever.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.controller.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
+        raw.calibration.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.sensor.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.disk.as_ref().and_then(|d| d.get_ref().random.as_ref()).map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.disk.as_ref().and_then(|d| d.get_ref().bumps.as_ref()).map(|s| s.get_ref().numbers()).unwrap_or_default(),
@@ -151,6 +152,16 @@ fn words(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
             base.controller.enabled = *e.get_ref();
         }
         word(c.design.as_ref(), "design", &mut base.controller.design, cx);
+        word(c.law.as_ref(), "law", &mut base.controller.law, cx);
+    }
+    if let Some(c) = &raw.calibration {
+        if base.controller.design != DesignMode::Calibrated && !c.get_ref().numbers().is_empty() {
+            cx.err(
+                c,
+                "calibration",
+                "[calibration] sets the errors of a calibrated design: add controller.design = \"calibrated\"",
+            );
+        }
     }
 }
 
@@ -315,13 +326,13 @@ fn vary(raw: &RawStudy, base: &RunSettings, harmonics: usize, cx: &mut Ctx) -> V
             };
             if let Some(dist) = build_dist(base, key, k, d, cx) {
                 if matches!(key, Key::Param(p) if p.def().section == Section::Controller)
-                    && base.controller.design != DesignMode::PerRun
+                    && base.controller.design == DesignMode::Nominal
                 {
                     cx.err(
                         k,
                         k.get_ref(),
                         format!(
-                            "[vary] {}: controller settings can vary per run only with controller.design = \"per_run\"",
+                            "[vary] {}: controller settings can vary per run only with controller.design = \"per_run\" or \"calibrated\"",
                             k.get_ref()
                         ),
                     );
