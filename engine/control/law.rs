@@ -119,6 +119,14 @@ impl Controller {
     /// `y = h - FH0ᵈ` (m).
     #[inline(always)]
     pub fn evaluate(&self, q: &[f64; 6], z: f64, y: f64) -> ControlOutput {
+        self.evaluate_as::<true>(q, z, y)
+    }
+
+    /// [`Self::evaluate`]; `TERMS = false` skips the other laws' terms, for a
+    /// batch whose [`LawTerms`] are all zero (the paper's law): the same
+    /// numbers, since each skipped term is an exact 0.
+    #[inline(always)]
+    pub fn evaluate_as<const TERMS: bool>(&self, q: &[f64; 6], z: f64, y: f64) -> ControlOutput {
         // Fused multiply-adds: one instruction per term with FMA hardware.
         let dot = |r: &[f64; 6]| {
             r[5].mul_add(
@@ -131,8 +139,8 @@ impl Controller {
         let f_act = self.f_act.force(self.fh0 + q[4]);
         let a6q = dot(&self.a_rows[2]);
         let t = &self.terms;
-        let s = (q[5] + self.lambda * q[4]) + t.k_z * z;
-        let z_dot = t.a_y.mul_add(y, t.a_e * e);
+        let s = if TERMS { (q[5] + self.lambda * q[4]) + t.k_z * z } else { q[5] + self.lambda * q[4] };
+        let z_dot = if TERMS { t.a_y.mul_add(y, t.a_e * e) } else { 0.0 };
         // The other laws' terms (exactly 0 for the paper's): ρ sat(σ/φ), k_z z', d_in z.
         // The switching surface is σ = s + λe = x̂₆ + λy + k_z z, on the measured
         // gap: on the observer s' = -ηs holds exactly whatever the plant, so
@@ -142,7 +150,7 @@ impl Controller {
         // Eq. 14 with m·(A row 6)·x̂ = k_c x̂1 + c_c x̂2 - l k_c x̂3 - l c_c x̂4 - (k+k_c) x̂5 - (c+c_c) x̂6.
         // u = m (A₆x̂ + l₆e + λ(x̂₆ + l₅e) + η s + extra) + F_act, as multiply-adds.
         let inner = self.eta.mul_add(s, self.lambda.mul_add(l[4].mul_add(e, q[5]), l[5].mul_add(e, a6q)));
-        let u = self.m.mul_add(inner + extra, f_act);
+        let u = self.m.mul_add(if TERMS { inner + extra } else { inner }, f_act);
         let v_raw = -u * self.inv_g;
         // max/min rather than clamp: no panic path, so the lane loop vectorises.
         let v = min(max(v_raw, -self.v_max), self.v_max);
@@ -157,7 +165,11 @@ impl Controller {
                 q[3] + l[2] * e,
                 self.b_theta.mul_add(u_applied, dot(&self.a_rows[1]) + l[3] * e),
                 q[5] + l[4] * e,
-                (a6q + (f_act - u_applied) * self.inv_m + l[5] * e) + t.d_in * z,
+                if TERMS {
+                    (a6q + (f_act - u_applied) * self.inv_m + l[5] * e) + t.d_in * z
+                } else {
+                    a6q + (f_act - u_applied) * self.inv_m + l[5] * e
+                },
             ],
             z_dot,
         }

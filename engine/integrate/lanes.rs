@@ -289,6 +289,8 @@ struct Params<const W: usize> {
     /// The batch's [`LawChoice`] and whether every lane is closed loop.
     law: u8,
     all_closed: bool,
+    /// Every lane's law is the paper's (all [`LawTerms`] zero).
+    plain: bool,
 }
 
 impl<const W: usize> Params<W> {
@@ -301,20 +303,25 @@ impl<const W: usize> Params<W> {
     /// the CPU's decoded-instruction cache.
     ///
     /// Batches whose lanes share one air-bearing law, or are all closed loop,
-    /// run a copy compiled for that case (no second law, no masks).
+    /// or all run the paper's sliding-mode law, run a copy compiled for that
+    /// case (no second law, no masks, no other laws' terms).
     #[inline(always)]
     fn rhs<const ISA: u8>(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
-        match (self.law, self.all_closed) {
-            (LawChoice::INTEGRATED, true) => self.rhs_at::<ISA, { LawChoice::INTEGRATED }, true>(x, d, w, out, aux),
-            (LawChoice::PAPER, true) => self.rhs_at::<ISA, { LawChoice::PAPER }, true>(x, d, w, out, aux),
-            _ => self.rhs_at::<ISA, { LawChoice::PER_MODEL }, false>(x, d, w, out, aux),
+        const INT: u8 = LawChoice::INTEGRATED;
+        const PAP: u8 = LawChoice::PAPER;
+        match (self.law, self.all_closed, self.plain) {
+            (INT, true, true) => self.rhs_at::<ISA, INT, true, false>(x, d, w, out, aux),
+            (INT, true, false) => self.rhs_at::<ISA, INT, true, true>(x, d, w, out, aux),
+            (PAP, true, true) => self.rhs_at::<ISA, PAP, true, false>(x, d, w, out, aux),
+            (PAP, true, false) => self.rhs_at::<ISA, PAP, true, true>(x, d, w, out, aux),
+            _ => self.rhs_at::<ISA, { LawChoice::PER_MODEL }, false, true>(x, d, w, out, aux),
         }
     }
 
     /// [`Self::rhs`] for law choice `L` (`CLOSED` = every lane is closed loop)
     /// in the copy compiled for level `ISA`.
     #[inline(always)]
-    fn rhs_at<const ISA: u8, const L: u8, const CLOSED: bool>(
+    fn rhs_at<const ISA: u8, const L: u8, const CLOSED: bool, const TERMS: bool>(
         &self,
         x: &State<W>,
         d: &DiskSoa<W>,
@@ -327,18 +334,18 @@ impl<const W: usize> Params<W> {
             // `kernel_v3`/`kernel_v4`, which `simulate_lanes_at` enters after
             // asserting the CPU has the level (and `kernel` debug-asserts it).
             #[cfg(target_arch = "x86_64")]
-            ISA_V4 => unsafe { rhs_at_v4::<W, L, CLOSED>(self, x, d, w, out, aux) },
+            ISA_V4 => unsafe { rhs_at_v4::<W, L, CLOSED, TERMS>(self, x, d, w, out, aux) },
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, for V3.
-            ISA_V3 => unsafe { rhs_at_v3::<W, L, CLOSED>(self, x, d, w, out, aux) },
-            _ => rhs_at_baseline::<W, L, CLOSED>(self, x, d, w, out, aux),
+            ISA_V3 => unsafe { rhs_at_v3::<W, L, CLOSED, TERMS>(self, x, d, w, out, aux) },
+            _ => rhs_at_baseline::<W, L, CLOSED, TERMS>(self, x, d, w, out, aux),
         }
     }
 
     /// The body of [`Self::rhs`] for law choice `L`; `CLOSED` = every lane is
     /// closed loop. Inlined into one non-inlined copy per level.
     #[inline(always)]
-    fn rhs_body<const L: u8, const CLOSED: bool>(
+    fn rhs_body<const L: u8, const CLOSED: bool, const TERMS: bool>(
         &self,
         x: &State<W>,
         d: &DiskSoa<W>,
@@ -357,7 +364,7 @@ impl<const W: usize> Params<W> {
             let ctrl = self.ctrl.get(l);
             let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
             let y = aux.h[l] - self.fh0_design[l] + w[l];
-            let co = ctrl.evaluate(&q, x[12][l], y);
+            let co = ctrl.evaluate_as::<TERMS>(&q, x[12][l], y);
             let closed = CLOSED || self.closed[l];
             for i in 0..6 {
                 out[6 + i][l] = if closed { co.q_dot[i] } else { 0.0 };
@@ -667,7 +674,7 @@ const fn isa_of(isa: u8) -> Isa {
 
 /// The baseline copy of [`Params::rhs_body`].
 #[inline(never)]
-fn rhs_at_baseline<const W: usize, const L: u8, const CLOSED: bool>(
+fn rhs_at_baseline<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
     par: &Params<W>,
     x: &State<W>,
     d: &DiskSoa<W>,
@@ -675,7 +682,7 @@ fn rhs_at_baseline<const W: usize, const L: u8, const CLOSED: bool>(
     out: &mut State<W>,
     aux: &mut AuxSoa<W>,
 ) {
-    par.rhs_body::<L, CLOSED>(x, d, w, out, aux)
+    par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
 }
 
 /// The kernel and its right-hand side compiled for the CPU features
@@ -696,7 +703,7 @@ macro_rules! kernel_at_level {
         #[cfg(target_arch = "x86_64")]
         #[inline(never)]
         #[target_feature(enable = $features)]
-        fn $rhs<const W: usize, const L: u8, const CLOSED: bool>(
+        fn $rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
             par: &Params<W>,
             x: &State<W>,
             d: &DiskSoa<W>,
@@ -704,7 +711,7 @@ macro_rules! kernel_at_level {
             out: &mut State<W>,
             aux: &mut AuxSoa<W>,
         ) {
-            par.rhs_body::<L, CLOSED>(x, d, w, out, aux)
+            par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
         }
     };
 }
@@ -738,6 +745,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         fh0_design: [0.0; W],
         law: if models.iter().all(|m| m.plant.air.law == law) { LawChoice::fixed(law) } else { LawChoice::PER_MODEL },
         all_closed: models.iter().all(|m| m.controller.is_some()),
+        plain: models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms == LawTerms::default())),
     };
     for (l, m) in models.iter().enumerate() {
         par.plant.set(l, &m.plant);
