@@ -158,3 +158,38 @@ fn calibration_without_a_calibrated_design_is_refused() {
     let err = cfp_mc::study::parse_study(&text, "<t>").unwrap_err().to_string();
     assert!(err.contains("design = \"calibrated\""), "{err}");
 }
+
+/// `[sweep] law` and `design` take words: each point runs its own law on the
+/// same draws (the same plant, a different controller), the rows name the
+/// words, and bad words or numbers are refused with the valid words.
+#[test]
+fn laws_and_designs_are_swept_by_word() {
+    let text = format!("{CALIBRATED}[sweep]\nlaw = [\"paper\", \"integral\"]\ndesign = [\"nominal\", \"per_run\"]\n")
+        .replace("design = \"calibrated\"\n", "");
+    let st = study(&text);
+    assert_eq!(st.points(), 4);
+    let s = Sampler::new(&st).unwrap();
+    let runs = st.runs;
+    // design varies slowest (keys in name order): points are (nominal, paper),
+    // (nominal, integral), (per_run, paper), (per_run, integral).
+    let a = s.prepare(0, true).unwrap();
+    let b = s.prepare(runs, true).unwrap();
+    let c = s.prepare(2 * runs, true).unwrap();
+    assert_eq!(a.model.plant, b.model.plant, "common random numbers: the same slider");
+    assert_eq!(a.model.states(), 12);
+    assert_eq!(b.model.states(), 13, "point 1 runs the integral law");
+    assert_ne!(a.model.controller, c.model.controller, "point 2 designs on the run's own parameters");
+    for (bad, want) in [
+        ("law = [\"paper\", \"fuzzy\"]", "is not one of"),
+        ("law = [1.0]", "takes words"),
+        ("length_mm = [\"long\"]", "takes numbers"),
+    ] {
+        let t = format!("{}[sweep]\n{bad}\n", CALIBRATED.replace("design = \"calibrated\"\n", ""));
+        let err = cfp_mc::study::parse_study(&t, "<t>").unwrap_err().to_string();
+        assert!(err.contains(want), "{bad}: {err}");
+    }
+    let t = CALIBRATED.replace("design = \"calibrated\"\n", "");
+    let t = t.replacen("[vary]\n", "[vary]\nlaw = { dist = \"choice\", values = [0.0, 1.0] }\n", 1);
+    let err = cfp_mc::study::parse_study(&t, "<t>").unwrap_err().to_string();
+    assert!(err.contains("cannot be drawn per run"), "{err}");
+}

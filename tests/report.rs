@@ -89,3 +89,37 @@ fn the_report_has_every_figure_as_valid_svg_with_data() {
     let o = Command::new(BIN).args(["report", dir.to_str().unwrap()]).output().unwrap();
     assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
 }
+
+/// A design comparison (`[sweep] law` × `design`, words): the report draws
+/// the yield per point, its table names each point's law and design with the
+/// p95 columns, and the worst runs show the words.
+#[test]
+fn a_design_comparison_report_names_the_designs() {
+    let dir = std::env::temp_dir().join(format!("cfp-mc-report-designs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("spec.toml");
+    let text = SPEC.replace(
+        "[sweep]\nbias_v = [0.0, 1.0]\n",
+        "[sweep]\nlaw = [\"paper\", \"disturbance_observer\"]\ndesign = [\"nominal\", \"per_run\"]\n",
+    );
+    std::fs::write(&spec, text).unwrap();
+    let out = dir.join("study");
+    let o = Command::new(BIN)
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--report", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(out.join("report").join("index.html")).unwrap();
+    for want in ["design = per_run, law = disturbance_observer", "V peak p95", "max |FHM| p95", "Yield per sweep point"]
+    {
+        assert!(html.contains(want), "the report lacks {want:?}");
+    }
+    let svg = std::fs::read_to_string(out.join("report").join("yield.svg")).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    assert!(marks(&doc) > 4);
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["points"][3]["sweep"][1][1], "disturbance_observer");
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -90,15 +90,26 @@ fn stat_fields(prefix: &str, fields: &mut Vec<Field>) {
     fields.push(Field::new(format!("{prefix}pass"), DataType::Boolean, false));
 }
 
+/// An input column of the run table: a number in file units, or, for a swept
+/// word setting (`law`, `design`), the word its index names.
+#[derive(Clone, Debug, PartialEq)]
+pub struct InputColumn {
+    /// Column name (the key's).
+    pub name: String,
+    /// The words of a word setting, by index; `None` for a number.
+    pub words: Option<Vec<&'static str>>,
+}
+
 /// The run-table schema for input columns `inputs`, with `open_*` columns when `open`.
-pub fn run_schema(inputs: &[String], open: bool) -> SchemaRef {
+pub fn run_schema(inputs: &[InputColumn], open: bool) -> SchemaRef {
     let mut fields = vec![
         Field::new("run_id", DataType::Int64, false),
         Field::new("point", DataType::Int32, false),
         Field::new("replicate", DataType::Int64, false),
     ];
-    for name in inputs {
-        fields.push(Field::new(name, DataType::Float64, false));
+    for c in inputs {
+        let kind = if c.words.is_some() { DataType::Utf8 } else { DataType::Float64 };
+        fields.push(Field::new(&c.name, kind, false));
     }
     fields.push(Field::new("bumps_met", DataType::Int64, false));
     fields.push(Field::new("track_mm", DataType::Float64, false));
@@ -123,16 +134,25 @@ fn stat_columns<'a>(stats: impl Iterator<Item = &'a RunStats> + Clone, cols: &mu
     cols.push(Arc::new(BooleanArray::from_iter(stats.map(|s| Some(s.pass())))));
 }
 
-/// Rows as one record batch of `schema`.
-pub fn rows_to_batch(schema: &SchemaRef, rows: &[RunRow], path: &str) -> Result<RecordBatch, OutputError> {
+/// Rows as one record batch of `schema` (made by [`run_schema`] from `inputs`).
+pub fn rows_to_batch(
+    schema: &SchemaRef,
+    inputs: &[InputColumn],
+    rows: &[RunRow],
+    path: &str,
+) -> Result<RecordBatch, OutputError> {
     let mut cols: Vec<ArrayRef> = vec![
         Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.run_id as i64))),
         Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| r.point as i32))),
         Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.replicate as i64))),
     ];
-    let n_inputs = rows.first().map_or(0, |r| r.inputs.len());
-    for i in 0..n_inputs {
-        cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.inputs[i]))));
+    for (i, c) in inputs.iter().enumerate() {
+        match &c.words {
+            None => cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.inputs[i])))),
+            Some(words) => cols.push(Arc::new(StringArray::from_iter_values(
+                rows.iter().map(|r| words.get(r.inputs[i] as usize).copied().unwrap_or("?")),
+            ))),
+        }
     }
     cols.push(Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.exposure.bumps_met as i64))));
     cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| r.exposure.track_mm))));

@@ -14,6 +14,7 @@ use super::sensitivity::Sensitivity;
 use super::summary::PointSummary;
 use super::table::{read_columns, read_files, Columns};
 use super::{Manifest, OutputError, StudyFolder, Summary};
+use crate::study::keys::Key;
 use crate::study::Study;
 
 /// Rows read for the histograms and the worst-run table at most.
@@ -408,14 +409,17 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
             .iter()
             .map(|p| {
                 let x = match key {
-                    Some(k) => p.sweep.iter().find(|(n, _)| n == k).map_or(f64::NAN, |(_, v)| *v),
+                    Some(k) => p.sweep.iter().find(|(n, _)| n == k).map_or(f64::NAN, |(_, v)| v.as_f64()),
                     None => p.point as f64,
                 };
                 (x, p.yield_, p.yield_lo, p.yield_hi)
             })
             .collect()
     };
-    let swept: Vec<String> = inp.study.sweep.iter().map(|s| s.key.name()).collect();
+    // Numeric sweeps get a figure each; word sweeps (law, design) are compared
+    // point by point (the figure per point and the table of the page).
+    let swept: Vec<String> =
+        inp.study.sweep.iter().filter(|s| !matches!(s.key, Key::Word(_))).map(|s| s.key.name()).collect();
     // A tolerance study: yield against each varied input, in bins of equal
     // counts, drawn whether or not there is a sweep.
     let pass = inp.cols.get("pass");
@@ -428,7 +432,13 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
         }
     }
     if swept.is_empty() && points.len() > 1 {
-        add("yield.svg".into(), "Yield".into(), yield_figure("yield.svg", "sweep point", &yield_pts(None))?);
+        let words = inp.study.sweep.iter().any(|s| matches!(s.key, Key::Word(_)));
+        let title = if words {
+            "Yield per sweep point with its 95 % interval (the points are named in the table above)"
+        } else {
+            "Yield"
+        };
+        add("yield.svg".into(), title.into(), yield_figure("yield.svg", "sweep point", &yield_pts(None))?);
     }
     for k in &swept {
         let file = format!("yield_vs_{k}.svg");
@@ -510,8 +520,19 @@ fn worst_table(inp: &Inputs, folder: &Path) -> String {
             cols.get("margin_per_s")[i],
             cols.get("bump_max_nm")[i]
         );
+        let point = cols.get("point")[i] as u64;
         for c in columns {
-            let _ = write!(worst, "<td>{}</td>", significant(cols.get(c)[i], 6));
+            // A swept word setting (law, design) is a text column: its word at the point.
+            let word =
+                inp.study.point_values(point).into_iter().find(|(k, _)| matches!(k, Key::Word(_)) && k.name() == *c);
+            match word {
+                Some((k, v)) => {
+                    let _ = write!(worst, "<td>{}</td>", esc(&k.format(v)));
+                }
+                None => {
+                    let _ = write!(worst, "<td>{}</td>", significant(cols.get(c)[i], 6));
+                }
+            }
         }
         let _ = writeln!(
             worst,
@@ -561,13 +582,13 @@ fn sensitivity_table(ranking: &[Sensitivity]) -> String {
 
 /// One row per sweep point: yield, interval, contact rate and status counts.
 fn points_table(points: &[PointSummary]) -> String {
-    let mut pts = String::from("<table><tr><th>point</th><th>sweep</th><th>runs</th><th>yield</th><th>95 % CI</th><th>contact</th><th>unstable</th><th>margin p05 (1/s)</th><th>status</th></tr>\n");
+    let mut pts = String::from("<table><tr><th>point</th><th>sweep</th><th>runs</th><th>yield</th><th>95 % CI</th><th>contact</th><th>unstable</th><th>margin p05 (1/s)</th><th>max |FHM| p95 (nm)</th><th>V peak p95 (V)</th><th>status</th></tr>\n");
     for p in points {
         let sweep: Vec<String> = p.sweep.iter().map(|(k, v)| format!("{k} = {v}")).collect();
         let status: Vec<String> = p.status.iter().map(|(k, v)| format!("{k} {v}")).collect();
         let _ = writeln!(
             pts,
-            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1}–{:.1} %</td><td>{:.1} %</td><td>{:.1} %</td><td>{:.0}</td><td>{}</td></tr>",
+            "<tr><td>{}</td><td>{}</td><td>{}</td><td>{:.1} %</td><td>{:.1}–{:.1} %</td><td>{:.1} %</td><td>{:.1} %</td><td>{:.0}</td><td>{:.4}</td><td>{:.3}</td><td>{}</td></tr>",
             p.point,
             esc(&sweep.join(", ")),
             p.runs,
@@ -577,6 +598,8 @@ fn points_table(points: &[PointSummary]) -> String {
             100.0 * p.contact_rate,
             100.0 * p.unstable_rate,
             p.margin_per_s.p05,
+            p.fhm_max_abs_nm.p95,
+            p.v_peak_v.p95,
             esc(&status.join(", "))
         );
     }

@@ -186,13 +186,43 @@ pub fn wilson(k: u64, n: u64) -> (f64, f64) {
     ((centre - half).max(0.0), (centre + half).min(1.0))
 }
 
+/// A sweep coordinate: a number in file units, or the word of a swept word
+/// setting (`law`, `design`); in `summary.json` a JSON number or string.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum Coord {
+    /// A number.
+    Num(f64),
+    /// A word.
+    Word(String),
+}
+
+impl Coord {
+    /// The number (NaN for a word).
+    pub fn as_f64(&self) -> f64 {
+        match self {
+            Coord::Num(x) => *x,
+            Coord::Word(_) => f64::NAN,
+        }
+    }
+}
+
+impl std::fmt::Display for Coord {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Coord::Num(x) => write!(f, "{x}"),
+            Coord::Word(w) => f.write_str(w),
+        }
+    }
+}
+
 /// One sweep point's summary.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PointSummary {
     /// Sweep point index.
     pub point: u64,
     /// Swept keys and their values at this point.
-    pub sweep: Vec<(String, f64)>,
+    pub sweep: Vec<(String, Coord)>,
     /// Runs.
     pub runs: u64,
     /// Runs with `pass`.
@@ -423,7 +453,7 @@ impl PointAccumulator {
     }
 
     /// Finish as the summary of `point` with sweep values `sweep`.
-    pub fn finish(self, point: u64, sweep: Vec<(String, f64)>) -> PointSummary {
+    pub fn finish(self, point: u64, sweep: Vec<(String, Coord)>) -> PointSummary {
         let (lo, hi) = wilson(self.passes, self.runs);
         let n = self.runs.max(1) as f64;
         PointSummary {

@@ -26,13 +26,14 @@ use std::time::Instant;
 
 use crate::control::DesignError;
 use crate::integrate::lanes::{lanes_for, LaneWidth};
-use crate::output::parquet::{rows_to_batch, run_schema, trace_schema};
+use crate::output::parquet::{rows_to_batch, run_schema, trace_schema, InputColumn};
 use crate::output::readback::{check_part, PartIdentity};
 use crate::output::summary::PointAccumulator;
 use crate::output::{
     write_parquet_atomic, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard, StudyFolder,
     Summary, TraceTable,
 };
+use crate::study::keys::Key;
 use crate::study::{Sampler, Study};
 use progress::with_progress;
 use record::{io_err, manifest_of, summary_of, write_json};
@@ -371,8 +372,18 @@ struct PartsDone {
 /// each part and then the manifest that lists it.
 fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<PartsDone, RunError> {
     let study = cx.study;
-    let input_names: Vec<String> = study.input_columns().iter().map(|k| k.name()).collect();
-    let schema = run_schema(&input_names, study.open_loop_baseline);
+    let inputs: Vec<InputColumn> = study
+        .input_columns()
+        .iter()
+        .map(|k| InputColumn {
+            name: k.name(),
+            words: match k {
+                Key::Word(w) => Some(w.words()),
+                _ => None,
+            },
+        })
+        .collect();
+    let schema = run_schema(&inputs, study.open_loop_baseline);
     let meta = file_metadata(study);
     let manifest_path = cx.plan.manifest_path(cx.folder);
     let identity = |digest: Option<String>| PartIdentity {
@@ -421,7 +432,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
         }
         let ids: Vec<u64> = (part.first..part.end).collect();
         let rows = simulate_ids(cx.sampler, &ids, cx.lanes, done)?;
-        let batch = rows_to_batch(&schema, &rows, &path.display().to_string())?;
+        let batch = rows_to_batch(&schema, &inputs, &rows, &path.display().to_string())?;
         write_parquet_atomic(&path, cx.folder.root(), &schema, &[batch], &meta)?;
         entry.digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
         for r in &rows {

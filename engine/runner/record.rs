@@ -5,8 +5,9 @@ use std::path::Path;
 
 use super::{RunError, ENGINE_VERSION};
 use crate::integrate::isa::Isa;
-use crate::output::summary::PointAccumulator;
+use crate::output::summary::{Coord, PointAccumulator};
 use crate::output::{Manifest, OutputError, PartEntry, PartPlan, Summary};
+use crate::study::keys::Key;
 use crate::study::Study;
 
 /// Key-value metadata of every Parquet file of `study`: the spec, its hash,
@@ -65,7 +66,17 @@ pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summar
             .into_iter()
             .enumerate()
             .map(|(p, acc)| {
-                let sweep = study.point_values(p as u64).into_iter().map(|(k, v)| (k.name(), v)).collect();
+                let sweep = study
+                    .point_values(p as u64)
+                    .into_iter()
+                    .map(|(k, v)| {
+                        let c = match k {
+                            Key::Word(w) => Coord::Word(w.word(v).to_string()),
+                            _ => Coord::Num(v),
+                        };
+                        (k.name(), c)
+                    })
+                    .collect();
                 acc.finish(p as u64, sweep)
             })
             .collect(),

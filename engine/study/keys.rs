@@ -324,6 +324,45 @@ impl HarmonicField {
     }
 }
 
+/// A word setting that `[sweep]` may name: the design choices a design
+/// comparison runs side by side on the same draws. Its value is the index of
+/// the word in [`WordKey::words`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum WordKey {
+    /// `controller.law`.
+    Law,
+    /// `controller.design`.
+    Design,
+}
+
+impl WordKey {
+    /// Every word key.
+    pub const ALL: [WordKey; 2] = [WordKey::Law, WordKey::Design];
+
+    /// The key's name.
+    pub const fn name(self) -> &'static str {
+        match self {
+            WordKey::Law => "law",
+            WordKey::Design => "design",
+        }
+    }
+
+    /// The valid words, in index order.
+    pub fn words(self) -> Vec<&'static str> {
+        use crate::control::{DesignMode, Law};
+        use crate::model::params::Word;
+        match self {
+            WordKey::Law => Law::WORDS.iter().map(|(w, _)| *w).collect(),
+            WordKey::Design => DesignMode::WORDS.iter().map(|(w, _)| *w).collect(),
+        }
+    }
+
+    /// The word of index `v` (as stored in a sweep).
+    pub fn word(self, v: f64) -> &'static str {
+        self.words().get(v as usize).copied().unwrap_or("?")
+    }
+}
+
 /// A key that `[vary]` and `[sweep]` may name.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Key {
@@ -331,6 +370,8 @@ pub enum Key {
     Param(ParamKey),
     /// Field of harmonic number `i` (`harmonic<i>_*`).
     Harmonic(usize, HarmonicField),
+    /// A word setting (sweeps only), valued by the word's index.
+    Word(WordKey),
 }
 
 impl Key {
@@ -339,6 +380,15 @@ impl Key {
         match *self {
             Key::Param(p) => p.name().to_string(),
             Key::Harmonic(i, f) => format!("harmonic{i}_{}", f.suffix()),
+            Key::Word(w) => w.name().to_string(),
+        }
+    }
+
+    /// `v` as written in files and tables: the word of a word key, else the number.
+    pub fn format(&self, v: f64) -> String {
+        match *self {
+            Key::Word(w) => w.word(v).to_string(),
+            _ => format!("{v}"),
         }
     }
 
@@ -352,6 +402,7 @@ impl Key {
         match *self {
             Key::Param(p) => (p.def().bounds.min, p.def().bounds.max, p.def().bounds.min_open),
             Key::Harmonic(_, f) => f.range(),
+            Key::Word(w) => (0.0, (w.words().len() - 1) as f64, false),
         }
     }
 
@@ -359,6 +410,9 @@ impl Key {
     pub fn parse(name: &str, harmonics: usize) -> Result<Key, String> {
         if let Some(p) = ParamKey::from_name(name) {
             return Ok(Key::Param(p));
+        }
+        if let Some(w) = WordKey::ALL.into_iter().find(|w| w.name() == name) {
+            return Ok(Key::Word(w));
         }
         if let Some(rest) = name.strip_prefix("harmonic") {
             let digits: String = rest.chars().take_while(|c| c.is_ascii_digit()).collect();
@@ -384,7 +438,7 @@ impl Key {
     /// Whether `v` (file units) is valid for this key; the message states the range.
     pub fn check(&self, v: f64) -> Result<(), String> {
         let (min, max, open) = self.range();
-        let integer = matches!(self, Key::Param(p) if p.def().bounds.integer);
+        let integer = matches!(self, Key::Param(p) if p.def().bounds.integer) || matches!(self, Key::Word(_));
         let ok = v.is_finite() && (if open { v > min } else { v >= min }) && v <= max && (!integer || v.fract() == 0.0);
         if ok {
             Ok(())

@@ -134,8 +134,8 @@ pub struct RawStudy {
     pub disk: Option<Spanned<RawDisk>>,
     /// `[vary]`: key → distribution.
     pub vary: Option<BTreeMap<Spanned<String>, Spanned<RawDist>>>,
-    /// `[sweep]`: key → values.
-    pub sweep: Option<BTreeMap<Spanned<String>, Spanned<Vec<f64>>>>,
+    /// `[sweep]`: key → values (words for `law` and `design`).
+    pub sweep: Option<BTreeMap<Spanned<String>, Spanned<Vec<NumOrWord>>>>,
     /// `[output]`.
     pub output: Option<Spanned<RawOutput>>,
 }

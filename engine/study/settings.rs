@@ -1,7 +1,7 @@
 //! One run's complete configuration in SI units. The key table
 //! ([`super::keys`]) generates the mapping from each key onto its slot here.
 
-use super::keys::{HarmonicField, Key};
+use super::keys::{HarmonicField, Key, WordKey};
 use crate::control::ControllerSettings;
 use crate::model::Params;
 
@@ -89,6 +89,14 @@ impl RunSettings {
                     HarmonicField::Phase => h.phase = v,
                 }
             }
+            Key::Word(w) => {
+                use crate::model::params::Word;
+                let i = v as usize;
+                match w {
+                    WordKey::Law => self.controller.law = crate::control::Law::WORDS[i].1,
+                    WordKey::Design => self.controller.design = crate::control::DesignMode::WORDS[i].1,
+                }
+            }
         }
     }
 
@@ -103,6 +111,14 @@ impl RunSettings {
                     HarmonicField::Wavelength => tidy(h.wavelength * 1e3),
                     HarmonicField::Phase => h.phase,
                 }
+            }
+            Key::Word(w) => {
+                use crate::model::params::Word;
+                let word = match w {
+                    WordKey::Law => self.controller.law.word(),
+                    WordKey::Design => self.controller.design.word(),
+                };
+                w.words().iter().position(|x| *x == word).map_or(f64::NAN, |i| i as f64)
             }
         }
     }

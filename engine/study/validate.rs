@@ -7,7 +7,7 @@
 use serde_spanned::Spanned;
 
 use super::error::{word_error, Ctx, StudyError};
-use super::keys::{describe_range, HarmonicField, Key, ParamKey, Section};
+use super::keys::{describe_range, HarmonicField, Key, ParamKey, Section, WordKey};
 use super::physics::check_physics;
 use super::raw::{self, NumOrWord, RawStudy, RawStudyHeader};
 use super::settings::{HarmonicSpec, RunSettings};
@@ -57,6 +57,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let h = study_header(raw, header, cx);
     let vary = vary(raw, &base, harmonics, cx);
     let sweep = sweep(raw, &vary, harmonics, cx);
+    calibration_needs_its_design(raw, &base, &sweep, cx);
     let points: u64 = sweep.iter().map(|s| s.values.len() as u64).product();
     if points.saturating_mul(h.runs) > 1u64 << 40 {
         cx.err_nospan("runs", format!("{points} sweep points × {} runs is too many", h.runs));
@@ -154,14 +155,21 @@ fn words(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
         word(c.design.as_ref(), "design", &mut base.controller.design, cx);
         word(c.law.as_ref(), "law", &mut base.controller.law, cx);
     }
-    if let Some(c) = &raw.calibration {
-        if base.controller.design != DesignMode::Calibrated && !c.get_ref().numbers().is_empty() {
-            cx.err(
-                c,
-                "calibration",
-                "[calibration] sets the errors of a calibrated design: add controller.design = \"calibrated\"",
-            );
-        }
+}
+
+/// `[calibration]` errors apply to a calibrated design: the base one, or a
+/// sweep point's (`[sweep] design = [..., "calibrated"]`).
+fn calibration_needs_its_design(raw: &RawStudy, base: &RunSettings, sweep: &[Swept], cx: &mut Ctx) {
+    let Some(c) = &raw.calibration else { return };
+    let calibrated = DesignMode::WORDS.iter().position(|(_, d)| *d == DesignMode::Calibrated).map(|i| i as f64);
+    let swept =
+        sweep.iter().any(|s| s.key == Key::Word(WordKey::Design) && s.values.iter().any(|v| Some(*v) == calibrated));
+    if base.controller.design != DesignMode::Calibrated && !swept && !c.get_ref().numbers().is_empty() {
+        cx.err(
+            c,
+            "calibration",
+            "[calibration] sets the errors of a calibrated design: add controller.design = \"calibrated\"",
+        );
     }
 }
 
@@ -324,6 +332,12 @@ fn vary(raw: &RawStudy, base: &RunSettings, harmonics: usize, cx: &mut Ctx) -> V
             let Some(key) = resolve_key(k, harmonics, "vary", cx) else {
                 continue;
             };
+            if let Key::Word(w) = key {
+                let msg =
+                    format!("[vary] {}: a word setting cannot be drawn per run; sweep it under [sweep]", w.name());
+                cx.err(k, k.get_ref(), msg);
+                continue;
+            }
             if let Some(dist) = build_dist(base, key, k, d, cx) {
                 if matches!(key, Key::Param(p) if p.def().section == Section::Controller)
                     && base.controller.design == DesignMode::Nominal
@@ -371,14 +385,39 @@ fn sweep(raw: &RawStudy, vary: &[Varied], harmonics: usize, cx: &mut Ctx) -> Vec
                 );
             }
             let mut ok = true;
+            let mut values = Vec::with_capacity(vals.get_ref().len());
             for v in vals.get_ref() {
-                if let Err(m) = key.check(*v) {
+                let value = match (key, v) {
+                    (Key::Word(w), NumOrWord::Word(word)) => match w.words().iter().position(|x| x == word) {
+                        Some(i) => i as f64,
+                        None => {
+                            let msg = format!("[sweep] {} = {word:?} is not one of {:?}", w.name(), w.words());
+                            cx.err(vals, k.get_ref(), msg);
+                            ok = false;
+                            continue;
+                        }
+                    },
+                    (Key::Word(w), NumOrWord::Num(x)) => {
+                        let msg = format!("[sweep] {} takes words ({:?}), not the number {x}", w.name(), w.words());
+                        cx.err(vals, k.get_ref(), msg);
+                        ok = false;
+                        continue;
+                    }
+                    (_, NumOrWord::Word(word)) => {
+                        cx.err(vals, k.get_ref(), format!("[sweep] {} takes numbers, not {word:?}", k.get_ref()));
+                        ok = false;
+                        continue;
+                    }
+                    (_, NumOrWord::Num(x)) => *x,
+                };
+                if let Err(m) = key.check(value) {
                     cx.err(vals, k.get_ref(), format!("[sweep] {m}"));
                     ok = false;
                 }
+                values.push(value);
             }
             if ok {
-                sweep.push(Swept { key, values: vals.get_ref().clone() });
+                sweep.push(Swept { key, values });
             }
         }
     }
