@@ -80,7 +80,7 @@ pub fn annotated() -> String {
         "# Every cfp-mc study key, with its default, unit and valid range (from engine/study/keys.rs).\n\
          # This file is a valid study as it stands: uncomment a key to set it. A numeric key may also\n\
          # be drawn per run under [vary] or swept under [sweep], by its bare name; the words\n\
-         # controller.law and controller.design may be swept too (law = [\"paper\", \"integral\"]).\n\n\
+         # controller.law and controller.design may be swept too, by their words.\n\n\
          [study]\n\
          name = \"my-study\"           # required: results go to results/<name>/\n\
          # runs = 1000               # runs per sweep point\n\
