@@ -127,17 +127,10 @@ impl Controller {
     /// numbers, since each skipped term is an exact 0.
     #[inline(always)]
     pub fn evaluate_as<const TERMS: bool>(&self, q: &[f64; 6], z: f64, y: f64) -> ControlOutput {
-        // Fused multiply-adds: one instruction per term with FMA hardware.
-        let dot = |r: &[f64; 6]| {
-            r[5].mul_add(
-                q[5],
-                r[4].mul_add(q[4], r[3].mul_add(q[3], r[2].mul_add(q[2], r[1].mul_add(q[1], r[0] * q[0])))),
-            )
-        };
         let l = &self.l_gain;
         let e = y - q[4];
         let f_act = self.f_act.force(self.fh0 + q[4]);
-        let a6q = dot(&self.a_rows[2]);
+        let a6q = dot(&self.a_rows[2], q);
         let t = &self.terms;
         let s = if TERMS { (q[5] + self.lambda * q[4]) + t.k_z * z } else { q[5] + self.lambda * q[4] };
         let z_dot = if TERMS { t.a_y.mul_add(y, t.a_e * e) } else { 0.0 };
@@ -154,24 +147,49 @@ impl Controller {
         let v_raw = -u * self.inv_g;
         // max/min rather than clamp: no panic path, so the lane loop vectorises.
         let v = min(max(v_raw, -self.v_max), self.v_max);
-        let u_applied = -self.g * v;
         ControlOutput {
             v,
             saturated: v_raw.abs() >= self.v_max,
-            // Rows 2 and 4 carry B u: zero unless the actuator reacts on the body.
-            q_dot: [
-                q[1] + l[0] * e,
-                self.b_z.mul_add(u_applied, dot(&self.a_rows[0]) + l[1] * e),
-                q[3] + l[2] * e,
-                self.b_theta.mul_add(u_applied, dot(&self.a_rows[1]) + l[3] * e),
-                q[5] + l[4] * e,
-                if TERMS {
-                    (a6q + (f_act - u_applied) * self.inv_m + l[5] * e) + t.d_in * z
-                } else {
-                    a6q + (f_act - u_applied) * self.inv_m + l[5] * e
-                },
-            ],
+            q_dot: self.observer_dot::<TERMS>(q, z, e, f_act, a6q, -self.g * v),
             z_dot,
         }
     }
+
+    /// The observer of a sampled loop ([`crate::control::DigitalLoop`]): the
+    /// derivative `x̂'`, `z'` for the held measurement `y` (m) and the applied
+    /// (held) voltage `v` (V); the voltage itself is computed at the sample
+    /// instants by [`Self::evaluate`].
+    #[inline(always)]
+    pub fn observe_held(&self, q: &[f64; 6], z: f64, y: f64, v: f64) -> ([f64; 6], f64) {
+        let e = y - q[4];
+        let f_act = self.f_act.force(self.fh0 + q[4]);
+        let a6q = dot(&self.a_rows[2], q);
+        let z_dot = self.terms.a_y.mul_add(y, self.terms.a_e * e);
+        (self.observer_dot::<true>(q, z, e, f_act, a6q, -self.g * v), z_dot)
+    }
+
+    /// `x̂'` for innovation `e`, `F_act`, `A₆x̂` and the applied input `u`.
+    #[inline(always)]
+    fn observer_dot<const TERMS: bool>(&self, q: &[f64; 6], z: f64, e: f64, f_act: f64, a6q: f64, u: f64) -> [f64; 6] {
+        let l = &self.l_gain;
+        // Rows 2 and 4 carry B u: zero unless the actuator reacts on the body.
+        [
+            q[1] + l[0] * e,
+            self.b_z.mul_add(u, dot(&self.a_rows[0], q) + l[1] * e),
+            q[3] + l[2] * e,
+            self.b_theta.mul_add(u, dot(&self.a_rows[1], q) + l[3] * e),
+            q[5] + l[4] * e,
+            if TERMS {
+                (a6q + (f_act - u) * self.inv_m + l[5] * e) + self.terms.d_in * z
+            } else {
+                a6q + (f_act - u) * self.inv_m + l[5] * e
+            },
+        ]
+    }
+}
+
+/// `r · q` as fused multiply-adds (one instruction per term with FMA hardware).
+#[inline(always)]
+fn dot(r: &[f64; 6], q: &[f64; 6]) -> f64 {
+    r[5].mul_add(q[5], r[4].mul_add(q[4], r[3].mul_add(q[3], r[2].mul_add(q[2], r[1].mul_add(q[1], r[0] * q[0])))))
 }

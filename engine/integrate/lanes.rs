@@ -25,7 +25,7 @@ use super::noise::SensorNoise;
 use super::rk4::rk4_combine;
 use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
 use super::trace::{NoTrace, StepObserver, TraceRow};
-use crate::control::{Controller, LawTerms};
+use crate::control::{Controller, DigitalLoop, LawTerms, LoopState, MAX_DELAY};
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
 use crate::disk::Bump;
 use crate::model::air_bearing::{AirBearingModel, LawChoice};
@@ -241,6 +241,9 @@ impl<const W: usize> ControllerSoa<W> {
         }
     }
 }
+soa!(LoopStateSoa for LoopState {
+    y_filtered: f64, y_held: f64, ring: [f64; MAX_DELAY + 1], v_applied: f64, saturated: bool,
+});
 soa!(DiskSoa for DiskInput { z_l: f64, v_l: f64, z_t: f64, v_t: f64, z_tip: f64, v_tip: f64 });
 soa!(StatsSoa for StatsAccumulator {
     n: i64, sum_d: f64, sum_d2: f64, h_min: f64, h_max: f64, max_abs_d: f64, contact_steps: i64, events: i64,
@@ -289,8 +292,13 @@ struct Params<const W: usize> {
     /// The batch's [`LawChoice`] and whether every lane is closed loop.
     law: u8,
     all_closed: bool,
-    /// Every lane's law is the paper's (all [`LawTerms`] zero).
+    /// Every lane's law is the paper's (all [`LawTerms`] zero) and the loop
+    /// is continuous.
     plain: bool,
+    /// The batch's sampled loop (the study's `[loop]`, the same for every
+    /// lane), `None` for the continuous loop, and each lane's loop state.
+    digital_loop: Option<DigitalLoop>,
+    held: LoopStateSoa<W>,
 }
 
 impl<const W: usize> Params<W> {
@@ -360,6 +368,45 @@ impl<const W: usize> Params<W> {
             aux.h[l] = tip.h;
             aux.f_tip[l] = plant.tip_forces_as::<L>(&tip);
         }
+        if TERMS && self.digital_loop.is_some() {
+            // A sampled loop: the observer runs on the held sample and the
+            // applied voltage (`RunModel::rhs_held`).
+            for l in 0..W {
+                let ctrl = self.ctrl.get(l);
+                let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
+                let (y, v) = (self.held.y_held[l], self.held.v_applied[l]);
+                let (q_dot, z_dot) = ctrl.observe_held(&q, x[12][l], y, v);
+                let closed = CLOSED || self.closed[l];
+                for i in 0..6 {
+                    out[6 + i][l] = if closed { q_dot[i] } else { 0.0 };
+                }
+                out[12][l] = if closed { z_dot } else { 0.0 };
+                aux.v[l] = if closed { v } else { 0.0 };
+                aux.saturated[l] = closed & self.held.saturated[l];
+                aux.obs_err[l] = if closed { y - q[4] } else { f64::NAN };
+            }
+        } else {
+            self.controller_pass::<TERMS, CLOSED>(x, w, out, aux);
+        }
+        for l in 0..W {
+            let plant = self.plant.get(l);
+            let f = plant.body_derivatives(&xp(l), &d.get(l), aux.f_tip[l], plant.cantilever.g * aux.v[l]);
+            for i in 0..6 {
+                out[i][l] = f[i];
+            }
+        }
+    }
+
+    /// The controller pass of [`Self::rhs_body`] for the continuous loop:
+    /// observer and law at this stage's measurement.
+    #[inline(always)]
+    fn controller_pass<const TERMS: bool, const CLOSED: bool>(
+        &self,
+        x: &State<W>,
+        w: &[f64; W],
+        out: &mut State<W>,
+        aux: &mut AuxSoa<W>,
+    ) {
         for l in 0..W {
             let ctrl = self.ctrl.get(l);
             let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
@@ -373,13 +420,6 @@ impl<const W: usize> Params<W> {
             aux.v[l] = if closed { co.v } else { 0.0 };
             aux.saturated[l] = closed & co.saturated;
             aux.obs_err[l] = if closed { y - q[4] } else { f64::NAN };
-        }
-        for l in 0..W {
-            let plant = self.plant.get(l);
-            let f = plant.body_derivatives(&xp(l), &d.get(l), aux.f_tip[l], plant.cantilever.g * aux.v[l]);
-            for i in 0..6 {
-                out[i][l] = f[i];
-            }
         }
     }
 }
@@ -745,8 +785,15 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         fh0_design: [0.0; W],
         law: if models.iter().all(|m| m.plant.air.law == law) { LawChoice::fixed(law) } else { LawChoice::PER_MODEL },
         all_closed: models.iter().all(|m| m.controller.is_some()),
-        plain: models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms == LawTerms::default())),
+        plain: models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms == LawTerms::default()))
+            && models.iter().all(|m| m.digital_loop.is_none()),
+        digital_loop: models[0].digital_loop,
+        held: LoopStateSoa::zeroed(),
     };
+    assert!(
+        models.iter().all(|m| m.digital_loop == par.digital_loop),
+        "the lanes of a batch share their [loop] (a sample boundary is one step for all)"
+    );
     for (l, m) in models.iter().enumerate() {
         par.plant.set(l, &m.plant);
         par.ctrl.set(l, m.controller.as_ref().unwrap_or(&idle_controller()));
@@ -779,6 +826,24 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         if noisy {
             for l in 0..n {
                 noise[l] = if active[l] { lanes[l].noise.next_sample() } else { 0.0 };
+            }
+        }
+        if let Some(lp) = par.digital_loop {
+            // The sampled loop at the step start: sensor, sample and command,
+            // delay, amplifier (`RunModel::advance_loop`), per lane.
+            for l in 0..W {
+                let plant = par.plant.get(l);
+                let xp: [f64; 6] = std::array::from_fn(|i| x[i][l]);
+                let y = plant.tip(&xp, &d0.get(l)).h - par.fh0_design[l] + noise[l];
+                let ctrl = par.ctrl.get(l);
+                let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
+                let z = x[12][l];
+                let mut st = par.held.get(l);
+                st.advance(&lp, step as u64, y, |yh| {
+                    let co = ctrl.evaluate(&q, z, yh);
+                    (co.v, co.saturated)
+                });
+                par.held.set(l, &st);
             }
         }
         par.rhs::<ISA>(&x, &d0, &noise, &mut k[0], &mut aux);

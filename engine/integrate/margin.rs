@@ -18,8 +18,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::rk4::rk4_combine;
 use super::stability::{contact_eigenvalue, RK4_LIMIT};
 use super::system::{RunModel, STATES};
+use crate::control::{DigitalLoop, LoopState, MAX_DELAY};
 use crate::model::linear::eigenvalues;
 use crate::model::plant::DiskInput;
 use crate::stats::Stability;
@@ -128,6 +130,90 @@ fn equilibrium(model: &RunModel, n: usize, start: Vec<f64>) -> Option<Vec<f64>> 
     None
 }
 
+/// The least stable exponent `s = ln μ / T` (1/s) of a sampled loop: `μ` the
+/// eigenvalues of the map over one sample period `T` (the system as the runs
+/// step it: RK4 over `sample_steps` steps with the held sample and voltage,
+/// the sensor filter, the delay line and the amplifier), linearised by
+/// central differences about the continuous equilibrium `xs` (scaled), which
+/// the sampled loop shares (in steady state the hold changes nothing).
+fn sampled_exponent(model: &RunModel, lp: &DigitalLoop, n: usize, xs: &[f64]) -> (f64, f64) {
+    let flat = DiskInput::default();
+    let dt = lp.dt;
+    // The extended state: the run's n states, then y_filtered, y_held, the
+    // delay line and the applied voltage (scaled: m as nm, V as V).
+    let m = n + 3 + MAX_DELAY + 1;
+    let scale = |i: usize| match i {
+        i if i < n => model.state_scale(i),
+        i if i < n + 2 => 1e-9,
+        _ => 1.0,
+    };
+    let mut x0 = [0.0; STATES];
+    for i in 0..n {
+        x0[i] = xs[i] * scale(i);
+    }
+    let (_, aux) = model.rhs(&x0, &flat, 0.0);
+    let y = aux.h - model.fh0_design;
+    let v = aux.v;
+    let mut e0 = vec![0.0; m];
+    e0[..n].copy_from_slice(&x0[..n]);
+    e0[n] = y;
+    e0[n + 1] = y;
+    for i in 0..=MAX_DELAY {
+        e0[n + 2 + i] = v;
+    }
+    e0[m - 1] = v;
+    let period = |e: &[f64]| -> Vec<f64> {
+        let mut x = [0.0; STATES];
+        x[..n].copy_from_slice(&e[..n]);
+        let mut held = LoopState {
+            y_filtered: e[n],
+            y_held: e[n + 1],
+            ring: [0.0; MAX_DELAY + 1],
+            v_applied: e[m - 1],
+            saturated: false,
+        };
+        held.ring.copy_from_slice(&e[n + 2..n + 3 + MAX_DELAY]);
+        for step in 0..lp.sample_steps {
+            model.advance_loop(&mut held, &x, &flat, 0.0, step);
+            let (k1, _) = model.rhs_held(&x, &flat, &held);
+            let at = |k: &[f64; STATES], c: f64| -> [f64; STATES] { std::array::from_fn(|i| c.mul_add(k[i], x[i])) };
+            let (k2, _) = model.rhs_held(&at(&k1, 0.5 * dt), &flat, &held);
+            let (k3, _) = model.rhs_held(&at(&k2, 0.5 * dt), &flat, &held);
+            let (k4, _) = model.rhs_held(&at(&k3, dt), &flat, &held);
+            for i in 0..STATES {
+                x[i] = rk4_combine(x[i], dt / 6.0, k1[i], k2[i], k3[i], k4[i]);
+            }
+        }
+        let mut out = x[..n].to_vec();
+        out.extend([held.y_filtered, held.y_held]);
+        out.extend(held.ring);
+        out.push(held.v_applied);
+        out
+    };
+    let mut jac = DMatrix::zeros(m, m);
+    let mut ep = e0.clone();
+    for j in 0..m {
+        let delta = 1e-4 * scale(j);
+        ep[j] = e0[j] + delta;
+        let fp = period(&ep);
+        ep[j] = e0[j] - delta;
+        let fm = period(&ep);
+        ep[j] = e0[j];
+        for i in 0..m {
+            jac[(i, j)] = (fp[i] - fm[i]) / (2.0 * delta) * scale(j) / scale(i);
+        }
+    }
+    let period_s = lp.sample_steps as f64 * dt;
+    eigenvalues(m, |i, j| jac[(i, j)])
+        .into_iter()
+        .map(|(re, im)| {
+            let r = re.hypot(im);
+            (r.ln() / period_s, im.atan2(re) / period_s)
+        })
+        .max_by(|a, b| a.0.total_cmp(&b.0).then(a.1.abs().total_cmp(&b.1.abs())))
+        .unwrap_or((f64::NAN, f64::NAN))
+}
+
 /// The SPEC §12 margin of `model` (its own plant, controller and bias).
 pub fn margin(model: &RunModel) -> Margin {
     let free = without_contact(model);
@@ -151,11 +237,14 @@ pub fn margin(model: &RunModel) -> Margin {
     }
     let jac = jacobian_scaled(&free, n, &xs);
     let eig = eigenvalues(n, |i, j| jac[(i, j)]);
-    let (re, im) = eig
-        .iter()
-        .map(|&(re, im)| (re * 1e6, im * 1e6))
-        .max_by(|a, b| a.0.total_cmp(&b.0).then(a.1.abs().total_cmp(&b.1.abs())))
-        .unwrap_or((f64::NAN, f64::NAN));
+    let (re, im) = match &free.digital_loop {
+        Some(lp) => sampled_exponent(&free, lp, n, &xs),
+        None => eig
+            .iter()
+            .map(|&(re, im)| (re * 1e6, im * 1e6))
+            .max_by(|a, b| a.0.total_cmp(&b.0).then(a.1.abs().total_cmp(&b.1.abs())))
+            .unwrap_or((f64::NAN, f64::NAN)),
+    };
     let fastest = eig.iter().map(|&(re, im)| re.hypot(im) * 1e6).fold(0.0, f64::max);
     let (cr, ci) = contact_eigenvalue(model);
     Margin {

@@ -7,6 +7,7 @@
 use super::rk4::rk4_combine;
 use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
 use super::trace::TraceRow;
+use crate::control::LoopState;
 use crate::stats::{RunStats, Sample, StatsAccumulator};
 
 /// Simulate one run from rest (`x = 0`, `x̂ = 0`). `noise` gives one sensor
@@ -25,10 +26,21 @@ pub fn simulate(
     let closed = model.controller.is_some();
     let penetration = |h: f64| model.plant.contact.h_contact - h;
     let mut d0 = model.disk_at(0.0);
+    let mut held = LoopState::default();
+    let looped = model.digital_loop.is_some();
+    // A sampled loop holds its inputs over the step (`RunModel::rhs_held`).
+    let rhs = |x: &[f64; STATES], d: &crate::model::plant::DiskInput, w: f64, held: &LoopState| {
+        if looped {
+            model.rhs_held(x, d, held)
+        } else {
+            model.rhs(x, d, w)
+        }
+    };
     for n in 0..=num.steps {
         let t = n as f64 * dt;
         let w = noise();
-        let (k1, aux) = model.rhs(&x, &d0, w);
+        model.advance_loop(&mut held, &x, &d0, w, n as u64);
+        let (k1, aux) = rhs(&x, &d0, w, &held);
         if !(x.iter().all(|v| v.is_finite()) && aux.h >= GAP_LIMITS.0 && aux.h <= GAP_LIMITS.1) {
             diverged_at = Some(t);
             break;
@@ -61,9 +73,9 @@ pub fn simulate(
         let dh = model.disk_at(t + 0.5 * dt);
         let d1 = model.disk_at(t + dt);
         let stage = |k: &[f64; STATES], c: f64| -> [f64; STATES] { std::array::from_fn(|i| c.mul_add(k[i], x[i])) };
-        let (k2, _) = model.rhs(&stage(&k1, 0.5 * dt), &dh, w);
-        let (k3, _) = model.rhs(&stage(&k2, 0.5 * dt), &dh, w);
-        let (k4, _) = model.rhs(&stage(&k3, dt), &d1, w);
+        let (k2, _) = rhs(&stage(&k1, 0.5 * dt), &dh, w, &held);
+        let (k3, _) = rhs(&stage(&k2, 0.5 * dt), &dh, w, &held);
+        let (k4, _) = rhs(&stage(&k3, dt), &d1, w, &held);
         for i in 0..STATES {
             x[i] = rk4_combine(x[i], dt / 6.0, k1[i], k2[i], k3[i], k4[i]);
         }

@@ -3,7 +3,7 @@
 //! or the disturbance estimate; 0 for the paper's law), with the controller
 //! evaluated at every stage.
 
-use crate::control::Controller;
+use crate::control::{Controller, DigitalLoop, LoopState};
 use crate::disk::{DiskProfile, PadGeometry};
 use crate::model::plant::DiskInput;
 use crate::model::Plant;
@@ -31,6 +31,8 @@ pub struct RunModel {
     pub disk: DiskProfile,
     /// Where the pads see the disk.
     pub pads: PadGeometry,
+    /// The sampled loop (`[loop]`); `None` for the paper's continuous loop.
+    pub digital_loop: Option<DigitalLoop>,
 }
 
 /// Fixed-step settings (SPEC §9).
@@ -111,5 +113,39 @@ impl RunModel {
         let f_u = self.plant.cantilever.g * v;
         out[..6].copy_from_slice(&self.plant.derivatives(xp, d, &tip, f_u));
         (out, Aux { h: tip.h, v, saturated, obs_err, f_sr: tip.f_sr })
+    }
+
+    /// [`Self::rhs`] of a sampled loop ([`DigitalLoop`]): the observer sees the
+    /// held sample and the plant and observer the applied voltage of `held`,
+    /// both constant over the step.
+    #[inline(always)]
+    pub fn rhs_held(&self, x: &[f64; STATES], d: &DiskInput, held: &LoopState) -> ([f64; STATES], Aux) {
+        let xp: &[f64; 6] = x[..6].try_into().expect("6 plant states");
+        let tip = self.plant.tip(xp, d);
+        let mut out = [0.0; STATES];
+        let c = self.controller.as_ref().expect("a sampled loop is closed");
+        let q: &[f64; 6] = x[6..12].try_into().expect("6 observer states");
+        let (q_dot, z_dot) = c.observe_held(q, x[12], held.y_held, held.v_applied);
+        out[6..12].copy_from_slice(&q_dot);
+        out[12] = z_dot;
+        let v = held.v_applied;
+        let f_u = self.plant.cantilever.g * v;
+        out[..6].copy_from_slice(&self.plant.derivatives(xp, d, &tip, f_u));
+        let obs_err = held.y_held - q[4];
+        (out, Aux { h: tip.h, v, saturated: held.saturated, obs_err, f_sr: tip.f_sr })
+    }
+
+    /// Advance the loop state `held` at step `step` from the state `x` at the
+    /// step start: sensor, sample and command, delay, amplifier.
+    #[inline(always)]
+    pub fn advance_loop(&self, held: &mut LoopState, x: &[f64; STATES], d: &DiskInput, noise: f64, step: u64) {
+        let (Some(lp), Some(c)) = (&self.digital_loop, &self.controller) else { return };
+        let xp: &[f64; 6] = x[..6].try_into().expect("6 plant states");
+        let y = self.plant.tip(xp, d).h - self.fh0_design + noise;
+        let q: &[f64; 6] = x[6..12].try_into().expect("6 observer states");
+        held.advance(lp, step, y, |yh| {
+            let co = c.evaluate(q, x[12], yh);
+            (co.v, co.saturated)
+        });
     }
 }

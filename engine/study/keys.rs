@@ -239,6 +239,15 @@ define_keys! {
         k_l_rel_sd: range(0.0, 0.5), 1.0, calibration.k_l_rel_sd, "Relative sd of the calibrated leading-pad stiffness the design uses (design = \"calibrated\").";
         fh0_rel_sd: range(0.0, 0.5), 1.0, calibration.fh0_rel_sd, "Relative sd of the calibrated flying height the design uses (design = \"calibrated\").";
     }
+    /// `[loop]`: the loop as a drive runs it (engine/control/README.md); all off by default.
+    Loop "loop" => RawLoop {
+        sample_rate_mhz: nonneg(), 1e6, digital_loop.sample_rate, "Controller sample rate (MHz), zero-order hold; 0 = the continuous law. The period must be whole steps of dt.";
+        delay_samples: whole(0.0, 8.0), 1.0, digital_loop.delay_samples, "Computational delay (whole samples, at most 8).";
+        sensor_noise_fm_rthz: nonneg(), 1e-15, digital_loop.sensor_density, "Sensor noise density (fm/√Hz, one-sided white), instead of sensor.noise_rms_nm: the rms then does not depend on dt.";
+        sensor_bandwidth_mhz: nonneg(), 1e6, digital_loop.sensor_bandwidth, "Sensor bandwidth (MHz, first order); 0 = ideal.";
+        amp_bandwidth_khz: nonneg(), 1e3, digital_loop.amp_bandwidth, "Amplifier bandwidth (kHz, first order); 0 = ideal.";
+        amp_slew_v_per_us: nonneg(), 1e6, digital_loop.amp_slew, "Amplifier slew limit (V/µs); 0 = none.";
+    }
     /// `[sensor]`: the read-back measurement (SPEC §8).
     Sensor "sensor" => RawSensor {
         noise_rms_nm: nonneg(), 1e-9, noise_rms, "Gaussian sensor noise rms per step (nm), SPEC §8.";

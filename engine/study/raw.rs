@@ -16,8 +16,8 @@ use super::error::SpecError;
 use super::keys::suggest;
 
 pub use super::keys::{
-    RawAirBearing, RawBumps, RawCalibration, RawCantilever, RawContact, RawController, RawDisk, RawForces, RawRandom,
-    RawSensor, RawSlider,
+    RawAirBearing, RawBumps, RawCalibration, RawCantilever, RawContact, RawController, RawDisk, RawForces, RawLoop,
+    RawRandom, RawSensor, RawSlider,
 };
 
 /// A number or a word (`phase_rad = "random"`).
@@ -128,6 +128,9 @@ pub struct RawStudy {
     pub controller: Option<Spanned<RawController>>,
     /// `[calibration]`.
     pub calibration: Option<Spanned<RawCalibration>>,
+    /// `[loop]`.
+    #[serde(rename = "loop")]
+    pub digital_loop: Option<Spanned<RawLoop>>,
     /// `[sensor]`.
     pub sensor: Option<Spanned<RawSensor>>,
     /// `[disk]` and its sub-tables.
@@ -152,6 +155,7 @@ impl RawStudy {
             self.cantilever.as_ref().map(|s| s.get_ref().numbers()),
             self.controller.as_ref().map(|s| s.get_ref().numbers()),
             self.calibration.as_ref().map(|s| s.get_ref().numbers()),
+            self.digital_loop.as_ref().map(|s| s.get_ref().numbers()),
             self.sensor.as_ref().map(|s| s.get_ref().numbers()),
             disk.map(|d| d.numbers()),
             disk.and_then(|d| d.random.as_ref()).map(|s| s.get_ref().numbers()),

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha12Rng;
 use super::keys::{Key, ParamKey};
 use super::settings::RunSettings;
 use super::validated::{spec_hash, Study};
-use crate::control::{Controller, ControllerDesign, DesignError, DesignMode};
+use crate::control::{Controller, ControllerDesign, DesignError, DesignMode, DigitalLoop};
 use crate::disk::bumps::{sample_bumps, BUMP_REACH_SIGMAS};
 use crate::disk::waviness::RandomWaviness;
 use crate::disk::{DiskProfile, PadGeometry, Tone};
@@ -111,6 +111,7 @@ pub fn nominal_model(study: &Study, settings: &RunSettings) -> Result<RunModel, 
         },
         pads: pads(settings),
         plant,
+        digital_loop: design.as_ref().and_then(|_| DigitalLoop::new(&settings.digital_loop, study.dt)),
     })
 }
 
@@ -208,13 +209,27 @@ impl<'a> Sampler<'a> {
             None
         };
         let disk = self.disk(&s, index);
-        let noise = SensorNoise::new(s.noise_rms, stream(st.seed, "sensor.noise", index));
+        // A noise density is white up to the step's Nyquist rate: per step rms S / sqrt(2 dt).
+        let rms = if s.digital_loop.sensor_density > 0.0 {
+            s.digital_loop.sensor_density / (2.0 * st.dt).sqrt()
+        } else {
+            s.noise_rms
+        };
+        let noise = SensorNoise::new(rms, stream(st.seed, "sensor.noise", index));
+        let digital_loop = controller.as_ref().and_then(|_| DigitalLoop::new(&s.digital_loop, st.dt));
         Ok(PreparedRun {
             run_id,
             point,
             replicate,
             inputs,
-            model: RunModel { plant, controller, fh0_design: pd.settings.params.slider.fh0, disk, pads: pads(&s) },
+            model: RunModel {
+                plant,
+                controller,
+                fh0_design: pd.settings.params.slider.fh0,
+                disk,
+                pads: pads(&s),
+                digital_loop,
+            },
             noise,
             design_failed,
         })

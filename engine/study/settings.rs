@@ -49,6 +49,8 @@ pub struct RunSettings {
     pub assumed_bias: f64,
     /// Per-unit calibration errors (`design = "calibrated"`).
     pub calibration: crate::control::CalibrationErrors,
+    /// The sampled loop, sensor and amplifier (`[loop]`).
+    pub digital_loop: crate::control::LoopSettings,
 }
 
 impl Default for RunSettings {
@@ -69,6 +71,7 @@ impl Default for RunSettings {
             v_max: f64::INFINITY,
             assumed_bias: f64::NAN,
             calibration: Default::default(),
+            digital_loop: Default::default(),
         }
     }
 }

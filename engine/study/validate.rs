@@ -58,6 +58,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let vary = vary(raw, &base, harmonics, cx);
     let sweep = sweep(raw, &vary, harmonics, cx);
     calibration_needs_its_design(raw, &base, &sweep, cx);
+    loop_checks(raw, &base, h.dt_ns, &vary, &sweep, cx);
     let points: u64 = sweep.iter().map(|s| s.values.len() as u64).product();
     if points.saturating_mul(h.runs) > 1u64 << 40 {
         cx.err_nospan("runs", format!("{points} sweep points × {} runs is too many", h.runs));
@@ -105,6 +106,7 @@ fn numeric_keys(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
         raw.cantilever.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.controller.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.calibration.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
+        raw.digital_loop.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.sensor.as_ref().map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.disk.as_ref().and_then(|d| d.get_ref().random.as_ref()).map(|s| s.get_ref().numbers()).unwrap_or_default(),
         raw.disk.as_ref().and_then(|d| d.get_ref().bumps.as_ref()).map(|s| s.get_ref().numbers()).unwrap_or_default(),
@@ -154,6 +156,39 @@ fn words(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
         }
         word(c.design.as_ref(), "design", &mut base.controller.design, cx);
         word(c.law.as_ref(), "law", &mut base.controller.law, cx);
+    }
+}
+
+/// `[loop]`: fixed per study (a sample boundary is the same step for every
+/// lane), a sample period of whole steps, one way to give the sensor noise.
+fn loop_checks(raw: &RawStudy, base: &RunSettings, dt_ns: f64, vary: &[Varied], sweep: &[Swept], cx: &mut Ctx) {
+    let Some(l) = &raw.digital_loop else { return };
+    let in_loop = |k: &Key| matches!(k, Key::Param(p) if p.def().section == Section::Loop);
+    if vary.iter().any(|v| in_loop(&v.key)) || sweep.iter().any(|s| in_loop(&s.key)) {
+        cx.err(l, "loop", "[loop] keys are fixed per study: they cannot be varied or swept");
+    }
+    let lp = &base.digital_loop;
+    if lp.sample_rate > 0.0 {
+        let steps = 1.0 / (lp.sample_rate * dt_ns * 1e-9);
+        let whole = steps.round();
+        if whole < 1.0 || (steps - whole).abs() > 1e-6 * whole {
+            let rate = |n: f64| 1e3 / (n.max(1.0) * dt_ns);
+            let msg = format!(
+                "sample_rate_mhz = {}: the sample period is {steps:.4} steps of dt = {dt_ns} ns; it must be whole steps \
+                 (e.g. {} or {} MHz)",
+                lp.sample_rate / 1e6,
+                rate(steps.floor().max(1.0)),
+                rate(steps.ceil().max(1.0))
+            );
+            cx.err(l, "sample_rate_mhz", msg);
+        }
+    }
+    if lp.sensor_density > 0.0 && base.noise_rms > 0.0 {
+        cx.err(
+            l,
+            "sensor_noise_fm_rthz",
+            "give the sensor noise once: [loop] sensor_noise_fm_rthz or [sensor] noise_rms_nm",
+        );
     }
 }
 
