@@ -29,6 +29,23 @@ trace_runs = [0, 41]
 trace_decimate = 5
 "#;
 
+/// `cfp-mc run SPEC --report` of `text` in a fresh temporary folder `tag`:
+/// the folder and the study folder in it.
+fn run_with_report(tag: &str, text: &str) -> (std::path::PathBuf, std::path::PathBuf) {
+    let dir = std::env::temp_dir().join(format!("cfp-mc-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = dir.join("spec.toml");
+    std::fs::write(&spec, text).unwrap();
+    let out = dir.join("study");
+    let o = Command::new(BIN)
+        .args(["run", spec.to_str().unwrap(), "--quiet", "--report", "--out", out.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    (dir, out)
+}
+
 /// Elements that carry data in plotters' SVG output.
 fn marks(doc: &roxmltree::Document) -> usize {
     doc.descendants()
@@ -38,17 +55,7 @@ fn marks(doc: &roxmltree::Document) -> usize {
 
 #[test]
 fn the_report_has_every_figure_as_valid_svg_with_data() {
-    let dir = std::env::temp_dir().join(format!("cfp-mc-report-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let spec = dir.join("spec.toml");
-    std::fs::write(&spec, SPEC).unwrap();
-    let out = dir.join("study");
-    let o = Command::new(BIN)
-        .args(["run", spec.to_str().unwrap(), "--quiet", "--report", "--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (dir, out) = run_with_report("report", SPEC);
     let report = out.join("report");
     let figures = [
         "yield_vs_bias_v.svg",
@@ -95,21 +102,11 @@ fn the_report_has_every_figure_as_valid_svg_with_data() {
 /// p95 columns, and the worst runs show the words.
 #[test]
 fn a_design_comparison_report_names_the_designs() {
-    let dir = std::env::temp_dir().join(format!("cfp-mc-report-designs-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    let spec = dir.join("spec.toml");
     let text = SPEC.replace(
         "[sweep]\nbias_v = [0.0, 1.0]\n",
         "[sweep]\nlaw = [\"paper\", \"disturbance_observer\"]\ndesign = [\"nominal\", \"per_run\"]\n",
     );
-    std::fs::write(&spec, text).unwrap();
-    let out = dir.join("study");
-    let o = Command::new(BIN)
-        .args(["run", spec.to_str().unwrap(), "--quiet", "--report", "--out", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (dir, out) = run_with_report("report-designs", &text);
     let html = std::fs::read_to_string(out.join("report").join("index.html")).unwrap();
     for want in ["design = per_run, law = disturbance_observer", "V peak p95", "max |FHM| p95", "Yield per sweep point"]
     {
