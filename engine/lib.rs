@@ -29,6 +29,7 @@ pub mod integrate;
 pub mod math;
 pub mod model;
 pub mod output;
+pub mod rare;
 pub mod runner;
 pub mod stats;
 pub mod study;

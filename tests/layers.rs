@@ -17,6 +17,7 @@ const LAYERS: &[(&str, u32)] = &[
     ("disk", 5),
     ("model", 6),
     ("stats", 6),
+    ("rare", 6),
     ("math", 7),
 ];
 

@@ -1,0 +1,137 @@
+//! Rare-event estimators in standard normal space (issue 14's core): subset
+//! simulation (Au & Beck 2001) and importance sampling about the FORM design
+//! point, for a limit state given as a scalar **badness** `b(u)` of a
+//! standard normal vector `u` (failure: `b(u) ≥ 0`).
+//!
+//! The limit state is evaluated in batches ([`LimitState::badness`]), so the
+//! engine can hand each batch to its lane kernel; every random number comes
+//! from a stream keyed by (seed, stage, index) ([`stream`]), never by thread
+//! or batch, so an estimate is reproducible. The estimators are checked on
+//! analytic limit states with known probabilities (unit tests here), among
+//! them the coverage of their 95 % intervals across 50 seeds.
+
+pub mod importance;
+pub mod subset;
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha12Rng;
+
+/// A limit state in standard normal space.
+pub trait LimitState {
+    /// Dimension of `u`.
+    fn dim(&self) -> usize;
+    /// The badness of each point (failure at `≥ 0`), in order.
+    fn badness(&self, points: &[Vec<f64>]) -> Vec<f64>;
+}
+
+/// A failure probability with its uncertainty.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Estimate {
+    /// Estimated P(b ≥ 0).
+    pub probability: f64,
+    /// Estimated coefficient of variation of `probability`.
+    pub cov: f64,
+    /// 95 % interval `[lo, hi]`.
+    pub ci95: [f64; 2],
+    /// Limit-state evaluations used.
+    pub evaluations: u64,
+    /// Effective sample size (importance sampling: `(Σw)²/Σw²` over the
+    /// failures; subset simulation: `N / (1 + γ)` summed over the levels).
+    pub effective_samples: f64,
+    /// Thresholds of the intermediate levels (subset simulation), in order.
+    pub levels: Vec<f64>,
+}
+
+/// `P(Z > x)` of a standard normal `Z`.
+pub fn normal_tail(x: f64) -> f64 {
+    0.5 * libm::erfc(x / std::f64::consts::SQRT_2)
+}
+
+/// The random stream of `(seed, stage, index)`: one ChaCha12 stream per
+/// sample, chain or level, independent of how the work is split.
+pub fn stream(seed: u64, stage: &str, index: u64) -> ChaCha12Rng {
+    let mut key = [0u8; 32];
+    key[..8].copy_from_slice(&seed.to_le_bytes());
+    let h = stage.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ b as u64).wrapping_mul(0x100_0000_01b3));
+    key[8..16].copy_from_slice(&h.to_le_bytes());
+    key[16..24].copy_from_slice(&index.to_le_bytes());
+    ChaCha12Rng::from_seed(key)
+}
+
+/// A lognormal 95 % interval of `p` with coefficient of variation `cov`:
+/// `p·exp(±1.96 σ)`, `σ² = ln(1 + cov²)` (never below 0, as a normal one can be).
+pub fn lognormal_ci(p: f64, cov: f64) -> [f64; 2] {
+    if !(p > 0.0) {
+        return [0.0, 0.0];
+    }
+    let s = (1.0 + cov * cov).ln().sqrt();
+    [p * (-1.96 * s).exp(), p * (1.96 * s).exp()]
+}
+
+#[cfg(test)]
+pub(crate) mod analytic {
+    //! Limit states with known probabilities.
+    use super::*;
+
+    /// Whether `want` lies in the 99.9 % interval of `e` (the single-seed
+    /// checks; the 95 % statement is checked by the coverage tests): the
+    /// lognormal one for a lognormal estimate, else the normal one.
+    pub fn within_999(e: &Estimate, want: f64, lognormal: bool) -> bool {
+        let z = 3.29;
+        if lognormal {
+            let s = (1.0 + e.cov * e.cov).ln().sqrt();
+            (want / e.probability).ln().abs() <= z * s
+        } else {
+            (want - e.probability).abs() <= z * e.cov * e.probability
+        }
+    }
+
+    /// `b(u) = (a·u)/|a| - β`: P = Φ(-β) in any dimension.
+    pub struct Linear {
+        pub dim: usize,
+        pub beta: f64,
+        pub calls: std::cell::Cell<u64>,
+    }
+
+    impl LimitState for Linear {
+        fn dim(&self) -> usize {
+            self.dim
+        }
+        fn badness(&self, points: &[Vec<f64>]) -> Vec<f64> {
+            self.calls.set(self.calls.get() + points.len() as u64);
+            let norm = (self.dim as f64).sqrt();
+            points.iter().map(|u| u.iter().sum::<f64>() / norm - self.beta).collect()
+        }
+    }
+
+    /// `b(u) = u₁ - β - κ u₂²` in 2 dimensions: P = ∫ φ(t) Φ(-(β + κt²)) dt.
+    pub struct Parabolic {
+        pub beta: f64,
+        pub kappa: f64,
+    }
+
+    impl Parabolic {
+        /// The exact probability by quadrature (Simpson, 4001 points on ±10).
+        pub fn exact(&self) -> f64 {
+            let (n, a) = (4000, 10.0);
+            let h = 2.0 * a / n as f64;
+            let f = |t: f64| {
+                (-0.5 * t * t).exp() / (2.0 * std::f64::consts::PI).sqrt() * normal_tail(self.beta + self.kappa * t * t)
+            };
+            let mut s = f(-a) + f(a);
+            for i in 1..n {
+                s += f(-a + i as f64 * h) * if i % 2 == 1 { 4.0 } else { 2.0 };
+            }
+            s * h / 3.0
+        }
+    }
+
+    impl LimitState for Parabolic {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn badness(&self, points: &[Vec<f64>]) -> Vec<f64> {
+            points.iter().map(|u| u[0] - self.beta - self.kappa * u[1] * u[1]).collect()
+        }
+    }
+}
