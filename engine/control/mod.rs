@@ -69,13 +69,6 @@ impl crate::model::params::Word for Law {
     ];
 }
 
-impl Law {
-    /// Whether the law carries a state of its own (`x[12]` of the run).
-    pub const fn has_state(self) -> bool {
-        matches!(self, Law::Integral | Law::DisturbanceObserver)
-    }
-}
-
 /// Controller settings (study section `[controller]`), SI units.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ControllerSettings {

@@ -712,18 +712,26 @@ const fn isa_of(isa: u8) -> Isa {
     }
 }
 
-/// The baseline copy of [`Params::rhs_body`].
-#[inline(never)]
-fn rhs_at_baseline<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
-    par: &Params<W>,
-    x: &State<W>,
-    d: &DiskSoa<W>,
-    w: &[f64; W],
-    out: &mut State<W>,
-    aux: &mut AuxSoa<W>,
-) {
-    par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
+/// One non-inlined copy of [`Params::rhs_body`] named `$rhs`, with the
+/// attributes `$attr` (a level's `target_feature`, none for the baseline).
+macro_rules! rhs_copy {
+    ($rhs:ident $(, #[$attr:meta])*) => {
+        $(#[$attr])*
+        #[inline(never)]
+        fn $rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
+            par: &Params<W>,
+            x: &State<W>,
+            d: &DiskSoa<W>,
+            w: &[f64; W],
+            out: &mut State<W>,
+            aux: &mut AuxSoa<W>,
+        ) {
+            par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
+        }
+    };
 }
+
+rhs_copy!(rhs_at_baseline);
 
 /// The kernel and its right-hand side compiled for the CPU features
 /// `$features` of level `$isa`: `$kernel` is the step loop, `$rhs` the one
@@ -740,19 +748,7 @@ macro_rules! kernel_at_level {
             kernel::<W, O, $isa>(lanes, num, observer)
         }
 
-        #[cfg(target_arch = "x86_64")]
-        #[inline(never)]
-        #[target_feature(enable = $features)]
-        fn $rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
-            par: &Params<W>,
-            x: &State<W>,
-            d: &DiskSoa<W>,
-            w: &[f64; W],
-            out: &mut State<W>,
-            aux: &mut AuxSoa<W>,
-        ) {
-            par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
-        }
+        rhs_copy!($rhs, #[cfg(target_arch = "x86_64")], #[target_feature(enable = $features)]);
     };
 }
 

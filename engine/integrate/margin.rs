@@ -79,11 +79,6 @@ fn without_contact(model: &RunModel) -> RunModel {
     m
 }
 
-/// States of `model` ([`RunModel::states`]).
-fn states(model: &RunModel) -> usize {
-    model.states()
-}
-
 /// `dx/dt` at `x` (scaled units: state / scale, time in µs) on a flat disk.
 fn rhs_scaled(model: &RunModel, n: usize, xs: &[f64]) -> DVector<f64> {
     let mut x = [0.0; STATES];
@@ -217,7 +212,7 @@ fn sampled_exponent(model: &RunModel, lp: &DigitalLoop, n: usize, xs: &[f64]) ->
 /// The SPEC §12 margin of `model` (its own plant, controller and bias).
 pub fn margin(model: &RunModel) -> Margin {
     let free = without_contact(model);
-    let n = states(&free);
+    let n = free.states();
     // The switching term `ρ sat(σ/φ)` is flat outside its layer, where a
     // Newton step from rest can stall; it vanishes at the equilibrium of the
     // same law without it (σ = s + λe = 0 there), so start from that one.

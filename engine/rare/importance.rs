@@ -115,13 +115,9 @@ pub fn estimate(ls: &dyn LimitState, s: &ImportanceSettings) -> Estimate {
 
 #[cfg(test)]
 mod tests {
-    use super::super::analytic::{within_999, Linear, Parabolic};
+    use super::super::analytic::{assert_covers_50_seeds, linear, within_999, Parabolic};
     use super::super::normal_tail;
     use super::*;
-
-    fn linear(dim: usize, beta: f64) -> Linear {
-        Linear { dim, beta, calls: Default::default() }
-    }
 
     #[test]
     fn the_design_point_of_a_linear_limit_state_is_at_beta() {
@@ -134,7 +130,9 @@ mod tests {
     fn linear_and_parabolic_limit_states() {
         for (dim, beta) in [(2, 3.09), (10, 3.09), (2, 4.75), (10, 4.75)] {
             let want = normal_tail(beta);
-            let e = estimate(&linear(dim, beta), &ImportanceSettings { seed: 4, ..Default::default() });
+            let ls = linear(dim, beta);
+            let e = estimate(&ls, &ImportanceSettings { seed: 4, ..Default::default() });
+            assert_eq!(e.evaluations, ls.calls.get(), "every limit-state call is counted");
             assert!(within_999(&e, want, false), "d {dim} β {beta}: {e:?} vs {want:e}");
             assert!(e.cov < 0.1 && e.effective_samples > 100.0, "{e:?}");
         }
@@ -149,18 +147,9 @@ mod tests {
     #[test]
     fn intervals_cover_and_the_estimator_is_unbiased() {
         for (dim, beta) in [(2, 3.09), (10, 4.75)] {
-            let want = normal_tail(beta);
-            let (mut covered, mut sum, mut sum2) = (0, 0.0, 0.0);
-            for seed in 0..50 {
-                let e = estimate(&linear(dim, beta), &ImportanceSettings { n: 500, seed, ..Default::default() });
-                covered += (e.ci95[0] <= want && want <= e.ci95[1]) as u32;
-                sum += e.probability / want;
-                sum2 += (e.probability / want).powi(2);
-            }
-            let mean = sum / 50.0;
-            let se = ((sum2 / 50.0 - mean * mean) / 49.0).sqrt();
-            assert!(covered >= 43, "d {dim} β {beta}: {covered}/50 intervals cover");
-            assert!((mean - 1.0).abs() < 3.0 * se, "d {dim} β {beta}: mean ratio {mean} ± {se}");
+            assert_covers_50_seeds(&format!("d {dim} β {beta}"), normal_tail(beta), |seed| {
+                estimate(&linear(dim, beta), &ImportanceSettings { n: 500, seed, ..Default::default() })
+            });
         }
     }
 }

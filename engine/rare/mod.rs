@@ -86,6 +86,29 @@ pub(crate) mod analytic {
         }
     }
 
+    /// Run `estimate(seed)` for 50 fixed seeds against the true `want`: at
+    /// least 43 of the 95 % intervals cover it (a true 95 % gives 43 or more
+    /// with probability 0.99), and the mean of the estimates is within 3 of
+    /// its standard errors of `want` (unbiased). `what` names the case.
+    pub fn assert_covers_50_seeds(what: &str, want: f64, estimate: impl Fn(u64) -> Estimate) {
+        let (mut covered, mut sum, mut sum2) = (0, 0.0, 0.0);
+        for seed in 0..50 {
+            let e = estimate(seed);
+            covered += (e.ci95[0] <= want && want <= e.ci95[1]) as u32;
+            sum += e.probability / want;
+            sum2 += (e.probability / want).powi(2);
+        }
+        let mean = sum / 50.0;
+        let se = ((sum2 / 50.0 - mean * mean) / 49.0).sqrt();
+        assert!(covered >= 43, "{what}: {covered}/50 intervals cover");
+        assert!((mean - 1.0).abs() < 3.0 * se, "{what}: mean ratio {mean} ± {se}");
+    }
+
+    /// The linear limit state of `dim` dimensions at reliability index `beta`.
+    pub fn linear(dim: usize, beta: f64) -> Linear {
+        Linear { dim, beta, calls: Default::default() }
+    }
+
     /// `b(u) = (a·u)/|a| - β`: P = Φ(-β) in any dimension.
     pub struct Linear {
         pub dim: usize,

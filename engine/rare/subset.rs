@@ -181,19 +181,17 @@ fn chain_correlation(chains: &[Vec<usize>], hits: &[bool], p: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::analytic::{within_999, Linear, Parabolic};
+    use super::super::analytic::{assert_covers_50_seeds, linear, within_999, Parabolic};
     use super::super::normal_tail;
     use super::*;
-
-    fn linear(dim: usize, beta: f64) -> Linear {
-        Linear { dim, beta, calls: Default::default() }
-    }
 
     #[test]
     fn linear_limit_states_in_2_and_10_dimensions() {
         for (dim, beta) in [(2, 3.09), (10, 3.09), (2, 4.75), (10, 4.75)] {
             let want = normal_tail(beta);
-            let e = estimate(&linear(dim, beta), &SubsetSettings { n: 2000, seed: 3, ..Default::default() });
+            let ls = linear(dim, beta);
+            let e = estimate(&ls, &SubsetSettings { n: 2000, seed: 3, ..Default::default() });
+            assert_eq!(e.evaluations, ls.calls.get(), "every limit-state call is counted");
             assert!(within_999(&e, want, true), "d {dim} β {beta}: {e:?} vs {want:e}");
             assert!(e.cov < 0.6, "d {dim} β {beta}: cov {}", e.cov);
             // ppm level in a few thousand calls instead of millions.
@@ -218,18 +216,9 @@ mod tests {
     #[test]
     fn intervals_cover_and_the_estimator_is_unbiased() {
         for beta in [3.09, 4.75] {
-            let want = normal_tail(beta);
-            let (mut covered, mut sum, mut sum2) = (0, 0.0, 0.0);
-            for seed in 0..50 {
-                let e = estimate(&linear(4, beta), &SubsetSettings { n: 1000, seed, ..Default::default() });
-                covered += (e.ci95[0] <= want && want <= e.ci95[1]) as u32;
-                sum += e.probability / want;
-                sum2 += (e.probability / want).powi(2);
-            }
-            let mean = sum / 50.0;
-            let se = ((sum2 / 50.0 - mean * mean) / 49.0).sqrt();
-            assert!(covered >= 43, "β {beta}: {covered}/50 intervals cover");
-            assert!((mean - 1.0).abs() < 3.0 * se, "β {beta}: mean ratio {mean} ± {se}");
+            assert_covers_50_seeds(&format!("β {beta}"), normal_tail(beta), |seed| {
+                estimate(&linear(4, beta), &SubsetSettings { n: 1000, seed, ..Default::default() })
+            });
         }
     }
 }
