@@ -131,6 +131,16 @@ fn spec_runs(path: &Path) -> u64 {
     table["study"].get("runs").and_then(|v| v.as_integer()).unwrap_or(1000) as u64
 }
 
+/// The runs a spec is checked with: at most `MAX_RUNS` per point; a
+/// rare-event spec (`method`) gets two of its levels.
+fn check_runs(path: &Path) -> u64 {
+    let table: toml::Table = toml::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    match table["study"].get("method") {
+        Some(_) => 2 * table["study"].get("level_runs").and_then(|v| v.as_integer()).unwrap_or(1000) as u64,
+        None => spec_runs(path).min(MAX_RUNS),
+    }
+}
+
 /// Digest lines (`spec kind name value`) of `specs`, run at the kernel level
 /// `isa` (`CFP_MC_ISA`; `None`: the best this CPU has).
 fn digest_lines(tmp: &Path, specs: &[PathBuf], isa: Option<Isa>) -> Vec<String> {
@@ -139,7 +149,7 @@ fn digest_lines(tmp: &Path, specs: &[PathBuf], isa: Option<Isa>) -> Vec<String> 
     for spec in specs {
         let stem = spec.file_stem().unwrap().to_string_lossy().to_string();
         let out = tmp.join(&stem);
-        let runs = spec_runs(spec).min(MAX_RUNS);
+        let runs = check_runs(spec);
         let mut cmd = Command::new(bin);
         cmd.args(["run", spec.to_str().unwrap(), "--quiet", "--threads", "2", "--runs", &runs.to_string(), "--out"])
             .arg(&out);

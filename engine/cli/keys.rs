@@ -90,7 +90,10 @@ pub fn annotated() -> String {
          # dt_ns = 10.0              # RK4 step (ns), checked against RK4's stability limit\n\
          # open_loop_baseline = false  # also run each run with the controller off (open_* columns)\n\
          # common_random_numbers = true  # replicate r of every sweep point draws the same tolerances and disk\n\
-         # physics = \"paper\"         # \"paper\" | \"corrected\": every SPEC §13 correction at once\n",
+         # physics = \"paper\"         # \"paper\" | \"corrected\": every SPEC §13 correction at once\n\
+         # method = \"mc\"            # \"mc\" | \"importance\" | \"subset\": how P(fail) is estimated (runs = budget)\n\
+         # target_rel_ci = 0.2       # stop once the 95 % half-width is this fraction of P(fail)\n\
+         # level_runs = 1000         # runs per subset level / importance batch (a multiple of 10)\n",
     );
     let mut section: Option<Section> = None;
     for &p in ParamKey::ALL {

@@ -48,6 +48,15 @@ fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
 /// Run `trace`; returns the text to print.
 pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     let study = load(&args.spec)?;
+    if study.is_rare() {
+        return Err(super::BadInput(format!(
+            "{} estimates by method = \"{}\": its runs are chosen as it goes, so a run id does not name its draws; \
+             its rows hold every input, to rerun one as a study of its own",
+            args.spec.display(),
+            study.estimation.method.name()
+        ))
+        .into());
+    }
     if args.run_id >= study.total_runs() {
         return Err(
             super::BadInput(format!("--run-id {}: the study has runs 0..{}", args.run_id, study.total_runs())).into()

@@ -36,6 +36,21 @@ pub struct RunRow {
     pub stats: RunStats,
     /// The same run with the controller off, with `open_loop_baseline`.
     pub open: Option<RunStats>,
+    /// What a rare-event method made of the run.
+    pub rare: Option<RareTag>,
+}
+
+/// The rare-event columns of a row (issue 14).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RareTag {
+    /// The batch of the estimator that asked for the run (one part each).
+    pub stage: u32,
+    /// Subset simulation's level; importance sampling's 0 (search) or 1 (draws).
+    pub level: u32,
+    /// The likelihood ratio of an importance-sampling draw; `None` otherwise.
+    pub weight: Option<f64>,
+    /// The run's badness ([`crate::rare::badness`]): `≥ 0` fails.
+    pub badness: f64,
 }
 
 /// A run's exposure over its statistics window `[settle, duration)`: the
@@ -100,8 +115,12 @@ pub struct InputColumn {
     pub words: Option<Vec<&'static str>>,
 }
 
-/// The run-table schema for input columns `inputs`, with `open_*` columns when `open`.
-pub fn run_schema(inputs: &[InputColumn], open: bool) -> SchemaRef {
+/// The columns a rare-event study adds at the end of each row.
+pub const RARE_COLUMNS: [&str; 4] = ["stage", "level", "weight", "badness"];
+
+/// The run-table schema for input columns `inputs`, with `open_*` columns
+/// when `open` and the [`RARE_COLUMNS`] when `rare`.
+pub fn run_schema(inputs: &[InputColumn], open: bool, rare: bool) -> SchemaRef {
     let mut fields = vec![
         Field::new("run_id", DataType::Int64, false),
         Field::new("point", DataType::Int32, false),
@@ -117,6 +136,12 @@ pub fn run_schema(inputs: &[InputColumn], open: bool) -> SchemaRef {
     stat_fields("", &mut fields);
     if open {
         stat_fields("open_", &mut fields);
+    }
+    if rare {
+        fields.push(Field::new(RARE_COLUMNS[0], DataType::Int32, false));
+        fields.push(Field::new(RARE_COLUMNS[1], DataType::Int32, false));
+        fields.push(Field::new(RARE_COLUMNS[2], DataType::Float64, true));
+        fields.push(Field::new(RARE_COLUMNS[3], DataType::Float64, false));
     }
     Arc::new(Schema::new(fields))
 }
@@ -160,6 +185,13 @@ pub fn rows_to_batch(
     stat_columns(rows.iter().map(|r| &r.stats), &mut cols);
     if rows.first().is_some_and(|r| r.open.is_some()) {
         stat_columns(rows.iter().map(|r| r.open.as_ref().expect("every row has open stats")), &mut cols);
+    }
+    if schema.column_with_name(RARE_COLUMNS[0]).is_some() {
+        let tag = |r: &RunRow| r.rare.expect("every row of a rare-event study has its tag");
+        cols.push(Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| tag(r).stage as i32))));
+        cols.push(Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| tag(r).level as i32))));
+        cols.push(Arc::new(Float64Array::from_iter(rows.iter().map(|r| tag(r).weight))));
+        cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| tag(r).badness))));
     }
     RecordBatch::try_new(schema.clone(), cols)
         .map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })

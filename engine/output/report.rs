@@ -93,6 +93,50 @@ fn yield_figure(name: &str, xlabel: &str, pts: &[(f64, f64, f64, f64)]) -> Svg {
     Ok(svg)
 }
 
+/// The failure-probability estimate with its 95 % interval against the runs
+/// used (log scale), as [`crate::output::summary::EstimatorSummary::history`] has it.
+fn history_figure(name: &str, method: &str, history: &[crate::rare::HistoryPoint]) -> Svg {
+    let pts: Vec<_> = history.iter().filter(|h| h.probability > 0.0).collect();
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (W, H)).into_drawing_area();
+        root.fill(&WHITE).map_err(draw_err(name))?;
+        let lo = pts.iter().map(|h| h.ci95[0].max(h.probability * 1e-3)).fold(f64::INFINITY, f64::min);
+        let hi = pts.iter().map(|h| h.ci95[1]).fold(f64::NEG_INFINITY, f64::max);
+        let (lo, hi) = if lo < hi { (lo / 1.5, hi * 1.5) } else { (1e-9, 1.0) };
+        let xmax = history.iter().map(|h| h.evaluations).max().unwrap_or(1) as f64 * 1.05;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(format!("P(fail) against runs used ({method}, 95 % interval)"), ("sans-serif", 18))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(0.0..xmax, (lo..hi).log_scale())
+            .map_err(draw_err(name))?;
+        chart
+            .configure_mesh()
+            .x_desc("runs used")
+            .y_desc("P(fail)")
+            .x_label_formatter(&whole)
+            .y_label_formatter(&|v| format!("{v:.0e}"))
+            .draw()
+            .map_err(draw_err(name))?;
+        let at = |h: &crate::rare::HistoryPoint| h.evaluations as f64;
+        chart
+            .draw_series(
+                pts.iter().map(|h| {
+                    PathElement::new(vec![(at(h), h.ci95[0].max(lo)), (at(h), h.ci95[1])], BLUE.stroke_width(2))
+                }),
+            )
+            .map_err(draw_err(name))?;
+        chart.draw_series(LineSeries::new(pts.iter().map(|h| (at(h), h.probability)), BLUE)).map_err(draw_err(name))?;
+        chart
+            .draw_series(pts.iter().map(|h| Circle::new((at(h), h.probability), 3, BLUE.filled())))
+            .map_err(draw_err(name))?;
+        root.present().map_err(draw_err(name))?;
+    }
+    Ok(svg)
+}
+
 /// Bins of the yield-against-input figures.
 const YIELD_BINS: usize = 10;
 
@@ -402,6 +446,17 @@ impl Inputs {
 fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
     let mut figures = Vec::new();
     let mut add = |file: String, title: String, svg: String| figures.push(Figure { file, title, svg });
+    let history = inp.summary.estimator.as_ref().map_or(&[][..], |e| &e.history[..]);
+    if history.len() > 1 || inp.study.is_rare() {
+        let file = "failure_estimate.svg".to_string();
+        let svg = history_figure(&file, &inp.summary.method, history)?;
+        add(file, "The failure-probability estimate as the runs came in".into(), svg);
+    }
+    // A rare-event study's rows are the method's samples, not the slider
+    // population: no yields or distributions are drawn from them.
+    if inp.study.is_rare() {
+        return Ok(figures);
+    }
     let points = &inp.summary.points;
     // Yield against each swept key, or against the point index.
     let yield_pts = |key: Option<&str>| -> Vec<(f64, f64, f64, f64)> {
@@ -622,7 +677,8 @@ fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
          <h1>Study {name}</h1>\n<p>{runs} runs, {npts} sweep point(s); spec hash {hash}, engine {ver}, seed {seed}. \
          A run passes when max |FHM| stays within 10 % of FH0 ({limit:.3} nm at the nominal FH0), it never touches the disk, \
          and it is linearly stable at its own equilibrium (stability margin ≥ 0, SPEC §12), so the yield does not depend on the run length.</p>\n\
-         <h2>Sweep points</h2>\n{pts}\n",
+         <h2>Failure probability</h2>\n<pre>{estimate}</pre>\n{pts}\n",
+        estimate = esc(&summary.estimate_line()),
         name = esc(&inp.study.name),
         runs = summary.runs,
         npts = summary.points.len(),
@@ -630,12 +686,25 @@ fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
         ver = esc(&m.engine_version),
         seed = m.seed,
         limit = inp.limit_nm(),
-        pts = points_table(&summary.points),
+        pts = if inp.study.is_rare() {
+            format!(
+                "<p>Estimated by {}: the rows in parts/ are the method's samples (columns stage, level, weight and \
+                 badness), not draws of the slider population, so no yields or distributions are shown. \
+                 The badness is max(-margin/1000 s⁻¹, max|FHM|/(0.1 FH0) - 1); a run fails when it is ≥ 0.</p>",
+                esc(&summary.method)
+            )
+        } else {
+            format!("<h2>Sweep points</h2>\n{}", points_table(&summary.points))
+        },
     );
     for f in figures {
         let body = f.svg.find("<svg").map_or(f.svg.as_str(), |i| &f.svg[i..]);
         let _ =
             writeln!(html, "<figure id=\"{}\"><figcaption>{}</figcaption>\n{body}\n</figure>", f.file, esc(&f.title));
+    }
+    if inp.study.is_rare() {
+        let _ = write!(html, "<h2>Spec</h2>\n<pre>{}</pre>\n</body></html>\n", esc(&m.spec));
+        return html;
     }
     let _ = write!(
         html,
@@ -658,6 +727,13 @@ pub fn write_report(dir: &Path) -> Result<Report, ReportError> {
     let out = folder.report_dir();
     std::fs::create_dir_all(&out).map_err(|source| OutputError::Io { path: out.display().to_string(), source })?;
     let figures = figures(&inp)?;
+    // Figures of an earlier report that this one does not draw would be stale.
+    for e in std::fs::read_dir(&out).into_iter().flatten().flatten() {
+        let p = e.path();
+        if p.extension().is_some_and(|x| x == "svg") && !figures.iter().any(|f| p.ends_with(&f.file)) {
+            let _ = std::fs::remove_file(&p);
+        }
+    }
     for f in &figures {
         super::manifest::write_atomic(&out.join(&f.file), f.svg.as_bytes())?;
     }

@@ -397,6 +397,69 @@ pub struct Summary {
     /// The varied inputs ranked by their effect on `pass` (Spearman ρ), largest first.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensitivity: Vec<Sensitivity>,
+    /// How the failure probability was estimated: `mc`, `importance` or `subset`.
+    #[serde(default = "mc")]
+    pub method: String,
+    /// P(a run does not pass): plain Monte Carlo's fraction over every point;
+    /// a rare-event method's estimate.
+    #[serde(default)]
+    pub failure_probability: f64,
+    /// Its 95 % interval `[lo, hi]` (Wilson for plain Monte Carlo).
+    #[serde(default)]
+    pub failure_probability_ci95: [f64; 2],
+    /// Runs the estimate used.
+    #[serde(default)]
+    pub runs_used: u64,
+    /// Why the study stopped: `complete`, `target_rel_ci` or `runs`.
+    #[serde(default = "complete")]
+    pub stopped_because: String,
+    /// The estimator's details (absent in summaries of earlier engines).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub estimator: Option<EstimatorSummary>,
+}
+
+fn mc() -> String {
+    "mc".into()
+}
+
+fn complete() -> String {
+    "complete".into()
+}
+
+/// What the estimator of [`Summary::failure_probability`] reports beside it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EstimatorSummary {
+    /// Estimated coefficient of variation of the estimate.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub cov: f64,
+    /// Effective sample size (plain Monte Carlo: the runs).
+    pub effective_samples: f64,
+    /// Plain Monte Carlo runs that would give the same relative half-width:
+    /// `1.96² (1 - p) / (p h²)`, `h` the achieved relative half-width.
+    #[serde(deserialize_with = "nan_if_null")]
+    pub equivalent_mc_runs: f64,
+    /// The `target_rel_ci` in force, if any.
+    pub target_rel_ci: Option<f64>,
+    /// Rows that failed (badness ≥ 0).
+    pub failing_runs: u64,
+    /// Subset simulation's intermediate badness thresholds.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub levels: Vec<f64>,
+    /// Importance sampling's proposal centre in the inputs' file units.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub design_point: Vec<(String, f64)>,
+    /// The estimate against runs used (plain Monte Carlo with
+    /// `target_rel_ci`: after each part; empty without it).
+    pub history: Vec<crate::rare::HistoryPoint>,
+}
+
+/// Plain Monte Carlo runs for the relative half-width `h` at probability `p`.
+pub fn equivalent_mc_runs(p: f64, h: f64) -> f64 {
+    if p > 0.0 && h > 0.0 && h.is_finite() {
+        1.96f64.powi(2) * (1.0 - p) / (p * h * h)
+    } else {
+        f64::NAN
+    }
 }
 
 /// Accumulates rows of one point.
@@ -420,6 +483,11 @@ pub struct PointAccumulator {
 }
 
 impl PointAccumulator {
+    /// Passing runs added so far.
+    pub fn passes(&self) -> u64 {
+        self.passes
+    }
+
     /// Runs added so far.
     pub fn runs(&self) -> u64 {
         self.runs
@@ -528,6 +596,9 @@ impl Summary {
             .map(String::from),
         );
         let mut rows = vec![header];
+        if self.points.is_empty() {
+            return self.estimate_line();
+        }
         for p in &self.points {
             let mut r = vec![p.point.to_string()];
             r.extend(p.sweep.iter().map(|(_, v)| format!("{v}")));
@@ -593,7 +664,57 @@ impl Summary {
                 self.sensitivity.iter().take(5).map(|s| format!("{} {:+.2}", s.key, s.rho_pass)).collect();
             out.push_str(&format!("\nwhat costs yield (Spearman ρ with pass): {}\n", top.join(", ")));
         }
+        if self.stopped_because != "complete" || self.points.len() == 1 {
+            out.push('\n');
+            out.push_str(&self.estimate_line());
+        }
         out
+    }
+
+    /// The failure probability, its interval, the runs used and why the
+    /// study stopped, as a line (with the plain-MC equivalent of a
+    /// rare-event estimate).
+    pub fn estimate_line(&self) -> String {
+        let [lo, hi] = self.failure_probability_ci95;
+        let mut line = format!(
+            "P(fail) = {} [{}, {}] (95 %, {}) from {} runs; stopped: {}",
+            sci(self.failure_probability),
+            sci(lo),
+            sci(hi),
+            self.method,
+            self.runs_used,
+            match self.stopped_because.as_str() {
+                "target_rel_ci" => "the interval reached target_rel_ci",
+                "runs" => "the run budget was used up before target_rel_ci",
+                _ => "complete",
+            }
+        );
+        if let Some(e) = self.estimator.as_ref().filter(|_| self.method != "mc") {
+            line.push_str(&format!(
+                "\n{} failing runs; plain Monte Carlo would need about {} runs for the same interval ({:.0}× more)",
+                e.failing_runs,
+                sci(e.equivalent_mc_runs),
+                e.equivalent_mc_runs / self.runs_used.max(1) as f64
+            ));
+        }
+        line + "\n"
+    }
+}
+
+/// A probability or count in three significant digits (`1.23e-6`, `0.0123`).
+pub fn sci(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() {
+        format!("{x}")
+    } else if (1e-3..1e5).contains(&x.abs()) {
+        let decimals = (2 - x.abs().log10().floor() as i32).max(0) as usize;
+        let s = format!("{x:.decimals$}");
+        if s.contains('.') {
+            s.trim_end_matches('0').trim_end_matches('.').to_string()
+        } else {
+            s
+        }
+    } else {
+        format!("{x:.2e}")
     }
 }
 

@@ -1,116 +1,206 @@
-//! Importance sampling about the FORM design point.
+//! Adaptive importance sampling: a Gaussian proposal N(c, diag(σ²)) in
+//! standard normal space whose centre and spreads are found by the
+//! cross-entropy method
+//! (R. Rubinstein & D. Kroese, *The Cross-Entropy Method*, Springer 2004;
+//! for reliability: N. Kurtz & J. Song, *Structural Safety* 42 (2013)
+//! 35–44). It needs no gradient, so a badness with kinks or jumps (a slider
+//! that snaps into contact) does not throw it off, as it did the FORM
+//! design-point search first tried here.
 //!
-//! The design point `u*` (the most likely failure point, nearest the origin
-//! on `b = 0`) is found by the Hasofer–Lind–Rackwitz–Fiessler iteration
-//! `u ← (∇b·u - b) ∇b / |∇b|²` with central-difference gradients (one batch
-//! of `2d + 1` points per iteration). Points are then drawn from N(u*, I);
-//! each carries the likelihood ratio `w = φ(u)/φ(u - u*) = exp(|u*|²/2 - u·u*)`,
-//! and `P = mean(w·1[b ≥ 0])` with its standard error, a normal 95 % interval
-//! (clamped at 0) and the effective sample size `(Σw)²/Σw²` of the failures.
-//! (R. Rackwitz & B. Fiessler, *Computers & Structures* 9 (1978) 489–494;
-//! R. Melchers, *Structural Safety* 6 (1989) 3–10.)
+//! Each search stage draws from the proposal, keeps the fraction ρ of worst
+//! points (or every failure once at least ρ fail) and moves the proposal to
+//! their mean and spread, weighted by the likelihood ratio to N(0, I)
+//! ([`search`]). The draws then come from the proposal in batches; each
+//! carries `w = φ(u)/q(u)`, and `P = mean(w·1[b ≥ 0])` over
+//! the draws only (the search points are not reused, so the estimate is
+//! unbiased whatever the centre), with its standard error, a normal 95 %
+//! interval (clamped at 0) and the effective sample size `(Σw)²/Σw²` of the
+//! failures. After each batch the estimate is checked against
+//! `target_rel_ci` and the run budget; the search spends at most half the
+//! budget.
 
 use rand_distr::{Distribution, StandardNormal};
 
-use super::{stream, Estimate, LimitState};
+use super::{rel_half_width, stream, Estimate, HistoryPoint, LimitState, Stage, Stop};
 
 /// Settings of an importance-sampling estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ImportanceSettings {
-    /// Points drawn about the design point.
-    pub n: usize,
-    /// HL-RF iterations at most.
-    pub form_iterations: usize,
-    /// Central-difference step of the gradient (standard normal units).
-    pub step: f64,
-    /// Seed of the sampling stream (`importance:sample`).
+    /// Evaluations at most, the search included (which takes at most half).
+    pub budget: u64,
+    /// Points per search stage and per batch of draws (the target is
+    /// checked after each batch).
+    pub block: usize,
+    /// Stop once the 95 % half-width is at most this fraction of the
+    /// estimate; `None`: use the whole budget.
+    pub target_rel_ci: Option<f64>,
+    /// The elite fraction ρ of each search stage.
+    pub rho: f64,
+    /// Search stages at most.
+    pub max_stages: usize,
+    /// Seed of the streams (`importance:search<k>`, `importance:sample`).
     pub seed: u64,
 }
 
 impl Default for ImportanceSettings {
     fn default() -> Self {
-        ImportanceSettings { n: 2000, form_iterations: 30, step: 1e-3, seed: 1 }
+        ImportanceSettings { budget: 2000, block: 200, target_rel_ci: None, rho: 0.1, max_stages: 20, seed: 1 }
     }
 }
 
-/// The FORM design point of `ls` and the evaluations used.
-pub fn design_point(ls: &dyn LimitState, s: &ImportanceSettings) -> (Vec<f64>, u64) {
-    let d = ls.dim();
-    let mut u = vec![0.0; d];
-    let mut calls = 0;
-    for _ in 0..s.form_iterations {
-        let mut batch = vec![u.clone()];
-        for j in 0..d {
-            for sign in [1.0, -1.0] {
-                let mut p = u.clone();
-                p[j] += sign * s.step;
-                batch.push(p);
-            }
-        }
-        let b = ls.badness(&batch);
-        calls += batch.len() as u64;
-        // b ≥ 0 fails; HL-RF is written for g = -b (g ≤ 0 fails).
-        let g = -b[0];
-        let grad: Vec<f64> = (0..d).map(|j| -(b[1 + 2 * j] - b[2 + 2 * j]) / (2.0 * s.step)).collect();
-        let norm2: f64 = grad.iter().map(|x| x * x).sum();
-        if !(norm2 > 0.0) || !g.is_finite() {
-            break;
-        }
-        let dot: f64 = grad.iter().zip(&u).map(|(a, x)| a * x).sum();
-        let next: Vec<f64> = grad.iter().map(|a| (dot - g) / norm2 * a).collect();
-        let moved: f64 = next.iter().zip(&u).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
-        u = next;
-        if moved < 1e-6 {
-            break;
-        }
-    }
-    (u, calls)
+/// The proposal N(c, diag(σ²)) in standard normal space.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Proposal {
+    /// Centre `c`.
+    pub centre: Vec<f64>,
+    /// Standard deviations `σ`, kept in [`SPREAD_RANGE`].
+    pub spread: Vec<f64>,
 }
 
-/// Estimate P(b ≥ 0) of `ls` by importance sampling about its design point.
-pub fn estimate(ls: &dyn LimitState, s: &ImportanceSettings) -> Estimate {
-    let (centre, form_calls) = design_point(ls, s);
+/// The range the cross-entropy update may give each `σ_i` (chosen). Never
+/// narrower than N(0, I): a narrower proposal's weights grow without bound
+/// in its tails, and its intervals under-cover (measured with a floor of
+/// 0.3: 37 of 50 intervals covered at 10⁻³ in 2 dimensions). Wider, to 1.5,
+/// where the failures spread out more than the nominal distribution.
+pub const SPREAD_RANGE: (f64, f64) = (1.0, 1.5);
+
+impl Proposal {
+    fn standard(d: usize) -> Self {
+        Proposal { centre: vec![0.0; d], spread: vec![1.0; d] }
+    }
+
+    /// `block` points from the stream `stage`, numbered from `from`.
+    fn draw(&self, seed: u64, stage: &str, from: u64, block: usize) -> Vec<Vec<f64>> {
+        (from..from + block as u64)
+            .map(|i| {
+                let mut r = stream(seed, stage, i);
+                self.centre
+                    .iter()
+                    .zip(&self.spread)
+                    .map(|(&c, &s)| {
+                        let z: f64 = StandardNormal.sample(&mut r);
+                        s.mul_add(z, c)
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// The likelihood ratio `φ(u)/q(u)` of N(0, I) to this proposal.
+    fn ratio(&self, u: &[f64]) -> f64 {
+        let mut log = 0.0;
+        for ((&x, &c), &s) in u.iter().zip(&self.centre).zip(&self.spread) {
+            let z = (x - c) / s;
+            log += 0.5 * (z * z - x * x) + s.ln();
+        }
+        log.exp()
+    }
+}
+
+/// The cross-entropy search for the proposal and the evaluations it used:
+/// from N(0, I), each stage draws `block` points of the current proposal,
+/// takes the level `γ = min(0, (1-ρ) quantile of b)` and moves the proposal
+/// to the mean and per-component spread of the points with `b ≥ γ`, weighted
+/// by their likelihood ratio to N(0, I). It ends once `γ` reaches 0 (the
+/// proposal then matches the failures), or when another stage would pass
+/// half the budget.
+pub fn search<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<(Proposal, u64), L::Error> {
     let d = ls.dim();
-    let c2: f64 = centre.iter().map(|x| x * x).sum();
-    let points: Vec<Vec<f64>> = (0..s.n)
-        .map(|i| {
-            let mut r = stream(s.seed, "importance:sample", i as u64);
-            centre
-                .iter()
-                .map(|&c| {
-                    let z: f64 = StandardNormal.sample(&mut r);
-                    c + z
+    let mut q = Proposal::standard(d);
+    let mut calls = 0u64;
+    for stage in 0..s.max_stages {
+        if calls + s.block as u64 > s.budget / 2 {
+            break;
+        }
+        let points = q.draw(s.seed, &format!("importance:search{stage}"), 0, s.block);
+        let b = ls.badness(&points, Stage { level: 0, weights: None })?;
+        calls += points.len() as u64;
+        let mut order: Vec<usize> = (0..b.len()).collect();
+        order.sort_by(|&i, &j| b[j].total_cmp(&b[i]));
+        let elite_n = ((s.rho * b.len() as f64).ceil() as usize).clamp(1, b.len());
+        let gamma = b[order[elite_n - 1]].min(0.0);
+        let elite: Vec<(&Vec<f64>, f64)> =
+            points.iter().zip(&b).filter(|(_, &bi)| bi >= gamma).map(|(u, _)| (u, q.ratio(u))).collect();
+        let sum_w: f64 = elite.iter().map(|(_, w)| w).sum();
+        if sum_w > 0.0 && sum_w.is_finite() {
+            let mean: Vec<f64> = (0..d).map(|i| elite.iter().map(|(u, w)| w * u[i]).sum::<f64>() / sum_w).collect();
+            let spread: Vec<f64> = (0..d)
+                .map(|i| {
+                    let var = elite.iter().map(|(u, w)| w * (u[i] - mean[i]).powi(2)).sum::<f64>() / sum_w;
+                    var.sqrt().clamp(SPREAD_RANGE.0, SPREAD_RANGE.1)
                 })
-                .collect()
-        })
-        .collect();
-    debug_assert!(points.iter().all(|p| p.len() == d));
-    let bad = ls.badness(&points);
-    let weights: Vec<f64> = points
-        .iter()
-        .zip(&bad)
-        .map(|(u, &b)| {
-            let dot: f64 = u.iter().zip(&centre).map(|(a, c)| a * c).sum();
-            if b >= 0.0 {
-                (0.5 * c2 - dot).exp()
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let n = s.n as f64;
-    let p = weights.iter().sum::<f64>() / n;
-    let var = (weights.iter().map(|w| w * w).sum::<f64>() / n - p * p).max(0.0) / (n - 1.0);
-    let se = var.sqrt();
-    let sw2: f64 = weights.iter().map(|w| w * w).sum();
-    Estimate {
+                .collect();
+            q = Proposal { centre: mean, spread };
+        }
+        if gamma >= 0.0 {
+            break;
+        }
+    }
+    Ok((q, calls))
+}
+
+/// The running sums of the weighted failure indicator.
+#[derive(Default)]
+struct Sums {
+    n: f64,
+    w: f64,
+    w2: f64,
+}
+
+impl Sums {
+    /// Estimate, 95 % interval (normal, clamped at 0) and effective failures.
+    fn estimate(&self) -> (f64, f64, [f64; 2], f64) {
+        let p = self.w / self.n;
+        let var = (self.w2 / self.n - p * p).max(0.0) / (self.n - 1.0).max(1.0);
+        let se = var.sqrt();
+        let ess = if self.w2 > 0.0 { self.w * self.w / self.w2 } else { 0.0 };
+        (p, se, [(p - 1.96 * se).max(0.0), p + 1.96 * se], ess)
+    }
+}
+
+/// Estimate P(b ≥ 0) of `ls` by importance sampling about the
+/// cross-entropy centre, in batches of `block` draws until the target or
+/// the budget is reached. Only the draws count in the estimate.
+pub fn estimate<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<Estimate, L::Error> {
+    let (q, search_calls) = search(ls, s)?;
+    let mut sums = Sums::default();
+    let mut history = Vec::new();
+    let mut drawn = 0u64;
+    let available = s.budget - search_calls;
+    let stopped_because = loop {
+        let block = (s.block as u64).min(available - drawn) as usize;
+        if block == 0 {
+            break if s.target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete };
+        }
+        let points = q.draw(s.seed, "importance:sample", drawn, block);
+        // w = φ(u)/q(u) for every draw; the estimator uses w·1[b ≥ 0].
+        let weights: Vec<f64> = points.iter().map(|u| q.ratio(u)).collect();
+        let bad = ls.badness(&points, Stage { level: 1, weights: Some(&weights) })?;
+        drawn += block as u64;
+        for (w, b) in weights.iter().zip(&bad) {
+            let fw = if *b >= 0.0 { *w } else { 0.0 };
+            sums.n += 1.0;
+            sums.w += fw;
+            sums.w2 += fw * fw;
+        }
+        let (p, _, ci95, _) = sums.estimate();
+        history.push(HistoryPoint { evaluations: search_calls + drawn, probability: p, ci95 });
+        if s.target_rel_ci.is_some_and(|t| rel_half_width(p, ci95) <= t) {
+            break Stop::TargetRelCi;
+        }
+    };
+    let (p, se, ci95, ess) = sums.estimate();
+    Ok(Estimate {
         probability: p,
         cov: if p > 0.0 { se / p } else { f64::INFINITY },
-        ci95: [(p - 1.96 * se).max(0.0), p + 1.96 * se],
-        evaluations: form_calls + s.n as u64,
-        effective_samples: if sw2 > 0.0 { weights.iter().sum::<f64>().powi(2) / sw2 } else { 0.0 },
+        ci95,
+        evaluations: search_calls + drawn,
+        effective_samples: ess,
         levels: Vec::new(),
-    }
+        centre: q.centre,
+        stopped_because,
+        history,
+    })
 }
 
 #[cfg(test)]
@@ -119,26 +209,33 @@ mod tests {
     use super::super::normal_tail;
     use super::*;
 
+    /// The centre of a linear limit state lies on its normal, past β (the
+    /// mean of the failure domain's standard normal mass is near β + 1/β).
     #[test]
-    fn the_design_point_of_a_linear_limit_state_is_at_beta() {
-        let (u, _) = design_point(&linear(10, 4.75), &ImportanceSettings::default());
+    fn the_centre_of_a_linear_limit_state_is_on_its_normal_past_beta() {
+        let s = ImportanceSettings { block: 1000, budget: 20_000, ..Default::default() };
+        let (q, calls) = search(&mut linear(10, 4.75), &s).unwrap();
+        let u = &q.centre;
         let r: f64 = u.iter().map(|x| x * x).sum::<f64>().sqrt();
-        assert!((r - 4.75).abs() < 1e-6, "{r}");
+        let along: f64 = u.iter().sum::<f64>() / 10f64.sqrt();
+        assert!((4.75..5.6).contains(&r) && along / r > 0.97, "{r} {along}");
+        assert!(calls <= 5000, "{calls}");
     }
 
     #[test]
     fn linear_and_parabolic_limit_states() {
         for (dim, beta) in [(2, 3.09), (10, 3.09), (2, 4.75), (10, 4.75)] {
             let want = normal_tail(beta);
-            let ls = linear(dim, beta);
-            let e = estimate(&ls, &ImportanceSettings { seed: 4, ..Default::default() });
-            assert_eq!(e.evaluations, ls.calls.get(), "every limit-state call is counted");
+            let mut ls = linear(dim, beta);
+            let e = estimate(&mut ls, &ImportanceSettings { seed: 4, ..Default::default() }).unwrap();
+            assert_eq!(e.evaluations, ls.calls, "every limit-state call is counted");
+            assert_eq!((e.evaluations, e.stopped_because), (2000, Stop::Complete));
             assert!(within_999(&e, want, false), "d {dim} β {beta}: {e:?} vs {want:e}");
             assert!(e.cov < 0.1 && e.effective_samples > 100.0, "{e:?}");
         }
-        let ls = Parabolic { beta: 4.0, kappa: 0.1 };
+        let mut ls = Parabolic { beta: 4.0, kappa: 0.1 };
         let want = ls.exact();
-        let e = estimate(&ls, &ImportanceSettings { seed: 5, ..Default::default() });
+        let e = estimate(&mut ls, &ImportanceSettings { seed: 5, ..Default::default() }).unwrap();
         assert!(within_999(&e, want, false), "{e:?} vs {want:e}");
     }
 
@@ -148,8 +245,32 @@ mod tests {
     fn intervals_cover_and_the_estimator_is_unbiased() {
         for (dim, beta) in [(2, 3.09), (10, 4.75)] {
             assert_covers_50_seeds(&format!("d {dim} β {beta}"), normal_tail(beta), |seed| {
-                estimate(&linear(dim, beta), &ImportanceSettings { n: 500, seed, ..Default::default() })
+                let s = ImportanceSettings { budget: 1600, seed, ..Default::default() };
+                estimate(&mut linear(dim, beta), &s).unwrap()
             });
         }
+    }
+
+    /// With a target the draws stop once the interval is that tight, and
+    /// the interval of the stopped estimate still covers (sequential
+    /// stopping at a tight target biases little).
+    #[test]
+    fn a_target_stops_the_draws_and_still_covers() {
+        let want = normal_tail(4.75);
+        let s = |seed| ImportanceSettings {
+            budget: 100_000,
+            block: 200,
+            target_rel_ci: Some(0.1),
+            seed,
+            ..Default::default()
+        };
+        let e = estimate(&mut linear(6, 4.75), &s(2)).unwrap();
+        assert_eq!(e.stopped_because, Stop::TargetRelCi);
+        assert!(e.rel_half_width() <= 0.1 && e.evaluations < 5_000, "{e:?}");
+        assert!(e.history.len() >= 2 && e.history.last().unwrap().probability == e.probability);
+        assert_covers_50_seeds("stopped at 10 %", want, |seed| estimate(&mut linear(6, 4.75), &s(seed)).unwrap());
+        // A budget too small for the target says so.
+        let tight = ImportanceSettings { budget: 300, target_rel_ci: Some(0.001), ..s(3) };
+        assert_eq!(estimate(&mut linear(6, 4.75), &tight).unwrap().stopped_because, Stop::Runs);
     }
 }

@@ -10,18 +10,71 @@
 //! analytic limit states with known probabilities (unit tests here), among
 //! them the coverage of their 95 % intervals across 50 seeds.
 
+pub mod badness;
 pub mod importance;
+pub mod normal;
 pub mod subset;
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 
+pub use normal::tail as normal_tail;
+
+/// What a batch of points is for, so that an engine can record it with
+/// each row and choose the points' other randomness.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Stage<'a> {
+    /// The level: subset simulation's level (0 = direct draws); importance
+    /// sampling's 0 for the design-point search and 1 for the draws.
+    pub level: u32,
+    /// The likelihood ratio of each point (importance-sampling draws only).
+    pub weights: Option<&'a [f64]>,
+}
+
 /// A limit state in standard normal space.
 pub trait LimitState {
+    /// Why an evaluation could not be made (the engine: a part not written).
+    type Error;
     /// Dimension of `u`.
     fn dim(&self) -> usize;
     /// The badness of each point (failure at `≥ 0`), in order.
-    fn badness(&self, points: &[Vec<f64>]) -> Vec<f64>;
+    fn badness(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<f64>, Self::Error>;
+}
+
+/// Why an estimator stopped.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Stop {
+    /// The 95 % interval's half-width reached `target_rel_ci` of the estimate.
+    TargetRelCi,
+    /// The run budget (`runs`) was used up before the target was reached.
+    Runs,
+    /// The method finished what it was asked without a target (all runs of
+    /// a study, or one subset simulation).
+    Complete,
+}
+
+impl Stop {
+    /// The `summary.json` spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stop::TargetRelCi => "target_rel_ci",
+            Stop::Runs => "runs",
+            Stop::Complete => "complete",
+        }
+    }
+}
+
+/// One point of an estimate's history: after `evaluations`, the estimate
+/// and its 95 % interval.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct HistoryPoint {
+    /// Limit-state evaluations (runs) so far.
+    pub evaluations: u64,
+    /// The estimate then.
+    pub probability: f64,
+    /// Its 95 % interval then.
+    pub ci95: [f64; 2],
 }
 
 /// A failure probability with its uncertainty.
@@ -38,13 +91,32 @@ pub struct Estimate {
     /// Effective sample size (importance sampling: `(Σw)²/Σw²` over the
     /// failures; subset simulation: `N / (1 + γ)` summed over the levels).
     pub effective_samples: f64,
-    /// Thresholds of the intermediate levels (subset simulation), in order.
+    /// Thresholds of the intermediate levels (subset simulation, of its
+    /// first replicate), in order.
     pub levels: Vec<f64>,
+    /// Why the estimator stopped.
+    pub stopped_because: Stop,
+    /// Importance sampling's proposal centre `c` (empty for subset simulation).
+    pub centre: Vec<f64>,
+    /// The estimate as it developed (subset simulation: the probability of
+    /// each level's threshold, then each replicate's combined estimate).
+    pub history: Vec<HistoryPoint>,
 }
 
-/// `P(Z > x)` of a standard normal `Z`.
-pub fn normal_tail(x: f64) -> f64 {
-    0.5 * libm::erfc(x / std::f64::consts::SQRT_2)
+impl Estimate {
+    /// The interval's half-width relative to the estimate (∞ at 0).
+    pub fn rel_half_width(&self) -> f64 {
+        rel_half_width(self.probability, self.ci95)
+    }
+}
+
+/// `(hi - lo) / 2p`, ∞ when `p` is 0.
+pub fn rel_half_width(p: f64, ci95: [f64; 2]) -> f64 {
+    if p > 0.0 {
+        (ci95[1] - ci95[0]) / (2.0 * p)
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// The random stream of `(seed, stage, index)`: one ChaCha12 stream per
@@ -91,39 +163,46 @@ pub(crate) mod analytic {
     /// with probability 0.99), and the mean of the estimates is within 3 of
     /// its standard errors of `want` (unbiased). `what` names the case.
     pub fn assert_covers_50_seeds(what: &str, want: f64, estimate: impl Fn(u64) -> Estimate) {
+        assert_covers(what, want, 50, 43, estimate)
+    }
+
+    /// [`assert_covers_50_seeds`] over `seeds` seeds, at least `min_covered` covering.
+    pub fn assert_covers(what: &str, want: f64, seeds: u64, min_covered: u32, estimate: impl Fn(u64) -> Estimate) {
         let (mut covered, mut sum, mut sum2) = (0, 0.0, 0.0);
-        for seed in 0..50 {
+        for seed in 0..seeds {
             let e = estimate(seed);
             covered += (e.ci95[0] <= want && want <= e.ci95[1]) as u32;
             sum += e.probability / want;
             sum2 += (e.probability / want).powi(2);
         }
-        let mean = sum / 50.0;
-        let se = ((sum2 / 50.0 - mean * mean) / 49.0).sqrt();
-        assert!(covered >= 43, "{what}: {covered}/50 intervals cover");
+        let n = seeds as f64;
+        let mean = sum / n;
+        let se = ((sum2 / n - mean * mean) / (n - 1.0)).sqrt();
+        assert!(covered >= min_covered, "{what}: {covered}/{seeds} intervals cover");
         assert!((mean - 1.0).abs() < 3.0 * se, "{what}: mean ratio {mean} ± {se}");
     }
 
     /// The linear limit state of `dim` dimensions at reliability index `beta`.
     pub fn linear(dim: usize, beta: f64) -> Linear {
-        Linear { dim, beta, calls: Default::default() }
+        Linear { dim, beta, calls: 0 }
     }
 
     /// `b(u) = (a·u)/|a| - β`: P = Φ(-β) in any dimension.
     pub struct Linear {
         pub dim: usize,
         pub beta: f64,
-        pub calls: std::cell::Cell<u64>,
+        pub calls: u64,
     }
 
     impl LimitState for Linear {
+        type Error = std::convert::Infallible;
         fn dim(&self) -> usize {
             self.dim
         }
-        fn badness(&self, points: &[Vec<f64>]) -> Vec<f64> {
-            self.calls.set(self.calls.get() + points.len() as u64);
+        fn badness(&mut self, points: &[Vec<f64>], _: Stage) -> Result<Vec<f64>, Self::Error> {
+            self.calls += points.len() as u64;
             let norm = (self.dim as f64).sqrt();
-            points.iter().map(|u| u.iter().sum::<f64>() / norm - self.beta).collect()
+            Ok(points.iter().map(|u| u.iter().sum::<f64>() / norm - self.beta).collect())
         }
     }
 
@@ -150,11 +229,12 @@ pub(crate) mod analytic {
     }
 
     impl LimitState for Parabolic {
+        type Error = std::convert::Infallible;
         fn dim(&self) -> usize {
             2
         }
-        fn badness(&self, points: &[Vec<f64>]) -> Vec<f64> {
-            points.iter().map(|u| u[0] - self.beta - self.kappa * u[1] * u[1]).collect()
+        fn badness(&mut self, points: &[Vec<f64>], _: Stage) -> Result<Vec<f64>, Self::Error> {
+            Ok(points.iter().map(|u| u[0] - self.beta - self.kappa * u[1] * u[1]).collect())
         }
     }
 }

@@ -20,11 +20,15 @@
 //! n = 1000). Fully correlated, `δ = Σ δ_j`, is an upper bound (99.5 %). The
 //! estimate uses their geometric mean, which covered 97.0 % and 97.5 %; the
 //! 95 % interval is lognormal with that `δ`.
+//!
+//! With `target_rel_ci`, independent replicates (their own chain streams)
+//! follow until the combined interval is that tight or the next replicate
+//! would pass the budget: `P = mean(P_r)`, `Var = Σ (δ_r P_r)² / R²`.
 
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::{lognormal_ci, stream, Estimate, LimitState};
+use super::{lognormal_ci, rel_half_width, stream, Estimate, HistoryPoint, LimitState, Stage, Stop};
 
 /// Settings of a subset simulation.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -37,35 +41,96 @@ pub struct SubsetSettings {
     pub spread: f64,
     /// Levels at most.
     pub max_levels: usize,
-    /// Seed of every stream (`subset:level0`, `subset:chain<level>`).
+    /// Seed of every stream (`subset:level0`, `subset:chain<level>`; replicate
+    /// `r > 0` prefixes `r<r>:`).
     pub seed: u64,
+    /// Evaluations at most: no replicate starts that the last one's cost
+    /// would take past it (the first always runs).
+    pub budget: u64,
+    /// Run replicates until the 95 % half-width is at most this fraction of
+    /// the estimate; `None`: one replicate.
+    pub target_rel_ci: Option<f64>,
 }
 
 impl Default for SubsetSettings {
     fn default() -> Self {
-        SubsetSettings { n: 1000, p0: 0.1, spread: 1.0, max_levels: 20, seed: 1 }
+        SubsetSettings { n: 1000, p0: 0.1, spread: 1.0, max_levels: 20, seed: 1, budget: u64::MAX, target_rel_ci: None }
     }
 }
 
-/// Estimate P(b ≥ 0) of `ls` by subset simulation.
-pub fn estimate(ls: &dyn LimitState, s: &SubsetSettings) -> Estimate {
+/// Estimate P(b ≥ 0) of `ls` by subset simulation: one replicate, or
+/// replicates until `target_rel_ci` or the budget.
+pub fn estimate<L: LimitState>(ls: &mut L, s: &SubsetSettings) -> Result<Estimate, L::Error> {
+    let mut first = replicate(ls, s, 0)?;
+    let Some(target) = s.target_rel_ci else { return Ok(first) };
+    let (mut sum_p, mut sum_var) = (first.probability, (first.cov * first.probability).powi(2));
+    let (mut evaluations, mut ess, mut last_cost) = (first.evaluations, first.effective_samples, first.evaluations);
+    let mut history = std::mem::take(&mut first.history);
+    let mut r = 1u64;
+    let combined = |sum_p: f64, sum_var: f64, r: u64| {
+        let p = sum_p / r as f64;
+        let cov = if p > 0.0 { sum_var.sqrt() / r as f64 / p } else { f64::INFINITY };
+        (p, cov, lognormal_ci(p, cov))
+    };
+    let stopped_because = loop {
+        let (p, _, ci95) = combined(sum_p, sum_var, r);
+        if rel_half_width(p, ci95) <= target {
+            break Stop::TargetRelCi;
+        }
+        if evaluations.saturating_add(last_cost) > s.budget {
+            break Stop::Runs;
+        }
+        let mut e = replicate(ls, s, r)?;
+        for h in &mut e.history {
+            h.evaluations += evaluations;
+        }
+        r += 1;
+        sum_p += e.probability;
+        sum_var += (e.cov * e.probability).powi(2);
+        evaluations += e.evaluations;
+        ess += e.effective_samples;
+        last_cost = e.evaluations;
+        let (p, _, ci95) = combined(sum_p, sum_var, r);
+        history.append(&mut e.history);
+        history.push(HistoryPoint { evaluations, probability: p, ci95 });
+    };
+    let (probability, cov, ci95) = combined(sum_p, sum_var, r);
+    Ok(Estimate {
+        probability,
+        cov,
+        ci95,
+        evaluations,
+        effective_samples: ess,
+        levels: first.levels,
+        centre: Vec::new(),
+        stopped_because,
+        history,
+    })
+}
+
+/// Replicate `r` of a subset simulation. Its history has the estimate of
+/// each level's `P(b ≥ c_j)` and then the final one, with evaluations
+/// counted from the replicate's start ([`estimate`] offsets them).
+fn replicate<L: LimitState>(ls: &mut L, s: &SubsetSettings, r: u64) -> Result<Estimate, L::Error> {
+    let name = |stage: String| if r == 0 { stage } else { format!("r{r}:{stage}") };
     let d = ls.dim();
     let per_chain = (1.0 / s.p0).round() as usize;
     let seeds_n = s.n / per_chain;
     assert!(seeds_n >= 1 && seeds_n * per_chain == s.n, "n must be a multiple of 1/p0");
     let mut points: Vec<Vec<f64>> = (0..s.n)
         .map(|i| {
-            let mut r = stream(s.seed, "subset:level0", i as u64);
-            (0..d).map(|_| StandardNormal.sample(&mut r)).collect()
+            let mut g = stream(s.seed, &name("subset:level0".into()), i as u64);
+            (0..d).map(|_| StandardNormal.sample(&mut g)).collect()
         })
         .collect();
-    let mut bad = ls.badness(&points);
+    let mut bad = ls.badness(&points, Stage { level: 0, weights: None })?;
     let mut evaluations = s.n as u64;
     // Chains of the current level, as indices into `points` (chain-major):
     // empty at level 0 (independent draws).
     let mut chains: Vec<Vec<usize>> = Vec::new();
     let (mut log_p, mut var, mut sum_delta, mut ess) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
     let mut levels = Vec::new();
+    let mut history = Vec::new();
     for level in 0..=s.max_levels {
         let mut order: Vec<usize> = (0..s.n).collect();
         order.sort_by(|&a, &b| bad[b].total_cmp(&bad[a]));
@@ -83,20 +148,24 @@ pub fn estimate(ls: &dyn LimitState, s: &SubsetSettings) -> Estimate {
         }
         ess += s.n as f64 / (1.0 + gamma);
         log_p += p_j.ln();
+        let p = log_p.exp();
+        // Between the bounds: levels uncorrelated (Au & Beck's, too
+        // narrow: 88–90 % coverage measured) and fully correlated (too
+        // wide: 99.5 %); their geometric mean covers as stated (tests).
+        let cov = (var.sqrt() * sum_delta).sqrt();
+        history.push(HistoryPoint { evaluations, probability: p, ci95: lognormal_ci(p, cov) });
         if last {
-            let p = log_p.exp();
-            // Between the bounds: levels uncorrelated (Au & Beck's, too
-            // narrow: 88–90 % coverage measured) and fully correlated (too
-            // wide: 99.5 %); their geometric mean covers as stated (tests).
-            let cov = (var.sqrt() * sum_delta).sqrt();
-            return Estimate {
+            return Ok(Estimate {
                 probability: p,
                 cov,
                 ci95: lognormal_ci(p, cov),
                 evaluations,
                 effective_samples: ess,
                 levels,
-            };
+                centre: Vec::new(),
+                stopped_because: Stop::Complete,
+                history,
+            });
         }
         levels.push(c);
         // The next level: a chain of `per_chain` states from each of the
@@ -107,7 +176,7 @@ pub fn estimate(ls: &dyn LimitState, s: &SubsetSettings) -> Estimate {
         let mut current: Vec<Vec<f64>> = seeds.iter().map(|&i| points[i].clone()).collect();
         let mut current_bad: Vec<f64> = seeds.iter().map(|&i| bad[i]).collect();
         let mut rngs: Vec<_> =
-            (0..seeds_n).map(|k| stream(s.seed, &format!("subset:chain{}", level + 1), k as u64)).collect();
+            (0..seeds_n).map(|k| stream(s.seed, &name(format!("subset:chain{}", level + 1)), k as u64)).collect();
         let mut chain_rows: Vec<Vec<Vec<f64>>> = vec![Vec::new(); seeds_n];
         let mut chain_bad: Vec<Vec<f64>> = vec![Vec::new(); seeds_n];
         for step in 0..per_chain {
@@ -130,12 +199,16 @@ pub fn estimate(ls: &dyn LimitState, s: &SubsetSettings) -> Estimate {
                             .collect()
                     })
                     .collect();
-                let cb = ls.badness(&candidates);
-                evaluations += candidates.len() as u64;
-                for k in 0..seeds_n {
-                    if cb[k] >= c {
+                // A candidate that kept every component is the current state
+                // (its badness is known): only the moved ones are evaluated.
+                let moved: Vec<usize> = (0..seeds_n).filter(|&k| candidates[k] != current[k]).collect();
+                let to_run: Vec<Vec<f64>> = moved.iter().map(|&k| candidates[k].clone()).collect();
+                let cb = ls.badness(&to_run, Stage { level: level as u32 + 1, weights: None })?;
+                evaluations += to_run.len() as u64;
+                for (&k, &b) in moved.iter().zip(&cb) {
+                    if b >= c {
                         current[k] = candidates[k].clone();
-                        current_bad[k] = cb[k];
+                        current_bad[k] = b;
                     }
                 }
             }
@@ -189,9 +262,10 @@ mod tests {
     fn linear_limit_states_in_2_and_10_dimensions() {
         for (dim, beta) in [(2, 3.09), (10, 3.09), (2, 4.75), (10, 4.75)] {
             let want = normal_tail(beta);
-            let ls = linear(dim, beta);
-            let e = estimate(&ls, &SubsetSettings { n: 2000, seed: 3, ..Default::default() });
-            assert_eq!(e.evaluations, ls.calls.get(), "every limit-state call is counted");
+            let mut ls = linear(dim, beta);
+            let e = estimate(&mut ls, &SubsetSettings { n: 2000, seed: 3, ..Default::default() }).unwrap();
+            assert_eq!(e.evaluations, ls.calls, "every limit-state call is counted");
+            assert_eq!(e.stopped_because, Stop::Complete);
             assert!(within_999(&e, want, true), "d {dim} β {beta}: {e:?} vs {want:e}");
             assert!(e.cov < 0.6, "d {dim} β {beta}: cov {}", e.cov);
             // ppm level in a few thousand calls instead of millions.
@@ -201,10 +275,10 @@ mod tests {
 
     #[test]
     fn a_parabolic_limit_state_at_1e_5() {
-        let ls = Parabolic { beta: 4.0, kappa: 0.1 };
+        let mut ls = Parabolic { beta: 4.0, kappa: 0.1 };
         let want = ls.exact();
         assert!((5e-6..5e-5).contains(&want), "{want:e}");
-        let e = estimate(&ls, &SubsetSettings { n: 2000, seed: 9, ..Default::default() });
+        let e = estimate(&mut ls, &SubsetSettings { n: 2000, seed: 9, ..Default::default() }).unwrap();
         assert!(within_999(&e, want, true), "{e:?} vs {want:e}");
     }
 
@@ -217,8 +291,30 @@ mod tests {
     fn intervals_cover_and_the_estimator_is_unbiased() {
         for beta in [3.09, 4.75] {
             assert_covers_50_seeds(&format!("β {beta}"), normal_tail(beta), |seed| {
-                estimate(&linear(4, beta), &SubsetSettings { n: 1000, seed, ..Default::default() })
+                estimate(&mut linear(4, beta), &SubsetSettings { n: 1000, seed, ..Default::default() }).unwrap()
             });
         }
+    }
+
+    /// With a target, replicates follow until the combined interval is that
+    /// tight (or the budget ends), and the stopped intervals still cover.
+    #[test]
+    fn a_target_adds_replicates_until_it_is_met() {
+        let want = normal_tail(4.75);
+        let s =
+            |seed| SubsetSettings { n: 1000, seed, target_rel_ci: Some(0.3), budget: 200_000, ..Default::default() };
+        let e = estimate(&mut linear(4, 4.75), &s(1)).unwrap();
+        assert_eq!(e.stopped_because, Stop::TargetRelCi);
+        assert!(e.rel_half_width() <= 0.3, "{e:?}");
+        let one = estimate(&mut linear(4, 4.75), &SubsetSettings { target_rel_ci: None, ..s(1) }).unwrap();
+        assert!(e.evaluations > one.evaluations, "more than one replicate: {} vs {}", e.evaluations, one.evaluations);
+        assert_covers_50_seeds("replicates to 30 %", want, |seed| estimate(&mut linear(4, 4.75), &s(seed)).unwrap());
+        let poor = SubsetSettings { budget: 1, ..s(1) };
+        let e = estimate(&mut linear(4, 4.75), &poor).unwrap();
+        assert_eq!(
+            (e.stopped_because, e.evaluations),
+            (Stop::Runs, one.evaluations),
+            "the first replicate always runs"
+        );
     }
 }

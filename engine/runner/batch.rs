@@ -47,13 +47,25 @@ pub fn simulate_ids(
     width: LaneWidth,
     done: &AtomicU64,
 ) -> Result<Vec<RunRow>, RunError> {
+    let indices: Vec<usize> = (0..ids.len()).collect();
+    simulate_with(sampler, &indices, |i| prepare(sampler, ids[i], true), width, done)
+}
+
+/// Simulate the runs `prepare(i)` for each of `indices`, in batches of
+/// `width`, in parallel; rows in the order of `indices`.
+pub fn simulate_with(
+    sampler: &Sampler,
+    indices: &[usize],
+    prepare: impl Fn(usize) -> Result<PreparedRun, RunError> + Sync,
+    width: LaneWidth,
+    done: &AtomicU64,
+) -> Result<Vec<RunRow>, RunError> {
     let st = sampler.study();
     let num = st.numerics();
-    let batches: Vec<Result<Vec<RunRow>, RunError>> = ids
+    let batches: Vec<Result<Vec<RunRow>, RunError>> = indices
         .par_chunks(width.lanes())
         .map(|chunk| {
-            let mut closed: Vec<PreparedRun> =
-                chunk.iter().map(|&id| prepare(sampler, id, true)).collect::<Result<_, _>>()?;
+            let mut closed: Vec<PreparedRun> = chunk.iter().map(|&i| prepare(i)).collect::<Result<_, _>>()?;
             // The open-loop twin is the same prepared run with the controller
             // removed (as `Sampler::prepare(id, false)` gives), cloned before
             // the closed run consumes its noise stream.
@@ -83,11 +95,12 @@ pub fn simulate_ids(
                     inputs: r.inputs,
                     stats: s,
                     open: open.as_ref().map(|o| o[i]),
+                    rare: None,
                 })
                 .collect())
         })
         .collect();
-    let mut rows = Vec::with_capacity(ids.len());
+    let mut rows = Vec::with_capacity(indices.len());
     for b in batches {
         rows.extend(b?);
     }

@@ -11,6 +11,7 @@
 mod batch;
 pub mod folder;
 mod progress;
+mod rare;
 mod record;
 mod summarize;
 
@@ -33,6 +34,7 @@ use crate::output::{
     write_parquet_atomic, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard, StudyFolder,
     Summary, TraceTable,
 };
+use crate::rare::{rel_half_width, HistoryPoint, Stop};
 use crate::study::keys::Key;
 use crate::study::{Sampler, Study};
 use progress::with_progress;
@@ -223,6 +225,17 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     if let Some(m) = study.missing_trace_run() {
         return Err(RunError::Options(m));
     }
+    if let (Some(s), true) = (opts.shard, study.is_rare() || study.estimation.target_rel_ci.is_some()) {
+        return Err(RunError::Options(format!(
+            "--shard {s}: {} decides what to run from what it has seen, so its runs cannot be split into shards; \
+             run it whole (it needs far fewer runs than plain Monte Carlo)",
+            if study.is_rare() {
+                format!("method = \"{}\"", study.estimation.method.name())
+            } else {
+                "target_rel_ci".to_string()
+            }
+        )));
+    }
     let sampler = Sampler::new(study).map_err(|source| RunError::Design { run_id: 0, source })?;
     let lanes = match opts.lanes {
         Some(w) => w,
@@ -245,20 +258,45 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         resume: opts.resume,
         vouched: &vouched,
     };
-    let parts =
-        with_progress(owned_runs, opts.progress, done.clone(), || pool.install(|| run_parts(&ctx, &owned, &done)))?;
-    // Traces belong to the whole study: written by it, or by shard 1.
-    if plan.shard.is_none_or(|s| s.index == 1) {
-        write_traces(study, &sampler, &folder)?;
-    }
-    let mut summary = summary_of(study, parts.points);
-    if plan.shard.is_none() {
-        summary.sensitivity = crate::output::sensitivity::from_parts(&folder.parts_dir(), &study.varied_columns())
-            .map_err(|e| RunError::Folder(e.to_string()))?;
+    let (summary, parts) = if study.is_rare() {
+        let (summary, ls) =
+            with_progress(owned_runs, opts.progress, done.clone(), || pool.install(|| rare::run(&ctx, &done)))?;
+        let (kept, kept_runs, redone) = ls.kept;
+        let parts = PartsDone {
+            points: Vec::new(),
+            stopped: Stop::Complete,
+            history: Vec::new(),
+            entries: ls.entries,
+            kept,
+            kept_runs,
+            redone,
+        };
         write_json(&folder.summary(), &serde_json::to_value(&summary).expect("serialisable"))?;
-    }
+        (summary, parts)
+    } else {
+        let mut parts =
+            with_progress(owned_runs, opts.progress, done.clone(), || pool.install(|| run_parts(&ctx, &owned, &done)))?;
+        // Traces belong to the whole study: written by it, or by shard 1.
+        if plan.shard.is_none_or(|s| s.index == 1) {
+            write_traces(study, &sampler, &folder)?;
+        }
+        let mut summary = summary_of(study, std::mem::take(&mut parts.points));
+        summary.stopped_because = parts.stopped.name().into();
+        // The history of a plain study depends on its part size, so only a
+        // study that stops by it (never sharded) records it.
+        if let (Some(e), Some(_)) = (summary.estimator.as_mut(), study.estimation.target_rel_ci) {
+            e.history = std::mem::take(&mut parts.history);
+        }
+        if plan.shard.is_none() {
+            summary.sensitivity = crate::output::sensitivity::from_parts(&folder.parts_dir(), &study.varied_columns())
+                .map_err(|e| RunError::Folder(e.to_string()))?;
+            write_json(&folder.summary(), &serde_json::to_value(&summary).expect("serialisable"))?;
+        }
+        (summary, parts)
+    };
     manifest_of(study, &plan, lanes.lanes(), &parts.entries, true).write(&plan.manifest_path(&folder))?;
-    let simulated = (owned_runs - parts.kept_runs) * if study.open_loop_baseline { 2 } else { 1 };
+    let ran = parts.entries.iter().map(|e| e.runs).sum::<u64>() - parts.kept_runs;
+    let simulated = ran * if study.open_loop_baseline { 2 } else { 1 };
     Ok(RunReport {
         summary,
         seconds: start.elapsed().as_secs_f64(),
@@ -287,7 +325,10 @@ fn open_folder(
 ) -> Result<(PartPlan, folder::FolderLock, Vec<PartEntry>), RunError> {
     let dir = folder.root();
     folder::check_out_dir(dir)?;
-    let mut plan = PartPlan::new(study.total_runs(), opts.part_runs, opts.shard);
+    // A rare-event study writes one part per batch its estimator asks for,
+    // with consecutive run ids: any part index below the budget may occur.
+    let part_runs = if study.is_rare() { 1 } else { opts.part_runs };
+    let mut plan = PartPlan::new(study.total_runs(), part_runs, opts.shard);
     folder::check_ours(folder, &folder::manifests(folder)?)?;
     let out_dir_err = |source| RunError::OutDir { path: dir.display().to_string(), source };
     std::fs::create_dir_all(folder.parts_dir()).map_err(out_dir_err)?;
@@ -347,6 +388,42 @@ fn open_folder(
     Ok((plan, lock, vouched))
 }
 
+/// How a study's parts are written: input columns, schema and file metadata.
+struct PartFormat {
+    inputs: Vec<InputColumn>,
+    schema: arrow_schema::SchemaRef,
+    meta: Vec<(String, String)>,
+}
+
+impl PartFormat {
+    fn new(study: &Study) -> Self {
+        let inputs: Vec<InputColumn> = study
+            .input_columns()
+            .iter()
+            .map(|k| InputColumn {
+                name: k.name(),
+                words: match k {
+                    Key::Word(w) => Some(w.words()),
+                    _ => None,
+                },
+            })
+            .collect();
+        let schema = run_schema(&inputs, study.open_loop_baseline, study.is_rare());
+        PartFormat { inputs, schema, meta: file_metadata(study) }
+    }
+
+    /// What a part of `study` must be (`digest`: as its manifest recorded it).
+    fn identity(&self, study: &Study, digest: Option<String>) -> PartIdentity {
+        PartIdentity {
+            spec_hash: study.hash(),
+            seed: study.seed,
+            runs_per_point: study.runs,
+            engine_version: ENGINE_VERSION.to_string(),
+            digest,
+        }
+    }
+}
+
 /// What [`run_parts`] needs beside the parts.
 struct PartsRun<'a> {
     study: &'a Study,
@@ -362,6 +439,10 @@ struct PartsRun<'a> {
 /// What [`run_parts`] did.
 struct PartsDone {
     points: Vec<PointAccumulator>,
+    /// Why the parts stopped (before the last only with `target_rel_ci`).
+    stopped: Stop,
+    /// The failure estimate after each part.
+    history: Vec<HistoryPoint>,
     entries: Vec<PartEntry>,
     kept: u64,
     kept_runs: u64,
@@ -372,35 +453,25 @@ struct PartsDone {
 /// each part and then the manifest that lists it.
 fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<PartsDone, RunError> {
     let study = cx.study;
-    let inputs: Vec<InputColumn> = study
-        .input_columns()
-        .iter()
-        .map(|k| InputColumn {
-            name: k.name(),
-            words: match k {
-                Key::Word(w) => Some(w.words()),
-                _ => None,
-            },
-        })
-        .collect();
-    let schema = run_schema(&inputs, study.open_loop_baseline);
-    let meta = file_metadata(study);
+    let format = PartFormat::new(study);
+    let (inputs, schema, meta) = (&format.inputs, &format.schema, &format.meta);
     let manifest_path = cx.plan.manifest_path(cx.folder);
-    let identity = |digest: Option<String>| PartIdentity {
-        spec_hash: study.hash(),
-        seed: study.seed,
-        runs_per_point: study.runs,
-        engine_version: ENGINE_VERSION.to_string(),
-        digest,
-    };
+    let identity = |digest: Option<String>| format.identity(study, digest);
     let mut out = PartsDone {
         points: vec![PointAccumulator::default(); study.points() as usize],
+        stopped: if study.estimation.target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete },
+        history: Vec::new(),
         entries: Vec::new(),
         kept: 0,
         kept_runs: 0,
         redone: Vec::new(),
     };
     for part in owned {
+        // `target_rel_ci`: stop at the first part boundary where the interval
+        // is tight enough (the same boundary on any thread count or resume).
+        if target_met(study, &out.history) {
+            break;
+        }
         let path = cx.folder.part(part.index);
         let mut entry =
             PartEntry { file: part.file_name(), first_run: part.first, runs: part.runs(), digest: String::new() };
@@ -422,6 +493,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
                     }
                     out.kept += 1;
                     out.kept_runs += part.runs();
+                    out.history.push(progress_of(&out.points));
                     done.fetch_add(part.runs(), Ordering::Relaxed);
                     out.entries.push(entry);
                     manifest_of(study, cx.plan, cx.lanes.lanes(), &out.entries, false).write(&manifest_path)?;
@@ -432,16 +504,32 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
         }
         let ids: Vec<u64> = (part.first..part.end).collect();
         let rows = simulate_ids(cx.sampler, &ids, cx.lanes, done)?;
-        let batch = rows_to_batch(&schema, &inputs, &rows, &path.display().to_string())?;
-        write_parquet_atomic(&path, cx.folder.root(), &schema, &[batch], &meta)?;
+        let batch = rows_to_batch(schema, inputs, &rows, &path.display().to_string())?;
+        write_parquet_atomic(&path, cx.folder.root(), schema, &[batch], meta)?;
         entry.digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
         for r in &rows {
             out.points[r.point as usize].add(&RowDigest::from(r));
         }
+        out.history.push(progress_of(&out.points));
         out.entries.push(entry);
         manifest_of(study, cx.plan, cx.lanes.lanes(), &out.entries, false).write(&manifest_path)?;
     }
+    if target_met(study, &out.history) {
+        out.stopped = Stop::TargetRelCi;
+    }
     Ok(out)
+}
+
+/// Whether the last estimate of `history` meets the study's `target_rel_ci`.
+fn target_met(study: &Study, history: &[HistoryPoint]) -> bool {
+    let (Some(t), Some(last)) = (study.estimation.target_rel_ci, history.last()) else { return false };
+    rel_half_width(last.probability, last.ci95) <= t
+}
+
+/// The plain Monte Carlo failure estimate of `points` as a history point.
+fn progress_of(points: &[PointAccumulator]) -> HistoryPoint {
+    let (probability, ci95, e) = record::mc_estimate(points);
+    HistoryPoint { evaluations: e.effective_samples as u64, probability, ci95 }
 }
 
 /// The `[output] trace_runs` time series, decimated, to `_traces/traces.parquet`,

@@ -5,8 +5,9 @@ use std::path::Path;
 
 use super::{RunError, ENGINE_VERSION};
 use crate::integrate::isa::Isa;
-use crate::output::summary::{Coord, PointAccumulator};
+use crate::output::summary::{equivalent_mc_runs, wilson, Coord, EstimatorSummary, PointAccumulator};
 use crate::output::{Manifest, OutputError, PartEntry, PartPlan, Summary};
+use crate::rare;
 use crate::study::keys::Key;
 use crate::study::Study;
 
@@ -56,9 +57,37 @@ pub(super) fn manifest_of(
     }
 }
 
+/// The plain Monte Carlo estimate of P(fail) over `points`: failures over
+/// runs with the Wilson interval, and the details its summary carries.
+pub(super) fn mc_estimate(points: &[PointAccumulator]) -> (f64, [f64; 2], EstimatorSummary) {
+    let runs: u64 = points.iter().map(|p| p.runs()).sum();
+    let fails = runs - points.iter().map(|p| p.passes()).sum::<u64>();
+    let p = fails as f64 / runs.max(1) as f64;
+    let (lo, hi) = wilson(fails, runs);
+    let estimator = EstimatorSummary {
+        cov: ((1.0 - p) / (p * runs as f64)).sqrt(),
+        effective_samples: runs as f64,
+        equivalent_mc_runs: equivalent_mc_runs(p, rare::rel_half_width(p, [lo, hi])),
+        target_rel_ci: None,
+        failing_runs: fails,
+        levels: Vec::new(),
+        design_point: Vec::new(),
+        history: Vec::new(),
+    };
+    (p, [lo, hi], estimator)
+}
+
 /// The per-point summary of `points` accumulated for `study`.
 pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summary {
+    let (failure_probability, failure_probability_ci95, mut estimator) = mc_estimate(&points);
+    estimator.target_rel_ci = study.estimation.target_rel_ci;
     Summary {
+        method: study.estimation.method.name().into(),
+        failure_probability,
+        failure_probability_ci95,
+        runs_used: points.iter().map(|p| p.runs()).sum(),
+        stopped_because: rare::Stop::Complete.name().into(),
+        estimator: Some(estimator),
         study: study.name.clone(),
         spec_hash: study.hash(),
         runs: points.iter().map(|p| p.runs()).sum(),

@@ -58,6 +58,14 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
     let study = parse_study(&first.spec, &format!("{} (spec)", first_path.display()))
         .and_then(|s| s.with_overrides(Overrides { runs: Some(first.runs_per_point), seed: Some(first.seed) }))
         .map_err(|e| RunError::Folder(format!("the spec in {} does not parse: {e}", first_path.display())))?;
+    if study.is_rare() || study.estimation.target_rel_ci.is_some() {
+        return Err(RunError::Folder(format!(
+            "{shown} holds a study that decides what to run as it goes (method = \"{}\"{}); its summary comes \
+             from the run itself: `cfp-mc run <spec> --out {shown} --resume` rebuilds it from the parts",
+            study.estimation.method.name(),
+            if study.estimation.target_rel_ci.is_some() { ", target_rel_ci" } else { "" }
+        )));
+    }
     let total = study.total_runs();
     let names: Vec<String> = part_files(&folder.parts_dir())
         .iter()

@@ -83,6 +83,42 @@ impl Dist {
         }
     }
 
+    /// The value whose CDF is `Φ(u)` (the isoprobabilistic transform of the
+    /// rare-event methods, issue 14): a standard normal `u` gives a draw of
+    /// this distribution. A clipped normal is the truncated normal (what
+    /// redrawing samples); a tail is computed from its own side, so `u = ±8`
+    /// keeps its digits. A choice takes the first value whose cumulative
+    /// weight exceeds `Φ(u)`.
+    pub fn from_normal(&self, u: f64) -> f64 {
+        use crate::rare::normal::{cdf, quantile, tail};
+        match self {
+            Dist::Normal { mean, sd, clip: None } => sd.mul_add(u, *mean),
+            Dist::Normal { mean, sd, clip: Some((lo, hi)) } => {
+                let (a, b) = ((lo - mean) / sd, (hi - mean) / sd);
+                // Lower half from the lower tails, upper half mirrored.
+                let z = if u <= 0.0 {
+                    quantile(cdf(a) + cdf(u) * (cdf(b) - cdf(a)))
+                } else {
+                    -quantile(tail(b) + tail(u) * (tail(a) - tail(b)))
+                };
+                sd.mul_add(z, *mean).clamp(*lo, *hi)
+            }
+            Dist::Uniform { lo, hi } => {
+                let f = cdf(u);
+                if u <= 0.0 {
+                    lo + (hi - lo) * f
+                } else {
+                    hi - (hi - lo) * tail(u)
+                }
+            }
+            Dist::LogNormal { median, sigma } => median * (sigma * u).exp(),
+            Dist::Choice { values, cumulative } => {
+                let f = cdf(u);
+                values[cumulative.iter().position(|&c| f < c).unwrap_or(values.len() - 1)]
+            }
+        }
+    }
+
     /// The interval that holds every draw (for range validation), given as
     /// `(lo, hi)`; a normal without clip reports mean ± 6 sd.
     pub fn support(&self) -> (f64, f64) {
@@ -139,6 +175,42 @@ mod tests {
         assert!((lm - 0.3f64.ln()).abs() < 5.0 * 0.4 / (n as f64).sqrt());
         logs.sort_by(f64::total_cmp);
         assert!((logs[n / 2].exp() / 0.3 - 1.0).abs() < 0.01);
+    }
+
+    /// `from_normal` of standard normal draws has the distribution's
+    /// moments (the same bounds as `sample`), keeps to a clip window, and
+    /// is monotone.
+    #[test]
+    fn the_transform_from_a_standard_normal_gives_each_distribution() {
+        let n = 200_000;
+        let mut rng = rand_chacha::ChaCha12Rng::seed_from_u64(3);
+        let zs: Vec<f64> = (0..n).map(|_| StandardNormal.sample(&mut rng)).collect();
+        let stats = |d: &Dist| {
+            let v: Vec<f64> = zs.iter().map(|&z| d.from_normal(z)).collect();
+            let m = v.iter().sum::<f64>() / n as f64;
+            let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1) as f64;
+            (m, var.sqrt(), v)
+        };
+        let (m, s, _) = stats(&Dist::Uniform { lo: 2.0, hi: 4.0 });
+        assert!((m - 3.0).abs() < 5.0 * 0.577 / (n as f64).sqrt() && (s - 0.5774).abs() < 0.005, "{m} {s}");
+        // A window of ±1 sd: the truncated normal's sd is 0.5398 sd.
+        let clipped = Dist::Normal { mean: 2.35, sd: 0.1, clip: Some((2.25, 2.45)) };
+        let (m, s, v) = stats(&clipped);
+        assert!((m - 2.35).abs() < 1e-3 && (s / 0.05398 - 1.0).abs() < 0.01, "{m} {s}");
+        assert!(v.iter().all(|x| (2.25..=2.45).contains(x)));
+        // A one-sided window far in the tail stays inside and ordered.
+        let tail = Dist::Normal { mean: 0.0, sd: 1.0, clip: Some((4.0, 10.0)) };
+        let mut last = 4.0;
+        for i in -80..=80 {
+            let x = tail.from_normal(i as f64 * 0.1);
+            assert!((4.0..=10.0).contains(&x) && x >= last, "{i}: {x}");
+            last = x;
+        }
+        let (m, _, _) = stats(&Dist::LogNormal { median: 0.3, sigma: 0.4 });
+        assert!((m / (0.3 * (0.08f64).exp()) - 1.0).abs() < 0.01, "{m}");
+        let choice = Dist::Choice { values: vec![1.0, 2.0], cumulative: vec![0.25, 1.0] };
+        let ones = zs.iter().filter(|&&z| choice.from_normal(z) == 1.0).count() as f64 / n as f64;
+        assert!((ones - 0.25).abs() < 0.005, "{ones}");
     }
 
     #[test]

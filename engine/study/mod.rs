@@ -15,6 +15,6 @@ pub mod validated;
 mod vary;
 
 pub use error::{SpecError, StudyError};
-pub use sample::{PreparedRun, Sampler};
+pub use sample::{Draws, PreparedRun, Sampler};
 pub use validate::{parse_study, read_study};
-pub use validated::{spec_hash, OutputSettings, Overrides, Study, Swept, Varied};
+pub use validated::{spec_hash, Estimation, Method, OutputSettings, Overrides, Study, Swept, Varied};

@@ -64,6 +64,13 @@ pub struct RawStudyHeader {
     pub common_random_numbers: Option<Spanned<bool>>,
     /// `"paper"` (default) or `"corrected"`: every SPEC §13 correction at once.
     pub physics: Option<Spanned<String>>,
+    /// `"mc"` (default), `"importance"` or `"subset"` (issue 14).
+    pub method: Option<Spanned<String>>,
+    /// Stop once the 95 % interval's half-width is at most this fraction of
+    /// the failure-probability estimate.
+    pub target_rel_ci: Option<Spanned<f64>>,
+    /// Runs per subset level, per importance-sampling batch.
+    pub level_runs: Option<Spanned<i64>>,
 }
 
 /// One `[vary]` distribution.

@@ -63,6 +63,23 @@ pub struct PreparedRun {
     pub design_failed: Option<String>,
 }
 
+/// Where a run's `[vary]` values come from.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Draws<'u> {
+    /// From their streams, keyed by (seed, replicate or run id): plain Monte Carlo.
+    Streams,
+    /// From a standard normal vector, one component per per-run `[vary]`
+    /// key in registry order, through [`crate::study::dist::Dist::from_normal`]
+    /// (the rare-event methods). The disk, per-bump values, calibration
+    /// errors and sensor noise come from the streams of `index`.
+    Normal {
+        /// The standard normal point.
+        u: &'u [f64],
+        /// The stream index of everything else random.
+        index: u64,
+    },
+}
+
 /// Per-point design state shared by the point's runs.
 #[derive(Clone, Debug)]
 struct PointDesign {
@@ -167,18 +184,36 @@ impl<'a> Sampler<'a> {
     /// Draw and assemble run `run_id`; `closed_loop = false` gives its open-loop
     /// twin (same draws, controller off).
     pub fn prepare(&self, run_id: u64, closed_loop: bool) -> Result<PreparedRun, DesignError> {
+        self.prepare_with(run_id, closed_loop, Draws::Streams)
+    }
+
+    /// The number of per-run `[vary]` inputs: the dimension of [`Draws::Normal`].
+    pub fn normal_dim(&self) -> usize {
+        self.study.vary.iter().filter(|v| !v.key.per_bump()).count()
+    }
+
+    /// Assemble run `run_id` with its `[vary]` values from `draws`. Rare-event
+    /// runs (`Draws::Normal`) belong to point 0 with replicate = run id.
+    pub fn prepare_with(&self, run_id: u64, closed_loop: bool, draws: Draws) -> Result<PreparedRun, DesignError> {
         let st = self.study;
-        let point = run_id / st.runs;
-        let replicate = run_id % st.runs;
-        let index = if st.common_random_numbers { replicate } else { run_id };
+        let (point, replicate, index) = match draws {
+            Draws::Streams => {
+                let (point, replicate) = (run_id / st.runs, run_id % st.runs);
+                (point, replicate, if st.common_random_numbers { replicate } else { run_id })
+            }
+            Draws::Normal { u, index } => {
+                debug_assert_eq!(u.len(), self.normal_dim());
+                (0, run_id, index)
+            }
+        };
         let pd = &self.points[point as usize];
         let mut s = pd.settings.clone();
-        for v in &st.vary {
-            if v.key.per_bump() {
-                continue;
-            }
-            let mut rng = stream(st.seed, &format!("vary:{}", v.key.name()), index);
-            s.set(v.key, v.dist.sample(&mut rng));
+        for (j, v) in st.vary.iter().filter(|v| !v.key.per_bump()).enumerate() {
+            let value = match draws {
+                Draws::Streams => v.dist.sample(&mut stream(st.seed, &format!("vary:{}", v.key.name()), index)),
+                Draws::Normal { u, .. } => v.dist.from_normal(u[j]),
+            };
+            s.set(v.key, value);
         }
         let inputs = self.columns.iter().map(|k| s.get(*k)).collect();
         let plant = Plant::new(&s.params, &st.base.params);

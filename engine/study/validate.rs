@@ -11,7 +11,7 @@ use super::keys::{describe_range, HarmonicField, Key, ParamKey, Section, WordKey
 use super::physics::check_physics;
 use super::raw::{self, NumOrWord, RawStudy, RawStudyHeader};
 use super::settings::{HarmonicSpec, RunSettings};
-use super::validated::{OutputSettings, Study, Swept, Varied};
+use super::validated::{Estimation, Method, OutputSettings, Study, Swept, Varied};
 use super::vary::build_dist;
 use crate::control::DesignMode;
 use crate::model::params::Word;
@@ -75,7 +75,9 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             );
         }
     }
+    let estimation = estimation(raw, header, &vary, &sweep, points, h.runs, cx);
     let study = Study {
+        estimation,
         name: h.name,
         text: cx.text.to_string(),
         runs: h.runs,
@@ -357,6 +359,81 @@ fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: &mut Ctx) -
         }
     }
     Header { name, runs, seed, duration_ms, settle_ms, dt_ns }
+}
+
+/// `[study] method`, `target_rel_ci` and `level_runs` (issue 14): a
+/// rare-event method estimates one probability (no sweep) over the
+/// per-run `[vary]` inputs, within `runs` runs, and writes no traces;
+/// plain Monte Carlo stops early only at one point (its parts run point
+/// by point).
+fn estimation(
+    raw: &RawStudy,
+    header: Option<&RawStudyHeader>,
+    vary: &[Varied],
+    sweep: &[Swept],
+    points: u64,
+    runs: u64,
+    cx: &mut Ctx,
+) -> Estimation {
+    let mut e = Estimation::default();
+    let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
+    let method = header.and_then(|h| h.method.as_ref());
+    if let Some(m) = method {
+        match Method::ALL.iter().find(|x| x.name() == m.get_ref()) {
+            Some(x) => e.method = *x,
+            None => cx.err(m, "method", word_error("method", m.get_ref(), &names)),
+        }
+    }
+    let target = header.and_then(|h| h.target_rel_ci.as_ref());
+    if let Some(t) = target {
+        let v = *t.get_ref();
+        if v.is_finite() && v > 0.0 && v <= 1.0 {
+            e.target_rel_ci = Some(v);
+        } else {
+            cx.err(t, "target_rel_ci", format!("target_rel_ci = {v} is out of range: valid is (0, 1]"));
+        }
+    }
+    if let Some(l) = header.and_then(|h| h.level_runs.as_ref()) {
+        let v = *l.get_ref();
+        if v >= 100 && v % 10 == 0 && (v as u64) <= runs.max(100) {
+            e.level_runs = v as u64;
+        } else {
+            cx.err(
+                l,
+                "level_runs",
+                format!("level_runs = {v} is out of range: valid is [100, runs = {runs}], a multiple of 10 (1/p0)"),
+            );
+        }
+    }
+    if e.method == Method::Mc {
+        if let (Some(t), true) = (target, points > 1) {
+            cx.err(
+                t,
+                "target_rel_ci",
+                format!(
+                    "target_rel_ci stops a study at a part boundary, and the {points} sweep points run one after                      another: run each point as its own study to stop it early"
+                ),
+            );
+        }
+        return e;
+    }
+    let m = method.expect("a rare method was written");
+    let what = format!("method = \"{}\" estimates one failure probability", e.method.name());
+    if !sweep.is_empty() {
+        cx.err(m, "method", format!("{what}: remove [sweep] (or run each point as its own study)"));
+    }
+    if !vary.iter().any(|v| !v.key.per_bump()) {
+        cx.err(m, "method", format!("{what} over the [vary] inputs drawn per run, and there are none"));
+    }
+    if runs < e.level_runs.max(100) {
+        cx.err(m, "method", format!("{what} within `runs` runs: give at least level_runs = {} of them", e.level_runs));
+    }
+    if let Some(t) = raw.output.as_ref().and_then(|o| o.get_ref().trace_runs.as_ref()) {
+        if !t.get_ref().is_empty() {
+            cx.err(t, "trace_runs", format!("{what}; its runs are chosen as it goes, so trace_runs cannot name them"));
+        }
+    }
+    e
 }
 
 /// `[vary]`: each key's distribution, in registry order.

@@ -35,6 +35,49 @@ pub struct OutputSettings {
     pub trace_decimate: u64,
 }
 
+/// How a study spends its runs (`[study] method`, issue 14).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Method {
+    /// Plain Monte Carlo: `runs` independent draws per sweep point.
+    Mc,
+    /// Importance sampling about the FORM design point of the badness.
+    Importance,
+    /// Subset simulation (Au & Beck 2001) on the badness.
+    Subset,
+}
+
+impl Method {
+    /// Every method, as written in study files.
+    pub const ALL: [Method; 3] = [Method::Mc, Method::Importance, Method::Subset];
+
+    /// The study-file and `summary.json` spelling.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Mc => "mc",
+            Method::Importance => "importance",
+            Method::Subset => "subset",
+        }
+    }
+}
+
+/// What estimates a failure probability and when it stops.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Estimation {
+    /// The method.
+    pub method: Method,
+    /// Stop once the 95 % half-width is at most this fraction of the
+    /// failure-probability estimate (`None`: run the budget).
+    pub target_rel_ci: Option<f64>,
+    /// Runs per subset level and per importance-sampling batch.
+    pub level_runs: u64,
+}
+
+impl Default for Estimation {
+    fn default() -> Self {
+        Estimation { method: Method::Mc, target_rel_ci: None, level_runs: 1000 }
+    }
+}
+
 /// A validated study: what to simulate, what varies, where results go. SI units.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Study {
@@ -64,6 +107,8 @@ pub struct Study {
     pub sweep: Vec<Swept>,
     /// Output settings.
     pub output: OutputSettings,
+    /// The estimation method and its stopping rule.
+    pub estimation: Estimation,
 }
 
 impl Study {
@@ -173,6 +218,16 @@ impl Study {
                     ),
                 });
             }
+            if self.is_rare() && r < self.estimation.level_runs {
+                return Err(StudyError::Override {
+                    flag: "--runs".into(),
+                    message: format!(
+                        "--runs {r}: method = \"{}\" spends its runs {} at a time (level_runs): give at least that",
+                        self.estimation.method.name(),
+                        self.estimation.level_runs
+                    ),
+                });
+            }
             self.runs = r;
         }
         if let Some(s) = o.seed {
@@ -182,6 +237,12 @@ impl Study {
             return Err(StudyError::Override { flag: "--runs".into(), message });
         }
         Ok(self)
+    }
+
+    /// Whether the study estimates by a rare-event method (its rows are not
+    /// draws of the slider population).
+    pub fn is_rare(&self) -> bool {
+        self.estimation.method != Method::Mc
     }
 
     /// What is wrong when an `[output] trace_runs` id is not a run of the study.

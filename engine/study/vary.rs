@@ -171,30 +171,10 @@ pub(super) fn build_dist(
     Some(dist)
 }
 
-/// `erfc(x)` with fractional error below 1.2e-7 everywhere (Numerical
-/// Recipes' Chebyshev fit).
-fn erfc(x: f64) -> f64 {
-    let z = x.abs();
-    let t = 1.0 / (1.0 + 0.5 * z);
-    let poly = -z * z - 1.26551223
-        + t * (1.00002368
-            + t * (0.37409196
-                + t * (0.09678418
-                    + t * (-0.18628806
-                        + t * (0.27886807
-                            + t * (-1.13520398 + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277))))))));
-    let r = t * poly.exp();
-    if x >= 0.0 {
-        r
-    } else {
-        2.0 - r
-    }
-}
-
 /// The probability mass of `N(mean, sd²)` in `[lo, hi]`, from the tails so
 /// that a small mass keeps its digits.
 fn normal_mass(mean: f64, sd: f64, lo: f64, hi: f64) -> f64 {
-    let upper_tail = |x: f64| 0.5 * erfc((x - mean) / (sd * std::f64::consts::SQRT_2));
+    let upper_tail = |x: f64| crate::rare::normal::tail((x - mean) / sd);
     (upper_tail(lo) - upper_tail(hi)).clamp(0.0, 1.0)
 }
 

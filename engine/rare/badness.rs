@@ -1,0 +1,46 @@
+//! The badness of a slider run (issue 14): the scalar whose sign is the
+//! run's fate, for the rare-event estimators to climb.
+//!
+//! `b = max(-margin_per_s / M, max|FHM| / (0.1 FH0ᵈ) - 1)` with `M =`
+//! [`MARGIN_SCALE_PER_S`]: the negative stability margin (SPEC §12) and the
+//! FHM over its ±10 % limit (SPEC §10), whichever is worse, both
+//! dimensionless. `b ≥ 0` exactly when the run does not pass: a run that
+//! fails for another reason (contact within the FHM limit, a failed design,
+//! a dt check) gets at least 0, and a diverged run at least 1; a run that
+//! passes gets at most `-f64::MIN_POSITIVE`. A NaN (no margin) counts as 1.
+
+use crate::stats::Status;
+
+/// The margin that counts as much as a full FHM budget: 1000 s⁻¹ (chosen:
+/// the margins of 0.2 % length changes are ±1.5·10³ s⁻¹, SPEC §12).
+pub const MARGIN_SCALE_PER_S: f64 = 1000.0;
+
+/// The badness of a run with `status`, `fhm_max_abs_nm` and
+/// `margin_per_s`, designed for the gap `fh0_design_nm`.
+pub fn badness(status: Status, fhm_max_abs_nm: f64, margin_per_s: f64, fh0_design_nm: f64) -> f64 {
+    let b = (-margin_per_s / MARGIN_SCALE_PER_S).max(fhm_max_abs_nm / (0.1 * fh0_design_nm) - 1.0);
+    let b = if b.is_nan() { 1.0 } else { b };
+    match status {
+        Status::Ok => b.min(-f64::MIN_POSITIVE),
+        Status::Diverged => b.max(1.0),
+        _ => b.max(0.0),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_sign_is_the_status() {
+        assert_eq!(badness(Status::Ok, 0.1175, 500.0, 2.35), -0.5);
+        assert_eq!(badness(Status::Unstable, 0.1, -2000.0, 2.35), 2.0);
+        assert!((badness(Status::FhmExceeded, 0.47, 500.0, 2.35) - 1.0).abs() < 1e-12);
+        assert_eq!(badness(Status::Contact, 0.1, 500.0, 2.35), 0.0);
+        assert_eq!(badness(Status::Diverged, f64::NAN, f64::NAN, 2.35), 1.0);
+        assert!(badness(Status::Ok, 0.0, f64::INFINITY, 2.35) < 0.0);
+        for s in Status::ALL {
+            assert_eq!(badness(s, 0.05, 100.0, 2.35) >= 0.0, s != Status::Ok, "{s:?}");
+        }
+    }
+}

@@ -1,0 +1,223 @@
+//! Executing a rare-event study (`[study] method = "importance" | "subset"`,
+//! issue 14): the estimators of [`crate::rare`] drive the lane kernel through
+//! [`EngineLimitState`]. Each batch the estimator asks for is one Parquet
+//! part (`parts/part-<stage>.parquet`) of consecutive run ids, with the
+//! columns `stage`, `level`, `weight` and `badness`. The estimators are
+//! deterministic given the badness of what they asked, so a resumed study
+//! replays them: a batch whose part the manifest vouches for is read back
+//! instead of simulated, and the study continues where it was stopped, with
+//! the same rows.
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use super::batch::simulate_with;
+use super::record::{io_err, manifest_of};
+use super::{PartFormat, PartsRun, RunError};
+use crate::output::readback::check_part;
+use crate::output::summary::{equivalent_mc_runs, EstimatorSummary};
+use crate::output::{write_parquet_atomic, PartEntry, RowDigest, Summary};
+use crate::rare::badness::badness;
+use crate::rare::importance::{self, ImportanceSettings};
+use crate::rare::subset::{self, SubsetSettings};
+use crate::rare::{Estimate, LimitState, Stage};
+use crate::study::{Draws, Method};
+
+/// The lane kernel as a limit state: each batch of standard normal points
+/// becomes runs (their `[vary]` inputs by the isoprobabilistic transform),
+/// one Parquet part, and the runs' badness.
+pub(super) struct EngineLimitState<'a> {
+    cx: &'a PartsRun<'a>,
+    format: PartFormat,
+    done: &'a AtomicU64,
+    dim: usize,
+    fh0_design_nm: f64,
+    next_id: u64,
+    stage: u32,
+    /// Parts written or kept, in stage order.
+    pub entries: Vec<PartEntry>,
+    /// Parts kept by `--resume`, their runs, and the ones redone (why).
+    pub kept: (u64, u64, Vec<String>),
+    /// Rows that failed.
+    pub failing: u64,
+}
+
+impl<'a> EngineLimitState<'a> {
+    pub(super) fn new(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Self {
+        EngineLimitState {
+            cx,
+            format: PartFormat::new(cx.study),
+            done,
+            dim: cx.sampler.normal_dim(),
+            fh0_design_nm: cx.study.point_settings(0).params.slider.fh0 * 1e9,
+            next_id: 0,
+            stage: 0,
+            entries: Vec::new(),
+            kept: (0, 0, Vec::new()),
+            failing: 0,
+        }
+    }
+
+    fn of_digest(&self, d: &RowDigest) -> f64 {
+        badness(d.status, d.fhm_max_abs_nm, d.margin_per_s, self.fh0_design_nm)
+    }
+
+    /// The part of this stage as the manifest vouches for it, if `--resume`
+    /// finds it intact (its badness read back).
+    fn kept_part(&mut self, path: &std::path::Path, entry: &PartEntry) -> Option<Vec<f64>> {
+        let cx = self.cx;
+        if !cx.resume || !path.exists() {
+            return None;
+        }
+        let vouched = cx.vouched.iter().find(|e| e.file == entry.file && !e.digest.is_empty());
+        let checked = match vouched {
+            Some(v) => check_part(
+                path,
+                &self.format.identity(cx.study, Some(v.digest.clone())),
+                entry.first_run,
+                entry.first_run + entry.runs,
+            ),
+            None => {
+                self.kept.2.push(format!("{}: not listed with a digest in the manifest", path.display()));
+                return None;
+            }
+        };
+        match checked {
+            Ok(digests) => {
+                self.kept.0 += 1;
+                self.kept.1 += entry.runs;
+                self.done.fetch_add(entry.runs, Ordering::Relaxed);
+                self.entries.push(PartEntry { digest: vouched.expect("checked").digest.clone(), ..entry.clone() });
+                Some(digests.iter().map(|d| self.of_digest(d)).collect())
+            }
+            Err(bad) => {
+                self.kept.2.push(bad.to_string());
+                None
+            }
+        }
+    }
+}
+
+impl LimitState for EngineLimitState<'_> {
+    type Error = RunError;
+
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn badness(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<f64>, RunError> {
+        if points.is_empty() {
+            return Ok(Vec::new());
+        }
+        let cx = self.cx;
+        let first = self.next_id;
+        let n = points.len() as u64;
+        let index = self.stage;
+        self.next_id += n;
+        self.stage += 1;
+        let path = cx.folder.part(index as u64);
+        let entry = PartEntry {
+            file: crate::output::folder::part_file_name(index as u64),
+            first_run: first,
+            runs: n,
+            digest: String::new(),
+        };
+        let bad = match self.kept_part(&path, &entry) {
+            Some(bad) => bad,
+            None => {
+                let idx: Vec<usize> = (0..points.len()).collect();
+                let prepare = |i: usize| {
+                    let id = first + i as u64;
+                    let draws = Draws::Normal { u: &points[i], index: id };
+                    cx.sampler.prepare_with(id, true, draws).map_err(|source| RunError::Design { run_id: id, source })
+                };
+                let mut rows = simulate_with(cx.sampler, &idx, prepare, cx.lanes, self.done)?;
+                let mut bad = Vec::with_capacity(rows.len());
+                for (i, r) in rows.iter_mut().enumerate() {
+                    let b = self.of_digest(&RowDigest::from(&*r));
+                    r.rare = Some(crate::output::parquet::RareTag {
+                        stage: index,
+                        level: stage.level,
+                        weight: stage.weights.map(|w| w[i]),
+                        badness: b,
+                    });
+                    bad.push(b);
+                }
+                let f = &self.format;
+                let batch =
+                    crate::output::parquet::rows_to_batch(&f.schema, &f.inputs, &rows, &path.display().to_string())?;
+                write_parquet_atomic(&path, cx.folder.root(), &f.schema, &[batch], &f.meta)?;
+                let digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
+                self.entries.push(PartEntry { digest, ..entry });
+                bad
+            }
+        };
+        self.failing += bad.iter().filter(|&&b| b >= 0.0).count() as u64;
+        let manifest = manifest_of(cx.study, cx.plan, cx.lanes.lanes(), &self.entries, false);
+        manifest.write(&cx.plan.manifest_path(cx.folder))?;
+        Ok(bad)
+    }
+}
+
+/// Run the study's rare-event method over the lane kernel; its summary and
+/// the engine state (parts written and kept).
+pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summary, EngineLimitState<'a>), RunError> {
+    let st = cx.study;
+    let e = &st.estimation;
+    let mut ls = EngineLimitState::new(cx, done);
+    let estimate: Estimate = match e.method {
+        Method::Importance => importance::estimate(
+            &mut ls,
+            &ImportanceSettings {
+                budget: st.runs,
+                block: e.level_runs as usize,
+                target_rel_ci: e.target_rel_ci,
+                seed: st.seed,
+                ..Default::default()
+            },
+        )?,
+        Method::Subset => subset::estimate(
+            &mut ls,
+            &SubsetSettings {
+                n: e.level_runs as usize,
+                seed: st.seed,
+                budget: st.runs,
+                target_rel_ci: e.target_rel_ci,
+                ..Default::default()
+            },
+        )?,
+        Method::Mc => unreachable!("plain Monte Carlo runs through run_parts"),
+    };
+    let names = st.varied_columns();
+    let per_run: Vec<_> = st.vary.iter().filter(|v| !v.key.per_bump()).collect();
+    let design_point = estimate
+        .centre
+        .iter()
+        .zip(&per_run)
+        .zip(&names)
+        .map(|((&u, v), n)| (n.clone(), v.dist.from_normal(u)))
+        .collect();
+    let p = estimate.probability;
+    let summary = Summary {
+        study: st.name.clone(),
+        spec_hash: st.hash(),
+        runs: estimate.evaluations,
+        points: Vec::new(),
+        sensitivity: Vec::new(),
+        method: e.method.name().into(),
+        failure_probability: p,
+        failure_probability_ci95: estimate.ci95,
+        runs_used: estimate.evaluations,
+        stopped_because: estimate.stopped_because.name().into(),
+        estimator: Some(EstimatorSummary {
+            cov: estimate.cov,
+            effective_samples: estimate.effective_samples,
+            equivalent_mc_runs: equivalent_mc_runs(p, estimate.rel_half_width()),
+            target_rel_ci: e.target_rel_ci,
+            failing_runs: ls.failing,
+            levels: estimate.levels,
+            design_point,
+            history: estimate.history,
+        }),
+    };
+    Ok((summary, ls))
+}
