@@ -194,3 +194,14 @@ fn the_study_file_rules_of_method_and_target() {
     let err = run_study(&study, &opts).unwrap_err().to_string();
     assert!(err.contains("cannot be split into shards") && !out.exists(), "{err}");
 }
+
+#[test]
+fn check_names_the_method_and_its_stopping_rule() {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cfp-mc"))
+        .args(["check", "specs/rare-failure.toml"])
+        .output()
+        .unwrap();
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.contains("method     importance: at most 50000 runs") && out.contains("within ±10 %"), "{out}");
+}

@@ -230,6 +230,17 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         total,
         if study.open_loop_baseline { ", each also open loop" } else { "" }
     ));
+    let e = &study.estimation;
+    if study.is_rare() || e.target_rel_ci.is_some() {
+        o.push_str(&format!(
+            "method     {}: at most {} runs{}{}\n",
+            e.method.name(),
+            total,
+            e.target_rel_ci
+                .map_or(String::new(), |t| format!(", stopping once the 95 % interval is within ±{:.0} %", 100.0 * t)),
+            if study.is_rare() { format!(", {} runs per batch", e.level_runs) } else { String::new() }
+        ));
+    }
     o.push_str(&format!(
         "time       {} ms per run ({} ms settling), dt {} ns: {} steps; {:.3e} lane-steps in all\n",
         study.duration * 1e3,
