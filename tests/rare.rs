@@ -81,7 +81,10 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     assert!(is.runs_used <= 10_000, "{}", is.runs_used);
     let est = is.estimator.as_ref().unwrap();
     assert!(est.equivalent_mc_runs > 5.0 * is.runs_used as f64, "{est:?}");
-    assert!(est.design_point.iter().any(|(k, v)| k == "bias_v" && *v > 0.8), "{:?}", est.design_point);
+    let split: f64 = est.by_status.values().sum();
+    assert!((split / is.failure_probability - 1.0).abs() < 1e-9, "{:?}", est.by_status);
+    let heaviest = est.proposal.iter().max_by(|a, b| a.share.total_cmp(&b.share)).unwrap();
+    assert!(heaviest.centre.iter().any(|(k, v)| k == "bias_v" && *v > 0.8), "{:?}", est.proposal);
     // Subset simulation climbs through levels and records them.
     let sse = ss.estimator.as_ref().unwrap();
     assert!(!sse.levels.is_empty() && sse.levels.iter().all(|&c| c < 0.0), "{sse:?}");

@@ -445,12 +445,26 @@ pub struct EstimatorSummary {
     /// Subset simulation's intermediate badness thresholds.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub levels: Vec<f64>,
-    /// Importance sampling's proposal centre in the inputs' file units.
+    /// Importance sampling's proposal: each Gaussian's share and centre,
+    /// the centre in the inputs' file units.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub design_point: Vec<(String, f64)>,
+    pub proposal: Vec<ProposalComponent>,
+    /// Importance sampling: the estimate split by the status the failing
+    /// draws had (`contact`, `unstable`, ...): which failure mode costs what.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub by_status: BTreeMap<String, f64>,
     /// The estimate against runs used (plain Monte Carlo with
     /// `target_rel_ci`: after each part; empty without it).
     pub history: Vec<crate::rare::HistoryPoint>,
+}
+
+/// One Gaussian of an importance-sampling proposal, in file units.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProposalComponent {
+    /// Its weight in the mixture.
+    pub share: f64,
+    /// Its centre: each varied input's value there.
+    pub centre: Vec<(String, f64)>,
 }
 
 /// Plain Monte Carlo runs for the relative half-width `h` at probability `p`.
@@ -696,6 +710,10 @@ impl Summary {
                 sci(e.equivalent_mc_runs),
                 e.equivalent_mc_runs / self.runs_used.max(1) as f64
             ));
+            if !e.by_status.is_empty() {
+                let parts: Vec<String> = e.by_status.iter().map(|(k, p)| format!("{k} {}", sci(*p))).collect();
+                line.push_str(&format!("\nby failure mode: {}", parts.join(", ")));
+            }
         }
         line + "\n"
     }

@@ -19,6 +19,7 @@
 //! `target_rel_ci` and the run budget; the search spends at most half the
 //! budget.
 
+use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
 use super::{rel_half_width, stream, Estimate, HistoryPoint, LimitState, Stage, Stop};
@@ -38,23 +39,58 @@ pub struct ImportanceSettings {
     pub rho: f64,
     /// Search stages at most.
     pub max_stages: usize,
+    /// Gaussians in the proposal (chosen default 2: the slider has two
+    /// failure regions, contact and instability; a unimodal failure region
+    /// gets two nearby ones).
+    pub components: usize,
     /// Seed of the streams (`importance:search<k>`, `importance:sample`).
     pub seed: u64,
 }
 
 impl Default for ImportanceSettings {
     fn default() -> Self {
-        ImportanceSettings { budget: 2000, block: 200, target_rel_ci: None, rho: 0.1, max_stages: 20, seed: 1 }
+        ImportanceSettings {
+            budget: 2000,
+            block: 200,
+            target_rel_ci: None,
+            rho: 0.1,
+            max_stages: 20,
+            components: 2,
+            seed: 1,
+        }
     }
 }
 
-/// The proposal N(c, diag(σ²)) in standard normal space.
+/// One Gaussian of the proposal: N(c, diag(σ²)) with weight `share`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct Proposal {
+pub struct Component {
+    /// Its weight in the mixture.
+    pub share: f64,
     /// Centre `c`.
     pub centre: Vec<f64>,
     /// Standard deviations `σ`, kept in [`SPREAD_RANGE`].
     pub spread: Vec<f64>,
+}
+
+impl Component {
+    /// `ln N(u; c, diag(σ²))` without the `-d/2 ln 2π` every density shares.
+    fn ln_density(&self, u: &[f64]) -> f64 {
+        let mut l = 0.0;
+        for ((&x, &c), &s) in u.iter().zip(&self.centre).zip(&self.spread) {
+            let z = (x - c) / s;
+            l -= 0.5 * z * z + s.ln();
+        }
+        l
+    }
+}
+
+/// The proposal: a mixture of Gaussians in standard normal space, so that
+/// failure regions in different directions (the slider's contact at high
+/// bias and its instability at low pitch stiffness) are each sampled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Proposal {
+    /// The components, shares summing to 1.
+    pub components: Vec<Component>,
 }
 
 /// The range the cross-entropy update may give each `σ_i` (chosen). Never
@@ -64,22 +100,37 @@ pub struct Proposal {
 /// where the failures spread out more than the nominal distribution.
 pub const SPREAD_RANGE: (f64, f64) = (1.0, 1.5);
 
+/// EM iterations of each mixture fit.
+const EM_ITERATIONS: usize = 30;
+
 impl Proposal {
     fn standard(d: usize) -> Self {
-        Proposal { centre: vec![0.0; d], spread: vec![1.0; d] }
+        Proposal { components: vec![Component { share: 1.0, centre: vec![0.0; d], spread: vec![1.0; d] }] }
     }
 
-    /// `block` points from the stream `stage`, numbered from `from`.
+    /// `block` points from the stream `stage`, numbered from `from`: each
+    /// picks its component, then its coordinates.
     fn draw(&self, seed: u64, stage: &str, from: u64, block: usize) -> Vec<Vec<f64>> {
         (from..from + block as u64)
             .map(|i| {
                 let mut r = stream(seed, stage, i);
-                self.centre
+                let pick: f64 = r.random();
+                let mut acc = 0.0;
+                let k = self
+                    .components
                     .iter()
-                    .zip(&self.spread)
-                    .map(|(&c, &s)| {
+                    .position(|c| {
+                        acc += c.share;
+                        pick < acc
+                    })
+                    .unwrap_or(self.components.len() - 1);
+                let c = &self.components[k];
+                c.centre
+                    .iter()
+                    .zip(&c.spread)
+                    .map(|(&m, &s)| {
                         let z: f64 = StandardNormal.sample(&mut r);
-                        s.mul_add(z, c)
+                        s.mul_add(z, m)
                     })
                     .collect()
             })
@@ -88,22 +139,79 @@ impl Proposal {
 
     /// The likelihood ratio `φ(u)/q(u)` of N(0, I) to this proposal.
     fn ratio(&self, u: &[f64]) -> f64 {
-        let mut log = 0.0;
-        for ((&x, &c), &s) in u.iter().zip(&self.centre).zip(&self.spread) {
-            let z = (x - c) / s;
-            log += 0.5 * (z * z - x * x) + s.ln();
+        let ln_phi = -0.5 * u.iter().map(|x| x * x).sum::<f64>();
+        let ln: Vec<f64> = self.components.iter().map(|c| c.share.ln() + c.ln_density(u)).collect();
+        let top = ln.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let ln_q = top + ln.iter().map(|l| (l - top).exp()).sum::<f64>().ln();
+        (ln_phi - ln_q).exp()
+    }
+
+    /// The mixture of `k` components fitted to the weighted points `elite`
+    /// by EM (diagonal spreads clamped to [`SPREAD_RANGE`]), started from the
+    /// heaviest point and then, for each further component, the point
+    /// farthest from the centres so far.
+    fn fit(elite: &[(&Vec<f64>, f64)], k: usize) -> Self {
+        let d = elite[0].0.len();
+        let dist2 = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>();
+        let heaviest = elite.iter().max_by(|a, b| a.1.total_cmp(&b.1)).expect("elite is not empty");
+        let mut centres = vec![heaviest.0.clone()];
+        while centres.len() < k.min(elite.len()) {
+            let far = elite
+                .iter()
+                .max_by(|a, b| {
+                    let m = |u: &[f64]| centres.iter().map(|c| dist2(u, c)).fold(f64::INFINITY, f64::min);
+                    m(a.0).total_cmp(&m(b.0))
+                })
+                .expect("elite is not empty");
+            centres.push(far.0.clone());
         }
-        log.exp()
+        let n = centres.len();
+        let mut q = Proposal {
+            components: centres
+                .into_iter()
+                .map(|c| Component { share: 1.0 / n as f64, centre: c, spread: vec![1.0; d] })
+                .collect(),
+        };
+        for _ in 0..EM_ITERATIONS {
+            // Responsibilities times the point weights.
+            let resp: Vec<Vec<f64>> = elite
+                .iter()
+                .map(|(u, w)| {
+                    let ln: Vec<f64> = q.components.iter().map(|c| c.share.ln() + c.ln_density(u)).collect();
+                    let top = ln.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+                    let e: Vec<f64> = ln.iter().map(|l| (l - top).exp()).collect();
+                    let sum: f64 = e.iter().sum();
+                    e.iter().map(|x| w * x / sum).collect()
+                })
+                .collect();
+            let total: f64 = resp.iter().flatten().sum();
+            for (j, c) in q.components.iter_mut().enumerate() {
+                let rj: f64 = resp.iter().map(|r| r[j]).sum();
+                if !(rj > 0.0) {
+                    c.share = 0.0;
+                    continue;
+                }
+                c.share = rj / total;
+                for i in 0..d {
+                    let m = elite.iter().zip(&resp).map(|((u, _), r)| r[j] * u[i]).sum::<f64>() / rj;
+                    let v = elite.iter().zip(&resp).map(|((u, _), r)| r[j] * (u[i] - m).powi(2)).sum::<f64>() / rj;
+                    c.centre[i] = m;
+                    c.spread[i] = v.sqrt().clamp(SPREAD_RANGE.0, SPREAD_RANGE.1);
+                }
+            }
+            q.components.retain(|c| c.share > 0.0);
+        }
+        q
     }
 }
 
 /// The cross-entropy search for the proposal and the evaluations it used:
 /// from N(0, I), each stage draws `block` points of the current proposal,
-/// takes the level `γ = min(0, (1-ρ) quantile of b)` and moves the proposal
-/// to the mean and per-component spread of the points with `b ≥ γ`, weighted
-/// by their likelihood ratio to N(0, I). It ends once `γ` reaches 0 (the
-/// proposal then matches the failures), or when another stage would pass
-/// half the budget.
+/// takes the level `γ = min(0, (1-ρ) quantile of b)` and fits the mixture
+/// of `components` Gaussians to the points with `b ≥ γ`, weighted by their
+/// likelihood ratio to N(0, I) (Kurtz & Song 2013). It ends once `γ`
+/// reaches 0 (the proposal then matches the failures), or when another
+/// stage would pass half the budget.
 pub fn search<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<(Proposal, u64), L::Error> {
     let d = ls.dim();
     let mut q = Proposal::standard(d);
@@ -119,18 +227,15 @@ pub fn search<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<(Prop
         order.sort_by(|&i, &j| b[j].total_cmp(&b[i]));
         let elite_n = ((s.rho * b.len() as f64).ceil() as usize).clamp(1, b.len());
         let gamma = b[order[elite_n - 1]].min(0.0);
-        let elite: Vec<(&Vec<f64>, f64)> =
-            points.iter().zip(&b).filter(|(_, &bi)| bi >= gamma).map(|(u, _)| (u, q.ratio(u))).collect();
-        let sum_w: f64 = elite.iter().map(|(_, w)| w).sum();
-        if sum_w > 0.0 && sum_w.is_finite() {
-            let mean: Vec<f64> = (0..d).map(|i| elite.iter().map(|(u, w)| w * u[i]).sum::<f64>() / sum_w).collect();
-            let spread: Vec<f64> = (0..d)
-                .map(|i| {
-                    let var = elite.iter().map(|(u, w)| w * (u[i] - mean[i]).powi(2)).sum::<f64>() / sum_w;
-                    var.sqrt().clamp(SPREAD_RANGE.0, SPREAD_RANGE.1)
-                })
-                .collect();
-            q = Proposal { centre: mean, spread };
+        let elite: Vec<(&Vec<f64>, f64)> = points
+            .iter()
+            .zip(&b)
+            .filter(|(_, &bi)| bi >= gamma)
+            .map(|(u, _)| (u, q.ratio(u)))
+            .filter(|(_, w)| *w > 0.0 && w.is_finite())
+            .collect();
+        if !elite.is_empty() {
+            q = Proposal::fit(&elite, s.components);
         }
         if gamma >= 0.0 {
             break;
@@ -197,7 +302,7 @@ pub fn estimate<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<Est
         evaluations: search_calls + drawn,
         effective_samples: ess,
         levels: Vec::new(),
-        centre: q.centre,
+        proposal: q.components.iter().map(|c| (c.share, c.centre.clone())).collect(),
         stopped_because,
         history,
     })
@@ -215,7 +320,7 @@ mod tests {
     fn the_centre_of_a_linear_limit_state_is_on_its_normal_past_beta() {
         let s = ImportanceSettings { block: 1000, budget: 20_000, ..Default::default() };
         let (q, calls) = search(&mut linear(10, 4.75), &s).unwrap();
-        let u = &q.centre;
+        let u = &q.components.iter().max_by(|a, b| a.share.total_cmp(&b.share)).unwrap().centre;
         let r: f64 = u.iter().map(|x| x * x).sum::<f64>().sqrt();
         let along: f64 = u.iter().sum::<f64>() / 10f64.sqrt();
         assert!((4.75..5.6).contains(&r) && along / r > 0.97, "{r} {along}");
@@ -245,7 +350,7 @@ mod tests {
     fn intervals_cover_and_the_estimator_is_unbiased() {
         for (dim, beta) in [(2, 3.09), (10, 4.75)] {
             assert_covers_50_seeds(&format!("d {dim} β {beta}"), normal_tail(beta), |seed| {
-                let s = ImportanceSettings { budget: 1600, seed, ..Default::default() };
+                let s = ImportanceSettings { budget: 3000, seed, ..Default::default() };
                 estimate(&mut linear(dim, beta), &s).unwrap()
             });
         }
@@ -266,11 +371,29 @@ mod tests {
         };
         let e = estimate(&mut linear(6, 4.75), &s(2)).unwrap();
         assert_eq!(e.stopped_because, Stop::TargetRelCi);
-        assert!(e.rel_half_width() <= 0.1 && e.evaluations < 5_000, "{e:?}");
+        assert!(e.rel_half_width() <= 0.1 && e.evaluations < 8_000, "{e:?}");
         assert!(e.history.len() >= 2 && e.history.last().unwrap().probability == e.probability);
         assert_covers_50_seeds("stopped at 10 %", want, |seed| estimate(&mut linear(6, 4.75), &s(seed)).unwrap());
         // A budget too small for the target says so.
         let tight = ImportanceSettings { budget: 300, target_rel_ci: Some(0.001), ..s(3) };
         assert_eq!(estimate(&mut linear(6, 4.75), &tight).unwrap().stopped_because, Stop::Runs);
+    }
+
+    /// Two failure regions apart: the mixture puts a Gaussian on each, and
+    /// the estimate is the sum (one Gaussian would see one region, half).
+    #[test]
+    fn two_failure_regions_are_both_sampled() {
+        use super::super::analytic::TwoModes;
+        let beta = 4.0;
+        let want = 1.0 - (1.0 - normal_tail(beta)).powi(2);
+        let s = |seed| ImportanceSettings { budget: 4000, seed, ..Default::default() };
+        let e = estimate(&mut TwoModes { beta }, &s(3)).unwrap();
+        assert!(within_999(&e, want, false), "{e:?} vs {want:e}");
+        let shares: Vec<f64> = e.proposal.iter().map(|p| p.0).collect();
+        assert!(shares.len() == 2 && shares.iter().all(|&x| x > 0.25), "{:?}", e.proposal);
+        assert_covers_50_seeds("two regions", want, |seed| estimate(&mut TwoModes { beta }, &s(seed)).unwrap());
+        let one = ImportanceSettings { components: 1, ..s(3) };
+        let e1 = estimate(&mut TwoModes { beta }, &one).unwrap();
+        assert!(e1.probability < 0.75 * want, "one Gaussian sees one region: {:e} vs {want:e}", e1.probability);
     }
 }

@@ -96,8 +96,9 @@ pub struct Estimate {
     pub levels: Vec<f64>,
     /// Why the estimator stopped.
     pub stopped_because: Stop,
-    /// Importance sampling's proposal centre `c` (empty for subset simulation).
-    pub centre: Vec<f64>,
+    /// Importance sampling's proposal: each Gaussian's share and centre
+    /// (empty for subset simulation).
+    pub proposal: Vec<(f64, Vec<f64>)>,
     /// The estimate as it developed (subset simulation: the probability of
     /// each level's threshold, then each replicate's combined estimate).
     pub history: Vec<HistoryPoint>,
@@ -203,6 +204,22 @@ pub(crate) mod analytic {
             self.calls += points.len() as u64;
             let norm = (self.dim as f64).sqrt();
             Ok(points.iter().map(|u| u.iter().sum::<f64>() / norm - self.beta).collect())
+        }
+    }
+
+    /// `b(u) = max(u₁, u₂) - β` in 2 dimensions, a series system of two
+    /// failure regions apart: P = 1 - (1 - Φ(-β))².
+    pub struct TwoModes {
+        pub beta: f64,
+    }
+
+    impl LimitState for TwoModes {
+        type Error = std::convert::Infallible;
+        fn dim(&self) -> usize {
+            2
+        }
+        fn badness(&mut self, points: &[Vec<f64>], _: Stage) -> Result<Vec<f64>, Self::Error> {
+            Ok(points.iter().map(|u| u[0].max(u[1]) - self.beta).collect())
         }
     }
 

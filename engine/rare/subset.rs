@@ -102,7 +102,7 @@ pub fn estimate<L: LimitState>(ls: &mut L, s: &SubsetSettings) -> Result<Estimat
         evaluations,
         effective_samples: ess,
         levels: first.levels,
-        centre: Vec::new(),
+        proposal: Vec::new(),
         stopped_because,
         history,
     })
@@ -162,7 +162,7 @@ fn replicate<L: LimitState>(ls: &mut L, s: &SubsetSettings, r: u64) -> Result<Es
                 evaluations,
                 effective_samples: ess,
                 levels,
-                centre: Vec::new(),
+                proposal: Vec::new(),
                 stopped_because: Stop::Complete,
                 history,
             });

@@ -14,7 +14,7 @@ use super::batch::simulate_with;
 use super::record::{io_err, manifest_of};
 use super::{PartFormat, PartsRun, RunError};
 use crate::output::readback::check_part;
-use crate::output::summary::{equivalent_mc_runs, EstimatorSummary};
+use crate::output::summary::{equivalent_mc_runs, EstimatorSummary, ProposalComponent};
 use crate::output::{write_parquet_atomic, PartEntry, RowDigest, Summary};
 use crate::rare::badness::badness;
 use crate::rare::importance::{self, ImportanceSettings};
@@ -39,6 +39,8 @@ pub(super) struct EngineLimitState<'a> {
     pub kept: (u64, u64, Vec<String>),
     /// Rows that failed.
     pub failing: u64,
+    /// Importance-sampling draws so far, and their `Σ w·1[fail]` by status.
+    by_status: (u64, std::collections::BTreeMap<String, f64>),
 }
 
 impl<'a> EngineLimitState<'a> {
@@ -54,6 +56,7 @@ impl<'a> EngineLimitState<'a> {
             entries: Vec::new(),
             kept: (0, 0, Vec::new()),
             failing: 0,
+            by_status: (0, Default::default()),
         }
     }
 
@@ -62,8 +65,8 @@ impl<'a> EngineLimitState<'a> {
     }
 
     /// The part of this stage as the manifest vouches for it, if `--resume`
-    /// finds it intact (its badness read back).
-    fn kept_part(&mut self, path: &std::path::Path, entry: &PartEntry) -> Option<Vec<f64>> {
+    /// finds it intact (its rows read back).
+    fn kept_part(&mut self, path: &std::path::Path, entry: &PartEntry) -> Option<Vec<RowDigest>> {
         let cx = self.cx;
         if !cx.resume || !path.exists() {
             return None;
@@ -87,7 +90,7 @@ impl<'a> EngineLimitState<'a> {
                 self.kept.1 += entry.runs;
                 self.done.fetch_add(entry.runs, Ordering::Relaxed);
                 self.entries.push(PartEntry { digest: vouched.expect("checked").digest.clone(), ..entry.clone() });
-                Some(digests.iter().map(|d| self.of_digest(d)).collect())
+                Some(digests)
             }
             Err(bad) => {
                 self.kept.2.push(bad.to_string());
@@ -121,8 +124,8 @@ impl LimitState for EngineLimitState<'_> {
             runs: n,
             digest: String::new(),
         };
-        let bad = match self.kept_part(&path, &entry) {
-            Some(bad) => bad,
+        let digests = match self.kept_part(&path, &entry) {
+            Some(digests) => digests,
             None => {
                 let idx: Vec<usize> = (0..points.len()).collect();
                 let prepare = |i: usize| {
@@ -131,16 +134,13 @@ impl LimitState for EngineLimitState<'_> {
                     cx.sampler.prepare_with(id, true, draws).map_err(|source| RunError::Design { run_id: id, source })
                 };
                 let mut rows = simulate_with(cx.sampler, &idx, prepare, cx.lanes, self.done)?;
-                let mut bad = Vec::with_capacity(rows.len());
                 for (i, r) in rows.iter_mut().enumerate() {
-                    let b = self.of_digest(&RowDigest::from(&*r));
                     r.rare = Some(crate::output::parquet::RareTag {
                         stage: index,
                         level: stage.level,
                         weight: stage.weights.map(|w| w[i]),
-                        badness: b,
+                        badness: self.of_digest(&RowDigest::from(&*r)),
                     });
-                    bad.push(b);
                 }
                 let f = &self.format;
                 let batch =
@@ -148,9 +148,18 @@ impl LimitState for EngineLimitState<'_> {
                 write_parquet_atomic(&path, cx.folder.root(), &f.schema, &[batch], &f.meta)?;
                 let digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
                 self.entries.push(PartEntry { digest, ..entry });
-                bad
+                rows.iter().map(RowDigest::from).collect()
             }
         };
+        let bad: Vec<f64> = digests.iter().map(|d| self.of_digest(d)).collect();
+        if let Some(w) = stage.weights {
+            self.by_status.0 += w.len() as u64;
+            for ((d, b), w) in digests.iter().zip(&bad).zip(w) {
+                if *b >= 0.0 {
+                    *self.by_status.1.entry(d.status.name().to_string()).or_default() += w;
+                }
+            }
+        }
         self.failing += bad.iter().filter(|&&b| b >= 0.0).count() as u64;
         let manifest = manifest_of(cx.study, cx.plan, cx.lanes.lanes(), &self.entries, false);
         manifest.write(&cx.plan.manifest_path(cx.folder))?;
@@ -189,12 +198,18 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
     };
     let names = st.varied_columns();
     let per_run: Vec<_> = st.vary.iter().filter(|v| !v.key.per_bump()).collect();
-    let design_point = estimate
-        .centre
+    let proposal = estimate
+        .proposal
         .iter()
-        .zip(&per_run)
-        .zip(&names)
-        .map(|((&u, v), n)| (n.clone(), v.dist.from_normal(u)))
+        .map(|(share, centre)| ProposalComponent {
+            share: *share,
+            centre: centre
+                .iter()
+                .zip(&per_run)
+                .zip(&names)
+                .map(|((&u, v), n)| (n.clone(), v.dist.from_normal(u)))
+                .collect(),
+        })
         .collect();
     let p = estimate.probability;
     let summary = Summary {
@@ -215,7 +230,8 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
             target_rel_ci: e.target_rel_ci,
             failing_runs: ls.failing,
             levels: estimate.levels,
-            design_point,
+            proposal,
+            by_status: ls.by_status.1.iter().map(|(k, w)| (k.clone(), w / ls.by_status.0.max(1) as f64)).collect(),
             history: estimate.history,
         }),
     };

@@ -71,7 +71,8 @@ pub(super) fn mc_estimate(points: &[PointAccumulator]) -> (f64, [f64; 2], Estima
         target_rel_ci: None,
         failing_runs: fails,
         levels: Vec::new(),
-        design_point: Vec::new(),
+        proposal: Vec::new(),
+        by_status: Default::default(),
         history: Vec::new(),
     };
     (p, [lo, hi], estimator)
