@@ -1,0 +1,63 @@
+//! The instruction-count workload of the single-thread kernel (issue 16):
+//! 16 runs of each target scenario (paper and yield, as in `kernel.rs`),
+//! two batches of 8 lanes, 1,250 steps each, on the calling thread.
+//!
+//! `.ci/instructions` runs it under valgrind's callgrind, counting only
+//! inside [`workload`], and fails on more than 5 % above the stored
+//! baseline (`benches/instructions.txt`). Instruction counts do not depend
+//! on the machine's load, so a regression shows even when wall time is
+//! noisy. `cargo bench` / `cargo test --benches` run both scenarios once.
+
+use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
+use cfp_mc::integrate::Numerics;
+use cfp_mc::study::{parse_study, PreparedRun, Sampler};
+
+/// Paper case: closed loop, short-range forces, 0.5 V bias, one harmonic, dt 10 ns.
+const PAPER: &str = r#"
+[study]
+name = "count-paper"
+runs = 16
+duration_ms = 0.0125
+settle_ms = 0.01
+[forces]
+bias_v = 0.5
+[[disk.harmonic]]
+amplitude_pkpk_nm = 2.0
+wavelength_mm = 0.2
+"#;
+
+fn spec(name: &str) -> String {
+    match name {
+        "paper" => PAPER.to_string(),
+        _ => std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/yield-baseline.toml"))
+            .expect("specs/yield-baseline.toml")
+            .replace("runs = 10000", "runs = 16")
+            .replace("duration_ms = 1.0", "duration_ms = 0.0125")
+            .replace("settle_ms = 0.2", "settle_ms = 0.01")
+            .replace("trace_runs = [0]", "trace_runs = []"),
+    }
+}
+
+/// The counted work: the kernel over `runs`, 8 lanes at a time.
+#[inline(never)]
+fn workload(runs: &mut [PreparedRun], num: &Numerics) -> usize {
+    runs.chunks_mut(8)
+        .map(|chunk| {
+            let mut lanes: Vec<Lane> =
+                chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+            simulate_lanes::<8>(&mut lanes, num).len()
+        })
+        .sum()
+}
+
+fn main() {
+    let asked: Vec<String> = std::env::args().skip(1).filter(|a| a == "paper" || a == "yield").collect();
+    let names = if asked.is_empty() { vec!["paper".to_string(), "yield".to_string()] } else { asked };
+    for name in names {
+        let study = parse_study(&spec(&name), &name).expect("valid spec");
+        let sampler = Sampler::new(&study).expect("designed");
+        let mut runs: Vec<PreparedRun> = (0..study.runs).map(|i| sampler.prepare(i, true).expect("run")).collect();
+        let done = workload(&mut runs, &study.numerics());
+        println!("{name}: {done} runs × {} steps", study.steps());
+    }
+}
