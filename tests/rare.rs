@@ -102,6 +102,21 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     let sum: f64 = drawn.iter().filter(|r| f(&r[badness]) >= 0.0).map(|r| f(&r[weight])).sum();
     let estimate = sum / drawn.len() as f64;
     assert!((estimate / is.failure_probability - 1.0).abs() < 1e-9, "{estimate} vs {}", is.failure_probability);
+    // A failing draw traced from the folder is its row, bit for bit (from
+    // its `u_<key>` columns): the printed statistics equal the row's.
+    let failing = drawn.iter().find(|r| f(&r[badness]) >= 0.0).expect("a failing draw");
+    let id = &failing[0];
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cfp-mc"))
+        .args(["trace", dir.to_str().unwrap(), "--run-id", id])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains(&format!("{:<20} {}", "status", failing[col("status")])), "{text}");
+    for name in ["fhm_max_abs_nm", "gap_min_nm", "v_peak_v", "margin_per_s"] {
+        let want = format!("{name:<20} {:.6}", f(&failing[col(name)]));
+        assert!(text.contains(&want), "{want} not in\n{text}");
+    }
     // The report shows the estimate and its history, and draws no yields
     // from rows that are not the slider population.
     let report = cfp_mc::output::report::write_report(&dir).unwrap();

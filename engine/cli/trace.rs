@@ -8,7 +8,7 @@ use clap::Args;
 
 use crate::output::parquet::trace_schema;
 use crate::output::{write_parquet_atomic, StudyFolder, TraceTable};
-use crate::runner::{file_metadata, trace_run};
+use crate::runner::{file_metadata, trace_prepared};
 use crate::study::Sampler;
 
 /// `trace` arguments.
@@ -45,28 +45,58 @@ fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
     })
 }
 
-/// Run `trace`; returns the text to print.
-pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
-    let study = load(&args.spec)?;
-    if study.is_rare() {
+/// The standard normal point of run `id` (its `u_<key>` columns) as the
+/// rare-event study folder `dir` recorded it in its rows.
+fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) -> anyhow::Result<Vec<f64>> {
+    let method = study.estimation.method.name();
+    if !dir.is_dir() {
         return Err(super::BadInput(format!(
-            "{} estimates by method = \"{}\": its runs are chosen as it goes, so a run id does not name its draws; \
-             its rows hold every input, to rerun one as a study of its own",
-            args.spec.display(),
-            study.estimation.method.name()
+            "{} estimates by method = \"{method}\": its runs are chosen as it goes, so trace one from its study \
+             folder (cfp-mc trace <folder> --run-id N), whose rows hold the draws",
+            dir.display()
         ))
         .into());
     }
-    if args.run_id >= study.total_runs() {
-        return Err(
-            super::BadInput(format!("--run-id {}: the study has runs 0..{}", args.run_id, study.total_runs())).into()
-        );
-    }
+    let names: Vec<String> = study.varied_columns().iter().map(|k| format!("u_{k}")).collect();
+    let mut cols: Vec<&str> = vec!["run_id"];
+    cols.extend(names.iter().map(String::as_str));
+    let table = crate::output::table::read_columns(&StudyFolder::new(dir).parts_dir(), &cols, usize::MAX)?;
+    let row = table.get("run_id").iter().position(|&r| r == id as f64).ok_or_else(|| {
+        super::BadInput(format!("--run-id {id}: {} has no row with that run id ({} rows)", dir.display(), table.rows()))
+    })?;
+    Ok(names.iter().map(|n| table.get(n)[row]).collect())
+}
+
+/// Run `trace`; returns the text to print.
+pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
+    let study = load(&args.spec)?;
     if args.decimate == 0 {
         return Err(super::BadInput("--decimate must be at least 1".into()).into());
     }
     let sampler = Sampler::new(&study)?;
-    let traced = trace_run(&sampler, args.run_id, true, args.decimate)?;
+    // A rare-event study's run ids do not name their draws: its rows hold
+    // them, so its runs are traced from its folder's rows.
+    let given = if study.is_rare() { Some(rare_row_values(&args.spec, &study, args.run_id)?) } else { None };
+    let prepared = |closed: bool| -> anyhow::Result<crate::study::PreparedRun> {
+        Ok(match &given {
+            Some(values) => {
+                let draws = crate::study::Draws::Normal { u: values, index: args.run_id };
+                sampler.prepare_with(args.run_id, closed, draws)?
+            }
+            None => {
+                if args.run_id >= study.total_runs() {
+                    return Err(super::BadInput(format!(
+                        "--run-id {}: the study has runs 0..{}",
+                        args.run_id,
+                        study.total_runs()
+                    ))
+                    .into());
+                }
+                sampler.prepare(args.run_id, closed)?
+            }
+        })
+    };
+    let traced = trace_prepared(&sampler, prepared(true)?, args.decimate)?;
     let table = TraceTable { run_id: vec![args.run_id as i64; traced.rows.len()], rows: traced.rows };
     let (run, stats) = (traced.run, traced.stats);
     let out = args.out.clone().unwrap_or_else(|| StudyFolder::new(study.out_dir()).trace_of_run(args.run_id));
@@ -86,7 +116,7 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     }
     text.push_str(&super::format_stats(&stats));
     if study.open_loop_baseline {
-        let o = trace_run(&sampler, args.run_id, false, u64::MAX)?.stats;
+        let o = trace_prepared(&sampler, prepared(false)?, u64::MAX)?.stats;
         text.push_str(&format!(
             "\nopen loop (controller off, same run): status {}, gap_min_nm {:.4}, contact_events {}, contact_time_us {:.1}\n",
             o.status.name(), o.gap_min_nm, o.contact_events, o.contact_time_us

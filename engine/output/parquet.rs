@@ -41,7 +41,7 @@ pub struct RunRow {
 }
 
 /// The rare-event columns of a row (issue 14).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RareTag {
     /// The batch of the estimator that asked for the run (one part each).
     pub stage: u32,
@@ -51,6 +51,10 @@ pub struct RareTag {
     pub weight: Option<f64>,
     /// The run's badness ([`crate::rare::badness`]): `≥ 0` fails.
     pub badness: f64,
+    /// The standard normal point the run was drawn from, one per per-run
+    /// `[vary]` key (columns `u_<key>`): exact, where the input columns are
+    /// rounded to 12 digits, so `cfp-mc trace` reruns the row bit for bit.
+    pub u: Vec<f64>,
 }
 
 /// A run's exposure over its statistics window `[settle, duration)`: the
@@ -119,8 +123,9 @@ pub struct InputColumn {
 pub const RARE_COLUMNS: [&str; 4] = ["stage", "level", "weight", "badness"];
 
 /// The run-table schema for input columns `inputs`, with `open_*` columns
-/// when `open` and the [`RARE_COLUMNS`] when `rare`.
-pub fn run_schema(inputs: &[InputColumn], open: bool, rare: bool) -> SchemaRef {
+/// when `open`, and the [`RARE_COLUMNS`] and `u_<key>` for each of `rare`
+/// (the per-run `[vary]` keys) when it is given.
+pub fn run_schema(inputs: &[InputColumn], open: bool, rare: Option<&[String]>) -> SchemaRef {
     let mut fields = vec![
         Field::new("run_id", DataType::Int64, false),
         Field::new("point", DataType::Int32, false),
@@ -137,11 +142,14 @@ pub fn run_schema(inputs: &[InputColumn], open: bool, rare: bool) -> SchemaRef {
     if open {
         stat_fields("open_", &mut fields);
     }
-    if rare {
+    if let Some(keys) = rare {
         fields.push(Field::new(RARE_COLUMNS[0], DataType::Int32, false));
         fields.push(Field::new(RARE_COLUMNS[1], DataType::Int32, false));
         fields.push(Field::new(RARE_COLUMNS[2], DataType::Float64, true));
         fields.push(Field::new(RARE_COLUMNS[3], DataType::Float64, false));
+        for k in keys {
+            fields.push(Field::new(format!("u_{k}"), DataType::Float64, false));
+        }
     }
     Arc::new(Schema::new(fields))
 }
@@ -187,11 +195,17 @@ pub fn rows_to_batch(
         stat_columns(rows.iter().map(|r| r.open.as_ref().expect("every row has open stats")), &mut cols);
     }
     if schema.column_with_name(RARE_COLUMNS[0]).is_some() {
-        let tag = |r: &RunRow| r.rare.expect("every row of a rare-event study has its tag");
+        fn tag(r: &RunRow) -> &RareTag {
+            r.rare.as_ref().expect("every row of a rare-event study has its tag")
+        }
         cols.push(Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| tag(r).stage as i32))));
         cols.push(Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| tag(r).level as i32))));
         cols.push(Arc::new(Float64Array::from_iter(rows.iter().map(|r| tag(r).weight))));
         cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| tag(r).badness))));
+        let dim = rows.first().map_or(0, |r| tag(r).u.len());
+        for j in 0..dim {
+            cols.push(Arc::new(Float64Array::from_iter_values(rows.iter().map(|r| tag(r).u[j]))));
+        }
     }
     RecordBatch::try_new(schema.clone(), cols)
         .map_err(|e| OutputError::Encode { path: path.into(), message: e.to_string() })

@@ -134,7 +134,11 @@ pub struct TracedRun {
 
 /// Trace run `id` of `sampler` (`closed_loop = false`: its open-loop twin).
 pub fn trace_run(sampler: &Sampler, id: u64, closed_loop: bool, decimate: u64) -> Result<TracedRun, RunError> {
-    let run = prepare(sampler, id, closed_loop)?;
+    trace_prepared(sampler, prepare(sampler, id, closed_loop)?, decimate)
+}
+
+/// Trace the prepared `run` of `sampler`'s study.
+pub fn trace_prepared(sampler: &Sampler, run: PreparedRun, decimate: u64) -> Result<TracedRun, RunError> {
     let mut runs = [run.clone()];
     let mut rec = TraceRecorder::new(1, decimate);
     let stats = simulate_runs(&mut runs, LaneWidth::W1, &sampler.study().numerics(), &mut rec)[0];

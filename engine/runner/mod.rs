@@ -15,7 +15,7 @@ mod rare;
 mod record;
 mod summarize;
 
-pub use batch::{prepare, simulate_ids, simulate_runs, trace_run, TracedRun};
+pub use batch::{prepare, simulate_ids, simulate_runs, trace_prepared, trace_run, TracedRun};
 pub use progress::Progress;
 pub use record::file_metadata;
 pub use summarize::{summarize, SummarizeReport};
@@ -408,7 +408,8 @@ impl PartFormat {
                 },
             })
             .collect();
-        let schema = run_schema(&inputs, study.open_loop_baseline, study.is_rare());
+        let rare = study.is_rare().then(|| study.varied_columns());
+        let schema = run_schema(&inputs, study.open_loop_baseline, rare.as_deref());
         PartFormat { inputs, schema, meta: file_metadata(study) }
     }
 

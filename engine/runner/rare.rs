@@ -140,6 +140,7 @@ impl LimitState for EngineLimitState<'_> {
                         level: stage.level,
                         weight: stage.weights.map(|w| w[i]),
                         badness: self.of_digest(&RowDigest::from(&*r)),
+                        u: points[i].clone(),
                     });
                 }
                 let f = &self.format;
