@@ -1,7 +1,9 @@
-//! Rare-event estimators in standard normal space (issue 14's core): subset
-//! simulation (Au & Beck 2001) and importance sampling about the FORM design
-//! point, for a limit state given as a scalar **badness** `b(u)` of a
-//! standard normal vector `u` (failure: `b(u) ≥ 0`).
+//! Rare-event estimators in standard normal space (issue 14): subset
+//! simulation (Au & Beck 2001) and importance sampling from a cross-entropy
+//! mixture proposal, for a limit state given as a scalar **badness** `b(u)`
+//! of a standard normal vector `u` (failure: `b(u) ≥ 0`). The engine's limit
+//! state is in `engine/runner/rare.rs`, the slider's badness in [`badness`];
+//! methods and checks are in `engine/rare/README.md`.
 //!
 //! The limit state is evaluated in batches ([`LimitState::badness`]), so the
 //! engine can hand each batch to its lane kernel; every random number comes

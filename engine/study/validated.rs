@@ -40,7 +40,7 @@ pub struct OutputSettings {
 pub enum Method {
     /// Plain Monte Carlo: `runs` independent draws per sweep point.
     Mc,
-    /// Importance sampling about the FORM design point of the badness.
+    /// Importance sampling from a cross-entropy mixture proposal fitted to the badness.
     Importance,
     /// Subset simulation (Au & Beck 2001) on the badness.
     Subset,
