@@ -8,33 +8,16 @@
 //! on the machine's load, so a regression shows even when wall time is
 //! noisy. `cargo bench` / `cargo test --benches` run both scenarios once.
 
+mod common;
+
 use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::integrate::Numerics;
 use cfp_mc::study::{parse_study, PreparedRun, Sampler};
 
-/// Paper case: closed loop, short-range forces, 0.5 V bias, one harmonic, dt 10 ns.
-const PAPER: &str = r#"
-[study]
-name = "count-paper"
-runs = 16
-duration_ms = 0.0125
-settle_ms = 0.01
-[forces]
-bias_v = 0.5
-[[disk.harmonic]]
-amplitude_pkpk_nm = 2.0
-wavelength_mm = 0.2
-"#;
-
 fn spec(name: &str) -> String {
     match name {
-        "paper" => PAPER.to_string(),
-        _ => std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/yield-baseline.toml"))
-            .expect("specs/yield-baseline.toml")
-            .replace("runs = 10000", "runs = 16")
-            .replace("duration_ms = 1.0", "duration_ms = 0.0125")
-            .replace("settle_ms = 0.2", "settle_ms = 0.01")
-            .replace("trace_runs = [0]", "trace_runs = []"),
+        "paper" => common::paper_spec(16),
+        _ => common::yield_spec(16, 0.0125),
     }
 }
 

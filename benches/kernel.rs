@@ -5,6 +5,10 @@
 //!
 //! `cargo bench` measures; `cargo test --benches` runs every bench once (CI).
 
+mod common;
+
+use common::{paper_spec, yield_spec};
+
 use std::time::Duration;
 
 use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
@@ -13,30 +17,6 @@ use cfp_mc::runner::{run_study, Progress, RunOptions};
 use cfp_mc::study::{parse_study, PreparedRun, Sampler, Study};
 use criterion::{criterion_group, criterion_main, BatchSize, BenchmarkId, Criterion, SamplingMode, Throughput};
 use rayon::prelude::*;
-
-/// Paper case: closed loop, short-range forces, 0.5 V bias, one harmonic, dt 10 ns.
-const PAPER: &str = r#"
-[study]
-name = "bench-paper"
-runs = 1024
-duration_ms = 0.0125
-settle_ms = 0.01
-[forces]
-bias_v = 0.5
-[[disk.harmonic]]
-amplitude_pkpk_nm = 2.0
-wavelength_mm = 0.2
-"#;
-
-/// The yield-baseline runs (tolerances, 16-tone random waviness, bumps), shortened.
-fn yield_spec(runs: u64, duration_ms: f64) -> String {
-    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/yield-baseline.toml"))
-        .expect("specs/yield-baseline.toml")
-        .replace("runs = 10000", &format!("runs = {runs}"))
-        .replace("duration_ms = 1.0", &format!("duration_ms = {duration_ms}"))
-        .replace("settle_ms = 0.2", "settle_ms = 0.01")
-        .replace("trace_runs = [0]", "trace_runs = []")
-}
 
 fn prepared(study: &Study) -> Vec<PreparedRun> {
     let sampler = Sampler::new(study).unwrap();
@@ -55,7 +35,7 @@ fn run_all<const W: usize>(mut runs: Vec<PreparedRun>, num: &Numerics) -> usize 
 }
 
 fn kernel(c: &mut Criterion) {
-    for (name, text) in [("paper", PAPER.to_string()), ("yield", yield_spec(1024, 0.0125))] {
+    for (name, text) in [("paper", paper_spec(1024)), ("yield", yield_spec(1024, 0.0125))] {
         let study = parse_study(&text, name).unwrap();
         let runs = prepared(&study);
         let num = study.numerics();

@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 use plotters::prelude::*;
 
 use super::sensitivity::Sensitivity;
-use super::summary::PointSummary;
+use super::summary::{significant, PointSummary};
 use super::table::{read_columns, read_files, Columns};
 use super::{Manifest, OutputError, StudyFolder, Summary};
 use crate::study::keys::Key;
@@ -597,23 +597,6 @@ fn worst_table(inp: &Inputs, folder: &Path) -> String {
     }
     worst.push_str("</table>");
     worst
-}
-
-/// `v` with `digits` significant digits, without trailing zeros.
-fn significant(v: f64, digits: i32) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let decimals = (digits - 1 - v.abs().log10().floor() as i32).max(0) as usize;
-    if !(1e-4..1e7).contains(&v.abs()) {
-        return format!("{v:.*e}", (digits - 1) as usize);
-    }
-    let s = format!("{v:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
-    }
 }
 
 /// The sensitivity ranking as a table.

@@ -692,9 +692,9 @@ impl Summary {
         let [lo, hi] = self.failure_probability_ci95;
         let mut line = format!(
             "P(fail) = {} [{}, {}] (95 %, {}) from {} runs; stopped: {}",
-            sci(self.failure_probability),
-            sci(lo),
-            sci(hi),
+            significant(self.failure_probability, 3),
+            significant(lo, 3),
+            significant(hi, 3),
             self.method,
             self.runs_used,
             match self.stopped_because.as_str() {
@@ -707,11 +707,12 @@ impl Summary {
             line.push_str(&format!(
                 "\n{} failing runs; plain Monte Carlo would need about {} runs for the same interval ({:.0}× more)",
                 e.failing_runs,
-                sci(e.equivalent_mc_runs),
+                significant(e.equivalent_mc_runs, 3),
                 e.equivalent_mc_runs / self.runs_used.max(1) as f64
             ));
             if !e.by_status.is_empty() {
-                let parts: Vec<String> = e.by_status.iter().map(|(k, p)| format!("{k} {}", sci(*p))).collect();
+                let parts: Vec<String> =
+                    e.by_status.iter().map(|(k, p)| format!("{k} {}", significant(*p, 3))).collect();
                 line.push_str(&format!("\nby failure mode: {}", parts.join(", ")));
             }
         }
@@ -719,20 +720,21 @@ impl Summary {
     }
 }
 
-/// A probability or count in three significant digits (`1.23e-6`, `0.0123`).
-pub fn sci(x: f64) -> String {
-    if x == 0.0 || !x.is_finite() {
-        format!("{x}")
-    } else if (1e-3..1e5).contains(&x.abs()) {
-        let decimals = (2 - x.abs().log10().floor() as i32).max(0) as usize;
-        let s = format!("{x:.decimals$}");
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
+/// `v` to `digits` significant digits: fixed notation within [1e-4, 1e7),
+/// else scientific (`0.0024`, `6.82e-7`).
+pub fn significant(v: f64, digits: i32) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let decimals = (digits - 1 - v.abs().log10().floor() as i32).max(0) as usize;
+    if !(1e-4..1e7).contains(&v.abs()) {
+        return format!("{v:.*e}", (digits - 1) as usize);
+    }
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
     } else {
-        format!("{x:.2e}")
+        s
     }
 }
 

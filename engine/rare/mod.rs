@@ -166,22 +166,16 @@ pub(crate) mod analytic {
     /// with probability 0.99), and the mean of the estimates is within 3 of
     /// its standard errors of `want` (unbiased). `what` names the case.
     pub fn assert_covers_50_seeds(what: &str, want: f64, estimate: impl Fn(u64) -> Estimate) {
-        assert_covers(what, want, 50, 43, estimate)
-    }
-
-    /// [`assert_covers_50_seeds`] over `seeds` seeds, at least `min_covered` covering.
-    pub fn assert_covers(what: &str, want: f64, seeds: u64, min_covered: u32, estimate: impl Fn(u64) -> Estimate) {
         let (mut covered, mut sum, mut sum2) = (0, 0.0, 0.0);
-        for seed in 0..seeds {
+        for seed in 0..50 {
             let e = estimate(seed);
             covered += (e.ci95[0] <= want && want <= e.ci95[1]) as u32;
             sum += e.probability / want;
             sum2 += (e.probability / want).powi(2);
         }
-        let n = seeds as f64;
-        let mean = sum / n;
-        let se = ((sum2 / n - mean * mean) / (n - 1.0)).sqrt();
-        assert!(covered >= min_covered, "{what}: {covered}/{seeds} intervals cover");
+        let mean = sum / 50.0;
+        let se = ((sum2 / 50.0 - mean * mean) / 49.0).sqrt();
+        assert!(covered >= 43, "{what}: {covered}/50 intervals cover");
         assert!((mean - 1.0).abs() < 3.0 * se, "{what}: mean ratio {mean} ± {se}");
     }
 

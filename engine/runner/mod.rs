@@ -437,6 +437,35 @@ struct PartsRun<'a> {
     vouched: &'a [PartEntry],
 }
 
+impl PartsRun<'_> {
+    /// With `--resume`, the part at `path` that `entry` describes, kept when
+    /// the manifest vouches for it bit for bit: `Some(Ok)` with its rows'
+    /// digests and its file digest, `Some(Err)` with why it must be redone,
+    /// `None` when there is nothing to keep.
+    fn kept(
+        &self,
+        format: &PartFormat,
+        path: &std::path::Path,
+        entry: &PartEntry,
+    ) -> Option<Result<(Vec<RowDigest>, String), String>> {
+        if !self.resume || !path.exists() {
+            return None;
+        }
+        let Some(v) = self.vouched.iter().find(|e| e.file == entry.file && !e.digest.is_empty()) else {
+            return Some(Err(format!(
+                "{}: not listed with a digest in the manifest (written as the run was stopped?)",
+                path.display()
+            )));
+        };
+        let identity = format.identity(self.study, Some(v.digest.clone()));
+        Some(
+            check_part(path, &identity, entry.first_run, entry.first_run + entry.runs)
+                .map(|digests| (digests, v.digest.clone()))
+                .map_err(|bad| bad.to_string()),
+        )
+    }
+}
+
 /// What [`run_parts`] did.
 struct PartsDone {
     points: Vec<PointAccumulator>,
@@ -457,7 +486,6 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
     let format = PartFormat::new(study);
     let (inputs, schema, meta) = (&format.inputs, &format.schema, &format.meta);
     let manifest_path = cx.plan.manifest_path(cx.folder);
-    let identity = |digest: Option<String>| format.identity(study, digest);
     let mut out = PartsDone {
         points: vec![PointAccumulator::default(); study.points() as usize],
         stopped: if study.estimation.target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete },
@@ -476,32 +504,22 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
         let path = cx.folder.part(part.index);
         let mut entry =
             PartEntry { file: part.file_name(), first_run: part.first, runs: part.runs(), digest: String::new() };
-        // Kept only when the manifest vouches for it, bit for bit.
-        let vouched = cx.vouched.iter().find(|e| e.file == entry.file && !e.digest.is_empty());
-        if cx.resume && path.exists() {
-            let checked = match vouched {
-                Some(v) => check_part(&path, &identity(Some(v.digest.clone())), part.first, part.end),
-                None => Err(crate::output::BadPart {
-                    path: path.display().to_string(),
-                    reason: "not listed with a digest in the manifest (written as the run was stopped?)".into(),
-                }),
-            };
-            match checked {
-                Ok(digests) => {
-                    entry.digest = vouched.map(|v| v.digest.clone()).unwrap_or_default();
-                    for d in &digests {
-                        out.points[d.point as usize].add(d);
-                    }
-                    out.kept += 1;
-                    out.kept_runs += part.runs();
-                    out.history.push(progress_of(&out.points));
-                    done.fetch_add(part.runs(), Ordering::Relaxed);
-                    out.entries.push(entry);
-                    manifest_of(study, cx.plan, cx.lanes.lanes(), &out.entries, false).write(&manifest_path)?;
-                    continue;
+        match cx.kept(&format, &path, &entry) {
+            Some(Ok((digests, digest))) => {
+                entry.digest = digest;
+                for d in &digests {
+                    out.points[d.point as usize].add(d);
                 }
-                Err(bad) => out.redone.push(bad.to_string()),
+                out.kept += 1;
+                out.kept_runs += part.runs();
+                out.history.push(progress_of(&out.points));
+                done.fetch_add(part.runs(), Ordering::Relaxed);
+                out.entries.push(entry);
+                manifest_of(study, cx.plan, cx.lanes.lanes(), &out.entries, false).write(&manifest_path)?;
+                continue;
             }
+            Some(Err(bad)) => out.redone.push(bad),
+            None => {}
         }
         let ids: Vec<u64> = (part.first..part.end).collect();
         let rows = simulate_ids(cx.sampler, &ids, cx.lanes, done)?;
@@ -529,8 +547,8 @@ fn target_met(study: &Study, history: &[HistoryPoint]) -> bool {
 
 /// The plain Monte Carlo failure estimate of `points` as a history point.
 fn progress_of(points: &[PointAccumulator]) -> HistoryPoint {
-    let (probability, ci95, e) = record::mc_estimate(points);
-    HistoryPoint { evaluations: e.effective_samples as u64, probability, ci95 }
+    let (probability, ci95, _) = record::mc_estimate(points);
+    HistoryPoint { evaluations: points.iter().map(|p| p.runs()).sum(), probability, ci95 }
 }
 
 /// The `[output] trace_runs` time series, decimated, to `_traces/traces.parquet`,

@@ -13,7 +13,6 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::batch::simulate_with;
 use super::record::{io_err, manifest_of};
 use super::{PartFormat, PartsRun, RunError};
-use crate::output::readback::check_part;
 use crate::output::summary::{equivalent_mc_runs, EstimatorSummary, ProposalComponent};
 use crate::output::{write_parquet_atomic, PartEntry, RowDigest, Summary};
 use crate::rare::badness::badness;
@@ -63,41 +62,6 @@ impl<'a> EngineLimitState<'a> {
     fn of_digest(&self, d: &RowDigest) -> f64 {
         badness(d.status, d.fhm_max_abs_nm, d.margin_per_s, self.fh0_design_nm)
     }
-
-    /// The part of this stage as the manifest vouches for it, if `--resume`
-    /// finds it intact (its rows read back).
-    fn kept_part(&mut self, path: &std::path::Path, entry: &PartEntry) -> Option<Vec<RowDigest>> {
-        let cx = self.cx;
-        if !cx.resume || !path.exists() {
-            return None;
-        }
-        let vouched = cx.vouched.iter().find(|e| e.file == entry.file && !e.digest.is_empty());
-        let checked = match vouched {
-            Some(v) => check_part(
-                path,
-                &self.format.identity(cx.study, Some(v.digest.clone())),
-                entry.first_run,
-                entry.first_run + entry.runs,
-            ),
-            None => {
-                self.kept.2.push(format!("{}: not listed with a digest in the manifest", path.display()));
-                return None;
-            }
-        };
-        match checked {
-            Ok(digests) => {
-                self.kept.0 += 1;
-                self.kept.1 += entry.runs;
-                self.done.fetch_add(entry.runs, Ordering::Relaxed);
-                self.entries.push(PartEntry { digest: vouched.expect("checked").digest.clone(), ..entry.clone() });
-                Some(digests)
-            }
-            Err(bad) => {
-                self.kept.2.push(bad.to_string());
-                None
-            }
-        }
-    }
 }
 
 impl LimitState for EngineLimitState<'_> {
@@ -124,7 +88,21 @@ impl LimitState for EngineLimitState<'_> {
             runs: n,
             digest: String::new(),
         };
-        let digests = match self.kept_part(&path, &entry) {
+        let kept = match cx.kept(&self.format, &path, &entry) {
+            Some(Ok((digests, digest))) => {
+                self.kept.0 += 1;
+                self.kept.1 += entry.runs;
+                self.done.fetch_add(entry.runs, Ordering::Relaxed);
+                self.entries.push(PartEntry { digest, ..entry.clone() });
+                Some(digests)
+            }
+            Some(Err(bad)) => {
+                self.kept.2.push(bad);
+                None
+            }
+            None => None,
+        };
+        let digests = match kept {
             Some(digests) => digests,
             None => {
                 let idx: Vec<usize> = (0..points.len()).collect();

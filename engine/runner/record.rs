@@ -82,16 +82,17 @@ pub(super) fn mc_estimate(points: &[PointAccumulator]) -> (f64, [f64; 2], Estima
 pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summary {
     let (failure_probability, failure_probability_ci95, mut estimator) = mc_estimate(&points);
     estimator.target_rel_ci = study.estimation.target_rel_ci;
+    let runs = points.iter().map(|p| p.runs()).sum();
     Summary {
         method: study.estimation.method.name().into(),
         failure_probability,
         failure_probability_ci95,
-        runs_used: points.iter().map(|p| p.runs()).sum(),
+        runs_used: runs,
         stopped_because: rare::Stop::Complete.name().into(),
         estimator: Some(estimator),
         study: study.name.clone(),
         spec_hash: study.hash(),
-        runs: points.iter().map(|p| p.runs()).sum(),
+        runs,
         points: points
             .into_iter()
             .enumerate()

@@ -103,14 +103,9 @@ impl Dist {
                 };
                 sd.mul_add(z, *mean).clamp(*lo, *hi)
             }
-            Dist::Uniform { lo, hi } => {
-                let f = cdf(u);
-                if u <= 0.0 {
-                    lo + (hi - lo) * f
-                } else {
-                    hi - (hi - lo) * tail(u)
-                }
-            }
+            // Each half from its own tail, so that |u| up to 8 keeps its digits.
+            Dist::Uniform { lo, hi } if u <= 0.0 => lo + (hi - lo) * cdf(u),
+            Dist::Uniform { lo, hi } => hi - (hi - lo) * tail(u),
             Dist::LogNormal { median, sigma } => median * (sigma * u).exp(),
             Dist::Choice { values, cumulative } => {
                 let f = cdf(u);

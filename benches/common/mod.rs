@@ -1,0 +1,20 @@
+//! The two target scenarios of the kernel benches (`kernel.rs`, `instructions.rs`).
+
+/// Paper case with `runs` runs: closed loop, short-range forces, 0.5 V bias,
+/// one harmonic, dt 10 ns, 1,250 steps.
+pub fn paper_spec(runs: u64) -> String {
+    format!(
+        "[study]\nname = \"bench-paper\"\nruns = {runs}\nduration_ms = 0.0125\nsettle_ms = 0.01\n\
+         [forces]\nbias_v = 0.5\n[[disk.harmonic]]\namplitude_pkpk_nm = 2.0\nwavelength_mm = 0.2\n"
+    )
+}
+
+/// The yield-baseline runs (tolerances, 16-tone random waviness, bumps), shortened.
+pub fn yield_spec(runs: u64, duration_ms: f64) -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/yield-baseline.toml"))
+        .expect("specs/yield-baseline.toml")
+        .replace("runs = 10000", &format!("runs = {runs}"))
+        .replace("duration_ms = 1.0", &format!("duration_ms = {duration_ms}"))
+        .replace("settle_ms = 0.2", "settle_ms = 0.01")
+        .replace("trace_runs = [0]", "trace_runs = []")
+}
