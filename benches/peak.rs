@@ -30,7 +30,33 @@ fn fma_avx512(seed: f64) -> f64 {
     _mm512_reduce_add_pd(s)
 }
 
-/// The same with portable code, for machines without AVX-512.
+/// The same on 256-bit registers, for machines with FMA but without AVX-512:
+/// `4 ITERS × CHAINS / 2` four-lane FMAs, the same flops as the 512-bit loop
+/// (8 chains: 16 would not fit AVX2's 16 registers and would spill).
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx,fma")]
+fn fma_avx2(seed: f64) -> f64 {
+    use std::arch::x86_64::*;
+    let b = _mm256_set1_pd(0.999_999_9);
+    let c = _mm256_set1_pd(1e-9);
+    let mut acc = [_mm256_set1_pd(seed); CHAINS / 2];
+    for _ in 0..4 * ITERS {
+        for a in acc.iter_mut() {
+            *a = _mm256_fmadd_pd(*a, b, c);
+        }
+    }
+    let mut s = _mm256_setzero_pd();
+    for a in acc {
+        s = _mm256_add_pd(s, a);
+    }
+    let mut lanes = [0.0; 4];
+    // SAFETY: `lanes` is four f64s, the width of one unaligned 256-bit store.
+    unsafe { _mm256_storeu_pd(lanes.as_mut_ptr(), s) };
+    lanes.iter().sum()
+}
+
+/// The same with portable code, for machines without FMA (slow: `mul_add`
+/// is then a libm call; the figure is not a peak).
 fn fma_portable(seed: f64) -> f64 {
     let mut acc = [[seed; 8]; CHAINS];
     for _ in 0..ITERS {
@@ -50,6 +76,13 @@ fn fma(seed: f64) -> f64 {
         // requirement of `fma_avx512`.
         debug_assert!(std::arch::is_x86_feature_detected!("avx512f"));
         return unsafe { fma_avx512(seed) };
+    }
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("fma") && std::arch::is_x86_feature_detected!("avx") {
+        // SAFETY: the CPU supports AVX and FMA (checked just above), the only
+        // requirements of `fma_avx2`.
+        debug_assert!(std::arch::is_x86_feature_detected!("fma"));
+        return unsafe { fma_avx2(seed) };
     }
     fma_portable(seed)
 }

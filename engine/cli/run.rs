@@ -26,8 +26,8 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Lanes per batch of the kernel (default: 8, or 4 for a one-tone disk
-    /// on a CPU without FMA; results do not depend on it).
+    /// Lanes per batch of the kernel (default: 8 with AVX-512; with AVX2 8 for
+    /// a disk of few tones, 4 for many tones or bumps; results do not depend on it).
     #[arg(long)]
     pub lanes: Option<super::Lanes>,
     /// Run only shard I of N (1-based): every N-th part of the study. Shards

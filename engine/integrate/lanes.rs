@@ -82,16 +82,21 @@ impl std::fmt::Display for LaneWidth {
 
 /// Lane width for runs with `tones` disk tones and (if `bumps`) bumps at
 /// kernel level `isa`: the fastest on the measured scenarios
-/// (`benches/README.md`). With FMA (x86-64-v3 and v4) 8 lanes are fastest or
-/// within noise of it on both scenarios (one 512-bit vector per value with
-/// AVX-512). The baseline (no FMA; a fallback) keeps the earlier rule, not
-/// re-measured: 4 lanes for one tone (the right-hand side dominates), 8 for
-/// many tones or bumps (the disk dominates). Results do not depend on it.
+/// (`benches/README.md`). With AVX-512 (x86-64-v4) 8 lanes, one 512-bit
+/// vector per value, on both scenarios. With AVX2 and FMA (x86-64-v3) 8
+/// lanes for a disk of few tones and no bumps (the right-hand side dominates;
+/// 8 and 4 lanes within 5 % of each other) and 4 for many tones or bumps (the
+/// disk dominates: 4 lanes were 10 % faster on an AVX2-only EPYC). The
+/// baseline (no FMA; a fallback) keeps the earlier rule, not re-measured: 4
+/// lanes for one tone, 8 for many tones or bumps. Results do not depend on it.
 pub fn preferred_lanes(tones: usize, bumps: bool, isa: Isa) -> LaneWidth {
-    if isa >= Isa::V3 || tones >= 4 || bumps {
-        LaneWidth::W8
-    } else {
-        LaneWidth::W4
+    let busy_disk = tones >= 4 || bumps;
+    match isa {
+        Isa::V4 => LaneWidth::W8,
+        Isa::V3 if busy_disk => LaneWidth::W4,
+        Isa::V3 => LaneWidth::W8,
+        _ if busy_disk => LaneWidth::W8,
+        _ => LaneWidth::W4,
     }
 }
 
