@@ -33,3 +33,4 @@ pub mod rare;
 pub mod runner;
 pub mod stats;
 pub mod study;
+pub mod validate;

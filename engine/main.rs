@@ -24,6 +24,7 @@ fn main() -> ExitCode {
         Some(Command::Report(a)) => cli::report::run(a),
         Some(Command::Keys(a)) => cli::keys::run(a),
         Some(Command::Compare(a)) => cli::compare::run(a),
+        Some(Command::Validate(a)) => cli::validate::run(a),
     });
     match result {
         Ok(text) => {

@@ -9,6 +9,7 @@ use std::path::Path;
 /// Each top-level module and its rank (lower = higher up).
 const LAYERS: &[(&str, u32)] = &[
     ("cli", 0),
+    ("validate", 1),
     ("runner", 1),
     ("output", 2),
     ("study", 3),

@@ -9,6 +9,7 @@ pub mod report;
 pub mod run;
 pub mod summarize;
 pub mod trace;
+pub mod validate;
 
 use clap::{Parser, Subcommand};
 
@@ -74,6 +75,9 @@ pub enum Command {
         after_help = "Examples:\n  cfp-mc compare results/yield-baseline results/yield-physical\n  cfp-mc compare results/a results/b --json | jq '.points[0].ci'"
     )]
     Compare(compare::CompareArgs),
+    /// The paper's tables and figures regenerated beside its numbers, with tolerances: DIR/index.html.
+    #[command(after_help = "Examples:\n  cfp-mc validate\n  cfp-mc validate --out /tmp/validation")]
+    Validate(validate::ValidateArgs),
 }
 
 /// An error that is the user's input (exit code 2) rather than a failure (1).
@@ -176,6 +180,17 @@ impl Usage for crate::output::compare::CompareError {
     }
 }
 
+impl Usage for crate::validate::ValidateError {
+    fn is_usage(&self) -> bool {
+        use crate::validate::ValidateError as E;
+        match self {
+            // The folder the user named cannot be written.
+            E::Output(_) => true,
+            E::Case { .. } | E::Design(_) | E::Run(_) | E::Draw { .. } => false,
+        }
+    }
+}
+
 impl Usage for DesignError {
     fn is_usage(&self) -> bool {
         match self {
@@ -196,6 +211,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || of(cause.downcast_ref::<DesignError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::output::compare::CompareError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::integrate::isa::IsaError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<crate::validate::ValidateError>().map(|e| e as &dyn Usage))
     }
     if e.chain().any(usage) {
         2
