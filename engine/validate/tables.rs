@@ -102,9 +102,9 @@ pub fn table1() -> Result<Section, ValidateError> {
                         "the paper's value is inside, so the table's rounding explains the difference."
                     } else {
                         "the paper's value is outside, so Table 2 as printed does not reproduce Table 1's damping \
-                         under Eq. 3. The frequencies agree within 1.5 %, so the modes are the same: the damping \
-                         ratios were identified from the simulator's impulse responses (Figs. 10–13), apart from \
-                         the parameter fit of Table 2."
+                         under Eq. 3. The frequencies agree within 1.5 %, so the modes are the same; Table 1's \
+                         damping ratios were presumably identified from the simulator's impulse responses \
+                         (Figs. 10–13) rather than computed from Table 2's fitted parameters."
                     }
                 ))
             });

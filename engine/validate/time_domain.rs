@@ -240,7 +240,10 @@ type Case<'a> = (&'a str, f64, bool, bool, f64, &'a [Stat]);
 
 /// Section 6: the statistics at dt, dt/2 and dt/4, with their observed order.
 pub fn convergence() -> Result<Section, ValidateError> {
-    let smooth: [Stat; 3] =
+    let open: [Stat; 2] = [("fhm_pkpk_nm", |s| s.fhm_pkpk_nm), ("fhm_rms_nm", |s| s.fhm_rms_nm)];
+    let closed: [Stat; 3] =
+        [("fhm_pkpk_nm", |s| s.fhm_pkpk_nm), ("fhm_rms_nm", |s| s.fhm_rms_nm), ("v_rms_v", |s| s.v_rms_v)];
+    let forces: [Stat; 3] =
         [("fhm_pkpk_nm", |s| s.fhm_pkpk_nm), ("fhm_rms_nm", |s| s.fhm_rms_nm), ("v_mean_v", |s| s.v_mean_v)];
     let contact: [Stat; 4] = [
         ("contact_time_us", |s| s.contact_time_us),
@@ -248,11 +251,25 @@ pub fn convergence() -> Result<Section, ValidateError> {
         ("gap_min_nm", |s| s.gap_min_nm),
         ("fhm_rms_nm", |s| s.fhm_rms_nm),
     ];
-    let cases: [Case; 3] = [
-        ("open loop, no forces, λ 0.2 mm", 0.2, false, false, 2.0, &smooth[..2]),
-        ("closed loop, forces at 0.5 V, λ 0.2 mm", 0.2, true, true, 2.0, &smooth),
-        ("contact: open loop, no forces, λ 0.2 mm at 6 nm pk-pk", 0.2, false, false, 6.0, &contact),
-    ];
+    // SPEC §11's nine time-domain cases that fly (the open loop with forces
+    // snaps in), then the contact case.
+    let names: Vec<String> = LAMBDAS
+        .iter()
+        .flat_map(|l| {
+            [
+                format!("open loop, no forces, λ {l} mm"),
+                format!("closed loop, no forces, λ {l} mm"),
+                format!("closed loop, forces at 0.5 V, λ {l} mm"),
+            ]
+        })
+        .collect();
+    let mut cases: Vec<Case> = Vec::new();
+    for (i, &l) in LAMBDAS.iter().enumerate() {
+        cases.push((&names[3 * i], l, false, false, 2.0, &open));
+        cases.push((&names[3 * i + 1], l, true, false, 2.0, &closed));
+        cases.push((&names[3 * i + 2], l, true, true, 2.0, &forces));
+    }
+    cases.push(("contact: open loop, no forces, λ 0.2 mm at 6 nm pk-pk", 0.2, false, false, 6.0, &contact));
     let mut checks = Vec::new();
     for (name, lam, closed, forces, pkpk, stats) in cases {
         let runs: Vec<RunStats> = [10.0, 5.0, 2.5]
@@ -315,10 +332,13 @@ pub fn convergence() -> Result<Section, ValidateError> {
     }
     Ok(Section {
         title: "6. Convergence in dt".into(),
-        intro: "Each case at dt = 10, 5 and 2.5 ns (the default is 10 ns). The observed order is \
-                log2(|S(dt) - S(dt/2)| / |S(dt/2) - S(dt/4)|). RK4 is fourth order, but the statistics are taken \
-                at the step starts, so a peak-to-peak or a minimum samples its extremum on the step grid (an \
-                O(dt²) error), and a contact time counts steps (O(dt), with the penalty law's kink). The contact \
+        intro: "SPEC §11's nine cases that fly and a contact case, each at dt = 10, 5 and 2.5 ns (the default is \
+                10 ns). The observed order is \
+                log2(|S(dt) - S(dt/2)| / |S(dt/2) - S(dt/4)|). RK4 is fourth order (the closed-loop \
+                pk-pk at 0.2 mm shows it), but the statistics are taken at the step starts (SPEC §10): a mean or \
+                an rms is a step average over the window, a rectangle rule with an O(dt) error; a peak-to-peak \
+                or a minimum samples its extremum on the step grid (O(dt²)); a contact time counts steps (O(dt), \
+                with the penalty law's kink). All of these are far inside 1 % at the default step. The contact \
                 case (SPEC §5's penalty, k = 1e9 N/m) is the one the other checks do not cover."
             .into(),
         checks,
