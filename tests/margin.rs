@@ -58,28 +58,9 @@ fn the_passive_slider_without_forces_is_stable_at_fh0() {
 }
 
 /// The growth (or decay) rate (1/s) of the oscillation envelope over
-/// `[t0, t1]` µs of a trace: a least-squares line through the log of the
-/// largest step-to-step change of the tip deflection |Δz_m| in each 50 µs
-/// window (the difference takes out the equilibrium, and z_m, a small number,
-/// keeps its digits where the gap near 2.35 nm would round them away).
+/// `[t0, t1]` µs of a trace, as `cfp-mc validate` measures it.
 fn envelope_rate(rows: &[cfp_mc::integrate::TraceRow], t0: f64, t1: f64) -> f64 {
-    let window = 50.0;
-    let mut pts: Vec<(f64, f64)> = Vec::new();
-    let mut start = t0;
-    while start + window <= t1 {
-        let peak = rows
-            .windows(2)
-            .filter(|w| w[0].t_us >= start && w[1].t_us < start + window)
-            .map(|w| (w[1].zm_nm - w[0].zm_nm).abs())
-            .fold(0.0, f64::max);
-        pts.push(((start + 0.5 * window) * 1e-6, peak.ln()));
-        start += window;
-    }
-    let n = pts.len() as f64;
-    let (mx, my) = (pts.iter().map(|p| p.0).sum::<f64>() / n, pts.iter().map(|p| p.1).sum::<f64>() / n);
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    sxy / sxx
+    cfp_mc::validate::second_round::envelope_rate(rows, t0, t1).0
 }
 
 #[test]
