@@ -16,6 +16,7 @@
 //! - [`study`]: study files to validated studies, sampling;
 //! - [`output`]: Parquet, manifest and summary;
 //! - [`runner`]: executing a study in parallel batches;
+//! - [`validate`]: the paper's tables and figures beside its numbers;
 //! - [`cli`]: the `cfp-mc` commands.
 
 #![warn(missing_docs)]
