@@ -1,4 +1,6 @@
-//! The two target scenarios of the kernel benches (`kernel.rs`, `instructions.rs`).
+//! The two target scenarios of the kernel benches (`kernel.rs`, `instructions.rs`,
+//! `versus_c.rs`, which uses only the paper case).
+#![allow(dead_code)]
 
 /// Paper case with `runs` runs: closed loop, short-range forces, 0.5 V bias,
 /// one harmonic, dt 10 ns, 1,250 steps.
