@@ -132,7 +132,7 @@ impl Controller {
         let f_act = self.f_act.force(self.fh0 + q[4]);
         let a6q = dot(&self.a_rows[2], q);
         let t = &self.terms;
-        let s = if TERMS { (q[5] + self.lambda * q[4]) + t.k_z * z } else { q[5] + self.lambda * q[4] };
+        let s = if TERMS { self.lambda.mul_add(q[4], q[5]) + t.k_z * z } else { self.lambda.mul_add(q[4], q[5]) };
         let z_dot = if TERMS { t.a_y.mul_add(y, t.a_e * e) } else { 0.0 };
         // The other laws' terms (exactly 0 for the paper's): ρ sat(σ/φ), k_z z', d_in z.
         // The switching surface is σ = s + λe = x̂₆ + λy + k_z z, on the measured
@@ -173,17 +173,14 @@ impl Controller {
     fn observer_dot<const TERMS: bool>(&self, q: &[f64; 6], z: f64, e: f64, f_act: f64, a6q: f64, u: f64) -> [f64; 6] {
         let l = &self.l_gain;
         // Rows 2 and 4 carry B u: zero unless the actuator reacts on the body.
+        let row6 = l[5].mul_add(e, (f_act - u).mul_add(self.inv_m, a6q));
         [
-            q[1] + l[0] * e,
-            self.b_z.mul_add(u, dot(&self.a_rows[0], q) + l[1] * e),
-            q[3] + l[2] * e,
-            self.b_theta.mul_add(u, dot(&self.a_rows[1], q) + l[3] * e),
-            q[5] + l[4] * e,
-            if TERMS {
-                (a6q + (f_act - u) * self.inv_m + l[5] * e) + self.terms.d_in * z
-            } else {
-                a6q + (f_act - u) * self.inv_m + l[5] * e
-            },
+            l[0].mul_add(e, q[1]),
+            self.b_z.mul_add(u, l[1].mul_add(e, dot(&self.a_rows[0], q))),
+            l[2].mul_add(e, q[3]),
+            self.b_theta.mul_add(u, l[3].mul_add(e, dot(&self.a_rows[1], q))),
+            l[4].mul_add(e, q[5]),
+            if TERMS { row6 + self.terms.d_in * z } else { row6 },
         ]
     }
 }

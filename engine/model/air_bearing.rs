@@ -112,7 +112,7 @@ impl AirBearingModel {
     /// Damping `c(h) = β_c min(h, knee) + α_c` (N·s/m), Eq. 5, `h` in nm (clamped at 0).
     #[inline(always)]
     pub fn damping(&self, h_nm: f64) -> f64 {
-        self.beta_c * min(max(h_nm, 0.0), self.c_knee_nm) + self.alpha_c
+        self.beta_c.mul_add(min(max(h_nm, 0.0), self.c_knee_nm), self.alpha_c)
     }
 
     /// `β_k (h ln h - h) + α_k h = h (β_k ln h + α_k - β_k)`, the integral of
@@ -191,7 +191,7 @@ impl AirBearingModel {
     /// [`Self::force`] with the law fixed by `L` (see [`Self::elastic_force_as`]).
     #[inline(always)]
     pub fn force_as<const L: u8>(&self, h: f64, hdot: f64) -> f64 {
-        self.elastic_force_as::<L>(h) - self.damping(h * NM) * hdot
+        (-self.damping(h * NM)).mul_add(hdot, self.elastic_force_as::<L>(h))
     }
 }
 

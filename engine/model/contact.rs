@@ -23,7 +23,7 @@ impl ContactModel {
     /// `F_k = max(k_k (h_c - h) - c_k ḣ, 0)` while `h < h_c`, else 0 (N).
     #[inline(always)]
     pub fn force(&self, h: f64, hdot: f64) -> f64 {
-        let f = max(self.k * (self.h_contact - h) - self.c * hdot, 0.0);
+        let f = max(self.k.mul_add(self.h_contact - h, -(self.c * hdot)), 0.0);
         if h < self.h_contact {
             f
         } else {

@@ -166,15 +166,18 @@ impl Plant {
     #[inline(always)]
     pub fn body_derivatives(&self, x: &[f64; 6], d: &DiskInput, f_tip: f64, f_u: f64) -> [f64; 6] {
         let [z, zd, th, thd, zm, zmd] = *x;
-        let f_t = -self.k_t * (z - self.d_t * th - d.z_t) - self.c_t * (zd - self.d_t * thd - d.v_t);
-        let f_l = -self.k_l * (z + self.d_l * th - d.z_l) - self.c_l * (zd + self.d_l * thd - d.v_l);
-        let f_c = -self.cantilever.k_c * (zm - (z - self.l * th)) - self.c_c * (zmd - (zd - self.l * thd));
+        // Pad and cantilever springs and dampers, as multiply-adds.
+        let spring = |k: f64, c: f64, stretch: f64, rate: f64| (-k).mul_add(stretch, -(c * rate));
+        let f_t = spring(self.k_t, self.c_t, (-self.d_t).mul_add(th, z) - d.z_t, (-self.d_t).mul_add(thd, zd) - d.v_t);
+        let f_l = spring(self.k_l, self.c_l, self.d_l.mul_add(th, z) - d.z_l, self.d_l.mul_add(thd, zd) - d.v_l);
+        let f_c =
+            spring(self.cantilever.k_c, self.c_c, zm - (-self.l).mul_add(th, z), zmd - (-self.l).mul_add(thd, zd));
         let f_r = self.reaction * f_u;
         [
             zd,
             (f_t + f_l - f_c - f_r) * self.inv_m_body,
             thd,
-            self.l.mul_add(f_r, self.d_l * f_l - self.d_t * f_t + self.l * f_c) * self.inv_inertia,
+            self.l.mul_add(f_r, self.d_l.mul_add(f_l, (-self.d_t).mul_add(f_t, self.l * f_c))) * self.inv_inertia,
             zmd,
             (f_c + (f_tip + f_u)) * self.inv_m,
         ]

@@ -38,7 +38,8 @@ impl ShortRangeModel {
         let inv2 = inv * inv;
         let inv3 = inv2 * inv;
         let inv9 = inv3 * inv3 * inv3;
-        -self.a_prime * inv3 + self.b_prime * inv9 - self.elec * inv2
+        // -A' h⁻³ + B' h⁻⁹ - e h⁻² as multiply-adds.
+        self.b_prime.mul_add(inv9, (-self.a_prime).mul_add(inv3, -(self.elec * inv2)))
     }
 }
 
