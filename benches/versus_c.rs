@@ -151,7 +151,8 @@ fn main() {
     }
     let input = dir.join("params.bin");
     std::fs::write(&input, bytes).unwrap();
-    println!("versus_c: paper case, {} runs x {} steps, 8 lanes", runs.len(), num.steps);
+    let mode = if bench { "" } else { " (a check: too small to time; `cargo bench --bench versus_c` times it)" };
+    println!("versus_c: paper case, {} runs x {} steps, 8 lanes{mode}", runs.len(), num.steps);
     for threads in [1, 2] {
         let mut best_c = 0.0f64;
         let mut best_e = 0.0f64;
