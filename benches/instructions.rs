@@ -10,7 +10,6 @@
 
 mod common;
 
-use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::integrate::Numerics;
 use cfp_mc::study::{parse_study, PreparedRun, Sampler};
 
@@ -24,13 +23,7 @@ fn spec(name: &str) -> String {
 /// The counted work: the kernel over `runs`, 8 lanes at a time.
 #[inline(never)]
 fn workload(runs: &mut [PreparedRun], num: &Numerics) -> usize {
-    runs.chunks_mut(8)
-        .map(|chunk| {
-            let mut lanes: Vec<Lane> =
-                chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-            simulate_lanes::<8>(&mut lanes, num).len()
-        })
-        .sum()
+    runs.chunks_mut(8).map(|chunk| common::simulate_chunk::<8>(chunk, num).len()).sum()
 }
 
 fn main() {

@@ -11,7 +11,6 @@ use common::{paper_spec, yield_spec};
 
 use std::time::Duration;
 
-use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::integrate::Numerics;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
 use cfp_mc::study::{parse_study, PreparedRun, Sampler, Study};
@@ -25,13 +24,7 @@ fn prepared(study: &Study) -> Vec<PreparedRun> {
 
 /// The kernel over `runs` (fresh copies: the runs' noise streams advance).
 fn run_all<const W: usize>(mut runs: Vec<PreparedRun>, num: &Numerics) -> usize {
-    runs.par_chunks_mut(W)
-        .map(|chunk| {
-            let mut lanes: Vec<Lane> =
-                chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-            simulate_lanes::<W>(&mut lanes, num).len()
-        })
-        .sum()
+    runs.par_chunks_mut(W).map(|chunk| common::simulate_chunk::<W>(chunk, num).len()).sum()
 }
 
 fn kernel(c: &mut Criterion) {

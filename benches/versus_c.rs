@@ -17,7 +17,6 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::stats::RunStats;
 use cfp_mc::study::{parse_study, PreparedRun, Sampler};
 use rayon::prelude::*;
@@ -117,15 +116,8 @@ fn run_engine(runs: &[PreparedRun], num: &cfp_mc::integrate::Numerics, threads: 
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let mut runs = runs.to_vec();
     let t0 = Instant::now();
-    let rows: Vec<RunStats> = pool.install(|| {
-        runs.par_chunks_mut(8)
-            .flat_map_iter(|chunk| {
-                let mut lanes: Vec<Lane> =
-                    chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
-                simulate_lanes::<8>(&mut lanes, num)
-            })
-            .collect()
-    });
+    let rows: Vec<RunStats> = pool
+        .install(|| runs.par_chunks_mut(8).flat_map_iter(|chunk| common::simulate_chunk::<8>(chunk, num)).collect());
     let secs = t0.elapsed().as_secs_f64();
     ((runs.len() * num.steps) as f64 / secs, rows)
 }

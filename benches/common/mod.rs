@@ -20,3 +20,14 @@ pub fn yield_spec(runs: u64, duration_ms: f64) -> String {
         .replace("settle_ms = 0.2", "settle_ms = 0.01")
         .replace("trace_runs = [0]", "trace_runs = []")
 }
+
+/// The lane kernel over one chunk of at most `W` prepared runs (their noise
+/// streams advance): the rows, in run order.
+pub fn simulate_chunk<const W: usize>(
+    chunk: &mut [cfp_mc::study::PreparedRun],
+    num: &cfp_mc::integrate::Numerics,
+) -> Vec<cfp_mc::stats::RunStats> {
+    let mut lanes: Vec<cfp_mc::integrate::lanes::Lane> =
+        chunk.iter_mut().map(|r| cfp_mc::integrate::lanes::Lane { model: &r.model, noise: &mut r.noise }).collect();
+    cfp_mc::integrate::lanes::simulate_lanes::<W>(&mut lanes, num)
+}

@@ -360,7 +360,8 @@ fn sensitivity_figure(name: &str, ranking: &[Sensitivity]) -> Svg {
     Ok(svg)
 }
 
-fn esc(s: &str) -> String {
+/// `s` escaped for HTML text (`&`, `<`, `>`).
+pub fn esc(s: &str) -> String {
     s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 

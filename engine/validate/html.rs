@@ -5,11 +5,8 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::{Mark, ValidateError, Validation};
+use crate::output::report::esc;
 use crate::output::OutputError;
-
-fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
-}
 
 fn mark_cell(m: Mark) -> &'static str {
     match m {

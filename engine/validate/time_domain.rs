@@ -231,8 +231,19 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
     })
 }
 
-/// A statistic of a run, by name.
-type Stat = (&'static str, fn(&RunStats) -> f64);
+/// How a statistic's convergence is judged.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Judge {
+    /// SPEC §9: < 1 % from dt to dt/2 and from dt/2 to dt/4.
+    Spec9,
+    /// A chaotic case: < 1 % from dt/2 to dt/4 (dt → dt/2 reported).
+    Refined,
+    /// Converging (observed order > 0.5), with the default step's error reported.
+    Converges,
+}
+
+/// A statistic of a run, by name, and how it is judged.
+type Stat = (&'static str, fn(&RunStats) -> f64, Judge);
 
 /// The contact case of the convergence check, and its extra waviness (on top
 /// of the case's 2 nm, in phase: 6 nm pk-pk in all).
@@ -245,16 +256,18 @@ type Case<'a> = (&'a str, f64, bool, bool, &'a str, &'a [Stat]);
 
 /// Section 6: the statistics at dt, dt/2 and dt/4, with their observed order.
 pub fn convergence() -> Result<Section, ValidateError> {
-    let open: [Stat; 2] = [("fhm_pkpk_nm", |s| s.fhm_pkpk_nm), ("fhm_rms_nm", |s| s.fhm_rms_nm)];
-    let closed: [Stat; 3] =
-        [("fhm_pkpk_nm", |s| s.fhm_pkpk_nm), ("fhm_rms_nm", |s| s.fhm_rms_nm), ("v_rms_v", |s| s.v_rms_v)];
-    let forces: [Stat; 3] =
-        [("fhm_pkpk_nm", |s| s.fhm_pkpk_nm), ("fhm_rms_nm", |s| s.fhm_rms_nm), ("v_mean_v", |s| s.v_mean_v)];
+    use Judge::{Converges, Refined, Spec9};
+    let pkpk: Stat = ("fhm_pkpk_nm", |s| s.fhm_pkpk_nm, Spec9);
+    let rms: Stat = ("fhm_rms_nm", |s| s.fhm_rms_nm, Spec9);
+    let open = [pkpk, rms];
+    let closed = [pkpk, rms, ("v_rms_v", |s| s.v_rms_v, Spec9)];
+    let forces = [pkpk, rms, ("v_mean_v", |s| s.v_mean_v, Spec9)];
+    // The penetration lasts about ten steps per touch: first order in dt.
     let contact: [Stat; 4] = [
-        ("contact_time_us", |s| s.contact_time_us),
-        ("max_penetration_nm", |s| s.max_penetration_nm),
-        ("gap_min_nm", |s| s.gap_min_nm),
-        ("fhm_rms_nm", |s| s.fhm_rms_nm),
+        ("contact_time_us", |s| s.contact_time_us, Refined),
+        ("max_penetration_nm", |s| s.max_penetration_nm, Converges),
+        ("gap_min_nm", |s| s.gap_min_nm, Refined),
+        ("fhm_rms_nm", |s| s.fhm_rms_nm, Refined),
     ];
     // SPEC §11's nine time-domain cases that fly (the open loop with forces
     // snaps in), then the contact case.
@@ -293,8 +306,7 @@ pub fn convergence() -> Result<Section, ValidateError> {
                 Mark::of(runs.iter().all(|r| r.contact_events > 0 && r.status == Status::Contact)),
             ));
         }
-        let contact_case = name == CONTACT_CASE;
-        for (stat, f) in stats {
+        for (stat, f, judge) in stats {
             let [a, b, c] = [f(&runs[0]), f(&runs[1]), f(&runs[2])];
             let (d1, d2) = ((a - b).abs(), (b - c).abs());
             let scale = c.abs().max(1e-300);
@@ -306,10 +318,8 @@ pub fn convergence() -> Result<Section, ValidateError> {
             };
             // A mean voltage near zero is compared on the voltage's own scale (SPEC §9's check).
             let reference = if *stat == "v_mean_v" { scale.max(runs[2].v_rms_v) } else { scale };
-            let check = if *stat == "max_penetration_nm" {
-                // The depth of a penalty contact lasting ~10 steps: first order
-                // in dt. Checked for convergence; its error at the default dt,
-                // extrapolated with the observed order, is reported.
+            let check = if *judge == Converges {
+                // Its error at the default dt, extrapolated with the observed order.
                 let err = d1 / (1.0 - 0.5f64.powf(order));
                 Check::new(
                     format!("{name}: {stat}"),
@@ -325,7 +335,7 @@ pub fn convergence() -> Result<Section, ValidateError> {
                      at first order. Whether and how long a run touches (the statistics that decide pass) are \
                      within 1 %; a study of penetration depths should set dt_ns = 2.5 or less.",
                 )
-            } else if contact_case {
+            } else if *judge == Refined {
                 // A slider bouncing on the disk is chaotic: the step changes
                 // its trajectory impact by impact, and the change from dt to
                 // dt/2 carries that sensitivity (reported). Converged means
