@@ -35,12 +35,16 @@ pub fn ln(x: f64) -> f64 {
     const LN2_HI: f64 = 6.931_471_803_691_238e-1;
     const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
     const SQRT2: f64 = std::f64::consts::SQRT_2;
+    // 2^52 + 1023: the biased exponent `b`, put in a mantissa under the
+    // exponent of 2^52, reads as 2^52 + b; less this, it is `e` exactly, with
+    // no integer-to-float conversion (AVX2 has none for 64-bit integers).
+    const EXP_OFFSET: f64 = 4_503_599_627_371_519.0;
     let bits = x.to_bits();
-    let e = ((bits >> 52) & 0x7ff) as i64 - 1023;
+    let biased = f64::from_bits(((bits >> 52) & 0x7ff) | 0x4330_0000_0000_0000);
     let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
     let big = m > SQRT2;
     let m = if big { 0.5 * m } else { m };
-    let e = (e + big as i64) as f64;
+    let e = (biased - EXP_OFFSET) + if big { 1.0 } else { 0.0 };
     let u = (m - 1.0) / (m + 1.0);
     let s = u * u;
     // 2 atanh(u) = 2u (1 + s/3 + s²/5 + …)

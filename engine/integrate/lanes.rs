@@ -137,7 +137,20 @@ pub struct Lane<'a> {
 
 /// Generates `$soa<W>`: the struct `$t` with every field as a `[T; W]` array,
 /// and `set`/`get` of lane `l`. Nested structs use their own SoA type.
+/// `soa!(merge …)` adds `merge`, which sets lane `l` to `v` where `mask` is
+/// all ones and keeps it where it is zero ([`Blend`]: no select, so no
+/// masked store).
 macro_rules! soa {
+    (merge $soa:ident for $t:ident { $($f:ident : $ft:ty),* $(,)? }) => {
+        soa!($soa for $t { $($f: $ft),* });
+
+        impl<const W: usize> $soa<W> {
+            #[inline(always)]
+            fn merge(&mut self, l: usize, v: &$t, mask: u64) {
+                $(self.$f[l] = Blend::blend(v.$f, self.$f[l], mask);)*
+            }
+        }
+    };
     ($soa:ident for $t:ident { $($f:ident : $ft:ty),* $(,)? } $(nested { $($n:ident : $nt:ident),* $(,)? })?) => {
         #[derive(Clone, Copy)]
         struct $soa<const W: usize> {
@@ -162,6 +175,36 @@ macro_rules! soa {
             }
         }
     };
+}
+
+/// A value chosen bitwise by a mask: `a` where `mask` is all ones, `b` where
+/// it is zero. AVX2 has no cheap masked store on AMD's cores (`vmaskmovpd` is
+/// microcoded there), and LLVM turns `x = if m { a } else { x }` into one;
+/// with the mask an opaque `u64` from memory the merge stays three bit
+/// operations and a plain store.
+trait Blend: Copy {
+    fn blend(a: Self, b: Self, mask: u64) -> Self;
+}
+
+impl Blend for f64 {
+    #[inline(always)]
+    fn blend(a: f64, b: f64, mask: u64) -> f64 {
+        f64::from_bits((a.to_bits() & mask) | (b.to_bits() & !mask))
+    }
+}
+
+impl Blend for i64 {
+    #[inline(always)]
+    fn blend(a: i64, b: i64, mask: u64) -> i64 {
+        (a & mask as i64) | (b & !mask as i64)
+    }
+}
+
+impl Blend for bool {
+    #[inline(always)]
+    fn blend(a: bool, b: bool, mask: u64) -> bool {
+        (a & (mask != 0)) | (b & (mask == 0))
+    }
 }
 
 soa!(CantileverSoa for CantileverLumped { k_c: f64, b: f64, m: f64, g: f64 });
@@ -251,7 +294,7 @@ soa!(LoopStateSoa for LoopState {
     y_filtered: f64, y_held: f64, ring: [f64; MAX_DELAY + 1], v_applied: f64, saturated: bool,
 });
 soa!(DiskSoa for DiskInput { z_l: f64, v_l: f64, z_t: f64, v_t: f64, z_tip: f64, v_tip: f64 });
-soa!(StatsSoa for StatsAccumulator {
+soa!(merge StatsSoa for StatsAccumulator {
     n: i64, sum_d: f64, sum_d2: f64, h_min: f64, h_max: f64, max_abs_d: f64, contact_steps: i64, events: i64,
     prev_contact: bool, max_pen: f64, sum_v: f64, sum_v2: f64, v_min: f64, v_max: f64, sat_steps: i64, sum_e2: f64,
     shift_d: f64, shift_v: f64,
@@ -851,20 +894,27 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         par.rhs::<ISA>(&x, &d0, &noise, &mut k[0], &mut aux);
         let mut any = false;
         let mut stopped = false;
+        let mut stops = [false; W];
         for l in 0..W {
             let finite = (0..STATES).fold(true, |ok, i| ok & x[i][l].is_finite());
             let h = aux.h[l];
             let ok = finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1);
-            diverged_at[l] = if active[l] & !ok { t } else { diverged_at[l] };
-            stopped |= active[l] & !ok;
+            stops[l] = active[l] & !ok;
+            stopped |= stops[l];
             active[l] &= ok;
             any |= active[l];
         }
+        if stopped {
+            // Rare: a branch rather than a select, which would be a masked store.
+            for l in 0..W {
+                if stops[l] {
+                    diverged_at[l] = t;
+                }
+            }
+            on = on_mask(&active);
+        }
         if step == num.steps || !any {
             break;
-        }
-        if stopped {
-            on = on_mask(&active);
         }
         if O::ACTIVE {
             for l in 0..n {
@@ -887,8 +937,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         }
         if step >= num.settle_step {
             for l in 0..W {
-                let before = stats.get(l);
-                let mut after = before;
+                let mut after = stats.get(l);
                 after.add(&Sample {
                     fhm: aux.h[l] - par.fh0_design[l],
                     h: aux.h[l],
@@ -897,7 +946,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
                     saturated: aux.saturated[l],
                     obs_err: aux.obs_err[l],
                 });
-                stats.set(l, if active[l] { &after } else { &before });
+                stats.merge(l, &after, on[0][l]);
             }
         }
         disk.advance(&mut dh);
@@ -921,21 +970,24 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         .collect()
 }
 
-/// `active` spread over the state rows as f64 (1 = active, 0 = frozen).
-fn on_mask<const W: usize>(active: &[bool; W]) -> State<W> {
-    [std::array::from_fn(|l| if active[l] { 1.0 } else { 0.0 }); STATES]
+/// `active` spread over the state rows as bit masks (all ones = active,
+/// zero = frozen).
+fn on_mask<const W: usize>(active: &[bool; W]) -> [[u64; W]; STATES] {
+    [std::array::from_fn(|l| if active[l] { u64::MAX } else { 0 }); STATES]
 }
 
 /// The RK4 update `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)` (`dt_6` = dt/6) on the
-/// elements where `on` is 1; the others keep `x`. One flat loop over the state:
-/// written as loops over rows and lanes, LLVM vectorised across rows with
-/// interleaving shuffles.
+/// elements whose mask `on` is all ones; the others keep `x`. One flat loop
+/// over the state: written as loops over rows and lanes, LLVM vectorised
+/// across rows with interleaving shuffles. The mask is applied with bit
+/// operations and the whole state stored: as a select, LLVM makes the
+/// update a masked store (`vmaskmovpd`), which AMD's cores run in microcode.
 #[inline(always)]
-fn rk4_update<const W: usize>(x: &mut State<W>, k: [&State<W>; 4], dt_6: f64, on: &State<W>) {
+fn rk4_update<const W: usize>(x: &mut State<W>, k: [&State<W>; 4], dt_6: f64, on: &[[u64; W]; STATES]) {
     let (k0, k1, k2, k3) = (k[0].as_flattened(), k[1].as_flattened(), k[2].as_flattened(), k[3].as_flattened());
     for ((j, x), on) in x.as_flattened_mut().iter_mut().enumerate().zip(on.as_flattened()) {
         let next = rk4_combine(*x, dt_6, k0[j], k1[j], k2[j], k3[j]);
-        *x = if *on == 1.0 { next } else { *x };
+        *x = f64::blend(next, *x, *on);
     }
 }
 
