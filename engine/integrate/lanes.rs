@@ -332,18 +332,46 @@ struct AuxSoa<const W: usize> {
 
 type State<const W: usize> = [[f64; W]; STATES];
 
+/// The compiled copies of the right-hand side: batches whose lanes share one
+/// air-bearing law and are all closed loop run a copy for that law, without
+/// the other laws' terms when every lane runs the paper's sliding-mode law
+/// (all [`LawTerms`] zero) on the continuous loop; any other batch runs the
+/// general copy (both air-bearing laws, open-loop masks, every term).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RhsCopy {
+    IntegratedPlain,
+    IntegratedTerms,
+    PaperPlain,
+    PaperTerms,
+    General,
+}
+
+impl RhsCopy {
+    /// The copy for a batch of runs `models`.
+    fn of(models: &[&RunModel]) -> Self {
+        let law = models[0].plant.air.law;
+        let one_law = models.iter().all(|m| m.plant.air.law == law);
+        let all_closed = models.iter().all(|m| m.controller.is_some());
+        let plain = models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms == LawTerms::default()))
+            && models.iter().all(|m| m.digital_loop.is_none());
+        match (one_law && all_closed, LawChoice::fixed(law), plain) {
+            (true, LawChoice::INTEGRATED, true) => RhsCopy::IntegratedPlain,
+            (true, LawChoice::INTEGRATED, false) => RhsCopy::IntegratedTerms,
+            (true, LawChoice::PAPER, true) => RhsCopy::PaperPlain,
+            (true, LawChoice::PAPER, false) => RhsCopy::PaperTerms,
+            _ => RhsCopy::General,
+        }
+    }
+}
+
 /// The parameters of a batch, transposed.
 struct Params<const W: usize> {
     plant: PlantSoa<W>,
     ctrl: ControllerSoa<W>,
     closed: [bool; W],
     fh0_design: [f64; W],
-    /// The batch's [`LawChoice`] and whether every lane is closed loop.
-    law: u8,
-    all_closed: bool,
-    /// Every lane's law is the paper's (all [`LawTerms`] zero) and the loop
-    /// is continuous.
-    plain: bool,
+    /// The copy of the right-hand side this batch runs, chosen once.
+    copy: RhsCopy,
     /// The batch's sampled loop (the study's `[loop]`, the same for every
     /// lane), `None` for the continuous loop, and each lane's loop state.
     digital_loop: Option<DigitalLoop>,
@@ -359,19 +387,17 @@ impl<const W: usize> Params<W> {
     /// [`Isa`]): one copy of the code instead of four per step keeps the loop in
     /// the CPU's decoded-instruction cache.
     ///
-    /// Batches whose lanes share one air-bearing law, or are all closed loop,
-    /// or all run the paper's sliding-mode law, run a copy compiled for that
-    /// case (no second law, no masks, no other laws' terms).
+    /// The batch runs the copy chosen for it once ([`RhsCopy`]).
     #[inline(always)]
     fn rhs<const ISA: u8>(&self, x: &State<W>, d: &DiskSoa<W>, w: &[f64; W], out: &mut State<W>, aux: &mut AuxSoa<W>) {
         const INT: u8 = LawChoice::INTEGRATED;
         const PAP: u8 = LawChoice::PAPER;
-        match (self.law, self.all_closed, self.plain) {
-            (INT, true, true) => self.rhs_at::<ISA, INT, true, false>(x, d, w, out, aux),
-            (INT, true, false) => self.rhs_at::<ISA, INT, true, true>(x, d, w, out, aux),
-            (PAP, true, true) => self.rhs_at::<ISA, PAP, true, false>(x, d, w, out, aux),
-            (PAP, true, false) => self.rhs_at::<ISA, PAP, true, true>(x, d, w, out, aux),
-            _ => self.rhs_at::<ISA, { LawChoice::PER_MODEL }, false, true>(x, d, w, out, aux),
+        match self.copy {
+            RhsCopy::IntegratedPlain => self.rhs_at::<ISA, INT, true, false>(x, d, w, out, aux),
+            RhsCopy::IntegratedTerms => self.rhs_at::<ISA, INT, true, true>(x, d, w, out, aux),
+            RhsCopy::PaperPlain => self.rhs_at::<ISA, PAP, true, false>(x, d, w, out, aux),
+            RhsCopy::PaperTerms => self.rhs_at::<ISA, PAP, true, true>(x, d, w, out, aux),
+            RhsCopy::General => self.rhs_at::<ISA, { LawChoice::PER_MODEL }, false, true>(x, d, w, out, aux),
         }
     }
 
@@ -822,16 +848,12 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let n = lanes.len();
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let models: [&RunModel; W] = std::array::from_fn(|l| lanes[l.min(n - 1)].model);
-    let law = models[0].plant.air.law;
     let mut par = Params {
         plant: PlantSoa::zeroed(),
         ctrl: ControllerSoa::zeroed(),
         closed: [false; W],
         fh0_design: [0.0; W],
-        law: if models.iter().all(|m| m.plant.air.law == law) { LawChoice::fixed(law) } else { LawChoice::PER_MODEL },
-        all_closed: models.iter().all(|m| m.controller.is_some()),
-        plain: models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms == LawTerms::default()))
-            && models.iter().all(|m| m.digital_loop.is_none()),
+        copy: RhsCopy::of(&models),
         digital_loop: models[0].digital_loop,
         held: LoopStateSoa::zeroed(),
     };
@@ -857,6 +879,8 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     // `active` as f64 (1 = active) for every state element, refreshed when a
     // lane stops: the update is then one flat loop of compares and blends.
     let mut on = on_mask(&active);
+    // Every lane active (the common case): the update stores without masks.
+    let mut all_on = active.iter().all(|&a| a);
     let mut stats = StatsSoa::<W>::zeroed();
     for l in 0..W {
         stats.set(l, &StatsAccumulator::default());
@@ -912,6 +936,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
                 }
             }
             on = on_mask(&active);
+            all_on = false;
         }
         if step == num.steps || !any {
             break;
@@ -946,7 +971,11 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
                     saturated: aux.saturated[l],
                     obs_err: aux.obs_err[l],
                 });
-                stats.merge(l, &after, on[0][l]);
+                if all_on {
+                    stats.set(l, &after);
+                } else {
+                    stats.merge(l, &after, on[0][l]);
+                }
             }
         }
         disk.advance(&mut dh);
@@ -960,7 +989,12 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         disk.advance(&mut d0);
         axpy(&x, dt, &k2[0], &mut stage);
         par.rhs::<ISA>(&stage, &d0, &noise, &mut k3[0], &mut aux);
-        rk4_update(&mut x, [&k0[0], &k1[0], &k2[0], &k3[0]], dt_6, &on);
+        let ks = [&k0[0], &k1[0], &k2[0], &k3[0]];
+        if all_on {
+            rk4_update::<W, false>(&mut x, ks, dt_6, &on);
+        } else {
+            rk4_update::<W, true>(&mut x, ks, dt_6, &on);
+        }
     }
     (0..n)
         .map(|l| {
@@ -976,18 +1010,24 @@ fn on_mask<const W: usize>(active: &[bool; W]) -> [[u64; W]; STATES] {
     [std::array::from_fn(|l| if active[l] { u64::MAX } else { 0 }); STATES]
 }
 
-/// The RK4 update `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)` (`dt_6` = dt/6) on the
-/// elements whose mask `on` is all ones; the others keep `x`. One flat loop
-/// over the state: written as loops over rows and lanes, LLVM vectorised
-/// across rows with interleaving shuffles. The mask is applied with bit
-/// operations and the whole state stored: as a select, LLVM makes the
-/// update a masked store (`vmaskmovpd`), which AMD's cores run in microcode.
+/// The RK4 update `x += dt/6 (k0 + 2 k1 + 2 k2 + k3)` (`dt_6` = dt/6); with
+/// `MASKED`, only on the elements whose mask `on` is all ones (the others
+/// keep `x`). One flat loop over the state: written as loops over rows and
+/// lanes, LLVM vectorised across rows with interleaving shuffles. The mask is
+/// applied with bit operations ([`Blend`]) and the whole state stored: as a
+/// select, LLVM makes the update a masked store (`vmaskmovpd`), which AMD's
+/// cores run in microcode.
 #[inline(always)]
-fn rk4_update<const W: usize>(x: &mut State<W>, k: [&State<W>; 4], dt_6: f64, on: &[[u64; W]; STATES]) {
+fn rk4_update<const W: usize, const MASKED: bool>(
+    x: &mut State<W>,
+    k: [&State<W>; 4],
+    dt_6: f64,
+    on: &[[u64; W]; STATES],
+) {
     let (k0, k1, k2, k3) = (k[0].as_flattened(), k[1].as_flattened(), k[2].as_flattened(), k[3].as_flattened());
     for ((j, x), on) in x.as_flattened_mut().iter_mut().enumerate().zip(on.as_flattened()) {
         let next = rk4_combine(*x, dt_6, k0[j], k1[j], k2[j], k3[j]);
-        *x = f64::blend(next, *x, *on);
+        *x = if MASKED { f64::blend(next, *x, *on) } else { next };
     }
 }
 
