@@ -87,7 +87,9 @@ impl std::fmt::Display for LaneWidth {
 /// lanes for a disk of few tones and no bumps (the right-hand side dominates;
 /// 8 and 4 lanes within 5 % of each other) and 4 for many tones or bumps (the
 /// disk dominates: on an AVX2-only EPYC, 4 lanes were 3 % faster in the kernel
-/// bench on 2 threads and 11 % end to end on the yield-baseline study). The
+/// bench on 2 threads and 11 % end to end on the yield-baseline study; a batch
+/// of 16 tones needs about 16 KB at 4 lanes and 32 KB, all of Zen 3's L1D, at
+/// 8). The
 /// baseline (no FMA; a fallback) keeps the earlier rule, not re-measured: 4
 /// lanes for one tone, 8 for many tones or bumps. Results do not depend on it.
 pub fn preferred_lanes(tones: usize, bumps: bool, isa: Isa) -> LaneWidth {
