@@ -878,8 +878,8 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let mut stage: State<W> = [[0.0; W]; STATES];
     let mut aux = AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W], saturated: [false; W], obs_err: [0.0; W] };
     let mut active: [bool; W] = std::array::from_fn(|l| l < n);
-    // `active` as f64 (1 = active) for every state element, refreshed when a
-    // lane stops: the update is then one flat loop of compares and blends.
+    // `active` as a bit mask for every state element, refreshed when a lane
+    // stops: the masked update is then one flat loop of bit blends.
     let mut on = on_mask(&active);
     // Every lane active (the common case): the update stores without masks.
     let mut all_on = active.iter().all(|&a| a);
