@@ -192,6 +192,14 @@ typedef struct {
     double sv[W], sv2[W], vmin[W], vmax[W], se2[W], shd[W], shv[W];
 } stats;
 
+/* The RK4 stage state st = x + c k. */
+static inline void stage(double (*restrict st)[W], const double (*restrict x)[W], double c,
+                         const double (*restrict k)[W]) {
+    for (int i = 0; i < NS; i++)
+#pragma omp simd
+        for (int l = 0; l < W; l++) st[i][l] = fma(c, k[i][l], x[i][l]);
+}
+
 static void run_block(const block_params *P, int nl, long steps, long settle, double dt, double *res) {
     tone t;
     memset(&t, 0, sizeof t);
@@ -262,18 +270,12 @@ static void run_block(const block_params *P, int nl, long steps, long settle, do
             }
         }
         tone_advance(&t, &dh);
-        for (int i = 0; i < NS; i++)
-#pragma omp simd
-            for (int l = 0; l < W; l++) st[i][l] = fma(hdt, k0[i][l], x[i][l]);
+        stage(st, x, hdt, k0);
         rhs(P, (const double(*)[W])st, &dh, k1, dummy_h, dummy_v, dummy_e);
-        for (int i = 0; i < NS; i++)
-#pragma omp simd
-            for (int l = 0; l < W; l++) st[i][l] = fma(hdt, k1[i][l], x[i][l]);
+        stage(st, x, hdt, k1);
         rhs(P, (const double(*)[W])st, &dh, k2, dummy_h, dummy_v, dummy_e);
         tone_advance(&t, &d0);
-        for (int i = 0; i < NS; i++)
-#pragma omp simd
-            for (int l = 0; l < W; l++) st[i][l] = fma(dt, k2[i][l], x[i][l]);
+        stage(st, x, dt, k2);
         rhs(P, (const double(*)[W])st, &d0, k3, dummy_h, dummy_v, dummy_e);
         for (int i = 0; i < NS; i++)
 #pragma omp simd
