@@ -72,6 +72,17 @@ pub struct LawTerms {
     pub z_scale: f64,
 }
 
+impl LawTerms {
+    /// Whether every term that enters the right-hand side is an exact 0, as
+    /// for the paper's law (SPEC §7): the lane kernel then runs its copy
+    /// without them (`TERMS = false` in [`Controller::evaluate_as`]).
+    /// `z_scale` is not one of them: it only scales the margin's Jacobian
+    /// (SPEC §12).
+    pub fn rhs_terms_zero(&self) -> bool {
+        LawTerms { z_scale: 0.0, ..*self } == LawTerms::default()
+    }
+}
+
 /// What the controller computes at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlOutput {

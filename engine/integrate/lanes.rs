@@ -337,7 +337,7 @@ type State<const W: usize> = [[f64; W]; STATES];
 /// The compiled copies of the right-hand side: batches whose lanes share one
 /// air-bearing law and are all closed loop run a copy for that law, without
 /// the other laws' terms when every lane runs the paper's sliding-mode law
-/// (all [`LawTerms`] zero) on the continuous loop; any other batch runs the
+/// ([`LawTerms::rhs_terms_zero`]) on the continuous loop; any other batch runs the
 /// general copy (both air-bearing laws, open-loop masks, every term).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum RhsCopy {
@@ -354,7 +354,7 @@ impl RhsCopy {
         let law = models[0].plant.air.law;
         let one_law = models.iter().all(|m| m.plant.air.law == law);
         let all_closed = models.iter().all(|m| m.controller.is_some());
-        let plain = models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms == LawTerms::default()))
+        let plain = models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms.rhs_terms_zero()))
             && models.iter().all(|m| m.digital_loop.is_none());
         match (one_law && all_closed, LawChoice::fixed(law), plain) {
             (true, LawChoice::INTEGRATED, true) => RhsCopy::IntegratedPlain,
@@ -1040,5 +1040,31 @@ fn axpy<const W: usize>(x: &State<W>, c: f64, k: &State<W>, out: &mut State<W>) 
         for l in 0..W {
             out[i][l] = c.mul_add(k[i][l], x[i][l]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::RhsCopy;
+    use crate::study::{parse_study, Sampler};
+
+    fn copy_of(extra: &str) -> RhsCopy {
+        let text = format!("[study]\nname = \"c\"\nruns = 2\nduration_ms = 0.01\n[forces]\nbias_v = 0.5\n{extra}");
+        let study = parse_study(&text, "c.toml").expect("valid spec");
+        let sampler = Sampler::new(&study).expect("designed");
+        let runs: Vec<_> = (0..2).map(|i| sampler.prepare(i, true).expect("run")).collect();
+        RhsCopy::of(&runs.iter().map(|r| &r.model).collect::<Vec<_>>())
+    }
+
+    /// The paper's law runs the copy without the other laws' terms (its
+    /// margin's `z_scale` is not a right-hand-side term); the others do not.
+    #[test]
+    fn the_paper_law_runs_the_plain_copy() {
+        assert_eq!(copy_of(""), RhsCopy::IntegratedPlain);
+        assert_eq!(copy_of("[air_bearing]\nlaw = \"paper\"\n"), RhsCopy::PaperPlain);
+        for law in ["boundary_layer", "integral", "disturbance_observer"] {
+            assert_eq!(copy_of(&format!("[controller]\nlaw = \"{law}\"\n")), RhsCopy::IntegratedTerms, "{law}");
+        }
+        assert_eq!(copy_of("[controller]\nenabled = false\n"), RhsCopy::General);
     }
 }
