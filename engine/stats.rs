@@ -1,8 +1,6 @@
 //! Per-run statistics of SPEC §10, accumulated while stepping (no stored time
 //! series), and the run status.
 
-use crate::math::{max, min};
-
 /// Outcome class of a run (SPEC §10); the worst wins, in this order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Status {
@@ -235,30 +233,32 @@ impl StatsAccumulator {
     pub fn add(&mut self, s: &Sample) {
         let d = s.fhm * 1e9;
         let h = s.h * 1e9;
+        // The shifts are set once, at the first sample (they start at 0). No
+        // select of a stored value below: vectorised over lanes, LLVM makes
+        // such a select a masked store, which AMD's cores run in microcode.
         let first = self.n == 0;
-        self.shift_d = if first { d } else { self.shift_d };
-        self.shift_v = if first { s.v } else { self.shift_v };
+        self.shift_d += if first { d } else { 0.0 };
+        self.shift_v += if first { s.v } else { 0.0 };
         self.n += 1;
         let dd = d - self.shift_d;
         self.sum_d += dd;
         self.sum_d2 += dd * dd;
-        self.h_min = min(h, self.h_min);
-        self.h_max = max(h, self.h_max);
-        self.max_abs_d = max(d.abs(), self.max_abs_d);
+        self.h_min = self.h_min.min(h);
+        self.h_max = self.h_max.max(h);
+        self.max_abs_d = self.max_abs_d.max(d.abs());
+        // Branch-free (0/1 counts; out of contact the penetration counts as
+        // 0, and `max_pen` ≥ 0), so that the lane kernel's loop over lanes
+        // vectorises.
         let contact = s.penetration > 0.0;
-        if contact {
-            self.contact_steps += 1;
-            self.max_pen = max(s.penetration * 1e9, self.max_pen);
-            if !self.prev_contact {
-                self.events += 1;
-            }
-        }
+        self.contact_steps += contact as i64;
+        self.max_pen = self.max_pen.max(if contact { s.penetration * 1e9 } else { 0.0 });
+        self.events += (contact & !self.prev_contact) as i64;
         self.prev_contact = contact;
         let dv = s.v - self.shift_v;
         self.sum_v += dv;
         self.sum_v2 += dv * dv;
-        self.v_min = min(s.v, self.v_min);
-        self.v_max = max(s.v, self.v_max);
+        self.v_min = self.v_min.min(s.v);
+        self.v_max = self.v_max.max(s.v);
         self.sat_steps += s.saturated as i64;
         let e = s.obs_err * 1e9;
         self.sum_e2 += e * e;
@@ -348,6 +348,19 @@ mod tests {
         assert!((s.contact_time_us - 5.0 * 0.01).abs() < 1e-12);
         assert!((s.max_penetration_nm - 0.4).abs() < 1e-12);
         assert_eq!(s.status, Status::Contact);
+    }
+
+    /// A sample that is not a number leaves the extremes as they were, as
+    /// the comparisons did before the update was made branch-free.
+    #[test]
+    fn a_nan_sample_leaves_the_extremes() {
+        let mut one = StatsAccumulator::default();
+        one.add(&sample(0.3, 1.0));
+        let mut acc = one;
+        acc.add(&Sample { fhm: f64::NAN, h: f64::NAN, penetration: f64::NAN, v: f64::NAN, ..sample(0.3, 1.0) });
+        let extremes = |a: &StatsAccumulator| (a.h_min, a.h_max, a.max_abs_d, a.max_pen, a.v_min, a.v_max);
+        assert_eq!(extremes(&acc), extremes(&one));
+        assert_eq!((acc.contact_steps, acc.events), (1, 1));
     }
 
     #[test]

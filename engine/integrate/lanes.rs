@@ -963,9 +963,11 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
             }
         }
         if step >= num.settle_step {
-            for l in 0..W {
-                let mut after = stats.get(l);
-                after.add(&Sample {
+            // One loop over the lanes per case, each vectorised: the
+            // accumulators' update is branch-free (`StatsAccumulator::add`).
+            let after = |stats: &StatsSoa<W>, l: usize| {
+                let mut a = stats.get(l);
+                a.add(&Sample {
                     fhm: aux.h[l] - par.fh0_design[l],
                     h: aux.h[l],
                     penetration: par.plant.contact.h_contact[l] - aux.h[l],
@@ -973,10 +975,17 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
                     saturated: aux.saturated[l],
                     obs_err: aux.obs_err[l],
                 });
-                if all_on {
-                    stats.set(l, &after);
-                } else {
-                    stats.merge(l, &after, on[0][l]);
+                a
+            };
+            if all_on {
+                for l in 0..W {
+                    let a = after(&stats, l);
+                    stats.set(l, &a);
+                }
+            } else {
+                for l in 0..W {
+                    let a = after(&stats, l);
+                    stats.merge(l, &a, on[0][l]);
                 }
             }
         }
