@@ -328,8 +328,6 @@ struct AuxSoa<const W: usize> {
     h: [f64; W],
     f_tip: [f64; W],
     v: [f64; W],
-    saturated: [bool; W],
-    obs_err: [f64; W],
 }
 
 type State<const W: usize> = [[f64; W]; STATES];
@@ -459,8 +457,6 @@ impl<const W: usize> Params<W> {
                 }
                 out[12][l] = if closed { z_dot } else { 0.0 };
                 aux.v[l] = if closed { v } else { 0.0 };
-                aux.saturated[l] = closed & self.held.saturated[l];
-                aux.obs_err[l] = if closed { y - q[4] } else { f64::NAN };
             }
         } else {
             self.controller_pass::<TERMS, CLOSED>(x, w, out, aux);
@@ -495,9 +491,26 @@ impl<const W: usize> Params<W> {
             }
             out[12][l] = if closed { co.z_dot } else { 0.0 };
             aux.v[l] = if closed { co.v } else { 0.0 };
-            aux.saturated[l] = closed & co.saturated;
-            aux.obs_err[l] = if closed { y - q[4] } else { f64::NAN };
         }
+    }
+
+    /// What the statistics take from the controller at the step start
+    /// (stage 0), for lane `l` with state `x`, that stage's outputs `aux` and
+    /// sensor noise `w`: whether the amplifier limit is active and the
+    /// observer error `y - x̂5` (m; NaN open loop). Computed here once per
+    /// step rather than in every stage of the right-hand side. The same
+    /// numbers as [`Controller::evaluate`]'s: `|v| ≥ v_max` of the clipped
+    /// voltage exactly when `|v_raw| ≥ v_max` (`v_raw` is finite for a
+    /// finite state, which every counted lane has).
+    #[inline(always)]
+    fn stage0_controller(&self, l: usize, x: &State<W>, aux: &AuxSoa<W>, w: &[f64; W]) -> (bool, f64) {
+        let closed = self.closed[l];
+        let (saturated, y) = if self.digital_loop.is_some() {
+            (self.held.saturated[l], self.held.y_held[l])
+        } else {
+            (aux.v[l].abs() >= self.ctrl.scalars.v_max[l], aux.h[l] - self.fh0_design[l] + w[l])
+        };
+        (closed & saturated, if closed { y - x[10][l] } else { f64::NAN })
     }
 }
 
@@ -876,7 +889,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let mut x: State<W> = [[0.0; W]; STATES];
     let mut k: [State<W>; 4] = [[[0.0; W]; STATES]; 4];
     let mut stage: State<W> = [[0.0; W]; STATES];
-    let mut aux = AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W], saturated: [false; W], obs_err: [0.0; W] };
+    let mut aux = AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W] };
     let mut active: [bool; W] = std::array::from_fn(|l| l < n);
     // `active` as a bit mask for every state element, refreshed when a lane
     // stops: the masked update is then one flat loop of bit blends.
@@ -967,13 +980,14 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
             // accumulators' update is branch-free (`StatsAccumulator::add`).
             let after = |stats: &StatsSoa<W>, l: usize| {
                 let mut a = stats.get(l);
+                let (saturated, obs_err) = par.stage0_controller(l, &x, &aux, &noise);
                 a.add(&Sample {
                     fhm: aux.h[l] - par.fh0_design[l],
                     h: aux.h[l],
                     penetration: par.plant.contact.h_contact[l] - aux.h[l],
                     v: aux.v[l],
-                    saturated: aux.saturated[l],
-                    obs_err: aux.obs_err[l],
+                    saturated,
+                    obs_err,
                 });
                 a
             };
