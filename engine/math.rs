@@ -32,45 +32,134 @@ pub fn min(a: f64, b: f64) -> f64 {
 /// `|u| ≤ 0.1716`, by its series to `u²³` (truncation < 1e-19).
 #[inline(always)]
 pub fn ln(x: f64) -> f64 {
-    const LN2_HI: f64 = 6.931_471_803_691_238e-1;
-    const LN2_LO: f64 = 1.908_214_929_270_587_7e-10;
-    const SQRT2: f64 = std::f64::consts::SQRT_2;
-    // 2^52 + 1023: the biased exponent `b`, put in a mantissa under the
-    // exponent of 2^52, reads as 2^52 + b; less this, it is `e` exactly, with
-    // no integer-to-float conversion (AVX2 has none for 64-bit integers).
-    const EXP_OFFSET: f64 = 4_503_599_627_371_519.0;
-    let bits = x.to_bits();
-    let biased = f64::from_bits(((bits >> 52) & 0x7ff) | 0x4330_0000_0000_0000);
-    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
-    let big = m > SQRT2;
-    let m = if big { 0.5 * m } else { m };
-    let e = (biased - EXP_OFFSET) + if big { 1.0 } else { 0.0 };
-    let u = (m - 1.0) / (m + 1.0);
-    let s = u * u;
-    // 2 atanh(u) = 2u (1 + s/3 + s²/5 + …)
-    // p(s) = Σ_{i=0..10} s^i / (2i + 3) by Estrin's scheme: the terms pair up
-    // independently, so the dependency chain is 4 FMAs deep instead of 10.
-    let c = |i: i32| 1.0 / (2 * i + 3) as f64;
-    let s2 = s * s;
-    let s4 = s2 * s2;
-    let s8 = s4 * s4;
-    let p01 = c(1).mul_add(s, c(0));
-    let p23 = c(3).mul_add(s, c(2));
-    let p45 = c(5).mul_add(s, c(4));
-    let p67 = c(7).mul_add(s, c(6));
-    let p89 = c(9).mul_add(s, c(8));
-    let p0_3 = p23.mul_add(s2, p01);
-    let p4_7 = p67.mul_add(s2, p45);
-    let p8_10 = c(10).mul_add(s2, p89);
-    let p: f64 = p8_10.mul_add(s8, p4_7.mul_add(s4, p0_3));
-    let two_u = 2.0 * u;
-    let lnm = two_u.mul_add(s * p, two_u);
-    e.mul_add(LN2_HI, e.mul_add(LN2_LO, lnm))
+    LnCoefficients::DEFAULT.ln(x)
+}
+
+/// The constants of [`ln`] as data. Where the lane kernel evaluates the log
+/// for a vector of lanes it reads them from per-lane copies
+/// (`AirBearingModel::ln`): from memory, each is an operand of the
+/// instruction that uses it, where as a literal LLVM (AVX2) broadcasts it
+/// into a register first, one extra instruction per constant and use. The
+/// values and the operations are those of [`ln`], so the results are equal
+/// bit for bit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LnCoefficients {
+    /// `1/(2i + 3)` for i = 0: the series of `atanh(u)/u` in `u²`.
+    pub c0: f64,
+    /// `1/(2i + 3)` for i = 1.
+    pub c1: f64,
+    /// `1/(2i + 3)` for i = 2.
+    pub c2: f64,
+    /// `1/(2i + 3)` for i = 3.
+    pub c3: f64,
+    /// `1/(2i + 3)` for i = 4.
+    pub c4: f64,
+    /// `1/(2i + 3)` for i = 5.
+    pub c5: f64,
+    /// `1/(2i + 3)` for i = 6.
+    pub c6: f64,
+    /// `1/(2i + 3)` for i = 7.
+    pub c7: f64,
+    /// `1/(2i + 3)` for i = 8.
+    pub c8: f64,
+    /// `1/(2i + 3)` for i = 9.
+    pub c9: f64,
+    /// `1/(2i + 3)` for i = 10.
+    pub c10: f64,
+    /// √2, the mantissa's upper bound.
+    pub sqrt2: f64,
+    /// 2^52 + 1023: the biased exponent `b`, put in a mantissa under the
+    /// exponent of 2^52, reads as 2^52 + b; less this, it is `e` exactly,
+    /// with no integer-to-float conversion (AVX2 has none for 64-bit integers).
+    pub exp_offset: f64,
+    /// ln 2 split in two, `e ln 2` without rounding of the large part: the
+    /// high part (exact in `e · ln2_hi` for |e| < 2^11).
+    pub ln2_hi: f64,
+    /// The low part, ln 2 - `ln2_hi`.
+    pub ln2_lo: f64,
+    /// 1.
+    pub one: f64,
+    /// ½.
+    pub half: f64,
+}
+
+impl Default for LnCoefficients {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+impl LnCoefficients {
+    /// The coefficients of [`ln`].
+    pub const DEFAULT: LnCoefficients = LnCoefficients {
+        c0: 1.0 / 3.0,
+        c1: 1.0 / 5.0,
+        c2: 1.0 / 7.0,
+        c3: 1.0 / 9.0,
+        c4: 1.0 / 11.0,
+        c5: 1.0 / 13.0,
+        c6: 1.0 / 15.0,
+        c7: 1.0 / 17.0,
+        c8: 1.0 / 19.0,
+        c9: 1.0 / 21.0,
+        c10: 1.0 / 23.0,
+        sqrt2: std::f64::consts::SQRT_2,
+        exp_offset: 4_503_599_627_371_519.0,
+        ln2_hi: 6.931_471_803_691_238e-1,
+        ln2_lo: 1.908_214_929_270_587_7e-10,
+        one: 1.0,
+        half: 0.5,
+    };
+
+    /// [`ln`] with these coefficients.
+    #[inline(always)]
+    pub fn ln(&self, x: f64) -> f64 {
+        let k = self;
+        let bits = x.to_bits();
+        let biased = f64::from_bits(((bits >> 52) & 0x7ff) | 0x4330_0000_0000_0000);
+        let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        let big = m > k.sqrt2;
+        let m = if big { k.half * m } else { m };
+        let e = (biased - k.exp_offset) + if big { k.one } else { 0.0 };
+        let u = (m - k.one) / (m + k.one);
+        let s = u * u;
+        // 2 atanh(u) = 2u (1 + s/3 + s²/5 + …)
+        // p(s) = Σ_{i=0..10} s^i / (2i + 3) by Estrin's scheme: the terms pair up
+        // independently, so the dependency chain is 4 FMAs deep instead of 10.
+        let s2 = s * s;
+        let s4 = s2 * s2;
+        let s8 = s4 * s4;
+        let p01 = k.c1.mul_add(s, k.c0);
+        let p23 = k.c3.mul_add(s, k.c2);
+        let p45 = k.c5.mul_add(s, k.c4);
+        let p67 = k.c7.mul_add(s, k.c6);
+        let p89 = k.c9.mul_add(s, k.c8);
+        let p0_3 = p23.mul_add(s2, p01);
+        let p4_7 = p67.mul_add(s2, p45);
+        let p8_10 = k.c10.mul_add(s2, p89);
+        let p: f64 = p8_10.mul_add(s8, p4_7.mul_add(s4, p0_3));
+        let two_u = 2.0 * u;
+        let lnm = two_u.mul_add(s * p, two_u);
+        e.mul_add(k.ln2_hi, e.mul_add(k.ln2_lo, lnm))
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The constants as data are those the log was written with.
+    #[test]
+    fn the_coefficients_are_the_series() {
+        let k = LnCoefficients::DEFAULT;
+        let c = [k.c0, k.c1, k.c2, k.c3, k.c4, k.c5, k.c6, k.c7, k.c8, k.c9, k.c10];
+        for (i, ci) in c.into_iter().enumerate() {
+            assert_eq!(ci, 1.0 / (2 * i + 3) as f64, "c{i}");
+        }
+        assert_eq!(k.ln2_hi + k.ln2_lo, std::f64::consts::LN_2);
+        assert_eq!(k.exp_offset, 2f64.powi(52) + 1023.0);
+        assert_eq!(k.ln(8.0), 3.0 * k.ln2_hi + 3.0 * k.ln2_lo);
+    }
 
     #[test]
     fn ln_is_within_2_ulp_of_std() {

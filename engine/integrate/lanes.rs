@@ -28,6 +28,7 @@ use super::trace::{NoTrace, StepObserver, TraceRow};
 use crate::control::{Controller, DigitalLoop, LawTerms, LoopState, MAX_DELAY};
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
 use crate::disk::Bump;
+use crate::math::LnCoefficients;
 use crate::model::air_bearing::{AirBearingModel, LawChoice};
 use crate::model::cantilever::CantileverLumped;
 use crate::model::contact::ContactModel;
@@ -210,10 +211,14 @@ impl Blend for bool {
 }
 
 soa!(CantileverSoa for CantileverLumped { k_c: f64, b: f64, m: f64, g: f64 });
+soa!(LnSoa for LnCoefficients {
+    c0: f64, c1: f64, c2: f64, c3: f64, c4: f64, c5: f64, c6: f64, c7: f64, c8: f64, c9: f64, c10: f64,
+    sqrt2: f64, exp_offset: f64, ln2_hi: f64, ln2_lo: f64, one: f64, half: f64,
+});
 soa!(AirSoa for AirBearingModel {
     law: AirBearingLaw, beta_k: f64, alpha_k: f64, k_floor: f64, beta_c: f64, alpha_c: f64, c_knee_nm: f64,
     h_star_nm: f64, g_star: f64, fh0_nm: f64, g_fh0: f64, h_min_paper_nm: f64,
-});
+} nested { ln: LnSoa });
 soa!(ShortRangeSoa for ShortRangeModel { a_prime: f64, b_prime: f64, elec: f64, h_sat: f64 });
 soa!(ContactSoa for ContactModel { h_contact: f64, k: f64, c: f64 });
 soa!(PlantSoa for Plant {

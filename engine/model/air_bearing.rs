@@ -12,7 +12,7 @@
 //! vectorises it across lanes.
 
 use super::params::{AirBearing, AirBearingLaw};
-use crate::math::{ln, max, min};
+use crate::math::{ln, max, min, LnCoefficients};
 
 /// Conversion m → nm.
 const NM: f64 = 1e9;
@@ -78,6 +78,10 @@ pub struct AirBearingModel {
     pub g_fh0: f64,
     /// Lowest gap for the `paper` law's stiffness (nm): the contact threshold.
     pub h_min_paper_nm: f64,
+    /// The constants of the log in [`Self::elastic_force_as`] (always
+    /// [`LnCoefficients::DEFAULT`]): data, so that the lane kernel reads
+    /// them per lane as vector operands.
+    pub ln: LnCoefficients,
 }
 
 impl AirBearingModel {
@@ -97,6 +101,7 @@ impl AirBearingModel {
             fh0_nm: fh0 * NM,
             g_fh0: 0.0,
             h_min_paper_nm: h_contact * NM,
+            ln: LnCoefficients::DEFAULT,
         };
         m.g_star = m.g_below_knee(h_star_nm);
         m.g_fh0 = m.integral(m.fh0_nm);
@@ -171,7 +176,7 @@ impl AirBearingModel {
         let paper_law = LawChoice::is_paper::<L>(self.law);
         let arg_int = self.integral_arg(h_nm);
         let arg = if paper_law { max(h_nm, self.h_min_paper_nm) } else { arg_int };
-        let ln_arg = ln(arg);
+        let ln_arg = self.ln.ln(arg);
         let integrated = (self.g_fh0 - self.integral_ln(h_nm, arg_int, ln_arg)) * INV_NM;
         let k_paper = max(self.beta_k.mul_add(ln_arg, self.alpha_k), self.k_floor);
         let paper = k_paper * (self.fh0_nm - h_nm) * INV_NM;
