@@ -36,6 +36,21 @@ fn every_law_holds_the_nominal_cases() {
     }
 }
 
+/// Only the paper's law has none of the other laws' right-hand-side terms,
+/// so only its batches run the lane kernel's plain copy: its margin's
+/// `z_scale` is not such a term (it once sent every batch to the copy with
+/// the terms, 6 % more instructions).
+#[test]
+fn only_the_paper_law_runs_without_the_other_laws_terms() {
+    for law in LAWS {
+        let st = study(&with_law(&paper_case(0.2, true, true, 0.5), law));
+        let run = Sampler::new(&st).unwrap().prepare(0, true).unwrap();
+        let terms = run.model.controller.expect("closed loop").terms;
+        assert!(terms.z_scale > 0.0, "{law}");
+        assert_eq!(terms.rhs_terms_zero(), law == "paper", "{law}");
+    }
+}
+
 /// Each law's margin at the nominal point is positive, and the laws with a
 /// state of their own linearise with it (13 states).
 #[test]

@@ -1070,29 +1070,3 @@ fn axpy<const W: usize>(x: &State<W>, c: f64, k: &State<W>, out: &mut State<W>) 
         }
     }
 }
-
-#[cfg(test)]
-mod tests {
-    use super::RhsCopy;
-    use crate::study::{parse_study, Sampler};
-
-    fn copy_of(extra: &str) -> RhsCopy {
-        let text = format!("[study]\nname = \"c\"\nruns = 2\nduration_ms = 0.01\n[forces]\nbias_v = 0.5\n{extra}");
-        let study = parse_study(&text, "c.toml").expect("valid spec");
-        let sampler = Sampler::new(&study).expect("designed");
-        let runs: Vec<_> = (0..2).map(|i| sampler.prepare(i, true).expect("run")).collect();
-        RhsCopy::of(&runs.iter().map(|r| &r.model).collect::<Vec<_>>())
-    }
-
-    /// The paper's law runs the copy without the other laws' terms (its
-    /// margin's `z_scale` is not a right-hand-side term); the others do not.
-    #[test]
-    fn the_paper_law_runs_the_plain_copy() {
-        assert_eq!(copy_of(""), RhsCopy::IntegratedPlain);
-        assert_eq!(copy_of("[air_bearing]\nlaw = \"paper\"\n"), RhsCopy::PaperPlain);
-        for law in ["boundary_layer", "integral", "disturbance_observer"] {
-            assert_eq!(copy_of(&format!("[controller]\nlaw = \"{law}\"\n")), RhsCopy::IntegratedTerms, "{law}");
-        }
-        assert_eq!(copy_of("[controller]\nenabled = false\n"), RhsCopy::General);
-    }
-}
