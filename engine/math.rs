@@ -81,6 +81,12 @@ pub struct LnCoefficients {
     pub one: f64,
     /// ½.
     pub half: f64,
+    /// The exponent field after a shift by 52 (`0x7ff`).
+    pub exp_mask: u64,
+    /// The exponent bits of 2^52 (`0x4330…`).
+    pub exp_2p52: u64,
+    /// The mantissa field (`0x000f…f`).
+    pub mantissa_mask: u64,
 }
 
 impl Default for LnCoefficients {
@@ -109,6 +115,9 @@ impl LnCoefficients {
         ln2_lo: 1.908_214_929_270_587_7e-10,
         one: 1.0,
         half: 0.5,
+        exp_mask: 0x7ff,
+        exp_2p52: 0x4330_0000_0000_0000,
+        mantissa_mask: 0x000f_ffff_ffff_ffff,
     };
 
     /// [`ln`] with these coefficients.
@@ -116,8 +125,8 @@ impl LnCoefficients {
     pub fn ln(&self, x: f64) -> f64 {
         let k = self;
         let bits = x.to_bits();
-        let biased = f64::from_bits(((bits >> 52) & 0x7ff) | 0x4330_0000_0000_0000);
-        let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000);
+        let biased = f64::from_bits(((bits >> 52) & k.exp_mask) | k.exp_2p52);
+        let m = f64::from_bits((bits & k.mantissa_mask) | k.one.to_bits());
         let big = m > k.sqrt2;
         let m = if big { k.half * m } else { m };
         let e = (biased - k.exp_offset) + if big { k.one } else { 0.0 };
@@ -158,6 +167,8 @@ mod tests {
         }
         assert_eq!(k.ln2_hi + k.ln2_lo, std::f64::consts::LN_2);
         assert_eq!(k.exp_offset, 2f64.powi(52) + 1023.0);
+        assert_eq!(f64::from_bits(k.exp_2p52), 2f64.powi(52));
+        assert_eq!((k.exp_mask, k.mantissa_mask), (0x7ff, (1 << 52) - 1));
         assert_eq!(k.ln(8.0), 3.0 * k.ln2_hi + 3.0 * k.ln2_lo);
     }
 

@@ -214,6 +214,7 @@ soa!(CantileverSoa for CantileverLumped { k_c: f64, b: f64, m: f64, g: f64 });
 soa!(LnSoa for LnCoefficients {
     c0: f64, c1: f64, c2: f64, c3: f64, c4: f64, c5: f64, c6: f64, c7: f64, c8: f64, c9: f64, c10: f64,
     sqrt2: f64, exp_offset: f64, ln2_hi: f64, ln2_lo: f64, one: f64, half: f64,
+    exp_mask: u64, exp_2p52: u64, mantissa_mask: u64,
 });
 soa!(AirSoa for AirBearingModel {
     law: AirBearingLaw, beta_k: f64, alpha_k: f64, k_floor: f64, beta_c: f64, alpha_c: f64, c_knee_nm: f64,
