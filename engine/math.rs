@@ -89,12 +89,6 @@ pub struct LnCoefficients {
     pub mantissa_mask: u64,
 }
 
-impl Default for LnCoefficients {
-    fn default() -> Self {
-        Self::DEFAULT
-    }
-}
-
 impl LnCoefficients {
     /// The coefficients of [`ln`].
     pub const DEFAULT: LnCoefficients = LnCoefficients {

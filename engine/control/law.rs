@@ -83,6 +83,15 @@ impl LawTerms {
     }
 }
 
+/// Whether the clipped control voltage `v` (V) is at the amplifier limit
+/// `v_max` (V): exactly when the unclipped one has `|v_raw| ≥ v_max`, for a
+/// finite `v_raw`. One rule for [`Controller::evaluate`] and the lane kernel's
+/// statistics, which see only the clipped voltage.
+#[inline(always)]
+pub fn at_limit(v: f64, v_max: f64) -> bool {
+    v.abs() >= v_max
+}
+
 /// What the controller computes at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControlOutput {
@@ -160,7 +169,7 @@ impl Controller {
         let v = min(max(v_raw, -self.v_max), self.v_max);
         ControlOutput {
             v,
-            saturated: v_raw.abs() >= self.v_max,
+            saturated: at_limit(v, self.v_max),
             q_dot: self.observer_dot::<TERMS>(q, z, e, f_act, a6q, -self.g * v),
             z_dot,
         }

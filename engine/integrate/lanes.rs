@@ -25,6 +25,7 @@ use super::noise::SensorNoise;
 use super::rk4::rk4_combine;
 use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
 use super::trace::{NoTrace, StepObserver, TraceRow};
+use crate::control::law::at_limit;
 use crate::control::{Controller, DigitalLoop, LawTerms, LoopState, MAX_DELAY};
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
 use crate::disk::Bump;
@@ -489,7 +490,7 @@ impl<const W: usize> Params<W> {
         for l in 0..W {
             let ctrl = self.ctrl.get(l);
             let q: [f64; 6] = std::array::from_fn(|i| x[6 + i][l]);
-            let y = aux.h[l] - self.fh0_design[l] + w[l];
+            let y = self.measured(l, aux, w);
             let co = ctrl.evaluate_as::<TERMS>(&q, x[12][l], y);
             let closed = CLOSED || self.closed[l];
             for i in 0..6 {
@@ -500,21 +501,26 @@ impl<const W: usize> Params<W> {
         }
     }
 
+    /// The measurement `y = h - FH0ᵈ + noise` (m) of lane `l` at a stage
+    /// whose gap is in `aux`, with sensor noise `w`.
+    #[inline(always)]
+    fn measured(&self, l: usize, aux: &AuxSoa<W>, w: &[f64; W]) -> f64 {
+        aux.h[l] - self.fh0_design[l] + w[l]
+    }
+
     /// What the statistics take from the controller at the step start
     /// (stage 0), for lane `l` with state `x`, that stage's outputs `aux` and
-    /// sensor noise `w`: whether the amplifier limit is active and the
+    /// sensor noise `w`: whether the amplifier limit is active ([`at_limit`]
+    /// of the clipped voltage, the rule of [`Controller::evaluate`]) and the
     /// observer error `y - x̂5` (m; NaN open loop). Computed here once per
-    /// step rather than in every stage of the right-hand side. The same
-    /// numbers as [`Controller::evaluate`]'s: `|v| ≥ v_max` of the clipped
-    /// voltage exactly when `|v_raw| ≥ v_max` (`v_raw` is finite for a
-    /// finite state, which every counted lane has).
+    /// step rather than in every stage of the right-hand side.
     #[inline(always)]
     fn stage0_controller(&self, l: usize, x: &State<W>, aux: &AuxSoa<W>, w: &[f64; W]) -> (bool, f64) {
         let closed = self.closed[l];
         let (saturated, y) = if self.digital_loop.is_some() {
             (self.held.saturated[l], self.held.y_held[l])
         } else {
-            (aux.v[l].abs() >= self.ctrl.scalars.v_max[l], aux.h[l] - self.fh0_design[l] + w[l])
+            (at_limit(aux.v[l], self.ctrl.scalars.v_max[l]), self.measured(l, aux, w))
         };
         (closed & saturated, if closed { y - x[10][l] } else { f64::NAN })
     }
