@@ -28,7 +28,7 @@ use super::trace::{NoTrace, StepObserver, TraceRow};
 use crate::control::law::at_limit;
 use crate::control::{Controller, DigitalLoop, LawTerms, LoopState, MAX_DELAY};
 use crate::disk::bumps::BUMP_REACH_SIGMAS;
-use crate::disk::Bump;
+use crate::disk::{Bump, DiskProfile, PadGeometry};
 use crate::math::LnCoefficients;
 use crate::model::air_bearing::{AirBearingModel, LawChoice};
 use crate::model::cantilever::CantileverLumped;
@@ -574,10 +574,15 @@ struct DiskLanes<const W: usize> {
     bumps: Vec<Vec<Bump>>,
     window: [[(usize, usize); W]; 3],
     /// Per pad and lane: where the next bump's reach begins and the first
-    /// bump's ends (∞ when there is none), and how many windows are non-empty.
+    /// bump's ends (∞ when there is none).
     enter: [[f64; W]; 3],
     leave: [[f64; W]; 3],
-    occupied: usize,
+    /// The (pad, lane) pairs whose window is non-empty (capacity `3 W`, set
+    /// in [`Self::new`]: refilling it does not allocate).
+    occupied: Vec<(usize, usize)>,
+    /// The first half step at which a window may change: before it every pad
+    /// is short of its `enter` and `leave` (see [`Self::first_change`]).
+    next_check: u64,
     any_bumps: bool,
     /// Pad offsets `s` (m) and velocity per lane.
     pad_s: [[f64; W]; 3],
@@ -586,8 +591,9 @@ struct DiskLanes<const W: usize> {
 }
 
 impl<const W: usize> DiskLanes<W> {
-    fn new(models: &[&RunModel; W], dt: f64) -> Self {
-        let tones = models.iter().map(|m| m.disk.tones.len()).max().unwrap_or(0);
+    /// The disks and pad geometries of a batch's lanes, for steps of `dt` (s).
+    fn new(surfaces: [(&DiskProfile, &PadGeometry); W], dt: f64) -> Self {
+        let tones = surfaces.iter().map(|(disk, _)| disk.tones.len()).max().unwrap_or(0);
         let zero = ToneLanes {
             p_cos: [0.0; W],
             p_sin: [0.0; W],
@@ -608,19 +614,20 @@ impl<const W: usize> DiskLanes<W> {
             // -∞: the first half step refreshes every window.
             enter: [[f64::NEG_INFINITY; W]; 3],
             leave: [[f64::INFINITY; W]; 3],
-            occupied: 0,
+            occupied: Vec::with_capacity(3 * W),
+            next_check: 0,
             any_bumps: false,
             pad_s: [[0.0; W]; 3],
             velocity: [0.0; W],
             dt,
         };
-        for (l, m) in models.iter().enumerate() {
-            let v = m.pads.velocity;
+        for (l, (disk, pads)) in surfaces.iter().enumerate() {
+            let v = pads.velocity;
             d.velocity[l] = v;
-            d.pad_s[0][l] = m.pads.d_l;
-            d.pad_s[1][l] = -m.pads.d_t;
-            d.pad_s[2][l] = -m.pads.l;
-            for (j, t) in m.disk.tones.iter().enumerate() {
+            d.pad_s[0][l] = pads.d_l;
+            d.pad_s[1][l] = -pads.d_t;
+            d.pad_s[2][l] = -pads.l;
+            for (j, t) in disk.tones.iter().enumerate() {
                 let tl = &mut d.tones[j];
                 let w = t.wavenumber * v * 0.5 * dt;
                 tl.omega_half[l] = w;
@@ -636,7 +643,7 @@ impl<const W: usize> DiskLanes<W> {
                     tl.r_im[p][l] = t.amplitude * t.wavenumber * v * s;
                 }
             }
-            let mut b = m.disk.bumps.clone();
+            let mut b = disk.bumps.clone();
             b.sort_by(|x, y| {
                 (x.centre - BUMP_REACH_SIGMAS * x.sigma).total_cmp(&(y.centre - BUMP_REACH_SIGMAS * y.sigma))
             });
@@ -698,29 +705,27 @@ impl<const W: usize> DiskLanes<W> {
     fn finish(&mut self, mut z: [[f64; W]; 3], mut r: [[f64; W]; 3], out: &mut DiskSoa<W>) {
         if self.any_bumps {
             let t = self.half_steps as f64 * 0.5 * self.dt;
-            let xi: [[f64; W]; 3] =
-                std::array::from_fn(|p| std::array::from_fn(|l| self.velocity[l] * t + self.pad_s[p][l]));
             // A window changes when a pad reaches the next bump's reach or
-            // leaves the first one's: one vector compare on most half steps.
-            let mut changed = false;
-            for p in 0..3 {
-                for l in 0..W {
-                    changed |= (xi[p][l] >= self.enter[p][l]) | (xi[p][l] > self.leave[p][l]);
-                }
-            }
-            if changed {
-                self.update_windows(&xi);
-            }
-            if self.occupied > 0 {
+            // leaves the first one's; no pad can before `next_check`.
+            if self.half_steps >= self.next_check {
+                let xi: [[f64; W]; 3] = std::array::from_fn(|p| std::array::from_fn(|l| self.pad_at(p, l, t)));
+                let mut changed = false;
                 for p in 0..3 {
                     for l in 0..W {
-                        let (first, next) = self.window[p][l];
-                        for b in &self.bumps[l][first..next] {
-                            let (h, dh) = b.eval(xi[p][l]);
-                            z[p][l] += h;
-                            r[p][l] += self.velocity[l] * dh;
-                        }
+                        changed |= (xi[p][l] >= self.enter[p][l]) | (xi[p][l] > self.leave[p][l]);
                     }
+                }
+                if changed {
+                    self.update_windows(&xi);
+                }
+            }
+            for &(p, l) in &self.occupied {
+                let xi = self.pad_at(p, l, t);
+                let (first, next) = self.window[p][l];
+                for b in &self.bumps[l][first..next] {
+                    let (h, dh) = b.eval(xi);
+                    z[p][l] += h;
+                    r[p][l] += self.velocity[l] * dh;
                 }
             }
         }
@@ -732,10 +737,17 @@ impl<const W: usize> DiskLanes<W> {
         out.v_tip = r[2];
     }
 
+    /// Where pad `p` of lane `l` is on the track at time `t` (m).
+    #[inline(always)]
+    fn pad_at(&self, p: usize, l: usize, t: f64) -> f64 {
+        self.velocity[l] * t + self.pad_s[p][l]
+    }
+
     /// Move each pad's window `[first, next)` to the bumps whose reach covers
-    /// `xi`, and refresh the positions where the windows change next.
+    /// `xi`, refresh the positions where the windows change next, and the half
+    /// step from which they may.
     fn update_windows(&mut self, xi: &[[f64; W]; 3]) {
-        self.occupied = 0;
+        self.occupied.clear();
         for l in 0..W {
             let bumps = &self.bumps[l];
             for p in 0..3 {
@@ -753,9 +765,49 @@ impl<const W: usize> DiskLanes<W> {
                 } else {
                     f64::INFINITY
                 };
-                self.occupied += (*first < *next) as usize;
+                if *first < *next {
+                    self.occupied.push((p, l));
+                }
             }
         }
+        self.next_check = self.first_change();
+    }
+
+    /// The first half step after this one at which some pad may reach its
+    /// `enter` or pass its `leave`. The estimate from the pad's speed is
+    /// checked with the exact position of [`Self::pad_at`], which does not
+    /// decrease with the half step (each rounding is monotone), so every
+    /// half step before the one returned has no change; when the check fails
+    /// (or the pad does not move forward), the next half step.
+    fn first_change(&self) -> u64 {
+        let now = self.half_steps;
+        let mut first = u64::MAX;
+        for p in 0..3 {
+            for l in 0..W {
+                let target = self.enter[p][l].min(self.leave[p][l]);
+                if target == f64::INFINITY {
+                    continue;
+                }
+                let per_half_step = self.velocity[l] * 0.5 * self.dt;
+                // Two half steps short of the estimate, for its rounding.
+                let estimate = ((target - self.pad_s[p][l]) / per_half_step).floor() - 2.0;
+                let usable = per_half_step > 0.0 && estimate.is_finite();
+                let before = if usable && estimate > now as f64 && estimate < u64::MAX as f64 {
+                    let n = estimate as u64;
+                    let xi = self.pad_at(p, l, n as f64 * 0.5 * self.dt);
+                    let quiet = xi < self.enter[p][l] && xi <= self.leave[p][l];
+                    if quiet {
+                        n + 1
+                    } else {
+                        now + 1
+                    }
+                } else {
+                    now + 1
+                };
+                first = first.min(before);
+            }
+        }
+        first
     }
 }
 
@@ -897,7 +949,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let dt = num.dt;
     let dt_6 = dt / 6.0;
     let noisy = lanes.iter().any(|l| l.noise.is_active());
-    let mut disk = DiskLanes::new(&models, dt);
+    let mut disk = DiskLanes::new(models.map(|m| (&m.disk, &m.pads)), dt);
     let mut x: State<W> = [[0.0; W]; STATES];
     let mut k: [State<W>; 4] = [[[0.0; W]; STATES]; 4];
     let mut stage: State<W> = [[0.0; W]; STATES];
@@ -1075,5 +1127,71 @@ fn axpy<const W: usize>(x: &State<W>, c: f64, k: &State<W>, out: &mut State<W>) 
         for l in 0..W {
             out[i][l] = c.mul_add(k[i][l], x[i][l]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Lanes of bumps only (no tones): dense, of several widths, some
+    /// overlapping, with pads at different speeds, so that windows open,
+    /// overlap and close at many half steps, some within one half step of
+    /// each other.
+    fn bumpy(lane: usize) -> (DiskProfile, PadGeometry) {
+        let pads = PadGeometry { d_l: 0.5e-3, d_t: 0.45e-3, l: 0.6e-3, velocity: 10.0 + 1.7 * lane as f64 };
+        let bumps = (0..40)
+            .map(|i| {
+                let i = i as f64;
+                let centre = -0.7e-3 + 0.031e-3 * i * (1.0 + 0.1 * lane as f64);
+                Bump { centre, height: 1e-9 * (1.0 + 0.05 * i), sigma: 1e-6 * (2.0 + (i * 0.7).sin().abs() * 5.0) }
+            })
+            .collect();
+        (DiskProfile { tones: Vec::new(), bumps }, pads)
+    }
+
+    /// What a pad at `xi` sees: every bump, in the order the lanes sort them
+    /// (a bump out of reach adds zeros).
+    fn direct(disk: &DiskProfile, velocity: f64, xi: f64) -> (f64, f64) {
+        let mut bumps = disk.bumps.clone();
+        bumps.sort_by(|x, y| {
+            (x.centre - BUMP_REACH_SIGMAS * x.sigma).total_cmp(&(y.centre - BUMP_REACH_SIGMAS * y.sigma))
+        });
+        let (mut z, mut r) = (0.0, 0.0);
+        for b in &bumps {
+            let (h, dh) = b.eval(xi);
+            z += h;
+            r += velocity * dh;
+        }
+        (z, r)
+    }
+
+    #[test]
+    fn the_bump_windows_miss_no_bump() {
+        const W: usize = 4;
+        let dt = 1e-8;
+        let surfaces: [(DiskProfile, PadGeometry); W] = std::array::from_fn(bumpy);
+        let mut lanes = DiskLanes::<W>::new(std::array::from_fn(|l| (&surfaces[l].0, &surfaces[l].1)), dt);
+        let mut out = DiskSoa::zeroed();
+        lanes.sample(&mut out);
+        let (mut checks, mut nonzero) = (0u64, 0usize);
+        for _ in 0..40_000 {
+            let n = lanes.half_steps;
+            checks += (n >= lanes.next_check) as u64;
+            for (l, (disk, pads)) in surfaces.iter().enumerate() {
+                let t = n as f64 * 0.5 * dt;
+                let got = [(out.z_l[l], out.v_l[l]), (out.z_t[l], out.v_t[l]), (out.z_tip[l], out.v_tip[l])];
+                for (p, &(z, r)) in got.iter().enumerate() {
+                    let want = direct(disk, pads.velocity, lanes.pad_at(p, l, t));
+                    assert_eq!((z, r), want, "half step {n}, lane {l}, pad {p}");
+                    nonzero += (z != 0.0) as usize;
+                }
+            }
+            lanes.advance(&mut out);
+        }
+        // The test means something: bumps were seen, and the windows were
+        // checked on only a part of the half steps.
+        assert!(nonzero > 10_000, "{nonzero}");
+        assert!(checks > 100 && checks < 20_000, "{checks}");
     }
 }
