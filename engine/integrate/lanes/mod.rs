@@ -13,7 +13,8 @@
 //!
 //! The disk is evaluated by phasor rotation (one complex multiply per tone and
 //! half step, projected onto the three pads, with an exact `sin_cos` every
-//! [`RENORM_HALF_STEPS`] half steps), and bumps only near the pads; this is the
+//! [`RENORM_HALF_STEPS`] half steps), and bumps only near the pads (both in
+//! `disk.rs`); this is the
 //! one place the kernel differs from the oracle: by about 1e-11
 //! relative at most (a peak-to-peak of nearly equal extremes; tested to 1e-9).
 
