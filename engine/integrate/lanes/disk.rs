@@ -10,6 +10,7 @@ use crate::disk::{Bump, DiskProfile, PadGeometry};
 /// One tone of every lane of a batch (zero amplitude where a lane has fewer
 /// tones), stored together so that a half step reads each tone's data once.
 #[derive(Clone, Copy)]
+#[repr(align(64))]
 struct ToneLanes<const W: usize> {
     /// Phasor `P = e^{iθ}` of the phase at the mass centre.
     p_cos: [f64; W],
@@ -39,6 +40,12 @@ impl<const W: usize> ToneLanes<W> {
             }
         }
     }
+}
+
+/// The alignment of a tone's arrays (64: see `Aligned` in the module above).
+#[cfg(test)]
+pub(super) fn tone_alignment<const W: usize>() -> usize {
+    std::mem::align_of::<ToneLanes<W>>()
 }
 
 /// Phasor-rotation disk for a batch. Each tone keeps one phasor `P = e^{iθ}`

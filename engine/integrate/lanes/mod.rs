@@ -159,6 +159,7 @@ macro_rules! soa {
     };
     ($soa:ident for $t:ident { $($f:ident : $ft:ty),* $(,)? } $(nested { $($n:ident : $nt:ident),* $(,)? })?) => {
         #[derive(Clone, Copy)]
+        #[repr(align(64))]
         struct $soa<const W: usize> {
             $($f: [$ft; W],)*
             $($($n: $nt<W>,)*)?
@@ -254,6 +255,7 @@ struct ControllerScalars {
 /// (`a_rows[r][c][lane]`) so that each coefficient is one contiguous vector
 /// load rather than a gather across lanes.
 #[derive(Clone, Copy)]
+#[repr(align(64))]
 struct ControllerSoa<const W: usize> {
     a_rows: [[[f64; W]; 6]; 3],
     l_gain: [[f64; W]; 6],
@@ -331,8 +333,19 @@ fn idle_controller() -> Controller {
     }
 }
 
+/// A value on a 64-byte boundary. A batch's arrays are rows of `W` lanes,
+/// 32 bytes at 4 lanes and 64 at 8: on such a boundary no vector load of a
+/// row straddles two cache lines (which costs a second load). Every array
+/// the step reads (the `*Soa` structs, [`Params`], the tones, the state
+/// buffers) is aligned so; by default they sat at 8 or 16 bytes past one,
+/// differently per thread and binary.
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct Aligned<T>(T);
+
 /// Per-lane side outputs of a stage.
 #[derive(Clone, Copy)]
+#[repr(align(64))]
 struct AuxSoa<const W: usize> {
     h: [f64; W],
     f_tip: [f64; W],
@@ -374,6 +387,7 @@ impl RhsCopy {
 }
 
 /// The parameters of a batch, transposed.
+#[repr(align(64))]
 struct Params<const W: usize> {
     plant: PlantSoa<W>,
     ctrl: ControllerSoa<W>,
@@ -667,14 +681,17 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let dt_6 = dt / 6.0;
     let noisy = lanes.iter().any(|l| l.noise.is_active());
     let mut disk = DiskLanes::new(models.map(|m| (&m.disk, &m.pads)), dt);
-    let mut x: State<W> = [[0.0; W]; STATES];
-    let mut k: [State<W>; 4] = [[[0.0; W]; STATES]; 4];
-    let mut stage: State<W> = [[0.0; W]; STATES];
+    // On cache-line boundaries, as every batch array here (`Aligned`).
+    let mut x_buf = Aligned([[0.0; W]; STATES]);
+    let mut k_buf = Aligned([[[0.0; W]; STATES]; 4]);
+    let mut stage_buf = Aligned([[0.0; W]; STATES]);
+    let (x, k, stage) = (&mut x_buf.0, &mut k_buf.0, &mut stage_buf.0);
     let mut aux = AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W] };
     let mut active: [bool; W] = std::array::from_fn(|l| l < n);
     // `active` as a bit mask for every state element, refreshed when a lane
     // stops: the masked update is then one flat loop of bit blends.
-    let mut on = on_mask(&active);
+    let mut on_buf = Aligned(on_mask(&active));
+    let on = &mut on_buf.0;
     // Every lane active (the common case): the update stores without masks.
     let mut all_on = active.iter().all(|&a| a);
     let mut stats = StatsSoa::<W>::zeroed();
@@ -682,7 +699,8 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         stats.set(l, &StatsAccumulator::default());
     }
     let mut diverged_at = [f64::NAN; W];
-    let mut noise = [0.0; W];
+    let mut noise_buf = Aligned([0.0; W]);
+    let noise = &mut noise_buf.0;
     let mut d0 = DiskSoa::zeroed();
     let mut dh = DiskSoa::zeroed();
     disk.sample(&mut d0);
@@ -711,7 +729,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
                 par.held.set(l, &st);
             }
         }
-        par.rhs::<ISA>(&x, &d0, &noise, &mut k[0], &mut aux);
+        par.rhs::<ISA>(x, &d0, noise, &mut k[0], &mut aux);
         let mut any = false;
         let mut stopped = false;
         let mut stops = [false; W];
@@ -731,7 +749,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
                     diverged_at[l] = t;
                 }
             }
-            on = on_mask(&active);
+            *on = on_mask(&active);
             all_on = false;
         }
         if step == num.steps || !any {
@@ -761,7 +779,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
             // accumulators' update is branch-free (`StatsAccumulator::add`).
             let after = |stats: &StatsSoa<W>, l: usize| {
                 let mut a = stats.get(l);
-                let (saturated, obs_err) = par.stage0_controller(l, &x, &aux, &noise);
+                let (saturated, obs_err) = par.stage0_controller(l, x, &aux, noise);
                 a.add(&Sample {
                     fhm: aux.h[l] - par.fh0_design[l],
                     h: aux.h[l],
@@ -788,18 +806,18 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         let (k0, rest) = k.split_at_mut(1);
         let (k1, rest) = rest.split_at_mut(1);
         let (k2, k3) = rest.split_at_mut(1);
-        axpy(&x, 0.5 * dt, &k0[0], &mut stage);
-        par.rhs::<ISA>(&stage, &dh, &noise, &mut k1[0], &mut aux);
-        axpy(&x, 0.5 * dt, &k1[0], &mut stage);
-        par.rhs::<ISA>(&stage, &dh, &noise, &mut k2[0], &mut aux);
+        axpy(x, 0.5 * dt, &k0[0], stage);
+        par.rhs::<ISA>(stage, &dh, noise, &mut k1[0], &mut aux);
+        axpy(x, 0.5 * dt, &k1[0], stage);
+        par.rhs::<ISA>(stage, &dh, noise, &mut k2[0], &mut aux);
         disk.advance(&mut d0);
-        axpy(&x, dt, &k2[0], &mut stage);
-        par.rhs::<ISA>(&stage, &d0, &noise, &mut k3[0], &mut aux);
+        axpy(x, dt, &k2[0], stage);
+        par.rhs::<ISA>(stage, &d0, noise, &mut k3[0], &mut aux);
         let ks = [&k0[0], &k1[0], &k2[0], &k3[0]];
         if all_on {
-            rk4_update::<W, false>(&mut x, ks, dt_6, &on);
+            rk4_update::<W, false>(x, ks, dt_6, on);
         } else {
-            rk4_update::<W, true>(&mut x, ks, dt_6, &on);
+            rk4_update::<W, true>(x, ks, dt_6, on);
         }
     }
     (0..n)
@@ -844,5 +862,32 @@ fn axpy<const W: usize>(x: &State<W>, c: f64, k: &State<W>, out: &mut State<W>) 
         for l in 0..W {
             out[i][l] = c.mul_add(k[i][l], x[i][l]);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every array the step reads starts on a cache line (see [`Aligned`]);
+    /// a type that lost its `repr(align(64))` fails here.
+    #[test]
+    fn every_batch_array_is_on_a_cache_line() {
+        fn lines<const W: usize>() -> [usize; 9] {
+            use std::mem::align_of;
+            [
+                align_of::<Params<W>>(),
+                align_of::<PlantSoa<W>>(),
+                align_of::<ControllerSoa<W>>(),
+                align_of::<AuxSoa<W>>(),
+                align_of::<DiskSoa<W>>(),
+                align_of::<StatsSoa<W>>(),
+                align_of::<Aligned<State<W>>>(),
+                align_of::<LoopStateSoa<W>>(),
+                disk::tone_alignment::<W>(),
+            ]
+        }
+        assert_eq!(lines::<4>(), [64; 9]);
+        assert_eq!(lines::<8>(), [64; 9]);
     }
 }
