@@ -14,9 +14,9 @@
 //! The disk is evaluated by phasor rotation (one complex multiply per tone and
 //! half step, projected onto the three pads, with an exact `sin_cos` every
 //! [`RENORM_HALF_STEPS`] half steps), and bumps only near the pads (both in
-//! `disk.rs`); this is the
-//! one place the kernel differs from the oracle: by about 1e-11
-//! relative at most (a peak-to-peak of nearly equal extremes; tested to 1e-9).
+//! `disk.rs`); this is the one place the kernel differs from the oracle: by
+//! about 1e-11 relative at most (a peak-to-peak of nearly equal extremes;
+//! tested to 1e-9).
 
 // Lane loops index several SoA arrays by the same lane: that is the layout.
 #![allow(clippy::needless_range_loop)]
@@ -337,8 +337,8 @@ fn idle_controller() -> Controller {
 /// 32 bytes at 4 lanes and 64 at 8: on such a boundary no vector load of a
 /// row straddles two cache lines (which costs a second load). Every array
 /// the step reads (the `*Soa` structs, [`Params`], the tones, the state
-/// buffers) is aligned so; by default they sat at 8 or 16 bytes past one,
-/// differently per thread and binary.
+/// buffers) is aligned so; with the alignment of `f64` they sat 8 to 48
+/// bytes past one, differently per thread and binary.
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct Aligned<T>(T);
