@@ -15,10 +15,22 @@ pub struct Bump {
     pub sigma: f64,
 }
 
-/// Beyond this many σ a bump is treated as absent (its height is below 4e-10 of `H`).
+/// Beyond this many σ a bump is treated as absent (its height is below 7e-10 of `H`).
 pub const BUMP_REACH_SIGMAS: f64 = 6.5;
 
 impl Bump {
+    /// Where the bump's reach begins on the track, `ξ₀ - 6.5 σ` (m).
+    #[inline]
+    pub fn reach_start(&self) -> f64 {
+        self.centre - BUMP_REACH_SIGMAS * self.sigma
+    }
+
+    /// Where the bump's reach ends, `ξ₀ + 6.5 σ` (m).
+    #[inline]
+    pub fn reach_end(&self) -> f64 {
+        self.centre + BUMP_REACH_SIGMAS * self.sigma
+    }
+
     /// Height and slope `(w, dw/dξ)` of this bump at `xi` (m); exactly 0 beyond
     /// [`BUMP_REACH_SIGMAS`].
     #[inline]

@@ -4,7 +4,6 @@
 //! `sin_cos` (see the module above).
 
 use super::{DiskSoa, RENORM_HALF_STEPS};
-use crate::disk::bumps::BUMP_REACH_SIGMAS;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
 
 /// One tone of every lane of a batch (zero amplitude where a lane has fewer
@@ -40,12 +39,6 @@ impl<const W: usize> ToneLanes<W> {
             }
         }
     }
-}
-
-/// The alignment of a tone's arrays (64: see `Aligned` in the module above).
-#[cfg(test)]
-pub(super) fn tone_alignment<const W: usize>() -> usize {
-    std::mem::align_of::<ToneLanes<W>>()
 }
 
 /// Phasor-rotation disk for a batch. Each tone keeps one phasor `P = e^{iθ}`
@@ -169,6 +162,14 @@ fn pad_offsets(pads: &PadGeometry) -> [f64; 3] {
     [pads.d_l, -pads.d_t, -pads.l]
 }
 
+/// A lane's bumps in the order its windows walk them: by where their reach
+/// begins.
+fn by_reach_start(bumps: &[Bump]) -> Vec<Bump> {
+    let mut sorted = bumps.to_vec();
+    sorted.sort_by(|x, y| x.reach_start().total_cmp(&y.reach_start()));
+    sorted
+}
+
 /// The bumps of a batch, as seen by its pads. Per pad and lane, a window
 /// `[first, next)` of the lane's bumps (sorted by where their reach starts)
 /// holds those that may be non-zero; only the occupied windows are evaluated,
@@ -216,11 +217,7 @@ impl<const W: usize> BumpLanes<W> {
             for (p, s) in pad_offsets(pads).into_iter().enumerate() {
                 b.pad_s[p][l] = s;
             }
-            let mut sorted = disk.bumps.clone();
-            sorted.sort_by(|x, y| {
-                (x.centre - BUMP_REACH_SIGMAS * x.sigma).total_cmp(&(y.centre - BUMP_REACH_SIGMAS * y.sigma))
-            });
-            b.bumps.push(sorted);
+            b.bumps.push(by_reach_start(&disk.bumps));
         }
         Some(b)
     }
@@ -271,18 +268,14 @@ impl<const W: usize> BumpLanes<W> {
             for p in 0..3 {
                 let x = xi[p][l];
                 let (first, next) = &mut self.window[p][l];
-                while *next < bumps.len() && bumps[*next].centre - BUMP_REACH_SIGMAS * bumps[*next].sigma <= x {
+                while *next < bumps.len() && bumps[*next].reach_start() <= x {
                     *next += 1;
                 }
-                while *first < *next && bumps[*first].centre + BUMP_REACH_SIGMAS * bumps[*first].sigma < x {
+                while *first < *next && bumps[*first].reach_end() < x {
                     *first += 1;
                 }
-                self.enter[p][l] = bumps.get(*next).map_or(f64::INFINITY, |b| b.centre - BUMP_REACH_SIGMAS * b.sigma);
-                self.leave[p][l] = if *first < *next {
-                    bumps[*first].centre + BUMP_REACH_SIGMAS * bumps[*first].sigma
-                } else {
-                    f64::INFINITY
-                };
+                self.enter[p][l] = bumps.get(*next).map_or(f64::INFINITY, Bump::reach_start);
+                self.leave[p][l] = if *first < *next { bumps[*first].reach_end() } else { f64::INFINITY };
                 if *first < *next {
                     self.occupied.push((p, l));
                 }
@@ -308,19 +301,13 @@ impl<const W: usize> BumpLanes<W> {
                 let per_half_step = self.velocity[l] * 0.5 * self.dt;
                 // Two half steps short of the estimate, for its rounding.
                 let estimate = ((target - self.pad_s[p][l]) / per_half_step).floor() - 2.0;
-                let usable = per_half_step > 0.0 && estimate.is_finite();
-                let before = if usable && estimate > now as f64 && estimate < u64::MAX as f64 {
-                    let n = estimate as u64;
+                let n = estimate as u64;
+                let ahead = per_half_step > 0.0 && estimate > now as f64 && estimate < u64::MAX as f64;
+                let quiet = ahead && {
                     let xi = self.pad_at(p, l, n as f64 * 0.5 * self.dt);
-                    if xi < self.enter[p][l] && xi <= self.leave[p][l] {
-                        n + 1
-                    } else {
-                        now + 1
-                    }
-                } else {
-                    now + 1
+                    xi < self.enter[p][l] && xi <= self.leave[p][l]
                 };
-                first = first.min(before);
+                first = first.min(if quiet { n + 1 } else { now + 1 });
             }
         }
         first
@@ -350,12 +337,8 @@ mod tests {
     /// What a pad at `xi` sees: every bump, in the order the lanes sort them
     /// (a bump out of reach adds zeros).
     fn direct(disk: &DiskProfile, velocity: f64, xi: f64) -> (f64, f64) {
-        let mut bumps = disk.bumps.clone();
-        bumps.sort_by(|x, y| {
-            (x.centre - BUMP_REACH_SIGMAS * x.sigma).total_cmp(&(y.centre - BUMP_REACH_SIGMAS * y.sigma))
-        });
         let (mut z, mut r) = (0.0, 0.0);
-        for b in &bumps {
+        for b in &by_reach_start(&disk.bumps) {
             let (h, dh) = b.eval(xi);
             z += h;
             r += velocity * dh;
@@ -391,5 +374,18 @@ mod tests {
         // checked on only a part of the half steps.
         assert!(nonzero > 10_000, "{nonzero}");
         assert!(checks > 100 && checks < 20_000, "{checks}");
+    }
+
+    /// The tones' arrays start on cache lines (see `Aligned` in the module
+    /// above), in their `Vec` too.
+    #[test]
+    fn the_tones_are_on_cache_lines() {
+        assert_eq!(std::mem::align_of::<ToneLanes<4>>(), 64);
+        assert_eq!(std::mem::align_of::<ToneLanes<8>>(), 64);
+        let (mut disk, pads) = bumpy(0);
+        disk.tones = vec![crate::disk::Tone { amplitude: 1e-9, wavenumber: 3e4, phase: 0.1 }; 3];
+        let lanes = DiskLanes::<4>::new([(&disk, &pads); 4], 1e-8);
+        assert_eq!(lanes.tones.len(), 3);
+        assert_eq!(lanes.tones.as_ptr() as usize % 64, 0);
     }
 }

@@ -870,10 +870,11 @@ mod tests {
     use super::*;
 
     /// Every array the step reads starts on a cache line (see [`Aligned`]);
-    /// a type that lost its `repr(align(64))` fails here.
+    /// a type that lost its `repr(align(64))` fails here (the tones:
+    /// `disk::tests::the_tones_are_on_cache_lines`).
     #[test]
     fn every_batch_array_is_on_a_cache_line() {
-        fn lines<const W: usize>() -> [usize; 9] {
+        fn lines<const W: usize>() -> [usize; 8] {
             use std::mem::align_of;
             [
                 align_of::<Params<W>>(),
@@ -884,10 +885,9 @@ mod tests {
                 align_of::<StatsSoa<W>>(),
                 align_of::<Aligned<State<W>>>(),
                 align_of::<LoopStateSoa<W>>(),
-                disk::tone_alignment::<W>(),
             ]
         }
-        assert_eq!(lines::<4>(), [64; 9]);
-        assert_eq!(lines::<8>(), [64; 9]);
+        assert_eq!(lines::<4>(), [64; 8]);
+        assert_eq!(lines::<8>(), [64; 8]);
     }
 }
