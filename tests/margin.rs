@@ -89,3 +89,73 @@ fn margins_agree_with_the_time_domain_growth_and_decay_rates() {
         assert_eq!(traced.stats.margin_per_s, m.margin_per_s);
     }
 }
+
+/// The margin of run 0 of `text`.
+fn margin_of(text: &str) -> cfp_mc::integrate::Margin {
+    let st = common::study(text);
+    let sampler = Sampler::new(&st).unwrap();
+    margin(&sampler.prepare(0, true).unwrap().model)
+}
+
+/// SPEC §12: the amplifier limit is not part of the linearisation. A slider
+/// that flies inside the limit gets the same margin with and without it;
+/// one whose flying point needs more than the limit has no equilibrium it
+/// can hold (issue 31, case 31: these came out `unstable` with a NaN
+/// margin, or at a saturated false equilibrium near -7e6 1/s).
+#[test]
+fn an_amplifier_limit_leaves_the_margin_of_a_slider_that_flies_inside_it() {
+    let corrected = "[study]\nname = \"m\"\nruns = 1\nphysics = \"corrected\"\n[forces]\nbias_v = 0.75\n\
+                     [vary]\nfh0_nm = { dist = \"choice\", values = [4.5] }\n";
+    let free = margin_of(corrected);
+    let limited = margin_of(&format!("{corrected}[controller]\nv_max_v = 40.0\n"));
+    // The values of an independent linearisation (issue 31).
+    assert!((free.margin_per_s - 173.26).abs() < 0.02 * 173.26, "{free:?}");
+    assert!((free.critical_mode_khz - 126.84).abs() < 0.02 * 126.84, "{free:?}");
+    assert_eq!(free.margin_per_s, limited.margin_per_s);
+    assert_eq!(free.critical_mode_khz, limited.critical_mode_khz);
+    // A rail below its flying point (4.46 V at its equilibrium) cannot hold
+    // it: no equilibrium, so `unstable`.
+    let x = free.equilibrium.expect("it flies");
+    let st = common::study(corrected);
+    let v = Sampler::new(&st).unwrap().prepare(0, true).unwrap().model.rhs(&x, &Default::default(), 0.0).1.v;
+    assert!((v - 4.458).abs() < 0.01, "flies at {v} V");
+    let short = margin_of(&format!("{corrected}[controller]\nv_max_v = 4.0\n"));
+    assert!(short.margin_per_s.is_nan() && short.equilibrium.is_none(), "{short:?}");
+    let paper = "[study]\nname = \"m\"\nruns = 1\n";
+    let free = margin_of(paper);
+    let limited = margin_of(&format!("{paper}[controller]\nv_max_v = 10.0\n"));
+    assert!((free.margin_per_s - 108.13).abs() < 0.02 * 108.13, "{free:?}");
+    assert_eq!(free.margin_per_s, limited.margin_per_s);
+}
+
+/// Passive gaps of 4–8 nm under a 40 V limit: every slider the unlimited
+/// law flies within the limit gets the unlimited margin (issue 31, case 31:
+/// 17 of 32 stable sliders came out unstable).
+#[test]
+fn passive_gaps_of_4_to_8_nm_keep_their_margins_under_the_limit() {
+    let text = |limit: &str| {
+        format!(
+            "[study]\nname = \"m\"\nruns = 32\nphysics = \"corrected\"\n[cantilever]\nzeta_c = 0.01\n\
+             [slider]\nzeta_t = 0.01\n[controller]\n{limit}\n\
+             [vary]\nfh0_nm = {{ dist = \"uniform\", lo = 4.0, hi = 8.0 }}\nbias_v = {{ dist = \"uniform\", lo = 0.0, hi = 1.0 }}\n"
+        )
+    };
+    let (free, limited) = (common::study(&text("")), common::study(&text("v_max_v = 40.0")));
+    let (sf, sl) = (Sampler::new(&free).unwrap(), Sampler::new(&limited).unwrap());
+    let mut inside = 0;
+    for id in 0..32 {
+        let (a, b) = (margin(&sf.prepare(id, true).unwrap().model), margin(&sl.prepare(id, true).unwrap().model));
+        let v = {
+            let run = sf.prepare(id, true).unwrap();
+            let x = a.equilibrium.expect("the unlimited law flies");
+            run.model.rhs(&x, &Default::default(), 0.0).1.v
+        };
+        if v.abs() <= 40.0 {
+            inside += 1;
+            assert_eq!(a.margin_per_s, b.margin_per_s, "run {id} at {v:.2} V");
+        } else {
+            assert!(b.margin_per_s.is_nan(), "run {id} needs {v:.2} V: no equilibrium it can hold");
+        }
+    }
+    assert!(inside >= 16, "{inside} of 32 fly inside 40 V");
+}

@@ -12,9 +12,13 @@
 //! `|λ|·dt < 2.78`.
 //!
 //! The equilibrium is found by Newton's method on the right-hand side from the
-//! zero state; the Jacobian is taken by central differences of the real
-//! right-hand side (the same code the runs integrate), in scaled units (nm,
-//! µs) for conditioning.
+//! zero state, and from the design gap when that does not converge; the
+//! Jacobian is taken by central differences of the real right-hand side (the
+//! same code the runs integrate), in scaled units (nm, µs) for conditioning.
+//! The amplifier limit is not part of the linearisation: the equilibrium is
+//! the flying one of the unclipped law, and a run whose equilibrium voltage
+//! lies beyond the limit has no equilibrium it can hold. The same
+//! equilibrium is where a run starts ([`super::start`]).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -43,6 +47,10 @@ pub struct Margin {
     pub lambda_max: f64,
     /// Gap at the equilibrium (m); NaN when Newton found none.
     pub equilibrium_gap: f64,
+    /// The equilibrium state (SI units; states the run does not move are
+    /// 0), where a run that starts in steady flight starts; `None` when the
+    /// run has no equilibrium it can hold.
+    pub equilibrium: Option<[f64; STATES]>,
 }
 
 impl Margin {
@@ -53,6 +61,7 @@ impl Margin {
         critical_zeta: f64::NAN,
         lambda_max: f64::NAN,
         equilibrium_gap: f64::NAN,
+        equilibrium: None,
     };
 
     /// Whether RK4 at step `dt` (s) is unstable for this run (SPEC §9).
@@ -71,11 +80,16 @@ impl Margin {
     }
 }
 
-/// The model with the contact penalty off (the margin is taken out of contact).
-fn without_contact(model: &RunModel) -> RunModel {
+/// The model the margin linearises: the contact penalty off (the margin is
+/// taken out of contact) and the amplifier unlimited (SPEC §12: the
+/// equilibrium is the flying one of the unclipped law).
+fn linearised(model: &RunModel) -> RunModel {
     let mut m = model.clone();
     m.plant.contact.k = 0.0;
     m.plant.contact.c = 0.0;
+    if let Some(c) = &mut m.controller {
+        c.v_max = f64::INFINITY;
+    }
     m
 }
 
@@ -209,25 +223,47 @@ fn sampled_exponent(model: &RunModel, lp: &DigitalLoop, n: usize, xs: &[f64]) ->
         .unwrap_or((f64::NAN, f64::NAN))
 }
 
-/// The SPEC §12 margin of `model` (its own plant, controller and bias).
-pub fn margin(model: &RunModel) -> Margin {
-    let free = without_contact(model);
-    let n = free.states();
-    // The switching term `ρ sat(σ/φ)` is flat outside its layer, where a
-    // Newton step from rest can stall; it vanishes at the equilibrium of the
-    // same law without it (σ = s + λe = 0 there), so start from that one.
+/// The closed-loop equilibrium of `free` (scaled units): Newton from the
+/// zero state, then from the design gap (the tip at `FH0ᵈ`, the observer
+/// at zero error) when that does not converge. The switching term
+/// `ρ sat(σ/φ)` is flat outside its layer, where a Newton step can stall;
+/// it vanishes at the equilibrium of the same law without it (σ = s + λe =
+/// 0 there), so each start goes through that one first.
+fn flying_equilibrium(free: &RunModel, n: usize) -> Option<Vec<f64>> {
     let mut smooth = free.clone();
     if let Some(c) = &mut smooth.controller {
         c.terms.rho = 0.0;
     }
-    let start = if smooth == free { Some(vec![0.0; n]) } else { equilibrium(&smooth, n, vec![0.0; n]) };
-    let Some(xs) = start.and_then(|s| equilibrium(&free, n, s)) else {
+    let zero = vec![0.0; n];
+    let mut at_design = zero.clone();
+    at_design[4] = (free.fh0_design - free.plant.fh0) / free.state_scale(4);
+    [zero, at_design].into_iter().find_map(|s| {
+        let warm = if smooth == *free { Some(s) } else { equilibrium(&smooth, n, s) };
+        warm.and_then(|w| equilibrium(free, n, w))
+    })
+}
+
+/// The SPEC §12 margin of `model` (its own plant, controller and bias).
+pub fn margin(model: &RunModel) -> Margin {
+    let free = linearised(model);
+    let n = free.states();
+    let Some(xs) = flying_equilibrium(&free, n) else {
         return Margin::NONE;
     };
-    let gap = model.plant.fh0 + xs[4] * model.state_scale(4);
+    let mut x = [0.0; STATES];
+    for i in 0..n {
+        x[i] = xs[i] * free.state_scale(i);
+    }
+    let (_, aux) = free.rhs(&x, &DiskInput::default(), 0.0);
+    let gap = aux.h;
     if !(gap >= model.plant.contact.h_contact) {
         // The only balance is in contact (the slider snaps in): nothing to
         // linearise out of contact.
+        return Margin::NONE;
+    }
+    if model.controller.as_ref().is_some_and(|c| !(aux.v.abs() <= c.v_max)) {
+        // The flying point needs more than the amplifier gives: the run
+        // cannot hold it.
         return Margin::NONE;
     }
     let jac = jacobian_scaled(&free, n, &xs);
@@ -248,5 +284,6 @@ pub fn margin(model: &RunModel) -> Margin {
         critical_zeta: -re / re.hypot(im),
         lambda_max: fastest.max(cr.hypot(ci)),
         equilibrium_gap: gap,
+        equilibrium: Some(x),
     }
 }
