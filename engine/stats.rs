@@ -85,6 +85,12 @@ pub struct RunStats {
     pub contact_time_us: f64,
     /// max (h_contact - h) while in contact (nm), 0 without contact.
     pub max_penetration_nm: f64,
+    /// Time of the first contact since `t = 0`, settling included (µs);
+    /// NaN (a null in the rows) when the run never touched (SPEC §14).
+    pub first_contact_us: f64,
+    /// The run is in contact at its last counted step: captured, where a
+    /// touchdown that recovers is not (SPEC §14).
+    pub in_contact_at_end: bool,
     /// Mean control voltage (V).
     pub v_mean_v: f64,
     /// rms of the control voltage about its mean (V).
@@ -126,6 +132,8 @@ impl RunStats {
             contact_events: 0,
             contact_time_us: f64::NAN,
             max_penetration_nm: f64::NAN,
+            first_contact_us: f64::NAN,
+            in_contact_at_end: false,
             v_mean_v: f64::NAN,
             v_rms_v: f64::NAN,
             v_peak_v: f64::NAN,
@@ -183,6 +191,8 @@ pub struct StatsAccumulator {
     pub(crate) sum_e2: f64,
     pub(crate) shift_d: f64,
     pub(crate) shift_v: f64,
+    /// Step of the first contact since `t = 0`; -1 while there was none.
+    pub(crate) first_contact: i64,
 }
 
 impl Default for StatsAccumulator {
@@ -206,6 +216,7 @@ impl Default for StatsAccumulator {
             sum_e2: 0.0,
             shift_d: 0.0,
             shift_v: 0.0,
+            first_contact: -1,
         }
     }
 }
@@ -228,6 +239,16 @@ pub struct Sample {
 }
 
 impl StatsAccumulator {
+    /// Watch step `step` (every step from `t = 0`, settling included) at
+    /// penetration `penetration` (m; in contact when > 0) for the first
+    /// contact. Branch-free, as [`Self::add`]: the count starts at -1, so
+    /// adding `step + 1` once sets it.
+    #[inline(always)]
+    pub fn watch(&mut self, step: i64, penetration: f64) {
+        let first = (penetration > 0.0) & (self.first_contact < 0);
+        self.first_contact += first as i64 * (step + 1);
+    }
+
     /// Add one counted step.
     #[inline(always)]
     pub fn add(&mut self, s: &Sample) {
@@ -306,6 +327,8 @@ impl StatsAccumulator {
             contact_events: self.events,
             contact_time_us: self.contact_steps as f64 * dt * 1e6,
             max_penetration_nm: self.max_pen,
+            first_contact_us: if self.first_contact >= 0 { self.first_contact as f64 * dt * 1e6 } else { f64::NAN },
+            in_contact_at_end: self.prev_contact,
             v_mean_v: v_mean,
             v_rms_v: v_rms,
             v_peak_v: v_peak,
@@ -361,6 +384,27 @@ mod tests {
         let extremes = |a: &StatsAccumulator| (a.h_min, a.h_max, a.max_abs_d, a.max_pen, a.v_min, a.v_max);
         assert_eq!(extremes(&acc), extremes(&one));
         assert_eq!((acc.contact_steps, acc.events), (1, 1));
+    }
+
+    #[test]
+    fn the_first_contact_and_the_end_state() {
+        let mut acc = StatsAccumulator::default();
+        for (step, h) in [(0, 2.0), (1, 0.4), (2, 2.0), (3, 0.3)] {
+            acc.watch(step, (0.5 - h) * 1e-9);
+        }
+        assert_eq!(acc.first_contact, 1);
+        for h in [2.0, 0.3] {
+            acc.add(&sample(h, 1.0));
+        }
+        let s = acc.finish(1e-8, 2.35e-9, true, None);
+        assert!((s.first_contact_us - 0.01).abs() < 1e-15);
+        assert!(s.in_contact_at_end);
+        let mut free = StatsAccumulator::default();
+        free.watch(0, -1e-9);
+        free.add(&sample(2.0, 1.0));
+        let s = free.finish(1e-8, 2.35e-9, true, None);
+        assert!(s.first_contact_us.is_nan());
+        assert!(!s.in_contact_at_end);
     }
 
     #[test]

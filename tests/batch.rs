@@ -74,7 +74,7 @@ fn same(a: &[RunStats], b: &[RunStats]) -> Result<(), String> {
 fn lanes<const W: usize>(runs: &mut [PreparedRun], num: &cfp_mc::integrate::Numerics) -> Vec<RunStats> {
     let mut out = Vec::new();
     for chunk in runs.chunks_mut(W) {
-        let mut l: Vec<Lane> = chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+        let mut l: Vec<Lane> = chunk.iter_mut().map(|r| Lane::new(&r.model, &mut r.noise, num)).collect();
         out.extend(simulate_lanes::<W>(&mut l, num));
     }
     out
@@ -130,8 +130,7 @@ fn kernel_levels_give_identical_statistics() {
             let mut runs = runs.clone();
             let mut out = Vec::new();
             for chunk in runs.chunks_mut(w) {
-                let mut l: Vec<Lane> =
-                    chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+                let mut l: Vec<Lane> = chunk.iter_mut().map(|r| Lane::new(&r.model, &mut r.noise, &num)).collect();
                 out.extend(match w {
                     4 => simulate_lanes_at::<4, NoTrace>(isa, &mut l, &num, &mut NoTrace),
                     _ => simulate_lanes_at::<8, NoTrace>(isa, &mut l, &num, &mut NoTrace),
@@ -151,7 +150,9 @@ fn kernel_levels_give_identical_statistics() {
 /// A lane that blows up is frozen and reported; its neighbours are untouched.
 #[test]
 fn a_diverging_lane_leaves_its_neighbours_alone() {
-    let st = common::study(MIXED);
+    // From rest with the disk there at once: faded in, the feature below
+    // only pushes the slider into contact.
+    let st = common::study(&MIXED.replace("settle_ms = 0.1", "settle_ms = 0.1\nstart = \"rest\"\nfade_in_ms = 0"));
     let sampler = Sampler::new(&st).unwrap();
     let num = st.numerics();
     let good: Vec<PreparedRun> = (0..3).map(|i| sampler.prepare(i, true).unwrap()).collect();

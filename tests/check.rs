@@ -50,17 +50,14 @@ fn check_rejects_what_run_rejects() {
 
 #[test]
 fn check_warns_without_an_amplifier_limit() {
-    let warnings = |spec: &str| -> serde_json::Value {
-        let o = Command::new(BIN).args(["check", spec, "--json", "--no-calibrate"]).output().unwrap();
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        v["warnings"].clone()
-    };
+    // The amplifier warnings of `check` on `spec`.
+    let warnings = |spec: &str| -> Vec<String> { amplifier(&check_warnings(spec)) };
     let w = warnings(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/margin-map.toml"));
-    assert!(w[0].as_str().unwrap().contains("v_max_v"), "{w}");
+    assert_eq!(w.len(), 1, "{w:?}");
     // The shipped yield studies set a limit.
-    for spec in ["yield-baseline", "yield-physical", "bias-sweep"] {
+    for spec in ["default", "yield-baseline", "yield-physical", "bias-sweep"] {
         let w = warnings(&format!("{}/specs/{spec}.toml", env!("CARGO_MANIFEST_DIR")));
-        assert_eq!(w.as_array().unwrap().len(), 0, "{spec}: {w}");
+        assert!(w.is_empty(), "{spec}: {w:?}");
     }
     let dir = std::env::temp_dir().join(format!("cfp-mc-check-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
@@ -68,6 +65,50 @@ fn check_warns_without_an_amplifier_limit() {
     std::fs::write(&limited, "[study]\nname = \"l\"\n[controller]\nv_max_v = 20.0\n").unwrap();
     let o = Command::new(BIN).args(["check", limited.to_str().unwrap(), "--json", "--no-calibrate"]).output().unwrap();
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["warnings"].as_array().unwrap().len(), 0, "{}", v["warnings"]);
+    let all: Vec<String> = v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect();
+    assert!(amplifier(&all).is_empty(), "{all:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `check --json --no-calibrate`'s warnings on `spec`.
+fn check_warnings(spec: &str) -> Vec<String> {
+    let o = Command::new(BIN).args(["check", spec, "--json", "--no-calibrate"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["warnings"].as_array().unwrap().iter().map(|w| w.as_str().unwrap().to_string()).collect()
+}
+
+/// The warnings about the amplifier limit among `w`.
+fn amplifier(w: &[String]) -> Vec<String> {
+    w.iter().filter(|w| w.contains("v_max_v")).cloned().collect()
+}
+
+/// `check` says when the statistics start before the slowest sliders have
+/// settled (3/margin > settle_ms for a share of the draws), and not when
+/// they start late enough.
+#[test]
+fn check_warns_when_settle_ms_is_shorter_than_the_sliders_settle() {
+    let dir = std::env::temp_dir().join(format!("cfp-mc-check-settle-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let spec = |settle: f64| {
+        let p = dir.join(format!("s{settle}.toml"));
+        std::fs::write(
+            &p,
+            format!(
+                "[study]\nname = \"s\"\nruns = 64\nphysics = \"corrected\"\nduration_ms = {}\nsettle_ms = {settle}\n\
+                 [cantilever]\nzeta_c = 0.01\n[slider]\nzeta_t = 0.01\n[controller]\nv_max_v = 40.0\n\
+                 [vary]\nlength_mm = {{ dist = \"uniform\", rel = 0.005 }}\n",
+                settle + 0.1
+            ),
+        )
+        .unwrap();
+        check_warnings(p.to_str().unwrap())
+    };
+    let settle = |w: &[String]| w.iter().filter(|w| w.contains("3/margin")).count();
+    let short = spec(0.05);
+    assert_eq!(settle(&short), 1, "{short:?}");
+    assert!(short[0].contains("settle_ms = 0.05"), "{short:?}");
+    let long = spec(2.0);
+    assert_eq!(settle(&long), 0, "{long:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }

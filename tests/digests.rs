@@ -3,6 +3,12 @@
 //! rows and `summary.json` recorded in `tests/data/digests.txt`, bit for bit,
 //! and traces within 1e-9 (relative) of the recorded aggregates.
 //!
+//! `tests/data/digests-rest.txt` holds the rows and traces of the engine
+//! before runs started in steady flight: every shipped spec run with
+//! `start = "rest"` and `fade_in_ms = 0` must still give them bit for bit
+//! (re-record it, with `CFP_MC_RECORD_REST_DIGESTS=1`, only for a change
+//! meant to change runs from rest, or a spec whose text changed).
+//!
 //! Each Parquet column is digested on its own (FNV-1a over the values' bit
 //! patterns in run order), so a change that adds a column leaves the others'
 //! digests as they were; a digest line names what it covers. After a change
@@ -19,6 +25,7 @@ use cfp_mc::integrate::isa::{Isa, ISA_ENV};
 use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
 
 const RECORD: &str = "tests/data/digests.txt";
+const RECORD_REST: &str = "tests/data/digests-rest.txt";
 const MAX_RUNS: u64 = 24;
 
 fn fnv(hash: &mut u64, bytes: &[u8]) {
@@ -191,6 +198,42 @@ fn shipped_specs_match_stored_digests() {
         return;
     }
     let stored = std::fs::read_to_string(RECORD).expect("tests/data/digests.txt (record with CFP_MC_RECORD_DIGESTS=1)");
+    check_against(&lines, stored.lines());
+}
+
+/// `spec` as a copy in `dir` (same file name) that starts its runs from rest
+/// with the disk there at once.
+fn from_rest(spec: &Path, dir: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(spec).unwrap();
+    let text = if text.contains("start = \"rest\"") {
+        text
+    } else {
+        text.replacen("[study]\n", "[study]\nstart = \"rest\"\nfade_in_ms = 0.0\n", 1)
+    };
+    let out = dir.join(spec.file_name().unwrap());
+    std::fs::write(&out, text).unwrap();
+    out
+}
+
+/// `start = "rest"` reproduces the rows and traces of every shipped spec as
+/// the engine wrote them before runs started in steady flight (the summary,
+/// which gained fields, aside).
+#[test]
+fn starting_from_rest_reproduces_the_earlier_rows() {
+    let tmp = std::env::temp_dir().join(format!("cfp-mc-digests-rest-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let specs_dir = tmp.join("specs");
+    std::fs::create_dir_all(&specs_dir).unwrap();
+    let specs: Vec<PathBuf> = shipped_specs().iter().map(|s| from_rest(s, &specs_dir)).collect();
+    let lines = digest_lines(&tmp.join("out"), &specs, None);
+    let _ = std::fs::remove_dir_all(&tmp);
+    if std::env::var_os("CFP_MC_RECORD_REST_DIGESTS").is_some() {
+        let rows: Vec<&String> = lines.iter().filter(|l| !l.contains(" summary ")).collect();
+        std::fs::write(RECORD_REST, rows.iter().map(|l| format!("{l}\n")).collect::<String>()).unwrap();
+        return;
+    }
+    let stored = std::fs::read_to_string(RECORD_REST).expect("tests/data/digests-rest.txt");
+    assert!(stored.lines().count() > 400, "the record covers every shipped spec");
     check_against(&lines, stored.lines());
 }
 

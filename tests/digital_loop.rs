@@ -38,7 +38,7 @@ fn the_kernel_runs_the_sampled_loop_as_the_oracle() {
     let oracle: Vec<_> = oracle_runs.iter_mut().map(|r| common::simulate_prepared(r, &num)).collect();
     let mut batched = Vec::new();
     for chunk in runs.chunks_mut(8) {
-        let mut lanes: Vec<Lane> = chunk.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+        let mut lanes: Vec<Lane> = chunk.iter_mut().map(|r| Lane::new(&r.model, &mut r.noise, &num)).collect();
         batched.extend(simulate_lanes::<8>(&mut lanes, &num));
     }
     assert!(oracle.iter().any(|s| s.status == Status::Ok));

@@ -62,7 +62,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     let (_, mc) = run(E2E, "rare-mc", 2, 8, 16384);
     assert_eq!((mc.method.as_str(), mc.runs_used), ("mc", 100_000));
     let p = mc.failure_probability;
-    assert!((1e-3..5e-3).contains(&p), "the reference is at the 1e-3 level: {p}");
+    assert!((5e-4..5e-3).contains(&p), "the reference is at the 1e-3 level: {p}");
     let (dir, is) = run(&with("method = \"importance\"\ntarget_rel_ci = 0.15", 20_000), "rare-is", 2, 8, 16384);
     let (_, ss) = run(&with("method = \"subset\"", 20_000), "rare-ss", 2, 8, 16384);
     for e in [&is, &ss] {

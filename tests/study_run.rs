@@ -158,8 +158,10 @@ fn schema_metadata_manifest_summary() {
             f.data_type()
         );
         // Only "not applicable" values are nulls (STUDY-SPEC): the divergence
-        // time of a run that did not diverge, the observer error open loop.
-        let may_be_null = ["diverged_at_us", "obs_err_rms_nm"].iter().any(|n| f.name().ends_with(n));
+        // time of a run that did not diverge, the first contact of a run that
+        // never touched, the observer error open loop.
+        let may_be_null =
+            ["diverged_at_us", "first_contact_us", "obs_err_rms_nm"].iter().any(|n| f.name().ends_with(n));
         assert_eq!(f.is_nullable(), may_be_null, "{} nullable: {}", f.name(), f.is_nullable());
     }
     let rows = rows_text(&batches);

@@ -64,7 +64,8 @@ fn trace_rows_match_the_oracle() {
         let noise = &mut run.noise;
         let mut want: Vec<TraceRow> = Vec::new();
         let mut rec = |r: &TraceRow| want.push(*r);
-        oracle::simulate(&run.model, &study.numerics(), || noise.next_sample(), Some(&mut rec));
+        let num = study.numerics();
+        oracle::simulate(&run.model, &num, &num.start_of(&run.model), || noise.next_sample(), Some(&mut rec));
         assert_eq!(traced.rows.len(), want.len(), "run {id}");
         assert_eq!(traced.rows.len() as u64, study.steps(), "run {id} traces every step start");
         for (g, w) in traced.rows.iter().zip(&want) {

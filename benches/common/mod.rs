@@ -1,5 +1,7 @@
 //! The two target scenarios of the kernel benches (`kernel.rs`, `instructions.rs`,
-//! `versus_c.rs`, which uses only the paper case).
+//! `versus_c.rs`, which uses only the paper case). Both start from rest with
+//! the disk there at once, as the C twin does: the benches time the step,
+//! and a start at equilibrium would add each run's Newton solve to it.
 #![allow(dead_code)]
 
 /// Paper case with `runs` runs: closed loop, short-range forces, 0.5 V bias,
@@ -7,6 +9,7 @@
 pub fn paper_spec(runs: u64) -> String {
     format!(
         "[study]\nname = \"bench-paper\"\nruns = {runs}\nduration_ms = 0.0125\nsettle_ms = 0.01\n\
+         start = \"rest\"\nfade_in_ms = 0.0\n\
          [forces]\nbias_v = 0.5\n[[disk.harmonic]]\namplitude_pkpk_nm = 2.0\nwavelength_mm = 0.2\n"
     )
 }
@@ -17,7 +20,7 @@ pub fn yield_spec(runs: u64, duration_ms: f64) -> String {
         .expect("specs/yield-baseline.toml")
         .replace("runs = 10000", &format!("runs = {runs}"))
         .replace("duration_ms = 1.0", &format!("duration_ms = {duration_ms}"))
-        .replace("settle_ms = 0.2", "settle_ms = 0.01")
+        .replace("settle_ms = 0.2", "settle_ms = 0.01\nstart = \"rest\"\nfade_in_ms = 0.0")
         .replace("trace_runs = [0]", "trace_runs = []")
 }
 
@@ -28,6 +31,6 @@ pub fn simulate_chunk<const W: usize>(
     num: &cfp_mc::integrate::Numerics,
 ) -> Vec<cfp_mc::stats::RunStats> {
     let mut lanes: Vec<cfp_mc::integrate::lanes::Lane> =
-        chunk.iter_mut().map(|r| cfp_mc::integrate::lanes::Lane { model: &r.model, noise: &mut r.noise }).collect();
+        chunk.iter_mut().map(|r| cfp_mc::integrate::lanes::Lane::new(&r.model, &mut r.noise, num)).collect();
     cfp_mc::integrate::lanes::simulate_lanes::<W>(&mut lanes, num)
 }

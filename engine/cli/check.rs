@@ -15,6 +15,7 @@ use crate::integrate::lanes::lanes_for;
 use crate::integrate::{check_dt, margin, Margin, NoTrace, Numerics};
 use crate::model::cantilever::CantileverLumped;
 use crate::model::params::Word;
+use crate::output::summary::{settles_within, SLOW_SETTLING_WARN};
 use crate::runner::simulate_runs;
 use crate::study::keys::{Key, ParamKey};
 use crate::study::sample::{design_on, nominal_model};
@@ -42,7 +43,7 @@ fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
     let sampler = Sampler::new(study)?;
     let full = study.numerics();
     let steps = full.steps.min(4000);
-    let num = Numerics { dt: full.dt, steps, settle_step: full.settle_step.min(steps / 2) };
+    let num = Numerics { steps, settle_step: full.settle_step.min(steps / 2), ..full };
     let n = study.total_runs().min(256);
     let runs: Vec<PreparedRun> = (0..n).map(|i| sampler.prepare(i, true)).collect::<Result<_, _>>()?;
     let lanes = lanes_for(&runs[0].model);
@@ -182,6 +183,8 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let twins = if study.open_loop_baseline { 2 } else { 1 };
     let lane_steps = total * steps * twins;
     let rate = if args.no_calibrate { None } else { Some(calibrate(&study, args.threads)?) };
+    let mut warnings = warnings(&study);
+    warnings.extend(settling_warning(&study)?);
     let estimate_s = rate.map(|r| lane_steps as f64 / r);
     let params: Vec<(&str, &str, f64)> = ParamKey::ALL
         .iter()
@@ -215,7 +218,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt, "fastest": stab.source.to_string(),
                     "lambda_max_rad_s": stab.lambda_max},
             "calibration_lane_steps_per_s": rate,
-            "warnings": warnings(&study),
+            "warnings": warnings,
             "estimated_seconds": estimate_s,
         });
         return Ok(serde_json::to_string_pretty(&v)? + "\n");
@@ -301,7 +304,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         )),
         _ => o.push_str("estimate    skipped (--no-calibrate)\n"),
     }
-    for w in warnings(&study) {
+    for w in &warnings {
         o.push_str(&format!("warning     {w}\n"));
     }
     Ok(o)
@@ -318,6 +321,37 @@ pub fn warnings(study: &Study) -> Vec<String> {
         );
     }
     w
+}
+
+/// Draws `check` takes the margin of, for [`settling_warning`].
+const SETTLING_DRAWS: u64 = 256;
+
+/// What a drive engineer should know when `settle_ms` is too short for the
+/// start to have decayed (SPEC §14): the share of the first
+/// [`SETTLING_DRAWS`] draws that are stable but slower than `3 / margin`,
+/// when it is at least [`SLOW_SETTLING_WARN`].
+fn settling_warning(study: &Study) -> anyhow::Result<Option<String>> {
+    let sampler = Sampler::new(study)?;
+    let n = study.total_runs().min(SETTLING_DRAWS);
+    let margins: Vec<f64> = (0..n)
+        .into_par_iter()
+        .map(|i| sampler.prepare(i, true).map(|r| margin(&r.model).margin_per_s))
+        .collect::<Result<_, _>>()?;
+    let slow: Vec<f64> = margins.iter().copied().filter(|&m| !settles_within(m, study.settle)).collect();
+    let share = slow.len() as f64 / n.max(1) as f64;
+    if share < SLOW_SETTLING_WARN {
+        return Ok(None);
+    }
+    let slowest = slow.iter().copied().fold(f64::INFINITY, f64::min);
+    Ok(Some(format!(
+        "settle_ms = {} is shorter than 3/margin for {:.0} % of {n} draws (the slowest decays at {:.3e} 1/s, \
+         3/margin = {:.3} ms): what their start and the disk's fade-in leave is still in the statistics window; \
+         a longer settle_ms, or more damping, removes it",
+        study.settle * 1e3,
+        100.0 * share,
+        slowest,
+        3.0 / slowest * 1e3
+    )))
 }
 
 /// `v` plainly when that is short, else in exponent form.

@@ -89,6 +89,8 @@ pub fn annotated() -> String {
          # settle_ms = 0.2           # statistics from here on (ms)\n\
          # dt_ns = 10.0              # RK4 step (ns), checked against RK4's stability limit\n\
          # open_loop_baseline = false  # also run each run with the controller off (open_* columns)\n\
+         # start = \"equilibrium\"     # \"equilibrium\" | \"rest\": each run starts in steady flight, or from rest\n\
+         # fade_in_ms = 0.1          # the disk ramps in over this time (default settle_ms / 2, at most settle_ms)\n\
          # common_random_numbers = true  # replicate r of every sweep point draws the same tolerances and disk\n\
          # physics = \"paper\"         # \"paper\" | \"corrected\": every SPEC §13 correction at once\n\
          # method = \"mc\"            # \"mc\" | \"importance\" | \"subset\": how P(fail) is estimated (runs = budget)\n\

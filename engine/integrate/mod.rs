@@ -1,7 +1,7 @@
 //! Time integration (SPEC §9): the 12-state plant + observer system, classical
 //! RK4 at fixed `dt` in structure-of-arrays lanes (the one production path,
-//! for rows and traces alike), the dt check, and the scalar oracle the lane
-//! kernel is tested against.
+//! for rows and traces alike), how a run starts (SPEC §14), the dt check, and
+//! the scalar oracle the lane kernel is tested against.
 
 pub mod isa;
 pub mod lanes;
@@ -10,11 +10,13 @@ pub mod noise;
 pub mod oracle;
 pub mod rk4;
 pub mod stability;
+pub mod start;
 pub mod system;
 pub mod trace;
 
 pub use margin::{margin, Margin};
 pub use noise::SensorNoise;
 pub use stability::{check_dt, StabilityReport, UnstableDt};
+pub use start::{InitialState, Start};
 pub use system::{Numerics, RunModel};
 pub use trace::{NoTrace, StepObserver, TraceRecorder, TraceRow};

@@ -5,28 +5,30 @@
 //! lane kernel ([`super::lanes`]) only; the tests check it against this path.
 
 use super::rk4::rk4_combine;
+use super::start::InitialState;
 use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
 use super::trace::TraceRow;
 use crate::control::LoopState;
 use crate::stats::{RunStats, Sample, StatsAccumulator};
 
-/// Simulate one run from rest (`x = 0`, `x̂ = 0`). `noise` gives one sensor
-/// noise sample (m) per step, held over its four stages; `trace` receives every
-/// step start.
+/// Simulate one run from `start` (SPEC §14), the disk faded in as `num`
+/// says. `noise` gives one sensor noise sample (m) per step, held over its
+/// four stages; `trace` receives every step start.
 pub fn simulate(
     model: &RunModel,
     num: &Numerics,
+    start: &InitialState,
     mut noise: impl FnMut() -> f64,
     mut trace: Option<&mut dyn FnMut(&TraceRow)>,
 ) -> RunStats {
     let dt = num.dt;
-    let mut x = [0.0f64; STATES];
+    let mut x = start.x;
     let mut acc = StatsAccumulator::default();
     let mut diverged_at = None;
     let closed = model.controller.is_some();
     let penetration = |h: f64| model.plant.contact.h_contact - h;
-    let mut d0 = model.disk_at(0.0);
-    let mut held = LoopState::default();
+    let mut d0 = num.disk_at(model, 0.0);
+    let mut held = start.held;
     let looped = model.digital_loop.is_some();
     // A sampled loop holds its inputs over the step (`RunModel::rhs_held`).
     let rhs = |x: &[f64; STATES], d: &crate::model::plant::DiskInput, w: f64, held: &LoopState| {
@@ -48,6 +50,7 @@ pub fn simulate(
         if n == num.steps {
             break;
         }
+        acc.watch(n as i64, penetration(aux.h));
         if let Some(tr) = trace.as_deref_mut() {
             tr(&TraceRow {
                 t_us: t * 1e6,
@@ -70,8 +73,8 @@ pub fn simulate(
                 obs_err: aux.obs_err,
             });
         }
-        let dh = model.disk_at(t + 0.5 * dt);
-        let d1 = model.disk_at(t + dt);
+        let dh = num.disk_at(model, t + 0.5 * dt);
+        let d1 = num.disk_at(model, t + dt);
         let stage = |k: &[f64; STATES], c: f64| -> [f64; STATES] { std::array::from_fn(|i| c.mul_add(k[i], x[i])) };
         let (k2, _) = rhs(&stage(&k1, 0.5 * dt), &dh, w, &held);
         let (k3, _) = rhs(&stage(&k2, 0.5 * dt), &dh, w, &held);

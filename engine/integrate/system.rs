@@ -3,6 +3,7 @@
 //! or the disturbance estimate; 0 for the paper's law), with the controller
 //! evaluated at every stage.
 
+use super::start::{fade, faded, InitialState, Start};
 use crate::control::{Controller, DigitalLoop, LoopState};
 use crate::disk::{DiskProfile, PadGeometry};
 use crate::model::plant::DiskInput;
@@ -35,7 +36,8 @@ pub struct RunModel {
     pub digital_loop: Option<DigitalLoop>,
 }
 
-/// Fixed-step settings (SPEC §9).
+/// A run's time program: the fixed step and its counts (SPEC §9), and how
+/// the run starts (SPEC §14).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Numerics {
     /// Step (s).
@@ -44,14 +46,60 @@ pub struct Numerics {
     pub steps: usize,
     /// First counted step: `ceil(settle / dt)` (to 1e-9 of a step).
     pub settle_step: usize,
+    /// Where the state starts.
+    pub start: Start,
+    /// The disk's fade-in time `T_f` (s); 0 = present from `t = 0`.
+    pub fade_in: f64,
 }
 
 impl Numerics {
-    /// Steps for `duration` and `settle` (s) at `dt` (s).
+    /// Steps for `duration` and `settle` (s) at `dt` (s), from rest with the
+    /// disk present from the start (the paper's time series); see
+    /// [`Self::starting`].
     pub fn new(dt: f64, duration: f64, settle: f64) -> Self {
         let steps = (duration / dt).round() as usize;
         let settle_step = (settle / dt - 1e-9).ceil().max(0.0) as usize;
-        Numerics { dt, steps, settle_step }
+        Numerics { dt, steps, settle_step, start: Start::Rest, fade_in: 0.0 }
+    }
+
+    /// These settings with the run starting at `start` and the disk fading
+    /// in over `fade_in` (s).
+    pub fn starting(self, start: Start, fade_in: f64) -> Self {
+        Numerics { start, fade_in, ..self }
+    }
+
+    /// Whether the disk is still fading in at time `t` (s).
+    #[inline]
+    pub fn fading(&self, t: f64) -> bool {
+        t < self.fade_in
+    }
+
+    /// The disk input of `model` at time `t` (s), faded in.
+    #[inline]
+    pub fn disk_at(&self, model: &RunModel, t: f64) -> DiskInput {
+        let d = model.disk_at(t);
+        if self.fading(t) {
+            faded(d, fade(t, self.fade_in))
+        } else {
+            d
+        }
+    }
+
+    /// Where run `model`, whose stability margin is `margin`, starts.
+    pub fn initial_state(&self, model: &RunModel, margin: &super::Margin) -> InitialState {
+        match (self.start, margin.equilibrium) {
+            (Start::Equilibrium, Some(x)) => InitialState::at_equilibrium(model, x),
+            _ => InitialState::REST,
+        }
+    }
+
+    /// Where run `model` starts, its equilibrium found here (the runner
+    /// takes it from the margin it computes anyway).
+    pub fn start_of(&self, model: &RunModel) -> InitialState {
+        match self.start {
+            Start::Equilibrium => self.initial_state(model, &super::margin(model)),
+            Start::Rest => InitialState::REST,
+        }
     }
 }
 

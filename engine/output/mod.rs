@@ -1,6 +1,7 @@
 //! Study outputs (STUDY-SPEC "Output folder"): Parquet part files, one row per
 //! run, written atomically; `manifest.json`; `summary.json`; traces.
 
+pub mod causes;
 pub mod compare;
 pub mod folder;
 pub mod layout;

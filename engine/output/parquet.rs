@@ -74,7 +74,7 @@ pub struct Exposure {
 pub type StatGetter = fn(&RunStats) -> f64;
 
 /// The f64 statistic columns, in schema order.
-pub const F64_STATS: [(&str, StatGetter); 18] = [
+pub const F64_STATS: [(&str, StatGetter); 19] = [
     ("fhm_mean_nm", |s| s.fhm_mean_nm),
     ("fhm_rms_nm", |s| s.fhm_rms_nm),
     ("fhm_pkpk_nm", |s| s.fhm_pkpk_nm),
@@ -83,6 +83,7 @@ pub const F64_STATS: [(&str, StatGetter); 18] = [
     ("gap_max_nm", |s| s.gap_max_nm),
     ("contact_time_us", |s| s.contact_time_us),
     ("max_penetration_nm", |s| s.max_penetration_nm),
+    ("first_contact_us", |s| s.first_contact_us),
     ("v_mean_v", |s| s.v_mean_v),
     ("v_rms_v", |s| s.v_rms_v),
     ("v_peak_v", |s| s.v_peak_v),
@@ -95,16 +96,17 @@ pub const F64_STATS: [(&str, StatGetter); 18] = [
     ("critical_zeta", |s| s.critical_zeta),
 ];
 
-/// The statistic columns that may be "not applicable" (STUDY-SPEC: a null,
-/// not a NaN): the divergence time of a run that did not diverge, the
-/// observer error of an open-loop run.
-pub const NULLABLE_STATS: [&str; 2] = ["diverged_at_us", "obs_err_rms_nm"];
+/// The statistic columns that may be "not applicable" (a null, not a NaN):
+/// the divergence time of a run that did not diverge, the first contact of
+/// a run that never touched, the observer error of an open-loop run.
+pub const NULLABLE_STATS: [&str; 3] = ["diverged_at_us", "first_contact_us", "obs_err_rms_nm"];
 
 fn stat_fields(prefix: &str, fields: &mut Vec<Field>) {
     for (name, _) in F64_STATS {
         fields.push(Field::new(format!("{prefix}{name}"), DataType::Float64, NULLABLE_STATS.contains(&name)));
     }
     fields.push(Field::new(format!("{prefix}contact_events"), DataType::Int64, false));
+    fields.push(Field::new(format!("{prefix}in_contact_at_end"), DataType::Boolean, false));
     fields.push(Field::new(format!("{prefix}status"), DataType::Utf8, false));
     fields.push(Field::new(format!("{prefix}pass"), DataType::Boolean, false));
 }
@@ -163,6 +165,7 @@ fn stat_columns<'a>(stats: impl Iterator<Item = &'a RunStats> + Clone, cols: &mu
         }
     }
     cols.push(Arc::new(Int64Array::from_iter_values(stats.clone().map(|s| s.contact_events))));
+    cols.push(Arc::new(BooleanArray::from_iter(stats.clone().map(|s| Some(s.in_contact_at_end)))));
     cols.push(Arc::new(StringArray::from_iter_values(stats.clone().map(|s| s.status.name()))));
     cols.push(Arc::new(BooleanArray::from_iter(stats.map(|s| Some(s.pass())))));
 }

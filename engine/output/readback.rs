@@ -25,6 +25,8 @@ pub struct RowDigest {
     pub pass: bool,
     /// Contact events.
     pub contact_events: i64,
+    /// In contact at the last counted step (captured).
+    pub in_contact_at_end: bool,
     /// RMS FHM (nm).
     pub fhm_rms_nm: f64,
     /// max |FHM| (nm).
@@ -47,6 +49,7 @@ impl From<&RunRow> for RowDigest {
             status: r.stats.status,
             pass: r.stats.pass(),
             contact_events: r.stats.contact_events,
+            in_contact_at_end: r.stats.in_contact_at_end,
             fhm_rms_nm: r.stats.fhm_rms_nm,
             fhm_max_abs_nm: r.stats.fhm_max_abs_nm,
             v_peak_v: r.stats.v_peak_v,
@@ -141,6 +144,7 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
         "status",
         "pass",
         "contact_events",
+        "in_contact_at_end",
         "fhm_rms_nm",
         "fhm_max_abs_nm",
         "v_peak_v",
@@ -169,6 +173,7 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
         let status = typed!("status", StringArray);
         let pass = typed!("pass", BooleanArray);
         let events = typed!("contact_events", Int64Array);
+        let captured = typed!("in_contact_at_end", BooleanArray);
         let rms = typed!("fhm_rms_nm", Float64Array);
         let max_abs = typed!("fhm_max_abs_nm", Float64Array);
         let v_peak = typed!("v_peak_v", Float64Array);
@@ -187,6 +192,7 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
                 status,
                 pass: pass.value(i),
                 contact_events: events.value(i),
+                in_contact_at_end: captured.value(i),
                 fhm_rms_nm: rms.value(i),
                 fhm_max_abs_nm: max_abs.value(i),
                 v_peak_v: v_peak.value(i),

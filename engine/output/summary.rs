@@ -236,6 +236,15 @@ pub struct PointSummary {
     pub yield_hi: f64,
     /// Fraction of runs with at least one contact event.
     pub contact_rate: f64,
+    /// Fraction of runs in contact at their last step: captured, where a
+    /// touchdown that recovers is not (SPEC §14).
+    #[serde(default)]
+    pub capture_rate: f64,
+    /// Fraction of runs that are linearly stable but decay so slowly that
+    /// `settle_ms < 3 / margin_per_s`: what their start left is then still
+    /// above 5 % in the statistics window.
+    #[serde(default)]
+    pub slow_settling_rate: f64,
     /// Runs per status.
     pub status: BTreeMap<String, u64>,
     /// FHM rms quantiles (nm).
@@ -397,6 +406,10 @@ pub struct Summary {
     /// The varied inputs ranked by their effect on `pass` (Spearman ρ), largest first.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub sensitivity: Vec<Sensitivity>,
+    /// What failed and why: the failure modes with their shares and the
+    /// input threshold that separates each ([`super::causes`]).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub causes: Vec<super::causes::Cause>,
     /// How the failure probability was estimated: `mc`, `importance` or `subset`.
     #[serde(default = "mc")]
     pub method: String,
@@ -476,12 +489,27 @@ pub fn equivalent_mc_runs(p: f64, h: f64) -> f64 {
     }
 }
 
+/// The share of runs slow to settle ([`PointSummary::slow_settling_rate`])
+/// from which `check` and the summary warn (**chosen**: 1 %).
+pub const SLOW_SETTLING_WARN: f64 = 0.01;
+
+/// Whether a run of margin `margin_per_s` (1/s) has settled to 5 % of its
+/// start by `settle` (s): `settle ≥ 3 / margin`. Unstable runs fail anyway
+/// and count as settled.
+pub fn settles_within(margin_per_s: f64, settle: f64) -> bool {
+    !(margin_per_s >= 0.0) || margin_per_s * settle >= 3.0
+}
+
 /// Accumulates rows of one point.
 #[derive(Clone, Debug, Default)]
 pub struct PointAccumulator {
+    /// The study's settling time (s).
+    settle: f64,
     runs: u64,
     passes: u64,
     contacts: u64,
+    captured: u64,
+    slow_settling: u64,
     status: [u64; Status::ALL.len()],
     fhm_rms: QuantileSketch,
     fhm_max: QuantileSketch,
@@ -497,6 +525,11 @@ pub struct PointAccumulator {
 }
 
 impl PointAccumulator {
+    /// An empty accumulator for a study that settles for `settle` (s).
+    pub fn new(settle: f64) -> Self {
+        PointAccumulator { settle, ..Default::default() }
+    }
+
     /// Passing runs added so far.
     pub fn passes(&self) -> u64 {
         self.passes
@@ -512,6 +545,8 @@ impl PointAccumulator {
         self.runs += 1;
         self.passes += r.pass as u64;
         self.contacts += (r.contact_events > 0) as u64;
+        self.captured += r.in_contact_at_end as u64;
+        self.slow_settling += !settles_within(r.margin_per_s, self.settle) as u64;
         self.status[Status::ALL.iter().position(|s| *s == r.status).expect("known status")] += 1;
         self.fhm_rms.add(r.fhm_rms_nm);
         self.fhm_max.add(r.fhm_max_abs_nm);
@@ -547,6 +582,8 @@ impl PointAccumulator {
             yield_lo: lo,
             yield_hi: hi,
             contact_rate: self.contacts as f64 / n,
+            capture_rate: self.captured as f64 / n,
+            slow_settling_rate: self.slow_settling as f64 / n,
             status: Status::ALL.iter().zip(self.status).map(|(s, c)| (s.name().to_string(), c)).collect(),
             fhm_rms_nm: self.fhm_rms.quantiles(),
             fhm_max_abs_nm: self.fhm_max.quantiles(),
@@ -602,6 +639,7 @@ impl Summary {
                 "yield",
                 "95% CI",
                 "contact",
+                "captured",
                 "unstable",
                 "margin p05 1/s",
                 "fhm_rms p50/p95 nm",
@@ -620,6 +658,7 @@ impl Summary {
             r.push(format!("{:.1} %", 100.0 * p.yield_));
             r.push(format!("{:.1}–{:.1} %", 100.0 * p.yield_lo, 100.0 * p.yield_hi));
             r.push(format!("{:.1} %", 100.0 * p.contact_rate));
+            r.push(format!("{:.1} %", 100.0 * p.capture_rate));
             r.push(format!("{:.1} %", 100.0 * p.unstable_rate));
             r.push(format!("{:.0}", p.margin_per_s.p05));
             r.push(format!("{:.4} / {:.4}", p.fhm_rms_nm.p50, p.fhm_rms_nm.p95));
@@ -677,6 +716,22 @@ impl Summary {
             let top: Vec<String> =
                 self.sensitivity.iter().take(5).map(|s| format!("{} {:+.2}", s.key, s.rho_pass)).collect();
             out.push_str(&format!("\nwhat costs yield (Spearman ρ with pass): {}\n", top.join(", ")));
+        }
+        if let Some(s) = super::causes::sentence(&self.causes) {
+            out.push_str(&format!("{}{s}\n", if self.sensitivity.is_empty() { "\n" } else { "" }));
+        }
+        let slow: Vec<String> = self
+            .points
+            .iter()
+            .filter(|p| p.slow_settling_rate >= SLOW_SETTLING_WARN)
+            .map(|p| format!("{:.0} % of the runs at point {}", 100.0 * p.slow_settling_rate, p.point))
+            .collect();
+        if !slow.is_empty() {
+            out.push_str(&format!(
+                "warning: settle_ms is shorter than 3/margin for {}: what their start and the \
+                 disk's fade-in left may still be in the statistics window\n",
+                slow.join(", ")
+            ));
         }
         if self.stopped_because != "complete" || self.points.len() == 1 {
             out.push('\n');

@@ -15,7 +15,9 @@ use crate::study::{PreparedRun, Sampler};
 
 /// The lane kernel of `width` on prepared `runs` (at most `width`), with
 /// `observer` at every step start; statistics in run order, each with its
-/// run's stability margin (SPEC §12) and own RK4 check (SPEC §9).
+/// run's stability margin (SPEC §12) and own RK4 check (SPEC §9). Each run
+/// starts where `num` says (SPEC §14): at the equilibrium its margin
+/// linearises about, or from rest.
 pub fn simulate_runs<O: StepObserver>(
     runs: &mut [PreparedRun],
     width: LaneWidth,
@@ -23,8 +25,13 @@ pub fn simulate_runs<O: StepObserver>(
     observer: &mut O,
 ) -> Vec<RunStats> {
     let dt = num.dt;
-    let stability: Vec<_> = runs.iter().map(|r| margin(&r.model).stability(dt)).collect();
-    let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane { model: &r.model, noise: &mut r.noise }).collect();
+    let margins: Vec<_> = runs.iter().map(|r| margin(&r.model)).collect();
+    let stability: Vec<_> = margins.iter().map(|m| m.stability(dt)).collect();
+    let mut lanes: Vec<Lane> = runs
+        .iter_mut()
+        .zip(&margins)
+        .map(|(r, m)| Lane { start: num.initial_state(&r.model, m), model: &r.model, noise: &mut r.noise })
+        .collect();
     let stats = simulate_batch(&mut lanes, width, num, observer);
     stats
         .into_iter()

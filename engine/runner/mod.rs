@@ -38,7 +38,7 @@ use crate::rare::{rel_half_width, HistoryPoint, Stop};
 use crate::study::keys::Key;
 use crate::study::{Sampler, Study};
 use progress::with_progress;
-use record::{io_err, manifest_of, summary_of, write_json};
+use record::{explain, io_err, manifest_of, summary_of, write_json};
 
 /// The engine version written into outputs.
 pub const ENGINE_VERSION: &str = env!("CARGO_PKG_VERSION");
@@ -288,8 +288,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
             e.history = std::mem::take(&mut parts.history);
         }
         if plan.shard.is_none() {
-            summary.sensitivity = crate::output::sensitivity::from_parts(&folder.parts_dir(), &study.varied_columns())
-                .map_err(|e| RunError::Folder(e.to_string()))?;
+            explain(&mut summary, study, &folder)?;
             write_json(&folder.summary(), &serde_json::to_value(&summary).expect("serialisable"))?;
         }
         (summary, parts)
@@ -487,7 +486,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
     let (inputs, schema, meta) = (&format.inputs, &format.schema, &format.meta);
     let manifest_path = cx.plan.manifest_path(cx.folder);
     let mut out = PartsDone {
-        points: vec![PointAccumulator::default(); study.points() as usize],
+        points: vec![PointAccumulator::new(study.settle); study.points() as usize],
         stopped: if study.estimation.target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete },
         history: Vec::new(),
         entries: Vec::new(),

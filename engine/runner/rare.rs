@@ -197,6 +197,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
         runs: estimate.evaluations,
         points: Vec::new(),
         sensitivity: Vec::new(),
+        causes: Vec::new(),
         method: e.method.name().into(),
         failure_probability: p,
         failure_probability_ci95: estimate.ci95,

@@ -6,7 +6,7 @@ use std::path::Path;
 use super::{RunError, ENGINE_VERSION};
 use crate::integrate::isa::Isa;
 use crate::output::summary::{equivalent_mc_runs, wilson, Coord, EstimatorSummary, PointAccumulator};
-use crate::output::{Manifest, OutputError, PartEntry, PartPlan, Summary};
+use crate::output::{Manifest, OutputError, PartEntry, PartPlan, StudyFolder, Summary};
 use crate::rare;
 use crate::study::keys::Key;
 use crate::study::Study;
@@ -112,7 +112,19 @@ pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summar
             })
             .collect(),
         sensitivity: Vec::new(),
+        causes: Vec::new(),
     }
+}
+
+/// The ranking of the varied inputs and the failure modes of the rows in
+/// `folder`, into `summary` (plain Monte Carlo: the rows are draws of the
+/// slider population).
+pub(super) fn explain(summary: &mut Summary, study: &Study, folder: &StudyFolder) -> Result<(), RunError> {
+    let (dir, inputs) = (folder.parts_dir(), study.varied_columns());
+    let bad = |e: crate::output::BadPart| RunError::Folder(e.to_string());
+    summary.sensitivity = crate::output::sensitivity::from_parts(&dir, &inputs).map_err(bad)?;
+    summary.causes = crate::output::causes::from_parts(&dir, &inputs).map_err(bad)?;
+    Ok(())
 }
 
 pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {

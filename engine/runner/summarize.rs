@@ -73,7 +73,7 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
         .collect();
     let mut seen = vec![false; total as usize];
     let mut duplicates = 0u64;
-    let mut points: Vec<PointAccumulator> = vec![PointAccumulator::default(); study.points() as usize];
+    let mut points: Vec<PointAccumulator> = vec![PointAccumulator::new(study.settle); study.points() as usize];
     let mut parts = Vec::new();
     for name in &names {
         // Every part must be vouched for by a manifest, bit for bit.
@@ -123,8 +123,7 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
         )));
     }
     let mut summary = summary_of(&study, points);
-    summary.sensitivity = crate::output::sensitivity::from_parts(&folder.parts_dir(), &study.varied_columns())
-        .map_err(|e| RunError::Folder(e.to_string()))?;
+    super::record::explain(&mut summary, &study, &folder)?;
     write_json(&folder.summary(), &serde_json::to_value(&summary).expect("serialisable"))?;
     let plan = PartPlan::new(total, first.part_runs, None);
     manifest_of(&study, &plan, first.lanes, &parts, true).write(&folder.manifest())?;

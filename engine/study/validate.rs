@@ -14,6 +14,7 @@ use super::settings::{HarmonicSpec, RunSettings};
 use super::validated::{Estimation, Method, OutputSettings, Study, Swept, Varied};
 use super::vary::build_dist;
 use crate::control::DesignMode;
+use crate::integrate::Start;
 use crate::model::params::Word;
 
 /// Read and validate study `text`; `path` names it in errors.
@@ -76,7 +77,10 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         }
     }
     let estimation = estimation(raw, header, &vary, &sweep, points, h.runs, cx);
+    let (start, fade_in_ms) = start(header, h.settle_ms, cx);
     let study = Study {
+        start,
+        fade_in: fade_in_ms * 1e-3,
         estimation,
         name: h.name,
         text: cx.text.to_string(),
@@ -359,6 +363,30 @@ fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: &mut Ctx) -
         }
     }
     Header { name, runs, seed, duration_ms, settle_ms, dt_ns }
+}
+
+/// `[study] start` and `fade_in_ms` (SPEC §14): where each run starts, and
+/// how long the disk takes to fade in (default `settle_ms / 2`; the
+/// statistics start after it).
+fn start(header: Option<&RawStudyHeader>, settle_ms: f64, cx: &mut Ctx) -> (Start, f64) {
+    let mut start = Start::default();
+    word(header.and_then(|h| h.start.as_ref()), "start", &mut start, cx);
+    let fade_in_ms = match header.and_then(|h| h.fade_in_ms.as_ref()) {
+        Some(x) if x.get_ref().is_finite() && *x.get_ref() >= 0.0 && *x.get_ref() <= settle_ms => *x.get_ref(),
+        Some(x) => {
+            cx.err(
+                x,
+                "fade_in_ms",
+                format!(
+                    "fade_in_ms = {} must be in [0, settle_ms = {settle_ms}]: the statistics start once the disk is in",
+                    x.get_ref()
+                ),
+            );
+            0.0
+        }
+        None => 0.5 * settle_ms,
+    };
+    (start, fade_in_ms)
 }
 
 /// `[study] method`, `target_rel_ci` and `level_runs` (issue 14): a

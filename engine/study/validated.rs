@@ -97,6 +97,10 @@ pub struct Study {
     pub dt: f64,
     /// Also run each run with the controller off (`open_*` columns).
     pub open_loop_baseline: bool,
+    /// Where each run's state starts (SPEC §14).
+    pub start: crate::integrate::Start,
+    /// The disk's fade-in time (s), at most `settle`.
+    pub fade_in: f64,
     /// Replicate r of every sweep point draws the same tolerances and disk.
     pub common_random_numbers: bool,
     /// The nominal point (before sweeps and draws).
@@ -254,8 +258,8 @@ impl Study {
         ))
     }
 
-    /// The fixed-step settings of every run.
+    /// The time program of every run: the fixed step and how a run starts.
     pub fn numerics(&self) -> crate::integrate::Numerics {
-        crate::integrate::Numerics::new(self.dt, self.duration, self.settle)
+        crate::integrate::Numerics::new(self.dt, self.duration, self.settle).starting(self.start, self.fade_in)
     }
 }

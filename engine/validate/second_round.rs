@@ -15,10 +15,11 @@ use crate::study::Sampler;
 
 /// A run of the defaults (closed loop, forces at 0.5 V, flat disk) whose
 /// cantilever length is drawn at `factor` × 0.5 mm while the controller is
-/// designed on the nominal beam (SPEC §12's reference setting).
+/// designed on the nominal beam (SPEC §12's reference setting), started
+/// from rest so that its own transient excites every mode.
 fn length_case(factor: f64, duration_ms: f64) -> String {
     format!(
-        "[study]\nname = \"validate-margin\"\nruns = 1\nduration_ms = {duration_ms}\nsettle_ms = 0.1\n\
+        "[study]\nname = \"validate-margin\"\nruns = 1\nduration_ms = {duration_ms}\nsettle_ms = 0.1\nstart = \"rest\"\n\
          [vary]\nlength_mm = {{ dist = \"uniform\", lo = {l}, hi = {l} }}\n",
         l = 0.5 * factor
     )

@@ -17,10 +17,12 @@ const LAMBDAS: [f64; 3] = [1.0, 0.5, 0.2];
 const FIGURE_POINTS: usize = 2500;
 
 /// One of the paper's cases: harmonic waviness of `pkpk_nm` at `lambda_mm`,
-/// SPEC §11's 0.5 ms with statistics after 0.2 ms, at step `dt_ns`.
+/// SPEC §11's 0.5 ms with statistics after 0.2 ms, at step `dt_ns`, from
+/// rest with the disk there from `t = 0`, as the paper's time series.
 fn case_text(lambda_mm: f64, closed: bool, forces: bool, bias: f64, dt_ns: f64, extra: &str) -> String {
     format!(
         "[study]\nname = \"validate\"\nruns = 1\nduration_ms = 0.5\nsettle_ms = 0.2\ndt_ns = {dt_ns}\n\
+         start = \"rest\"\nfade_in_ms = 0.0\n\
          [forces]\nenabled = {forces}\nbias_v = {bias}\n[controller]\nenabled = {closed}\n\
          [[disk.harmonic]]\namplitude_pkpk_nm = 2.0\nwavelength_mm = {lambda_mm}\nphase_rad = 0.0\n{extra}"
     )

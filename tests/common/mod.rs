@@ -13,7 +13,7 @@ pub fn study(text: &str) -> Study {
 /// A prepared run on the scalar oracle path (`integrate::oracle`).
 pub fn simulate_prepared(run: &mut PreparedRun, num: &Numerics) -> RunStats {
     let noise = &mut run.noise;
-    oracle::simulate(&run.model, num, || noise.next_sample(), None)
+    oracle::simulate(&run.model, num, &num.start_of(&run.model), || noise.next_sample(), None)
 }
 
 /// Run `run_id` of `text` on the scalar oracle path.
@@ -29,10 +29,12 @@ pub fn close(got: f64, want: f64, rel: f64, abs: f64) -> bool {
     (got - want).abs() <= (rel * want.abs()).max(abs)
 }
 
-/// A paper case: harmonic 2 nm pk-pk at `lambda_mm`, duration 0.5 ms.
+/// A paper case: harmonic 2 nm pk-pk at `lambda_mm`, duration 0.5 ms, from
+/// rest with the disk present from the start (the paper's time series,
+/// SPEC §11).
 pub fn paper_case(lambda_mm: f64, closed: bool, forces: bool, bias: f64) -> String {
     format!(
-        "[study]\nname = \"case\"\nruns = 1\nduration_ms = 0.5\nsettle_ms = 0.2\n\
+        "[study]\nname = \"case\"\nruns = 1\nduration_ms = 0.5\nsettle_ms = 0.2\nstart = \"rest\"\nfade_in_ms = 0\n\
          [forces]\nenabled = {forces}\nbias_v = {bias}\n[controller]\nenabled = {closed}\n\
          [[disk.harmonic]]\namplitude_pkpk_nm = 2.0\nwavelength_mm = {lambda_mm}\nphase_rad = 0.0\n"
     )

@@ -26,6 +26,7 @@ mod disk;
 use super::isa::Isa;
 use super::noise::SensorNoise;
 use super::rk4::rk4_combine;
+use super::start::{fade, InitialState};
 use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
 use super::trace::{NoTrace, StepObserver, TraceRow};
 use crate::control::law::at_limit;
@@ -133,10 +134,12 @@ pub fn simulate_batch<O: StepObserver>(
 /// Half steps between exact re-evaluations of the disk phasors.
 pub const RENORM_HALF_STEPS: u64 = 1024;
 
-/// One lane's inputs: its dynamics and its noise stream.
+/// One lane's inputs: its dynamics, where it starts and its noise stream.
 pub struct Lane<'a> {
     /// The run's dynamics.
     pub model: &'a RunModel,
+    /// Its state at `t = 0` (SPEC §14).
+    pub start: InitialState,
     /// The run's sensor noise.
     pub noise: &'a mut SensorNoise,
 }
@@ -307,10 +310,27 @@ soa!(LoopStateSoa for LoopState {
     y_filtered: f64, y_held: f64, ring: [f64; MAX_DELAY + 1], v_applied: f64, saturated: bool,
 });
 soa!(DiskSoa for DiskInput { z_l: f64, v_l: f64, z_t: f64, v_t: f64, z_tip: f64, v_tip: f64 });
+
+impl<const W: usize> DiskSoa<W> {
+    /// Every height and rate weighted by the fade-in `r` of `num` at time
+    /// `t` (s), while it fades in ([`fade`]; the oracle's
+    /// [`Numerics::disk_at`]).
+    #[inline(always)]
+    fn fade_in(&mut self, num: &Numerics, t: f64) {
+        if num.fading(t) {
+            let r = fade(t, num.fade_in);
+            for a in [&mut self.z_l, &mut self.v_l, &mut self.z_t, &mut self.v_t, &mut self.z_tip, &mut self.v_tip] {
+                for v in a.iter_mut() {
+                    *v *= r;
+                }
+            }
+        }
+    }
+}
 soa!(merge StatsSoa for StatsAccumulator {
     n: i64, sum_d: f64, sum_d2: f64, h_min: f64, h_max: f64, max_abs_d: f64, contact_steps: i64, events: i64,
     prev_contact: bool, max_pen: f64, sum_v: f64, sum_v2: f64, v_min: f64, v_max: f64, sat_steps: i64, sum_e2: f64,
-    shift_d: f64, shift_v: f64,
+    shift_d: f64, shift_v: f64, first_contact: i64,
 });
 
 /// A controller that computes zeros (for open-loop lanes, whose outputs are masked).
@@ -542,6 +562,14 @@ impl<const W: usize> Params<W> {
     }
 }
 
+impl<'a> Lane<'a> {
+    /// Run `model` with noise `noise`, starting where `num` says
+    /// ([`Numerics::start_of`]).
+    pub fn new(model: &'a RunModel, noise: &'a mut SensorNoise, num: &Numerics) -> Self {
+        Lane { start: num.start_of(model), model, noise }
+    }
+}
+
 /// Simulate up to `W` runs together; returns their statistics in lane order.
 /// Fewer than `W` lanes are padded with masked copies of the last lane.
 pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) -> Vec<RunStats> {
@@ -672,6 +700,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         "the lanes of a batch share their [loop] (a sample boundary is one step for all)"
     );
     for (l, m) in models.iter().enumerate() {
+        par.held.set(l, &lanes[l.min(n - 1)].start.held);
         par.plant.set(l, &m.plant);
         par.ctrl.set(l, m.controller.as_ref().unwrap_or(&idle_controller()));
         par.closed[l] = m.controller.is_some();
@@ -683,6 +712,12 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let mut disk = DiskLanes::new(models.map(|m| (&m.disk, &m.pads)), dt);
     // On cache-line boundaries, as every batch array here (`Aligned`).
     let mut x_buf = Aligned([[0.0; W]; STATES]);
+    for l in 0..W {
+        let x0 = &lanes[l.min(n - 1)].start.x;
+        for i in 0..STATES {
+            x_buf.0[i][l] = x0[i];
+        }
+    }
     let mut k_buf = Aligned([[[0.0; W]; STATES]; 4]);
     let mut stage_buf = Aligned([[0.0; W]; STATES]);
     let (x, k, stage) = (&mut x_buf.0, &mut k_buf.0, &mut stage_buf.0);
@@ -704,6 +739,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
     let mut d0 = DiskSoa::zeroed();
     let mut dh = DiskSoa::zeroed();
     disk.sample(&mut d0);
+    d0.fade_in(num, 0.0);
     for step in 0..=num.steps {
         let t = step as f64 * dt;
         if noisy {
@@ -755,6 +791,12 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         if step == num.steps || !any {
             break;
         }
+        // The first contact, from t = 0 (`StatsAccumulator::watch`; frozen
+        // lanes keep theirs).
+        for l in 0..W {
+            let first = (par.plant.contact.h_contact[l] - aux.h[l] > 0.0) & (stats.first_contact[l] < 0) & active[l];
+            stats.first_contact[l] += first as i64 * (step as i64 + 1);
+        }
         if O::ACTIVE {
             for l in 0..n {
                 if active[l] {
@@ -803,6 +845,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
             }
         }
         disk.advance(&mut dh);
+        dh.fade_in(num, t + 0.5 * dt);
         let (k0, rest) = k.split_at_mut(1);
         let (k1, rest) = rest.split_at_mut(1);
         let (k2, k3) = rest.split_at_mut(1);
@@ -811,6 +854,7 @@ fn kernel<const W: usize, O: StepObserver, const ISA: u8>(
         axpy(x, 0.5 * dt, &k1[0], stage);
         par.rhs::<ISA>(stage, &dh, noise, &mut k2[0], &mut aux);
         disk.advance(&mut d0);
+        d0.fade_in(num, t + dt);
         axpy(x, dt, &k2[0], stage);
         par.rhs::<ISA>(stage, &d0, noise, &mut k3[0], &mut aux);
         let ks = [&k0[0], &k1[0], &k2[0], &k3[0]];
