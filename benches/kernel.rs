@@ -60,7 +60,7 @@ fn kernel(c: &mut Criterion) {
     }
 }
 
-/// The SPEC §12 margin of one run (Newton equilibrium, Jacobian, 12×12
+/// The docs/model.md §12 margin of one run (Newton equilibrium, Jacobian, 12×12
 /// eigenvalues), against the kernel's cost of a default 1 ms run (100,000
 /// steps of the same run in a batch of 8, per run) on one thread.
 fn margin(c: &mut Criterion) {

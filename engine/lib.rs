@@ -1,18 +1,18 @@
 //! # cfp-mc
 //!
 //! Monte Carlo reliability and yield studies of controlled-flying-proximity
-//! (CFP) hard-disk sliders: the model of `SPEC.md` (the slider, its
+//! (CFP) hard-disk sliders: the model of `docs/model.md` (the slider, its
 //! piezoelectric cantilever and the observer-based sliding-mode controller of
 //! the paper), integrated with RK4 in SoA lanes across many runs (one kernel
 //! for rows and traces; a scalar oracle checks it in the tests), and written as
 //! one Parquet row per run. `engine/README.md` maps the layers.
 //!
 //! The modules follow the architecture:
-//! - [`model`]: parameters, forces and the plant (SPEC §2–6);
-//! - [`disk`]: disk morphology (SPEC §7);
-//! - [`control`]: controller design, observer and law (SPEC §8);
-//! - [`integrate`]: RK4 in lanes, traces, the dt check, the oracle (SPEC §9);
-//! - [`stats`]: per-run statistics (SPEC §10);
+//! - [`model`]: parameters, forces and the plant (docs/model.md §2–6);
+//! - [`disk`]: disk morphology (docs/model.md §7);
+//! - [`control`]: controller design, observer and law (docs/model.md §8);
+//! - [`integrate`]: RK4 in lanes, traces, the dt check, the oracle (docs/model.md §9);
+//! - [`stats`]: per-run statistics (docs/model.md §10);
 //! - [`study`]: study files to validated studies, sampling;
 //! - [`output`]: Parquet, manifest and summary;
 //! - [`runner`]: executing a study in parallel batches;

@@ -23,6 +23,7 @@ fn main() -> ExitCode {
         Some(Command::Check(a)) => cli::check::run(a),
         Some(Command::Report(a)) => cli::report::run(a),
         Some(Command::Keys(a)) => cli::keys::run(a),
+        Some(Command::Docs(a)) => cli::docs::run(a),
         Some(Command::Compare(a)) => cli::compare::run(a),
         Some(Command::Validate(a)) => cli::validate::run(a),
     });

@@ -1,14 +1,14 @@
-//! Per-run statistics of SPEC §10, accumulated while stepping (no stored time
+//! Per-run statistics of docs/model.md §10, accumulated while stepping (no stored time
 //! series), and the run status.
 
-/// Outcome class of a run (SPEC §10); the worst wins, in this order.
+/// Outcome class of a run (docs/model.md §10); the worst wins, in this order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Status {
     /// FHM within ±10 % of FH0ᵈ and no contact.
     Ok,
     /// max |h - FH0ᵈ| > 10 % of FH0ᵈ (the paper's read/write requirement).
     FhmExceeded,
-    /// Linearly unstable at its own equilibrium (SPEC §12: `margin_per_s < 0`),
+    /// Linearly unstable at its own equilibrium (docs/model.md §12: `margin_per_s < 0`),
     /// or no equilibrium out of contact: it fails given time, however well it
     /// did during the run.
     Unstable,
@@ -17,7 +17,7 @@ pub enum Status {
     /// The state became non-finite or the gap left [-100 nm, 1 µm].
     Diverged,
     /// The run's own fastest eigenvalue breaks RK4's limit at the study's `dt`
-    /// (SPEC §9, checked per run): its statistics are not to be trusted.
+    /// (docs/model.md §9, checked per run): its statistics are not to be trusted.
     /// Ranked above `diverged` (**chosen**).
     DtUnstable,
     /// The run's own controller could not be designed (`design = "per_run"`):
@@ -64,7 +64,7 @@ pub struct Stability {
     pub dt_unstable: bool,
 }
 
-/// The SPEC §10 statistics of one run, in output units (nm, µs, V).
+/// The docs/model.md §10 statistics of one run, in output units (nm, µs, V).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunStats {
     /// Mean of h - FH0ᵈ (nm).
@@ -79,17 +79,17 @@ pub struct RunStats {
     pub gap_min_nm: f64,
     /// max h (nm).
     pub gap_max_nm: f64,
-    /// Entries into contact (SPEC §5).
+    /// Entries into contact (docs/model.md §5).
     pub contact_events: i64,
     /// Time in contact (µs).
     pub contact_time_us: f64,
     /// max (h_contact - h) while in contact (nm), 0 without contact.
     pub max_penetration_nm: f64,
     /// Time of the first contact since `t = 0`, settling included (µs);
-    /// NaN (a null in the rows) when the run never touched (SPEC §14).
+    /// NaN (a null in the rows) when the run never touched (docs/model.md §14).
     pub first_contact_us: f64,
     /// The run is in contact at its last counted step: captured, where a
-    /// touchdown that recovers is not (SPEC §14).
+    /// touchdown that recovers is not (docs/model.md §14).
     pub in_contact_at_end: bool,
     /// Mean control voltage (V).
     pub v_mean_v: f64,
@@ -109,12 +109,12 @@ pub struct RunStats {
     pub diverged_at_us: f64,
     /// Steps that entered the statistics.
     pub samples: i64,
-    /// Linear stability margin `-max Re λ` (1/s), SPEC §12; NaN without an
+    /// Linear stability margin `-max Re λ` (1/s), docs/model.md §12; NaN without an
     /// equilibrium out of contact.
     pub margin_per_s: f64,
-    /// Frequency `|Im λ|/2π` of the least-stable eigenvalue (kHz), SPEC §12.
+    /// Frequency `|Im λ|/2π` of the least-stable eigenvalue (kHz), docs/model.md §12.
     pub critical_mode_khz: f64,
-    /// Damping ratio `-Re λ/|λ|` of the least-stable eigenvalue, SPEC §12.
+    /// Damping ratio `-Re λ/|λ|` of the least-stable eigenvalue, docs/model.md §12.
     pub critical_zeta: f64,
 }
 
@@ -147,8 +147,8 @@ impl RunStats {
         }
     }
 
-    /// These statistics with the run's linear stability `s` (SPEC §12, and
-    /// its own RK4 check of SPEC §9) folded into the status.
+    /// These statistics with the run's linear stability `s` (docs/model.md §12, and
+    /// its own RK4 check of docs/model.md §9) folded into the status.
     pub fn with_stability(mut self, s: &Stability) -> Self {
         self.margin_per_s = s.margin_per_s;
         self.critical_mode_khz = s.critical_mode_khz;

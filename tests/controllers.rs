@@ -1,5 +1,5 @@
 //! The controller variants (`[controller] law`) and the calibrated design:
-//! every law holds SPEC §11's nominal cases and has a positive margin at the
+//! every law holds docs/model.md §11's nominal cases and has a positive margin at the
 //! nominal point; the integral law removes a static offset under mismatch;
 //! a calibration with no errors is the per-run design bit for bit.
 
@@ -18,7 +18,7 @@ fn with_law(text: &str, law: &str) -> String {
     text.replace("[controller]\n", &format!("[controller]\nlaw = \"{law}\"\n"))
 }
 
-/// SPEC §11: every law suppresses the 0.2 mm waviness (3.61 nm pk-pk open
+/// docs/model.md §11: every law suppresses the 0.2 mm waviness (3.61 nm pk-pk open
 /// loop) to within the paper law's order (< 0.02 nm), with and without the
 /// forces, and holds the slider off the disk at 0.5 V where the passive
 /// slider snaps in.
@@ -89,7 +89,7 @@ fn every_law_finds_the_margin_of_every_draw() {
     }
 }
 
-/// The extended observer places all seven poles (the six of SPEC §8 and the
+/// The extended observer places all seven poles (the six of docs/model.md §8 and the
 /// real disturbance pole) and its gains differ from the 6-state ones.
 #[test]
 fn the_disturbance_observer_places_seven_poles() {

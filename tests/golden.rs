@@ -1,4 +1,4 @@
-//! GOLDEN.md: three runs away from the nominal point, within 2 % or 0.002 nm
+//! tests/golden: three runs away from the nominal point, within 2 % or 0.002 nm
 //! (0.005 V for voltages), whichever is larger.
 
 mod common;

@@ -1,4 +1,4 @@
-//! SPEC §12: the per-run linear stability margin.
+//! docs/model.md §12: the per-run linear stability margin.
 
 mod common;
 
@@ -21,7 +21,7 @@ fn length_run(length_mm: f64, closed: bool) -> cfp_mc::integrate::Margin {
 
 #[test]
 fn spec_12_reference_margins() {
-    // (length factor, max Re λ (1/s), frequency (kHz)), SPEC §12.
+    // (length factor, max Re λ (1/s), frequency (kHz)), docs/model.md §12.
     for (f, re, khz) in
         [(1.000, -108.0, 332.1), (0.998, 1514.0, 332.9), (0.990, 8230.0, 336.4), (1.010, -7857.0, 327.7)]
     {
@@ -34,7 +34,7 @@ fn spec_12_reference_margins() {
 
 #[test]
 fn the_passive_slider_has_no_equilibrium_out_of_contact_with_forces() {
-    // SPEC §11: open loop with forces at 0.5 V snaps into contact. Newton finds
+    // docs/model.md §11: open loop with forces at 0.5 V snaps into contact. Newton finds
     // only a balance with the tip through the disk: no margin, status unstable
     // (and the time-domain run reports the contact).
     let m = length_run(0.5, false);
@@ -53,7 +53,7 @@ fn the_passive_slider_without_forces_is_stable_at_fh0() {
     let m = margin(&run.model);
     assert!((m.equilibrium_gap - 2.35e-9).abs() < 1e-15, "{m:?}");
     // The least-damped passive mode is the 2-DOF air bearing's pitch mode
-    // (SPEC §11 Table 1: 68.8 kHz at 2.35 nm, ζ ≈ 4.8 %), damped by c_l only.
+    // (docs/model.md §11 Table 1: 68.8 kHz at 2.35 nm, ζ ≈ 4.8 %), damped by c_l only.
     assert!(m.margin_per_s > 0.0 && m.critical_zeta > 0.0 && m.critical_zeta < 0.1, "{m:?}");
 }
 
@@ -97,7 +97,7 @@ fn margin_of(text: &str) -> cfp_mc::integrate::Margin {
     margin(&sampler.prepare(0, true).unwrap().model)
 }
 
-/// SPEC §12: the amplifier limit is not part of the linearisation. A slider
+/// docs/model.md §12: the amplifier limit is not part of the linearisation. A slider
 /// that flies inside the limit gets the same margin with and without it;
 /// one whose flying point needs more than the limit has no equilibrium it
 /// can hold (issue 31, case 31: these came out `unstable` with a NaN

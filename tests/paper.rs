@@ -1,4 +1,4 @@
-//! The paper's results and SPEC §11: Table 1, the reference table, the linear
+//! The paper's results and docs/model.md §11: Table 1, the reference table, the linear
 //! check, step-size convergence, and pole placement.
 
 mod common;
@@ -52,8 +52,8 @@ fn spec11_closed_loop_with_forces() {
     for (lam, want) in LAMBDAS.iter().zip([0.013, 0.020, 0.0084]) {
         let s = single(&paper_case(*lam, true, true, 0.5), 0, true);
         assert!(close(s.fhm_pkpk_nm, want, 0.02, 0.002), "λ {lam}: {}", s.fhm_pkpk_nm);
-        // SPEC §11 quotes the voltages to 0.01 V ("0.18", "1.00", "3.47"): the
-        // tolerance is 2 % (or 0.005 V, as GOLDEN.md) plus that rounding, 0.005 V.
+        // docs/model.md §11 quotes the voltages to 0.01 V ("0.18", "1.00", "3.47"): the
+        // tolerance is 2 % (or 0.005 V, as tests/golden) plus that rounding, 0.005 V.
         let v_ok = |got: f64, want: f64| (got - want).abs() <= (0.02 * want).max(0.005) + 0.005;
         assert!(v_ok(s.v_mean_v, 1.00), "λ {lam}: {}", s.v_mean_v);
         for (bias, v) in [(0.0, 0.18), (1.0, 3.47)] {
@@ -64,14 +64,14 @@ fn spec11_closed_loop_with_forces() {
 }
 
 /// Small-amplitude open loop without forces against |H(jω)| of the linearised
-/// model, within 1 % (SPEC §11: 0.2008, 0.3789, 0.8617).
+/// model, within 1 % (docs/model.md §11: 0.2008, 0.3789, 0.8617).
 #[test]
 fn linear_frequency_response() {
     let p = Params::default();
     let plant = Plant::new(&p, &p);
     for (lam, spec) in LAMBDAS.iter().zip([0.2008, 0.3789, 0.8617]) {
         let h = gap_response(&plant, lam * 1e-3);
-        assert!((h / spec - 1.0).abs() < 1e-3, "λ {lam}: |H| {h} vs SPEC {spec}");
+        assert!((h / spec - 1.0).abs() < 1e-3, "λ {lam}: |H| {h} vs docs/model.md §11 {spec}");
         let text = format!(
             "[study]\nname = \"lin\"\nruns = 1\nduration_ms = 2.5\nsettle_ms = 2.0\n[forces]\nenabled = false\n\
              [controller]\nenabled = false\n[[disk.harmonic]]\namplitude_pkpk_nm = 0.02\nwavelength_mm = {lam}\n"

@@ -1,4 +1,4 @@
-//! SPEC §13: the physics options, each against a limit case, the refusals,
+//! docs/model.md §13: the physics options, each against a limit case, the refusals,
 //! and the corrected values in `check --json`.
 
 mod common;

@@ -267,7 +267,7 @@ fn shards_add_up_to_the_whole_study() {
 fn runs_that_blow_up_are_written_as_diverged_and_leave_their_neighbours_alone() {
     // About half the runs get a trailing-pad stiffness whose mode RK4 cannot
     // follow at dt = 10 ns: they blow up within a few steps, and the per-run
-    // RK4 check (SPEC §9) marks them `dt_unstable`, the worst status. The same
+    // RK4 check (docs/model.md §9) marks them `dt_unstable`, the worst status. The same
     // study with the stiffness at its nominal value for every run is the control.
     let study = |stiff: &str| {
         format!(

@@ -1,4 +1,4 @@
-//! How a run starts (SPEC §14): in steady flight at its own equilibrium with
+//! How a run starts (docs/model.md §14): in steady flight at its own equilibrium with
 //! the disk fading in, or from rest; the capture columns; and that the start
 //! is gone from the answer (yields do not move with `settle_ms`).
 
@@ -56,7 +56,7 @@ fn the_nominal_paper_slider_on_a_flat_disk_is_unchanged_by_the_start() {
 fn a_sampled_loop_starts_at_its_equilibrium() {
     let drive = "[loop]\nsample_rate_mhz = 50.0\ndelay_samples = 1\nsensor_bandwidth_mhz = 10.0\n\
                  amp_bandwidth_khz = 5000.0\namp_slew_v_per_us = 100.0\n";
-    // An off-nominal paper slider (GOLDEN's first): its equilibrium is not
+    // An off-nominal paper slider (the golden runs' first): its equilibrium is not
     // the zero state. (On the corrected physics this loop is unstable: the
     // 1.7 MHz cantilever mode against the 50 MHz sampler.)
     let text = format!(

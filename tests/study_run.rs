@@ -157,7 +157,7 @@ fn schema_metadata_manifest_summary() {
             f.name(),
             f.data_type()
         );
-        // Only "not applicable" values are nulls (STUDY-SPEC): the divergence
+        // Only "not applicable" values are nulls (docs/reference.md): the divergence
         // time of a run that did not diverge, the first contact of a run that
         // never touched, the observer error open loop.
         let may_be_null =

@@ -34,7 +34,7 @@ pub struct CheckArgs {
     #[arg(long)]
     pub no_calibrate: bool,
     /// Worker threads for the calibration and the estimate (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_threads)]
     pub threads: Option<usize>,
 }
 
@@ -61,8 +61,8 @@ fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
     Ok(best)
 }
 
-/// The nominal slider of one physics (SPEC §13): its cantilever, modes and
-/// closed-loop stability margin (SPEC §12).
+/// The nominal slider of one physics (docs/model.md §13): its cantilever, modes and
+/// closed-loop stability margin (docs/model.md §12).
 pub struct PhysicsView {
     /// `"paper"`, `"corrected"` or the study's own mix.
     pub label: String,
@@ -144,7 +144,7 @@ pub fn physics_view(study: &Study, settings: &RunSettings, label: &str) -> anyho
 }
 
 /// The nominal slider of `study` as it is, and under the paper's and the
-/// corrected physics (SPEC §13; damping as given).
+/// corrected physics (docs/model.md §13; damping as given).
 pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
     let mut paper = study.base.clone();
     let d = crate::model::Params::default();
@@ -157,7 +157,9 @@ pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
     let own = physics_view(study, &study.base, "study")?;
     let mut views = Vec::new();
     for (label, s) in [("paper", paper), ("corrected", corrected)] {
-        let mut v = physics_view(study, &s, label)?;
+        // Another physics of the study's slider is for comparison only: one
+        // that cannot be built there (a body lighter than its tip) is left out.
+        let Ok(mut v) = physics_view(study, &s, label) else { continue };
         if v.options == own.options {
             v.label = format!("{label} (the study's)");
         }
@@ -284,7 +286,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     } else {
         o.push_str("controller  off (open loop)\n");
     }
-    o.push_str("physics     the nominal slider as the study has it, and under the paper's and the corrected physics (SPEC §13)\n");
+    o.push_str("physics     the nominal slider as the study has it, and under the paper's and the corrected physics (docs/model.md §13)\n");
     for v in &views {
         o.push_str(&v.text());
     }
@@ -313,6 +315,15 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
 /// What a study may have left out that a drive would not.
 pub fn warnings(study: &Study) -> Vec<String> {
     let mut w = Vec::new();
+    let lp = &study.base.digital_loop;
+    if study.base.controller.enabled && lp.active() && lp.sample_rate == 0.0 {
+        w.push(format!(
+            "[loop] without sample_rate_mhz: the measurement and the voltage are held over each RK4 step, a \
+             sample-and-hold at 1/dt = {:.0} MHz, so pass and fail depend on dt_ns (even for an ideal sensor); \
+             set sample_rate_mhz to the drive's controller rate, a whole number of steps",
+            1e-6 / study.dt
+        ));
+    }
     if study.base.controller.enabled && study.base.controller.v_max.is_none() {
         w.push(
             "no amplifier limit ([controller] v_max_v): the control voltage is unbounded, as no drive's is; \
@@ -327,7 +338,7 @@ pub fn warnings(study: &Study) -> Vec<String> {
 const SETTLING_DRAWS: u64 = 256;
 
 /// What a drive engineer should know when `settle_ms` is too short for the
-/// start to have decayed (SPEC §14): the share of the first
+/// start to have decayed (docs/model.md §14): the share of the first
 /// [`SETTLING_DRAWS`] draws that are stable but slower than `3 / margin`,
 /// when it is at least [`SLOW_SETTLING_WARN`].
 fn settling_warning(study: &Study) -> anyhow::Result<Option<String>> {

@@ -27,32 +27,32 @@ fn words(section: Section) -> Vec<(&'static str, Vec<&'static str>, &'static str
             "body_mass",
             all(BodyMass::WORDS),
             BodyMass::default().word(),
-            "what M and I_θ stand for: the whole slider, or the body less the tip (SPEC §13)",
+            "what M and I_θ stand for: the whole slider, or the body less the tip (docs/model.md §13)",
         )],
         Section::AirBearing => vec![(
             "law",
             all(AirBearingLaw::WORDS),
             AirBearingLaw::default().word(),
-            "centre-pad force: ∫k(h)dh (chosen) or the paper's k(h)·(h - FH0) (SPEC §3)",
+            "centre-pad force: ∫k(h)dh (chosen) or the paper's k(h)·(h - FH0) (docs/model.md §3)",
         )],
         Section::Cantilever => vec![
             (
                 "compliance",
                 all(Compliance::WORDS),
                 Compliance::default().word(),
-                "Eq. 1 as printed, or the two-layer beam (SPEC §13)",
+                "Eq. 1 as printed, or the two-layer beam (docs/model.md §13)",
             ),
             (
                 "actuator",
                 all(Actuator::WORDS),
                 Actuator::default().word(),
-                "F_u on the tip only, or also -F_u on the body (SPEC §13)",
+                "F_u on the tip only, or also -F_u on the body (docs/model.md §13)",
             ),
             (
                 "tip_mass",
                 all(TipMass::WORDS),
                 TipMass::default().word(),
-                "Eq. 2 with f_n, or Rayleigh's uniform-beam tip mass (SPEC §13)",
+                "Eq. 2 with f_n, or Rayleigh's uniform-beam tip mass (docs/model.md §13)",
             ),
         ],
         Section::Controller => vec![
@@ -60,7 +60,7 @@ fn words(section: Section) -> Vec<(&'static str, Vec<&'static str>, &'static str
                 "design",
                 all(DesignMode::WORDS),
                 "nominal",
-                "design on the nominal parameters (the robustness question), on each run's own (SPEC §8), or on them as a calibration measured them ([calibration])",
+                "design on the nominal parameters (the robustness question), on each run's own (docs/model.md §8), or on them as a calibration measured them ([calibration])",
             ),
             (
                 "law",
@@ -92,7 +92,7 @@ pub fn annotated() -> String {
          # start = \"equilibrium\"     # \"equilibrium\" | \"rest\": each run starts in steady flight, or from rest\n\
          # fade_in_ms = 0.1          # the disk ramps in over this time (default settle_ms / 2, at most settle_ms)\n\
          # common_random_numbers = true  # replicate r of every sweep point draws the same tolerances and disk\n\
-         # physics = \"paper\"         # \"paper\" | \"corrected\": every SPEC §13 correction at once\n\
+         # physics = \"paper\"         # \"paper\" | \"corrected\": every docs/model.md §13 correction at once\n\
          # method = \"mc\"            # \"mc\" | \"importance\" | \"subset\": how P(fail) is estimated (runs = budget)\n\
          # target_rel_ci = 0.2       # stop once the 95 % half-width is this fraction of P(fail)\n\
          # level_runs = 1000         # runs per subset level / importance batch (a multiple of 10)\n",
@@ -126,7 +126,7 @@ pub fn annotated() -> String {
         ));
         if def.section == Section::Disk {
             o.push_str(
-                "# [[disk.harmonic]]          # harmonic waviness, one table per component (SPEC §7)\n\
+                "# [[disk.harmonic]]          # harmonic waviness, one table per component (docs/model.md §7)\n\
                  # amplitude_pkpk_nm = 2.0    # peak-to-peak amplitude (nm)\n\
                  # wavelength_mm = 0.2        # wavelength (mm)\n\
                  # phase_rad = 0.0            # phase (rad), or \"random\" per run\n",
@@ -185,13 +185,22 @@ mod tests {
                     && !l.starts_with("bias_v = {")
                     && !l.starts_with("waviness_rms_nm = {")
                     && !l.starts_with("zeta_c = [")
+                    // (stops at part boundaries, so it takes no sweep)
+                    && !l.starts_with("target_rel_ci")
             })
             .collect();
-        // Every key at once: the calibration errors need a calibrated design.
-        let name = all
+        // Every key at once: the calibration errors need a calibrated design,
+        // and each law's own keys a point that runs that law.
+        let mut name = all
             .replacen("[study]\n", "[study]\nname = \"all\"\n", 1)
             .replacen("name = \"my-study\"\n", "", 1)
             .replacen("design = \"nominal\"", "design = \"calibrated\"", 1);
+        let laws = "law = [\"boundary_layer\", \"integral\", \"disturbance_observer\"]\n";
+        if name.contains("\n[sweep]\n") {
+            name = name.replacen("\n[sweep]\n", &format!("\n[sweep]\n{laws}"), 1);
+        } else {
+            name.push_str(&format!("\n[sweep]\n{laws}"));
+        }
         crate::study::parse_study(&name, "all").unwrap_or_else(|e| panic!("{e}\n{name}"));
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod check;
 pub mod compare;
+pub mod docs;
 pub mod keys;
 pub mod modal;
 pub mod report;
@@ -67,6 +68,11 @@ pub enum Command {
         after_help = "Examples:\n  cfp-mc trace specs/paper-fig20.toml\n  cfp-mc trace specs/yield-baseline.toml --run-id 17 --out /tmp/run17.parquet"
     )]
     Trace(trace::TraceArgs),
+    /// Write docs/reference.md (every command, key, column and file field) from their definitions.
+    #[command(
+        after_help = "Examples:\n  cfp-mc docs\n  cfp-mc docs --check   # fails when docs/reference.md is stale"
+    )]
+    Docs(docs::DocsArgs),
     /// Every study-file key with its unit, default, valid range and meaning, as an annotated study file.
     #[command(after_help = "Examples:\n  cfp-mc keys > specs/my-study.toml\n  cfp-mc keys | grep bias")]
     Keys(keys::KeysArgs),
@@ -160,8 +166,16 @@ impl Usage for RunError {
             | RunError::NotOurs { .. }
             | RunError::Foreign { .. }
             | RunError::Stray { .. } => true,
-            RunError::Design { .. } | RunError::Output(_) | RunError::Folder(_) => false,
+            RunError::Output(e) => e.is_usage(),
+            RunError::Design { .. } | RunError::Folder(_) => false,
         }
+    }
+}
+
+impl Usage for crate::output::OutputError {
+    fn is_usage(&self) -> bool {
+        use crate::output::OutputError as E;
+        matches!(self, E::Link { .. } | E::NotOurs { .. })
     }
 }
 
@@ -169,7 +183,8 @@ impl Usage for ReportError {
     fn is_usage(&self) -> bool {
         match self {
             ReportError::Folder(_) => true,
-            ReportError::Part(_) | ReportError::Draw { .. } | ReportError::Output(_) => false,
+            ReportError::Output(e) => e.is_usage(),
+            ReportError::Part(_) | ReportError::Draw { .. } => false,
         }
     }
 }
@@ -186,7 +201,8 @@ impl Usage for crate::validate::ValidateError {
         match self {
             // The folder the user named cannot be written.
             E::Output(_) => true,
-            E::Case { .. } | E::Design(_) | E::Run(_) | E::Draw { .. } => false,
+            E::Run(e) => e.is_usage(),
+            E::Case { .. } | E::Design(_) | E::Draw { .. } => false,
         }
     }
 }
@@ -196,6 +212,18 @@ impl Usage for DesignError {
         match self {
             DesignError::NotObservable | DesignError::Modes { .. } | DesignError::Placement { .. } => false,
         }
+    }
+}
+
+/// The most worker threads `--threads` takes (**chosen**: far above any
+/// node's cores; more only adds stacks and scheduling).
+pub const MAX_THREADS: usize = 1024;
+
+/// `--threads N`: a whole number from 1 to [`MAX_THREADS`].
+pub fn parse_threads(s: &str) -> Result<usize, String> {
+    match s.parse::<usize>() {
+        Ok(n) if (1..=MAX_THREADS).contains(&n) => Ok(n),
+        _ => Err(format!("{s:?} is not a thread count: give a whole number from 1 to {MAX_THREADS}")),
     }
 }
 

@@ -1,6 +1,6 @@
 //! `cfp-mc modal`: paper Table 1 from Table 2's parameters, the nominal 3-DOF
 //! modes and the observer poles, and the nominal slider under the paper's and
-//! the corrected physics (SPEC §13) with its stability margin (SPEC §12).
+//! the corrected physics (docs/model.md §13) with its stability margin (docs/model.md §12).
 
 use clap::Args;
 use serde_json::json;
@@ -72,7 +72,7 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<String> {
         ));
     }
     out.push_str(
-        "\nThe default study's nominal slider under each physics (SPEC §13), closed loop, with its margin (SPEC §12)\n",
+        "\nThe default study's nominal slider under each physics (docs/model.md §13), closed loop, with its margin (docs/model.md §12)\n",
     );
     for v in &views {
         out.push_str(&v.text());

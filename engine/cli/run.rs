@@ -24,7 +24,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub seed: Option<u64>,
     /// Worker threads (default: all cores).
-    #[arg(long)]
+    #[arg(long, value_parser = super::parse_threads)]
     pub threads: Option<usize>,
     /// Lanes per batch of the kernel (default: 8 with AVX-512; with AVX2 8 for
     /// a disk of few tones, 4 for many tones or bumps; results do not depend on it).
@@ -63,9 +63,6 @@ fn parse_shard(s: &str) -> Result<Shard, String> {
 pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     let study =
         super::load_study(args.spec.as_deref())?.with_overrides(Overrides { runs: args.runs, seed: args.seed })?;
-    if args.threads == Some(0) {
-        return Err(super::BadInput("--threads must be at least 1".into()).into());
-    }
     let mut opts = RunOptions::for_study(&study);
     if let Some(o) = &args.out {
         opts.out_dir = o.clone();

@@ -36,6 +36,8 @@ fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
     }
     let m = crate::output::Manifest::read(&folder.manifest())
         .map_err(|e| super::BadInput(format!("{} is a folder but not a finished study: {e}", path.display())))?;
+    // The rerun must be of the sliders the rows hold.
+    m.verify(&folder).map_err(super::BadInput)?;
     let study = crate::study::parse_study(&m.spec, &folder.manifest().display().to_string())?
         .with_overrides(crate::study::Overrides { runs: Some(m.runs_per_point), seed: Some(m.seed) })?;
     // The traces go into that folder, whatever its spec's [output] dir says.
@@ -65,6 +67,29 @@ fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) 
         super::BadInput(format!("--run-id {id}: {} has no row with that run id ({} rows)", dir.display(), table.rows()))
     })?;
     Ok(names.iter().map(|n| table.get(n)[row]).collect())
+}
+
+/// Refuse a trace file that would replace what is not a trace: a folder, a
+/// file in a study's `parts/` (where only its rows live), or an existing
+/// file that is not a trace cfp-mc wrote.
+fn trace_target(out: &std::path::Path) -> Result<(), super::BadInput> {
+    let refuse = |why: &str| super::BadInput(format!("--out {}: {why}", out.display()));
+    if out.is_dir() {
+        return Err(refuse("is a folder; name a file, such as run-3.parquet"));
+    }
+    if out.parent().and_then(|p| p.file_name()).is_some_and(|n| n == crate::output::folder::PARTS_DIR) {
+        return Err(refuse("is in a parts/ folder, where only a study's rows live; name a file elsewhere"));
+    }
+    if std::fs::symlink_metadata(out).is_ok() {
+        let is_trace = crate::output::readback::open_projected(out, &["t_us"]).is_ok_and(|(meta, reader)| {
+            use arrow_array::RecordBatchReader;
+            meta.iter().any(|(k, _)| k == "cfp_mc.spec_hash") && reader.schema().column_with_name("t_us").is_some()
+        });
+        if !is_trace {
+            return Err(refuse("exists and is not a trace cfp-mc wrote; name another file"));
+        }
+    }
+    Ok(())
 }
 
 /// Run `trace`; returns the text to print.
@@ -100,9 +125,14 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     let table = TraceTable { run_id: vec![args.run_id as i64; traced.rows.len()], rows: traced.rows };
     let (run, stats) = (traced.run, traced.stats);
     let out = args.out.clone().unwrap_or_else(|| StudyFolder::new(study.out_dir()).trace_of_run(args.run_id));
+    trace_target(&out)?;
     if let Some(parent) = out.parent().filter(|p| !p.as_os_str().is_empty()) {
-        std::fs::create_dir_all(parent)
-            .map_err(|e| anyhow::anyhow!(e).context(format!("cannot create {}", parent.display())))?;
+        if args.out.is_none() {
+            crate::runner::folder::own_subdir(parent)?;
+        } else {
+            std::fs::create_dir_all(parent)
+                .map_err(|e| anyhow::anyhow!(e).context(format!("cannot create {}", parent.display())))?;
+        }
     }
     let batch = table.to_batch(&out.display().to_string())?;
     let tmp_dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));

@@ -1,4 +1,4 @@
-//! Controller design on a set of design parameters (SPEC §8): the A matrix of
+//! Controller design on a set of design parameters (docs/model.md §8): the A matrix of
 //! paper Eq. 9, its modes, and observer gains `L` by pole placement (Ackermann
 //! in scaled units), verified by an eigen-decomposition of `A - L C`.
 
@@ -60,7 +60,7 @@ pub struct ControllerDesign {
     /// Design tip mass `m` (kg), in `B = [0,…,-1/m]`.
     pub m: f64,
     /// `B` of the design plant for `u = -F_u`: `[0, r/M, 0, -r l/I_θ, 0, -1/m]`,
-    /// `r` = 1 when the actuator reacts on the body (SPEC §13), else 0.
+    /// `r` = 1 when the actuator reacts on the body (docs/model.md §13), else 0.
     pub b: Vector6<f64>,
     /// Design actuator gain `gᵈ` (N/V).
     pub g: f64,
@@ -106,7 +106,7 @@ pub fn a_matrix(p: &Plant) -> Matrix6<f64> {
 }
 
 /// `B` of the plant `p` for the paper's input `u = -F_u` (Eq. 9, with the
-/// actuator's reaction on the body of SPEC §13).
+/// actuator's reaction on the body of docs/model.md §13).
 pub fn b_vector(p: &Plant) -> Vector6<f64> {
     Vector6::new(0.0, p.reaction / p.m_body, 0.0, -p.reaction * p.l / p.inertia, 0.0, -1.0 / p.cantilever.m)
 }
@@ -123,7 +123,7 @@ fn eig6(a: &Matrix6<f64>) -> Vec<(f64, f64)> {
 
 impl ControllerDesign {
     /// Design on plant `p` (whose parameters are the design parameters) with
-    /// force constants `forces` and `settings` (SPEC §8).
+    /// force constants `forces` and `settings` (docs/model.md §8).
     pub fn new(p: &Plant, forces: &ShortRange, settings: &ControllerSettings) -> Result<Self, DesignError> {
         let a = a_matrix(p);
         let plant_modes = modes_of(&eig6(&a));

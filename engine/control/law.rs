@@ -1,7 +1,7 @@
 //! The observer (paper Eq. 10) and sliding-mode law (Eq. 12–14) as they run on
-//! one run's plant (SPEC §8). The observer is `x̂' = A x̂ + B u + f(x̂) + L e`
+//! one run's plant (docs/model.md §8). The observer is `x̂' = A x̂ + B u + f(x̂) + L e`
 //! with `B = [0, r/M, 0, -r l/I_θ, 0, -1/m]` (`r` = 1 for an internal actuator,
-//! SPEC §13); the law only involves rows 5 and 6, which `B`'s body rows leave
+//! docs/model.md §13); the law only involves rows 5 and 6, which `B`'s body rows leave
 //! unchanged.
 
 use super::design::ControllerDesign;
@@ -16,7 +16,7 @@ pub struct Controller {
     pub a_rows: [[f64; 6]; 3],
     /// Observer gain `L`.
     pub l_gain: [f64; 6],
-    /// `B` rows 2 and 4 (the actuator's reaction on the body, SPEC §13):
+    /// `B` rows 2 and 4 (the actuator's reaction on the body, docs/model.md §13):
     /// `r/M` and `-r l/I_θ` of the design plant, 0 for a tip-force actuator.
     pub b_z: f64,
     /// See `b_z`: row 4, `-r l/I_θ` (1/(kg·m)).
@@ -74,10 +74,10 @@ pub struct LawTerms {
 
 impl LawTerms {
     /// Whether every term that enters the right-hand side is an exact 0, as
-    /// for the paper's law (SPEC §7): the lane kernel then runs its copy
+    /// for the paper's law (docs/model.md §7): the lane kernel then runs its copy
     /// without them (`TERMS = false` in [`Controller::evaluate_as`]).
     /// `z_scale` is not one of them: it only scales the margin's Jacobian
-    /// (SPEC §12).
+    /// (docs/model.md §12).
     pub fn rhs_terms_zero(&self) -> bool {
         LawTerms { z_scale: 0.0, ..*self } == LawTerms::default()
     }
@@ -106,7 +106,7 @@ pub struct ControlOutput {
 }
 
 impl Controller {
-    /// Prepare `design` for a run at bias `run_bias_v` (V) (SPEC §8: the run's own
+    /// Prepare `design` for a run at bias `run_bias_v` (V) (docs/model.md §8: the run's own
     /// bias unless `assumed_bias_v` is set).
     pub fn new(design: &ControllerDesign, run_bias_v: f64) -> Self {
         let bias = design.settings.assumed_bias_v.unwrap_or(run_bias_v);

@@ -1,4 +1,4 @@
-//! Observer-based sliding-mode controller (SPEC §8, paper Eq. 9–15): design
+//! Observer-based sliding-mode controller (docs/model.md §8, paper Eq. 9–15): design
 //! (A matrix, modes, observer pole placement) and the control law that runs on
 //! each run's plant.
 

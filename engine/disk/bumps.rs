@@ -1,4 +1,4 @@
-//! Gaussian asperities on the track (SPEC §7): `H exp(-(ξ-ξ₀)²/(2σ²))`, placed
+//! Gaussian asperities on the track (docs/model.md §7): `H exp(-(ξ-ξ₀)²/(2σ²))`, placed
 //! by a Poisson process along the track.
 
 use rand::{Rng, RngExt};

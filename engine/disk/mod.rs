@@ -1,4 +1,4 @@
-//! Disk morphology (SPEC §7): the surface height `w(ξ)` along the track as a sum
+//! Disk morphology (docs/model.md §7): the surface height `w(ξ)` along the track as a sum
 //! of sinusoidal tones (harmonic and random band-limited waviness) and Gaussian
 //! bumps, and the heights the three pads see at time `t`.
 
@@ -37,7 +37,7 @@ impl DiskProfile {
 }
 
 /// Pad positions along the slider (m from the mass centre, positive toward the
-/// leading edge, SPEC §1) and the disk velocity (m/s).
+/// leading edge, docs/model.md §1) and the disk velocity (m/s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PadGeometry {
     /// Leading pads at `+d_l`.
@@ -69,7 +69,7 @@ impl DiskProfile {
     }
 
     /// Heights and rates under the pads at time `t` (s): the pad at `s` sees
-    /// `w(V t + s)`, and `ż = V w'` (SPEC §7).
+    /// `w(V t + s)`, and `ż = V w'` (docs/model.md §7).
     pub fn input(&self, g: &PadGeometry, t: f64) -> DiskInput {
         let xi = g.velocity * t;
         let (z_l, s_l) = self.eval(xi + g.d_l);

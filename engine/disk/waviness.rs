@@ -1,4 +1,4 @@
-//! Sinusoidal waviness (SPEC §7): harmonic tones `(a_pp/2) sin(2π ξ/λ + φ)` and
+//! Sinusoidal waviness (docs/model.md §7): harmonic tones `(a_pp/2) sin(2π ξ/λ + φ)` and
 //! random band-limited waviness (K tones, log-uniform wavelengths, amplitude ∝
 //! `λ^γ`, scaled to a target rms, uniform phases).
 

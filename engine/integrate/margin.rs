@@ -1,4 +1,4 @@
-//! The linear stability margin of a run (SPEC §12): the closed-loop right-hand
+//! The linear stability margin of a run (docs/model.md §12): the closed-loop right-hand
 //! side (plant + observer + law: 12 states, 13 with the law's own state; open
 //! loop the 6 plant states) is
 //! linearised about the run's own equilibrium, with the disk flat and the
@@ -7,7 +7,7 @@
 //! on how long the run is: a slider whose least-damped mode grows at
 //! 1.5·10³ s⁻¹ "passes" a 1 ms run and fails a few ms later.
 //!
-//! The same eigenvalues give the run's own RK4 step check (SPEC §9): the
+//! The same eigenvalues give the run's own RK4 step check (docs/model.md §9): the
 //! fastest of them, and of the contact penalty oscillator, against
 //! `|λ|·dt < 2.78`.
 //!
@@ -64,7 +64,7 @@ impl Margin {
         equilibrium: None,
     };
 
-    /// Whether RK4 at step `dt` (s) is unstable for this run (SPEC §9).
+    /// Whether RK4 at step `dt` (s) is unstable for this run (docs/model.md §9).
     pub fn dt_unstable(&self, dt: f64) -> bool {
         self.lambda_max * dt >= RK4_LIMIT
     }
@@ -81,7 +81,7 @@ impl Margin {
 }
 
 /// The model the margin linearises: the contact penalty off (the margin is
-/// taken out of contact) and the amplifier unlimited (SPEC §12: the
+/// taken out of contact) and the amplifier unlimited (docs/model.md §12: the
 /// equilibrium is the flying one of the unclipped law).
 fn linearised(model: &RunModel) -> RunModel {
     let mut m = model.clone();
@@ -243,7 +243,7 @@ fn flying_equilibrium(free: &RunModel, n: usize) -> Option<Vec<f64>> {
     })
 }
 
-/// The SPEC §12 margin of `model` (its own plant, controller and bias).
+/// The docs/model.md §12 margin of `model` (its own plant, controller and bias).
 pub fn margin(model: &RunModel) -> Margin {
     let free = linearised(model);
     let n = free.states();

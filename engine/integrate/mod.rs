@@ -1,6 +1,6 @@
-//! Time integration (SPEC §9): the 12-state plant + observer system, classical
+//! Time integration (docs/model.md §9): the 12-state plant + observer system, classical
 //! RK4 at fixed `dt` in structure-of-arrays lanes (the one production path,
-//! for rows and traces alike), how a run starts (SPEC §14), the dt check, and
+//! for rows and traces alike), how a run starts (docs/model.md §14), the dt check, and
 //! the scalar oracle the lane kernel is tested against.
 
 pub mod isa;

@@ -1,11 +1,11 @@
-//! Sensor noise of one run (SPEC §8): one Gaussian sample of rms
+//! Sensor noise of one run (docs/model.md §8): one Gaussian sample of rms
 //! `noise_rms_nm` per step, held over the step's four RK4 stages. The stream
 //! is handed in already keyed by the run (see `study::sample::stream`).
 
 use rand_chacha::ChaCha12Rng;
 use rand_distr::{Distribution, StandardNormal};
 
-/// Per-step Gaussian sensor noise of one run (SPEC §8), rms in m.
+/// Per-step Gaussian sensor noise of one run (docs/model.md §8), rms in m.
 #[derive(Clone, Debug)]
 pub struct SensorNoise {
     rms: f64,

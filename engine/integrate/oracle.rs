@@ -1,7 +1,7 @@
 //! The scalar single-run path, kept as a test oracle (as faer keeps its naive
-//! kernels): classical RK4 at fixed `dt` over the combined system (SPEC §9),
-//! statistics accumulated at each step start (SPEC §10), divergence detection,
-//! written as plainly as the SPEC reads. Production runs and traces use the
+//! kernels): classical RK4 at fixed `dt` over the combined system (docs/model.md §9),
+//! statistics accumulated at each step start (docs/model.md §10), divergence detection,
+//! written as plainly as docs/model.md reads. Production runs and traces use the
 //! lane kernel ([`super::lanes`]) only; the tests check it against this path.
 
 use super::rk4::rk4_combine;
@@ -11,7 +11,7 @@ use super::trace::TraceRow;
 use crate::control::LoopState;
 use crate::stats::{RunStats, Sample, StatsAccumulator};
 
-/// Simulate one run from `start` (SPEC §14), the disk faded in as `num`
+/// Simulate one run from `start` (docs/model.md §14), the disk faded in as `num`
 /// says. `noise` gives one sensor noise sample (m) per step, held over its
 /// four stages; `trace` receives every step start.
 pub fn simulate(

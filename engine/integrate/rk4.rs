@@ -1,4 +1,4 @@
-//! Classical RK4 (SPEC §9): the update of one state element, shared by the
+//! Classical RK4 (docs/model.md §9): the update of one state element, shared by the
 //! lane kernel and the oracle so that both round alike.
 
 /// The RK4 update of one state element, `x + dt/6 (k1 + 2 k2 + 2 k3 + k4)`

@@ -1,4 +1,4 @@
-//! The RK4 step-size check of SPEC §9: `|λ_max| dt < 2.78` over the fastest
+//! The RK4 step-size check of docs/model.md §9: `|λ_max| dt < 2.78` over the fastest
 //! eigenvalue of the closed loop (plant + observer + law, linearised at rest by
 //! central differences of the real right-hand side) and of the contact penalty.
 
@@ -6,7 +6,7 @@ use super::system::{RunModel, STATES};
 use crate::model::linear::eigenvalues;
 use crate::model::plant::DiskInput;
 
-/// RK4's stability limit on the negative real axis, `|λ| dt < 2.78` (SPEC §9).
+/// RK4's stability limit on the negative real axis, `|λ| dt < 2.78` (docs/model.md §9).
 pub const RK4_LIMIT: f64 = 2.78;
 
 /// Where the fastest eigenvalue comes from.
@@ -148,7 +148,7 @@ pub fn contact_eigenvalue(model: &RunModel) -> (f64, f64) {
     }
 }
 
-/// Refuse `dt` (s) if RK4 cannot hold `model` stable (SPEC §9).
+/// Refuse `dt` (s) if RK4 cannot hold `model` stable (docs/model.md §9).
 pub fn check_dt(model: &RunModel, dt: f64) -> Result<StabilityReport, UnstableDt> {
     let r = analyse(model);
     let product = r.lambda_max * dt;

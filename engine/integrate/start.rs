@@ -1,4 +1,4 @@
-//! How a run starts (SPEC §14): the state at `t = 0` and the disk's fade-in.
+//! How a run starts (docs/model.md §14): the state at `t = 0` and the disk's fade-in.
 //!
 //! A drive's slider is already flying when a stretch of track is observed,
 //! so by default a run starts in steady flight: the whole closed-loop state
@@ -65,7 +65,7 @@ impl InitialState {
 }
 
 /// The disk's weight at time `t` (s) for a fade-in over `t_f` (s): the
-/// raised cosine `(1 - cos(π t / t_f)) / 2` for `t < t_f`, then 1 (SPEC §14;
+/// raised cosine `(1 - cos(π t / t_f)) / 2` for `t < t_f`, then 1 (docs/model.md §14;
 /// `t_f = 0`: the disk is there from the start). It multiplies the height,
 /// the rate and the bumps under every pad.
 #[inline]

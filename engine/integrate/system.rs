@@ -1,5 +1,5 @@
-//! The combined ODE of one run: plant (SPEC §2) in `x[0..6]`, observer
-//! (SPEC §8) in `x[6..12]` and the law's own state in `x[12]` (the integral
+//! The combined ODE of one run: plant (docs/model.md §2) in `x[0..6]`, observer
+//! (docs/model.md §8) in `x[6..12]` and the law's own state in `x[12]` (the integral
 //! or the disturbance estimate; 0 for the paper's law), with the controller
 //! evaluated at every stage.
 
@@ -16,7 +16,7 @@ pub const STATES: usize = 13;
 /// rad, rad/s of a typical excursion.
 pub const STATE_SCALE: [f64; 6] = [1e-9, 1e-4, 1e-6, 1.0, 1e-9, 1e-4];
 
-/// Gap range outside which a run is stopped as diverged (m), SPEC §9.
+/// Gap range outside which a run is stopped as diverged (m), docs/model.md §9.
 pub const GAP_LIMITS: (f64, f64) = (-100e-9, 1e-6);
 
 /// Everything that defines one run's dynamics.
@@ -36,8 +36,8 @@ pub struct RunModel {
     pub digital_loop: Option<DigitalLoop>,
 }
 
-/// A run's time program: the fixed step and its counts (SPEC §9), and how
-/// the run starts (SPEC §14).
+/// A run's time program: the fixed step and its counts (docs/model.md §9), and how
+/// the run starts (docs/model.md §14).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Numerics {
     /// Step (s).

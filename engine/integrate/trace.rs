@@ -1,5 +1,5 @@
 //! Per-step observation of the lane kernel: a trace is a lane batch with an
-//! observer that receives every step start of every active lane (SPEC §10's
+//! observer that receives every step start of every active lane (docs/model.md §10's
 //! sampling instants), so traces and rows come from one integrator.
 
 /// One time-series sample for `trace` output, taken at a step start.

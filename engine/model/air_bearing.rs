@@ -1,5 +1,5 @@
 //! Centre-pad (pole-tip) air bearing: stiffness and damping fits of paper Eq. 4
-//! and 5, and the two force laws of SPEC §3.
+//! and 5, and the two force laws of docs/model.md §3.
 //!
 //! Gaps enter in metres and are converted to nm for the fits, as the paper's
 //! coefficients are per nm. Below `h = 0` (penetration, only reached in contact)
@@ -152,7 +152,7 @@ impl AirBearingModel {
         }
     }
 
-    /// `G(h) = ∫₀^h k(s) ds` (N/m·nm) with the floor knee (SPEC §3), `h` clamped at 0.
+    /// `G(h) = ∫₀^h k(s) ds` (N/m·nm) with the floor knee (docs/model.md §3), `h` clamped at 0.
     #[inline(always)]
     pub fn integral(&self, h_nm: f64) -> f64 {
         let arg = self.integral_arg(h_nm);

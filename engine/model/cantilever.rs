@@ -1,5 +1,5 @@
 //! Piezoelectric composite cantilever: stiffness, voltage gain and equivalent
-//! mass (paper Eq. 1 and 2; SPEC §6), with the corrections of SPEC §13.
+//! mass (paper Eq. 1 and 2; docs/model.md §6), with the corrections of docs/model.md §13.
 //!
 //! **Compliance.** A two-layer Euler–Bernoulli cantilever (PZT of thickness
 //! `t_p` and modulus `E_p` on a substrate `t_s`, `E_s`; `α = E_s/E_p`,
@@ -17,7 +17,7 @@
 //! deflection per volt, has the right form and is the same under both.
 //!
 //! **Tip mass.** `"paper"` is Eq. 2, `m = k_c⁰/ω_n²` with the FEA frequency
-//! `f_n` of the paper's own beam, scaled by volume for a run's geometry (SPEC
+//! `f_n` of the paper's own beam, scaled by volume for a run's geometry (docs/model.md
 //! §6). `"beam"` is Rayleigh's lumped tip mass of a uniform cantilever in its
 //! first mode, `m = (33/140) L w (ρ_s t_s + ρ_p t_p)`: the kinetic energy of
 //! the static deflection shape `y(x) = y_L (3x²L - x³)/(2L³)` is
@@ -32,9 +32,9 @@ pub struct CantileverLumped {
     pub k_c: f64,
     /// Free tip deflection per volt `b` (m/V), Eq. 1 (negative: toward the disk for V > 0).
     pub b: f64,
-    /// Equivalent tip mass `m` (kg), Eq. 2 with the volume rule of SPEC §6.
+    /// Equivalent tip mass `m` (kg), Eq. 2 with the volume rule of docs/model.md §6.
     pub m: f64,
-    /// Actuator force gain `g = k_c |b|` (N/V), SPEC §6.
+    /// Actuator force gain `g = k_c |b|` (N/V), docs/model.md §6.
     pub g: f64,
 }
 
@@ -46,7 +46,7 @@ fn shape_factor(c: &Cantilever) -> f64 {
     alpha * beta * (1.0 + beta) / den
 }
 
-/// `(1+αβ) / (α²β⁴ + 2α(2β + 3β² + 2β³) + 1)`: the two-layer beam's factor (SPEC §13).
+/// `(1+αβ) / (α²β⁴ + 2α(2β + 3β² + 2β³) + 1)`: the two-layer beam's factor (docs/model.md §13).
 fn bilayer_factor(c: &Cantilever) -> f64 {
     let alpha = c.e_slider / c.e_pzt;
     let beta = c.t_slider / c.t_pzt;
@@ -55,7 +55,7 @@ fn bilayer_factor(c: &Cantilever) -> f64 {
 }
 
 /// Bending stiffness `k_c = 1/a` (N/m): Eq. 1 as printed, or the two-layer
-/// beam (SPEC §13 `cantilever.compliance`).
+/// beam (docs/model.md §13 `cantilever.compliance`).
 pub fn stiffness(c: &Cantilever) -> f64 {
     let factor = match c.compliance {
         Compliance::Paper => shape_factor(c),
@@ -76,7 +76,7 @@ fn volume(c: &Cantilever) -> f64 {
 }
 
 /// Rayleigh's first-mode tip mass of the uniform beam `c`,
-/// `(33/140) L w (ρ_s t_s + ρ_p t_p)` (kg), SPEC §13 `tip_mass = "beam"`.
+/// `(33/140) L w (ρ_s t_s + ρ_p t_p)` (kg), docs/model.md §13 `tip_mass = "beam"`.
 pub fn rayleigh_tip_mass(c: &Cantilever) -> f64 {
     33.0 / 140.0 * c.length * c.width * (c.rho_slider * c.t_slider + c.rho_pzt * c.t_pzt)
 }
@@ -84,7 +84,7 @@ pub fn rayleigh_tip_mass(c: &Cantilever) -> f64 {
 impl CantileverLumped {
     /// Lumped quantities of the beam `c`. With `tip_mass = "paper"` the
     /// equivalent mass follows from the `nominal` beam by Eq. 2 and the volume
-    /// rule (SPEC §6, **chosen**): `m = (k_c⁰ / ω_n²) · V / V⁰`, with
+    /// rule (docs/model.md §6, **chosen**): `m = (k_c⁰ / ω_n²) · V / V⁰`, with
     /// `ω_n = 2π f_n` of `c` and `k_c⁰` under `c`'s compliance; with `"beam"`
     /// it is [`rayleigh_tip_mass`] of `c` itself.
     pub fn new(c: &Cantilever, nominal: &Cantilever) -> Self {

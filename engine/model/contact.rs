@@ -1,4 +1,4 @@
-//! Contact penalty on the tip and the contact-event definition (SPEC §5, **chosen**).
+//! Contact penalty on the tip and the contact-event definition (docs/model.md §5, **chosen**).
 
 use super::params::Contact;
 use crate::math::max;

@@ -1,6 +1,6 @@
 //! Linear analysis of the model: the 2-DOF air-bearing modes of paper Eq. 3
 //! (Table 1) and the frequency response of the linearised 3-DOF plant to disk
-//! waviness (SPEC §11 "Linear check").
+//! waviness (docs/model.md §11 "Linear check").
 
 use nalgebra::{Complex, Matrix3, Vector3};
 
@@ -149,7 +149,7 @@ pub fn two_dof_modes(r: &TwoDofRow, mass: f64, inertia: f64) -> Vec<Mode> {
 /// `|H(jω)|`: steady gap-modulation amplitude over disk-waviness amplitude of the
 /// plant linearised at `FH0` (centre pad `k(FH0)`, `c(FH0)`, no short-range
 /// forces, open loop), for a harmonic of wavelength `wavelength` (m) seen by the
-/// three pads with their delays (SPEC §11).
+/// three pads with their delays (docs/model.md §11).
 pub fn gap_response(p: &Plant, wavelength: f64) -> f64 {
     let fh0_nm = p.fh0 * 1e9;
     let k = p.air.stiffness(fh0_nm);
@@ -162,7 +162,7 @@ pub fn gap_response(p: &Plant, wavelength: f64) -> f64 {
     // Disk phasors at the pads, relative to the disk height under the mass centre.
     let phase = |pos: f64| (j * w * pos / p.velocity).exp();
     let (zl, zt, zd) = (phase(p.d_l), phase(-p.d_t), phase(-p.l));
-    // Stiffness and damping matrices in q = [z_M, θ, z_m] (SPEC §2 linearised):
+    // Stiffness and damping matrices in q = [z_M, θ, z_m] (docs/model.md §2 linearised):
     // the same structure with pad, cantilever and centre-pad coefficients.
     let matrix = |t: f64, lead: f64, cant: f64, centre: f64| {
         let cross = -(p.d_t * t - p.d_l * lead + p.l * cant);

@@ -1,4 +1,4 @@
-//! The physical model of a CFP slider (SPEC §2–7): parameters, the piezoelectric
+//! The physical model of a CFP slider (docs/model.md §2–7): parameters, the piezoelectric
 //! cantilever, the centre-pad air bearing, short-range forces, contact, and the
 //! plant right-hand side in physical coordinates.
 //!

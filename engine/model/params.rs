@@ -1,7 +1,7 @@
 //! Nominal parameters of the slider, its air bearing, forces, contact and
-//! cantilever (SPEC §2–6, paper Tables 2–3 and §2.1–2.3). All SI.
+//! cantilever (docs/model.md §2–6, paper Tables 2–3 and §2.1–2.3). All SI.
 
-/// Slider body and air-bearing pads (SPEC §2, paper Table 3 at FH_pt = 2.35 nm).
+/// Slider body and air-bearing pads (docs/model.md §2, paper Table 3 at FH_pt = 2.35 nm).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Slider {
     /// Slider mass `M` (kg), paper §2.2.
@@ -22,16 +22,16 @@ pub struct Slider {
     pub d_t: f64,
     /// Mass centre to the pole tip `l` (m), paper §2.2.
     pub l: f64,
-    /// Passive (force-free) gap at the pole tip `FH0` (m), SPEC §1.
+    /// Passive (force-free) gap at the pole tip `FH0` (m), docs/model.md §1.
     pub fh0: f64,
-    /// Which body carries the tip mass (SPEC §13 `slider.body_mass`).
+    /// Which body carries the tip mass (docs/model.md §13 `slider.body_mass`).
     pub body_mass: BodyMass,
     /// Side-pad damping as a fraction of critical, `c_t = 2 ζ_t sqrt(k_t M)`
-    /// (SPEC §13); NaN = not given (then `c_t` stands).
+    /// (docs/model.md §13); NaN = not given (then `c_t` stands).
     pub zeta_t: f64,
 }
 
-/// What the slider body's `M` and `I_θ` stand for (SPEC §13 `slider.body_mass`).
+/// What the slider body's `M` and `I_θ` stand for (docs/model.md §13 `slider.body_mass`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum BodyMass {
     /// The whole slider's `M`, `I_θ` (the paper's model: the tip mass counted twice).
@@ -41,7 +41,7 @@ pub enum BodyMass {
     LessTip,
 }
 
-/// The cantilever compliance `a = 1/k_c` (SPEC §13 `cantilever.compliance`).
+/// The cantilever compliance `a = 1/k_c` (docs/model.md §13 `cantilever.compliance`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Compliance {
     /// Eq. 1 as printed: `αβ(1+β)` in the numerator (the `b` numerator).
@@ -51,7 +51,7 @@ pub enum Compliance {
     Bilayer,
 }
 
-/// Where the actuator force acts (SPEC §13 `cantilever.actuator`).
+/// Where the actuator force acts (docs/model.md §13 `cantilever.actuator`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum Actuator {
     /// `F_u` on the tip only (the paper's model).
@@ -62,10 +62,10 @@ pub enum Actuator {
     Internal,
 }
 
-/// The cantilever's equivalent tip mass (SPEC §13 `cantilever.tip_mass`).
+/// The cantilever's equivalent tip mass (docs/model.md §13 `cantilever.tip_mass`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum TipMass {
-    /// Eq. 2, `m = k_c⁰/ω_n²` with the FEA `f_n`, scaled by volume (SPEC §6).
+    /// Eq. 2, `m = k_c⁰/ω_n²` with the FEA `f_n`, scaled by volume (docs/model.md §6).
     #[default]
     Paper,
     /// Rayleigh's first-mode tip mass of a uniform cantilever,
@@ -105,7 +105,7 @@ impl Word for TipMass {
     const WORDS: &'static [(&'static str, Self)] = &[("paper", TipMass::Paper), ("beam", TipMass::Beam)];
 }
 
-/// Which centre-pad force law to use (SPEC §3, study key `air_bearing.law`).
+/// Which centre-pad force law to use (docs/model.md §3, study key `air_bearing.law`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum AirBearingLaw {
     /// `F = -∫_{FH0}^{h} k(s) ds - c(h) ḣ`: tangent stiffness `k(h)` (default, **chosen**).
@@ -115,7 +115,7 @@ pub enum AirBearingLaw {
     Paper,
 }
 
-/// Centre trailing-pad air bearing fits (paper Eq. 4, 5; SPEC §3).
+/// Centre trailing-pad air bearing fits (paper Eq. 4, 5; docs/model.md §3).
 #[derive(Clone, Debug, PartialEq)]
 pub struct AirBearing {
     /// Force law.
@@ -134,7 +134,7 @@ pub struct AirBearing {
     pub c_knee_nm: f64,
 }
 
-/// Intermolecular and electrostatic forces on the tip (paper Eq. 6, 7; SPEC §4).
+/// Intermolecular and electrostatic forces on the tip (paper Eq. 6, 7; docs/model.md §4).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ShortRange {
     /// Whether `F_sr` acts at all (plant and controller model alike).
@@ -154,7 +154,7 @@ pub struct ShortRange {
 /// Vacuum permittivity `ε₀` (F/m) as the paper uses it (Eq. 7).
 pub const EPSILON_0: f64 = 8.85e-12;
 
-/// Contact penalty (SPEC §5, **chosen**).
+/// Contact penalty (docs/model.md §5, **chosen**).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Contact {
     /// Contact threshold `h_contact` (m).
@@ -165,7 +165,7 @@ pub struct Contact {
     pub zeta: f64,
 }
 
-/// Piezoelectric composite cantilever (paper Eq. 1, 2; SPEC §6).
+/// Piezoelectric composite cantilever (paper Eq. 1, 2; docs/model.md §6).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Cantilever {
     /// Beam length `L` (m), **chosen** 0.5 mm.
@@ -187,13 +187,13 @@ pub struct Cantilever {
     /// Cantilever damping `c_c` (N·s/m), 0 (paper §2.1).
     pub c_c: f64,
     /// Cantilever damping as a fraction of critical, `c_c = 2 ζ_c sqrt(k_c m)`
-    /// (SPEC §13); NaN = not given (then `c_c` stands).
+    /// (docs/model.md §13); NaN = not given (then `c_c` stands).
     pub zeta_c: f64,
-    /// Compliance formula (SPEC §13).
+    /// Compliance formula (docs/model.md §13).
     pub compliance: Compliance,
-    /// Where the actuator force acts (SPEC §13).
+    /// Where the actuator force acts (docs/model.md §13).
     pub actuator: Actuator,
-    /// Tip-mass rule (SPEC §13).
+    /// Tip-mass rule (docs/model.md §13).
     pub tip_mass: TipMass,
     /// Density of the slider material `ρ_s` (kg/m³), for `tip_mass = "beam"` (AlTiC, 4250).
     pub rho_slider: f64,
@@ -219,7 +219,7 @@ pub struct Params {
 }
 
 impl Params {
-    /// SPEC §13 `physics = "corrected"`: every correction on (bilayer
+    /// docs/model.md §13 `physics = "corrected"`: every correction on (bilayer
     /// compliance, internal actuator, beam tip mass, body less the tip); the
     /// damping stays as given.
     pub fn correct(&mut self) {
@@ -231,7 +231,7 @@ impl Params {
 }
 
 impl Default for Params {
-    /// SPEC defaults: Table 3 at 2.35 nm and the **chosen** values of SPEC §3–6.
+    /// The model's defaults: Table 3 at 2.35 nm and the **chosen** values of docs/model.md §3–6.
     fn default() -> Self {
         Params {
             slider: Slider {

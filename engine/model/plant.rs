@@ -1,4 +1,4 @@
-//! The nonlinear 3-DOF plant of SPEC §2 (paper Eq. 8 written out) in physical
+//! The nonlinear 3-DOF plant of docs/model.md §2 (paper Eq. 8 written out) in physical
 //! coordinates: states `[z_M, ż_M, θ, θ̇, z_m, ż_m]`, deviations from the
 //! force-free equilibrium at `h = FH0`.
 
@@ -9,7 +9,7 @@ use super::params::{Actuator, BodyMass, Params};
 use super::short_range::ShortRangeModel;
 
 /// Disk surface heights and rates under the three pad positions at one instant
-/// (SPEC §7): leading pads (`s = +d_l`), side trailing pads (`s = -d_t`) and the
+/// (docs/model.md §7): leading pads (`s = +d_l`), side trailing pads (`s = -d_t`) and the
 /// pole tip (`s = -l`). Metres and m/s.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct DiskInput {
@@ -30,7 +30,7 @@ pub struct DiskInput {
 /// What the tip feels at one instant, beside the state derivative.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TipState {
-    /// Gap `h = FH0 + z_m - z_d` (m), SPEC §1.
+    /// Gap `h = FH0 + z_m - z_d` (m), docs/model.md §1.
     pub h: f64,
     /// Gap rate `ḣ = ż_m - ż_d` (m/s).
     pub hdot: f64,
@@ -39,35 +39,35 @@ pub struct TipState {
 }
 
 /// One run's plant: the slider's own (sampled) parameters, with the cantilever's
-/// lumped quantities and the force laws prepared (SPEC §2–6).
+/// lumped quantities and the force laws prepared (docs/model.md §2–6).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plant {
-    /// Body mass (kg): `M`, or `M - m` with `body_mass = "less_tip"` (SPEC §13).
+    /// Body mass (kg): `M`, or `M - m` with `body_mass = "less_tip"` (docs/model.md §13).
     pub m_body: f64,
     /// Body pitch inertia (kg·m²): `I_θ`, or `I_θ - m l²` with `"less_tip"`.
     pub inertia: f64,
-    /// Side trailing-pad stiffness `k_t` (N/m), SPEC §2 `F_t`.
+    /// Side trailing-pad stiffness `k_t` (N/m), docs/model.md §2 `F_t`.
     pub k_t: f64,
-    /// Side trailing-pad damping `c_t` (N·s/m), SPEC §2 `F_t`.
+    /// Side trailing-pad damping `c_t` (N·s/m), docs/model.md §2 `F_t`.
     pub c_t: f64,
-    /// Leading-pad stiffness `k_l` (N/m), SPEC §2 `F_l`.
+    /// Leading-pad stiffness `k_l` (N/m), docs/model.md §2 `F_l`.
     pub k_l: f64,
-    /// Leading-pad damping `c_l` (N·s/m), SPEC §2 `F_l`.
+    /// Leading-pad damping `c_l` (N·s/m), docs/model.md §2 `F_l`.
     pub c_l: f64,
-    /// Mass centre to the leading pads `d_l` (m), SPEC §1.
+    /// Mass centre to the leading pads `d_l` (m), docs/model.md §1.
     pub d_l: f64,
-    /// Mass centre to the side trailing pads `d_t` (m), SPEC §1.
+    /// Mass centre to the side trailing pads `d_t` (m), docs/model.md §1.
     pub d_t: f64,
-    /// Mass centre to the pole tip `l` (m), SPEC §1.
+    /// Mass centre to the pole tip `l` (m), docs/model.md §1.
     pub l: f64,
     /// Passive gap `FH0` (m).
     pub fh0: f64,
     /// Cantilever lumped quantities (`k_c`, `b`, `m`, `g`).
     pub cantilever: CantileverLumped,
-    /// Cantilever damping `c_c` (N·s/m): as given, or `2 ζ_c sqrt(k_c m)` (SPEC §13).
+    /// Cantilever damping `c_c` (N·s/m): as given, or `2 ζ_c sqrt(k_c m)` (docs/model.md §13).
     pub c_c: f64,
     /// The actuator's reaction on the body: 1 with `actuator = "internal"`
-    /// (`-F_u` at `s = -l`), 0 with `"tip_force"` (SPEC §13).
+    /// (`-F_u` at `s = -l`), 0 with `"tip_force"` (docs/model.md §13).
     pub reaction: f64,
     /// Centre-pad air bearing.
     pub air: AirBearingModel,
@@ -87,9 +87,9 @@ pub struct Plant {
 
 impl Plant {
     /// The plant of a run with parameters `p`; `nominal` supplies the reference
-    /// cantilever of the mass volume rule (SPEC §6).
+    /// cantilever of the mass volume rule (docs/model.md §6).
     ///
-    /// The options of SPEC §13 apply here: the body carries `M - m` and
+    /// The options of docs/model.md §13 apply here: the body carries `M - m` and
     /// `I_θ - m l²` with `body_mass = "less_tip"` (the tip is a mass of its
     /// own), damping ratios give `c_t = 2 ζ_t sqrt(k_t M_body)` and
     /// `c_c = 2 ζ_c sqrt(k_c m)`, and an `"internal"` actuator pushes back on
@@ -140,7 +140,7 @@ impl Plant {
     }
 
     /// The gap-dependent forces on the tip (N): air bearing, short-range and
-    /// contact, `F_ab + F_sr + F_k` (SPEC §3–5).
+    /// contact, `F_ab + F_sr + F_k` (docs/model.md §3–5).
     #[inline(always)]
     pub fn tip_forces(&self, tip: &TipState) -> f64 {
         self.tip_forces_as::<{ LawChoice::PER_MODEL }>(tip)
@@ -152,17 +152,17 @@ impl Plant {
         self.air.force_as::<L>(tip.h, tip.hdot) + tip.f_sr + self.contact.force(tip.h, tip.hdot)
     }
 
-    /// State derivative of SPEC §2 with actuator force `f_u` (N) on the tip;
+    /// State derivative of docs/model.md §2 with actuator force `f_u` (N) on the tip;
     /// `tip` must be [`Plant::tip`] of the same `x` and `d`.
     #[inline(always)]
     pub fn derivatives(&self, x: &[f64; 6], d: &DiskInput, tip: &TipState, f_u: f64) -> [f64; 6] {
         self.body_derivatives(x, d, self.tip_forces(tip), f_u)
     }
 
-    /// State derivative of SPEC §2 given the gap forces on the tip
+    /// State derivative of docs/model.md §2 given the gap forces on the tip
     /// `f_tip = F_ab + F_sr + F_k` (N) and the actuator force `f_u` (N): on the
     /// tip, and with an internal actuator `-f_u` on the body at `s = -l`
-    /// (SPEC §13: `M z̈_M` gains `-F_u`, `I_θ θ̈` gains `+l F_u`).
+    /// (docs/model.md §13: `M z̈_M` gains `-F_u`, `I_θ θ̈` gains `+l F_u`).
     #[inline(always)]
     pub fn body_derivatives(&self, x: &[f64; 6], d: &DiskInput, f_tip: f64, f_u: f64) -> [f64; 6] {
         let [z, zd, th, thd, zm, zmd] = *x;

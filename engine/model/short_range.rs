@@ -1,4 +1,4 @@
-//! Intermolecular and electrostatic forces on the tip (paper Eq. 6, 7; SPEC §4).
+//! Intermolecular and electrostatic forces on the tip (paper Eq. 6, 7; docs/model.md §4).
 
 use super::params::{ShortRange, EPSILON_0};
 use crate::math::max;

@@ -73,18 +73,36 @@ pub struct CompareError(pub String);
 fn read(folder: &StudyFolder) -> Result<(Manifest, Summary), CompareError> {
     let bad = |e: String| CompareError(format!("{}: {e}", folder.root().display()));
     let m = Manifest::read(&folder.manifest()).map_err(|e| bad(e.to_string()))?;
+    m.verify(folder).map_err(CompareError)?;
     let text =
         std::fs::read_to_string(folder.summary()).map_err(|_| bad("no summary.json: finish the study first".into()))?;
     let s: Summary = serde_json::from_str(&text).map_err(|e| bad(format!("summary.json: {e}")))?;
+    if s.points.is_empty() {
+        return Err(bad(format!(
+            "a {} study estimates one failure probability ({:.3e} [{:.3e}, {:.3e}]) and has no sliders per point \
+             to pair; compare their failure_probability instead",
+            s.method, s.failure_probability, s.failure_probability_ci95[0], s.failure_probability_ci95[1]
+        )));
+    }
     Ok((m, s))
 }
 
-/// Pass (1/0) by run id, for every run of the folder.
-fn passes(folder: &StudyFolder) -> Result<Vec<(i64, f64)>, CompareError> {
+/// Pass (1/0) by run id, every run of the study once (`runs` of them).
+fn passes(folder: &StudyFolder, runs: u64) -> Result<Vec<f64>, CompareError> {
     let c =
         read_columns(&folder.parts_dir(), &["run_id", "pass"], usize::MAX).map_err(|e| CompareError(e.to_string()))?;
-    let mut v: Vec<(i64, f64)> = c.get("run_id").iter().map(|&r| r as i64).zip(c.get("pass").iter().copied()).collect();
-    v.sort_by_key(|p| p.0);
+    let mut v = vec![f64::NAN; runs as usize];
+    for (&r, &p) in c.get("run_id").iter().zip(c.get("pass")) {
+        if let Some(slot) = v.get_mut(r as usize) {
+            *slot = p;
+        }
+    }
+    if let Some(missing) = v.iter().position(|p| p.is_nan()) {
+        return Err(CompareError(format!(
+            "{}: run {missing} has no row (of {runs}); run the study with --resume",
+            folder.root().display()
+        )));
+    }
     Ok(v)
 }
 
@@ -101,16 +119,28 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison, CompareError> {
             sb.points.len()
         )));
     }
+    for (p, q) in sa.points.iter().zip(&sb.points) {
+        if p.sweep.iter().map(|(k, _)| k).ne(q.sweep.iter().map(|(k, _)| k)) {
+            let keys = |s: &super::PointSummary| s.sweep.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>().join(", ");
+            return Err(CompareError(format!(
+                "{} sweeps {} and {} sweeps {}: compare studies of the same sweep",
+                a.display(),
+                keys(p),
+                b.display(),
+                keys(q)
+            )));
+        }
+    }
     let paired = ma.seed == mb.seed && ma.runs_per_point == mb.runs_per_point && ma.runs_total == mb.runs_total;
-    let (pa, pb) = if paired { (passes(&fa)?, passes(&fb)?) } else { (Vec::new(), Vec::new()) };
+    let (pa, pb) =
+        if paired { (passes(&fa, ma.runs_total)?, passes(&fb, mb.runs_total)?) } else { (Vec::new(), Vec::new()) };
     let mut points = Vec::new();
     for (p, q) in sa.points.iter().zip(&sb.points) {
         let d = q.yield_ - p.yield_;
         let (ci, lost, gained) = if paired {
-            let range = p.point * ma.runs_per_point..(p.point + 1) * ma.runs_per_point;
+            let range = (p.point * ma.runs_per_point) as usize..((p.point + 1) * ma.runs_per_point) as usize;
             let (mut n10, mut n01) = (0u64, 0u64);
-            for ((ra, xa), (_, xb)) in pa.iter().zip(&pb).filter(|((r, _), _)| range.contains(&(*r as u64))) {
-                debug_assert!(*ra >= 0);
+            for (xa, xb) in pa[range.clone()].iter().zip(&pb[range]) {
                 n10 += (*xa == 1.0 && *xb == 0.0) as u64;
                 n01 += (*xa == 0.0 && *xb == 1.0) as u64;
             }

@@ -1,4 +1,4 @@
-//! The study folder's file names (STUDY-SPEC "Output folder"), in one place:
+//! The study folder's file names (docs/reference.md "Output folder"), in one place:
 //! every reader and writer of a study folder asks [`StudyFolder`] for its
 //! paths.
 //!
@@ -114,6 +114,87 @@ impl StudyFolder {
     /// The report's folder.
     pub fn report_dir(&self) -> PathBuf {
         self.root.join(REPORT_DIR)
+    }
+}
+
+/// Create the subfolder `dir` if it is missing (its parent must exist or be
+/// creatable); refuse it when it is a symbolic link: cfp-mc writes into and
+/// deletes in no folder through a link.
+pub fn own_subdir(dir: &Path) -> Result<(), super::OutputError> {
+    match std::fs::symlink_metadata(dir) {
+        Ok(m) if m.file_type().is_symlink() => Err(super::OutputError::Link { path: dir.display().to_string() }),
+        Ok(_) => Ok(()),
+        Err(_) => std::fs::create_dir_all(dir)
+            .map_err(|source| super::OutputError::Io { path: dir.display().to_string(), source }),
+    }
+}
+
+/// The listing of the files cfp-mc wrote in a folder of pages and figures
+/// (`report/`, `validate --out`): only what it names is replaced or removed.
+pub const FILES_LISTING: &str = ".cfp-mc-files.json";
+
+/// A folder of pages and figures that cfp-mc writes whole: the report's, the
+/// validation's. It writes only into a new or empty folder, or one whose
+/// [`FILES_LISTING`] says cfp-mc wrote what is there; it removes only the
+/// files that listing names.
+#[derive(Debug)]
+pub struct OwnedFiles {
+    dir: PathBuf,
+    before: Vec<String>,
+}
+
+impl OwnedFiles {
+    /// Claim `dir` (created if missing, never through a symbolic link).
+    pub fn claim(dir: &Path) -> Result<Self, super::OutputError> {
+        own_subdir(dir)?;
+        let listing = dir.join(FILES_LISTING);
+        let before: Vec<String> = match std::fs::read(&listing) {
+            Ok(bytes) => serde_json::from_slice(&bytes).map_err(|e| super::OutputError::NotOurs {
+                path: listing.display().to_string(),
+                what: format!("an unreadable listing ({e})"),
+            })?,
+            Err(_) => Vec::new(),
+        };
+        let foreign: Vec<String> = std::fs::read_dir(dir)
+            .map_err(|source| super::OutputError::Io { path: dir.display().to_string(), source })?
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().to_string())
+            .filter(|n| n != FILES_LISTING && !n.starts_with(TEMP_PREFIX) && !before.contains(n))
+            .collect();
+        if !foreign.is_empty() {
+            let mut foreign = foreign;
+            foreign.sort();
+            return Err(super::OutputError::NotOurs {
+                path: dir.display().to_string(),
+                what: format!("files cfp-mc did not write ({})", foreign.join(", ")),
+            });
+        }
+        Ok(OwnedFiles { dir: dir.to_path_buf(), before })
+    }
+
+    /// The path of `name` in the folder.
+    pub fn path(&self, name: &str) -> PathBuf {
+        self.dir.join(name)
+    }
+
+    /// After writing `written`: remove what the earlier listing named and
+    /// this one does not, and record `written`.
+    pub fn finish(self, written: &[String]) -> Result<(), super::OutputError> {
+        for old in self.before.iter().filter(|o| !written.contains(o)) {
+            let _ = std::fs::remove_file(self.dir.join(old));
+        }
+        let text = serde_json::to_vec_pretty(written).expect("serialisable");
+        super::manifest::write_atomic(&self.dir.join(FILES_LISTING), &text)
+    }
+
+    /// Remove every file the listing names, and the listing (`run --force`).
+    pub fn clear(dir: &Path) {
+        let Ok(bytes) = std::fs::read(dir.join(FILES_LISTING)) else { return };
+        let names: Vec<String> = serde_json::from_slice(&bytes).unwrap_or_default();
+        for n in names.iter().filter(|n| !n.contains('/')) {
+            let _ = std::fs::remove_file(dir.join(n));
+        }
+        let _ = std::fs::remove_file(dir.join(FILES_LISTING));
     }
 }
 

@@ -130,6 +130,60 @@ impl Manifest {
     }
 }
 
+impl Manifest {
+    /// Why the study `folder` is not the one this manifest describes, if it
+    /// is not: its spec text must give its spec hash (an edited spec would
+    /// rerun other sliders), its parts must hold runs `0..n` in order (a
+    /// rare-event study's `n` is the runs it used, not its budget), each
+    /// with the digest the manifest recorded, and `parts/` may hold no part
+    /// it does not list. What `compare`, `report`, `trace` and `summarize`
+    /// check before they read a row.
+    pub fn verify(&self, folder: &super::StudyFolder) -> Result<(), String> {
+        if crate::study::spec_hash(&self.spec) != self.spec_hash {
+            return Err(format!(
+                "the spec in {} does not give its spec_hash {} (was it edited?)",
+                folder.manifest().display(),
+                self.spec_hash
+            ));
+        }
+        let mut parts: Vec<&PartEntry> = self.parts.iter().collect();
+        parts.sort_by_key(|p| p.first_run);
+        let mut next = 0u64;
+        for p in parts {
+            let path = folder.parts_dir().join(&p.file);
+            if p.first_run != next {
+                return Err(format!("{}: runs {next}..{} are in no listed part", folder.root().display(), p.first_run));
+            }
+            if p.digest.is_empty() {
+                return Err(format!(
+                    "{}: its manifest records no digest, so cfp-mc cannot vouch for it",
+                    path.display()
+                ));
+            }
+            match super::file_digest(&path) {
+                Ok(d) if d == p.digest => {}
+                Ok(d) => return Err(format!("{}: its digest is {d}, not the {} recorded", path.display(), p.digest)),
+                Err(e) => {
+                    return Err(format!(
+                        "{}: listed in the manifest but missing ({e}); run the study with --resume",
+                        path.display()
+                    ))
+                }
+            }
+            next += p.runs;
+        }
+        let listed: Vec<&str> = self.parts.iter().map(|p| p.file.as_str()).collect();
+        if let Some(extra) = super::table::part_files(&folder.parts_dir())
+            .iter()
+            .filter_map(|p| p.file_name().map(|n| n.to_string_lossy().to_string()))
+            .find(|n| !listed.contains(&n.as_str()))
+        {
+            return Err(format!("{}: part {extra} is not in the manifest", folder.parts_dir().display()));
+        }
+        Ok(())
+    }
+}
+
 /// Write `bytes` to `path` atomically, the temporary file beside it.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
     let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));

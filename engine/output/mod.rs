@@ -1,4 +1,4 @@
-//! Study outputs (STUDY-SPEC "Output folder"): Parquet part files, one row per
+//! Study outputs (docs/reference.md "Output folder"): Parquet part files, one row per
 //! run, written atomically; `manifest.json`; `summary.json`; traces.
 
 pub mod causes;
@@ -31,6 +31,20 @@ pub enum OutputError {
         /// The cause.
         #[source]
         source: std::io::Error,
+    },
+    /// A folder cfp-mc would write into is a symbolic link.
+    #[error("refusing to write into {path}: it is a symbolic link; cfp-mc writes into no folder through one")]
+    Link {
+        /// The link.
+        path: String,
+    },
+    /// A folder cfp-mc would write into holds what it did not write.
+    #[error("refusing to write into {path}: it holds {what}; choose an empty or new folder")]
+    NotOurs {
+        /// The folder (or its listing).
+        path: String,
+        /// What was found.
+        what: String,
     },
     /// Arrow or Parquet refused the data.
     #[error("cannot write {path} as Parquet: {message}")]

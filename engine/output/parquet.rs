@@ -1,5 +1,5 @@
 //! Parquet part files: one row per run with `run_id`, `point`, `replicate`,
-//! every swept or varied key, the SPEC §10 statistics and, with
+//! every swept or varied key, the docs/model.md §10 statistics and, with
 //! `open_loop_baseline`, the `open_*` statistics of the same run with the
 //! controller off. Plain types only (f64, i64, i32, bool, utf8), zstd, and the
 //! spec text, its hash and the engine version in the key-value metadata.

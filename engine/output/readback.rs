@@ -33,7 +33,7 @@ pub struct RowDigest {
     pub fhm_max_abs_nm: f64,
     /// Peak |V_ctrl| (V).
     pub v_peak_v: f64,
-    /// Linear stability margin (1/s), SPEC §12.
+    /// Linear stability margin (1/s), docs/model.md §12.
     pub margin_per_s: f64,
     /// Bumps met over the statistics window.
     pub bumps_met: u64,

@@ -217,7 +217,7 @@ fn histogram_figure(name: &str, label: &str, values: &[f64], limit: Option<f64>)
 }
 
 /// Histogram of the stability margin (1/s, signed, linear bins) with the
-/// stability boundary at 0 (SPEC §12).
+/// stability boundary at 0 (docs/model.md §12).
 fn margin_figure(name: &str, values: &[f64]) -> Svg {
     let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
     let (lo, hi) = finite.iter().fold((0.0f64, 0.0f64), |(a, b), &v| (a.min(v), b.max(v)));
@@ -389,6 +389,7 @@ impl Inputs {
     fn read(folder: &StudyFolder) -> Result<Self, ReportError> {
         let dir = folder.root();
         let manifest = Manifest::read(&folder.manifest()).map_err(|e| ReportError::Folder(e.to_string()))?;
+        manifest.verify(folder).map_err(ReportError::Folder)?;
         let summary_text = std::fs::read_to_string(folder.summary()).map_err(|_| {
             ReportError::Folder(format!(
                 "{} has no summary.json: finish the study (a sharded one with `cfp-mc summarize`)",
@@ -513,7 +514,7 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
         add(file, format!("Distribution of {col}"), svg);
     }
     let svg = margin_figure("hist_margin_per_s.svg", inp.cols.get("margin_per_s"))?;
-    add("hist_margin_per_s.svg".into(), "Distribution of the stability margin (SPEC §12)".into(), svg);
+    add("hist_margin_per_s.svg".into(), "Distribution of the stability margin (docs/model.md §12)".into(), svg);
     let contact: Vec<f64> = points.iter().map(|p| p.contact_rate).collect();
     let svg = bars_figure("contact_rate.svg", "Runs with at least one contact event", &contact)?;
     add("contact_rate.svg".into(), "Contact-event rate".into(), svg);
@@ -660,7 +661,7 @@ fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
          pre{{background:#f7f7f7;padding:1em;overflow-x:auto;font-size:12px}}</style></head><body>\n\
          <h1>Study {name}</h1>\n<p>{runs} runs, {npts} sweep point(s); spec hash {hash}, engine {ver}, seed {seed}. \
          A run passes when max |FHM| stays within 10 % of FH0 ({limit:.3} nm at the nominal FH0), it never touches the disk, \
-         and it is linearly stable at its own equilibrium (stability margin ≥ 0, SPEC §12), so the yield does not depend on the run length.</p>\n\
+         and it is linearly stable at its own equilibrium (stability margin ≥ 0, docs/model.md §12), so the yield does not depend on the run length.</p>\n\
          <h2>Failure probability</h2>\n<pre>{estimate}</pre>\n{pts}\n",
         estimate = esc(&summary.estimate_line()),
         name = esc(&inp.study.name),
@@ -708,20 +709,17 @@ fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
 pub fn write_report(dir: &Path) -> Result<Report, ReportError> {
     let folder = StudyFolder::new(dir);
     let inp = Inputs::read(&folder)?;
-    let out = folder.report_dir();
-    std::fs::create_dir_all(&out).map_err(|source| OutputError::Io { path: out.display().to_string(), source })?;
+    // Only into a new report folder or cfp-mc's own; figures of an earlier
+    // report that this one does not draw are stale and go.
+    let out = super::folder::OwnedFiles::claim(&folder.report_dir())?;
     let figures = figures(&inp)?;
-    // Figures of an earlier report that this one does not draw would be stale.
-    for e in std::fs::read_dir(&out).into_iter().flatten().flatten() {
-        let p = e.path();
-        if p.extension().is_some_and(|x| x == "svg") && !figures.iter().any(|f| p.ends_with(&f.file)) {
-            let _ = std::fs::remove_file(&p);
-        }
-    }
     for f in &figures {
-        super::manifest::write_atomic(&out.join(&f.file), f.svg.as_bytes())?;
+        super::manifest::write_atomic(&out.path(&f.file), f.svg.as_bytes())?;
     }
-    let index = out.join(super::folder::REPORT_INDEX);
+    let index = out.path(super::folder::REPORT_INDEX);
     super::manifest::write_atomic(&index, page(&inp, &figures, dir).as_bytes())?;
+    let mut written: Vec<String> = figures.iter().map(|f| f.file.clone()).collect();
+    written.push(super::folder::REPORT_INDEX.to_string());
+    out.finish(&written)?;
     Ok(Report { index, figures: figures.into_iter().map(|f| f.file).collect() })
 }

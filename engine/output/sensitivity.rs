@@ -18,7 +18,7 @@ pub struct Sensitivity {
     /// Spearman ρ with `fhm_rms_nm`.
     #[serde(deserialize_with = "super::summary::nan_if_null")]
     pub rho_fhm_rms: f64,
-    /// Spearman ρ with `margin_per_s` (SPEC §12): negative means larger
+    /// Spearman ρ with `margin_per_s` (docs/model.md §12): negative means larger
     /// values are less stable.
     #[serde(default, deserialize_with = "super::summary::nan_if_null")]
     pub rho_margin: f64,

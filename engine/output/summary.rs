@@ -237,7 +237,7 @@ pub struct PointSummary {
     /// Fraction of runs with at least one contact event.
     pub contact_rate: f64,
     /// Fraction of runs in contact at their last step: captured, where a
-    /// touchdown that recovers is not (SPEC §14).
+    /// touchdown that recovers is not (docs/model.md §14).
     #[serde(default)]
     pub capture_rate: f64,
     /// Fraction of runs that are linearly stable but decay so slowly that
@@ -254,11 +254,11 @@ pub struct PointSummary {
     /// Voltage peak quantiles (V).
     pub v_peak_v: Quantiles,
     /// Fraction of runs that are linearly unstable at their own equilibrium
-    /// (`margin_per_s < 0`, or no equilibrium out of contact), SPEC §12:
+    /// (`margin_per_s < 0`, or no equilibrium out of contact), docs/model.md §12:
     /// whatever else happened in the run, these fail given time.
     #[serde(default)]
     pub unstable_rate: f64,
-    /// Low quantiles of `margin_per_s` (1/s), SPEC §12.
+    /// Low quantiles of `margin_per_s` (1/s), docs/model.md §12.
     #[serde(default)]
     pub margin_per_s: LowQuantiles,
     /// Contact events per bump met and per mm of track, with 95 % intervals:
@@ -268,7 +268,7 @@ pub struct PointSummary {
     pub bump_rates: Option<BumpRates>,
 }
 
-/// Contact events against the exposure of the runs (SPEC §7 bumps): a longer
+/// Contact events against the exposure of the runs (docs/model.md §7 bumps): a longer
 /// run meets more bumps, which is real exposure; these rates are per bump and
 /// per mm of track, so they are properties of the slider and the disk. They
 /// are taken over the linearly stable runs (`margin_per_s ≥ 0`): an unstable
@@ -759,12 +759,21 @@ impl Summary {
             }
         );
         if let Some(e) = self.estimator.as_ref().filter(|_| self.method != "mc") {
-            line.push_str(&format!(
-                "\n{} failing runs; plain Monte Carlo would need about {} runs for the same interval ({:.0}× more)",
-                e.failing_runs,
-                significant(e.equivalent_mc_runs, 3),
-                e.equivalent_mc_runs / self.runs_used.max(1) as f64
-            ));
+            if e.failing_runs == 0 {
+                line.push_str(&format!(
+                    "\nno failing run: P(fail) is below {} (95 %, the rule of three)",
+                    significant(self.failure_probability_ci95[1], 3)
+                ));
+            } else if e.equivalent_mc_runs.is_finite() && e.equivalent_mc_runs > 0.0 {
+                line.push_str(&format!(
+                    "\n{} failing runs; plain Monte Carlo would need about {} runs for the same interval ({:.0}× more)",
+                    e.failing_runs,
+                    significant(e.equivalent_mc_runs, 3),
+                    e.equivalent_mc_runs / self.runs_used.max(1) as f64
+                ));
+            } else {
+                line.push_str(&format!("\n{} failing runs", e.failing_runs));
+            }
             if !e.by_status.is_empty() {
                 let parts: Vec<String> =
                     e.by_status.iter().map(|(k, p)| format!("{k} {}", significant(*p, 3))).collect();

@@ -2,8 +2,8 @@
 //! run's fate, for the rare-event estimators to climb.
 //!
 //! `b = max(-margin_per_s / M, max|FHM| / (0.1 FH0ᵈ) - 1)` with `M =`
-//! [`MARGIN_SCALE_PER_S`]: the negative stability margin (SPEC §12) and the
-//! FHM over its ±10 % limit (SPEC §10), whichever is worse, both
+//! [`MARGIN_SCALE_PER_S`]: the negative stability margin (docs/model.md §12) and the
+//! FHM over its ±10 % limit (docs/model.md §10), whichever is worse, both
 //! dimensionless. `b ≥ 0` exactly when the run does not pass: a run that
 //! fails for another reason (contact within the FHM limit, a failed design,
 //! a dt check) gets at least 0, and a diverged run at least 1; a run that
@@ -12,7 +12,7 @@
 use crate::stats::Status;
 
 /// The margin that counts as much as a full FHM budget: 1000 s⁻¹ (chosen:
-/// the margins of 0.2 % length changes are ±1.5·10³ s⁻¹, SPEC §12).
+/// the margins of 0.2 % length changes are ±1.5·10³ s⁻¹, docs/model.md §12).
 pub const MARGIN_SCALE_PER_S: f64 = 1000.0;
 
 /// The badness of a run with `status`, `fhm_max_abs_nm` and

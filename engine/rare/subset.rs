@@ -61,8 +61,8 @@ impl Default for SubsetSettings {
 /// Estimate P(b ≥ 0) of `ls` by subset simulation: one replicate, or
 /// replicates until `target_rel_ci` or the budget.
 pub fn estimate<L: LimitState>(ls: &mut L, s: &SubsetSettings) -> Result<Estimate, L::Error> {
-    let mut first = replicate(ls, s, 0)?;
-    let Some(target) = s.target_rel_ci else { return Ok(first) };
+    let mut first = replicate(ls, s, 0, s.budget)?;
+    let Some(target) = s.target_rel_ci.filter(|_| first.stopped_because != Stop::Runs) else { return Ok(first) };
     let (mut sum_p, mut sum_var) = (first.probability, (first.cov * first.probability).powi(2));
     let (mut evaluations, mut ess, mut last_cost) = (first.evaluations, first.effective_samples, first.evaluations);
     let mut history = std::mem::take(&mut first.history);
@@ -80,7 +80,13 @@ pub fn estimate<L: LimitState>(ls: &mut L, s: &SubsetSettings) -> Result<Estimat
         if evaluations.saturating_add(last_cost) > s.budget {
             break Stop::Runs;
         }
-        let mut e = replicate(ls, s, r)?;
+        let mut e = replicate(ls, s, r, s.budget - evaluations)?;
+        if e.stopped_because == Stop::Runs {
+            // Cut by the budget before its failure level: its runs count,
+            // its bound does not join the replicates' mean.
+            evaluations += e.evaluations;
+            break Stop::Runs;
+        }
         for h in &mut e.history {
             h.evaluations += evaluations;
         }
@@ -108,10 +114,13 @@ pub fn estimate<L: LimitState>(ls: &mut L, s: &SubsetSettings) -> Result<Estimat
     })
 }
 
-/// Replicate `r` of a subset simulation. Its history has the estimate of
-/// each level's `P(b ≥ c_j)` and then the final one, with evaluations
-/// counted from the replicate's start ([`estimate`] offsets them).
-fn replicate<L: LimitState>(ls: &mut L, s: &SubsetSettings, r: u64) -> Result<Estimate, L::Error> {
+/// Replicate `r` of a subset simulation, within `budget` evaluations. Its
+/// history has the estimate of each level's `P(b ≥ c_j)` and then the final
+/// one, with evaluations counted from the replicate's start ([`estimate`]
+/// offsets them). When the next level would pass the budget before the
+/// failure level is reached, it stops (`Stop::Runs`) with the last level's
+/// `P(b ≥ c_j)`: an upper bound on P(fail), its interval `[0, upper end]`.
+fn replicate<L: LimitState>(ls: &mut L, s: &SubsetSettings, r: u64, budget: u64) -> Result<Estimate, L::Error> {
     let name = |stage: String| if r == 0 { stage } else { format!("r{r}:{stage}") };
     let d = ls.dim();
     let per_chain = (1.0 / s.p0).round() as usize;
@@ -168,6 +177,19 @@ fn replicate<L: LimitState>(ls: &mut L, s: &SubsetSettings, r: u64) -> Result<Es
             });
         }
         levels.push(c);
+        if evaluations + (s.n - seeds_n) as u64 > budget {
+            return Ok(Estimate {
+                probability: p,
+                cov,
+                ci95: [0.0, lognormal_ci(p, cov)[1]],
+                evaluations,
+                effective_samples: ess,
+                levels,
+                proposal: Vec::new(),
+                stopped_because: Stop::Runs,
+                history,
+            });
+        }
         // The next level: a chain of `per_chain` states from each of the
         // `seeds_n` worst points, all chains stepping together.
         let seeds: Vec<usize> = order[..seeds_n].to_vec();
@@ -309,12 +331,16 @@ mod tests {
         let one = estimate(&mut linear(4, 4.75), &SubsetSettings { target_rel_ci: None, ..s(1) }).unwrap();
         assert!(e.evaluations > one.evaluations, "more than one replicate: {} vs {}", e.evaluations, one.evaluations);
         assert_covers_50_seeds("replicates to 30 %", want, |seed| estimate(&mut linear(4, 4.75), &s(seed)).unwrap());
+        // A budget shorter than one replicate stops at the level it reached,
+        // within the budget: the first level (its n draws) always runs, and
+        // the estimate is that level's probability, an upper bound.
         let poor = SubsetSettings { budget: 1, ..s(1) };
         let e = estimate(&mut linear(4, 4.75), &poor).unwrap();
-        assert_eq!(
-            (e.stopped_because, e.evaluations),
-            (Stop::Runs, one.evaluations),
-            "the first replicate always runs"
-        );
+        assert_eq!((e.stopped_because, e.evaluations), (Stop::Runs, 1000));
+        assert_eq!(e.ci95[0], 0.0);
+        assert!(e.probability > 1e-6, "an upper bound on P(fail) ≈ 1e-6: {e:?}");
+        let some = SubsetSettings { budget: 2500, ..s(1) };
+        let e = estimate(&mut linear(4, 4.75), &some).unwrap();
+        assert!(e.evaluations <= 2500 && e.stopped_because == Stop::Runs, "{e:?}");
     }
 }

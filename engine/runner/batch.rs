@@ -15,8 +15,8 @@ use crate::study::{PreparedRun, Sampler};
 
 /// The lane kernel of `width` on prepared `runs` (at most `width`), with
 /// `observer` at every step start; statistics in run order, each with its
-/// run's stability margin (SPEC §12) and own RK4 check (SPEC §9). Each run
-/// starts where `num` says (SPEC §14): at the equilibrium its margin
+/// run's stability margin (docs/model.md §12) and own RK4 check (docs/model.md §9). Each run
+/// starts where `num` says (docs/model.md §14): at the equilibrium its margin
 /// linearises about, or from rest.
 pub fn simulate_runs<O: StepObserver>(
     runs: &mut [PreparedRun],
@@ -32,7 +32,17 @@ pub fn simulate_runs<O: StepObserver>(
         .zip(&margins)
         .map(|(r, m)| Lane { start: num.initial_state(&r.model, m), model: &r.model, noise: &mut r.noise })
         .collect();
-    let stats = simulate_batch(&mut lanes, width, num, observer);
+    // The lanes of a kernel batch share their sampled loop (a sample instant
+    // is one step for all): runs of sweep points with other loops go in
+    // batches of their own. Lanes stay in order.
+    let mut stats = Vec::with_capacity(lanes.len());
+    let mut rest: &mut [Lane] = &mut lanes;
+    while !rest.is_empty() {
+        let same = rest.iter().take_while(|l| l.model.digital_loop == rest[0].model.digital_loop).count();
+        let (group, tail) = rest.split_at_mut(same);
+        stats.extend(simulate_batch(group, width, num, observer));
+        rest = tail;
+    }
     stats
         .into_iter()
         .zip(&stability)
@@ -81,7 +91,9 @@ pub fn simulate_with(
                     .iter()
                     .cloned()
                     .map(|mut r| {
+                        // No controller, no controller loop (as `prepare(id, false)`).
                         r.model.controller = None;
+                        r.model.digital_loop = None;
                         r
                     })
                     .collect()

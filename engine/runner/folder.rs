@@ -1,12 +1,16 @@
 //! The study folder is the user's data. Before a run writes anything:
 //! - the folder must be safe to write: not empty, `/`, or a system folder;
 //! - a folder that holds files must be a cfp-mc study folder (a manifest);
-//! - one writer at a time: `run`, `--resume` and `summarize` take the
-//!   folder's lock (`.lock`) exclusively; the shards of one study take it
-//!   shared, each with an exclusive lock of its own
+//! - one writer at a time: `run`, `--resume` and `summarize` lock the
+//!   folder itself exclusively (a folder that holds files cannot be unlinked
+//!   away from its holder, as a lock file could); the shards of one study
+//!   lock it shared, each with an exclusive lock of its own
 //!   (`shards/shard-I-of-N.lock`), so shards run side by side while a whole
 //!   run, a `summarize` or the same shard twice are refused with the holder's
-//!   pid;
+//!   pid (from `.lock`, which only names it);
+//! - cfp-mc follows no symbolic link at its own names: its files are opened
+//!   with `O_NOFOLLOW` or replaced by rename, and a subfolder it writes
+//!   (`parts/`, `shards/`, `traces/`, `report/`) must be a real folder;
 //! - `--force` removes only what cfp-mc wrote there: the parts the manifests
 //!   list (or that carry cfp-mc's metadata), the manifests, `summary.json` and
 //!   `traces/traces.parquet`; anything else stays, and a foreign file in
@@ -88,15 +92,28 @@ pub struct FolderLock {
     _files: Vec<File>,
 }
 
-/// Open (creating) the lock file at `path`.
+/// Open (creating) the lock file at `path`, never through a symbolic link.
 fn lock_file(path: &Path) -> Result<File, RunError> {
+    use std::os::unix::fs::OpenOptionsExt;
     OpenOptions::new()
         .read(true)
         .write(true)
         .create(true)
         .truncate(false)
+        .custom_flags(libc::O_NOFOLLOW)
         .open(path)
-        .map_err(|source| RunError::OutDir { path: path.display().to_string(), source })
+        .map_err(|source| match source.raw_os_error() {
+            Some(libc::ELOOP) => RunError::UnsafeDir {
+                path: path.display().to_string(),
+                why: "it is a symbolic link; cfp-mc writes none of its files through one".into(),
+            },
+            _ => RunError::OutDir { path: path.display().to_string(), source },
+        })
+}
+
+/// The folder itself, opened to be locked.
+fn folder_handle(folder: &StudyFolder) -> Result<File, RunError> {
+    File::open(folder.root()).map_err(|source| RunError::OutDir { path: folder.root().display().to_string(), source })
 }
 
 /// The pid a lock file names, if any.
@@ -122,22 +139,23 @@ fn claim(f: &mut File) {
 /// (`shard = None`), shared plus the shard's own exclusive lock for a shard.
 pub fn lock(folder: &StudyFolder, shard: Option<Shard>) -> Result<FolderLock, RunError> {
     let busy = |who: String| RunError::Busy { path: folder.root().display().to_string(), holder: who };
-    let mut main = lock_file(&folder.lock())?;
+    let dir = folder_handle(folder)?;
+    let mut pid = lock_file(&folder.lock())?;
     match shard {
         None => {
-            if main.try_lock().is_err() {
-                let mut who = holder(&mut main);
+            if dir.try_lock().is_err() {
+                let mut who = holder(&mut pid);
                 if who == "another cfp-mc" {
                     who = shard_holders(folder).unwrap_or(who);
                 }
                 return Err(busy(who));
             }
-            claim(&mut main);
-            Ok(FolderLock { _files: vec![main] })
+            claim(&mut pid);
+            Ok(FolderLock { _files: vec![dir, pid] })
         }
         Some(s) => {
-            if main.try_lock_shared().is_err() {
-                return Err(busy(holder(&mut main)));
+            if dir.try_lock_shared().is_err() {
+                return Err(busy(holder(&mut pid)));
             }
             let path = folder.shards_dir().join(format!("shard-{}-of-{}.lock", s.index, s.count));
             let mut own = lock_file(&path)?;
@@ -145,9 +163,20 @@ pub fn lock(folder: &StudyFolder, shard: Option<Shard>) -> Result<FolderLock, Ru
                 return Err(busy(format!("{} (shard {s})", holder(&mut own))));
             }
             claim(&mut own);
-            Ok(FolderLock { _files: vec![main, own] })
+            Ok(FolderLock { _files: vec![dir, own] })
         }
     }
+}
+
+/// Create `dir` (a subfolder cfp-mc writes) if it is missing; refuse it when
+/// it is a symbolic link, whose target cfp-mc would write or delete in.
+pub fn own_subdir(dir: &Path) -> Result<(), RunError> {
+    crate::output::folder::own_subdir(dir).map_err(|e| match e {
+        crate::output::OutputError::Link { path } => {
+            RunError::UnsafeDir { path, why: "it is a symbolic link; cfp-mc writes into no folder through one".into() }
+        }
+        other => RunError::Output(other),
+    })
 }
 
 /// The pids of the shards holding `folder`, for a refused whole run.
@@ -171,18 +200,36 @@ fn shard_holders(folder: &StudyFolder) -> Option<String> {
 /// its temporaries) does not count: shards starting together see each
 /// other's.
 pub fn check_ours(folder: &StudyFolder, found: &[(PathBuf, Manifest)]) -> Result<(), RunError> {
+    for sub in [folder.parts_dir(), folder.shards_dir(), folder.traces_dir(), folder.report_dir()] {
+        if std::fs::symlink_metadata(&sub).is_ok_and(|m| m.file_type().is_symlink()) {
+            return own_subdir(&sub);
+        }
+    }
     if !found.is_empty() {
         return Ok(());
     }
-    use crate::output::folder::{LOCK, PARTS_DIR, SHARDS_DIR};
+    use crate::output::folder::{LOCK, PARTS_DIR, SHARDS_DIR, TRACES_DIR};
+    // `cfp-mc trace` before `run` leaves its traces in `traces/`: ours.
+    let traces_ours = std::fs::read_dir(folder.traces_dir()).is_ok_and(|it| {
+        it.flatten().all(|e| e.path().extension().is_some_and(|x| x == "parquet") && written_by_us(&e.path()))
+    });
     let foreign = std::fs::read_dir(folder.root()).is_ok_and(|it| {
         it.flatten().any(|e| {
             let n = e.file_name().to_string_lossy().to_string();
-            !(n == LOCK || n == PARTS_DIR || n == SHARDS_DIR || n.starts_with(TEMP_PREFIX))
+            let ours = n == LOCK || n == PARTS_DIR || n == SHARDS_DIR || n.starts_with(TEMP_PREFIX);
+            !(ours || (n == TRACES_DIR && traces_ours))
         })
     });
     if foreign {
         return Err(RunError::NotOurs { path: folder.root().display().to_string() });
+    }
+    // Without a manifest, a file in `parts/` is ours only if its metadata
+    // says so (another writer's part); the user's own is not replaced.
+    for e in std::fs::read_dir(folder.parts_dir()).into_iter().flatten().flatten() {
+        let path = e.path();
+        if !written_by_us(&path) {
+            return Err(RunError::Foreign { path: path.display().to_string() });
+        }
     }
     Ok(())
 }
@@ -232,6 +279,8 @@ pub fn force_clear(
                 std::fs::remove_file(&p).map_err(io(&p))?;
             }
         }
+        // The report of the study replaced would sit beside the new data.
+        crate::output::folder::OwnedFiles::clear(&folder.report_dir());
     }
     remove_temporaries(folder);
     Ok(())

@@ -31,8 +31,8 @@ use crate::output::parquet::{rows_to_batch, run_schema, trace_schema, InputColum
 use crate::output::readback::{check_part, PartIdentity};
 use crate::output::summary::PointAccumulator;
 use crate::output::{
-    write_parquet_atomic, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard, StudyFolder,
-    Summary, TraceTable,
+    write_parquet_atomic, Manifest, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard,
+    StudyFolder, Summary, TraceTable,
 };
 use crate::rare::{rel_half_width, HistoryPoint, Stop};
 use crate::study::keys::Key;
@@ -329,16 +329,27 @@ fn open_folder(
     let part_runs = if study.is_rare() { 1 } else { opts.part_runs };
     let mut plan = PartPlan::new(study.total_runs(), part_runs, opts.shard);
     folder::check_ours(folder, &folder::manifests(folder)?)?;
-    let out_dir_err = |source| RunError::OutDir { path: dir.display().to_string(), source };
-    std::fs::create_dir_all(folder.parts_dir()).map_err(out_dir_err)?;
+    std::fs::create_dir_all(dir).map_err(|source| RunError::OutDir { path: dir.display().to_string(), source })?;
+    folder::own_subdir(&folder.parts_dir())?;
     if plan.shard.is_some() {
-        std::fs::create_dir_all(folder.shards_dir()).map_err(out_dir_err)?;
+        folder::own_subdir(&folder.shards_dir())?;
     }
     let lock = folder::lock(folder, plan.shard)?;
     // Read again under the lock: what another writer left is now settled.
     let found = folder::manifests(folder)?;
     let manifest_path = plan.manifest_path(folder);
     let asked = manifest_of(study, &plan, 0, &[], false);
+    if let Some(s) = plan.shard {
+        shard_fits(folder, &found, s, opts.force)?;
+    }
+    let found = if plan.shard.is_some() && opts.force && found.iter().any(|(p, _)| *p == folder.manifest()) {
+        // A shard forced into a whole study: the whole study goes (its
+        // manifest and summary would count rows the shards replace).
+        folder::force_clear(folder, &found, None)?;
+        Vec::new()
+    } else {
+        found
+    };
     if !opts.force {
         for (path, m) in &found {
             if let Some(what) = asked.identity_mismatch(m) {
@@ -385,6 +396,33 @@ fn open_folder(
     };
     manifest_of(study, &plan, lanes.lanes(), &[], false).write(&manifest_path)?;
     Ok((plan, lock, vouched))
+}
+
+/// Whether shard `s` may run in `folder`, which holds the manifests `found`:
+/// not into a whole study (its manifest counts every part; `--force`
+/// replaces it), and never beside shards of another count (their parts are
+/// of another size and would overwrite each other's).
+fn shard_fits(folder: &StudyFolder, found: &[(PathBuf, Manifest)], s: Shard, force: bool) -> Result<(), RunError> {
+    let dir = folder.root().display();
+    if !force && found.iter().any(|(p, _)| *p == folder.manifest()) {
+        return Err(RunError::Options(format!(
+            "{dir} holds the whole study (manifest.json): a shard runs into an empty folder or beside the other \
+             shards of its study; choose another --out, or pass --force to replace the whole study with shards"
+        )));
+    }
+    let other = found.iter().find_map(|(p, _)| {
+        let name = p.file_stem()?.to_string_lossy().to_string();
+        let count: u64 = name.strip_prefix("shard-")?.split("-of-").nth(1)?.parse().ok()?;
+        (count != s.count).then_some(count)
+    });
+    if let Some(n) = other {
+        return Err(RunError::Options(format!(
+            "{dir} holds shards of {n} (shards/shard-*-of-{n}.json), not of {}: run --shard I/{n}, or start \
+             again in an empty folder",
+            s.count
+        )));
+    }
+    Ok(())
 }
 
 /// How a study's parts are written: input columns, schema and file metadata.
@@ -562,8 +600,7 @@ fn write_traces(study: &Study, sampler: &Sampler, folder: &StudyFolder) -> Resul
         table.run_id.extend(std::iter::repeat_n(id as i64, traced.rows.len()));
         table.rows.extend(traced.rows);
     }
-    let tdir = folder.traces_dir();
-    std::fs::create_dir_all(&tdir).map_err(io_err(&tdir))?;
+    folder::own_subdir(&folder.traces_dir())?;
     let path = folder.traces();
     let batch = table.to_batch(&path.display().to_string())?;
     write_parquet_atomic(&path, folder.root(), &trace_schema(), &[batch], &file_metadata(study))?;

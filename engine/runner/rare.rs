@@ -148,6 +148,12 @@ impl LimitState for EngineLimitState<'_> {
 
 /// Run the study's rare-event method over the lane kernel; its summary and
 /// the engine state (parts written and kept).
+///
+/// The estimate is a probability, so it and its interval stay in [0, 1]. A
+/// method that met no failing run (or nothing but failing runs) has no
+/// spread to put an interval on: it reports the rule of three over its
+/// effective samples instead, `[0, 3/n]` (or `[1 - 3/n, 1]`), never a
+/// zero-width interval.
 pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summary, EngineLimitState<'a>), RunError> {
     let st = cx.study;
     let e = &st.estimation;
@@ -190,7 +196,8 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
                 .collect(),
         })
         .collect();
-    let p = estimate.probability;
+    let (p, ci95) =
+        bounded(estimate.probability, estimate.ci95, ls.failing, estimate.evaluations, estimate.effective_samples);
     let summary = Summary {
         study: st.name.clone(),
         spec_hash: st.hash(),
@@ -200,7 +207,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
         causes: Vec::new(),
         method: e.method.name().into(),
         failure_probability: p,
-        failure_probability_ci95: estimate.ci95,
+        failure_probability_ci95: ci95,
         runs_used: estimate.evaluations,
         stopped_because: estimate.stopped_because.name().into(),
         estimator: Some(EstimatorSummary {
@@ -216,4 +223,32 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
         }),
     };
     Ok((summary, ls))
+}
+
+/// `p` and `ci` of an estimate from `runs` runs, `failing` of which failed,
+/// with `effective` effective samples: clamped to [0, 1], and at the
+/// extremes the rule of three (a 95 % bound) instead of a zero-width interval.
+pub(super) fn bounded(p: f64, ci: [f64; 2], failing: u64, runs: u64, effective: f64) -> (f64, [f64; 2]) {
+    let n = if effective.is_finite() && effective >= 1.0 { effective } else { runs.max(1) as f64 };
+    let rule_of_three = (3.0 / n).min(1.0);
+    if failing == 0 {
+        return (0.0, [0.0, rule_of_three]);
+    }
+    if failing >= runs {
+        return (1.0, [1.0 - rule_of_three, 1.0]);
+    }
+    let clamp = |v: f64| v.clamp(0.0, 1.0);
+    (clamp(p), [clamp(ci[0]), clamp(ci[1])])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::bounded;
+
+    #[test]
+    fn estimates_at_the_extremes_are_bounds_not_points() {
+        assert_eq!(bounded(0.0, [0.0, 0.0], 0, 1000, 1000.0), (0.0, [0.0, 0.003]));
+        assert_eq!(bounded(1.0006, [0.992, 1.009], 1000, 1000, 600.0), (1.0, [0.995, 1.0]));
+        assert_eq!(bounded(0.2, [0.1, 0.3], 20, 100, 80.0), (0.2, [0.1, 0.3]));
+    }
 }

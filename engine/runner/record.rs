@@ -1,5 +1,5 @@
 //! What a run records beside its rows: the Parquet key-value metadata, the
-//! manifest and the summary (STUDY-SPEC "Output folder").
+//! manifest and the summary (docs/reference.md "Output folder").
 
 use std::path::Path;
 

@@ -83,12 +83,19 @@ pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
                 folder.parts_dir().join(name).display()
             )));
         };
+        if listed.digest.is_empty() {
+            return Err(RunError::Folder(format!(
+                "{}: its manifest records no digest, so cfp-mc cannot vouch for its rows; run the study (or its \
+                 shard) again with --resume",
+                folder.parts_dir().join(name).display()
+            )));
+        }
         let identity = PartIdentity {
             spec_hash: first.spec_hash.clone(),
             seed: first.seed,
             runs_per_point: first.runs_per_point,
             engine_version: ENGINE_VERSION.to_string(),
-            digest: (!listed.digest.is_empty()).then(|| listed.digest.clone()),
+            digest: Some(listed.digest.clone()),
         };
         let rows = read_digests(&folder.parts_dir().join(name), Some(&identity))
             .map_err(|e| RunError::Folder(e.to_string()))?;

@@ -1,4 +1,4 @@
-//! `[vary]` distributions (STUDY-SPEC): normal (`sd` | `rel_sd`, optional
+//! `[vary]` distributions (docs/reference.md): normal (`sd` | `rel_sd`, optional
 //! `clip` by redrawing), uniform (`lo`/`hi` | `rel`), lognormal
 //! (`median`/`sigma`) and choice (`values`, optional `weights`). Values are in
 //! the key's file units.

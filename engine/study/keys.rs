@@ -1,4 +1,4 @@
-//! The one table of numeric parameter keys (STUDY-SPEC "Sections and keys").
+//! The one table of numeric parameter keys (docs/reference.md "Sections and keys").
 //!
 //! Each key is declared once, in the `define_keys!` invocation below: its
 //! section, name (with its unit), valid range, SI factor, the [`RunSettings`]
@@ -79,7 +79,7 @@ pub struct KeyDef {
     pub to_si: f64,
     /// Valid values (file units).
     pub bounds: Bounds,
-    /// What the key is, with its unit and the SPEC section or paper equation.
+    /// What the key is, with its unit and the docs/model.md section or paper equation.
     pub doc: &'static str,
 }
 
@@ -163,56 +163,56 @@ macro_rules! define_keys {
 const TWO_PI_KHZ: f64 = 2.0 * std::f64::consts::PI * 1e3;
 
 define_keys! {
-    /// `[slider]`: slider body and air-bearing pads (SPEC §2, paper Table 3).
+    /// `[slider]`: slider body and air-bearing pads (docs/model.md §2, paper Table 3).
     Slider "slider" => RawSlider {
-        fh0_nm: range(0.6, 50.0), 1e-9, params.slider.fh0, "Passive (force-free) gap at the pole tip FH0 (nm), SPEC §1.";
+        fh0_nm: range(0.6, 50.0), 1e-9, params.slider.fh0, "Passive (force-free) gap at the pole tip FH0 (nm), docs/model.md §1.";
         mass_kg: pos(), 1.0, params.slider.mass, "Slider mass M (kg), paper §2.2.";
         inertia_kg_m2: pos(), 1.0, params.slider.inertia, "Pitch moment of inertia I_θ (kg·m²), paper §2.2.";
         k_t_n_per_m: pos(), 1.0, params.slider.k_t, "Side trailing-pad stiffness k_t (N/m), Table 3.";
-        c_t_ns_per_m: nonneg(), 1.0, params.slider.c_t, "Side trailing-pad damping c_t (N·s/m), SPEC §2 (0 by the chosen reading of Table 3).";
+        c_t_ns_per_m: nonneg(), 1.0, params.slider.c_t, "Side trailing-pad damping c_t (N·s/m), docs/model.md §2 (0 by the chosen reading of Table 3).";
         k_l_n_per_m: pos(), 1.0, params.slider.k_l, "Leading-pad stiffness k_l (N/m), Table 3.";
         c_l_ns_per_m: nonneg(), 1.0, params.slider.c_l, "Leading-pad damping c_l (N·s/m), Table 3.";
         d_l_mm: pos(), 1e-3, params.slider.d_l, "Mass centre to the leading pads d_l (mm), Table 3.";
         d_t_mm: pos(), 1e-3, params.slider.d_t, "Mass centre to the side trailing pads d_t (mm), Table 3.";
         l_mm: pos(), 1e-3, params.slider.l, "Mass centre to the pole tip l (mm), paper §2.2.";
-        zeta_t: range(0.0, 1.0), 1.0, params.slider.zeta_t, "Side-pad damping ratio ζ_t: c_t = 2ζ_t sqrt(k_t M), SPEC §13 (instead of c_t_ns_per_m).";
+        zeta_t: range(0.0, 1.0), 1.0, params.slider.zeta_t, "Side-pad damping ratio ζ_t: c_t = 2ζ_t sqrt(k_t M), docs/model.md §13 (instead of c_t_ns_per_m).";
     } + extra {
-        /// `"whole"` or `"less_tip"` (SPEC §13).
+        /// `"whole"` or `"less_tip"` (docs/model.md §13).
         body_mass: Option<Spanned<String>>,
     }
-    /// `[air_bearing]`: the centre-pad air bearing (SPEC §3, paper Eq. 4–5).
+    /// `[air_bearing]`: the centre-pad air bearing (docs/model.md §3, paper Eq. 4–5).
     AirBearing "air_bearing" => RawAirBearing {
         beta_k_n_per_m: range(-INF, 0.0), 1.0, params.air_bearing.beta_k, "β_k of Eq. 4 (N/m per ln nm).";
         alpha_k_n_per_m: pos(), 1.0, params.air_bearing.alpha_k, "α_k of Eq. 4 (N/m).";
-        k_floor_n_per_m: pos(), 1.0, params.air_bearing.k_floor, "Stiffness floor k_floor (N/m), SPEC §3 (chosen).";
+        k_floor_n_per_m: pos(), 1.0, params.air_bearing.k_floor, "Stiffness floor k_floor (N/m), docs/model.md §3 (chosen).";
         beta_c_ns_per_m: nonneg(), 1.0, params.air_bearing.beta_c, "β_c of Eq. 5 (N·s/m per nm).";
         alpha_c_ns_per_m: nonneg(), 1.0, params.air_bearing.alpha_c, "α_c of Eq. 5 (N·s/m).";
-        c_knee_nm: pos(), 1.0, params.air_bearing.c_knee_nm, "Gap above which c(h) is constant (nm), SPEC §3.";
+        c_knee_nm: pos(), 1.0, params.air_bearing.c_knee_nm, "Gap above which c(h) is constant (nm), docs/model.md §3.";
     } + extra {
-        /// `"integrated"` or `"paper"` (SPEC §3).
+        /// `"integrated"` or `"paper"` (docs/model.md §3).
         law: Option<Spanned<String>>,
     }
-    /// `[forces]`: intermolecular and electrostatic forces (SPEC §4, paper Eq. 6–7).
+    /// `[forces]`: intermolecular and electrostatic forces (docs/model.md §4, paper Eq. 6–7).
     Forces "forces" => RawForces {
         a_prime_n_m: nonneg(), 1.0, params.forces.a_prime, "Attractive constant A' (N·m), Eq. 6.";
         b_prime_n_m7: nonneg(), 1.0, params.forces.b_prime, "Repulsive constant B' (N·m⁷), Eq. 6.";
-        a_eq_m2: nonneg(), 1.0, params.forces.a_eq, "Equivalent electrostatic area A_eq (m²), SPEC §4 (chosen).";
+        a_eq_m2: nonneg(), 1.0, params.forces.a_eq, "Equivalent electrostatic area A_eq (m²), docs/model.md §4 (chosen).";
         k_e: pos(), 1.0, params.forces.k_e, "Dielectric constant of the medium k_e (-), Eq. 7.";
         bias_v: range(-100.0, 100.0), 1.0, params.forces.bias_v, "Slider–disk bias potential V_b (V), Eq. 7.";
     } + extra {
-        /// Short-range forces on (default) or off, in plant and controller alike (SPEC §4).
+        /// Short-range forces on (default) or off, in plant and controller alike (docs/model.md §4).
         enabled: Option<Spanned<bool>>,
     }
-    /// `[contact]`: the contact penalty (SPEC §5, chosen).
+    /// `[contact]`: the contact penalty (docs/model.md §5, chosen).
     Contact "contact" => RawContact {
-        h_contact_nm: pos(), 1e-9, params.contact.h_contact, "Contact threshold h_contact (nm), SPEC §5.";
-        k_contact_n_per_m: pos(), 1.0, params.contact.k_contact, "Penalty stiffness k_k (N/m), SPEC §5.";
-        zeta_contact: nonneg(), 1.0, params.contact.zeta, "Penalty damping ratio: c_k = 2ζ sqrt(k_k m), SPEC §5.";
+        h_contact_nm: pos(), 1e-9, params.contact.h_contact, "Contact threshold h_contact (nm), docs/model.md §5.";
+        k_contact_n_per_m: pos(), 1.0, params.contact.k_contact, "Penalty stiffness k_k (N/m), docs/model.md §5.";
+        zeta_contact: nonneg(), 1.0, params.contact.zeta, "Penalty damping ratio: c_k = 2ζ sqrt(k_k m), docs/model.md §5.";
     }
-    /// `[cantilever]`: the piezoelectric cantilever actuator (SPEC §6, paper Eq. 1–2).
+    /// `[cantilever]`: the piezoelectric cantilever actuator (docs/model.md §6, paper Eq. 1–2).
     Cantilever "cantilever" => RawCantilever {
-        length_mm: pos(), 1e-3, params.cantilever.length, "Beam length L (mm), SPEC §6 (chosen).";
-        width_mm: pos(), 1e-3, params.cantilever.width, "Beam width w (mm), SPEC §6 (chosen).";
+        length_mm: pos(), 1e-3, params.cantilever.length, "Beam length L (mm), docs/model.md §6 (chosen).";
+        width_mm: pos(), 1e-3, params.cantilever.width, "Beam width w (mm), docs/model.md §6 (chosen).";
         t_pzt_um: pos(), 1e-6, params.cantilever.t_pzt, "PZT thickness t_p (µm), Fig. 6.";
         t_slider_um: pos(), 1e-6, params.cantilever.t_slider, "Slider-material thickness t_s (µm), Fig. 6.";
         e_pzt_gpa: pos(), 1e9, params.cantilever.e_pzt, "PZT Young's modulus E_p (GPa), Fig. 5.";
@@ -220,15 +220,15 @@ define_keys! {
         d31_pm_per_v: range(-INF, INF), 1e-12, params.cantilever.d31, "Piezoelectric coefficient d31 (pm/V), Fig. 5.";
         f_n_khz: pos(), 1e3, params.cantilever.f_n, "First natural frequency of the nominal beam f_n (kHz), Eq. 2 (538, corrected).";
         c_c_ns_per_m: nonneg(), 1.0, params.cantilever.c_c, "Cantilever damping c_c (N·s/m), paper §2.1.";
-        zeta_c: range(0.0, 1.0), 1.0, params.cantilever.zeta_c, "Cantilever damping ratio ζ_c: c_c = 2ζ_c sqrt(k_c m), SPEC §13 (instead of c_c_ns_per_m).";
-        rho_slider_kg_m3: pos(), 1.0, params.cantilever.rho_slider, "Slider-material density ρ_s (kg/m³) for tip_mass = \"beam\", SPEC §13 (AlTiC 4250).";
-        rho_pzt_kg_m3: pos(), 1.0, params.cantilever.rho_pzt, "PZT density ρ_p (kg/m³) for tip_mass = \"beam\", SPEC §13 (7600).";
+        zeta_c: range(0.0, 1.0), 1.0, params.cantilever.zeta_c, "Cantilever damping ratio ζ_c: c_c = 2ζ_c sqrt(k_c m), docs/model.md §13 (instead of c_c_ns_per_m).";
+        rho_slider_kg_m3: pos(), 1.0, params.cantilever.rho_slider, "Slider-material density ρ_s (kg/m³) for tip_mass = \"beam\", docs/model.md §13 (AlTiC 4250).";
+        rho_pzt_kg_m3: pos(), 1.0, params.cantilever.rho_pzt, "PZT density ρ_p (kg/m³) for tip_mass = \"beam\", docs/model.md §13 (7600).";
     } + extra {
-        /// `"paper"` or `"bilayer"` (SPEC §13).
+        /// `"paper"` or `"bilayer"` (docs/model.md §13).
         compliance: Option<Spanned<String>>,
-        /// `"tip_force"` or `"internal"` (SPEC §13).
+        /// `"tip_force"` or `"internal"` (docs/model.md §13).
         actuator: Option<Spanned<String>>,
-        /// `"paper"` or `"beam"` (SPEC §13).
+        /// `"paper"` or `"beam"` (docs/model.md §13).
         tip_mass: Option<Spanned<String>>,
     }
     /// `[calibration]`: per-unit calibration errors for `controller.design = "calibrated"`.
@@ -248,11 +248,11 @@ define_keys! {
         amp_bandwidth_khz: nonneg(), 1e3, digital_loop.amp_bandwidth, "Amplifier bandwidth (kHz, first order); 0 = ideal.";
         amp_slew_v_per_us: nonneg(), 1e6, digital_loop.amp_slew, "Amplifier slew limit (V/µs); 0 = none.";
     }
-    /// `[sensor]`: the read-back measurement (SPEC §8).
+    /// `[sensor]`: the read-back measurement (docs/model.md §8).
     Sensor "sensor" => RawSensor {
-        noise_rms_nm: nonneg(), 1e-9, noise_rms, "Gaussian sensor noise rms per step (nm), SPEC §8.";
+        noise_rms_nm: nonneg(), 1e-9, noise_rms, "Gaussian sensor noise rms per step (nm), docs/model.md §8.";
     }
-    /// `[disk]`: the disk and its morphology (SPEC §7).
+    /// `[disk]`: the disk and its morphology (docs/model.md §7).
     Disk "disk" => RawDisk {
         velocity_m_s: pos(), 1.0, params.velocity, "Disk linear velocity V (m/s), paper §2.2.";
     } + extra {
@@ -263,36 +263,36 @@ define_keys! {
         /// `[disk.bumps]`.
         bumps: Option<Spanned<RawBumps>>,
     }
-    /// `[disk.random]`: band-limited random waviness (SPEC §7).
+    /// `[disk.random]`: band-limited random waviness (docs/model.md §7).
     Random "disk.random" => RawRandom {
-        waviness_rms_nm: nonneg(), 1e-9, waviness_rms, "Rms of the random waviness (nm), SPEC §7.";
-        waviness_tones: whole(1.0, 4096.0), 1.0, waviness_tones, "Number of random tones K, SPEC §7.";
-        waviness_lambda_min_mm: pos(), 1e-3, waviness_lambda_min, "Shortest random wavelength (mm), SPEC §7.";
-        waviness_lambda_max_mm: pos(), 1e-3, waviness_lambda_max, "Longest random wavelength (mm), SPEC §7.";
-        waviness_slope: range(-4.0, 4.0), 1.0, waviness_slope, "Amplitude slope γ: amplitudes ∝ λ^γ, SPEC §7.";
+        waviness_rms_nm: nonneg(), 1e-9, waviness_rms, "Rms of the random waviness (nm), docs/model.md §7.";
+        waviness_tones: whole(1.0, 4096.0), 1.0, waviness_tones, "Number of random tones K, docs/model.md §7.";
+        waviness_lambda_min_mm: pos(), 1e-3, waviness_lambda_min, "Shortest random wavelength (mm), docs/model.md §7.";
+        waviness_lambda_max_mm: pos(), 1e-3, waviness_lambda_max, "Longest random wavelength (mm), docs/model.md §7.";
+        waviness_slope: range(-4.0, 4.0), 1.0, waviness_slope, "Amplitude slope γ: amplitudes ∝ λ^γ, docs/model.md §7.";
     }
-    /// `[disk.bumps]`: Gaussian asperities (SPEC §7).
+    /// `[disk.bumps]`: Gaussian asperities (docs/model.md §7).
     Bumps "disk.bumps" => RawBumps {
-        bumps_per_mm: range(0.0, 1e4), 1e3, bumps_per_m, "Poisson rate of bumps along the track (per mm), SPEC §7.";
-        bump_height_nm: per_bump(-1e3, 1e3), 1e-9, bump_height, "Bump height H (nm), drawn per bump, SPEC §7.";
-        bump_sigma_um: per_bump_open(0.0, 1e4), 1e-6, bump_sigma, "Bump width σ (µm), drawn per bump, SPEC §7.";
+        bumps_per_mm: range(0.0, 1e4), 1e3, bumps_per_m, "Poisson rate of bumps along the track (per mm), docs/model.md §7.";
+        bump_height_nm: per_bump(-1e3, 1e3), 1e-9, bump_height, "Bump height H (nm), drawn per bump, docs/model.md §7.";
+        bump_sigma_um: per_bump_open(0.0, 1e4), 1e-6, bump_sigma, "Bump width σ (µm), drawn per bump, docs/model.md §7.";
     }
-    /// `[controller]`: observer and sliding-mode law (SPEC §8, paper Eq. 9–15).
+    /// `[controller]`: observer and sliding-mode law (docs/model.md §8, paper Eq. 9–15).
     Controller "controller" => RawController {
-        observer_kappa: pos(), 1.0, controller.observer_kappa, "Observer pole radius factor κ, SPEC §8 (chosen 3).";
-        observer_zeta: open_range(0.0, 1.0), 1.0, controller.observer_zeta, "Observer pole damping ζ, SPEC §8 (chosen 0.7).";
-        lambda_khz: pos(), TWO_PI_KHZ, controller.lambda, "Sliding-surface slope λ/2π (kHz), Eq. 12 (chosen 150).";
-        eta_khz: pos(), TWO_PI_KHZ, controller.eta, "Reaching rate η/2π (kHz), Eq. 14 (chosen 150).";
-        v_max_v: pos(), 1.0, v_max, "Amplifier limit |V_ctrl| ≤ v_max (V), SPEC §6; none by default.";
-        assumed_bias_v: range(-100.0, 100.0), 1.0, assumed_bias, "Bias the controller assumes (V), SPEC §8; the run's own by default.";
-        switching_gain_m_s2: nonneg(), 1.0, controller.switching_gain, "Switching gain ρ of law = \"boundary_layer\" (m/s²), engine/control/README.md (chosen 1000).";
+        observer_kappa: open_range(0.0, 100.0), 1.0, controller.observer_kappa, "Observer pole radius factor κ, docs/model.md §8 (chosen 3).";
+        observer_zeta: open_range(0.0, 1.0), 1.0, controller.observer_zeta, "Observer pole damping ζ, docs/model.md §8 (chosen 0.7).";
+        lambda_khz: open_range(0.0, 1e5), TWO_PI_KHZ, controller.lambda, "Sliding-surface slope λ/2π (kHz), Eq. 12 (chosen 150).";
+        eta_khz: open_range(0.0, 1e5), TWO_PI_KHZ, controller.eta, "Reaching rate η/2π (kHz), Eq. 14 (chosen 150).";
+        v_max_v: pos(), 1.0, v_max, "Amplifier limit |V_ctrl| ≤ v_max (V), docs/model.md §6; none by default.";
+        assumed_bias_v: range(-100.0, 100.0), 1.0, assumed_bias, "Bias the controller assumes (V), docs/model.md §8; the run's own by default.";
+        switching_gain_m_s2: range(0.0, 1e12), 1.0, controller.switching_gain, "Switching gain ρ of law = \"boundary_layer\" (m/s²), engine/control/README.md (chosen 1000).";
         boundary_layer_um_s: pos(), 1e-6, controller.boundary_layer, "Boundary-layer width φ of law = \"boundary_layer\" (µm/s, on σ = s + λe), engine/control/README.md (chosen 20).";
-        integral_khz: pos(), TWO_PI_KHZ, controller.integral_omega, "Integral corner ω_I/2π of law = \"integral\" (kHz), engine/control/README.md (chosen 30).";
-        disturbance_khz: pos(), TWO_PI_KHZ, controller.disturbance_omega, "Real pole ω_d/2π of the disturbance state, law = \"disturbance_observer\" (kHz), engine/control/README.md (chosen 50).";
+        integral_khz: range(0.1, 1e5), TWO_PI_KHZ, controller.integral_omega, "Integral corner ω_I/2π of law = \"integral\" (kHz), engine/control/README.md (chosen 30).";
+        disturbance_khz: range(0.1, 1e5), TWO_PI_KHZ, controller.disturbance_omega, "Real pole ω_d/2π of the disturbance state, law = \"disturbance_observer\" (kHz), engine/control/README.md (chosen 50).";
     } + extra {
         /// Closed loop (default) or the passive slider.
         enabled: Option<Spanned<bool>>,
-        /// `"nominal"`, `"per_run"` (SPEC §8) or `"calibrated"`.
+        /// `"nominal"`, `"per_run"` (docs/model.md §8) or `"calibrated"`.
         design: Option<Spanned<String>>,
         /// `"paper"`, `"boundary_layer"`, `"integral"` or `"disturbance_observer"`.
         law: Option<Spanned<String>>,

@@ -1,4 +1,4 @@
-//! Study files (STUDY-SPEC): read in two stages — a raw serde layer
+//! Study files (docs/reference.md): read in two stages — a raw serde layer
 //! ([`raw`]) and validation ([`validate`]) into a [`Study`] in SI units
 //! ([`validated`]) — and sampled into runs ([`sample`]). Every numeric key is
 //! declared once, in [`keys`].
@@ -18,3 +18,12 @@ pub use error::{SpecError, StudyError};
 pub use sample::{Draws, PreparedRun, Sampler};
 pub use validate::{parse_study, read_study};
 pub use validated::{spec_hash, Estimation, Method, OutputSettings, Overrides, Study, Swept, Varied};
+
+/// `x` with at most 6 significant digits, for messages.
+pub(crate) fn summary_number(x: f64) -> String {
+    let s = format!("{x:.6e}");
+    match s.parse::<f64>() {
+        Ok(v) if (1e-3..1e7).contains(&v.abs()) => format!("{}", (v * 1e6).round() / 1e6),
+        _ => format!("{x:.5e}"),
+    }
+}

@@ -1,7 +1,7 @@
 //! The physics checks of a study before anything runs: a damping is given in
-//! one form only, the body keeps a positive mass and inertia (SPEC §13), the
+//! one form only, the body keeps a positive mass and inertia (docs/model.md §13), the
 //! controller can be designed and RK4 is stable at `dt` at every sweep point's
-//! nominal run (SPEC §8, §9).
+//! nominal run (docs/model.md §8, §9).
 
 use super::error::Ctx;
 use super::keys::{Key, ParamKey};
@@ -24,7 +24,7 @@ fn given(study: &Study, raw: &RawStudy, key: ParamKey) -> bool {
         || study.sweep.iter().any(|s| s.key == Key::Param(key))
 }
 
-/// A damping given both as an absolute value and as a ratio (SPEC §13).
+/// A damping given both as an absolute value and as a ratio (docs/model.md §13).
 fn check_damping_forms(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
     for (abs, ratio, what) in [
         (ParamKey::c_c_ns_per_m, ParamKey::zeta_c, "the cantilever"),
@@ -44,11 +44,49 @@ fn check_damping_forms(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
     }
 }
 
-/// The body less the tip must keep a positive mass and inertia (SPEC §13).
+/// Varied keys whose corners [`drawn_body`] tries (2^12 plants at most).
+const MAX_CORNER_KEYS: usize = 12;
+
+/// A corner of the tolerance box (the varied per-run keys at the ends of
+/// their ranges) of sweep point `p` where the body less the tip is not
+/// positive, if one is: such a draw would have no physical body.
+fn drawn_body(study: &Study, p: u64) -> Option<String> {
+    let base = study.point_settings(p);
+    if base.params.slider.body_mass != crate::model::params::BodyMass::LessTip {
+        return None;
+    }
+    let keys: Vec<_> = study.vary.iter().filter(|v| !v.key.per_bump()).take(MAX_CORNER_KEYS).collect();
+    (0u32..1 << keys.len()).find_map(|corner| {
+        let mut s = base.clone();
+        let mut at = Vec::new();
+        for (i, v) in keys.iter().enumerate() {
+            let (lo, hi) = v.dist.support();
+            let x = if corner >> i & 1 == 1 { hi } else { lo };
+            s.set(v.key, x);
+            at.push(format!("{} = {}", v.key.name(), super::summary_number(x)));
+        }
+        let plant = Plant::new(&s.params, &study.base.params);
+        (!(plant.m_body > 0.0 && plant.inertia > 0.0)).then(|| at.join(", "))
+    })
+}
+
+/// The body less the tip must keep a positive mass and inertia (docs/model.md §13),
+/// at the nominal point and across the drawn tolerances.
 fn check_body(study: &Study, p: u64, at: &str, cx: &mut Ctx) -> bool {
     let s = study.point_settings(p);
     let plant = Plant::new(&s.params, &study.base.params);
     if plant.m_body > 0.0 && plant.inertia > 0.0 {
+        if let Some(corner) = drawn_body(study, p) {
+            cx.err_nospan(
+                "body_mass",
+                format!(
+                    "slider.body_mass = \"less_tip\" leaves a drawn slider no body{at}: at {corner} the tip is \
+                     heavier than the slider (M - m or I_θ - m l² ≤ 0); narrow those [vary] ranges, or use \
+                     body_mass = \"whole\""
+                ),
+            );
+            return false;
+        }
         return true;
     }
     let c = &s.params.cantilever;

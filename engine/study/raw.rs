@@ -62,11 +62,11 @@ pub struct RawStudyHeader {
     pub open_loop_baseline: Option<Spanned<bool>>,
     /// Replicate r of every sweep point draws the same tolerances and disk.
     pub common_random_numbers: Option<Spanned<bool>>,
-    /// `"equilibrium"` (default) or `"rest"`: where each run starts (SPEC §14).
+    /// `"equilibrium"` (default) or `"rest"`: where each run starts (docs/model.md §14).
     pub start: Option<Spanned<String>>,
     /// The disk's fade-in time (ms); default `settle_ms / 2`.
     pub fade_in_ms: Option<Spanned<f64>>,
-    /// `"paper"` (default) or `"corrected"`: every SPEC §13 correction at once.
+    /// `"paper"` (default) or `"corrected"`: every docs/model.md §13 correction at once.
     pub physics: Option<Spanned<String>>,
     /// `"mc"` (default), `"importance"` or `"subset"` (issue 14).
     pub method: Option<Spanned<String>>,

@@ -3,7 +3,7 @@
 //! Random streams are keyed by `(seed, replicate)` with common random numbers
 //! (`(seed, run_id)` without) and by the purpose of the draw (one stream per
 //! varied key, one for random waviness, one for bumps, one for sensor noise),
-//! never by thread, batch or shard (STUDY-SPEC "Reproducibility"). Adding a
+//! never by thread, batch or shard (docs/reference.md "Reproducibility"). Adding a
 //! varied key therefore does not change the draws of the others.
 
 use rand::RngExt;

@@ -59,9 +59,15 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let vary = vary(raw, &base, harmonics, cx);
     let sweep = sweep(raw, &vary, harmonics, cx);
     calibration_needs_its_design(raw, &base, &sweep, cx);
+    law_keys_need_their_law(raw, &base, &sweep, cx);
     loop_checks(raw, &base, h.dt_ns, &vary, &sweep, cx);
-    let points: u64 = sweep.iter().map(|s| s.values.len() as u64).product();
-    if points.saturating_mul(h.runs) > 1u64 << 40 {
+    let points: u64 = sweep.iter().map(|s| s.values.len() as u64).fold(1, u64::saturating_mul);
+    if points > MAX_POINTS {
+        cx.err_nospan(
+            "sweep",
+            format!("{points} sweep points is more than {MAX_POINTS}: each is a design of its own; sweep fewer values"),
+        );
+    } else if points.saturating_mul(h.runs) > 1u64 << 40 {
         cx.err_nospan("runs", format!("{points} sweep points × {} runs is too many", h.runs));
     }
     let output = output(raw, points.saturating_mul(h.runs), cx);
@@ -168,14 +174,35 @@ fn words(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
 /// `[loop]`: fixed per study (a sample boundary is the same step for every
 /// lane), a sample period of whole steps, one way to give the sensor noise.
 fn loop_checks(raw: &RawStudy, base: &RunSettings, dt_ns: f64, vary: &[Varied], sweep: &[Swept], cx: &mut Ctx) {
-    let Some(l) = &raw.digital_loop else { return };
+    // Whether or not the file has a [loop] section: a drawn or swept loop
+    // key would give the lanes of one batch different sample instants.
     let in_loop = |k: &Key| matches!(k, Key::Param(p) if p.def().section == Section::Loop);
-    if vary.iter().any(|v| in_loop(&v.key)) || sweep.iter().any(|s| in_loop(&s.key)) {
-        cx.err(l, "loop", "[loop] keys are fixed per study: they cannot be varied or swept");
+    for k in vary.iter().map(|v| v.key).chain(sweep.iter().map(|s| s.key)).filter(in_loop) {
+        cx.err_nospan(
+            &k.name(),
+            format!(
+                "{}: [loop] keys are fixed per study (the drive's design): they cannot be varied or swept",
+                k.name()
+            ),
+        );
     }
+    let Some(l) = &raw.digital_loop else { return };
     let lp = &base.digital_loop;
     if lp.sample_rate > 0.0 {
         let steps = 1.0 / (lp.sample_rate * dt_ns * 1e-9);
+        if steps > MAX_SAMPLE_STEPS {
+            cx.err(
+                l,
+                "sample_rate_mhz",
+                format!(
+                    "sample_rate_mhz = {}: a sample period of {steps:.3e} steps of dt = {dt_ns} ns is longer than \
+                     the {MAX_SAMPLE_STEPS} steps a loop may hold (at least {} MHz at this dt)",
+                    lp.sample_rate / 1e6,
+                    1e3 / (MAX_SAMPLE_STEPS * dt_ns)
+                ),
+            );
+            return;
+        }
         let whole = steps.round();
         if whole < 1.0 || (steps - whole).abs() > 1e-6 * whole {
             let rate = |n: f64| 1e3 / (n.max(1.0) * dt_ns);
@@ -195,6 +222,47 @@ fn loop_checks(raw: &RawStudy, base: &RunSettings, dt_ns: f64, vary: &[Varied], 
             "sensor_noise_fm_rthz",
             "give the sensor noise once: [loop] sensor_noise_fm_rthz or [sensor] noise_rms_nm",
         );
+    }
+}
+
+/// The most sweep points a study may have (**chosen**): each point is a
+/// controller design of its own, made before any run.
+pub const MAX_POINTS: u64 = 100_000;
+
+/// The longest sample period of a `[loop]`, in steps (**chosen**: 1,000,
+/// 10 µs at 10 ns, a 100 kHz controller): the margin steps through one
+/// period per linearisation column, so a longer one costs seconds per run.
+const MAX_SAMPLE_STEPS: f64 = 1000.0;
+
+/// A law's own keys apply to that law: `integral_khz` to `"integral"`,
+/// `switching_gain_m_s2` and `boundary_layer_um_s` to `"boundary_layer"`,
+/// `disturbance_khz` to `"disturbance_observer"` (the base law, or one
+/// that `[sweep] law` names). Like `[calibration]` without its design, a key
+/// that cannot apply is refused rather than ignored.
+fn law_keys_need_their_law(raw: &RawStudy, base: &RunSettings, sweep: &[Swept], cx: &mut Ctx) {
+    use crate::control::Law;
+    let Some(c) = &raw.controller else { return };
+    let swept: Vec<Law> = sweep
+        .iter()
+        .filter(|s| s.key == Key::Word(WordKey::Law))
+        .flat_map(|s| s.values.iter().filter_map(|&v| Law::WORDS.get(v as usize).map(|(_, l)| *l)))
+        .collect();
+    let runs = |law: Law| base.controller.law == law || swept.contains(&law);
+    for (p, v) in c.get_ref().numbers() {
+        let law = match p.name() {
+            "integral_khz" => Law::Integral,
+            "switching_gain_m_s2" | "boundary_layer_um_s" => Law::BoundaryLayer,
+            "disturbance_khz" => Law::DisturbanceObserver,
+            _ => continue,
+        };
+        if !runs(law) {
+            let word = Law::WORDS.iter().find(|(_, l)| *l == law).map_or("", |(w, _)| *w);
+            cx.err(
+                v,
+                p.name(),
+                format!("{} applies to law = \"{word}\", and no run of this study uses that law", p.name()),
+            );
+        }
     }
 }
 
@@ -365,7 +433,7 @@ fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: &mut Ctx) -
     Header { name, runs, seed, duration_ms, settle_ms, dt_ns }
 }
 
-/// `[study] start` and `fade_in_ms` (SPEC §14): where each run starts, and
+/// `[study] start` and `fade_in_ms` (docs/model.md §14): where each run starts, and
 /// how long the disk takes to fade in (default `settle_ms / 2`; the
 /// statistics start after it).
 fn start(header: Option<&RawStudyHeader>, settle_ms: f64, cx: &mut Ctx) -> (Start, f64) {
@@ -421,11 +489,13 @@ fn estimation(
             cx.err(t, "target_rel_ci", format!("target_rel_ci = {v} is out of range: valid is (0, 1]"));
         }
     }
+    let mut level_ok = true;
     if let Some(l) = header.and_then(|h| h.level_runs.as_ref()) {
         let v = *l.get_ref();
         if v >= 100 && v % 10 == 0 && (v as u64) <= runs.max(100) {
             e.level_runs = v as u64;
         } else {
+            level_ok = false;
             cx.err(
                 l,
                 "level_runs",
@@ -439,7 +509,7 @@ fn estimation(
                 t,
                 "target_rel_ci",
                 format!(
-                    "target_rel_ci stops a study at a part boundary, and the {points} sweep points run one after                      another: run each point as its own study to stop it early"
+                    "target_rel_ci stops a study at a part boundary, and the {points} sweep points run one after another: run each point as its own study to stop it early"
                 ),
             );
         }
@@ -453,7 +523,8 @@ fn estimation(
     if !vary.iter().any(|v| !v.key.per_bump()) {
         cx.err(m, "method", format!("{what} over the [vary] inputs drawn per run, and there are none"));
     }
-    if runs < e.level_runs.max(100) {
+    // (An invalid level_runs has its own error; the default is not in force.)
+    if level_ok && runs < e.level_runs.max(100) {
         cx.err(m, "method", format!("{what} within `runs` runs: give at least level_runs = {} of them", e.level_runs));
     }
     if let Some(t) = raw.output.as_ref().and_then(|o| o.get_ref().trace_runs.as_ref()) {

@@ -97,7 +97,7 @@ pub struct Study {
     pub dt: f64,
     /// Also run each run with the controller off (`open_*` columns).
     pub open_loop_baseline: bool,
-    /// Where each run's state starts (SPEC §14).
+    /// Where each run's state starts (docs/model.md §14).
     pub start: crate::integrate::Start,
     /// The disk's fade-in time (s), at most `settle`.
     pub fade_in: f64,

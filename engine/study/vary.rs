@@ -1,5 +1,5 @@
 //! The `[vary]` distribution builder: one raw entry becomes a [`Dist`] in
-//! file units, checked against the key's valid range (STUDY-SPEC `[vary]`).
+//! file units, checked against the key's valid range (docs/reference.md `[vary]`).
 
 use serde_spanned::Spanned;
 
@@ -55,6 +55,20 @@ pub(super) fn build_dist(
             bad(cx, format!("`{p}` does not apply to dist = \"{}\" (it takes {})", kind.get_ref(), allowed.join(", ")));
             return None;
         }
+    }
+    // A whole-number key drawn from a continuous distribution would record
+    // a value (7.98 tones) the run does not use (7).
+    let whole = matches!(key, Key::Param(p) if p.def().bounds.integer);
+    if whole && kind.get_ref() != "choice" {
+        bad(
+            cx,
+            format!(
+                "{name} takes whole numbers only: draw it with dist = \"choice\" (values = [...], optional weights), \
+                 not \"{}\"",
+                kind.get_ref()
+            ),
+        );
+        return None;
     }
     let dist = match kind.get_ref().as_str() {
         "normal" => {

@@ -6,7 +6,6 @@ use std::path::{Path, PathBuf};
 
 use super::{Mark, ValidateError, Validation};
 use crate::output::report::esc;
-use crate::output::OutputError;
 
 fn mark_cell(m: Mark) -> &'static str {
     match m {
@@ -29,7 +28,7 @@ pub fn page(v: &Validation) -> String {
          figcaption{{font-weight:bold}}</style></head><body>\n\
          <h1>cfp-mc validation: the paper's tables and figures, regenerated</h1>\n\
          <p>Engine {ver}. Every row compares a value of the engine with its reference (the paper, quoted with its \
-         section, or SPEC.md where the paper states no number), with the tolerance applied. \
+         section, or docs/model.md where the paper states no number), with the tolerance applied. \
          <b>{n} checks: {pass} pass, {paper} documented paper inconsistencies, {fail} fail.</b> \
          A paper inconsistency is a place where the paper disagrees with itself; the note gives both readings \
          and the one the engine takes. The same checks run in the test suite (<code>tests/validate.rs</code>).</p>\n",
@@ -87,12 +86,19 @@ pub fn page(v: &Validation) -> String {
 }
 
 /// Write `dir/index.html` and every figure beside it; returns the index.
+/// Only into a new or empty folder, or one of an earlier validation
+/// ([`crate::output::folder::OwnedFiles`]), and never a system folder.
 pub fn write(v: &Validation, dir: &Path) -> Result<PathBuf, ValidateError> {
-    std::fs::create_dir_all(dir).map_err(|source| OutputError::Io { path: dir.display().to_string(), source })?;
+    crate::runner::folder::check_out_dir(dir)?;
+    let out = crate::output::folder::OwnedFiles::claim(dir)?;
+    let mut written = Vec::new();
     for f in v.sections.iter().flat_map(|s| &s.figures) {
-        crate::output::manifest::write_atomic(&dir.join(&f.file), f.svg.as_bytes())?;
+        crate::output::manifest::write_atomic(&out.path(&f.file), f.svg.as_bytes())?;
+        written.push(f.file.clone());
     }
-    let index = dir.join("index.html");
+    let index = out.path("index.html");
     crate::output::manifest::write_atomic(&index, page(v).as_bytes())?;
+    written.push("index.html".to_string());
+    out.finish(&written)?;
     Ok(index)
 }

@@ -1,6 +1,6 @@
 //! `cfp-mc validate`: the paper's tables and figures regenerated beside the
 //! paper's own numbers, each with a tolerance and a mark, and the checks of
-//! the model's later additions (SPEC §12, §13) against their limit cases.
+//! the model's later additions (docs/model.md §12, §13) against their limit cases.
 //!
 //! [`run`] computes every section; [`html::write`] renders them as one
 //! self-contained page. `tests/validate.rs` runs the same [`run`] and fails on
@@ -13,7 +13,7 @@
 //! 4. Fig. 9: k(h) and c(h) ([`tables`]).
 //! 5. Figs. 16–24: the time-domain cases ([`time_domain`]).
 //! 6. Convergence in dt, a contact case included ([`time_domain`]).
-//! 7. SPEC §12 margins against time-domain rates, SPEC §13 options against
+//! 7. docs/model.md §12 margins against time-domain rates, docs/model.md §13 options against
 //!    their limits ([`second_round`]).
 //! 8. The paper's known inconsistencies, both readings ([`tables`]).
 
@@ -74,7 +74,7 @@ impl Mark {
 pub struct Check {
     /// What is compared, e.g. "f2 at 2.35 nm".
     pub item: String,
-    /// Where the reference comes from, e.g. "paper Table 1" or "SPEC §11".
+    /// Where the reference comes from, e.g. "paper Table 1" or "docs/model.md §11".
     pub source: String,
     /// The reference value as the source states it.
     pub reference: String,

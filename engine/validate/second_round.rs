@@ -1,6 +1,6 @@
-//! The second round's additions: SPEC §12's stability margins against SPEC's
+//! The second round's additions: docs/model.md §12's stability margins against the model's
 //! reference values and against growth and decay rates measured in the time
-//! domain, and each physics option of SPEC §13 against its limit case.
+//! domain, and each physics option of docs/model.md §13 against its limit case.
 
 use super::figure::{Chart, Series};
 use super::{study, within, Check, Mark, Section, ValidateError};
@@ -15,7 +15,7 @@ use crate::study::Sampler;
 
 /// A run of the defaults (closed loop, forces at 0.5 V, flat disk) whose
 /// cantilever length is drawn at `factor` × 0.5 mm while the controller is
-/// designed on the nominal beam (SPEC §12's reference setting), started
+/// designed on the nominal beam (docs/model.md §12's reference setting), started
 /// from rest so that its own transient excites every mode.
 fn length_case(factor: f64, duration_ms: f64) -> String {
     format!(
@@ -50,7 +50,7 @@ pub fn envelope_rate(rows: &[TraceRow], t0: f64, t1: f64) -> (f64, Vec<(f64, f64
     (sxy / sxx, pts)
 }
 
-/// SPEC §12's reference margins and the time-domain rates.
+/// docs/model.md §12's reference margins and the time-domain rates.
 fn margins(checks: &mut Vec<Check>) -> Result<Vec<Series>, ValidateError> {
     for (f, re, khz) in
         [(1.000, -108.0, 332.1), (0.998, 1514.0, 332.9), (0.990, 8230.0, 336.4), (1.010, -7857.0, 327.7)]
@@ -61,7 +61,7 @@ fn margins(checks: &mut Vec<Check>) -> Result<Vec<Series>, ValidateError> {
         let got = -m.margin_per_s;
         checks.push(Check::new(
             format!("max Re λ, cantilever length × {f:.3}"),
-            "SPEC §12 (independent linearisation)",
+            "docs/model.md §12 (independent linearisation)",
             format!("{re:+.0} 1/s at {khz} kHz"),
             format!("{got:+.0} 1/s at {:.1} kHz", m.critical_mode_khz),
             "2 % or 20 1/s; 2 % in frequency",
@@ -79,7 +79,7 @@ fn margins(checks: &mut Vec<Check>) -> Result<Vec<Series>, ValidateError> {
         let (rate, pts) = envelope_rate(&traced.rows, 1000.0, 5000.0);
         checks.push(Check::new(
             format!("envelope rate over 1–5 ms, length × {f:.3}"),
-            "SPEC §12 margin of the same run: rate = -margin",
+            "docs/model.md §12 margin of the same run: rate = -margin",
             format!("{:+.0} 1/s", -m.margin_per_s),
             format!("{rate:+.0} 1/s"),
             "10 %",
@@ -99,7 +99,7 @@ fn margins(checks: &mut Vec<Check>) -> Result<Vec<Series>, ValidateError> {
     Ok(series)
 }
 
-/// SPEC §13's options against their limit cases.
+/// docs/model.md §13's options against their limit cases.
 fn options(checks: &mut Vec<Check>) {
     let p = Params::default();
     let mut c = p.cantilever.clone();
@@ -107,7 +107,7 @@ fn options(checks: &mut Vec<Check>) {
     let kc = stiffness(&c);
     checks.push(Check::new(
         "bilayer k_c with the defaults",
-        "SPEC §13",
+        "docs/model.md §13",
         "7.704e6 N/m",
         format!("{kc:.4e} N/m"),
         "0.05 %",
@@ -119,7 +119,7 @@ fn options(checks: &mut Vec<Check>) {
     let want = bare.e_pzt * bare.width * bare.t_pzt.powi(3) / (4.0 * bare.length.powi(3));
     checks.push(Check::new(
         "bilayer k_c as t_s → 0 (t_s = 1e-15 m)",
-        "SPEC §13 limit: bare PZT beam E_p w t_p³/(4L³)",
+        "docs/model.md §13 limit: bare PZT beam E_p w t_p³/(4L³)",
         format!("{want:.6e} N/m"),
         format!("{:.6e} N/m", stiffness(&bare)),
         "1e-6",
@@ -164,7 +164,7 @@ fn options(checks: &mut Vec<Check>) {
     let f_kc = (kc / m).sqrt() / (2.0 * std::f64::consts::PI) / 1e3;
     checks.push(Check::new(
         "beam tip mass with the defaults, and the bilayer cantilever's mode",
-        "SPEC §13",
+        "docs/model.md §13",
         "6.658e-8 kg, 1712 kHz",
         format!("{m:.4e} kg, {f_kc:.0} kHz"),
         "0.05 %",
@@ -185,7 +185,7 @@ fn options(checks: &mut Vec<Check>) {
         };
         checks.push(Check::new(
             label,
-            "SPEC §13: an internal force pair moves no mass centre",
+            "docs/model.md §13: an internal force pair moves no mass centre",
             format!("{want:.3e} N (F_u = 1e-3 N)"),
             format!("{momentum:.3e} N"),
             "1e-12 of F_u",
@@ -200,7 +200,7 @@ fn options(checks: &mut Vec<Check>) {
     let m = plant.cantilever.m;
     checks.push(Check::new(
         "less_tip: body mass and inertia",
-        "SPEC §13: M - m and I_θ - m l²",
+        "docs/model.md §13: M - m and I_θ - m l²",
         format!("{:.5e} kg, {:.5e} kg·m²", q.slider.mass - m, q.slider.inertia - m * q.slider.l * q.slider.l),
         format!("{:.5e} kg, {:.5e} kg·m²", plant.m_body, plant.inertia),
         "1e-12",
@@ -231,7 +231,7 @@ fn options(checks: &mut Vec<Check>) {
     let zeta = eig.iter().find(|e| e.1 > 0.0).map_or(f64::NAN, |e| Mode::from_eigenvalue(e.0, e.1).zeta);
     checks.push(Check::new(
         "zeta_c = 0.01: damping ratio of the cantilever mode alone",
-        "SPEC §13: c_c = 2 ζ_c sqrt(k_c m)",
+        "docs/model.md §13: c_c = 2 ζ_c sqrt(k_c m)",
         "0.0100",
         format!("{zeta:.6}"),
         "1e-9",
@@ -246,17 +246,19 @@ pub fn section() -> Result<Section, ValidateError> {
     options(&mut checks);
     let figure = Chart {
         file: "margin_growth.svg",
-        title: "SPEC §12: oscillation envelopes against the margin's slope",
+        title: "docs/model.md §12: oscillation envelopes against the margin's slope",
         x_label: "t (ms)",
         y_label: "ln max|Δz_m| (ln nm)",
     }
     .draw(&series)?;
     Ok(Section {
-        title: "7. Second-round additions: stability margins (SPEC §12) and physics options (SPEC §13)".into(),
+        title:
+            "7. Second-round additions: stability margins (docs/model.md §12) and physics options (docs/model.md §13)"
+                .into(),
         intro: "The margin of each run is -max Re λ of the closed loop linearised at its own equilibrium. It is \
-                checked against SPEC §12's reference values, and against the growth or decay rate of the same \
+                checked against docs/model.md §12's reference values, and against the growth or decay rate of the same \
                 run's oscillation envelope, simulated for 5 ms from rest (the least-stable mode dominates after \
-                1 ms). Each SPEC §13 option is checked against the limit it must reach."
+                1 ms). Each docs/model.md §13 option is checked against the limit it must reach."
             .into(),
         checks,
         figures: vec![figure],

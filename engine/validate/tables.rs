@@ -164,13 +164,13 @@ pub fn table3() -> Result<Section, ValidateError> {
         if raw < ab.k_floor + 1.0 {
             check = check.note(format!(
                 "Eq. 4 itself gives {:.4} MN/m here (the log fit turns negative above 8.8 nm); the engine takes \
-                 SPEC §3's floor k_floor = 0.04 MN/m, Table 3's value at 9.02 nm.",
+                 docs/model.md §3's floor k_floor = 0.04 MN/m, Table 3's value at 9.02 nm.",
                 raw / 1e6
             ));
         } else if !ok {
             check = check.note(format!(
                 "Eq. 4 is a fit \"within the range of interest\", the flying heights around FH0; at {h} nm it is \
-                 {} off Table 3's identified value. The engine follows Eq. 4 (SPEC §3); Fig. 9 below shows both.",
+                 {} off Table 3's identified value. The engine follows Eq. 4 (docs/model.md §3); Fig. 9 below shows both.",
                 rel_pct(k, k_t3)
             ));
         }
@@ -185,7 +185,8 @@ pub fn table3() -> Result<Section, ValidateError> {
             Mark::of(within(c, c_t3, 0.05, 0.0)),
         );
         if h >= 3.0 {
-            check = check.note("Above 3 nm the engine holds c at its 3 nm value (SPEC §3: \"almost constant\").");
+            check =
+                check.note("Above 3 nm the engine holds c at its 3 nm value (docs/model.md §3: \"almost constant\").");
         }
         checks.push(check);
     }
@@ -202,7 +203,7 @@ pub fn table3() -> Result<Section, ValidateError> {
         )
         .note(
             "Eq. 5's coefficients (0.0044, 0.005) give 0.01534 at 2.35 nm, while Tables 2 and 3 give 0.01554. \
-             The engine follows Eq. 5 (SPEC §3); the other reading changes the nominal damping by 1.3 %.",
+             The engine follows Eq. 5 (docs/model.md §3); the other reading changes the nominal damping by 1.3 %.",
         ),
     );
     checks.push(Check::new(
@@ -216,7 +217,7 @@ pub fn table3() -> Result<Section, ValidateError> {
     Ok(Section {
         title: "2. Table 3 against the fits of Eq. 4 and Eq. 5".into(),
         intro: format!(
-            "Eq. 4, k = -211456 ln(FH) + 460671 N/m (with SPEC §3's floor of 0.04 MN/m), and Eq. 5, \
+            "Eq. 4, k = -211456 ln(FH) + 460671 N/m (with docs/model.md §3's floor of 0.04 MN/m), and Eq. 5, \
              c = 0.0044 FH + 0.005 N·s/m below 3 nm and constant above, at Table 3's flying heights. The residuals \
              are the fits' own: Eq. 4 is \"the best fit within the range of interest\", checked at 5 % over \
              {}–{} nm (the Table 3 points around FH0); outside that range a larger residual is marked, not \
@@ -303,7 +304,7 @@ pub fn fig5() -> Result<Section, ValidateError> {
     let b80 = deflection_per_volt(&base) * 1e9;
     checks.push(Check::new(
         "b at t_p = 80 µm, t_s = 0.3 mm (the model's cantilever)",
-        "SPEC §6",
+        "docs/model.md §6",
         "-0.4756 nm/V",
         format!("{b80:.4} nm/V"),
         "0.05 %",
@@ -320,7 +321,7 @@ pub fn fig5() -> Result<Section, ValidateError> {
         title: "3. Fig. 5: tip deflection per volt against PZT thickness".into(),
         intro: "|b| of Eq. 1 for the pico (0.3 mm) and femto (0.23, 0.2 mm) slider thicknesses, L = 0.5 mm. The \
                 paper's figure has no numbers in its text; its optimum for the pico slider is read off the \
-                figure. b does not depend on the compliance reading of SPEC §13 (its form is right)."
+                figure. b does not depend on the compliance reading of docs/model.md §13 (its form is right)."
             .into(),
         checks,
         figures: vec![figure],
@@ -334,7 +335,7 @@ pub fn fig9() -> Result<Section, ValidateError> {
     let hs: Vec<f64> = (30..=1000).map(|i| i as f64 * 0.01).collect();
     let k_fig = Chart {
         file: "fig09a_stiffness.svg",
-        title: "Fig. 9(a): centre-pad stiffness k(FH), Eq. 4 with the floor of SPEC §3",
+        title: "Fig. 9(a): centre-pad stiffness k(FH), Eq. 4 with the floor of docs/model.md §3",
         x_label: "FH at the pole tip (nm)",
         y_label: "k (MN/m)",
     }
@@ -356,7 +357,7 @@ pub fn fig9() -> Result<Section, ValidateError> {
         Series::line("Eq. 5 (engine)", hs.iter().map(|&h| (h, ab.damping(h))).collect()),
         Series::points("Table 3", TABLE3.iter().map(|&(h, _, c)| (h, c)).collect()),
     ])?;
-    // The integrated law's force has tangent stiffness k(h) (SPEC §3).
+    // The integrated law's force has tangent stiffness k(h) (docs/model.md §3).
     let mut checks = Vec::new();
     for h_nm in [0.41, 1.0, 2.35, 5.75, 9.02] {
         let (h, dh) = (h_nm * 1e-9, 1e-15);
@@ -364,7 +365,7 @@ pub fn fig9() -> Result<Section, ValidateError> {
         let k = ab.stiffness(h_nm);
         checks.push(Check::new(
             format!("-dF/dh of the integrated law at {h_nm} nm"),
-            "SPEC §3: tangent stiffness k(h)",
+            "docs/model.md §3: tangent stiffness k(h)",
             format!("{:.5} MN/m", k / 1e6),
             format!("{:.5} MN/m", tangent / 1e6),
             "1e-5",
@@ -374,7 +375,7 @@ pub fn fig9() -> Result<Section, ValidateError> {
     Ok(Section {
         title: "4. Fig. 9: k(h) and c(h)".into(),
         intro: "The laws the engine evaluates at every stage, against Table 3's identified points (the paper's \
-                Fig. 9 plots these laws). The integrated air-bearing force (SPEC §3, the default) is checked \
+                Fig. 9 plots these laws). The integrated air-bearing force (docs/model.md §3, the default) is checked \
                 against its definition: its tangent stiffness is k(h), by central differences."
             .into(),
         checks,
@@ -407,7 +408,7 @@ pub fn inconsistencies() -> Result<Section, ValidateError> {
         .note(format!(
             "Eq. 1 prints αβ(1+β) in the numerator of a, copied from b; the Euler–Bernoulli two-layer beam has \
              (1+αβ). As printed, the composite is {:.1}× softer than its own 300 µm substrate, which cannot be. \
-             The paper specs keep the printed law (SPEC §13 default); cantilever.compliance = \"bilayer\" \
+             The paper specs keep the printed law (docs/model.md §13 default); cantilever.compliance = \"bilayer\" \
              (and physics = \"corrected\") takes the beam's.",
             k_substrate / k_paper
         )),
@@ -421,7 +422,7 @@ pub fn inconsistencies() -> Result<Section, ValidateError> {
         )
         .note(format!(
             "3380 rad/s is 538 Hz and makes the tip {:.0e} times heavier than the whole slider; Fig. 6's 538 kHz \
-             and the text's \"about 500 kHz\" bandwidth mean 3.38e6 rad/s. The engine takes 2π·538 kHz (SPEC §6).",
+             and the text's \"about 500 kHz\" bandwidth mean 3.38e6 rad/s. The engine takes 2π·538 kHz (docs/model.md §6).",
             m_text / p.slider.mass
         )),
     ];

@@ -1,5 +1,5 @@
 //! The paper's time-domain cases (Figs. 16–24) regenerated as traces on the
-//! production kernel, with the paper's stated outcomes and SPEC §11's numbers
+//! production kernel, with the paper's stated outcomes and docs/model.md §11's numbers
 //! beside them, and the statistics' convergence in dt (a contact case
 //! included).
 
@@ -17,7 +17,7 @@ const LAMBDAS: [f64; 3] = [1.0, 0.5, 0.2];
 const FIGURE_POINTS: usize = 2500;
 
 /// One of the paper's cases: harmonic waviness of `pkpk_nm` at `lambda_mm`,
-/// SPEC §11's 0.5 ms with statistics after 0.2 ms, at step `dt_ns`, from
+/// docs/model.md §11's 0.5 ms with statistics after 0.2 ms, at step `dt_ns`, from
 /// rest with the disk there from `t = 0`, as the paper's time series.
 fn case_text(lambda_mm: f64, closed: bool, forces: bool, bias: f64, dt_ns: f64, extra: &str) -> String {
     format!(
@@ -46,7 +46,7 @@ fn series(rows: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> Vec<(f64, f64)> {
     thin(rows.iter().map(|r| (r.t_us, f(r))).collect(), FIGURE_POINTS)
 }
 
-/// SPEC §11's tolerance: 2 % or 0.002 nm; a voltage, which SPEC §11 quotes to
+/// docs/model.md §11's tolerance: 2 % or 0.002 nm; a voltage, which docs/model.md §11 quotes to
 /// 0.01 V, 2 % or 0.005 V plus that rounding (as `tests/paper.rs`).
 fn spec11(item: String, got: f64, want: f64, unit: &str) -> Check {
     let (ok, tol) = if unit == "V" {
@@ -56,7 +56,7 @@ fn spec11(item: String, got: f64, want: f64, unit: &str) -> Check {
     };
     Check::new(
         item,
-        "SPEC §11 (independent implementation)",
+        "docs/model.md §11 (independent implementation)",
         format!("{want} {unit}"),
         format!("{got:.4} {unit}"),
         tol,
@@ -120,7 +120,7 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
             "status contact",
             Mark::of(snap.stats.status == Status::Contact),
         )
-        .note("SPEC §11: snaps into contact at every wavelength."),
+        .note("docs/model.md §11: snaps into contact at every wavelength."),
     );
     let f20 = paper_case(0.2, true, true, 0.5)?;
     checks.push(spec11("Fig. 20: FHM pk-pk, forces at 0.5 V, λ 0.2 mm".into(), f20.stats.fhm_pkpk_nm, 0.0084, "nm"));
@@ -210,7 +210,7 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
             Mark::of((shift - 3.3).abs() <= 0.1),
         )
         .note(
-            "A calibration, not an independent check: SPEC §4 chose A_eq = 3.3e-9 m² (the paper gives none) so \
+            "A calibration, not an independent check: docs/model.md §4 chose A_eq = 3.3e-9 m² (the paper gives none) so \
              that this shift is the paper's. At 0 V the mean is 0.18 V, not 0: the intermolecular force alone \
              needs it, and the paper's \"from 0\" reads as \"from about 0\".",
         ),
@@ -225,7 +225,7 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
         title: "5. Figs. 16–24: the paper's time-domain cases".into(),
         intro: "Each case is one run of the production lane kernel (the path of `cfp-mc run`), 0.5 ms at dt = 10 ns, \
                 statistics after 0.2 ms, 2 nm pk-pk harmonic waviness, from rest at FH0. The paper's text states \
-                outcomes, not numbers, for these figures; the numbers beside them are SPEC §11's, from an \
+                outcomes, not numbers, for these figures; the numbers beside them are docs/model.md §11's, from an \
                 independent implementation of the model."
             .into(),
         checks,
@@ -236,7 +236,7 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
 /// How a statistic's convergence is judged.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Judge {
-    /// SPEC §9: < 1 % from dt to dt/2 and from dt/2 to dt/4.
+    /// docs/model.md §9: < 1 % from dt to dt/2 and from dt/2 to dt/4.
     Spec9,
     /// A chaotic case: < 1 % from dt/2 to dt/4 (dt → dt/2 reported).
     Refined,
@@ -271,7 +271,7 @@ pub fn convergence() -> Result<Section, ValidateError> {
         ("gap_min_nm", |s| s.gap_min_nm, Refined),
         ("fhm_rms_nm", |s| s.fhm_rms_nm, Refined),
     ];
-    // SPEC §11's nine time-domain cases that fly (the open loop with forces
+    // docs/model.md §11's nine time-domain cases that fly (the open loop with forces
     // snaps in), then the contact case.
     let names: Vec<String> = LAMBDAS
         .iter()
@@ -318,7 +318,7 @@ pub fn convergence() -> Result<Section, ValidateError> {
             } else {
                 format!("order {order:.2}")
             };
-            // A mean voltage near zero is compared on the voltage's own scale (SPEC §9's check).
+            // A mean voltage near zero is compared on the voltage's own scale (docs/model.md §9's check).
             let reference = if *stat == "v_mean_v" { scale.max(runs[2].v_rms_v) } else { scale };
             let check = if *judge == Converges {
                 // Its error at the default dt, extrapolated with the observed order.
@@ -360,7 +360,7 @@ pub fn convergence() -> Result<Section, ValidateError> {
             } else {
                 Check::new(
                     format!("{name}: {stat}"),
-                    "SPEC §9: halving dt changes a statistic by < 1 %",
+                    "docs/model.md §9: halving dt changes a statistic by < 1 %",
                     format!("{a:.6} / {b:.6} / {c:.6} (dt 10 / 5 / 2.5 ns)"),
                     format!("dt/2→dt/4 {}; {order_text}", rel_pct(c, b)),
                     "1 % from dt to dt/2 and from dt/2 to dt/4",
@@ -372,14 +372,14 @@ pub fn convergence() -> Result<Section, ValidateError> {
     }
     Ok(Section {
         title: "6. Convergence in dt".into(),
-        intro: "SPEC §11's nine cases that fly and a contact case, each at dt = 10, 5 and 2.5 ns (the default is \
+        intro: "docs/model.md §11's nine cases that fly and a contact case, each at dt = 10, 5 and 2.5 ns (the default is \
                 10 ns). The observed order is \
                 log2(|S(dt) - S(dt/2)| / |S(dt/2) - S(dt/4)|). RK4 is fourth order (the closed-loop \
-                pk-pk at 0.2 mm shows it), but the statistics are taken at the step starts (SPEC §10): a mean or \
+                pk-pk at 0.2 mm shows it), but the statistics are taken at the step starts (docs/model.md §10): a mean or \
                 an rms is a step average over the window, a rectangle rule with an O(dt) error; a peak-to-peak \
                 or a minimum samples its extremum on the step grid (O(dt²)); a contact time counts steps (O(dt), \
                 with the penalty law's kink). All of these are far inside 1 % at the default step. The contact \
-                case (SPEC §5's penalty, k = 1e9 N/m) is the one the other checks do not cover."
+                case (docs/model.md §5's penalty, k = 1e9 N/m) is the one the other checks do not cover."
             .into(),
         checks,
         figures: Vec::new(),

@@ -31,7 +31,7 @@ pub fn close(got: f64, want: f64, rel: f64, abs: f64) -> bool {
 
 /// A paper case: harmonic 2 nm pk-pk at `lambda_mm`, duration 0.5 ms, from
 /// rest with the disk present from the start (the paper's time series,
-/// SPEC §11).
+/// docs/model.md §11).
 pub fn paper_case(lambda_mm: f64, closed: bool, forces: bool, bias: f64) -> String {
     format!(
         "[study]\nname = \"case\"\nruns = 1\nduration_ms = 0.5\nsettle_ms = 0.2\nstart = \"rest\"\nfade_in_ms = 0\n\

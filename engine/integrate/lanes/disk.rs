@@ -1,4 +1,4 @@
-//! The disk under a batch's pads (SPEC §7): tones by phasor rotation, bumps
+//! The disk under a batch's pads (docs/model.md §7): tones by phasor rotation, bumps
 //! only while a pad is within their reach. Writes the heights and rates of
 //! [`DiskSoa`] each half step; the kernel's one departure from the oracle's
 //! `sin_cos` (see the module above).
@@ -157,7 +157,7 @@ impl<const W: usize> DiskLanes<W> {
 }
 
 /// Pad offsets `s` from the mass centre (m): leading `+d_l`, trailing `-d_t`,
-/// pole tip `-l` (SPEC §1).
+/// pole tip `-l` (docs/model.md §1).
 fn pad_offsets(pads: &PadGeometry) -> [f64; 3] {
     [pads.d_l, -pads.d_t, -pads.l]
 }

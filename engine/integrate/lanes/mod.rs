@@ -1,5 +1,5 @@
 //! The batched kernel: `W` runs advance together in structure-of-arrays lanes
-//! (SPEC §9 per lane).
+//! (docs/model.md §9 per lane).
 //!
 //! Every per-lane parameter lives in an `[f64; W]` array (the `*Soa` types
 //! below transpose the model structs), and so do the state, the stage
@@ -138,7 +138,7 @@ pub const RENORM_HALF_STEPS: u64 = 1024;
 pub struct Lane<'a> {
     /// The run's dynamics.
     pub model: &'a RunModel,
-    /// Its state at `t = 0` (SPEC §14).
+    /// Its state at `t = 0` (docs/model.md §14).
     pub start: InitialState,
     /// The run's sensor noise.
     pub noise: &'a mut SensorNoise,

@@ -1,0 +1,192 @@
+//! `cfp-mc docs [--out FILE] [--check]`: `docs/reference.md`, generated
+//! from the definitions themselves (the key table of `cfp-mc keys`, the
+//! command line's own help, the row schema, and the fields of
+//! `summary.json` and `manifest.json`), so the reference cannot drift. CI
+//! runs `--check`, which fails when the committed copy differs.
+
+use std::fmt::Write as _;
+use std::path::PathBuf;
+
+use clap::{Args, CommandFactory};
+
+use crate::output::parquet::run_schema;
+use crate::output::summary::PointAccumulator;
+use crate::output::{Manifest, PartEntry, Summary};
+
+/// `docs` arguments.
+#[derive(Debug, Args)]
+pub struct DocsArgs {
+    /// Where to write the reference.
+    #[arg(long, default_value = "docs/reference.md")]
+    pub out: PathBuf,
+    /// Compare the file with what would be generated; fail if they differ.
+    #[arg(long)]
+    pub check: bool,
+}
+
+/// The study-file, output-folder and reproducibility rules (the contract
+/// users and scripts rely on: keys are added, never renamed).
+const CONTRACT: &str = "\
+## Study files
+
+A study file is TOML. Every key is optional except `study.name`; a missing key
+takes the model's default ([`model.md`](model.md)). Unknown keys, wrong types
+and impossible values are refused before any run starts, all at once, each with
+its line, column and valid range. Parameter keys carry their unit and are
+globally unique, so `[vary]` and `[sweep]` name them bare, and each varied or
+swept key becomes a Parquet column of the same name. `[vary]` draws a run's own
+values (`normal`: `sd` or `rel_sd`, optional `mean` and `clip = [lo, hi]`;
+`uniform`: `lo`/`hi` or `rel`; `lognormal`: `median`, `sigma`; `choice`:
+`values`, optional `weights`; whole-number keys only by `choice`). `[sweep]` is
+a cartesian product, the first key slowest; each point is a design of its own.
+
+## Output folder
+
+`results/<name>/` (or `--out`, or `[output] dir`) holds `parts/part-NNNNN.parquet`
+(one row per run; nothing else lives there, so DuckDB, pandas, pyarrow and polars
+read the folder plainly), `manifest.json` (spec, hash, engine, seed, the parts
+with their digests), `summary.json`, and `report/`, `traces/`, `shards/`. The
+spec text, its hash and the engine version are also in every Parquet file's
+key-value metadata. cfp-mc writes only into a new or empty folder or its own,
+never through a symbolic link, and removes only what it wrote.
+
+## Reproducibility
+
+A run's random draws come from a stream keyed by `(seed, replicate)` (with
+`common_random_numbers = true`, the default) or `(seed, run_id)`, and by what is
+drawn, never by thread, batch, lane width, kernel level or shard: the same spec
+gives the same rows on any of them, whole, in shards, or after a kill and
+`--resume`.
+";
+
+/// The JSON fields of `v` as `path: type` lines, objects recursed (the
+/// first element of an array stands for all).
+fn fields(v: &serde_json::Value, path: &str, out: &mut Vec<String>) {
+    use serde_json::Value as V;
+    match v {
+        V::Object(m) => {
+            for (k, x) in m {
+                let p = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
+                fields(x, &p, out);
+            }
+        }
+        V::Array(a) => match a.first() {
+            Some(first @ (V::Object(_) | V::Array(_))) => fields(first, &format!("{path}[]"), out),
+            Some(x) => out.push(format!("| `{path}` | array of {} |", kind(x))),
+            None => out.push(format!("| `{path}` | array |")),
+        },
+        x => out.push(format!("| `{path}` | {} |", kind(x))),
+    }
+}
+
+fn kind(v: &serde_json::Value) -> &'static str {
+    use serde_json::Value as V;
+    match v {
+        V::Null => "number or null",
+        V::Bool(_) => "boolean",
+        V::Number(_) => "number",
+        V::String(_) => "string",
+        V::Array(_) => "array",
+        V::Object(_) => "object",
+    }
+}
+
+/// A summary with one point, as `summary.json` writes it.
+fn sample_summary() -> serde_json::Value {
+    let point = PointAccumulator::new(2e-4).finish(0, vec![("bias_v".into(), crate::output::summary::Coord::Num(0.5))]);
+    let s = Summary {
+        study: "name".into(),
+        spec_hash: "0".into(),
+        runs: 0,
+        points: vec![point],
+        sensitivity: Vec::new(),
+        causes: Vec::new(),
+        method: "mc".into(),
+        failure_probability: 0.0,
+        failure_probability_ci95: [0.0, 0.0],
+        runs_used: 0,
+        stopped_because: "complete".into(),
+        estimator: None,
+    };
+    serde_json::to_value(&s).expect("serialisable")
+}
+
+/// A manifest with one part, as `manifest.json` writes it.
+fn sample_manifest() -> serde_json::Value {
+    let m = Manifest {
+        engine: "cfp-mc".into(),
+        engine_version: String::new(),
+        git_commit: String::new(),
+        target_features: String::new(),
+        kernel_isa: String::new(),
+        study: String::new(),
+        spec_hash: String::new(),
+        spec: String::new(),
+        seed: 0,
+        points: 0,
+        runs_per_point: 0,
+        runs_total: 0,
+        part_runs: 0,
+        lanes: 0,
+        columns: vec![String::new()],
+        shard: None,
+        parts: vec![PartEntry { file: String::new(), first_run: 0, runs: 0, digest: String::new() }],
+        complete: true,
+    };
+    serde_json::to_value(&m).expect("serialisable")
+}
+
+/// The reference, as `docs/reference.md` holds it.
+pub fn reference() -> String {
+    let mut o = String::from(
+        "# cfp-mc reference\n\n<!-- Generated by `cfp-mc docs`; do not edit (CI checks it with `cfp-mc docs --check`). -->\n\n\
+         Every command and option, every study-file key, every row column and every field of `summary.json`\n\
+         and `manifest.json`, generated from their definitions. How to use them: [`guide.md`](guide.md).\n\n",
+    );
+    o.push_str(CONTRACT);
+    o.push_str("\n## Commands\n\n");
+    let mut cli = super::Cli::command();
+    let _ = writeln!(o, "### `cfp-mc`\n\n```text\n{}```\n", cli.render_long_help());
+    for sub in cli.get_subcommands_mut() {
+        let name = sub.get_name().to_string();
+        if name == "help" {
+            continue;
+        }
+        let help = sub.render_long_help().to_string();
+        let _ = writeln!(o, "### `cfp-mc {name}`\n\n```text\n{}\n```\n", help.trim_end());
+    }
+    o.push_str("## Study-file keys (`cfp-mc keys`)\n\n```toml\n");
+    o.push_str(&super::keys::annotated());
+    o.push_str("```\n\n## Row columns\n\nEvery part has these columns, in this order. Each swept or varied key adds a column of its own\n\
+                name after `replicate` (file units); `open_loop_baseline` repeats the statistics as `open_*`; a\n\
+                rare-event study adds `stage`, `level`, `weight`, `badness` and `u_<key>`. A nullable column is\n\
+                null where the value does not apply. Meanings: [`model.md` §10](model.md#10-what-every-run-reports).\n\n\
+                | column | type | nullable |\n|---|---|---|\n");
+    for f in run_schema(&[], false, None).fields() {
+        let _ = writeln!(o, "| `{}` | {} | {} |", f.name(), f.data_type(), if f.is_nullable() { "yes" } else { "no" });
+    }
+    for (title, v) in [("summary.json", sample_summary()), ("manifest.json", sample_manifest())] {
+        let mut lines = Vec::new();
+        fields(&v, "", &mut lines);
+        let _ = writeln!(o, "\n## `{title}`\n\n| field | type |\n|---|---|\n{}", lines.join("\n"));
+    }
+    o
+}
+
+/// Run `docs`: write the reference, or with `--check` compare it.
+pub fn run(args: &DocsArgs) -> anyhow::Result<String> {
+    let text = reference();
+    if args.check {
+        let have = std::fs::read_to_string(&args.out).unwrap_or_default();
+        if have != text {
+            anyhow::bail!(
+                "{} is not what `cfp-mc docs` generates: run `cargo run --release -- docs` and commit it",
+                args.out.display()
+            );
+        }
+        return Ok(format!("{} is up to date\n", args.out.display()));
+    }
+    std::fs::write(&args.out, &text)
+        .map_err(|e| anyhow::anyhow!(e).context(format!("cannot write {}", args.out.display())))?;
+    Ok(format!("wrote {}\n", args.out.display()))
+}
