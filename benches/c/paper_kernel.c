@@ -2,7 +2,7 @@
  * for `cargo bench --bench versus_c`: the same model as the engine's lane
  * kernel for a batch of closed-loop runs on the integrated air-bearing law,
  * with short-range forces, contact, one disk tone and the paper's
- * sliding-mode law (SPEC §2-§9), the same per-step statistics the engine
+ * sliding-mode law (docs/model.md §2-§9), the same per-step statistics the engine
  * keeps (FHM sums and extremes, contact events, voltage sums and extremes,
  * observer error) and the same divergence check and lane freezing.
  *
@@ -91,7 +91,7 @@ static inline void rhs(const block_params *restrict P, const double (*restrict x
         double inv = 1.0 / mx(h, Q(SR_HSAT));
         double inv2 = inv * inv, inv3 = inv2 * inv, inv9 = inv3 * inv3 * inv3;
         double f_sr = -Q(SR_A) * inv3 + Q(SR_B) * inv9 - Q(SR_E) * inv2;
-        /* integrated air-bearing law (SPEC §3) */
+        /* integrated air-bearing law (docs/model.md §3) */
         double h_nm = h * 1e9;
         double arg = mn(mx(h_nm, DBL_MIN), Q(H_STAR));
         double la = ln_bf(arg);
@@ -101,7 +101,7 @@ static inline void rhs(const block_params *restrict P, const double (*restrict x
         double el = (Q(G_FH0) - g) * 1e-9;
         double c = Q(BETA_C) * mn(mx(h_nm, 0.0), Q(C_KNEE)) + Q(ALPHA_C);
         double f_ab = el - c * hdot;
-        /* contact penalty (SPEC §5) */
+        /* contact penalty (docs/model.md §5) */
         double fk = mx(Q(K_CONTACT) * (Q(H_CONTACT) - h) - Q(C_CONTACT) * hdot, 0.0);
         fk = h < Q(H_CONTACT) ? fk : 0.0;
         double f_tip = f_ab + f_sr + fk;
@@ -129,7 +129,7 @@ static inline void rhs(const block_params *restrict P, const double (*restrict x
         out[10][l] = q5 + Q(L_GAIN + 4) * e;
         out[11][l] = a6q + (f_act - ua) * Q(C_INV_M) + Q(L_GAIN + 5) * e;
 #undef DOT
-        /* body (SPEC §2) with the actuator force on the tip */
+        /* body (docs/model.md §2) with the actuator force on the tip */
         double f_u = Q(G_ACT) * v;
         double f_t = -Q(K_T) * (z - Q(D_T) * th - d->z[1][l]) - Q(C_T) * (zd - Q(D_T) * thd - d->r[1][l]);
         double f_l = -Q(K_L) * (z + Q(D_L) * th - d->z[0][l]) - Q(C_L) * (zd + Q(D_L) * thd - d->r[0][l]);
