@@ -5,7 +5,7 @@
 //! (plant, observer, the law's own state and a sampled loop's filters, held
 //! sample and delay line) at the run's own equilibrium on a flat disk with
 //! the short-range forces on and contact off, the point the stability margin
-//! linearises about ([`super::margin`]). The disk then enters over
+//! linearises about ([`super::margin()`]). The disk then enters over
 //! `fade_in` through a raised-cosine ramp ([`fade`]), so it does not arrive
 //! as a step. A run with no equilibrium it can hold starts from rest (and is
 //! `unstable`). `Start::Rest` is the zero state of the paper's own time
