@@ -1,5 +1,5 @@
-//! The study folder is the user's data (issue "locking, safe --force,
-//! verified parts"): each test here failed before the folder guard.
+//! The study folder is the user's data: locking, a safe `--force`, and
+//! parts verified before they are kept or read.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -40,7 +40,7 @@ pub struct RunRow {
     pub rare: Option<RareTag>,
 }
 
-/// The rare-event columns of a row (issue 14).
+/// The rare-event columns of a row (`engine/rare/README.md`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RareTag {
     /// The batch of the estimator that asked for the run (one part each).

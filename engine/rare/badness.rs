@@ -1,4 +1,4 @@
-//! The badness of a slider run (issue 14): the scalar whose sign is the
+//! The badness of a slider run: the scalar whose sign is the
 //! run's fate, for the rare-event estimators to climb.
 //!
 //! `b = max(-margin_per_s / M, max|FHM| / (0.1 FH0ᵈ) - 1)` with `M =`

@@ -1,4 +1,4 @@
-//! Rare-event estimators in standard normal space (issue 14): subset
+//! Rare-event estimators in standard normal space: subset
 //! simulation (Au & Beck 2001) and importance sampling from a cross-entropy
 //! mixture proposal, for a limit state given as a scalar **badness** `b(u)`
 //! of a standard normal vector `u` (failure: `b(u) ≥ 0`). The engine's limit

@@ -1,5 +1,5 @@
 //! Executing a rare-event study (`[study] method = "importance" | "subset"`,
-//! issue 14): the estimators of [`crate::rare`] drive the lane kernel through
+//! `engine/rare/README.md`): the estimators of [`crate::rare`] drive the lane kernel through
 //! [`EngineLimitState`]. Each batch the estimator asks for is one Parquet
 //! part (`parts/part-<stage>.parquet`) of consecutive run ids, with the
 //! columns `stage`, `level`, `weight` and `badness`. The estimators are

@@ -84,7 +84,7 @@ impl Dist {
     }
 
     /// The value whose CDF is `Φ(u)` (the isoprobabilistic transform of the
-    /// rare-event methods, issue 14): a standard normal `u` gives a draw of
+    /// rare-event methods): a standard normal `u` gives a draw of
     /// this distribution. A clipped normal is the truncated normal (what
     /// redrawing samples); a tail is computed from its own side, so `u = ±8`
     /// keeps its digits. A choice takes the first value whose cumulative

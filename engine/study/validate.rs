@@ -457,7 +457,7 @@ fn start(header: Option<&RawStudyHeader>, settle_ms: f64, cx: &mut Ctx) -> (Star
     (start, fade_in_ms)
 }
 
-/// `[study] method`, `target_rel_ci` and `level_runs` (issue 14): a
+/// `[study] method`, `target_rel_ci` and `level_runs`: a
 /// rare-event method estimates one probability (no sweep) over the
 /// per-run `[vary]` inputs, within `runs` runs, and writes no traces;
 /// plain Monte Carlo stops early only at one point (its parts run point

@@ -35,7 +35,7 @@ pub struct OutputSettings {
     pub trace_decimate: u64,
 }
 
-/// How a study spends its runs (`[study] method`, issue 14).
+/// How a study spends its runs (`[study] method`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
     /// Plain Monte Carlo: `runs` independent draws per sweep point.

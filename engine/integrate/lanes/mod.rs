@@ -94,9 +94,9 @@ impl std::fmt::Display for LaneWidth {
 /// disk dominates: on an AVX2-only EPYC, 4 lanes were 3 % faster in the kernel
 /// bench on 2 threads and 11 % end to end on the yield-baseline study; a batch
 /// of 16 tones needs about 16 KB at 4 lanes and 32 KB, all of Zen 3's L1D, at
-/// 8). The
-/// baseline (no FMA; a fallback) keeps the earlier rule, not re-measured: 4
-/// lanes for one tone, 8 for many tones or bumps. Results do not depend on it.
+/// 8; `benches/README.md`). The baseline (no FMA; a fallback, not measured)
+/// takes 4 lanes for one tone and 8 for many tones or bumps. Results do not
+/// depend on it.
 pub fn preferred_lanes(tones: usize, bumps: bool, isa: Isa) -> LaneWidth {
     let busy_disk = tones >= 4 || bumps;
     match isa {
@@ -357,8 +357,9 @@ fn idle_controller() -> Controller {
 /// 32 bytes at 4 lanes and 64 at 8: on such a boundary no vector load of a
 /// row straddles two cache lines (which costs a second load). Every array
 /// the step reads (the `*Soa` structs, [`Params`], the tones, the state
-/// buffers) is aligned so; with the alignment of `f64` they sat 8 to 48
-/// bytes past one, differently per thread and binary.
+/// buffers) is aligned so: with only the alignment of `f64`, where an array
+/// lands would differ per thread and binary, and so would its speed
+/// (`benches/README.md`).
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct Aligned<T>(T);
