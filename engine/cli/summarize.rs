@@ -15,11 +15,15 @@ pub struct SummarizeArgs {
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Recover a folder that lost its manifest.json from its parts (each
+    /// carries its spec, seed and runs per point).
+    #[arg(long)]
+    pub rebuild: bool,
 }
 
 /// Run `summarize`; returns what to print on stdout.
 pub fn run(args: &SummarizeArgs) -> anyhow::Result<String> {
-    let rep = summarize(&args.dir)?;
+    let rep = summarize(&args.dir, args.rebuild)?;
     if args.json {
         return Ok(serde_json::to_string_pretty(&rep.summary)? + "\n");
     }

@@ -26,11 +26,24 @@ pub struct SummarizeReport {
 }
 
 /// Rebuild `dir`'s `summary.json` and `manifest.json` from its parts.
-pub fn summarize(dir: &Path) -> Result<SummarizeReport, RunError> {
+/// With `rebuild`, a folder that lost its manifests is recovered from the
+/// parts themselves ([`recover_manifest`]).
+pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError> {
     let shown = dir.display().to_string();
     let folder = StudyFolder::new(dir);
     if manifests(&folder)?.is_empty() {
-        return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no shards/*.json)")));
+        if !rebuild || part_files(&folder.parts_dir()).is_empty() {
+            return Err(RunError::NoStudy(format!(
+                "{shown} holds no cfp-mc study (no manifest.json, no shards/*.json){}",
+                if part_files(&folder.parts_dir()).is_empty() {
+                    ""
+                } else {
+                    "; its parts carry their spec: `cfp-mc summarize --rebuild` recovers the folder from them"
+                }
+            )));
+        }
+        let _lock = lock(&folder, None)?;
+        recover_manifest(&folder)?;
     }
     let _lock = lock(&folder, None)?;
     let found = manifests(&folder)?;
@@ -155,6 +168,77 @@ fn missing_ranges(seen: &[bool]) -> Vec<(u64, u64)> {
         out.push((a, seen.len() as u64));
     }
     out
+}
+
+/// Write `folder`'s `manifest.json` from its parts alone: every part
+/// carries the spec text, its hash, the seed, the runs per point and the
+/// engine version in its metadata. The parts must agree on all of them and
+/// the spec must give its hash; their digests are taken as they are now.
+/// `summarize` then reads every part against that manifest as usual.
+fn recover_manifest(folder: &StudyFolder) -> Result<(), RunError> {
+    let bad = |path: &Path, why: String| RunError::Folder(format!("{}: {why}", path.display()));
+    let mut identity: Option<Vec<(String, String)>> = None;
+    let mut entries = Vec::new();
+    for path in part_files(&folder.parts_dir()) {
+        let (meta, reader) =
+            crate::output::readback::open_projected(&path, &["run_id"]).map_err(|e| bad(&path, e.reason))?;
+        let keys = ["cfp_mc.spec", "cfp_mc.spec_hash", "cfp_mc.seed", "cfp_mc.runs_per_point", "cfp_mc.engine_version"];
+        let mine: Vec<(String, String)> = keys
+            .iter()
+            .map(|k| (k.to_string(), meta.iter().find(|(m, _)| m == k).map_or(String::new(), |(_, v)| v.clone())))
+            .collect();
+        if mine.iter().any(|(_, v)| v.is_empty()) {
+            return Err(bad(&path, "carries no cfp-mc metadata: not a part cfp-mc wrote".into()));
+        }
+        match &identity {
+            None => identity = Some(mine),
+            Some(first) if *first != mine => {
+                return Err(bad(&path, "was written for another study than the other parts".into()))
+            }
+            Some(_) => {}
+        }
+        let mut ids = Vec::new();
+        for batch in reader {
+            let batch = batch.map_err(|e| bad(&path, e.to_string()))?;
+            let col = batch
+                .column(0)
+                .as_any()
+                .downcast_ref::<arrow_array::Int64Array>()
+                .ok_or_else(|| bad(&path, "no run_id".into()))?;
+            ids.extend(col.values().iter().map(|&v| v as u64));
+        }
+        let name = path.file_name().unwrap_or_default().to_string_lossy().to_string();
+        let digest = crate::output::file_digest(&path).map_err(|e| bad(&path, e.to_string()))?;
+        entries.push(PartEntry {
+            file: name,
+            first_run: ids.first().copied().unwrap_or(0),
+            runs: ids.len() as u64,
+            digest,
+        });
+    }
+    let id = identity.expect("at least one part");
+    let get = |k: &str| id.iter().find(|(m, _)| m == k).map(|(_, v)| v.clone()).unwrap_or_default();
+    let (spec, hash) = (get("cfp_mc.spec"), get("cfp_mc.spec_hash"));
+    if crate::study::spec_hash(&spec) != hash {
+        return Err(RunError::Folder(format!("the parts' spec does not give their spec hash {hash}")));
+    }
+    if get("cfp_mc.engine_version") != ENGINE_VERSION {
+        return Err(RunError::Folder(format!(
+            "the parts were written by cfp-mc {}, not {ENGINE_VERSION}: rebuild with that engine",
+            get("cfp_mc.engine_version")
+        )));
+    }
+    let parse =
+        |k: &str| get(k).parse::<u64>().map_err(|_| RunError::Folder(format!("the parts' {k} is not a number")));
+    let (runs, seed) = (parse("cfp_mc.runs_per_point")?, parse("cfp_mc.seed")?);
+    let study = parse_study(&spec, "the parts' spec")
+        .and_then(|s| s.with_overrides(Overrides { runs: Some(runs), seed: Some(seed) }))
+        .map_err(|e| RunError::Folder(format!("the parts' spec does not parse: {e}")))?;
+    entries.sort_by_key(|e| e.first_run);
+    let part_runs = entries.iter().map(|e| e.runs).max().unwrap_or(1);
+    let plan = PartPlan::new(study.total_runs(), part_runs, None);
+    manifest_of(&study, &plan, 0, &entries, false).write(&folder.manifest())?;
+    Ok(())
 }
 
 #[cfg(test)]

@@ -65,3 +65,27 @@ fn an_invalid_level_runs_is_not_contradicted() {
     assert!(err(&o).contains("level_runs = 15 is out of range"), "{}", err(&o));
     assert!(!err(&o).contains("give at least level_runs = 1000"), "{}", err(&o));
 }
+
+/// Case 25: with `manifest.json` lost, `summarize --rebuild` recovers the
+/// folder from its parts (each carries its spec), and the rows and summary
+/// are those of the intact study.
+#[test]
+fn a_lost_manifest_is_recovered_from_the_parts() {
+    let d = arena("lost-manifest");
+    assert!(cfp(&d, &["run", "tiny.toml", "--out", "st", "--quiet", "--part-runs", "50"]).status.success());
+    let before: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("st/summary.json")).unwrap()).unwrap();
+    std::fs::remove_file(d.join("st/manifest.json")).unwrap();
+    let o = cfp(&d, &["summarize", "st"]);
+    assert_eq!(o.status.code(), Some(2), "{}", err(&o));
+    assert!(err(&o).contains("--rebuild"), "{}", err(&o));
+    let o = cfp(&d, &["summarize", "st", "--rebuild"]);
+    assert!(o.status.success(), "{}", err(&o));
+    let after: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("st/summary.json")).unwrap()).unwrap();
+    assert_eq!(before["points"], after["points"]);
+    // The recovered folder is a study again: resume keeps every part.
+    let o = cfp(&d, &["run", "tiny.toml", "--out", "st", "--resume"]);
+    assert!(o.status.success(), "{}", err(&o));
+    assert_eq!(super::row_count(&d.join("st")), 200);
+}
