@@ -27,7 +27,7 @@ pub struct SummarizeReport {
 
 /// Rebuild `dir`'s `summary.json` and `manifest.json` from its parts.
 /// With `rebuild`, a folder that lost its manifests is recovered from the
-/// parts themselves ([`recover_manifest`]).
+/// parts themselves, from the spec, seed and runs per point each carries.
 pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError> {
     let shown = dir.display().to_string();
     let folder = StudyFolder::new(dir);
