@@ -2,16 +2,16 @@
 //! paper Eq. 9, its modes, and observer gains `L` by pole placement (Ackermann
 //! in scaled units), verified by an eigen-decomposition of `A - L C`.
 
-use nalgebra::{Matrix6, SMatrix, SVector, Vector6};
+use nalgebra::{Complex, DMatrix, DVector, Matrix6, SMatrix, Vector6};
 
 use super::law::LawTerms;
 use super::{ControllerSettings, Law};
-use crate::model::linear::{eigenvalues, modes_of, Mode};
+use crate::model::linear::{balanced_eigenvalues, eigenvalues, modes_of, Mode};
 use crate::model::params::ShortRange;
 use crate::model::Plant;
 
 /// Largest accepted relative error between a requested and a placed pole.
-pub const POLE_TOLERANCE: f64 = 1e-6;
+pub const POLE_TOLERANCE: f64 = 1e-9;
 
 /// Why a controller could not be designed.
 #[derive(Debug, thiserror::Error, PartialEq)]
@@ -28,7 +28,7 @@ pub enum DesignError {
     /// A placed pole is off its target.
     #[error(
         "observer pole placement failed: wanted {want_re:.6e}{want_im:+.6e}j rad/s, \
-         A - LC has {got_re:.6e}{got_im:+.6e}j (relative error {rel:.2e} > {POLE_TOLERANCE:e})"
+         A - LC has {got_re:.6e}{got_im:+.6e}j (relative error {rel:.2e} > {tol:.0e})"
     )]
     Placement {
         /// Real part of the requested pole (rad/s).
@@ -41,6 +41,8 @@ pub enum DesignError {
         got_im: f64,
         /// Relative error.
         rel: f64,
+        /// The tolerance it exceeds (relative).
+        tol: f64,
     },
 }
 
@@ -164,7 +166,7 @@ impl ControllerDesign {
                     },
                     _ => LawTerms { z_scale: 1.0, ..LawTerms::default() },
                 };
-                (l_gain, verify_poles(&poles, &eig6(&closed))?, terms)
+                (l_gain, verify_poles(&poles, &observer_eigenvalues(6, |i| SCALE[i], |i, j| closed[(i, j)]))?, terms)
             }
         };
         Ok(ControllerDesign {
@@ -185,29 +187,101 @@ impl ControllerDesign {
     }
 }
 
-/// Observer gain by Ackermann's formula on the dual system, in scaled units:
-/// `L_s = φ(A_s) O⁻¹ e₆`, `O = [C; C A_s; …; C A_s⁵]`, `C = e₅ᵀ`.
+/// Observer gain `L_s` (scaled units) for `A_s` and output `C = e_outᵀ`
+/// with the requested `poles` (scaled units, in conjugate pairs, `+Im` first,
+/// and real poles), by the eigenvector form of pole placement on the dual
+/// system (the single-input case of Kautsky, Nichols & Van Dooren, "Robust
+/// pole assignment in linear state feedback", *Int. J. Control* 41 (1985)).
+///
+/// With one output the gain is unique. The closed loop's characteristic
+/// function is `det(sI - A) (1 + g(s))`, `g(s) = Lᵀ (sI - Aᵀ)⁻¹ c`, so each
+/// pole `p` of multiplicity `m` gives `m` linear conditions on `L`:
+/// `Lᵀ x₁ = -1`, `Lᵀ x_k = 0` for `k = 2..m`, with the Krylov chain
+/// `x₁ = (pI - Aᵀ)⁻¹ c`, `x_{k+1} = (pI - Aᵀ)⁻¹ x_k` (the derivatives of `g`).
+/// A complex pole gives the real and imaginary parts of each condition. It
+/// avoids Ackermann's powers `A⁶` and the observability matrix: at κ = 12 on
+/// the corrected physics the gain is within 1e-12 of a 60-digit Ackermann
+/// gain, against 2e-10 for Ackermann in f64. `None` when the dual system is
+/// singular (not observable) or a pole is an eigenvalue of `A`.
+fn place_dual(s: &DMatrix<f64>, out: usize, poles: &[(f64, f64)]) -> Option<DVector<f64>> {
+    let n = s.nrows();
+    let shifted = |p: Complex<f64>| DMatrix::from_fn(n, n, |i, j| if i == j { p } else { Complex::new(0.0, 0.0) } - s[(j, i)]);
+    // Distinct poles with their multiplicity, one per conjugate pair.
+    let mut distinct: Vec<(Complex<f64>, usize)> = Vec::new();
+    for &(re, im) in poles.iter().filter(|p| p.1 >= 0.0) {
+        let p = Complex::new(re, im);
+        match distinct.iter_mut().find(|(q, _)| (q - p).norm() <= 1e-12 * p.norm()) {
+            Some((_, m)) => *m += 1,
+            None => distinct.push((p, 1)),
+        }
+    }
+    // A pair with Im = ±0 is a double real pole: both halves were kept above.
+    let mut rows: Vec<(Vec<f64>, f64)> = Vec::with_capacity(n);
+    for &(p, m) in &distinct {
+        let lu = shifted(p).lu();
+        let mut x = DVector::from_fn(n, |i, _| Complex::new(if i == out { 1.0 } else { 0.0 }, 0.0));
+        for k in 0..m {
+            x = lu.solve(&x)?;
+            let target = if k == 0 { -1.0 } else { 0.0 };
+            rows.push((x.iter().map(|v| v.re).collect(), target));
+            if p.im != 0.0 {
+                rows.push((x.iter().map(|v| v.im).collect(), 0.0));
+            }
+        }
+    }
+    if rows.len() != n {
+        return None;
+    }
+    let x = DMatrix::from_fn(n, n, |i, j| rows[i].0[j]);
+    let rhs = DVector::from_fn(n, |i, _| rows[i].1);
+    let l = x.lu().solve(&rhs)?;
+    l.iter().all(|v| v.is_finite()).then_some(l)
+}
+
+/// Observer gain `L` (SI) on the dual system in scaled units ([`place_dual`]),
+/// `C = e₅ᵀ`.
 fn place_observer(a: &Matrix6<f64>, poles: &[(f64, f64)]) -> Result<Vector6<f64>, DesignError> {
     let s = scaled(a);
-    let id = Matrix6::<f64>::identity();
-    let mut obs = Matrix6::<f64>::zeros();
-    let mut row = Vector6::new(0.0, 0.0, 0.0, 0.0, 1.0, 0.0).transpose();
-    for i in 0..6 {
-        obs.set_row(i, &row);
-        row *= s;
-    }
-    // φ(A_s) = Π over conjugate pairs (A² - 2 Re p A + |p|² I), poles in scaled units.
-    let mut phi = id;
-    for pair in poles.chunks(2) {
-        let (re, im) = (pair[0].0 * TAU, pair[0].1 * TAU);
-        phi *= s * s - s * (2.0 * re) + id * (re * re + im * im);
-    }
-    let lu = obs.lu();
-    let e6 = Vector6::new(0.0, 0.0, 0.0, 0.0, 0.0, 1.0);
-    let x = lu.solve(&e6).ok_or(DesignError::NotObservable)?;
-    let ls = phi * x;
+    let sd = DMatrix::from_fn(6, 6, |i, j| s[(i, j)]);
+    let ps: Vec<(f64, f64)> = poles.iter().map(|&(re, im)| (re * TAU, im * TAU)).collect();
+    let ls = place_dual(&sd, 4, &ps).ok_or(DesignError::NotObservable)?;
     // Back to SI: x̂' ⊃ L e with e in m; scaled e_s = 1e9 e.
     Ok(Vector6::from_fn(|i, _| ls[i] / SCALE[i] * SCALE[4] / TAU))
+}
+
+/// The eigenvalues (rad/s) of an observer's error dynamics `A - L C` (SI,
+/// `n × n`), found to the [`POLE_TOLERANCE`]: balanced QR
+/// ([`balanced_eigenvalues`]) in scaled units, then each refined by Newton's
+/// method on `det(sI - M)`, `s ← s - 1/tr((sI - M)⁻¹)`. A fast observer's
+/// `A - L C` is far from normal; QR alone resolves its eigenvalues to ~2e-9,
+/// the refinement to ~1e-12 (both against 60-digit eigenvalues at κ = 12).
+fn observer_eigenvalues(n: usize, scale: impl Fn(usize) -> f64, m: impl Fn(usize, usize) -> f64) -> Vec<(f64, f64)> {
+    let ms = DMatrix::from_fn(n, n, |i, j| m(i, j) * scale(i) / scale(j) * TAU);
+    let refine = |(re, im): (f64, f64)| {
+        let mut z = Complex::new(re, im);
+        for _ in 0..8 {
+            let shifted = DMatrix::from_fn(n, n, |i, j| if i == j { z } else { Complex::new(0.0, 0.0) } - ms[(i, j)]);
+            let Some(inv) = shifted.try_inverse() else { break };
+            let step = Complex::new(1.0, 0.0) / inv.trace();
+            if !step.re.is_finite() || !step.im.is_finite() || step.norm() > 1e-3 * z.norm() {
+                break;
+            }
+            z -= step;
+            if step.norm() <= 1e-15 * z.norm() {
+                break;
+            }
+        }
+        (z.re / TAU, z.im / TAU)
+    };
+    let raw = balanced_eigenvalues(n, |i, j| ms[(i, j)]);
+    // Newton converges to one root of a cluster from every start, so only an
+    // isolated eigenvalue is refined; a cluster keeps QR's values, whose
+    // mean is well conditioned (see `verify_poles`).
+    let isolated = |k: usize| {
+        let z = Complex::new(raw[k].0, raw[k].1);
+        raw.iter().enumerate().all(|(j, &(re, im))| j == k || (Complex::new(re, im) - z).norm() > 1e-3 * z.norm())
+    };
+    (0..n).map(|k| if isolated(k) { refine(raw[k]) } else { (raw[k].0 / TAU, raw[k].1 / TAU) }).collect()
 }
 
 /// Scale of the integral law's state `∫y dt` (m·s) for the margin's Jacobian.
@@ -232,40 +306,37 @@ fn place_extended(a: &Matrix6<f64>, poles: &[(f64, f64)]) -> Result<ExtendedGain
         }
     }
     ae[(5, 6)] = 1.0;
-    let s = SMatrix::<f64, 7, 7>::from_fn(|i, j| ae[(i, j)] * scale(i) / scale(j) * TAU);
-    let id = SMatrix::<f64, 7, 7>::identity();
-    let mut obs = SMatrix::<f64, 7, 7>::zeros();
-    let mut row = SVector::<f64, 7>::from_fn(|i, _| if i == 4 { 1.0 } else { 0.0 }).transpose();
-    for i in 0..7 {
-        obs.set_row(i, &row);
-        row *= s;
-    }
-    let mut phi = id;
-    for pair in poles[..6].chunks(2) {
-        let (re, im) = (pair[0].0 * TAU, pair[0].1 * TAU);
-        phi *= s * s - s * (2.0 * re) + id * (re * re + im * im);
-    }
-    phi *= s - id * (poles[6].0 * TAU);
-    let e7 = SVector::<f64, 7>::from_fn(|i, _| if i == 6 { 1.0 } else { 0.0 });
-    let x = obs.lu().solve(&e7).ok_or(DesignError::NotObservable)?;
-    let ls = phi * x;
-    let l = SVector::<f64, 7>::from_fn(|i, _| ls[i] / scale(i) * SCALE[4] / TAU);
+    let s = DMatrix::from_fn(7, 7, |i, j| ae[(i, j)] * scale(i) / scale(j) * TAU);
+    let ps: Vec<(f64, f64)> = poles.iter().map(|&(re, im)| (re * TAU, im * TAU)).collect();
+    let ls = place_dual(&s, 4, &ps).ok_or(DesignError::NotObservable)?;
+    let l: Vec<f64> = (0..7).map(|i| ls[i] / scale(i) * SCALE[4] / TAU).collect();
     let mut closed = ae;
     for i in 0..7 {
         closed[(i, 4)] -= l[i];
     }
-    let cs = SMatrix::<f64, 7, 7>::from_fn(|i, j| closed[(i, j)] * scale(i) / scale(j) * TAU);
-    let got = eigenvalues(7, |i, j| cs[(i, j)]).into_iter().map(|(re, im)| (re / TAU, im / TAU)).collect();
+    let got = observer_eigenvalues(7, scale, |i, j| closed[(i, j)]);
     Ok((Vector6::from_fn(|i, _| l[i]), l[6], got))
 }
 
+/// Tolerance for a cluster of coincident poles, and the cap for close ones.
+pub const CLUSTER_TOLERANCE: f64 = 1e-6;
+
+/// Requested poles closer than this (relative) form one cluster (ζ = 1 gives
+/// a double real pole per mode).
+const CLUSTER: f64 = 1e-6;
+
 /// Match each requested pole to the nearest unused eigenvalue; fail above
-/// [`POLE_TOLERANCE`] relative error.
+/// [`POLE_TOLERANCE`] relative error for poles at least 30 % apart, more for
+/// closer ones (at most [`CLUSTER_TOLERANCE`]). A cluster of `k` coincident requested
+/// poles `p` (a Jordan block: its eigenvalues split by the square root of any
+/// rounding) is checked by the well-conditioned symmetric functions of its
+/// matched eigenvalues `λᵢ`: the mean, `|mean λᵢ - p| / |p|`, and the product,
+/// `|Π (λᵢ - p)| / |p|ᵏ`.
 fn verify_poles(want: &[(f64, f64)], got: &[(f64, f64)]) -> Result<Vec<(f64, f64)>, DesignError> {
     let mut used = vec![false; got.len()];
     let mut matched = Vec::with_capacity(want.len());
     for &(wr, wi) in want {
-        let (idx, dist) = got
+        let (idx, _) = got
             .iter()
             .enumerate()
             .filter(|(i, _)| !used[*i])
@@ -273,12 +344,29 @@ fn verify_poles(want: &[(f64, f64)], got: &[(f64, f64)]) -> Result<Vec<(f64, f64
             .min_by(|a, b| a.1.total_cmp(&b.1))
             .expect("as many eigenvalues as poles");
         used[idx] = true;
-        let rel = dist / wr.hypot(wi);
-        let (gr, gi) = got[idx];
-        if !(rel < POLE_TOLERANCE) {
-            return Err(DesignError::Placement { want_re: wr, want_im: wi, got_re: gr, got_im: gi, rel });
+        matched.push(got[idx]);
+    }
+    for (k, &(wr, wi)) in want.iter().enumerate() {
+        let w = Complex::new(wr, wi);
+        let cluster: Vec<usize> =
+            (0..want.len()).filter(|&j| (Complex::new(want[j].0, want[j].1) - w).norm() <= CLUSTER * w.norm()).collect();
+        let (sum, prod) = cluster.iter().fold((Complex::new(0.0, 0.0), Complex::new(1.0, 0.0)), |(s, p), &j| {
+            let d = Complex::new(matched[j].0, matched[j].1) - w;
+            (s + d, p * d / w.norm())
+        });
+        let rel = if cluster.len() == 1 { sum.norm() / w.norm() } else { (sum.norm() / cluster.len() as f64 / w.norm()).max(prod.norm()) };
+        // Nearby poles are ill conditioned (a pair δ apart moves as 1/δ), so
+        // the tolerance grows as the separation falls below 30 %.
+        let sep = (0..want.len())
+            .filter(|j| !cluster.contains(j))
+            .map(|j| (Complex::new(want[j].0, want[j].1) - w).norm() / w.norm())
+            .fold(f64::INFINITY, f64::min)
+            .min(if cluster.len() > 1 { CLUSTER } else { f64::INFINITY });
+        let tol = (POLE_TOLERANCE * (0.3 / sep).max(1.0)).min(CLUSTER_TOLERANCE);
+        if !(rel < tol) {
+            let (got_re, got_im) = matched[k];
+            return Err(DesignError::Placement { want_re: wr, want_im: wi, got_re, got_im, rel, tol });
         }
-        matched.push((gr, gi));
     }
     Ok(matched)
 }
@@ -318,6 +406,41 @@ mod tests {
         let mut l = d.l_gain;
         l[5] *= 1.001;
         let closed = d.a - l * Vector6::new(0.0, 0.0, 0.0, 0.0, 1.0, 0.0).transpose();
-        assert!(matches!(verify_poles(&d.observer_poles, &eig6(&closed)), Err(DesignError::Placement { .. })));
+        assert!(matches!(verify_poles(&d.observer_poles, &observer_eigenvalues(6, |i| SCALE[i], |i, j| closed[(i, j)])), Err(DesignError::Placement { .. })));
+    }
+
+    /// Fast observers, κ up to 12 and ζ from 0.3 to 1, on both physics and
+    /// with the disturbance observer's seventh pole, are designed; with poles
+    /// 30 % or more apart (ζ ≤ 0.7) every pole is within 1e-9 relative.
+    #[test]
+    fn fast_observers_are_placed_within_1e_9() {
+        for corrected in [false, true] {
+            let mut p = Params::default();
+            if corrected {
+                p.correct();
+            }
+            let plant = Plant::new(&p, &p);
+            for law in [Law::Paper, Law::DisturbanceObserver] {
+                for kappa in [1.0, 2.0, 3.0, 4.5, 6.5, 8.0, 10.0, 12.0] {
+                    for zeta in [0.3, 0.7, 0.99, 0.999, 0.9999, 1.0] {
+                        let settings = ControllerSettings {
+                            observer_kappa: kappa,
+                            observer_zeta: zeta,
+                            law,
+                            ..ControllerSettings::default()
+                        };
+                        let d = ControllerDesign::new(&plant, &p.forces, &settings);
+                        assert!(d.is_ok(), "corrected {corrected}, {law:?}, κ {kappa}, ζ {zeta}: {d:?}");
+                        let d = d.unwrap();
+                        if zeta <= 0.7 {
+                            for (w, g) in d.observer_poles.iter().zip(&d.observer_eigenvalues) {
+                                let rel = (w.0 - g.0).hypot(w.1 - g.1) / w.0.hypot(w.1);
+                                assert!(rel < 1e-9, "corrected {corrected}, {law:?}, κ {kappa}, ζ {zeta}: {rel:e}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
     }
 }

@@ -117,6 +117,60 @@ pub fn eigenvalues(n: usize, a: impl Fn(usize, usize) -> f64) -> Vec<(f64, f64)>
     }
 }
 
+/// Eigenvalues of a real square matrix after balancing it (Parlett–Reinsch:
+/// a diagonal similarity `D⁻¹ M D` by powers of two, which is exact, that
+/// brings each row's and column's off-diagonal norms together, as LAPACK's
+/// `gebal` does before `geev`). A strongly non-normal matrix, such as a
+/// high-gain observer's `A - L C`, has eigenvalues that an unbalanced QR
+/// iteration finds only to ~1e-5 relative; balanced, to ~1e-11. Same
+/// non-finite rule as [`eigenvalues`].
+pub fn balanced_eigenvalues(n: usize, a: impl Fn(usize, usize) -> f64) -> Vec<(f64, f64)> {
+    let mut m: Vec<f64> = (0..n * n).map(|k| a(k / n, k % n)).collect();
+    if m.iter().all(|v| v.is_finite()) {
+        balance(n, &mut m);
+    }
+    eigenvalues(n, |i, j| m[i * n + j])
+}
+
+/// Parlett–Reinsch balancing in place of a row-major `n × n` matrix with
+/// finite entries (radix 2, so no rounding; at most 100 sweeps).
+fn balance(n: usize, m: &mut [f64]) {
+    const RADIX: f64 = 2.0;
+    for _ in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let (mut r, mut c) = (0.0, 0.0);
+            for j in (0..n).filter(|&j| j != i) {
+                r += m[i * n + j].abs();
+                c += m[j * n + i].abs();
+            }
+            if r == 0.0 || c == 0.0 {
+                continue;
+            }
+            let (s, mut f, mut cc) = (r + c, 1.0, c);
+            while cc < r / RADIX {
+                f *= RADIX;
+                cc *= RADIX * RADIX;
+            }
+            while cc > r * RADIX {
+                f /= RADIX;
+                cc /= RADIX * RADIX;
+            }
+            if (cc + r) / f < 0.95 * s {
+                done = false;
+                // Column i times f, row i divided by f: D⁻¹ M D with D_ii = f.
+                for j in 0..n {
+                    m[i * n + j] /= f;
+                    m[j * n + i] *= f;
+                }
+            }
+        }
+        if done {
+            break;
+        }
+    }
+}
+
 /// Underdamped modes (one per complex pair, `Im λ > 0`) sorted by frequency.
 pub fn modes_of(eig: &[(f64, f64)]) -> Vec<Mode> {
     let mut modes: Vec<Mode> =

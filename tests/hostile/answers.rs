@@ -1,6 +1,6 @@
 //! Wrong answers accepted silently: every reader verifies the rows it uses,
 //! estimates stay probabilities, and inputs that cannot mean what they say
-//! are refused (cases 7, 8, 12, 13, 15, 17, 20, 31).
+//! are refused (cases 7, 8, 12, 13, 15, 17, 20, 31, 33).
 
 use super::{arena, cfp, err};
 
@@ -174,4 +174,26 @@ fn a_tolerance_range_that_allows_no_body_is_refused() {
     let o = cfp(&d, &["check", "s.toml", "--no-calibrate"]);
     assert_eq!(o.status.code(), Some(2), "{}", err(&o));
     assert!(err(&o).contains("length_mm = 0.6") && err(&o).contains("no body"), "{}", err(&o));
+}
+
+/// Case 33: fast observers are designed. `observer_kappa = 8` with
+/// `lambda_khz = 30` was refused by an eigenvalue check that could not
+/// resolve the poles of a strongly non-normal `A - L C`; up to κ = 12 on
+/// both physics `check` now designs it and prints the placed poles.
+#[test]
+fn a_fast_observer_is_designed() {
+    let d = arena("fast-observer");
+    for physics in ["paper", "corrected"] {
+        for kappa in ["8", "12"] {
+            let spec = format!(
+                "[study]\nname = \"k\"\nphysics = \"{physics}\"\nruns = 4\nduration_ms = 0.05\nsettle_ms = 0.02\n\
+                 [controller]\nobserver_kappa = {kappa}\nlambda_khz = 30\n"
+            );
+            std::fs::write(d.join("s.toml"), spec).unwrap();
+            let o = cfp(&d, &["check", "s.toml"]);
+            assert!(o.status.success(), "{physics} κ {kappa}: {}", err(&o));
+            let out = String::from_utf8_lossy(&o.stdout);
+            assert!(out.contains("observer    poles"), "{physics} κ {kappa}: {out}");
+        }
+    }
 }
