@@ -1,5 +1,8 @@
 //! Branch-free elementary functions that the compiler can vectorise across
-//! lanes (libm's `ln` is an opaque call that stops vectorisation).
+//! lanes (libm's `ln` is an opaque call that stops vectorisation), and the
+//! lanes' structure-of-arrays layout ([`lanes`]).
+
+pub mod lanes;
 
 /// `max(a, b)` as one `vmaxpd`: `a` if `a > b`, else `b` (so a NaN `a` gives
 /// `b`, like [`f64::max`]; a NaN `b` is propagated, which callers avoid by
@@ -88,6 +91,12 @@ pub struct LnCoefficients {
     /// The mantissa field (`0x000f…f`).
     pub mantissa_mask: u64,
 }
+
+crate::lanes!(LnCoefficients => LnLanes {
+    c0: f64, c1: f64, c2: f64, c3: f64, c4: f64, c5: f64, c6: f64, c7: f64, c8: f64, c9: f64, c10: f64,
+    sqrt2: f64, exp_offset: f64, ln2_hi: f64, ln2_lo: f64, one: f64, half: f64,
+    exp_mask: u64, exp_2p52: u64, mantissa_mask: u64,
+});
 
 impl LnCoefficients {
     /// The coefficients of [`ln`].

@@ -195,6 +195,12 @@ pub struct StatsAccumulator {
     pub(crate) first_contact: i64,
 }
 
+crate::lanes!(StatsAccumulator => StatsLanes {
+    n: i64, sum_d: f64, sum_d2: f64, h_min: f64, h_max: f64, max_abs_d: f64, contact_steps: i64, events: i64,
+    prev_contact: bool, max_pen: f64, sum_v: f64, sum_v2: f64, v_min: f64, v_max: f64, sat_steps: i64, sum_e2: f64,
+    shift_d: f64, shift_v: f64, first_contact: i64,
+});
+
 impl Default for StatsAccumulator {
     fn default() -> Self {
         StatsAccumulator {

@@ -205,7 +205,8 @@ impl ControllerDesign {
 /// singular (not observable) or a pole is an eigenvalue of `A`.
 fn place_dual(s: &DMatrix<f64>, out: usize, poles: &[(f64, f64)]) -> Option<DVector<f64>> {
     let n = s.nrows();
-    let shifted = |p: Complex<f64>| DMatrix::from_fn(n, n, |i, j| if i == j { p } else { Complex::new(0.0, 0.0) } - s[(j, i)]);
+    let shifted =
+        |p: Complex<f64>| DMatrix::from_fn(n, n, |i, j| if i == j { p } else { Complex::new(0.0, 0.0) } - s[(j, i)]);
     // Distinct poles with their multiplicity, one per conjugate pair.
     let mut distinct: Vec<(Complex<f64>, usize)> = Vec::new();
     for &(re, im) in poles.iter().filter(|p| p.1 >= 0.0) {
@@ -348,13 +349,18 @@ fn verify_poles(want: &[(f64, f64)], got: &[(f64, f64)]) -> Result<Vec<(f64, f64
     }
     for (k, &(wr, wi)) in want.iter().enumerate() {
         let w = Complex::new(wr, wi);
-        let cluster: Vec<usize> =
-            (0..want.len()).filter(|&j| (Complex::new(want[j].0, want[j].1) - w).norm() <= CLUSTER * w.norm()).collect();
+        let cluster: Vec<usize> = (0..want.len())
+            .filter(|&j| (Complex::new(want[j].0, want[j].1) - w).norm() <= CLUSTER * w.norm())
+            .collect();
         let (sum, prod) = cluster.iter().fold((Complex::new(0.0, 0.0), Complex::new(1.0, 0.0)), |(s, p), &j| {
             let d = Complex::new(matched[j].0, matched[j].1) - w;
             (s + d, p * d / w.norm())
         });
-        let rel = if cluster.len() == 1 { sum.norm() / w.norm() } else { (sum.norm() / cluster.len() as f64 / w.norm()).max(prod.norm()) };
+        let rel = if cluster.len() == 1 {
+            sum.norm() / w.norm()
+        } else {
+            (sum.norm() / cluster.len() as f64 / w.norm()).max(prod.norm())
+        };
         // Nearby poles are ill conditioned (a pair δ apart moves as 1/δ), so
         // the tolerance grows as the separation falls below 30 %.
         let sep = (0..want.len())
@@ -406,7 +412,10 @@ mod tests {
         let mut l = d.l_gain;
         l[5] *= 1.001;
         let closed = d.a - l * Vector6::new(0.0, 0.0, 0.0, 0.0, 1.0, 0.0).transpose();
-        assert!(matches!(verify_poles(&d.observer_poles, &observer_eigenvalues(6, |i| SCALE[i], |i, j| closed[(i, j)])), Err(DesignError::Placement { .. })));
+        assert!(matches!(
+            verify_poles(&d.observer_poles, &observer_eigenvalues(6, |i| SCALE[i], |i, j| closed[(i, j)])),
+            Err(DesignError::Placement { .. })
+        ));
     }
 
     /// Fast observers, κ up to 12 and ζ from 0.3 to 1, on both physics and

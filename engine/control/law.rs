@@ -43,6 +43,11 @@ pub struct Controller {
     pub terms: LawTerms,
 }
 
+crate::lanes!(Controller => ControllerLanes {
+    a_rows: [[f64; 6]; 3], l_gain: [f64; 6], b_z: f64, b_theta: f64, m: f64, inv_m: f64, inv_g: f64, g: f64,
+    fh0: f64, lambda: f64, eta: f64, v_max: f64, f_act: ShortRangeModel, terms: LawTerms,
+});
+
 /// The law as coefficients of one branch-free formula (all zero for the
 /// paper's Eq. 14), with `z` the law's own state (`x[12]`), `y` the measured
 /// gap error and `e = y - x̂₅`:
@@ -71,6 +76,8 @@ pub struct LawTerms {
     /// Scale of `z` for the margin's Jacobian (its unit per O(1) value).
     pub z_scale: f64,
 }
+
+crate::lanes!(LawTerms => LawTermsLanes { rho: f64, inv_phi: f64, k_z: f64, a_y: f64, a_e: f64, d_in: f64, z_scale: f64 });
 
 impl LawTerms {
     /// Whether every term that enters the right-hand side is an exact 0, as

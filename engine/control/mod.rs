@@ -212,6 +212,10 @@ pub struct LoopState {
     pub saturated: bool,
 }
 
+crate::lanes!(LoopState => LoopStateLanes {
+    y_filtered: f64, y_held: f64, ring: [f64; MAX_DELAY + 1], v_applied: f64, saturated: bool,
+});
+
 impl LoopState {
     /// Advance at step `step` with the gap error `y` (m, with sensor noise):
     /// the sensor filter, a new command from `command(y_held)` at sample

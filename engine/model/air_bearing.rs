@@ -84,6 +84,11 @@ pub struct AirBearingModel {
     pub ln: LnCoefficients,
 }
 
+crate::lanes!(AirBearingModel => AirBearingLanes {
+    law: AirBearingLaw, beta_k: f64, alpha_k: f64, k_floor: f64, beta_c: f64, alpha_c: f64, c_knee_nm: f64,
+    h_star_nm: f64, g_star: f64, fh0_nm: f64, g_fh0: f64, h_min_paper_nm: f64, ln: LnCoefficients,
+});
+
 impl AirBearingModel {
     /// Prepare the law for a run with passive gap `fh0` (m) and contact threshold `h_contact` (m).
     pub fn new(p: &AirBearing, fh0: f64, h_contact: f64) -> Self {

@@ -38,6 +38,8 @@ pub struct CantileverLumped {
     pub g: f64,
 }
 
+crate::lanes!(CantileverLumped => CantileverLanes { k_c: f64, b: f64, m: f64, g: f64 });
+
 /// The common factor `αβ(1+β) / (α²β⁴ + 2α(2β + 3β² + 2β³) + 1)` of Eq. 1.
 fn shape_factor(c: &Cantilever) -> f64 {
     let alpha = c.e_slider / c.e_pzt;

@@ -14,6 +14,8 @@ pub struct ContactModel {
     pub c: f64,
 }
 
+crate::lanes!(ContactModel => ContactLanes { h_contact: f64, k: f64, c: f64 });
+
 impl ContactModel {
     /// Penalty for a tip of mass `m` (kg).
     pub fn new(p: &Contact, m: f64) -> Self {

@@ -115,6 +115,8 @@ pub enum AirBearingLaw {
     Paper,
 }
 
+crate::lanes!(enum AirBearingLaw);
+
 /// Centre trailing-pad air bearing fits (paper Eq. 4, 5; docs/model.md §3).
 #[derive(Clone, Debug, PartialEq)]
 pub struct AirBearing {

@@ -27,6 +27,8 @@ pub struct DiskInput {
     pub v_tip: f64,
 }
 
+crate::lanes!(DiskInput => DiskInputLanes { z_l: f64, v_l: f64, z_t: f64, v_t: f64, z_tip: f64, v_tip: f64 });
+
 /// What the tip feels at one instant, beside the state derivative.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TipState {
@@ -40,7 +42,7 @@ pub struct TipState {
 
 /// One run's plant: the slider's own (sampled) parameters, with the cantilever's
 /// lumped quantities and the force laws prepared (docs/model.md §2–6).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Plant {
     /// Body mass (kg): `M`, or `M - m` with `body_mass = "less_tip"` (docs/model.md §13).
     pub m_body: f64,
@@ -84,6 +86,12 @@ pub struct Plant {
     /// `1/m` (1/kg) of the cantilever tip mass.
     pub inv_m: f64,
 }
+
+crate::lanes!(Plant => PlantLanes {
+    m_body: f64, inertia: f64, k_t: f64, c_t: f64, k_l: f64, c_l: f64, d_l: f64, d_t: f64, l: f64, fh0: f64,
+    c_c: f64, reaction: f64, velocity: f64, inv_m_body: f64, inv_inertia: f64, inv_m: f64,
+    cantilever: CantileverLumped, air: AirBearingModel, short_range: ShortRangeModel, contact: ContactModel,
+});
 
 impl Plant {
     /// The plant of a run with parameters `p`; `nominal` supplies the reference

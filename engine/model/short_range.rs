@@ -17,6 +17,8 @@ pub struct ShortRangeModel {
     pub h_sat: f64,
 }
 
+crate::lanes!(ShortRangeModel => ShortRangeLanes { a_prime: f64, b_prime: f64, elec: f64, h_sat: f64 });
+
 impl ShortRangeModel {
     /// The force law of `p` at bias `bias_v` (V), saturated below `h_contact` (m).
     pub fn new(p: &ShortRange, bias_v: f64, h_contact: f64) -> Self {

@@ -3,7 +3,8 @@
 //! [`DiskSoa`] each half step; the kernel's one departure from the oracle's
 //! `sin_cos` (see the module above).
 
-use super::{DiskSoa, RENORM_HALF_STEPS};
+use super::step::DiskSoa;
+use super::RENORM_HALF_STEPS;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
 
 /// One tone of every lane of a batch (zero amplitude where a lane has fewer
@@ -317,6 +318,7 @@ impl<const W: usize> BumpLanes<W> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::lanes::Lanes;
 
     /// Lanes of bumps only (no tones): dense, of several widths, some
     /// overlapping, with pads at different speeds, so that windows open,
@@ -352,7 +354,7 @@ mod tests {
         let dt = 1e-8;
         let surfaces: [(DiskProfile, PadGeometry); W] = std::array::from_fn(bumpy);
         let mut lanes = DiskLanes::<W>::new(std::array::from_fn(|l| (&surfaces[l].0, &surfaces[l].1)), dt);
-        let mut out = DiskSoa::zeroed();
+        let mut out: DiskSoa<W> = crate::model::plant::DiskInput::zeroed();
         lanes.sample(&mut out);
         let (mut checks, mut nonzero) = (0u64, 0usize);
         for _ in 0..40_000 {

@@ -1,0 +1,201 @@
+//! The kernel level as a type: [`Baseline`], [`V3`] or [`V4`] (a token that
+//! exists only on a CPU with the level, as pulp's `V3`), and the one
+//! dispatch into code compiled for it. This module holds the kernel's only
+//! `unsafe`: calls into `#[target_feature]` copies, each sound because the
+//! token proves the CPU has the features.
+
+use super::params::Params;
+use super::state::{AuxSoa, State};
+use super::{kernel, Lane};
+use crate::integrate::isa::Isa;
+use crate::integrate::system::Numerics;
+use crate::integrate::trace::StepObserver;
+use crate::math::lanes::Lanes;
+use crate::model::plant::DiskInput;
+use crate::stats::RunStats;
+
+/// A kernel level: the step loop and the right-hand side compiled for its
+/// CPU features.
+pub(super) trait Level: Copy {
+    /// The level this type stands for.
+    const ISA: Isa;
+
+    /// [`kernel`] compiled for the level.
+    fn kernel<const W: usize, O: StepObserver>(
+        self,
+        lanes: &mut [Lane<'_>],
+        num: &Numerics,
+        observer: &mut O,
+    ) -> Vec<RunStats>;
+
+    /// The level's non-inlined copy of [`Params::rhs_body`].
+    #[allow(clippy::too_many_arguments)]
+    fn rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
+        self,
+        par: &Params<W>,
+        x: &State<W>,
+        d: &<DiskInput as Lanes>::Soa<W>,
+        w: &[f64; W],
+        out: &mut State<W>,
+        aux: &mut AuxSoa<W>,
+    );
+}
+
+/// Run `lanes` at level `isa`.
+///
+/// # Panics
+/// If this CPU lacks `isa` ([`Isa::supported`]).
+pub(super) fn dispatch<const W: usize, O: StepObserver>(
+    isa: Isa,
+    lanes: &mut [Lane<'_>],
+    num: &Numerics,
+    observer: &mut O,
+) -> Vec<RunStats> {
+    let lacks = || -> ! { panic!("this CPU cannot run the {isa} kernel") };
+    match isa {
+        #[cfg(target_arch = "x86_64")]
+        Isa::V4 => V4::new().unwrap_or_else(|| lacks()).kernel::<W, O>(lanes, num, observer),
+        #[cfg(target_arch = "x86_64")]
+        Isa::V3 => V3::new().unwrap_or_else(|| lacks()).kernel::<W, O>(lanes, num, observer),
+        _ => {
+            assert!(isa.supported(), "this CPU cannot run the {isa} kernel");
+            Baseline.kernel::<W, O>(lanes, num, observer)
+        }
+    }
+}
+
+/// The build target's baseline.
+#[derive(Clone, Copy)]
+pub(super) struct Baseline;
+
+#[inline(never)]
+fn rhs_baseline<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
+    par: &Params<W>,
+    x: &State<W>,
+    d: &<DiskInput as Lanes>::Soa<W>,
+    w: &[f64; W],
+    out: &mut State<W>,
+    aux: &mut AuxSoa<W>,
+) {
+    par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
+}
+
+impl Level for Baseline {
+    const ISA: Isa = Isa::Baseline;
+
+    fn kernel<const W: usize, O: StepObserver>(
+        self,
+        lanes: &mut [Lane<'_>],
+        num: &Numerics,
+        observer: &mut O,
+    ) -> Vec<RunStats> {
+        kernel::<W, O, Self>(self, lanes, num, observer)
+    }
+
+    #[inline(always)]
+    fn rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
+        self,
+        par: &Params<W>,
+        x: &State<W>,
+        d: &<DiskInput as Lanes>::Soa<W>,
+        w: &[f64; W],
+        out: &mut State<W>,
+        aux: &mut AuxSoa<W>,
+    ) {
+        rhs_baseline::<W, L, CLOSED, TERMS>(par, x, d, w, out, aux)
+    }
+}
+
+/// A level above the baseline: the token type `$t` (made only by `new`, on a
+/// CPU that has `$isa`), its kernel `$kernel` and right-hand side `$rhs`
+/// compiled with `$features`.
+macro_rules! x86_level {
+    ($(#[$doc:meta])* $t:ident, $isa:expr, $kernel:ident, $rhs:ident, $features:literal) => {
+        $(#[$doc])*
+        #[cfg(target_arch = "x86_64")]
+        #[derive(Clone, Copy)]
+        pub(super) struct $t(());
+
+        #[cfg(target_arch = "x86_64")]
+        impl $t {
+            /// The token, if this CPU has the level.
+            pub(super) fn new() -> Option<Self> {
+                $isa.supported().then_some($t(()))
+            }
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        fn $kernel<const W: usize, O: StepObserver>(
+            lv: $t,
+            lanes: &mut [Lane<'_>],
+            num: &Numerics,
+            observer: &mut O,
+        ) -> Vec<RunStats> {
+            kernel::<W, O, $t>(lv, lanes, num, observer)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        #[target_feature(enable = $features)]
+        #[inline(never)]
+        fn $rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
+            par: &Params<W>,
+            x: &State<W>,
+            d: &<DiskInput as Lanes>::Soa<W>,
+            w: &[f64; W],
+            out: &mut State<W>,
+            aux: &mut AuxSoa<W>,
+        ) {
+            par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
+        }
+
+        #[cfg(target_arch = "x86_64")]
+        impl Level for $t {
+            const ISA: Isa = $isa;
+
+            fn kernel<const W: usize, O: StepObserver>(
+                self,
+                lanes: &mut [Lane<'_>],
+                num: &Numerics,
+                observer: &mut O,
+            ) -> Vec<RunStats> {
+                debug_assert!($isa.supported());
+                // SAFETY: `self` exists only where the CPU has every feature
+                // of the level (`new`).
+                unsafe { $kernel::<W, O>(self, lanes, num, observer) }
+            }
+
+            #[inline(always)]
+            fn rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
+                self,
+                par: &Params<W>,
+                x: &State<W>,
+                d: &<DiskInput as Lanes>::Soa<W>,
+                w: &[f64; W],
+                out: &mut State<W>,
+                aux: &mut AuxSoa<W>,
+            ) {
+                debug_assert!($isa.supported());
+                // SAFETY: as for `kernel`: the token proves the features.
+                unsafe { $rhs::<W, L, CLOSED, TERMS>(par, x, d, w, out, aux) }
+            }
+        }
+    };
+}
+
+x86_level!(
+    /// x86-64-v3: AVX2 and FMA.
+    V3,
+    Isa::V3,
+    kernel_v3,
+    rhs_v3,
+    "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c"
+);
+x86_level!(
+    /// x86-64-v4: v3 and AVX-512.
+    V4,
+    Isa::V4,
+    kernel_v4,
+    rhs_v4,
+    "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,avx512f,avx512bw,avx512cd,avx512dq,avx512vl"
+);
