@@ -86,7 +86,7 @@ fn end_to_end(c: &mut Criterion) {
         b.iter(|| {
             let mut opts = RunOptions::for_study(&study);
             opts.out_dir = dir.clone();
-            opts.force = true;
+            opts.existing = cfp_mc::runner::Existing::Replace;
             opts.threads = Some(2);
             opts.progress = Progress::Quiet;
             run_study(&study, &opts).unwrap()

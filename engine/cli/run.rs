@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use crate::output::Shard;
-use crate::runner::{run_study, Progress, RunOptions};
+use crate::runner::{run_study, Existing, Progress, RunOptions};
 use crate::study::Overrides;
 
 /// `run` arguments.
@@ -69,8 +69,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     }
     opts.threads = args.threads;
     opts.lanes = args.lanes.map(super::Lanes::width);
-    opts.force = args.force;
-    opts.resume = args.resume;
+    opts.existing = match (args.resume, args.force) {
+        (true, _) => Existing::Resume,
+        (_, true) => Existing::Replace,
+        _ => Existing::Refuse,
+    };
     opts.shard = args.shard;
     if let Some(p) = args.part_runs {
         if p == 0 {

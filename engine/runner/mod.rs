@@ -49,6 +49,20 @@ pub const GIT_COMMIT: &str = env!("CFP_MC_GIT_COMMIT");
 /// The CPU vector features the engine was built for (`avx2,fma,avx512f,…`).
 pub const TARGET_FEATURES: &str = env!("CFP_MC_TARGET_FEATURES");
 
+/// What a run does with a study already in its folder.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Existing {
+    /// Refuse it, naming `--resume` and `--force` (the default).
+    #[default]
+    Refuse,
+    /// Complete an interrupted study (`--resume`): keep the parts that are
+    /// intact and belong to the same spec, seed and engine version; redo
+    /// the rest.
+    Resume,
+    /// Replace the study folder, or this shard's parts (`--force`).
+    Replace,
+}
+
 /// How to run a study.
 #[derive(Clone, Debug)]
 pub struct RunOptions {
@@ -64,11 +78,8 @@ pub struct RunOptions {
     pub part_runs: u64,
     /// Progress display.
     pub progress: Progress,
-    /// Replace an existing study folder (or this shard's parts).
-    pub force: bool,
-    /// Complete an interrupted study: keep the parts that are intact and
-    /// belong to the same spec, seed and engine version; redo the rest.
-    pub resume: bool,
+    /// What to do with a study already in the folder.
+    pub existing: Existing,
     /// Run only this slice of the parts.
     pub shard: Option<Shard>,
 }
@@ -82,8 +93,7 @@ impl RunOptions {
             lanes: None,
             part_runs: 16384,
             progress: Progress::Auto,
-            force: false,
-            resume: false,
+            existing: Existing::Refuse,
             shard: None,
         }
     }
@@ -219,9 +229,6 @@ pub struct RunReport {
 pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError> {
     let start = Instant::now();
     let folder = StudyFolder::new(&opts.out_dir);
-    if opts.resume && opts.force {
-        return Err(RunError::Options("--resume keeps parts and --force replaces them: pass one".into()));
-    }
     if let Some(m) = study.missing_trace_run() {
         return Err(RunError::Options(m));
     }
@@ -255,7 +262,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         folder: &folder,
         plan: &plan,
         lanes,
-        resume: opts.resume,
+        resume: opts.existing == Existing::Resume,
         vouched: &vouched,
     };
     let (summary, parts) = if study.is_rare() {
@@ -340,9 +347,9 @@ fn open_folder(
     let manifest_path = plan.manifest_path(folder);
     let asked = manifest_of(study, &plan, 0, &[], false);
     if let Some(s) = plan.shard {
-        shard_fits(folder, &found, s, opts.force)?;
+        shard_fits(folder, &found, s, opts.existing == Existing::Replace)?;
     }
-    let found = if plan.shard.is_some() && opts.force && found.iter().any(|(p, _)| *p == folder.manifest()) {
+    let found = if plan.shard.is_some() && opts.existing == Existing::Replace && found.iter().any(|(p, _)| *p == folder.manifest()) {
         // A shard forced into a whole study: the whole study goes (its
         // manifest and summary would count rows the shards replace).
         folder::force_clear(folder, &found, None)?;
@@ -350,14 +357,14 @@ fn open_folder(
     } else {
         found
     };
-    if !opts.force {
+    if opts.existing != Existing::Replace {
         for (path, m) in &found {
             if let Some(what) = asked.identity_mismatch(m) {
                 return Err(RunError::Mismatch { path: path.display().to_string(), what });
             }
         }
         match found.iter().find(|(p, _)| *p == manifest_path) {
-            Some((_, m)) if opts.resume => plan.part_runs = m.part_runs.max(1),
+            Some((_, m)) if opts.existing == Existing::Resume => plan.part_runs = m.part_runs.max(1),
             Some(_) => {
                 return Err(RunError::Exists {
                     path: dir.display().to_string(),
@@ -391,7 +398,7 @@ fn open_folder(
     }
     // The parts the study's manifest vouches for (by digest), for `--resume`.
     let vouched = match found.into_iter().find(|(p, _)| *p == manifest_path) {
-        Some((_, m)) if opts.resume => m.parts,
+        Some((_, m)) if opts.existing == Existing::Resume => m.parts,
         _ => Vec::new(),
     };
     manifest_of(study, &plan, lanes.lanes(), &[], false).write(&manifest_path)?;

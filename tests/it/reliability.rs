@@ -4,13 +4,12 @@
 //! complete parts; bad arguments exit 2 and create nothing; shards add up to
 //! the whole study.
 
-mod common;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-use common::{rows, temp_dir};
+use crate::common::{rows, temp_dir};
 
 const BIN: &str = env!("CARGO_BIN_EXE_cfp-mc");
 

@@ -1,8 +1,7 @@
 //! The paper's results and docs/model.md §11: Table 1, the reference table, the linear
 //! check, step-size convergence, and pole placement.
 
-mod common;
-use common::{close, paper_case, single, study};
+use crate::common::{close, paper_case, single, study};
 
 use cfp_mc::model::linear::{gap_response, two_dof_modes, TABLE1, TABLE2};
 use cfp_mc::model::{Params, Plant};

@@ -3,15 +3,10 @@
 //! One module per group: data destroyed, wrong answers accepted silently,
 //! panics and hangs, messages and manners.
 
-mod common;
 
-#[path = "hostile/answers.rs"]
 mod answers;
-#[path = "hostile/data.rs"]
 mod data;
-#[path = "hostile/manners.rs"]
 mod manners;
-#[path = "hostile/panics.rs"]
 mod panics;
 
 use std::path::{Path, PathBuf};
@@ -34,7 +29,7 @@ pub fn cfp(dir: &Path, args: &[&str]) -> Output {
 
 /// A fresh folder for attack `tag`, with `tiny.toml` in it.
 pub fn arena(tag: &str) -> PathBuf {
-    let d = common::temp_dir(&format!("hostile-{tag}"));
+    let d = crate::common::temp_dir(&format!("hostile-{tag}"));
     std::fs::write(d.join("tiny.toml"), TINY).unwrap();
     d
 }
@@ -46,5 +41,5 @@ pub fn err(o: &Output) -> String {
 
 /// Rows in the parts of study folder `dir`.
 pub fn row_count(dir: &Path) -> usize {
-    common::rows(dir).len()
+    crate::common::rows(dir).len()
 }

@@ -4,7 +4,6 @@
 //! width and after a resume; sequential stopping of plain Monte Carlo; and
 //! the study-file rules of `method` and `target_rel_ci`.
 
-mod common;
 
 use cfp_mc::integrate::lanes::LaneWidth;
 use cfp_mc::output::Summary;
@@ -39,9 +38,9 @@ fn with(lines: &str, runs: u64) -> String {
 }
 
 fn run(text: &str, tag: &str, threads: usize, lanes: usize, part_runs: u64) -> (std::path::PathBuf, Summary) {
-    let study: Study = common::study(text);
+    let study: Study = crate::common::study(text);
     let mut opts = RunOptions::for_study(&study);
-    opts.out_dir = common::temp_dir(tag);
+    opts.out_dir = crate::common::temp_dir(tag);
     opts.threads = Some(threads);
     opts.lanes = Some(LaneWidth::from_lanes(lanes).unwrap());
     opts.part_runs = part_runs;
@@ -90,7 +89,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     assert!(!sse.levels.is_empty() && sse.levels.iter().all(|&c| c < 0.0), "{sse:?}");
     // Every row records its stage, level, weight and badness; the weights
     // of the draws reproduce the estimate.
-    let rows = common::rows(&dir);
+    let rows = crate::common::rows(&dir);
     assert_eq!(rows.len() as u64, is.runs_used);
     let names = cfp_mc::output::parquet::RARE_COLUMNS;
     let schema = first_schema(&dir);
@@ -137,7 +136,7 @@ fn rare_rows_are_the_same_on_any_threads_and_lanes_and_after_a_resume() {
         let text = with(&format!("method = \"{method}\"\nlevel_runs = 200"), 1500);
         let (a, sa) = run(&text, &format!("{method}-t1"), 1, 4, 16384);
         let (b, sb) = run(&text, &format!("{method}-t2"), 2, 8, 16384);
-        assert_eq!(common::rows(&a), common::rows(&b), "{method}");
+        assert_eq!(crate::common::rows(&a), crate::common::rows(&b), "{method}");
         assert_eq!(sa, sb, "{method}");
         // Lose the later parts, as a killed run would, and resume.
         let mut parts: Vec<_> = std::fs::read_dir(b.join("parts")).unwrap().flatten().map(|e| e.path()).collect();
@@ -146,17 +145,17 @@ fn rare_rows_are_the_same_on_any_threads_and_lanes_and_after_a_resume() {
         for p in &parts[parts.len() / 2..] {
             std::fs::remove_file(p).unwrap();
         }
-        let study = common::study(&text);
+        let study = crate::common::study(&text);
         let opts = RunOptions {
             out_dir: b.clone(),
             threads: Some(2),
-            resume: true,
+            existing: cfp_mc::runner::Existing::Resume,
             progress: Progress::Quiet,
             ..RunOptions::for_study(&study)
         };
         let rep = run_study(&study, &opts).unwrap();
         assert_eq!(rep.kept_parts as usize, parts.len() / 2, "{method}");
-        assert_eq!(common::rows(&a), common::rows(&b), "{method} resumed");
+        assert_eq!(crate::common::rows(&a), crate::common::rows(&b), "{method} resumed");
         assert_eq!(rep.summary, sa, "{method} resumed");
     }
 }
@@ -167,7 +166,7 @@ fn plain_monte_carlo_stops_once_its_interval_is_tight() {
     let (a, s1) = run(&text, "mc-stop-1", 1, 4, 2000);
     let (b, s2) = run(&text, "mc-stop-2", 2, 8, 2000);
     assert_eq!(s1, s2);
-    assert_eq!(common::rows(&a), common::rows(&b));
+    assert_eq!(crate::common::rows(&a), crate::common::rows(&b));
     assert_eq!(s1.stopped_because, "target_rel_ci");
     assert!(s1.runs_used < 100_000 && s1.runs_used % 2000 == 0, "{}", s1.runs_used);
     let [lo, hi] = s1.failure_probability_ci95;
@@ -201,8 +200,8 @@ fn the_study_file_rules_of_method_and_target() {
     let no_vary = E2E[..E2E.find("[vary]").unwrap()].replace("seed = 7\n", "seed = 7\nmethod = \"subset\"\n");
     assert!(parse_study(&no_vary, "s").unwrap_err().to_string().contains("there are none"));
     // A shard of a study that decides as it goes is refused before anything is written.
-    let study = common::study(&with("method = \"importance\"", 1000));
-    let out = common::temp_dir("rare-shard").join("x");
+    let study = crate::common::study(&with("method = \"importance\"", 1000));
+    let out = crate::common::temp_dir("rare-shard").join("x");
     let opts = RunOptions {
         out_dir: out.clone(),
         shard: Some(cfp_mc::output::Shard { index: 1, count: 2 }),

@@ -13,7 +13,7 @@
 //! patterns in run order), so a change that adds a column leaves the others'
 //! digests as they were; a digest line names what it covers. After a change
 //! that is meant to change results, re-record with
-//! `CFP_MC_RECORD_DIGESTS=1 cargo test --release --test digests` and say why in the
+//! `CFP_MC_RECORD_DIGESTS=1 cargo test --release --test it digests::` and say why in the
 //! commit.
 
 use std::collections::BTreeMap;

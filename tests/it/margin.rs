@@ -1,6 +1,5 @@
 //! docs/model.md §12: the per-run linear stability margin.
 
-mod common;
 
 use cfp_mc::integrate::margin;
 use cfp_mc::study::Sampler;
@@ -13,7 +12,7 @@ fn length_run(length_mm: f64, closed: bool) -> cfp_mc::integrate::Margin {
         "[study]\nname = \"m\"\nruns = 1\n[controller]\nenabled = {closed}\n\
          [vary]\nlength_mm = {{ dist = \"uniform\", lo = {length_mm}, hi = {length_mm} }}\n"
     );
-    let st = common::study(&text);
+    let st = crate::common::study(&text);
     let sampler = Sampler::new(&st).unwrap();
     let run = sampler.prepare(0, true).unwrap();
     margin(&run.model)
@@ -48,7 +47,7 @@ fn the_passive_slider_has_no_equilibrium_out_of_contact_with_forces() {
 #[test]
 fn the_passive_slider_without_forces_is_stable_at_fh0() {
     let text = "[study]\nname = \"m\"\nruns = 1\n[controller]\nenabled = false\n[forces]\nenabled = false\n";
-    let st = common::study(text);
+    let st = crate::common::study(text);
     let run = Sampler::new(&st).unwrap().prepare(0, true).unwrap();
     let m = margin(&run.model);
     assert!((m.equilibrium_gap - 2.35e-9).abs() < 1e-15, "{m:?}");
@@ -74,7 +73,7 @@ fn margins_agree_with_the_time_domain_growth_and_decay_rates() {
              [vary]\nlength_mm = {{ dist = \"uniform\", lo = {l}, hi = {l} }}\n",
             l = 0.5 * f
         );
-        let st = common::study(&text);
+        let st = crate::common::study(&text);
         let sampler = Sampler::new(&st).unwrap();
         let traced = cfp_mc::runner::trace_run(&sampler, 0, true, 1).unwrap();
         let m = margin(&traced.run.model);
@@ -92,7 +91,7 @@ fn margins_agree_with_the_time_domain_growth_and_decay_rates() {
 
 /// The margin of run 0 of `text`.
 fn margin_of(text: &str) -> cfp_mc::integrate::Margin {
-    let st = common::study(text);
+    let st = crate::common::study(text);
     let sampler = Sampler::new(&st).unwrap();
     margin(&sampler.prepare(0, true).unwrap().model)
 }
@@ -116,7 +115,7 @@ fn an_amplifier_limit_leaves_the_margin_of_a_slider_that_flies_inside_it() {
     // A rail below its flying point (4.46 V at its equilibrium) cannot hold
     // it: no equilibrium, so `unstable`.
     let x = free.equilibrium.expect("it flies");
-    let st = common::study(corrected);
+    let st = crate::common::study(corrected);
     let v = Sampler::new(&st).unwrap().prepare(0, true).unwrap().model.rhs(&x, &Default::default(), 0.0).1.v;
     assert!((v - 4.458).abs() < 0.01, "flies at {v} V");
     let short = margin_of(&format!("{corrected}[controller]\nv_max_v = 4.0\n"));
@@ -140,7 +139,7 @@ fn passive_gaps_of_4_to_8_nm_keep_their_margins_under_the_limit() {
              [vary]\nfh0_nm = {{ dist = \"uniform\", lo = 4.0, hi = 8.0 }}\nbias_v = {{ dist = \"uniform\", lo = 0.0, hi = 1.0 }}\n"
         )
     };
-    let (free, limited) = (common::study(&text("")), common::study(&text("v_max_v = 40.0")));
+    let (free, limited) = (crate::common::study(&text("")), crate::common::study(&text("v_max_v = 40.0")));
     let (sf, sl) = (Sampler::new(&free).unwrap(), Sampler::new(&limited).unwrap());
     let mut inside = 0;
     for id in 0..32 {

@@ -2,7 +2,6 @@
 //! run's statistics equal its Parquet row bit for bit, and its time series
 //! agrees with the scalar oracle's.
 
-mod common;
 
 use std::sync::atomic::AtomicU64;
 
@@ -40,7 +39,7 @@ bias_v = { dist = "uniform", lo = 0.0, hi = 1.0 }
 
 #[test]
 fn a_traced_run_has_its_rows_statistics_bit_for_bit() {
-    let study = common::study(SPEC);
+    let study = crate::common::study(SPEC);
     let sampler = Sampler::new(&study).unwrap();
     let ids: Vec<u64> = (0..study.total_runs()).collect();
     for width in [LaneWidth::W4, LaneWidth::W8] {
@@ -56,7 +55,7 @@ fn a_traced_run_has_its_rows_statistics_bit_for_bit() {
 
 #[test]
 fn trace_rows_match_the_oracle() {
-    let study = common::study(SPEC);
+    let study = crate::common::study(SPEC);
     let sampler = Sampler::new(&study).unwrap();
     for id in [0, 5] {
         let traced = trace_run(&sampler, id, true, 1).unwrap();
@@ -80,7 +79,7 @@ fn trace_rows_match_the_oracle() {
 
 #[test]
 fn decimation_keeps_every_nth_step_start() {
-    let study = common::study(SPEC);
+    let study = crate::common::study(SPEC);
     let sampler = Sampler::new(&study).unwrap();
     let all = trace_run(&sampler, 3, true, 1).unwrap();
     let tenth = trace_run(&sampler, 3, true, 10).unwrap();

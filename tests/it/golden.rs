@@ -1,8 +1,7 @@
 //! tests/golden: three runs away from the nominal point, within 2 % or 0.002 nm
 //! (0.005 V for voltages), whichever is larger.
 
-mod common;
-use common::{close, single};
+use crate::common::{close, single};
 
 fn check(path: &str, want: [f64; 11]) {
     let text = std::fs::read_to_string(path).unwrap();

@@ -4,7 +4,6 @@
 //! sampled margin against the time domain, the noise density against dt, and
 //! the study file's checks.
 
-mod common;
 
 use cfp_mc::control::{DigitalLoop, LoopSettings, LoopState};
 use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
@@ -12,7 +11,7 @@ use cfp_mc::integrate::margin;
 use cfp_mc::output::parquet::F64_STATS;
 use cfp_mc::stats::Status;
 use cfp_mc::study::{PreparedRun, Sampler};
-use common::{paper_case, single, study};
+use crate::common::{paper_case, single, study};
 
 fn with_loop(text: &str, body: &str) -> String {
     format!("{text}[loop]\n{body}\n")
@@ -35,7 +34,7 @@ fn the_kernel_runs_the_sampled_loop_as_the_oracle() {
     let mut runs: Vec<PreparedRun> = (0..12).map(|i| sampler.prepare(i, true).unwrap()).collect();
     assert!(runs[0].model.digital_loop.is_some());
     let mut oracle_runs = runs.clone();
-    let oracle: Vec<_> = oracle_runs.iter_mut().map(|r| common::simulate_prepared(r, &num)).collect();
+    let oracle: Vec<_> = oracle_runs.iter_mut().map(|r| crate::common::simulate_prepared(r, &num)).collect();
     let mut batched = Vec::new();
     for chunk in runs.chunks_mut(8) {
         let mut lanes: Vec<Lane> = chunk.iter_mut().map(|r| Lane::new(&r.model, &mut r.noise, &num)).collect();

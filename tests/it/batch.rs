@@ -1,7 +1,6 @@
 //! The batched lane kernel against the single-run reference path, lane
 //! isolation, and identical output across thread counts and lane widths.
 
-mod common;
 
 use cfp_mc::integrate::isa::Isa;
 use cfp_mc::integrate::lanes::{simulate_lanes, simulate_lanes_at, Lane};
@@ -83,13 +82,13 @@ fn lanes<const W: usize>(runs: &mut [PreparedRun], num: &cfp_mc::integrate::Nume
 #[test]
 fn lanes_match_the_reference_path() {
     for text in [MIXED.to_string(), MIXED.replace("[sensor]", "[air_bearing]\nlaw = \"paper\"\n[sensor]")] {
-        let st = common::study(&text);
+        let st = crate::common::study(&text);
         let sampler = Sampler::new(&st).unwrap();
         let num = st.numerics();
         for closed in [true, false] {
             let mut a: Vec<PreparedRun> = (0..st.total_runs()).map(|i| sampler.prepare(i, closed).unwrap()).collect();
             let mut b = a.clone();
-            let reference: Vec<RunStats> = b.iter_mut().map(|r| common::simulate_prepared(r, &num)).collect();
+            let reference: Vec<RunStats> = b.iter_mut().map(|r| crate::common::simulate_prepared(r, &num)).collect();
             let batched = lanes::<8>(&mut a, &num);
             if closed {
                 assert!(reference.iter().any(|s| s.status == Status::Ok));
@@ -103,7 +102,7 @@ fn lanes_match_the_reference_path() {
 
 #[test]
 fn lane_widths_give_identical_statistics() {
-    let st = common::study(MIXED);
+    let st = crate::common::study(MIXED);
     let sampler = Sampler::new(&st).unwrap();
     let num = st.numerics();
     let runs: Vec<PreparedRun> = (0..st.total_runs()).map(|i| sampler.prepare(i, true).unwrap()).collect();
@@ -119,7 +118,7 @@ fn lane_widths_give_identical_statistics() {
 /// multiply-adds round once at every level.
 #[test]
 fn kernel_levels_give_identical_statistics() {
-    let st = common::study(MIXED);
+    let st = crate::common::study(MIXED);
     let sampler = Sampler::new(&st).unwrap();
     let num = st.numerics();
     let levels = Isa::available();
@@ -152,7 +151,7 @@ fn kernel_levels_give_identical_statistics() {
 fn a_diverging_lane_leaves_its_neighbours_alone() {
     // From rest with the disk there at once: faded in, the feature below
     // only pushes the slider into contact.
-    let st = common::study(&MIXED.replace("settle_ms = 0.1", "settle_ms = 0.1\nstart = \"rest\"\nfade_in_ms = 0"));
+    let st = crate::common::study(&MIXED.replace("settle_ms = 0.1", "settle_ms = 0.1\nstart = \"rest\"\nfade_in_ms = 0"));
     let sampler = Sampler::new(&st).unwrap();
     let num = st.numerics();
     let good: Vec<PreparedRun> = (0..3).map(|i| sampler.prepare(i, true).unwrap()).collect();
@@ -171,7 +170,7 @@ fn a_diverging_lane_leaves_its_neighbours_alone() {
 /// model `Sampler::prepare(id, false)` builds.
 #[test]
 fn open_loop_twin_is_the_prepared_open_run() {
-    let st = common::study(MIXED);
+    let st = crate::common::study(MIXED);
     let sampler = Sampler::new(&st).unwrap();
     for id in 0..st.total_runs() {
         let mut twin = sampler.prepare(id, true).unwrap();

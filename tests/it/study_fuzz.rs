@@ -7,10 +7,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 const SPECS: [&str; 4] = [
-    include_str!("../specs/default.toml"),
-    include_str!("../specs/yield-baseline.toml"),
-    include_str!("../specs/bias-sweep.toml"),
-    include_str!("../specs/paper-fig20.toml"),
+    include_str!("../../specs/default.toml"),
+    include_str!("../../specs/yield-baseline.toml"),
+    include_str!("../../specs/bias-sweep.toml"),
+    include_str!("../../specs/paper-fig20.toml"),
 ];
 
 const PIECES: [&str; 24] = [

@@ -2,7 +2,6 @@
 //! the disk fading in, or from rest; the capture columns; and that the start
 //! is gone from the answer (yields do not move with `settle_ms`).
 
-mod common;
 
 use cfp_mc::output::Summary;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
@@ -22,12 +21,12 @@ fn nominal_corrected(bias: f64, start: &str) -> String {
 #[test]
 fn the_nominal_corrected_slider_flies_from_equilibrium_and_snaps_in_from_rest() {
     for (bias, volts) in [(0.95, 21.2), (1.0, 23.4)] {
-        let s = common::single(&nominal_corrected(bias, "equilibrium"), 0, true);
+        let s = crate::common::single(&nominal_corrected(bias, "equilibrium"), 0, true);
         assert_eq!(s.status, Status::Ok, "{bias} V: {s:?}");
         assert!(s.v_rms_v < 0.01, "{bias} V: v_rms {} V", s.v_rms_v);
         assert!((s.v_mean_v - volts).abs() < 0.05, "{bias} V flies at {} V", s.v_mean_v);
         assert!(s.first_contact_us.is_nan() && !s.in_contact_at_end);
-        let r = common::single(&nominal_corrected(bias, "rest"), 0, true);
+        let r = crate::common::single(&nominal_corrected(bias, "rest"), 0, true);
         assert_eq!(r.status, Status::Contact, "{bias} V from rest: {r:?}");
         assert!(r.contact_events > 100, "a bouncing contact it never leaves: {r:?}");
         assert!(r.first_contact_us < 10.0, "the switch-on snaps it in: {} µs", r.first_contact_us);
@@ -40,7 +39,7 @@ fn the_nominal_corrected_slider_flies_from_equilibrium_and_snaps_in_from_rest() 
 #[test]
 fn the_nominal_paper_slider_on_a_flat_disk_is_unchanged_by_the_start() {
     let text = |start: &str| format!("[study]\nname = \"p\"\nruns = 1\nduration_ms = 0.5\nstart = \"{start}\"\n");
-    let (a, b) = (common::single(&text("rest"), 0, true), common::single(&text("equilibrium"), 0, true));
+    let (a, b) = (crate::common::single(&text("rest"), 0, true), crate::common::single(&text("equilibrium"), 0, true));
     for (name, get) in cfp_mc::output::parquet::F64_STATS {
         let (x, y) = (get(&a), get(&b));
         let same = (x.is_nan() && y.is_nan()) || (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1e-3);
@@ -64,12 +63,12 @@ fn a_sampled_loop_starts_at_its_equilibrium() {
          [vary]\nk_t_n_per_m = {{ dist = \"choice\", values = [3.3e5] }}\nfh0_nm = {{ dist = \"choice\", values = [2.45] }}\n\
          length_mm = {{ dist = \"choice\", values = [0.51] }}\n"
     );
-    let st = common::study(&text);
+    let st = crate::common::study(&text);
     let run = cfp_mc::study::Sampler::new(&st).unwrap().prepare(0, true).unwrap();
     let m = cfp_mc::integrate::margin(&run.model);
     assert!(m.margin_per_s > 0.0, "{m:?}");
     assert!(m.equilibrium.unwrap().iter().any(|x| x.abs() > 1e-12), "{m:?}");
-    let s = common::single(&text, 0, true);
+    let s = crate::common::single(&text, 0, true);
     assert_eq!(s.status, Status::Ok, "{s:?}");
     assert!(s.v_rms_v < 1e-6 && s.fhm_rms_nm < 1e-6, "{s:?}");
     // With a disk and bumps, the kernel against the oracle.
@@ -78,11 +77,11 @@ fn a_sampled_loop_starts_at_its_equilibrium() {
          [disk.random]\nwaviness_rms_nm = 0.3\n[disk.bumps]\nbumps_per_mm = 2.0\n"
     )
     .replace("runs = 1\n", "runs = 4\n");
-    let st = common::study(&text);
+    let st = crate::common::study(&text);
     let sampler = cfp_mc::study::Sampler::new(&st).unwrap();
     for id in 0..4 {
         let kernel = cfp_mc::runner::trace_run(&sampler, id, true, 1000).unwrap().stats;
-        let oracle = common::single(&text, id, true);
+        let oracle = crate::common::single(&text, id, true);
         // The oracle simulates; the margin columns are the runner's.
         let simulated = |n: &&str| !["margin_per_s", "critical_mode_khz", "critical_zeta"].contains(n);
         assert_eq!(kernel.contact_events, oracle.contact_events, "run {id}");
@@ -97,7 +96,7 @@ fn a_sampled_loop_starts_at_its_equilibrium() {
 /// `study`'s runs through the runner, into a fresh folder; its summary.
 fn summary_of(study: &Study, tag: &str) -> (std::path::PathBuf, Summary) {
     let mut opts = RunOptions::for_study(study);
-    opts.out_dir = common::temp_dir(tag);
+    opts.out_dir = crate::common::temp_dir(tag);
     opts.progress = Progress::Quiet;
     let rep = run_study(study, &opts).unwrap_or_else(|e| panic!("{tag}: {e}"));
     (opts.out_dir, rep.summary)
@@ -120,7 +119,7 @@ fn shipped(name: &str, runs: u64, settle_ms: Option<f64>) -> Study {
         )
         .replace(&format!("settle_ms = {settle:?}\n"), &format!("settle_ms = {new_settle}\n"))
         .replace("trace_runs = [0]", "trace_runs = []");
-    let st = common::study(&text);
+    let st = crate::common::study(&text);
     assert!(((st.duration - st.settle) - (duration - settle) * 1e-3).abs() < 1e-12, "{name}: the window is kept");
     st.with_overrides(cfp_mc::study::Overrides { runs: Some(runs), seed: None }).unwrap()
 }

@@ -1,7 +1,6 @@
 //! docs/model.md §13: the physics options, each against a limit case, the refusals,
 //! and the corrected values in `check --json`.
 
-mod common;
 
 use std::process::Command;
 
@@ -73,7 +72,7 @@ fn damping_ratios_give_the_fraction_of_critical() {
     assert!((plant.c_c - 2.0 * 0.01 * (c.k_c * c.m).sqrt()).abs() < 1e-15);
     assert!((plant.c_t - 2.0 * 0.02 * (p.slider.k_t * p.slider.mass).sqrt()).abs() < 1e-15);
     // ζ = 0 is the undamped default, row for row.
-    let rows = |extra: &str| common::single(&format!("{}{extra}", common::paper_case(0.2, true, true, 0.5)), 0, true);
+    let rows = |extra: &str| crate::common::single(&format!("{}{extra}", crate::common::paper_case(0.2, true, true, 0.5)), 0, true);
     assert_eq!(format!("{:?}", rows("[cantilever]\nzeta_c = 0.0\n")), format!("{:?}", rows("")));
 }
 
@@ -121,7 +120,7 @@ fn less_tip_takes_the_tip_off_the_body_and_a_light_tip_changes_nothing() {
 fn the_design_follows_the_plant_it_controls() {
     // Corrected physics: the design's B carries the body reaction, and the
     // nominal closed loop is stable (the controller inverts the right model).
-    let st = common::study("[study]\nname = \"c\"\nruns = 1\nphysics = \"corrected\"\n");
+    let st = crate::common::study("[study]\nname = \"c\"\nruns = 1\nphysics = \"corrected\"\n");
     let sampler = Sampler::new(&st).unwrap();
     let d = sampler.point_design(0).unwrap();
     let plant = Plant::new(&st.base.params, &st.base.params);
@@ -130,7 +129,7 @@ fn the_design_follows_the_plant_it_controls() {
     let run = sampler.prepare(0, true).unwrap();
     assert!(margin(&run.model).margin_per_s > 0.0);
     // The same plant with the paper's tip-force design is wrong about B.
-    let paper = common::study("[study]\nname = \"p\"\nruns = 1\n");
+    let paper = crate::common::study("[study]\nname = \"p\"\nruns = 1\n");
     let pd = Sampler::new(&paper).unwrap().point_design(0).unwrap().clone();
     assert_eq!((pd.b[1], pd.b[3]), (0.0, 0.0));
 }

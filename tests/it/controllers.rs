@@ -3,14 +3,13 @@
 //! nominal point; the integral law removes a static offset under mismatch;
 //! a calibration with no errors is the per-run design bit for bit.
 
-mod common;
 
 use cfp_mc::control::{ControllerDesign, ControllerSettings, Law};
 use cfp_mc::integrate::margin;
 use cfp_mc::model::{Params, Plant};
 use cfp_mc::stats::Status;
 use cfp_mc::study::Sampler;
-use common::{paper_case, single, study};
+use crate::common::{paper_case, single, study};
 
 const LAWS: [&str; 4] = ["paper", "boundary_layer", "integral", "disturbance_observer"];
 

@@ -1,0 +1,30 @@
+//! The integration tests, as one binary: each test file used to be a binary
+//! of its own, linking arrow, parquet and plotters again (ripgrep's layout).
+//! Data they read stays beside them: `tests/data/` (digests), `tests/golden/`
+//! (the runs away from the nominal point).
+
+mod common;
+
+mod batch;
+mod check;
+mod compare;
+mod controllers;
+mod digests;
+mod digital_loop;
+mod docs;
+mod folder_safety;
+mod golden;
+mod hostile;
+mod layers;
+mod margin;
+mod paper;
+mod physics;
+mod rare;
+mod reliability;
+mod report;
+mod start;
+mod study_errors;
+mod study_fuzz;
+mod study_run;
+mod trace;
+mod validate;
