@@ -32,7 +32,7 @@ fn main() {
     for name in names {
         let study = parse_study(&spec(&name), &name).expect("valid spec");
         let sampler = Sampler::new(&study).expect("designed");
-        let mut runs: Vec<PreparedRun> = (0..study.runs).map(|i| sampler.prepare(i, true).expect("run")).collect();
+        let mut runs: Vec<PreparedRun> = (0..study.runs()).map(|i| sampler.prepare(i, true).expect("run")).collect();
         let done = workload(&mut runs, &study.numerics());
         println!("{name}: {done} runs × {} steps", study.steps());
     }

@@ -128,7 +128,7 @@ fn main() {
     let spec = common::paper_spec(n).replace("duration_ms = 0.0125", &format!("duration_ms = {steps_ms}"));
     let study = parse_study(&spec, "versus-c").expect("valid spec");
     let sampler = Sampler::new(&study).expect("designed");
-    let runs: Vec<PreparedRun> = (0..study.runs).map(|i| sampler.prepare(i, true).expect("run")).collect();
+    let runs: Vec<PreparedRun> = (0..study.runs()).map(|i| sampler.prepare(i, true).expect("run")).collect();
     let num = study.numerics();
     let dir = std::env::temp_dir().join(format!("cfp-mc-versus-c-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();

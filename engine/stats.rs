@@ -1,6 +1,8 @@
 //! Per-run statistics of docs/model.md §10, accumulated while stepping (no stored time
 //! series), and the run status.
 
+pub mod intervals;
+
 /// Outcome class of a run (docs/model.md §10); the worst wins, in this order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
 pub enum Status {

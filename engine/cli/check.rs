@@ -123,7 +123,7 @@ impl PhysicsView {
 /// The nominal slider of `study` under `settings`' physics.
 pub fn physics_view(study: &Study, settings: &RunSettings, label: &str) -> anyhow::Result<PhysicsView> {
     let model = nominal_model(study, settings)?;
-    let design = design_on(settings, &study.base)?;
+    let design = design_on(settings, study.base())?;
     let p = &settings.params;
     Ok(PhysicsView {
         label: label.to_string(),
@@ -146,15 +146,15 @@ pub fn physics_view(study: &Study, settings: &RunSettings, label: &str) -> anyho
 /// The nominal slider of `study` as it is, and under the paper's and the
 /// corrected physics (docs/model.md §13; damping as given).
 pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
-    let mut paper = study.base.clone();
+    let mut paper = study.base().clone();
     let d = crate::model::Params::default();
     paper.params.cantilever.compliance = d.cantilever.compliance;
     paper.params.cantilever.actuator = d.cantilever.actuator;
     paper.params.cantilever.tip_mass = d.cantilever.tip_mass;
     paper.params.slider.body_mass = d.slider.body_mass;
-    let mut corrected = study.base.clone();
+    let mut corrected = study.base().clone();
     corrected.params.correct();
-    let own = physics_view(study, &study.base, "study")?;
+    let own = physics_view(study, study.base(), "study")?;
     let mut views = Vec::new();
     for (label, s) in [("paper", paper), ("corrected", corrected)] {
         // Another physics of the study's slider is for comparison only: one
@@ -174,15 +174,15 @@ pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
 /// Run `check`; returns what to print on stdout.
 pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let study = read_study(&args.spec)?;
-    let base = &study.base;
+    let base = &study.base();
     let model = nominal_model(&study, base)?;
     let design = design_on(base, base)?;
-    let stab = check_dt(&model, study.dt).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let stab = check_dt(&model, study.dt()).map_err(|e| anyhow::anyhow!("{e}"))?;
     let views = physics_views(&study)?;
     let cant = model.plant.cantilever;
     let total = study.total_runs();
     let steps = study.steps();
-    let twins = if study.open_loop_baseline { 2 } else { 1 };
+    let twins = if study.open_loop_baseline() { 2 } else { 1 };
     let lane_steps = total * steps * twins;
     let rate = if args.no_calibrate { None } else { Some(calibrate(&study, args.threads)?) };
     let mut warnings = warnings(&study);
@@ -197,27 +197,27 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let modes: Vec<(f64, f64)> =
         design.as_ref().map(|d| d.plant_modes.iter().map(|m| (m.freq_hz / 1e3, m.zeta)).collect()).unwrap_or_default();
     let poles: Vec<(f64, f64)> = design.as_ref().map(|d| d.observer_eigenvalues.clone()).unwrap_or_default();
-    let varied: Vec<String> = study.vary.iter().map(|v| v.key.name()).collect();
+    let varied: Vec<String> = study.vary().iter().map(|v| v.key.name()).collect();
     if args.json {
         let v = json!({
-            "study": study.name,
+            "study": study.name(),
             "spec_hash": study.hash(),
             "points": study.points(),
-            "runs_per_point": study.runs,
+            "runs_per_point": study.runs(),
             "runs_total": total,
-            "open_loop_baseline": study.open_loop_baseline,
+            "open_loop_baseline": study.open_loop_baseline(),
             "steps_per_run": steps,
-            "dt_s": study.dt,
+            "dt_s": study.dt(),
             "lane_steps": lane_steps,
             "varied": varied,
-            "swept": study.sweep.iter().map(|s| s.key.name()).collect::<Vec<_>>(),
+            "swept": study.sweep().iter().map(|s| s.key.name()).collect::<Vec<_>>(),
             "nominal": params.iter().map(|(s, n, v)| json!({"section": s, "key": n, "value": v})).collect::<Vec<_>>(),
             "cantilever": {"k_c_n_per_m": cant.k_c, "b_m": cant.b, "m_kg": cant.m, "g_n_per_v": cant.g,
                            "f_c_khz": cant.frequency_hz() / 1e3},
             "physics": views.iter().map(PhysicsView::json).collect::<Vec<_>>(),
             "modes": modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
             "observer_poles": poles.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
-            "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt, "fastest": stab.source.to_string(),
+            "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt(), "fastest": stab.source.to_string(),
                     "lambda_max_rad_s": stab.lambda_max},
             "calibration_lane_steps_per_s": rate,
             "warnings": warnings,
@@ -226,16 +226,16 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         return Ok(serde_json::to_string_pretty(&v)? + "\n");
     }
     let mut o = String::new();
-    o.push_str(&format!("study {} ({}): valid\n\n", study.name, args.spec.display()));
+    o.push_str(&format!("study {} ({}): valid\n\n", study.name(), args.spec.display()));
     o.push_str(&format!(
         "runs       {} sweep point{} × {} runs = {} runs{}\n",
         study.points(),
         if study.points() == 1 { "" } else { "s" },
-        study.runs,
+        study.runs(),
         total,
-        if study.open_loop_baseline { ", each also open loop" } else { "" }
+        if study.open_loop_baseline() { ", each also open loop" } else { "" }
     ));
-    let e = &study.estimation;
+    let e = &study.estimation();
     if study.is_rare() || e.target_rel_ci.is_some() {
         o.push_str(&format!(
             "method     {}: at most {} runs{}{}\n",
@@ -248,17 +248,17 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     }
     o.push_str(&format!(
         "time       {} ms per run ({} ms settling), dt {} ns: {} steps; {:.3e} lane-steps in all\n",
-        study.duration * 1e3,
-        study.settle * 1e3,
-        study.dt * 1e9,
+        study.duration() * 1e3,
+        study.settle() * 1e3,
+        study.dt() * 1e9,
         steps,
         lane_steps as f64
     ));
     if !varied.is_empty() {
         o.push_str(&format!("varied     {}\n", varied.join(", ")));
     }
-    if !study.sweep.is_empty() {
-        let swept: Vec<String> = study.sweep.iter().map(|s| s.key.name()).collect();
+    if !study.sweep().is_empty() {
+        let swept: Vec<String> = study.sweep().iter().map(|s| s.key.name()).collect();
         o.push_str(&format!("swept      {}\n", swept.join(", ")));
     }
     o.push_str("\nnominal parameters (file units)\n");
@@ -292,10 +292,10 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     }
     o.push_str(&format!(
         "RK4         dt {} ns, stable up to {:.2} ns ({}): margin {:.1}×\n",
-        study.dt * 1e9,
+        study.dt() * 1e9,
         stab.dt_max() * 1e9,
         stab.source,
-        stab.dt_max() / study.dt
+        stab.dt_max() / study.dt()
     ));
     match (rate, estimate_s) {
         (Some(r), Some(s)) => o.push_str(&format!(
@@ -315,16 +315,16 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
 /// What a study may have left out that a drive would not.
 pub fn warnings(study: &Study) -> Vec<String> {
     let mut w = Vec::new();
-    let lp = &study.base.digital_loop;
-    if study.base.controller.enabled && lp.active() && lp.sample_rate == 0.0 {
+    let lp = &study.base().digital_loop;
+    if study.base().controller.enabled && lp.active() && lp.sample_rate == 0.0 {
         w.push(format!(
             "[loop] without sample_rate_mhz: the measurement and the voltage are held over each RK4 step, a \
              sample-and-hold at 1/dt = {:.0} MHz, so pass and fail depend on dt_ns (even for an ideal sensor); \
              set sample_rate_mhz to the drive's controller rate, a whole number of steps",
-            1e-6 / study.dt
+            1e-6 / study.dt()
         ));
     }
-    if study.base.controller.enabled && study.base.controller.v_max.is_none() {
+    if study.base().controller.enabled && study.base().controller.v_max.is_none() {
         w.push(
             "no amplifier limit ([controller] v_max_v): the control voltage is unbounded, as no drive's is; \
              runs that would saturate a real amplifier pass here"
@@ -348,7 +348,7 @@ fn settling_warning(study: &Study) -> anyhow::Result<Option<String>> {
         .into_par_iter()
         .map(|i| sampler.prepare(i, true).map(|r| margin(&r.model).margin_per_s))
         .collect::<Result<_, _>>()?;
-    let slow: Vec<f64> = margins.iter().copied().filter(|&m| !settles_within(m, study.settle)).collect();
+    let slow: Vec<f64> = margins.iter().copied().filter(|&m| !settles_within(m, study.settle())).collect();
     let share = slow.len() as f64 / n.max(1) as f64;
     if share < SLOW_SETTLING_WARN {
         return Ok(None);
@@ -358,7 +358,7 @@ fn settling_warning(study: &Study) -> anyhow::Result<Option<String>> {
         "settle_ms = {} is shorter than 3/margin for {:.0} % of {n} draws (the slowest decays at {:.3e} 1/s, \
          3/margin = {:.3} ms): what their start and the disk's fade-in leave is still in the statistics window; \
          a longer settle_ms, or more damping, removes it",
-        study.settle * 1e3,
+        study.settle() * 1e3,
         100.0 * share,
         slowest,
         3.0 / slowest * 1e3

@@ -162,7 +162,7 @@ mod tests {
     fn the_annotated_file_is_a_valid_study_naming_every_key() {
         let text = annotated();
         let study = crate::study::parse_study(&text, "keys").unwrap_or_else(|e| panic!("{e}"));
-        assert_eq!(study.name, "my-study");
+        assert_eq!(study.name(), "my-study");
         for &p in ParamKey::ALL {
             assert!(text.contains(&format!("# {} = ", p.name())), "{} missing", p.name());
         }

@@ -109,7 +109,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     });
     Ok(format!(
         "study {} -> {}{shard}\n{} runs in {:.2} s: {:.0} runs/s, {:.2} M lane-steps/s ({} threads, {} lanes, {})\n\n{}",
-        study.name,
+        study.name(),
         rep.out_dir.display(),
         rep.simulated_runs,
         rep.seconds,

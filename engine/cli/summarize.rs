@@ -29,7 +29,7 @@ pub fn run(args: &SummarizeArgs) -> anyhow::Result<String> {
     }
     Ok(format!(
         "study {} in {}: {} runs from {} parts; wrote summary.json and manifest.json\n\n{}",
-        rep.study.name,
+        rep.study.name(),
         args.dir.display(),
         rep.summary.runs,
         rep.parts,

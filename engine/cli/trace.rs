@@ -41,16 +41,13 @@ fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
     let study = crate::study::parse_study(&m.spec, &folder.manifest().display().to_string())?
         .with_overrides(crate::study::Overrides { runs: Some(m.runs_per_point), seed: Some(m.seed) })?;
     // The traces go into that folder, whatever its spec's [output] dir says.
-    Ok(crate::study::Study {
-        output: crate::study::OutputSettings { dir: Some(path.display().to_string()), ..study.output.clone() },
-        ..study
-    })
+    Ok(study.with_out_dir(path.display().to_string()))
 }
 
 /// The standard normal point of run `id` (its `u_<key>` columns) as the
 /// rare-event study folder `dir` recorded it in its rows.
 fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) -> anyhow::Result<Vec<f64>> {
-    let method = study.estimation.method.name();
+    let method = study.estimation().method.name();
     if !dir.is_dir() {
         return Err(super::BadInput(format!(
             "{} estimates by method = \"{method}\": its runs are chosen as it goes, so trace one from its study \
@@ -138,14 +135,14 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     let tmp_dir = out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(std::path::Path::new("."));
     write_parquet_atomic(&out, tmp_dir, &trace_schema(), &[batch], &file_metadata(&study))?;
     let mut text =
-        format!("study {} run {} ({} samples) -> {}\n", study.name, args.run_id, table.rows.len(), out.display());
+        format!("study {} run {} ({} samples) -> {}\n", study.name(), args.run_id, table.rows.len(), out.display());
     let inputs: Vec<String> =
         study.input_columns().iter().zip(&run.inputs).map(|(k, v)| format!("{} = {v}", k.name())).collect();
     if !inputs.is_empty() {
         text.push_str(&format!("inputs: {}\n", inputs.join(", ")));
     }
     text.push_str(&super::format_stats(&stats));
-    if study.open_loop_baseline {
+    if study.open_loop_baseline() {
         let o = trace_prepared(&sampler, prepared(false)?, u64::MAX)?.stats;
         text.push_str(&format!(
             "\nopen loop (controller off, same run): status {}, gap_min_nm {:.4}, contact_events {}, contact_time_us {:.1}\n",

@@ -2,11 +2,13 @@
 //! run, written atomically; `manifest.json`; `summary.json`; traces.
 
 pub mod causes;
+mod charts;
 pub mod compare;
 pub mod folder;
 pub mod layout;
 pub mod manifest;
 pub mod parquet;
+pub mod quantiles;
 pub mod readback;
 pub mod report;
 pub mod sensitivity;

@@ -19,6 +19,7 @@
 //! `target_rel_ci` and the run budget; the search spends at most half the
 //! budget.
 
+use crate::stats::intervals::Z95;
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -259,7 +260,7 @@ impl Sums {
         let var = (self.w2 / self.n - p * p).max(0.0) / (self.n - 1.0).max(1.0);
         let se = var.sqrt();
         let ess = if self.w2 > 0.0 { self.w * self.w / self.w2 } else { 0.0 };
-        (p, se, [(p - 1.96 * se).max(0.0), p + 1.96 * se], ess)
+        (p, se, [(p - Z95 * se).max(0.0), p + Z95 * se], ess)
     }
 }
 

@@ -17,6 +17,7 @@ pub mod importance;
 pub mod normal;
 pub mod subset;
 
+use crate::stats::intervals::Z95;
 use rand::SeedableRng;
 use rand_chacha::ChaCha12Rng;
 
@@ -134,13 +135,13 @@ pub fn stream(seed: u64, stage: &str, index: u64) -> ChaCha12Rng {
 }
 
 /// A lognormal 95 % interval of `p` with coefficient of variation `cov`:
-/// `p·exp(±1.96 σ)`, `σ² = ln(1 + cov²)` (never below 0, as a normal one can be).
+/// `p·exp(±z σ)` ([`Z95`]), `σ² = ln(1 + cov²)` (never below 0, as a normal one can be).
 pub fn lognormal_ci(p: f64, cov: f64) -> [f64; 2] {
     if !(p > 0.0) {
         return [0.0, 0.0];
     }
     let s = (1.0 + cov * cov).ln().sqrt();
-    [p * (-1.96 * s).exp(), p * (1.96 * s).exp()]
+    [p * (-Z95 * s).exp(), p * (Z95 * s).exp()]
 }
 
 #[cfg(test)]

@@ -86,7 +86,7 @@ pub fn simulate_with(
             // The open-loop twin is the same prepared run with the controller
             // removed (as `Sampler::prepare(id, false)` gives), cloned before
             // the closed run consumes its noise stream.
-            let mut twins: Option<Vec<PreparedRun>> = st.open_loop_baseline.then(|| {
+            let mut twins: Option<Vec<PreparedRun>> = st.open_loop_baseline().then(|| {
                 closed
                     .iter()
                     .cloned()

@@ -10,6 +10,7 @@
 
 mod batch;
 pub mod folder;
+mod open;
 mod progress;
 mod rare;
 mod record;
@@ -31,12 +32,13 @@ use crate::output::parquet::{rows_to_batch, run_schema, trace_schema, InputColum
 use crate::output::readback::{check_part, PartIdentity};
 use crate::output::summary::PointAccumulator;
 use crate::output::{
-    write_parquet_atomic, Manifest, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard,
-    StudyFolder, Summary, TraceTable,
+    write_parquet_atomic, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard, StudyFolder,
+    Summary, TraceTable,
 };
 use crate::rare::{rel_half_width, HistoryPoint, Stop};
 use crate::study::keys::Key;
 use crate::study::{Sampler, Study};
+use open::open_folder;
 use progress::with_progress;
 use record::{explain, io_err, manifest_of, summary_of, write_json};
 
@@ -232,12 +234,12 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     if let Some(m) = study.missing_trace_run() {
         return Err(RunError::Options(m));
     }
-    if let (Some(s), true) = (opts.shard, study.is_rare() || study.estimation.target_rel_ci.is_some()) {
+    if let (Some(s), true) = (opts.shard, study.is_rare() || study.estimation().target_rel_ci.is_some()) {
         return Err(RunError::Options(format!(
             "--shard {s}: {} decides what to run from what it has seen, so its runs cannot be split into shards; \
              run it whole (it needs far fewer runs than plain Monte Carlo)",
             if study.is_rare() {
-                format!("method = \"{}\"", study.estimation.method.name())
+                format!("method = \"{}\"", study.estimation().method.name())
             } else {
                 "target_rel_ci".to_string()
             }
@@ -291,7 +293,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         summary.stopped_because = parts.stopped.name().into();
         // The history of a plain study depends on its part size, so only a
         // study that stops by it (never sharded) records it.
-        if let (Some(e), Some(_)) = (summary.estimator.as_mut(), study.estimation.target_rel_ci) {
+        if let (Some(e), Some(_)) = (summary.estimator.as_mut(), study.estimation().target_rel_ci) {
             e.history = std::mem::take(&mut parts.history);
         }
         if plan.shard.is_none() {
@@ -302,7 +304,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
     };
     manifest_of(study, &plan, lanes.lanes(), &parts.entries, true).write(&plan.manifest_path(&folder))?;
     let ran = parts.entries.iter().map(|e| e.runs).sum::<u64>() - parts.kept_runs;
-    let simulated = ran * if study.open_loop_baseline { 2 } else { 1 };
+    let simulated = ran * if study.open_loop_baseline() { 2 } else { 1 };
     Ok(RunReport {
         summary,
         seconds: start.elapsed().as_secs_f64(),
@@ -314,122 +316,6 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
         kept_parts: parts.kept,
         redone_parts: parts.redone,
     })
-}
-
-/// Check the folder against `opts` and take its lock ([`folder`]): a
-/// folder that is unsafe, holds files cfp-mc did not write, or holds another
-/// study is refused; an existing study is refused unless `--resume` matches
-/// it or `--force` replaces it; parts that do not belong to the plan are
-/// refused. Returns the part plan in force (a resumed study keeps the layout
-/// its parts were written with), the lock, and the parts the study's own
-/// manifest lists (with their digests, for `--resume`).
-fn open_folder(
-    study: &Study,
-    opts: &RunOptions,
-    folder: &StudyFolder,
-    lanes: LaneWidth,
-) -> Result<(PartPlan, folder::FolderLock, Vec<PartEntry>), RunError> {
-    let dir = folder.root();
-    folder::check_out_dir(dir)?;
-    // A rare-event study writes one part per batch its estimator asks for,
-    // with consecutive run ids: any part index below the budget may occur.
-    let part_runs = if study.is_rare() { 1 } else { opts.part_runs };
-    let mut plan = PartPlan::new(study.total_runs(), part_runs, opts.shard);
-    folder::check_ours(folder, &folder::manifests(folder)?)?;
-    std::fs::create_dir_all(dir).map_err(|source| RunError::OutDir { path: dir.display().to_string(), source })?;
-    folder::own_subdir(&folder.parts_dir())?;
-    if plan.shard.is_some() {
-        folder::own_subdir(&folder.shards_dir())?;
-    }
-    let lock = folder::lock(folder, plan.shard)?;
-    // Read again under the lock: what another writer left is now settled.
-    let found = folder::manifests(folder)?;
-    let manifest_path = plan.manifest_path(folder);
-    let asked = manifest_of(study, &plan, 0, &[], false);
-    if let Some(s) = plan.shard {
-        shard_fits(folder, &found, s, opts.existing == Existing::Replace)?;
-    }
-    let found = if plan.shard.is_some() && opts.existing == Existing::Replace && found.iter().any(|(p, _)| *p == folder.manifest()) {
-        // A shard forced into a whole study: the whole study goes (its
-        // manifest and summary would count rows the shards replace).
-        folder::force_clear(folder, &found, None)?;
-        Vec::new()
-    } else {
-        found
-    };
-    if opts.existing != Existing::Replace {
-        for (path, m) in &found {
-            if let Some(what) = asked.identity_mismatch(m) {
-                return Err(RunError::Mismatch { path: path.display().to_string(), what });
-            }
-        }
-        match found.iter().find(|(p, _)| *p == manifest_path) {
-            Some((_, m)) if opts.existing == Existing::Resume => plan.part_runs = m.part_runs.max(1),
-            Some(_) => {
-                return Err(RunError::Exists {
-                    path: dir.display().to_string(),
-                    manifest: manifest_path.display().to_string(),
-                })
-            }
-            None if plan.shard.is_none() && !found.is_empty() => {
-                return Err(RunError::Options(format!(
-                    "{} holds shards of this study ({}): run the remaining shards with --shard I/N and merge \
-                     them with `cfp-mc summarize {}`, or pass --force to replace them with a whole run",
-                    dir.display(),
-                    found[0].0.display(),
-                    dir.display()
-                )))
-            }
-            None => {}
-        }
-    } else {
-        let own: Option<Vec<String>> = plan.shard.map(|_| plan.owned().iter().map(|p| p.file_name()).collect());
-        folder::force_clear(folder, &found, own.as_deref())?;
-    }
-    folder::remove_temporaries(folder);
-    let names: Vec<String> = plan.all().map(|p| p.file_name()).collect();
-    let stray = folder::stray_parts(folder, &names);
-    if !stray.is_empty() {
-        return Err(RunError::Stray {
-            path: folder.parts_dir().display().to_string(),
-            parts: stray,
-            part_runs: plan.part_runs,
-        });
-    }
-    // The parts the study's manifest vouches for (by digest), for `--resume`.
-    let vouched = match found.into_iter().find(|(p, _)| *p == manifest_path) {
-        Some((_, m)) if opts.existing == Existing::Resume => m.parts,
-        _ => Vec::new(),
-    };
-    manifest_of(study, &plan, lanes.lanes(), &[], false).write(&manifest_path)?;
-    Ok((plan, lock, vouched))
-}
-
-/// Whether shard `s` may run in `folder`, which holds the manifests `found`:
-/// not into a whole study (its manifest counts every part; `--force`
-/// replaces it), and never beside shards of another count (their parts are
-/// of another size and would overwrite each other's).
-fn shard_fits(folder: &StudyFolder, found: &[(PathBuf, Manifest)], s: Shard, force: bool) -> Result<(), RunError> {
-    let dir = folder.root().display();
-    if !force && found.iter().any(|(p, _)| *p == folder.manifest()) {
-        return Err(RunError::Options(format!(
-            "{dir} holds the whole study (manifest.json): a shard runs into an empty folder or beside the other \
-             shards of its study; choose another --out, or pass --force to replace the whole study with shards"
-        )));
-    }
-    let other = found.iter().find_map(|(p, _)| {
-        let name = p.file_stem()?.to_string_lossy().to_string();
-        let count: u64 = name.strip_prefix("shard-")?.split("-of-").nth(1)?.parse().ok()?;
-        (count != s.count).then_some(count)
-    });
-    if let Some(n) = other {
-        return Err(RunError::Options(format!(
-            "{dir} holds shards of {n} (shards/shard-*-of-{n}.json), not of {}: run --shard I/{n}, or start \
-             again in an empty folder",
-            s.count
-        )));
-    }
-    Ok(())
 }
 
 /// How a study's parts are written: input columns, schema and file metadata.
@@ -453,7 +339,7 @@ impl PartFormat {
             })
             .collect();
         let rare = study.is_rare().then(|| study.varied_columns());
-        let schema = run_schema(&inputs, study.open_loop_baseline, rare.as_deref());
+        let schema = run_schema(&inputs, study.open_loop_baseline(), rare.as_deref());
         PartFormat { inputs, schema, meta: file_metadata(study) }
     }
 
@@ -461,8 +347,8 @@ impl PartFormat {
     fn identity(&self, study: &Study, digest: Option<String>) -> PartIdentity {
         PartIdentity {
             spec_hash: study.hash(),
-            seed: study.seed,
-            runs_per_point: study.runs,
+            seed: study.seed(),
+            runs_per_point: study.runs(),
             engine_version: ENGINE_VERSION.to_string(),
             digest,
         }
@@ -531,8 +417,8 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
     let (inputs, schema, meta) = (&format.inputs, &format.schema, &format.meta);
     let manifest_path = cx.plan.manifest_path(cx.folder);
     let mut out = PartsDone {
-        points: vec![PointAccumulator::new(study.settle); study.points() as usize],
-        stopped: if study.estimation.target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete },
+        points: vec![PointAccumulator::new(study.settle()); study.points() as usize],
+        stopped: if study.estimation().target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete },
         history: Vec::new(),
         entries: Vec::new(),
         kept: 0,
@@ -585,7 +471,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
 
 /// Whether the last estimate of `history` meets the study's `target_rel_ci`.
 fn target_met(study: &Study, history: &[HistoryPoint]) -> bool {
-    let (Some(t), Some(last)) = (study.estimation.target_rel_ci, history.last()) else { return false };
+    let (Some(t), Some(last)) = (study.estimation().target_rel_ci, history.last()) else { return false };
     rel_half_width(last.probability, last.ci95) <= t
 }
 
@@ -598,12 +484,12 @@ fn progress_of(points: &[PointAccumulator]) -> HistoryPoint {
 /// The `[output] trace_runs` time series, decimated, to `_traces/traces.parquet`,
 /// from the lane kernel (so each trace's statistics are its row's).
 fn write_traces(study: &Study, sampler: &Sampler, folder: &StudyFolder) -> Result<(), RunError> {
-    if study.output.trace_runs.is_empty() {
+    if study.output().trace_runs.is_empty() {
         return Ok(());
     }
     let mut table = TraceTable::default();
-    for &id in &study.output.trace_runs {
-        let traced = trace_run(sampler, id, true, study.output.trace_decimate)?;
+    for &id in &study.output().trace_runs {
+        let traced = trace_run(sampler, id, true, study.output().trace_decimate)?;
         table.run_id.extend(std::iter::repeat_n(id as i64, traced.rows.len()));
         table.rows.extend(traced.rows);
     }

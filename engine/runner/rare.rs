@@ -156,16 +156,16 @@ impl LimitState for EngineLimitState<'_> {
 /// zero-width interval.
 pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summary, EngineLimitState<'a>), RunError> {
     let st = cx.study;
-    let e = &st.estimation;
+    let e = &st.estimation();
     let mut ls = EngineLimitState::new(cx, done);
     let estimate: Estimate = match e.method {
         Method::Importance => importance::estimate(
             &mut ls,
             &ImportanceSettings {
-                budget: st.runs,
+                budget: st.runs(),
                 block: e.level_runs as usize,
                 target_rel_ci: e.target_rel_ci,
-                seed: st.seed,
+                seed: st.seed(),
                 ..Default::default()
             },
         )?,
@@ -173,8 +173,8 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
             &mut ls,
             &SubsetSettings {
                 n: e.level_runs as usize,
-                seed: st.seed,
-                budget: st.runs,
+                seed: st.seed(),
+                budget: st.runs(),
                 target_rel_ci: e.target_rel_ci,
                 ..Default::default()
             },
@@ -182,7 +182,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
         Method::Mc => unreachable!("plain Monte Carlo runs through run_parts"),
     };
     let names = st.varied_columns();
-    let per_run: Vec<_> = st.vary.iter().filter(|v| !v.key.per_bump()).collect();
+    let per_run: Vec<_> = st.vary().iter().filter(|v| !v.key.per_bump()).collect();
     let proposal = estimate
         .proposal
         .iter()
@@ -199,7 +199,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
     let (p, ci95) =
         bounded(estimate.probability, estimate.ci95, ls.failing, estimate.evaluations, estimate.effective_samples);
     let summary = Summary {
-        study: st.name.clone(),
+        study: st.name().to_string(),
         spec_hash: st.hash(),
         runs: estimate.evaluations,
         points: Vec::new(),

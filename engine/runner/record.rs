@@ -15,15 +15,15 @@ use crate::study::Study;
 /// the engine version, and the seed and runs per point in effect.
 pub fn file_metadata(study: &Study) -> Vec<(String, String)> {
     vec![
-        ("cfp_mc.spec".into(), study.text.clone()),
+        ("cfp_mc.spec".into(), study.text().to_string()),
         ("cfp_mc.spec_hash".into(), study.hash()),
         ("cfp_mc.engine_version".into(), ENGINE_VERSION.into()),
         ("cfp_mc.git_commit".into(), super::GIT_COMMIT.into()),
         ("cfp_mc.target_features".into(), super::TARGET_FEATURES.into()),
         ("cfp_mc.kernel_isa".into(), Isa::active().name().into()),
-        ("cfp_mc.study".into(), study.name.clone()),
-        ("cfp_mc.seed".into(), study.seed.to_string()),
-        ("cfp_mc.runs_per_point".into(), study.runs.to_string()),
+        ("cfp_mc.study".into(), study.name().to_string()),
+        ("cfp_mc.seed".into(), study.seed().to_string()),
+        ("cfp_mc.runs_per_point".into(), study.runs().to_string()),
     ]
 }
 
@@ -41,12 +41,12 @@ pub(super) fn manifest_of(
         git_commit: super::GIT_COMMIT.into(),
         target_features: super::TARGET_FEATURES.into(),
         kernel_isa: Isa::active().name().into(),
-        study: study.name.clone(),
+        study: study.name().to_string(),
         spec_hash: study.hash(),
-        spec: study.text.clone(),
-        seed: study.seed,
+        spec: study.text().to_string(),
+        seed: study.seed(),
         points: study.points(),
-        runs_per_point: study.runs,
+        runs_per_point: study.runs(),
         runs_total: study.total_runs(),
         part_runs: plan.part_runs,
         lanes,
@@ -81,16 +81,16 @@ pub(super) fn mc_estimate(points: &[PointAccumulator]) -> (f64, [f64; 2], Estima
 /// The per-point summary of `points` accumulated for `study`.
 pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summary {
     let (failure_probability, failure_probability_ci95, mut estimator) = mc_estimate(&points);
-    estimator.target_rel_ci = study.estimation.target_rel_ci;
+    estimator.target_rel_ci = study.estimation().target_rel_ci;
     let runs = points.iter().map(|p| p.runs()).sum();
     Summary {
-        method: study.estimation.method.name().into(),
+        method: study.estimation().method.name().into(),
         failure_probability,
         failure_probability_ci95,
         runs_used: runs,
         stopped_because: rare::Stop::Complete.name().into(),
         estimator: Some(estimator),
-        study: study.name.clone(),
+        study: study.name().to_string(),
         spec_hash: study.hash(),
         runs,
         points: points

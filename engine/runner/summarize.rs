@@ -71,12 +71,12 @@ pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError>
     let study = parse_study(&first.spec, &format!("{} (spec)", first_path.display()))
         .and_then(|s| s.with_overrides(Overrides { runs: Some(first.runs_per_point), seed: Some(first.seed) }))
         .map_err(|e| RunError::Folder(format!("the spec in {} does not parse: {e}", first_path.display())))?;
-    if study.is_rare() || study.estimation.target_rel_ci.is_some() {
+    if study.is_rare() || study.estimation().target_rel_ci.is_some() {
         return Err(RunError::Folder(format!(
             "{shown} holds a study that decides what to run as it goes (method = \"{}\"{}); its summary comes \
              from the run itself: `cfp-mc run <spec> --out {shown} --resume` rebuilds it from the parts",
-            study.estimation.method.name(),
-            if study.estimation.target_rel_ci.is_some() { ", target_rel_ci" } else { "" }
+            study.estimation().method.name(),
+            if study.estimation().target_rel_ci.is_some() { ", target_rel_ci" } else { "" }
         )));
     }
     let total = study.total_runs();
@@ -86,7 +86,7 @@ pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError>
         .collect();
     let mut seen = vec![false; total as usize];
     let mut duplicates = 0u64;
-    let mut points: Vec<PointAccumulator> = vec![PointAccumulator::new(study.settle); study.points() as usize];
+    let mut points: Vec<PointAccumulator> = vec![PointAccumulator::new(study.settle()); study.points() as usize];
     let mut parts = Vec::new();
     for name in &names {
         // Every part must be vouched for by a manifest, bit for bit.

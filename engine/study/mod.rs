@@ -5,6 +5,7 @@
 
 pub mod dist;
 pub mod error;
+mod header;
 pub mod keys;
 mod physics;
 pub mod raw;

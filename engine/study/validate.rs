@@ -7,14 +7,14 @@
 use serde_spanned::Spanned;
 
 use super::error::{word_error, Ctx, StudyError};
-use super::keys::{describe_range, HarmonicField, Key, ParamKey, Section, WordKey};
+use super::header::{estimation, start, study_header};
+use super::keys::{HarmonicField, Key, ParamKey, Section, WordKey};
 use super::physics::check_physics;
-use super::raw::{self, NumOrWord, RawStudy, RawStudyHeader};
+use super::raw::{self, NumOrWord, RawStudy};
 use super::settings::{HarmonicSpec, RunSettings};
-use super::validated::{Estimation, Method, OutputSettings, Study, Swept, Varied};
+use super::validated::{OutputSettings, Study, Swept, Varied};
 use super::vary::build_dist;
 use crate::control::DesignMode;
-use crate::integrate::Start;
 use crate::model::params::Word;
 
 /// Read and validate study `text`; `path` names it in errors.
@@ -36,16 +36,6 @@ pub fn read_study(path: &std::path::Path) -> Result<Study, StudyError> {
     let text = std::fs::read_to_string(path)
         .map_err(|source| StudyError::Read { path: path.display().to_string(), source })?;
     parse_study(&text, &path.display().to_string())
-}
-
-/// The `[study]` header's run counts and times, in file units.
-struct Header {
-    name: String,
-    runs: u64,
-    seed: u64,
-    duration_ms: f64,
-    settle_ms: f64,
-    dt_ns: f64,
 }
 
 fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
@@ -283,7 +273,7 @@ fn calibration_needs_its_design(raw: &RawStudy, base: &RunSettings, sweep: &[Swe
 }
 
 /// Set `slot` from the word `w` of `key`, if given; an error names the valid words.
-fn word<T: Word + PartialEq>(w: Option<&Spanned<String>>, key: &str, slot: &mut T, cx: &mut Ctx) {
+pub(super) fn word<T: Word + PartialEq>(w: Option<&Spanned<String>>, key: &str, slot: &mut T, cx: &mut Ctx) {
     let Some(w) = w else { return };
     match T::WORDS.iter().find(|(name, _)| *name == w.get_ref().as_str()) {
         Some((_, v)) => *slot = *v,
@@ -337,202 +327,6 @@ fn harmonics(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
             None => cx.err_nospan("waviness_lambda_min_mm", msg),
         }
     }
-}
-
-/// `[study]`: name, runs, seed, duration, settle and dt.
-fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: &mut Ctx) -> Header {
-    let name = match header.and_then(|h| h.name.as_ref()) {
-        Some(n) if valid_name(n.get_ref()) => n.get_ref().clone(),
-        Some(n) => {
-            cx.err(
-                n,
-                "name",
-                format!("study.name = {:?}: use letters, digits, '-', '_' and '.', not starting with '.'", n.get_ref()),
-            );
-            String::new()
-        }
-        None => {
-            match &raw.study {
-                Some(s) => cx.err(s, "name", "study.name is required (results go to results/<name>/)"),
-                None => {
-                    cx.err_nospan("name", "a [study] section with `name` is required (results go to results/<name>/)")
-                }
-            }
-            String::new()
-        }
-    };
-    let int = |v: Option<&Spanned<i64>>, key: &str, default: i64, min: i64, cx: &mut Ctx| -> i64 {
-        match v {
-            Some(x) if *x.get_ref() >= min => *x.get_ref(),
-            Some(x) => {
-                cx.err(x, key, format!("{key} = {} is out of range: valid is [{min}, ∞), whole numbers", x.get_ref()));
-                default
-            }
-            None => default,
-        }
-    };
-    let pos_f = |v: Option<&Spanned<f64>>, key: &str, default: f64, cx: &mut Ctx| -> f64 {
-        match v {
-            Some(x) if x.get_ref().is_finite() && *x.get_ref() > 0.0 => *x.get_ref(),
-            Some(x) => {
-                cx.err(
-                    x,
-                    key,
-                    format!(
-                        "{key} = {} is out of range: valid is {}",
-                        x.get_ref(),
-                        describe_range(0.0, f64::INFINITY, true, false)
-                    ),
-                );
-                default
-            }
-            None => default,
-        }
-    };
-    let runs = int(header.and_then(|h| h.runs.as_ref()), "runs", 1000, 1, cx) as u64;
-    let seed = int(header.and_then(|h| h.seed.as_ref()), "seed", 1, 0, cx) as u64;
-    let duration_ms = pos_f(header.and_then(|h| h.duration_ms.as_ref()), "duration_ms", 1.0, cx);
-    let dt_ns = pos_f(header.and_then(|h| h.dt_ns.as_ref()), "dt_ns", 10.0, cx);
-    let settle_ms = match header.and_then(|h| h.settle_ms.as_ref()) {
-        Some(x) if x.get_ref().is_finite() && *x.get_ref() >= 0.0 && *x.get_ref() < duration_ms => *x.get_ref(),
-        Some(x) => {
-            cx.err(x, "settle_ms", format!("settle_ms = {} must be in [0, duration_ms = {duration_ms})", x.get_ref()));
-            0.0
-        }
-        None if 0.2 < duration_ms => 0.2,
-        None => 0.0,
-    };
-    if dt_ns * 1e-6 > duration_ms {
-        if let Some(x) = header.and_then(|h| h.dt_ns.as_ref()) {
-            cx.err(x, "dt_ns", format!("dt_ns = {dt_ns} is longer than duration_ms = {duration_ms}"));
-        }
-    }
-    let steps_per_run = duration_ms * 1e6 / dt_ns;
-    if steps_per_run > 1e10 {
-        let msg = format!(
-            "{steps_per_run:.3e} steps per run (duration_ms = {duration_ms} at dt_ns = {dt_ns}) is more than 1e10"
-        );
-        match header.and_then(|h| h.duration_ms.as_ref().or(h.dt_ns.as_ref())) {
-            Some(x) => cx.err(x, "duration_ms", msg),
-            None => cx.err_nospan("duration_ms", msg),
-        }
-    }
-    // The statistics need at least one counted step: a shorter window gives
-    // NaN statistics that would read as `ok`.
-    let counted = ((duration_ms - settle_ms) * 1e6 / dt_ns).floor();
-    if dt_ns * 1e-6 <= duration_ms && counted < 1.0 {
-        let msg = format!(
-            "duration_ms - settle_ms = {} ms is shorter than one step (dt_ns = {dt_ns}): no step would be counted",
-            duration_ms - settle_ms
-        );
-        match header.and_then(|h| h.settle_ms.as_ref().or(h.duration_ms.as_ref())) {
-            Some(x) => cx.err(x, "settle_ms", msg),
-            None => cx.err_nospan("settle_ms", msg),
-        }
-    }
-    Header { name, runs, seed, duration_ms, settle_ms, dt_ns }
-}
-
-/// `[study] start` and `fade_in_ms` (docs/model.md §14): where each run starts, and
-/// how long the disk takes to fade in (default `settle_ms / 2`; the
-/// statistics start after it).
-fn start(header: Option<&RawStudyHeader>, settle_ms: f64, cx: &mut Ctx) -> (Start, f64) {
-    let mut start = Start::default();
-    word(header.and_then(|h| h.start.as_ref()), "start", &mut start, cx);
-    let fade_in_ms = match header.and_then(|h| h.fade_in_ms.as_ref()) {
-        Some(x) if x.get_ref().is_finite() && *x.get_ref() >= 0.0 && *x.get_ref() <= settle_ms => *x.get_ref(),
-        Some(x) => {
-            cx.err(
-                x,
-                "fade_in_ms",
-                format!(
-                    "fade_in_ms = {} must be in [0, settle_ms = {settle_ms}]: the statistics start once the disk is in",
-                    x.get_ref()
-                ),
-            );
-            0.0
-        }
-        None => 0.5 * settle_ms,
-    };
-    (start, fade_in_ms)
-}
-
-/// `[study] method`, `target_rel_ci` and `level_runs`: a
-/// rare-event method estimates one probability (no sweep) over the
-/// per-run `[vary]` inputs, within `runs` runs, and writes no traces;
-/// plain Monte Carlo stops early only at one point (its parts run point
-/// by point).
-fn estimation(
-    raw: &RawStudy,
-    header: Option<&RawStudyHeader>,
-    vary: &[Varied],
-    sweep: &[Swept],
-    points: u64,
-    runs: u64,
-    cx: &mut Ctx,
-) -> Estimation {
-    let mut e = Estimation::default();
-    let names: Vec<&str> = Method::ALL.iter().map(|m| m.name()).collect();
-    let method = header.and_then(|h| h.method.as_ref());
-    if let Some(m) = method {
-        match Method::ALL.iter().find(|x| x.name() == m.get_ref()) {
-            Some(x) => e.method = *x,
-            None => cx.err(m, "method", word_error("method", m.get_ref(), &names)),
-        }
-    }
-    let target = header.and_then(|h| h.target_rel_ci.as_ref());
-    if let Some(t) = target {
-        let v = *t.get_ref();
-        if v.is_finite() && v > 0.0 && v <= 1.0 {
-            e.target_rel_ci = Some(v);
-        } else {
-            cx.err(t, "target_rel_ci", format!("target_rel_ci = {v} is out of range: valid is (0, 1]"));
-        }
-    }
-    let mut level_ok = true;
-    if let Some(l) = header.and_then(|h| h.level_runs.as_ref()) {
-        let v = *l.get_ref();
-        if v >= 100 && v % 10 == 0 && (v as u64) <= runs.max(100) {
-            e.level_runs = v as u64;
-        } else {
-            level_ok = false;
-            cx.err(
-                l,
-                "level_runs",
-                format!("level_runs = {v} is out of range: valid is [100, runs = {runs}], a multiple of 10 (1/p0)"),
-            );
-        }
-    }
-    if e.method == Method::Mc {
-        if let (Some(t), true) = (target, points > 1) {
-            cx.err(
-                t,
-                "target_rel_ci",
-                format!(
-                    "target_rel_ci stops a study at a part boundary, and the {points} sweep points run one after another: run each point as its own study to stop it early"
-                ),
-            );
-        }
-        return e;
-    }
-    let m = method.expect("a rare method was written");
-    let what = format!("method = \"{}\" estimates one failure probability", e.method.name());
-    if !sweep.is_empty() {
-        cx.err(m, "method", format!("{what}: remove [sweep] (or run each point as its own study)"));
-    }
-    if !vary.iter().any(|v| !v.key.per_bump()) {
-        cx.err(m, "method", format!("{what} over the [vary] inputs drawn per run, and there are none"));
-    }
-    // (An invalid level_runs has its own error; the default is not in force.)
-    if level_ok && runs < e.level_runs.max(100) {
-        cx.err(m, "method", format!("{what} within `runs` runs: give at least level_runs = {} of them", e.level_runs));
-    }
-    if let Some(t) = raw.output.as_ref().and_then(|o| o.get_ref().trace_runs.as_ref()) {
-        if !t.get_ref().is_empty() {
-            cx.err(t, "trace_runs", format!("{what}; its runs are chosen as it goes, so trace_runs cannot name them"));
-        }
-    }
-    e
 }
 
 /// `[vary]`: each key's distribution, in registry order.
@@ -678,8 +472,4 @@ fn resolve_key(k: &Spanned<String>, harmonics: usize, section: &str, cx: &mut Ct
             None
         }
     }
-}
-
-fn valid_name(n: &str) -> bool {
-    !n.is_empty() && !n.starts_with('.') && n.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
 }

@@ -79,40 +79,137 @@ impl Default for Estimation {
 }
 
 /// A validated study: what to simulate, what varies, where results go. SI units.
+///
+/// Its fields are private: a `Study` exists only as [`super::validate`] (or
+/// [`Study::with_overrides`]) made it, so its invariants (at most 2^40 runs,
+/// trace runs inside the study, `fade_in ≤ settle`, …) hold wherever one is
+/// read.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Study {
     /// `study.name`.
-    pub name: String,
+    pub(super) name: String,
     /// The study file's text, as read (kept in outputs for provenance).
-    pub text: String,
+    pub(super) text: String,
     /// Runs per sweep point.
-    pub runs: u64,
+    pub(super) runs: u64,
     /// Master seed.
-    pub seed: u64,
+    pub(super) seed: u64,
     /// Simulated time per run (s).
-    pub duration: f64,
+    pub(super) duration: f64,
     /// Start of statistics (s).
-    pub settle: f64,
+    pub(super) settle: f64,
     /// RK4 step (s).
-    pub dt: f64,
+    pub(super) dt: f64,
     /// Also run each run with the controller off (`open_*` columns).
-    pub open_loop_baseline: bool,
+    pub(super) open_loop_baseline: bool,
     /// Where each run's state starts (docs/model.md §14).
-    pub start: crate::integrate::Start,
+    pub(super) start: crate::integrate::Start,
     /// The disk's fade-in time (s), at most `settle`.
-    pub fade_in: f64,
+    pub(super) fade_in: f64,
     /// Replicate r of every sweep point draws the same tolerances and disk.
-    pub common_random_numbers: bool,
+    pub(super) common_random_numbers: bool,
     /// The nominal point (before sweeps and draws).
-    pub base: RunSettings,
+    pub(super) base: RunSettings,
     /// Per-run random inputs, in registry order.
-    pub vary: Vec<Varied>,
+    pub(super) vary: Vec<Varied>,
     /// Sweep axes; the first varies slowest.
-    pub sweep: Vec<Swept>,
+    pub(super) sweep: Vec<Swept>,
     /// Output settings.
-    pub output: OutputSettings,
+    pub(super) output: OutputSettings,
     /// The estimation method and its stopping rule.
-    pub estimation: Estimation,
+    pub(super) estimation: Estimation,
+}
+
+/// Read access to the validated values.
+impl Study {
+    /// `study.name`.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The study file's text, as read (kept in outputs for provenance).
+    pub fn text(&self) -> &str {
+        &self.text
+    }
+
+    /// Runs per sweep point.
+    pub fn runs(&self) -> u64 {
+        self.runs
+    }
+
+    /// Master seed.
+    pub fn seed(&self) -> u64 {
+        self.seed
+    }
+
+    /// Simulated time per run (s).
+    pub fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    /// Start of statistics (s).
+    pub fn settle(&self) -> f64 {
+        self.settle
+    }
+
+    /// RK4 step (s).
+    pub fn dt(&self) -> f64 {
+        self.dt
+    }
+
+    /// Also run each run with the controller off (`open_*` columns).
+    pub fn open_loop_baseline(&self) -> bool {
+        self.open_loop_baseline
+    }
+
+    /// Where each run's state starts (docs/model.md §14).
+    pub fn start(&self) -> crate::integrate::Start {
+        self.start
+    }
+
+    /// The disk's fade-in time (s), at most `settle`.
+    pub fn fade_in(&self) -> f64 {
+        self.fade_in
+    }
+
+    /// Replicate r of every sweep point draws the same tolerances and disk.
+    pub fn common_random_numbers(&self) -> bool {
+        self.common_random_numbers
+    }
+
+    /// The nominal point (before sweeps and draws).
+    pub fn base(&self) -> &RunSettings {
+        &self.base
+    }
+
+    /// Per-run random inputs, in registry order.
+    pub fn vary(&self) -> &[Varied] {
+        &self.vary
+    }
+
+    /// Sweep axes; the first varies slowest.
+    pub fn sweep(&self) -> &[Swept] {
+        &self.sweep
+    }
+
+    /// Output settings.
+    pub fn output(&self) -> &OutputSettings {
+        &self.output
+    }
+
+    /// The estimation method and its stopping rule.
+    pub fn estimation(&self) -> Estimation {
+        self.estimation
+    }
+}
+
+impl Study {
+    /// This study writing to `dir` instead of its `[output] dir` (a trace
+    /// of a study folder goes into that folder).
+    pub fn with_out_dir(mut self, dir: String) -> Study {
+        self.output.dir = Some(dir);
+        self
+    }
 }
 
 impl Study {

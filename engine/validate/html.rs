@@ -31,7 +31,7 @@ pub fn page(v: &Validation) -> String {
          section, or docs/model.md where the paper states no number), with the tolerance applied. \
          <b>{n} checks: {pass} pass, {paper} documented paper inconsistencies, {fail} fail.</b> \
          A paper inconsistency is a place where the paper disagrees with itself; the note gives both readings \
-         and the one the engine takes. The same checks run in the test suite (<code>tests/validate.rs</code>).</p>\n",
+         and the one the engine takes. The same checks run in the test suite (<code>tests/it/validate.rs</code>).</p>\n",
         ver = env!("CARGO_PKG_VERSION"),
         n = v.checks().count(),
         pass = v.count(Mark::Pass),

@@ -3,7 +3,7 @@
 //! the model's later additions (docs/model.md §12, §13) against their limit cases.
 //!
 //! [`run`] computes every section; [`html::write`] renders them as one
-//! self-contained page. `tests/validate.rs` runs the same [`run`] and fails on
+//! self-contained page. `tests/it/validate.rs` runs the same [`run`] and fails on
 //! any [`Mark::Fail`], so the page and the test suite cannot disagree.
 //!
 //! Sections (the order of the page):

@@ -47,7 +47,7 @@ fn series(rows: &[TraceRow], f: impl Fn(&TraceRow) -> f64) -> Vec<(f64, f64)> {
 }
 
 /// docs/model.md §11's tolerance: 2 % or 0.002 nm; a voltage, which docs/model.md §11 quotes to
-/// 0.01 V, 2 % or 0.005 V plus that rounding (as `tests/paper.rs`).
+/// 0.01 V, 2 % or 0.005 V plus that rounding (as `tests/it/paper.rs`).
 fn spec11(item: String, got: f64, want: f64, unit: &str) -> Check {
     let (ok, tol) = if unit == "V" {
         ((got - want).abs() <= (0.02 * want.abs()).max(0.005) + 0.005, "2 % or 0.005 V, + 0.005 V rounding")

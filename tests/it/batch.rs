@@ -1,7 +1,6 @@
 //! The batched lane kernel against the single-run reference path, lane
 //! isolation, and identical output across thread counts and lane widths.
 
-
 use cfp_mc::integrate::isa::Isa;
 use cfp_mc::integrate::lanes::{simulate_lanes, simulate_lanes_at, Lane};
 use cfp_mc::integrate::NoTrace;
@@ -151,7 +150,8 @@ fn kernel_levels_give_identical_statistics() {
 fn a_diverging_lane_leaves_its_neighbours_alone() {
     // From rest with the disk there at once: faded in, the feature below
     // only pushes the slider into contact.
-    let st = crate::common::study(&MIXED.replace("settle_ms = 0.1", "settle_ms = 0.1\nstart = \"rest\"\nfade_in_ms = 0"));
+    let st =
+        crate::common::study(&MIXED.replace("settle_ms = 0.1", "settle_ms = 0.1\nstart = \"rest\"\nfade_in_ms = 0"));
     let sampler = Sampler::new(&st).unwrap();
     let num = st.numerics();
     let good: Vec<PreparedRun> = (0..3).map(|i| sampler.prepare(i, true).unwrap()).collect();

@@ -3,13 +3,12 @@
 //! nominal point; the integral law removes a static offset under mismatch;
 //! a calibration with no errors is the per-run design bit for bit.
 
-
+use crate::common::{paper_case, single, study};
 use cfp_mc::control::{ControllerDesign, ControllerSettings, Law};
 use cfp_mc::integrate::margin;
 use cfp_mc::model::{Params, Plant};
 use cfp_mc::stats::Status;
 use cfp_mc::study::Sampler;
-use crate::common::{paper_case, single, study};
 
 const LAWS: [&str; 4] = ["paper", "boundary_layer", "integral", "disturbance_observer"];
 
@@ -183,7 +182,7 @@ fn laws_and_designs_are_swept_by_word() {
     let st = study(&text);
     assert_eq!(st.points(), 4);
     let s = Sampler::new(&st).unwrap();
-    let runs = st.runs;
+    let runs = st.runs();
     // design varies slowest (keys in name order): points are (nominal, paper),
     // (nominal, integral), (per_run, paper), (per_run, integral).
     let a = s.prepare(0, true).unwrap();

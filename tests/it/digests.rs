@@ -64,7 +64,7 @@ fn column_digests(files: &[PathBuf]) -> BTreeMap<String, u64> {
         for batch in reader {
             let batch = batch.unwrap();
             for (field, col) in batch.schema().fields().iter().zip(batch.columns()) {
-                let h = out.entry(field.name().clone()).or_insert(0xcbf29ce484222325);
+                let h = out.entry(field.name().to_string()).or_insert(0xcbf29ce484222325);
                 let any = col.as_any();
                 for i in 0..col.len() {
                     if col.is_null(i) {
@@ -102,7 +102,7 @@ fn trace_aggregates(path: &Path) -> BTreeMap<String, (f64, f64)> {
     for batch in reader {
         let batch = batch.unwrap();
         for (field, col) in batch.schema().fields().iter().zip(batch.columns()) {
-            let e = out.entry(field.name().clone()).or_insert((0.0, 0.0));
+            let e = out.entry(field.name().to_string()).or_insert((0.0, 0.0));
             let any = col.as_any();
             let vals: Vec<f64> = if let Some(a) = any.downcast_ref::<Float64Array>() {
                 (0..a.len()).filter(|&i| !a.is_null(i)).map(|i| a.value(i)).collect()

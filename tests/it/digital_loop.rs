@@ -4,14 +4,13 @@
 //! sampled margin against the time domain, the noise density against dt, and
 //! the study file's checks.
 
-
+use crate::common::{paper_case, single, study};
 use cfp_mc::control::{DigitalLoop, LoopSettings, LoopState};
 use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::integrate::margin;
 use cfp_mc::output::parquet::F64_STATS;
 use cfp_mc::stats::Status;
 use cfp_mc::study::{PreparedRun, Sampler};
-use crate::common::{paper_case, single, study};
 
 fn with_loop(text: &str, body: &str) -> String {
     format!("{text}[loop]\n{body}\n")

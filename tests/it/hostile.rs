@@ -3,7 +3,6 @@
 //! One module per group: data destroyed, wrong answers accepted silently,
 //! panics and hangs, messages and manners.
 
-
 mod answers;
 mod data;
 mod manners;

@@ -1,6 +1,5 @@
 //! docs/model.md §12: the per-run linear stability margin.
 
-
 use cfp_mc::integrate::margin;
 use cfp_mc::study::Sampler;
 

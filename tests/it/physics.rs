@@ -1,7 +1,6 @@
 //! docs/model.md §13: the physics options, each against a limit case, the refusals,
 //! and the corrected values in `check --json`.
 
-
 use std::process::Command;
 
 use cfp_mc::integrate::margin;
@@ -72,7 +71,9 @@ fn damping_ratios_give_the_fraction_of_critical() {
     assert!((plant.c_c - 2.0 * 0.01 * (c.k_c * c.m).sqrt()).abs() < 1e-15);
     assert!((plant.c_t - 2.0 * 0.02 * (p.slider.k_t * p.slider.mass).sqrt()).abs() < 1e-15);
     // ζ = 0 is the undamped default, row for row.
-    let rows = |extra: &str| crate::common::single(&format!("{}{extra}", crate::common::paper_case(0.2, true, true, 0.5)), 0, true);
+    let rows = |extra: &str| {
+        crate::common::single(&format!("{}{extra}", crate::common::paper_case(0.2, true, true, 0.5)), 0, true)
+    };
     assert_eq!(format!("{:?}", rows("[cantilever]\nzeta_c = 0.0\n")), format!("{:?}", rows("")));
 }
 
@@ -123,7 +124,7 @@ fn the_design_follows_the_plant_it_controls() {
     let st = crate::common::study("[study]\nname = \"c\"\nruns = 1\nphysics = \"corrected\"\n");
     let sampler = Sampler::new(&st).unwrap();
     let d = sampler.point_design(0).unwrap();
-    let plant = Plant::new(&st.base.params, &st.base.params);
+    let plant = Plant::new(&st.base().params, &st.base().params);
     assert!((d.b[1] - 1.0 / plant.m_body).abs() < 1e-9 / plant.m_body);
     assert!((d.b[3] + plant.l / plant.inertia).abs() < 1e-9 * plant.l / plant.inertia);
     let run = sampler.prepare(0, true).unwrap();

@@ -4,7 +4,6 @@
 //! width and after a resume; sequential stopping of plain Monte Carlo; and
 //! the study-file rules of `method` and `target_rel_ci`.
 
-
 use cfp_mc::integrate::lanes::LaneWidth;
 use cfp_mc::output::Summary;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
@@ -127,7 +126,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
 fn first_schema(dir: &std::path::Path) -> Vec<String> {
     let f = std::fs::File::open(dir.join("parts/part-00000.parquet")).unwrap();
     let b = parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder::try_new(f).unwrap();
-    b.schema().fields().iter().map(|f| f.name().clone()).collect()
+    b.schema().fields().iter().map(|f| f.name().to_string()).collect()
 }
 
 #[test]

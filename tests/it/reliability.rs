@@ -4,7 +4,6 @@
 //! complete parts; bad arguments exit 2 and create nothing; shards add up to
 //! the whole study.
 
-
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};

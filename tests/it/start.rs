@@ -2,7 +2,6 @@
 //! the disk fading in, or from rest; the capture columns; and that the start
 //! is gone from the answer (yields do not move with `settle_ms`).
 
-
 use cfp_mc::output::Summary;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
 use cfp_mc::stats::Status;
@@ -120,7 +119,7 @@ fn shipped(name: &str, runs: u64, settle_ms: Option<f64>) -> Study {
         .replace(&format!("settle_ms = {settle:?}\n"), &format!("settle_ms = {new_settle}\n"))
         .replace("trace_runs = [0]", "trace_runs = []");
     let st = crate::common::study(&text);
-    assert!(((st.duration - st.settle) - (duration - settle) * 1e-3).abs() < 1e-12, "{name}: the window is kept");
+    assert!(((st.duration() - st.settle()) - (duration - settle) * 1e-3).abs() < 1e-12, "{name}: the window is kept");
     st.with_overrides(cfp_mc::study::Overrides { runs: Some(runs), seed: None }).unwrap()
 }
 

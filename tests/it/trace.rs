@@ -2,7 +2,6 @@
 //! run's statistics equal its Parquet row bit for bit, and its time series
 //! agrees with the scalar oracle's.
 
-
 use std::sync::atomic::AtomicU64;
 
 use cfp_mc::integrate::lanes::LaneWidth;

@@ -1,0 +1,160 @@
+//! 95 % intervals and the estimators behind them, with the normal quantile
+//! written once ([`Z95`]): Wilson's interval of a proportion, the exact
+//! Poisson interval of a count, the likelihood-ratio interval of a per-bump
+//! failure probability, and the plain Monte Carlo runs an estimate is worth.
+
+/// The standard normal's 97.5 % quantile: the `z` of every two-sided 95 %
+/// interval in cfp-mc.
+pub const Z95: f64 = 1.959963984540054;
+
+/// 95 % Wilson score interval of `k` successes in `n` trials.
+pub fn wilson(k: u64, n: u64) -> (f64, f64) {
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let z = Z95;
+    let (n, p) = (n as f64, k as f64 / n as f64);
+    let den = 1.0 + z * z / n;
+    let centre = (p + z * z / (2.0 * n)) / den;
+    let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / den;
+    ((centre - half).max(0.0), (centre + half).min(1.0))
+}
+
+/// The maximum-likelihood per-bump failure probability, with its 95 %
+/// likelihood-ratio interval, from `(bumps met, passed runs, failed runs)`
+/// groups: `log L(p) = Σ pass·N ln(1-p) + Σ fail·ln(1 - (1-p)^N)`.
+pub fn per_bump_failure(groups: &[(u64, u64, u64)]) -> (f64, (f64, f64)) {
+    let ll = |p: f64| -> f64 {
+        let q = (1.0 - p).max(1e-300);
+        groups
+            .iter()
+            .map(|&(n, ok, fail)| {
+                let n = n as f64;
+                ok as f64 * n * q.ln()
+                    + if fail > 0 { fail as f64 * (-(n * q.ln()).exp_m1()).max(1e-300).ln() } else { 0.0 }
+            })
+            .sum()
+    };
+    // log L is concave in p: golden-section search for its maximum on [0, 1).
+    let (mut a, mut b) = (0.0f64, 1.0 - 1e-12);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..200 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if ll(c) >= ll(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let p = 0.5 * (a + b);
+    let p = if p < 1e-12 { 0.0 } else { p };
+    let top = ll(p);
+    // 2 (log L(p̂) - log L(p)) = 3.841 on each side.
+    let edge = |mut inside: f64, mut outside: f64| {
+        for _ in 0..200 {
+            let m = 0.5 * (inside + outside);
+            if 2.0 * (top - ll(m)) < 3.841458820694124 {
+                inside = m;
+            } else {
+                outside = m;
+            }
+        }
+        0.5 * (inside + outside)
+    };
+    let lo = if p <= 1e-12 { 0.0 } else { edge(p, 0.0) };
+    (p, (lo, edge(p, 1.0 - 1e-12)))
+}
+
+/// 95 % interval of a Poisson mean from `k` events: the exact (Garwood)
+/// limits by bisection on the Poisson distribution function for k ≤ 100, the
+/// Wilson–Hilferty approximation of the chi-square limits above (within 0.1 %
+/// there).
+pub fn poisson_interval(k: u64) -> (f64, f64) {
+    if k > 100 {
+        let z = Z95;
+        let (kl, ku) = (k as f64, k as f64 + 1.0);
+        let lo = kl * (1.0 - 1.0 / (9.0 * kl) - z / (3.0 * kl.sqrt())).powi(3);
+        let hi = ku * (1.0 - 1.0 / (9.0 * ku) + z / (3.0 * ku.sqrt())).powi(3);
+        return (lo, hi);
+    }
+    // P(X ≤ n; μ), summed in log space.
+    let cdf = |n: u64, mu: f64| -> f64 {
+        let mut term = -mu;
+        let mut sum = term.exp();
+        for i in 1..=n {
+            term += mu.ln() - (i as f64).ln();
+            sum += term.exp();
+        }
+        sum
+    };
+    // The μ at which `f` (decreasing in μ) crosses `target`.
+    let solve = |f: &dyn Fn(f64) -> f64, target: f64| {
+        let (mut a, mut b) = (0.0f64, 10.0 + 4.0 * k as f64);
+        for _ in 0..200 {
+            let m = 0.5 * (a + b);
+            if f(m) > target {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        0.5 * (a + b)
+    };
+    let lo = if k == 0 { 0.0 } else { solve(&|mu| cdf(k - 1, mu), 0.975) };
+    let hi = solve(&|mu| cdf(k, mu), 0.025);
+    (lo, hi)
+}
+
+/// Plain Monte Carlo runs for the relative half-width `h` at probability `p`.
+pub fn equivalent_mc_runs(p: f64, h: f64) -> f64 {
+    if p > 0.0 && h > 0.0 && h.is_finite() {
+        Z95.powi(2) * (1.0 - p) / (p * h * h)
+    } else {
+        f64::NAN
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wilson_matches_known_values() {
+        // 8 of 10: Wilson 95 % interval 0.4902–0.9433.
+        let (lo, hi) = wilson(8, 10);
+        assert!((lo - 0.4902).abs() < 1e-4 && (hi - 0.9433).abs() < 1e-4, "{lo} {hi}");
+        assert_eq!(wilson(0, 5).0, 0.0);
+    }
+
+    #[test]
+    fn poisson_interval_matches_the_exact_limits() {
+        // Exact 95 % limits (Garwood): k = 0: (0, 3.6889); 1: (0.02532, 5.5716); 10: (4.7954, 18.390).
+        let (lo, hi) = poisson_interval(0);
+        assert!(lo == 0.0 && (hi - 3.6889).abs() < 1e-4, "{hi}");
+        let (lo, hi) = poisson_interval(1);
+        assert!((lo - 0.02532).abs() < 1e-5 && (hi - 5.5716).abs() < 1e-4, "{lo} {hi}");
+        let (lo, hi) = poisson_interval(10);
+        assert!((lo - 4.7954).abs() < 1e-3 && (hi - 18.390).abs() < 1e-3, "{lo} {hi}");
+        // The approximation takes over smoothly.
+        let (a, b) = (poisson_interval(100), poisson_interval(101));
+        assert!(b.0 > a.0 && b.1 > a.1 && (b.1 - a.1) < 2.0, "{a:?} {b:?}");
+    }
+
+    #[test]
+    fn per_bump_failure_recovers_a_known_probability() {
+        // Runs meeting 1..=6 bumps, each bump failing with p = 0.05, in expectation.
+        let p = 0.05f64;
+        let groups: Vec<(u64, u64, u64)> = (1..=6u64)
+            .map(|n| {
+                let fail = (10000.0 * (1.0 - (1.0 - p).powi(n as i32))).round() as u64;
+                (n, 10000 - fail, fail)
+            })
+            .collect();
+        let (got, (lo, hi)) = per_bump_failure(&groups);
+        assert!((got - p).abs() < 2e-4, "{got}");
+        assert!(lo < p && p < hi && hi - lo < 0.01, "{lo} {hi}");
+        // No failure: 0, with an upper bound of about 3/(bumps met)... (LR: 1.92/N).
+        let (zero, (lo, hi)) = per_bump_failure(&[(2, 1000, 0)]);
+        assert!(zero < 1e-9 && lo == 0.0 && (hi * 2000.0 - 1.92).abs() < 0.05, "{zero} {hi}");
+    }
+}
