@@ -101,11 +101,11 @@ fn sample_summary() -> serde_json::Value {
         points: vec![point],
         sensitivity: Vec::new(),
         causes: Vec::new(),
-        method: "mc".into(),
+        method: crate::study::Method::Mc,
         failure_probability: 0.0,
         failure_probability_ci95: [0.0, 0.0],
         runs_used: 0,
-        stopped_because: "complete".into(),
+        stopped_because: crate::rare::Stop::Complete,
         estimator: None,
     };
     serde_json::to_value(&s).expect("serialisable")

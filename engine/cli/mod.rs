@@ -91,37 +91,13 @@ pub enum Command {
 #[error("{0}")]
 pub struct BadInput(pub String);
 
-/// `--lanes`: the kernel's lane widths, checked by clap.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
-pub enum Lanes {
-    /// 1 lane.
-    #[value(name = "1")]
-    L1,
-    /// 2 lanes.
-    #[value(name = "2")]
-    L2,
-    /// 4 lanes.
-    #[value(name = "4")]
-    L4,
-    /// 8 lanes.
-    #[value(name = "8")]
-    L8,
-    /// 16 lanes.
-    #[value(name = "16")]
-    L16,
-}
-
-impl Lanes {
-    /// The kernel's width.
-    pub fn width(self) -> LaneWidth {
-        match self {
-            Lanes::L1 => LaneWidth::W1,
-            Lanes::L2 => LaneWidth::W2,
-            Lanes::L4 => LaneWidth::W4,
-            Lanes::L8 => LaneWidth::W8,
-            Lanes::L16 => LaneWidth::W16,
-        }
-    }
+/// `--lanes N`: one of the kernel's lane widths ([`LaneWidth::ALL`]).
+pub fn parse_lanes(s: &str) -> Result<LaneWidth, String> {
+    let all: Vec<String> = LaneWidth::ALL.iter().map(|w| w.to_string()).collect();
+    s.parse()
+        .ok()
+        .and_then(LaneWidth::from_lanes)
+        .ok_or_else(|| format!("{s:?} is not a lane width; use one of {}", all.join(", ")))
 }
 
 /// Whether an error is the user's input (exit code 2) rather than a failure

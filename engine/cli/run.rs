@@ -26,10 +26,11 @@ pub struct RunArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_parser = super::parse_threads)]
     pub threads: Option<usize>,
-    /// Lanes per batch of the kernel (default: 8 with AVX-512; with AVX2 8 for
-    /// a disk of few tones, 4 for many tones or bumps; results do not depend on it).
-    #[arg(long)]
-    pub lanes: Option<super::Lanes>,
+    /// Lanes per batch of the kernel: 1, 2, 4, 8 or 16 (default: 8 with
+    /// AVX-512; with AVX2 8 for a disk of few tones, 4 for many tones or
+    /// bumps; results do not depend on it).
+    #[arg(long, value_parser = super::parse_lanes)]
+    pub lanes: Option<crate::integrate::lanes::LaneWidth>,
     /// Run only shard I of N (1-based): every N-th part of the study. Shards
     /// write into one folder; `cfp-mc summarize DIR` merges them.
     #[arg(long, value_name = "I/N", value_parser = parse_shard)]
@@ -68,7 +69,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         opts.out_dir = o.clone();
     }
     opts.threads = args.threads;
-    opts.lanes = args.lanes.map(super::Lanes::width);
+    opts.lanes = args.lanes;
     opts.existing = match (args.resume, args.force) {
         (true, _) => Existing::Resume,
         (_, true) => Existing::Replace,

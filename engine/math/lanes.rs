@@ -61,32 +61,10 @@ impl Blend for bool {
     }
 }
 
-/// [`Lanes`] for a scalar with [`Blend`] and a default: `[T; W]`.
-macro_rules! scalar_lanes {
-    ($($t:ty),*) => {$(
-        impl Lanes for $t {
-            type Soa<const W: usize> = [$t; W];
-            #[inline(always)]
-            fn zeroed<const W: usize>() -> [$t; W] {
-                [<$t>::default(); W]
-            }
-            #[inline(always)]
-            fn get<const W: usize>(soa: &[$t; W], l: usize) -> $t {
-                soa[l]
-            }
-            #[inline(always)]
-            fn set<const W: usize>(soa: &mut [$t; W], l: usize, v: &$t) {
-                soa[l] = *v;
-            }
-            #[inline(always)]
-            fn merge<const W: usize>(soa: &mut [$t; W], l: usize, v: &$t, mask: u64) {
-                soa[l] = Blend::blend(*v, soa[l], mask);
-            }
-        }
-    )*};
-}
-
-scalar_lanes!(f64, i64, u64, bool);
+crate::lanes!(scalar f64);
+crate::lanes!(scalar i64);
+crate::lanes!(scalar u64);
+crate::lanes!(scalar bool);
 
 impl<T: Lanes, const N: usize> Lanes for [T; N] {
     type Soa<const W: usize> = [T::Soa<W>; N];
@@ -120,10 +98,11 @@ impl<T: Lanes, const N: usize> Lanes for [T; N] {
 /// lanes!(ContactModel => ContactModelLanes { h_contact: f64, k: f64, c: f64 });
 /// ```
 ///
-/// For a field-less enum, `lanes!(enum $t)` stores it per lane as itself.
+/// For a field-less enum, `lanes!(enum $t)` stores it per lane as itself;
+/// `lanes!(scalar $t)` does so for a type with [`Blend`] and a default.
 #[macro_export]
 macro_rules! lanes {
-    (enum $t:ty) => {
+    (scalar $t:ty) => {
         impl $crate::math::lanes::Lanes for $t {
             type Soa<const W: usize> = [$t; W];
             #[inline(always)]
@@ -140,11 +119,18 @@ macro_rules! lanes {
             }
             #[inline(always)]
             fn merge<const W: usize>(soa: &mut [$t; W], l: usize, v: &$t, mask: u64) {
-                if mask != 0 {
-                    soa[l] = *v;
-                }
+                soa[l] = $crate::math::lanes::Blend::blend(*v, soa[l], mask);
             }
         }
+    };
+    (enum $t:ty) => {
+        impl $crate::math::lanes::Blend for $t {
+            #[inline(always)]
+            fn blend(a: $t, b: $t, mask: u64) -> $t {
+                if mask != 0 { a } else { b }
+            }
+        }
+        $crate::lanes!(scalar $t);
     };
     ($t:ident => $soa:ident { $($f:ident : $ft:ty),* $(,)? }) => {
         #[doc = concat!("[`", stringify!($t), "`] for `W` lanes, field by field ([`Lanes`](crate::math::lanes::Lanes)).")]

@@ -81,7 +81,10 @@ fn read(folder: &StudyFolder) -> Result<(Manifest, Summary), CompareError> {
         return Err(bad(format!(
             "a {} study estimates one failure probability ({:.3e} [{:.3e}, {:.3e}]) and has no sliders per point \
              to pair; compare their failure_probability instead",
-            s.method, s.failure_probability, s.failure_probability_ci95[0], s.failure_probability_ci95[1]
+            s.method.name(),
+            s.failure_probability,
+            s.failure_probability_ci95[0],
+            s.failure_probability_ci95[1]
         )));
     }
     Ok((m, s))

@@ -141,7 +141,7 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
     let history = inp.summary.estimator.as_ref().map_or(&[][..], |e| &e.history[..]);
     if history.len() > 1 || inp.study.is_rare() {
         let file = "failure_estimate.svg".to_string();
-        let svg = history_figure(&file, &inp.summary.method, history)?;
+        let svg = history_figure(&file, inp.summary.method.name(), history)?;
         add(file, "The failure-probability estimate as the runs came in".into(), svg);
     }
     // A rare-event study's rows are the method's samples, not the slider
@@ -366,7 +366,7 @@ fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
                 "<p>Estimated by {}: the rows in parts/ are the method's samples (columns stage, level, weight and \
                  badness), not draws of the slider population, so no yields or distributions are shown. \
                  The badness is max(-margin/1000 s⁻¹, max|FHM|/(0.1 FH0) - 1); a run fails when it is ≥ 0.</p>",
-                esc(&summary.method)
+                esc(summary.method.name())
             )
         } else {
             format!("<h2>Sweep points</h2>\n{}", points_table(&summary.points))

@@ -8,7 +8,9 @@ use serde::{Deserialize, Serialize};
 
 use super::readback::RowDigest;
 use super::sensitivity::Sensitivity;
+use crate::rare::Stop;
 use crate::stats::Status;
+use crate::study::Method;
 
 pub use super::quantiles::{
     nan_if_null, quantile, LowQuantiles, QuantileSketch, Quantiles, EXACT_QUANTILE_LIMIT, SKETCH_RELATIVE_ERROR,
@@ -155,8 +157,8 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub causes: Vec<super::causes::Cause>,
     /// How the failure probability was estimated: `mc`, `importance` or `subset`.
-    #[serde(default = "mc")]
-    pub method: String,
+    #[serde(default)]
+    pub method: Method,
     /// P(a run does not pass): plain Monte Carlo's fraction over every point;
     /// a rare-event method's estimate.
     #[serde(default)]
@@ -168,19 +170,11 @@ pub struct Summary {
     #[serde(default)]
     pub runs_used: u64,
     /// Why the study stopped: `complete`, `target_rel_ci` or `runs`.
-    #[serde(default = "complete")]
-    pub stopped_because: String,
+    #[serde(default)]
+    pub stopped_because: Stop,
     /// The estimator's details (absent in summaries of earlier engines).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator: Option<EstimatorSummary>,
-}
-
-fn mc() -> String {
-    "mc".into()
-}
-
-fn complete() -> String {
-    "complete".into()
 }
 
 /// What the estimator of [`Summary::failure_probability`] reports beside it.
@@ -468,7 +462,7 @@ impl Summary {
                 slow.join(", ")
             ));
         }
-        if self.stopped_because != "complete" || self.points.len() == 1 {
+        if self.stopped_because != Stop::Complete || self.points.len() == 1 {
             out.push('\n');
             out.push_str(&self.estimate_line());
         }
@@ -485,15 +479,15 @@ impl Summary {
             significant(self.failure_probability, 3),
             significant(lo, 3),
             significant(hi, 3),
-            self.method,
+            self.method.name(),
             self.runs_used,
-            match self.stopped_because.as_str() {
+            match self.stopped_because.name() {
                 "target_rel_ci" => "the interval reached target_rel_ci",
                 "runs" => "the run budget was used up before target_rel_ci",
                 _ => "complete",
             }
         );
-        if let Some(e) = self.estimator.as_ref().filter(|_| self.method != "mc") {
+        if let Some(e) = self.estimator.as_ref().filter(|_| self.method != Method::Mc) {
             if e.failing_runs == 0 {
                 line.push_str(&format!(
                     "\nno failing run: P(fail) is below {} (95 %, the rule of three)",

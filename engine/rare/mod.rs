@@ -45,7 +45,7 @@ pub trait LimitState {
 }
 
 /// Why an estimator stopped.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Stop {
     /// The 95 % interval's half-width reached `target_rel_ci` of the estimate.
@@ -54,6 +54,7 @@ pub enum Stop {
     Runs,
     /// The method finished what it was asked without a target (all runs of
     /// a study, or one subset simulation).
+    #[default]
     Complete,
 }
 

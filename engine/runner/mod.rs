@@ -290,7 +290,7 @@ pub fn run_study(study: &Study, opts: &RunOptions) -> Result<RunReport, RunError
             write_traces(study, &sampler, &folder)?;
         }
         let mut summary = summary_of(study, std::mem::take(&mut parts.points));
-        summary.stopped_because = parts.stopped.name().into();
+        summary.stopped_because = parts.stopped;
         // The history of a plain study depends on its part size, so only a
         // study that stops by it (never sharded) records it.
         if let (Some(e), Some(_)) = (summary.estimator.as_mut(), study.estimation().target_rel_ci) {

@@ -205,11 +205,11 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
         points: Vec::new(),
         sensitivity: Vec::new(),
         causes: Vec::new(),
-        method: e.method.name().into(),
+        method: e.method,
         failure_probability: p,
         failure_probability_ci95: ci95,
         runs_used: estimate.evaluations,
-        stopped_because: estimate.stopped_because.name().into(),
+        stopped_because: estimate.stopped_because,
         estimator: Some(EstimatorSummary {
             cov: estimate.cov,
             effective_samples: estimate.effective_samples,

@@ -84,11 +84,11 @@ pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summar
     estimator.target_rel_ci = study.estimation().target_rel_ci;
     let runs = points.iter().map(|p| p.runs()).sum();
     Summary {
-        method: study.estimation().method.name().into(),
+        method: study.estimation().method,
         failure_probability,
         failure_probability_ci95,
         runs_used: runs,
-        stopped_because: rare::Stop::Complete.name().into(),
+        stopped_because: rare::Stop::Complete,
         estimator: Some(estimator),
         study: study.name().to_string(),
         spec_hash: study.hash(),

@@ -36,9 +36,11 @@ pub struct OutputSettings {
 }
 
 /// How a study spends its runs (`[study] method`).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Plain Monte Carlo: `runs` independent draws per sweep point.
+    #[default]
     Mc,
     /// Importance sampling from a cross-entropy mixture proposal fitted to the badness.
     Importance,

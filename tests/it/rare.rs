@@ -58,7 +58,7 @@ fn overlap(a: [f64; 2], b: [f64; 2]) -> bool {
 #[test]
 fn importance_and_subset_agree_with_100k_plain_runs() {
     let (_, mc) = run(E2E, "rare-mc", 2, 8, 16384);
-    assert_eq!((mc.method.as_str(), mc.runs_used), ("mc", 100_000));
+    assert_eq!((mc.method.name(), mc.runs_used), ("mc", 100_000));
     let p = mc.failure_probability;
     assert!((5e-4..5e-3).contains(&p), "the reference is at the 1e-3 level: {p}");
     let (dir, is) = run(&with("method = \"importance\"\ntarget_rel_ci = 0.15", 20_000), "rare-is", 2, 8, 16384);
@@ -67,7 +67,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
         assert!(
             overlap(e.failure_probability_ci95, mc.failure_probability_ci95),
             "{}: {:.3e} {:?} vs plain MC {p:.3e} {:?}",
-            e.method,
+            e.method.name(),
             e.failure_probability,
             e.failure_probability_ci95,
             mc.failure_probability_ci95
@@ -75,7 +75,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
         assert!(e.points.is_empty(), "a rare-event study has no population per point");
     }
     // Importance sampling reaches ±15 % in a fraction of the plain runs.
-    assert_eq!(is.stopped_because, "target_rel_ci");
+    assert_eq!(is.stopped_because, cfp_mc::rare::Stop::TargetRelCi);
     assert!(is.runs_used <= 10_000, "{}", is.runs_used);
     let est = is.estimator.as_ref().unwrap();
     assert!(est.equivalent_mc_runs > 5.0 * is.runs_used as f64, "{est:?}");
@@ -166,7 +166,7 @@ fn plain_monte_carlo_stops_once_its_interval_is_tight() {
     let (b, s2) = run(&text, "mc-stop-2", 2, 8, 2000);
     assert_eq!(s1, s2);
     assert_eq!(crate::common::rows(&a), crate::common::rows(&b));
-    assert_eq!(s1.stopped_because, "target_rel_ci");
+    assert_eq!(s1.stopped_because, cfp_mc::rare::Stop::TargetRelCi);
     assert!(s1.runs_used < 100_000 && s1.runs_used % 2000 == 0, "{}", s1.runs_used);
     let [lo, hi] = s1.failure_probability_ci95;
     assert!((hi - lo) / 2.0 <= 0.5 * s1.failure_probability);
@@ -178,7 +178,7 @@ fn plain_monte_carlo_stops_once_its_interval_is_tight() {
     );
     // Without a target the whole budget runs and says so.
     let (_, s3) = run(&with("", 4000), "mc-nostop", 2, 8, 2000);
-    assert_eq!((s3.stopped_because.as_str(), s3.runs_used), ("complete", 4000));
+    assert_eq!((s3.stopped_because.name(), s3.runs_used), ("complete", 4000));
 }
 
 #[test]

@@ -57,66 +57,29 @@ pub(super) fn dispatch<const W: usize, O: StepObserver>(
         Isa::V4 => V4::new().unwrap_or_else(|| lacks()).kernel::<W, O>(lanes, num, observer),
         #[cfg(target_arch = "x86_64")]
         Isa::V3 => V3::new().unwrap_or_else(|| lacks()).kernel::<W, O>(lanes, num, observer),
-        _ => {
-            assert!(isa.supported(), "this CPU cannot run the {isa} kernel");
-            Baseline.kernel::<W, O>(lanes, num, observer)
-        }
+        _ => Baseline::new().unwrap_or_else(|| lacks()).kernel::<W, O>(lanes, num, observer),
     }
 }
 
-/// The build target's baseline.
-#[derive(Clone, Copy)]
-pub(super) struct Baseline;
-
-#[inline(never)]
-fn rhs_baseline<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
-    par: &Params<W>,
-    x: &State<W>,
-    d: &<DiskInput as Lanes>::Soa<W>,
-    w: &[f64; W],
-    out: &mut State<W>,
-    aux: &mut AuxSoa<W>,
-) {
-    par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
-}
-
-impl Level for Baseline {
-    const ISA: Isa = Isa::Baseline;
-
-    fn kernel<const W: usize, O: StepObserver>(
-        self,
-        lanes: &mut [Lane<'_>],
-        num: &Numerics,
-        observer: &mut O,
-    ) -> Vec<RunStats> {
-        kernel::<W, O, Self>(self, lanes, num, observer)
-    }
-
-    #[inline(always)]
-    fn rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
-        self,
-        par: &Params<W>,
-        x: &State<W>,
-        d: &<DiskInput as Lanes>::Soa<W>,
-        w: &[f64; W],
-        out: &mut State<W>,
-        aux: &mut AuxSoa<W>,
-    ) {
-        rhs_baseline::<W, L, CLOSED, TERMS>(par, x, d, w, out, aux)
-    }
-}
-
-/// A level above the baseline: the token type `$t` (made only by `new`, on a
-/// CPU that has `$isa`), its kernel `$kernel` and right-hand side `$rhs`
-/// compiled with `$features`.
-macro_rules! x86_level {
-    ($(#[$doc:meta])* $t:ident, $isa:expr, $kernel:ident, $rhs:ident, $features:literal) => {
+/// The level type `$t` standing for `$isa`, its step loop `$kernel` and its
+/// one non-inlined right-hand side `$rhs`, compiled with the CPU features
+/// `$features`. A level with features is a token made only by `new`, on a
+/// CPU that has them, so calling its `#[target_feature]` copies is sound
+/// (the `unsafe` below); the baseline has neither.
+macro_rules! level {
+    (@call safe, $e:expr) => {
+        $e
+    };
+    (@call unsafe, $e:expr) => {
+        // SAFETY: the token `self` exists only where the CPU has every
+        // feature of the level (`new`); debug-asserted.
+        unsafe { $e }
+    };
+    ($(#[$doc:meta])* $t:ident, $isa:expr, $kernel:ident, $rhs:ident, $mode:ident $(, $features:literal)?) => {
         $(#[$doc])*
-        #[cfg(target_arch = "x86_64")]
         #[derive(Clone, Copy)]
         pub(super) struct $t(());
 
-        #[cfg(target_arch = "x86_64")]
         impl $t {
             /// The token, if this CPU has the level.
             pub(super) fn new() -> Option<Self> {
@@ -124,8 +87,7 @@ macro_rules! x86_level {
             }
         }
 
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = $features)]
+        $(#[target_feature(enable = $features)])?
         fn $kernel<const W: usize, O: StepObserver>(
             lv: $t,
             lanes: &mut [Lane<'_>],
@@ -135,8 +97,7 @@ macro_rules! x86_level {
             kernel::<W, O, $t>(lv, lanes, num, observer)
         }
 
-        #[cfg(target_arch = "x86_64")]
-        #[target_feature(enable = $features)]
+        $(#[target_feature(enable = $features)])?
         #[inline(never)]
         fn $rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
             par: &Params<W>,
@@ -149,7 +110,6 @@ macro_rules! x86_level {
             par.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
         }
 
-        #[cfg(target_arch = "x86_64")]
         impl Level for $t {
             const ISA: Isa = $isa;
 
@@ -160,9 +120,7 @@ macro_rules! x86_level {
                 observer: &mut O,
             ) -> Vec<RunStats> {
                 debug_assert!($isa.supported());
-                // SAFETY: `self` exists only where the CPU has every feature
-                // of the level (`new`).
-                unsafe { $kernel::<W, O>(self, lanes, num, observer) }
+                level!(@call $mode, $kernel::<W, O>(self, lanes, num, observer))
             }
 
             #[inline(always)]
@@ -176,26 +134,37 @@ macro_rules! x86_level {
                 aux: &mut AuxSoa<W>,
             ) {
                 debug_assert!($isa.supported());
-                // SAFETY: as for `kernel`: the token proves the features.
-                unsafe { $rhs::<W, L, CLOSED, TERMS>(par, x, d, w, out, aux) }
+                level!(@call $mode, $rhs::<W, L, CLOSED, TERMS>(par, x, d, w, out, aux))
             }
         }
     };
 }
 
-x86_level!(
+level!(
+    /// The build target's baseline (x86-64: SSE2).
+    Baseline,
+    Isa::Baseline,
+    kernel_baseline,
+    rhs_baseline,
+    safe
+);
+#[cfg(target_arch = "x86_64")]
+level!(
     /// x86-64-v3: AVX2 and FMA.
     V3,
     Isa::V3,
     kernel_v3,
     rhs_v3,
+    unsafe,
     "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c"
 );
-x86_level!(
+#[cfg(target_arch = "x86_64")]
+level!(
     /// x86-64-v4: v3 and AVX-512.
     V4,
     Isa::V4,
     kernel_v4,
     rhs_v4,
+    unsafe,
     "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,avx512f,avx512bw,avx512cd,avx512dq,avx512vl"
 );
