@@ -12,7 +12,9 @@
 //! - [`disk`]: disk morphology (docs/model.md §7);
 //! - [`control`]: controller design, observer and law (docs/model.md §8);
 //! - [`integrate`]: RK4 in lanes, traces, the dt check, the oracle (docs/model.md §9);
-//! - [`stats`]: per-run statistics (docs/model.md §10);
+//! - [`stats`]: per-run statistics (docs/model.md §10) and the 95 % intervals;
+//! - [`rare`]: rare-event estimators (importance sampling, subset simulation);
+//! - [`math`]: branch-free elementary functions and the lanes' SoA layout;
 //! - [`study`]: study files to validated studies, sampling;
 //! - [`output`]: Parquet, manifest and summary;
 //! - [`runner`]: executing a study in parallel batches;

@@ -119,6 +119,6 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
         threads,
         rep.lanes,
         crate::integrate::isa::Isa::active(),
-        rep.summary.table()
+        rep.summary
     ) + &report)
 }

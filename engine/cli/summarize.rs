@@ -33,6 +33,6 @@ pub fn run(args: &SummarizeArgs) -> anyhow::Result<String> {
         args.dir.display(),
         rep.summary.runs,
         rep.parts,
-        rep.summary.table()
+        rep.summary
     ))
 }

@@ -14,7 +14,7 @@ use crate::model::Plant;
 pub const POLE_TOLERANCE: f64 = 1e-9;
 
 /// Why a controller could not be designed.
-#[derive(Debug, thiserror::Error, PartialEq)]
+#[derive(Clone, Debug, thiserror::Error, PartialEq)]
 pub enum DesignError {
     /// The pair (A, C) is not observable from the gap measurement.
     #[error("the design plant is not observable from the gap (observability matrix is singular)")]

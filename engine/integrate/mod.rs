@@ -3,6 +3,7 @@
 //! for rows and traces alike), how a run starts (docs/model.md §14), the dt check, and
 //! the scalar oracle the lane kernel is tested against.
 
+pub mod embedded;
 pub mod isa;
 pub mod lanes;
 pub mod margin;

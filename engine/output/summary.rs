@@ -3,6 +3,7 @@
 //! peak.
 
 use std::collections::BTreeMap;
+use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
@@ -354,10 +355,10 @@ impl PointAccumulator {
     }
 }
 
-impl Summary {
-    /// As a table for a terminal.
-    pub fn table(&self) -> String {
-        let mut out = String::new();
+/// The summary as a table for a terminal: one line per sweep point, then
+/// what costs yield, slow settling and the estimate.
+impl std::fmt::Display for Summary {
+    fn fmt(&self, out: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let sweep_names: Vec<String> =
             self.points.first().map(|p| p.sweep.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
         let mut header: Vec<String> = vec!["point".into()];
@@ -378,7 +379,7 @@ impl Summary {
         );
         let mut rows = vec![header];
         if self.points.is_empty() {
-            return self.estimate_line();
+            return out.write_str(&self.estimate_line());
         }
         for p in &self.points {
             let mut r = vec![p.point.to_string()];
@@ -398,16 +399,17 @@ impl Summary {
             (0..rows[0].len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
         for (i, r) in rows.iter().enumerate() {
             let line: Vec<String> = r.iter().zip(&widths).map(|(s, w)| format!("{s:>w$}")).collect();
-            out.push_str(line.join("  ").trim_end());
-            out.push('\n');
+            out.write_str(line.join("  ").trim_end())?;
+            out.write_char('\n')?;
             if i == 0 {
-                out.push_str(&widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "));
-                out.push('\n');
+                out.write_str(&widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "))?;
+                out.write_char('\n')?;
             }
         }
         for p in &self.points {
             if let Some(b) = &p.bump_rates {
-                out.push_str(&format!(
+                write!(
+                    out,
                     "\npoint {}, stable runs: {} failed; per bump met {:.3e} [{:.3e}, {:.3e}], per mm of track {:.3e} [{:.3e}, {:.3e}] (95 %){}",
                     p.point,
                     b.failed_runs,
@@ -422,8 +424,9 @@ impl Summary {
                     } else {
                         String::new()
                     }
-                ));
-                out.push_str(&format!(
+                )?;
+                write!(
+                    out,
                     "\npoint {}, stable runs: {} contact events over {} bumps and {:.1} mm of track: {:.3e} per bump [{:.3e}, {:.3e}], {:.3e} per mm [{:.3e}, {:.3e}] (95 %)",
                     p.point,
                     b.contact_events,
@@ -435,19 +438,19 @@ impl Summary {
                     b.events_per_mm,
                     b.events_per_mm_ci.0,
                     b.events_per_mm_ci.1
-                ));
+                )?;
             }
         }
         if self.points.iter().any(|p| p.bump_rates.is_some()) {
-            out.push('\n');
+            out.write_char('\n')?;
         }
         if !self.sensitivity.is_empty() {
             let top: Vec<String> =
                 self.sensitivity.iter().take(5).map(|s| format!("{} {:+.2}", s.key, s.rho_pass)).collect();
-            out.push_str(&format!("\nwhat costs yield (Spearman ρ with pass): {}\n", top.join(", ")));
+            write!(out, "\nwhat costs yield (Spearman ρ with pass): {}\n", top.join(", "))?;
         }
         if let Some(s) = super::causes::sentence(&self.causes) {
-            out.push_str(&format!("{}{s}\n", if self.sensitivity.is_empty() { "\n" } else { "" }));
+            writeln!(out, "{}{s}", if self.sensitivity.is_empty() { "\n" } else { "" })?;
         }
         let slow: Vec<String> = self
             .points
@@ -456,19 +459,22 @@ impl Summary {
             .map(|p| format!("{:.0} % of the runs at point {}", 100.0 * p.slow_settling_rate, p.point))
             .collect();
         if !slow.is_empty() {
-            out.push_str(&format!(
+            writeln!(
+                out,
                 "warning: settle_ms is shorter than 3/margin for {}: what their start and the \
-                 disk's fade-in left may still be in the statistics window\n",
+                 disk's fade-in left may still be in the statistics window",
                 slow.join(", ")
-            ));
+            )?;
         }
         if self.stopped_because != Stop::Complete || self.points.len() == 1 {
-            out.push('\n');
-            out.push_str(&self.estimate_line());
+            out.write_char('\n')?;
+            out.write_str(&self.estimate_line())?;
         }
-        out
+        Ok(())
     }
+}
 
+impl Summary {
     /// The failure probability, its interval, the runs used and why the
     /// study stopped, as a line (with the plain-MC equivalent of a
     /// rare-event estimate).

@@ -1,6 +1,7 @@
 //! Whole columns of a study folder's parts, for the report and the
 //! sensitivity ranking: numeric columns as f64 (integers and booleans
-//! converted), `status` as text.
+//! converted), `status` as text. A column asked for and absent, or of
+//! another type, is an error that names it, never an empty column.
 
 use std::collections::BTreeMap;
 use std::path::Path;
@@ -15,10 +16,12 @@ pub struct Columns {
     pub numeric: BTreeMap<String, Vec<f64>>,
     /// The `status` column, when asked for.
     pub status: Vec<String>,
+    /// Other text columns (the words of a swept `law` or `design`) by name.
+    pub text: BTreeMap<String, Vec<String>>,
 }
 
 impl Columns {
-    /// Column `name` (empty if absent).
+    /// Numeric column `name` (empty for a text column).
     pub fn get(&self, name: &str) -> &[f64] {
         self.numeric.get(name).map_or(&[], |v| v.as_slice())
     }
@@ -55,9 +58,6 @@ pub fn read_columns(dir: &Path, names: &[&str], max_rows: usize) -> Result<Colum
 /// [`read_columns`] over the Parquet `files`, in order.
 pub fn read_files(files: &[std::path::PathBuf], names: &[&str], max_rows: usize) -> Result<Columns, BadPart> {
     let mut out = Columns::default();
-    for n in names.iter().filter(|n| **n != "status") {
-        out.numeric.insert(n.to_string(), Vec::new());
-    }
     let mut rows = 0usize;
     for path in files {
         if rows >= max_rows {
@@ -69,15 +69,22 @@ pub fn read_files(files: &[std::path::PathBuf], names: &[&str], max_rows: usize)
             let batch = batch.map_err(|e| bad(e.to_string()))?;
             let take = batch.num_rows().min(max_rows - rows);
             for name in names {
-                let Some(col) = batch.column_by_name(name) else { continue };
+                let Some(col) = batch.column_by_name(name) else {
+                    return Err(bad(format!("has no column {name:?} (written by another engine?)")));
+                };
                 let a = col.as_any();
                 if *name == "status" {
-                    if let Some(s) = a.downcast_ref::<StringArray>() {
-                        out.status.extend((0..take).map(|i| s.value(i).to_string()));
-                    }
+                    let s =
+                        a.downcast_ref::<StringArray>().ok_or_else(|| bad("its status column is not text".into()))?;
+                    out.status.extend((0..take).map(|i| s.value(i).to_string()));
                     continue;
                 }
-                let dst = out.numeric.get_mut(*name).expect("inserted above");
+                if let Some(v) = a.downcast_ref::<StringArray>() {
+                    let dst = out.text.entry(name.to_string()).or_default();
+                    dst.extend((0..take).map(|i| v.value(i).to_string()));
+                    continue;
+                }
+                let dst = out.numeric.entry(name.to_string()).or_default();
                 if let Some(v) = a.downcast_ref::<Float64Array>() {
                     // A null ("not applicable") reads as NaN.
                     dst.extend((0..take).map(|i| if v.is_null(i) { f64::NAN } else { v.value(i) }));
@@ -87,6 +94,8 @@ pub fn read_files(files: &[std::path::PathBuf], names: &[&str], max_rows: usize)
                     dst.extend((0..take).map(|i| v.value(i) as f64));
                 } else if let Some(v) = a.downcast_ref::<BooleanArray>() {
                     dst.extend((0..take).map(|i| if v.value(i) { 1.0 } else { 0.0 }));
+                } else {
+                    return Err(bad(format!("its column {name:?} is {}, neither a number nor text", col.data_type())));
                 }
             }
             rows += take;

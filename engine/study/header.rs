@@ -1,13 +1,13 @@
 //! The `[study]` header of a study file: its name, run counts and times,
 //! how each run starts (docs/model.md §14) and the estimation method with
-//! its stopping rule, validated with the rest of stage 2 (`validate.rs`).
+//! its stopping rule, validated with the rest of stage 2 (`build.rs`).
 
 use serde_spanned::Spanned;
 
+use super::build::word;
 use super::error::{word_error, Ctx};
 use super::keys::describe_range;
 use super::raw::{RawStudy, RawStudyHeader};
-use super::validate::word;
 use super::validated::{Estimation, Method};
 use super::validated::{Swept, Varied};
 use crate::integrate::Start;

@@ -1,8 +1,9 @@
 //! Study files (docs/reference.md): read in two stages — a raw serde layer
-//! ([`raw`]) and validation ([`validate`]) into a [`Study`] in SI units
+//! ([`raw`]) and validation ([`build`]) into a [`Study`] in SI units
 //! ([`validated`]) — and sampled into runs ([`sample`]). Every numeric key is
 //! declared once, in [`keys`].
 
+pub mod build;
 pub mod dist;
 pub mod error;
 mod header;
@@ -11,13 +12,12 @@ mod physics;
 pub mod raw;
 pub mod sample;
 pub mod settings;
-pub mod validate;
 pub mod validated;
 mod vary;
 
+pub use build::{parse_study, read_study};
 pub use error::{SpecError, StudyError};
 pub use sample::{Draws, PreparedRun, Sampler};
-pub use validate::{parse_study, read_study};
 pub use validated::{spec_hash, Estimation, Method, OutputSettings, Overrides, Study, Swept, Varied};
 
 /// `x` with at most 6 significant digits, for messages.

@@ -60,7 +60,7 @@ pub struct PreparedRun {
     pub noise: SensorNoise,
     /// Why the run's own controller design failed (`design = "per_run"`);
     /// such a run is written with status `design_failed`.
-    pub design_failed: Option<String>,
+    pub design_failed: Option<DesignError>,
 }
 
 /// Where a run's `[vary]` values come from.
@@ -234,7 +234,7 @@ impl<'a> Sampler<'a> {
                     match design_on(&measured, &st.base) {
                         Ok(d) => Some(Controller::new(&d.expect("controller enabled"), s.params.forces.bias_v)),
                         Err(e) => {
-                            design_failed = Some(e.to_string());
+                            design_failed = Some(e);
                             None
                         }
                     }

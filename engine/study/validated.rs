@@ -1,5 +1,5 @@
 //! The validated study: what to simulate, what varies and where results go,
-//! in SI units (built from a study file by [`super::validate`]).
+//! in SI units (built from a study file by [`super::build`]).
 
 use super::dist::Dist;
 use super::error::StudyError;
@@ -82,7 +82,7 @@ impl Default for Estimation {
 
 /// A validated study: what to simulate, what varies, where results go. SI units.
 ///
-/// Its fields are private: a `Study` exists only as [`super::validate`] (or
+/// Its fields are private: a `Study` exists only as [`super::build`] (or
 /// [`Study::with_overrides`]) made it, so its invariants (at most 2^40 runs,
 /// trace runs inside the study, `fade_in ≤ settle`, …) hold wherever one is
 /// read.

@@ -14,12 +14,12 @@
 //! 5. Figs. 16–24: the time-domain cases ([`time_domain`]).
 //! 6. Convergence in dt, a contact case included ([`time_domain`]).
 //! 7. docs/model.md §12 margins against time-domain rates, docs/model.md §13 options against
-//!    their limits ([`second_round`]).
+//!    their limits ([`margins`]).
 //! 8. The paper's known inconsistencies, both readings ([`tables`]).
 
 pub mod figure;
 pub mod html;
-pub mod second_round;
+pub mod margins;
 pub mod tables;
 pub mod time_domain;
 
@@ -224,7 +224,7 @@ pub fn run() -> Result<Validation, ValidateError> {
         tables::fig9()?,
         time_domain::paper_figures()?,
         time_domain::convergence()?,
-        second_round::section()?,
+        margins::section()?,
         tables::inconsistencies()?,
     ];
     Ok(Validation { sections })

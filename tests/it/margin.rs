@@ -58,7 +58,7 @@ fn the_passive_slider_without_forces_is_stable_at_fh0() {
 /// The growth (or decay) rate (1/s) of the oscillation envelope over
 /// `[t0, t1]` µs of a trace, as `cfp-mc validate` measures it.
 fn envelope_rate(rows: &[cfp_mc::integrate::TraceRow], t0: f64, t1: f64) -> f64 {
-    cfp_mc::validate::second_round::envelope_rate(rows, t0, t1).0
+    cfp_mc::validate::margins::envelope_rate(rows, t0, t1).0
 }
 
 #[test]

@@ -120,3 +120,17 @@ fn a_design_comparison_report_names_the_designs() {
     assert_eq!(summary["points"][3]["sweep"][1][1], "disturbance_observer");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The column reader names a column it was asked for and did not find, and
+/// reads a word column as text (not as an empty numeric one).
+#[test]
+fn a_missing_column_is_named() {
+    let (_dir, out) = run_with_report("report-columns", SPEC);
+    let parts = out.join("parts");
+    let e = cfp_mc::output::table::read_columns(&parts, &["run_id", "no_such_column"], 100).unwrap_err();
+    assert!(e.to_string().contains("no_such_column"), "{e}");
+    let c = cfp_mc::output::table::read_columns(&parts, &["run_id", "status"], 100).unwrap();
+    assert_eq!(c.get("run_id").len(), 80);
+    assert_eq!(c.status.len(), 80);
+    assert_eq!(c.rows(), 80);
+}

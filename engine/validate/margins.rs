@@ -1,4 +1,4 @@
-//! The second round's additions: docs/model.md §12's stability margins against the model's
+//! Stability margins (docs/model.md §12) against the model's
 //! reference values and against growth and decay rates measured in the time
 //! domain, and each physics option of docs/model.md §13 against its limit case.
 

@@ -1,0 +1,145 @@
+//! Which embedded pair for the adaptive kernel (issue: adaptive steps):
+//! work against accuracy on the scalar oracle, on runs of
+//! `specs/yield-physical.toml` and `specs/yield-baseline.toml` (continuous
+//! loop, tolerances, random waviness, bumps, no sensor noise), each
+//! against fixed-step RK4 at 2.5 ns. Prints, per method, right-hand-side
+//! evaluations per simulated ms and the largest gap and voltage errors at
+//! 1 µs checkpoints. `cargo bench --bench pairs [runs] [duration_ms]`.
+
+use cfp_mc::integrate::embedded::{self, Pair, Tolerances, BS32, DP54};
+use cfp_mc::integrate::{oracle, Numerics};
+use cfp_mc::study::{parse_study, PreparedRun, Sampler};
+
+/// Checkpoint spacing (s).
+const EVERY: f64 = 1e-6;
+
+/// `name`'s spec with `runs` runs of `duration_ms`, statistics from 0.01 ms.
+fn spec(name: &str, runs: u64, duration_ms: f64) -> String {
+    let text = std::fs::read_to_string(format!("{}/specs/{name}.toml", env!("CARGO_MANIFEST_DIR"))).expect("spec");
+    let mut out = String::new();
+    for line in text.lines() {
+        let key = line.split('=').next().unwrap_or("").trim();
+        match key {
+            "runs" => out.push_str(&format!("runs = {runs}\n")),
+            "duration_ms" => out.push_str(&format!("duration_ms = {duration_ms}\n")),
+            "settle_ms" => out.push_str("settle_ms = 0.01\n"),
+            "dt_ns" | "trace_runs" | "fade_in_ms" => {}
+            _ => {
+                out.push_str(line);
+                out.push('\n');
+            }
+        }
+    }
+    out
+}
+
+/// Gap (m) and voltage (V) at the checkpoints of fixed-step RK4 at `dt`.
+fn rk4(run: &PreparedRun, base: &Numerics, dt: f64) -> (Vec<f64>, Vec<f64>, u64) {
+    let num = Numerics::new(dt, base.steps as f64 * base.dt, 0.0).starting(base.start, base.fade_in);
+    let every = (EVERY / dt).round() as u64;
+    let (mut gaps, mut volts, mut n) = (Vec::new(), Vec::new(), 0u64);
+    let mut rec = |r: &cfp_mc::integrate::TraceRow| {
+        if n % every == 0 {
+            gaps.push(r.gap_nm * 1e-9);
+            volts.push(r.v_ctrl_v);
+        }
+        n += 1;
+    };
+    oracle::simulate(&run.model, &num, &num.start_of(&run.model), || 0.0, Some(&mut rec));
+    (gaps, volts, 4 * num.steps as u64)
+}
+
+/// Largest |a - b| over the common checkpoints.
+fn worst(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| (x - y).abs()).fold(0.0, f64::max)
+}
+
+struct Row {
+    method: String,
+    evals_per_ms: f64,
+    gap_nm: f64,
+    volt: f64,
+    rejected: f64,
+}
+
+fn adaptive<const S: usize>(
+    pair: &Pair<S>,
+    rtol: f64,
+    runs: &[PreparedRun],
+    num: &Numerics,
+    refs: &[(Vec<f64>, Vec<f64>)],
+) -> Row {
+    let tol = Tolerances::new(rtol, 1e-12);
+    let (mut evals, mut gap, mut volt, mut steps, mut rejected) = (0u64, 0.0f64, 0.0f64, 0u64, 0u64);
+    for (run, (g, v)) in runs.iter().zip(refs) {
+        let a = embedded::simulate(&run.model, num, &num.start_of(&run.model), pair, &tol, EVERY, 1e-6);
+        evals += a.rhs_evaluations;
+        steps += a.steps;
+        rejected += a.rejected;
+        gap = gap.max(worst(&a.gaps, g));
+        volt = volt.max(worst(&a.volts, v));
+    }
+    let ms = runs.len() as f64 * num.steps as f64 * num.dt * 1e3;
+    Row {
+        method: format!("{} rtol {rtol:.0e}", pair.name),
+        evals_per_ms: evals as f64 / ms,
+        gap_nm: gap * 1e9,
+        volt,
+        rejected: rejected as f64 / (steps + rejected).max(1) as f64,
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
+    let runs: u64 = args.first().and_then(|a| a.parse().ok()).unwrap_or(8);
+    let duration_ms: f64 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(0.2);
+    for name in ["yield-physical", "yield-baseline"] {
+        let study = parse_study(&spec(name, runs, duration_ms), name).expect("valid spec");
+        let sampler = Sampler::new(&study).expect("designed");
+        let prepared: Vec<PreparedRun> = (0..runs)
+            .map(|i| sampler.prepare(i, true).expect("run"))
+            .filter(|r| r.model.controller.is_some() && r.model.digital_loop.is_none())
+            .collect();
+        let num = study.numerics();
+        let refs: Vec<(Vec<f64>, Vec<f64>)> = prepared
+            .iter()
+            .map(|r| {
+                let (g, v, _) = rk4(r, &num, 2.5e-9);
+                (g, v)
+            })
+            .collect();
+        let ms = prepared.len() as f64 * num.steps as f64 * num.dt * 1e3;
+        let mut rows = Vec::new();
+        let (mut gap, mut volt, mut evals) = (0.0f64, 0.0f64, 0u64);
+        for (r, (g, v)) in prepared.iter().zip(&refs) {
+            let (g10, v10, e) = rk4(r, &num, 10e-9);
+            gap = gap.max(worst(&g10, g));
+            volt = volt.max(worst(&v10, v));
+            evals += e;
+        }
+        rows.push(Row {
+            method: "RK4 at 10 ns".into(),
+            evals_per_ms: evals as f64 / ms,
+            gap_nm: gap * 1e9,
+            volt,
+            rejected: 0.0,
+        });
+        for rtol in [1e-4, 1e-5, 1e-6, 1e-7] {
+            rows.push(adaptive(&BS32, rtol, &prepared, &num, &refs));
+            rows.push(adaptive(&DP54, rtol, &prepared, &num, &refs));
+        }
+        println!("\n{name}: {} runs × {duration_ms} ms against RK4 at 2.5 ns (gap atol 1e-3 nm)", prepared.len());
+        println!("| method | RHS evaluations per simulated ms | max gap error (nm) | max V error (V) | rejected |");
+        println!("|---|---:|---:|---:|---:|");
+        for r in rows {
+            println!(
+                "| {} | {:.0} | {:.2e} | {:.2e} | {:.1} % |",
+                r.method,
+                r.evals_per_ms,
+                r.gap_nm,
+                r.volt,
+                100.0 * r.rejected
+            );
+        }
+    }
+}

@@ -1,0 +1,259 @@
+//! Embedded Runge–Kutta pairs and a scalar adaptive driver over one run's
+//! system (docs/model.md §9), for choosing the pair of the adaptive lane
+//! kernel by measurement (`benches/pairs.rs`) and as its test oracle. Each
+//! pair gives a solution of order `p` and an embedded one of order `p - 1`
+//! whose difference estimates the local error; the step follows Hairer's PI
+//! controller (Hairer & Wanner, *Solving ODEs II*, §IV.2) on the error
+//! normed by `atol + rtol |x|` per state.
+
+use super::start::InitialState;
+use super::system::{Numerics, RunModel, STATES};
+
+/// An explicit embedded pair with `S` stages: `a` lower triangular, `b` the
+/// propagated weights, `e = b - b̂` the error weights, `c` the nodes.
+#[derive(Clone, Copy, Debug)]
+pub struct Pair<const S: usize> {
+    /// Name, as in the literature.
+    pub name: &'static str,
+    /// Order of the propagated solution.
+    pub order: u32,
+    /// Stage coefficients (row i uses stages 0..i).
+    pub a: [[f64; S]; S],
+    /// Weights of the propagated solution.
+    pub b: [f64; S],
+    /// `b - b̂`: weights of the local error estimate.
+    pub e: [f64; S],
+    /// Nodes.
+    pub c: [f64; S],
+    /// First stage of a step is the last of the one before (FSAL).
+    pub fsal: bool,
+}
+
+/// Bogacki & Shampine, "A 3(2) pair of Runge–Kutta formulas", *Appl. Math.
+/// Lett.* 2 (1989) 321–325 (FSAL, 3 new stages per step).
+pub const BS32: Pair<4> = Pair {
+    name: "Bogacki–Shampine 3(2)",
+    order: 3,
+    a: [[0.0; 4], [0.5, 0.0, 0.0, 0.0], [0.0, 0.75, 0.0, 0.0], [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0]],
+    b: [2.0 / 9.0, 1.0 / 3.0, 4.0 / 9.0, 0.0],
+    e: [2.0 / 9.0 - 7.0 / 24.0, 1.0 / 3.0 - 0.25, 4.0 / 9.0 - 1.0 / 3.0, -0.125],
+    c: [0.0, 0.5, 0.75, 1.0],
+    fsal: true,
+};
+
+/// Dormand & Prince, "A family of embedded Runge–Kutta formulae", *J. Comput.
+/// Appl. Math.* 6 (1980) 19–26 (FSAL, 6 new stages per step).
+pub const DP54: Pair<7> = Pair {
+    name: "Dormand–Prince 5(4)",
+    order: 5,
+    a: [
+        [0.0; 7],
+        [1.0 / 5.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+        [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0, 0.0],
+        [19372.0 / 6561.0, -25360.0 / 2187.0, 64448.0 / 6561.0, -212.0 / 729.0, 0.0, 0.0, 0.0],
+        [9017.0 / 3168.0, -355.0 / 33.0, 46732.0 / 5247.0, 49.0 / 176.0, -5103.0 / 18656.0, 0.0, 0.0],
+        [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0],
+    ],
+    b: [35.0 / 384.0, 0.0, 500.0 / 1113.0, 125.0 / 192.0, -2187.0 / 6784.0, 11.0 / 84.0, 0.0],
+    e: [
+        35.0 / 384.0 - 5179.0 / 57600.0,
+        0.0,
+        500.0 / 1113.0 - 7571.0 / 16695.0,
+        125.0 / 192.0 - 393.0 / 640.0,
+        -2187.0 / 6784.0 + 92097.0 / 339200.0,
+        11.0 / 84.0 - 187.0 / 2100.0,
+        -1.0 / 40.0,
+    ],
+    c: [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
+    fsal: true,
+};
+
+/// Absolute tolerances per state group (SI): body and tip displacements
+/// (m), their rates (m/s), pitch (rad) and its rate (rad/s), and the law's
+/// state; the observer copies the plant's. `rtol` applies to every state.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tolerances {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance of each of the [`STATES`] states.
+    pub atol: [f64; STATES],
+}
+
+impl Tolerances {
+    /// `rtol` with the gap-group tolerance `gap_m` (m): displacements at
+    /// `gap_m`, rates at `gap_m` per µs, pitch at `gap_m` per mm of lever,
+    /// the law's state (m·s) at `gap_m` × 1 µs.
+    pub fn new(rtol: f64, gap_m: f64) -> Self {
+        let plant = [gap_m, gap_m * 1e6, gap_m * 1e3, gap_m * 1e9, gap_m, gap_m * 1e6];
+        let mut atol = [0.0; STATES];
+        atol[..6].copy_from_slice(&plant);
+        atol[6..12].copy_from_slice(&plant);
+        atol[12] = gap_m * 1e-6;
+        Tolerances { rtol, atol }
+    }
+}
+
+/// What an adaptive run did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AdaptiveRun {
+    /// Accepted steps.
+    pub steps: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evaluations: u64,
+    /// The gap (m) at each checkpoint `k · every` (s), from `t = 0`.
+    pub gaps: Vec<f64>,
+    /// The applied voltage (V) at each checkpoint.
+    pub volts: Vec<f64>,
+    /// Whether the run left the finite state (it then stops).
+    pub diverged: bool,
+}
+
+/// Largest step ratio per step, smallest, and the safety factor (Hairer).
+const GROW: f64 = 5.0;
+const SHRINK: f64 = 0.2;
+const SAFETY: f64 = 0.9;
+
+/// Integrate one run of the continuous loop (no sensor noise) from `start`
+/// over `num`'s duration with `pair`, landing a step on every checkpoint
+/// `k · every` (s) and recording the gap and voltage there. The step is at
+/// most `h_max` (s).
+///
+/// # Panics
+/// If the run has a sampled loop (its sample instants would bound the step;
+/// not covered here).
+pub fn simulate<const S: usize>(
+    model: &RunModel,
+    num: &Numerics,
+    start: &InitialState,
+    pair: &Pair<S>,
+    tol: &Tolerances,
+    every: f64,
+    h_max: f64,
+) -> AdaptiveRun {
+    assert!(model.digital_loop.is_none(), "the adaptive oracle covers the continuous loop");
+    let t_end = num.steps as f64 * num.dt;
+    let f = |t: f64, x: &[f64; STATES]| model.rhs(x, &num.disk_at(model, t), 0.0);
+    let mut x = start.x;
+    let (mut t, mut h) = (0.0f64, 1e-9f64.min(h_max));
+    let (k0, aux) = f(0.0, &x);
+    let mut run = AdaptiveRun {
+        steps: 0,
+        rejected: 0,
+        rhs_evaluations: 1,
+        gaps: vec![aux.h],
+        volts: vec![aux.v],
+        diverged: false,
+    };
+    let mut k = [[0.0; STATES]; S];
+    k[0] = k0;
+    let mut next_check = every;
+    let mut err_prev = 1e-4f64;
+    let q = (pair.order - 1) as f64 + 1.0;
+    while t < t_end * (1.0 - 1e-12) {
+        let target = next_check.min(t_end);
+        let lands = t + h >= target * (1.0 - 1e-12);
+        let step = if lands { target - t } else { h };
+        for s in 1..S {
+            let xs: [f64; STATES] =
+                std::array::from_fn(|i| (0..s).fold(x[i], |v, j| (step * pair.a[s][j]).mul_add(k[j][i], v)));
+            k[s] = f(t + pair.c[s] * step, &xs).0;
+        }
+        run.rhs_evaluations += (S - 1) as u64;
+        let mut x_new = x;
+        let mut err2 = 0.0;
+        for i in 0..STATES {
+            let (v, e) = k.iter().zip(pair.b.iter().zip(&pair.e)).fold((x[i], 0.0), |(v, e), (kj, (b, be))| {
+                ((step * b).mul_add(kj[i], v), (step * be).mul_add(kj[i], e))
+            });
+            x_new[i] = v;
+            let sc = tol.atol[i] + tol.rtol * x[i].abs().max(v.abs());
+            err2 += (e / sc) * (e / sc);
+        }
+        let err = (err2 / STATES as f64).sqrt();
+        if !err.is_finite() || !x_new.iter().all(|v| v.is_finite()) {
+            if step < 1e-15 {
+                run.diverged = true;
+                break;
+            }
+            h = step * SHRINK;
+            run.rejected += 1;
+            continue;
+        }
+        // PI control: exponents 0.7/q and 0.4/q (Hairer & Wanner).
+        let ratio =
+            if err == 0.0 { GROW } else { (SAFETY * err.powf(-0.7 / q) * err_prev.powf(0.4 / q)).clamp(SHRINK, GROW) };
+        if err <= 1.0 {
+            t += step;
+            x = x_new;
+            run.steps += 1;
+            err_prev = err.max(1e-4);
+            // FSAL: the last stage was evaluated at the new point.
+            k[0] = if pair.fsal { k[S - 1] } else { f(t, &x).0 };
+            run.rhs_evaluations += u64::from(!pair.fsal);
+            if lands && target == next_check {
+                // The record's own evaluation is not the method's work.
+                let (_, a) = f(t, &x);
+                run.gaps.push(a.h);
+                run.volts.push(a.v);
+                next_check += every;
+            }
+            h = if lands { h.max(step) } else { step * ratio }.min(h_max);
+        } else {
+            run.rejected += 1;
+            h = (step * ratio.min(1.0)).min(h_max);
+        }
+    }
+    run
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The quadrature and consistency conditions of a pair: rows of `a` sum
+    /// to `c`, `Σ b c^(k-1) = 1/k` up to the pair's order, the embedded
+    /// weights `b - e` up to one less, and (a fourth-order condition that
+    /// quadrature alone misses) `Σ b_i c_i a_ij c_j = 1/8` from order 4.
+    fn conditions<const S: usize>(p: &Pair<S>) {
+        for i in 0..S {
+            let row: f64 = p.a[i].iter().sum();
+            assert!((row - p.c[i]).abs() < 1e-14, "{}: row {i} sums to {row}, c = {}", p.name, p.c[i]);
+        }
+        let quad = |w: &[f64; S], k: i32| -> f64 { (0..S).map(|i| w[i] * p.c[i].powi(k - 1)).sum() };
+        let bhat: [f64; S] = std::array::from_fn(|i| p.b[i] - p.e[i]);
+        for k in 1..=p.order as i32 {
+            assert!((quad(&p.b, k) - 1.0 / k as f64).abs() < 1e-14, "{}: b fails order {k}", p.name);
+        }
+        for k in 1..p.order as i32 {
+            assert!((quad(&bhat, k) - 1.0 / k as f64).abs() < 1e-14, "{}: b̂ fails order {k}", p.name);
+        }
+        if p.order >= 4 {
+            let s: f64 = (0..S).map(|i| p.b[i] * p.c[i] * (0..S).map(|j| p.a[i][j] * p.c[j]).sum::<f64>()).sum();
+            assert!((s - 0.125).abs() < 1e-14, "{}: Σ b c a c = {s}", p.name);
+        }
+        if p.fsal {
+            assert_eq!(p.a[S - 1], p.b, "{}: FSAL needs the last row to be b", p.name);
+        }
+    }
+
+    #[test]
+    fn the_pairs_meet_their_order_conditions() {
+        conditions(&BS32);
+        conditions(&DP54);
+    }
+
+    /// A wrong coefficient is caught.
+    #[test]
+    #[should_panic(expected = "fails order")]
+    fn a_wrong_weight_fails() {
+        let mut p = DP54;
+        // Still consistent (Σ b = 1, the last row b), but not of order 2.
+        p.b[2] += 1e-6;
+        p.b[3] -= 1e-6;
+        p.a[6] = p.b;
+        conditions(&p);
+    }
+}
