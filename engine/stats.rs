@@ -4,7 +4,8 @@
 pub mod intervals;
 
 /// Outcome class of a run (docs/model.md §10); the worst wins, in this order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Status {
     /// FHM within ±10 % of FH0ᵈ and no contact.
     Ok,

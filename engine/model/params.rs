@@ -105,6 +105,31 @@ impl Word for TipMass {
     const WORDS: &'static [(&'static str, Self)] = &[("paper", TipMass::Paper), ("beam", TipMass::Beam)];
 }
 
+/// The physics preset of `[study] physics` (docs/model.md §13): the paper's
+/// model, or every correction on ([`Params::correct`]). Options given on
+/// their own then override it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Physics {
+    /// The paper's model (the default).
+    #[default]
+    Paper,
+    /// Bilayer compliance, internal actuator, beam tip mass, body less the tip.
+    Corrected,
+}
+
+impl Word for Physics {
+    const WORDS: &'static [(&'static str, Self)] = &[("paper", Physics::Paper), ("corrected", Physics::Corrected)];
+}
+
+impl Physics {
+    /// Apply the preset to `p`.
+    pub fn apply(self, p: &mut Params) {
+        if self == Physics::Corrected {
+            p.correct();
+        }
+    }
+}
+
 /// Which centre-pad force law to use (docs/model.md §3, study key `air_bearing.law`).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum AirBearingLaw {

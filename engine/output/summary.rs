@@ -204,7 +204,7 @@ pub struct EstimatorSummary {
     /// Importance sampling: the estimate split by the status the failing
     /// draws had (`contact`, `unstable`, ...): which failure mode costs what.
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub by_status: BTreeMap<String, f64>,
+    pub by_status: BTreeMap<Status, f64>,
     /// The estimate against runs used (plain Monte Carlo with
     /// `target_rel_ci`: after each part; empty without it).
     pub history: Vec<crate::rare::HistoryPoint>,
@@ -511,7 +511,7 @@ impl Summary {
             }
             if !e.by_status.is_empty() {
                 let parts: Vec<String> =
-                    e.by_status.iter().map(|(k, p)| format!("{k} {}", significant(*p, 3))).collect();
+                    e.by_status.iter().map(|(k, p)| format!("{} {}", k.name(), significant(*p, 3))).collect();
                 line.push_str(&format!("\nby failure mode: {}", parts.join(", ")));
             }
         }

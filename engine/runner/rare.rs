@@ -19,6 +19,7 @@ use crate::rare::badness::badness;
 use crate::rare::importance::{self, ImportanceSettings};
 use crate::rare::subset::{self, SubsetSettings};
 use crate::rare::{Estimate, LimitState, Stage};
+use crate::stats::Status;
 use crate::study::{Draws, Method};
 
 /// The lane kernel as a limit state: each batch of standard normal points
@@ -39,7 +40,7 @@ pub(super) struct EngineLimitState<'a> {
     /// Rows that failed.
     pub failing: u64,
     /// Importance-sampling draws so far, and their `Σ w·1[fail]` by status.
-    by_status: (u64, std::collections::BTreeMap<String, f64>),
+    by_status: (u64, std::collections::BTreeMap<Status, f64>),
 }
 
 impl<'a> EngineLimitState<'a> {
@@ -135,7 +136,7 @@ impl LimitState for EngineLimitState<'_> {
             self.by_status.0 += w.len() as u64;
             for ((d, b), w) in digests.iter().zip(&bad).zip(w) {
                 if *b >= 0.0 {
-                    *self.by_status.1.entry(d.status.name().to_string()).or_default() += w;
+                    *self.by_status.1.entry(d.status).or_default() += w;
                 }
             }
         }
@@ -218,7 +219,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
             failing_runs: ls.failing,
             levels: estimate.levels,
             proposal,
-            by_status: ls.by_status.1.iter().map(|(k, w)| (k.clone(), w / ls.by_status.0.max(1) as f64)).collect(),
+            by_status: ls.by_status.1.iter().map(|(k, w)| (*k, w / ls.by_status.0.max(1) as f64)).collect(),
             history: estimate.history,
         }),
     };

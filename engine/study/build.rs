@@ -15,7 +15,7 @@ use super::settings::{HarmonicSpec, RunSettings};
 use super::validated::{OutputSettings, Study, Swept, Varied};
 use super::vary::build_dist;
 use crate::control::DesignMode;
-use crate::model::params::Word;
+use crate::model::params::{Physics, Word};
 
 /// Read and validate study `text`; `path` names it in errors.
 pub fn parse_study(text: &str, path: &str) -> Result<Study, StudyError> {
@@ -128,13 +128,9 @@ fn numeric_keys(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
 fn words(raw: &RawStudy, base: &mut RunSettings, cx: &mut Ctx) {
     let header = raw.study.as_ref().map(|s| s.get_ref());
     // The preset first: an option given on its own then overrides it.
-    if let Some(p) = header.and_then(|h| h.physics.as_ref()) {
-        match p.get_ref().as_str() {
-            "paper" => {}
-            "corrected" => base.params.correct(),
-            other => cx.err(p, "physics", word_error("physics", other, &["paper", "corrected"])),
-        }
-    }
+    let mut physics = Physics::Paper;
+    word(header.and_then(|h| h.physics.as_ref()), "physics", &mut physics, cx);
+    physics.apply(&mut base.params);
     let p = &mut base.params;
     if let Some(ab) = &raw.air_bearing {
         word(ab.get_ref().law.as_ref(), "law", &mut p.air_bearing.law, cx);

@@ -6,6 +6,55 @@
 use rand::{Rng, RngExt};
 use rand_distr::{Distribution, StandardNormal};
 
+/// The kinds of `[vary]` distribution, each with the name study files give
+/// it and the parameters it takes: the one table `[vary]` is checked against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum DistKind {
+    /// `normal`: `mean` (default the nominal), `sd` or `rel_sd`, optional `clip`.
+    Normal,
+    /// `uniform`: `lo` and `hi`, or `rel` about the nominal.
+    Uniform,
+    /// `lognormal`: `median` (default the nominal) and `sigma`.
+    LogNormal,
+    /// `choice`: `values`, optional `weights`.
+    Choice,
+}
+
+impl DistKind {
+    /// Every kind, in the order the reference lists them.
+    pub const ALL: [DistKind; 4] = [DistKind::Normal, DistKind::Uniform, DistKind::LogNormal, DistKind::Choice];
+
+    /// The name as written in study files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            DistKind::Normal => "normal",
+            DistKind::Uniform => "uniform",
+            DistKind::LogNormal => "lognormal",
+            DistKind::Choice => "choice",
+        }
+    }
+
+    /// The parameters it takes.
+    pub const fn params(self) -> &'static [&'static str] {
+        match self {
+            DistKind::Normal => &["mean", "sd", "rel_sd", "clip"],
+            DistKind::Uniform => &["lo", "hi", "rel"],
+            DistKind::LogNormal => &["median", "sigma"],
+            DistKind::Choice => &["values", "weights"],
+        }
+    }
+
+    /// The kind named `name`.
+    pub fn from_name(name: &str) -> Option<Self> {
+        DistKind::ALL.into_iter().find(|k| k.name() == name)
+    }
+
+    /// Every name, for messages.
+    pub fn names() -> Vec<&'static str> {
+        DistKind::ALL.map(DistKind::name).to_vec()
+    }
+}
+
 /// A per-run (or per-bump) distribution.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Dist {
@@ -129,14 +178,19 @@ impl Dist {
         }
     }
 
+    /// The distribution's kind.
+    pub fn kind(&self) -> DistKind {
+        match self {
+            Dist::Normal { .. } => DistKind::Normal,
+            Dist::Uniform { .. } => DistKind::Uniform,
+            Dist::LogNormal { .. } => DistKind::LogNormal,
+            Dist::Choice { .. } => DistKind::Choice,
+        }
+    }
+
     /// The distribution's name as written in study files.
     pub fn name(&self) -> &'static str {
-        match self {
-            Dist::Normal { .. } => "normal",
-            Dist::Uniform { .. } => "uniform",
-            Dist::LogNormal { .. } => "lognormal",
-            Dist::Choice { .. } => "choice",
-        }
+        self.kind().name()
     }
 }
 

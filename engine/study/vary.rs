@@ -3,7 +3,7 @@
 
 use serde_spanned::Spanned;
 
-use super::dist::Dist;
+use super::dist::{Dist, DistKind};
 use super::error::{word_error, Ctx};
 use super::keys::Key;
 use super::raw::RawDist;
@@ -23,20 +23,17 @@ pub(super) fn build_dist(
     let bad = |cx: &mut Ctx, msg: String| {
         cx.err(d, name, format!("[vary] {name}: {msg}"));
     };
-    let Some(kind) = &raw.dist else {
-        bad(cx, "`dist` is required: \"normal\", \"uniform\", \"lognormal\" or \"choice\"".into());
+    let Some(word) = &raw.dist else {
+        let names: Vec<String> = DistKind::names().iter().map(|n| format!("\"{n}\"")).collect();
+        let (last, rest) = names.split_last().expect("four kinds");
+        bad(cx, format!("`dist` is required: {} or {last}", rest.join(", ")));
         return None;
     };
-    let allowed: &[&str] = match kind.get_ref().as_str() {
-        "normal" => &["mean", "sd", "rel_sd", "clip"],
-        "uniform" => &["lo", "hi", "rel"],
-        "lognormal" => &["median", "sigma"],
-        "choice" => &["values", "weights"],
-        other => {
-            cx.err(kind, name, word_error("dist", other, &["normal", "uniform", "lognormal", "choice"]));
-            return None;
-        }
+    let Some(kind) = DistKind::from_name(word.get_ref()) else {
+        cx.err(word, name, word_error("dist", word.get_ref(), &DistKind::names()));
+        return None;
     };
+    let allowed = kind.params();
     let present = [
         ("mean", raw.mean.is_some()),
         ("sd", raw.sd.is_some()),
@@ -52,26 +49,26 @@ pub(super) fn build_dist(
     ];
     for (p, is) in present {
         if is && !allowed.contains(&p) {
-            bad(cx, format!("`{p}` does not apply to dist = \"{}\" (it takes {})", kind.get_ref(), allowed.join(", ")));
+            bad(cx, format!("`{p}` does not apply to dist = \"{}\" (it takes {})", kind.name(), allowed.join(", ")));
             return None;
         }
     }
     // A whole-number key drawn from a continuous distribution would record
     // a value (7.98 tones) the run does not use (7).
     let whole = matches!(key, Key::Param(p) if p.def().bounds.integer);
-    if whole && kind.get_ref() != "choice" {
+    if whole && kind != DistKind::Choice {
         bad(
             cx,
             format!(
                 "{name} takes whole numbers only: draw it with dist = \"choice\" (values = [...], optional weights), \
                  not \"{}\"",
-                kind.get_ref()
+                kind.name()
             ),
         );
         return None;
     }
-    let dist = match kind.get_ref().as_str() {
-        "normal" => {
+    let dist = match kind {
+        DistKind::Normal => {
             let mean = f(&raw.mean).unwrap_or(nominal);
             let sd = match (f(&raw.sd), f(&raw.rel_sd)) {
                 (Some(sd), None) => sd,
@@ -110,7 +107,7 @@ pub(super) fn build_dist(
             };
             Dist::Normal { mean, sd, clip }
         }
-        "uniform" => {
+        DistKind::Uniform => {
             let (lo, hi) = match (f(&raw.lo), f(&raw.hi), f(&raw.rel)) {
                 (Some(lo), Some(hi), None) => (lo, hi),
                 (None, None, Some(r)) if r >= 0.0 => (nominal - r * nominal.abs(), nominal + r * nominal.abs()),
@@ -129,7 +126,7 @@ pub(super) fn build_dist(
             }
             Dist::Uniform { lo, hi }
         }
-        "lognormal" => {
+        DistKind::LogNormal => {
             let median = f(&raw.median).unwrap_or(nominal);
             let Some(sigma) = f(&raw.sigma) else {
                 bad(cx, "lognormal needs `sigma`".into());
@@ -141,7 +138,7 @@ pub(super) fn build_dist(
             }
             Dist::LogNormal { median, sigma }
         }
-        _ => {
+        DistKind::Choice => {
             let Some(values) = raw.values.as_ref().map(|v| v.get_ref().clone()).filter(|v| !v.is_empty()) else {
                 bad(cx, "choice needs a non-empty `values` list".into());
                 return None;
