@@ -12,6 +12,7 @@ mod controllers;
 mod digests;
 mod digital_loop;
 mod docs;
+mod embedded;
 mod folder_safety;
 mod golden;
 mod hostile;
