@@ -4,7 +4,10 @@
 //! loop, tolerances, random waviness, bumps, no sensor noise), each
 //! against fixed-step RK4 at 2.5 ns. Prints, per method, right-hand-side
 //! evaluations per simulated ms and the largest gap and voltage errors at
-//! 1 µs checkpoints. `cargo bench --bench pairs [runs] [duration_ms]`.
+//! 1 µs checkpoints, and the relative errors of the flying runs' row
+//! statistics (FHM rms, largest |FHM|, voltage rms and peak; the adaptive
+//! ones as time integrals over the solution, RK4's at its step starts).
+//! `cargo bench --bench pairs [runs] [duration_ms]`.
 
 use cfp_mc::integrate::embedded::{self, Pair, Tolerances, BS32, DP54};
 use cfp_mc::integrate::{oracle, Numerics};
@@ -33,9 +36,11 @@ fn spec(name: &str, runs: u64, duration_ms: f64) -> String {
     out
 }
 
-/// Gap (m) and voltage (V) at the checkpoints of fixed-step RK4 at `dt`.
-fn rk4(run: &PreparedRun, base: &Numerics, dt: f64) -> (Vec<f64>, Vec<f64>, u64) {
-    let num = Numerics::new(dt, base.steps as f64 * base.dt, 0.0).starting(base.start, base.fade_in);
+/// Gap (m) and voltage (V) at the checkpoints of fixed-step RK4 at `dt`,
+/// its statistics after `settle` and its evaluations.
+fn rk4(run: &PreparedRun, base: &Numerics, dt: f64) -> (Vec<f64>, Vec<f64>, u64, cfp_mc::stats::RunStats) {
+    let settle = base.settle_step as f64 * base.dt;
+    let num = Numerics::new(dt, base.steps as f64 * base.dt, settle).starting(base.start, base.fade_in);
     let every = (EVERY / dt).round() as u64;
     let (mut gaps, mut volts, mut n) = (Vec::new(), Vec::new(), 0u64);
     let mut rec = |r: &cfp_mc::integrate::TraceRow| {
@@ -45,8 +50,22 @@ fn rk4(run: &PreparedRun, base: &Numerics, dt: f64) -> (Vec<f64>, Vec<f64>, u64)
         }
         n += 1;
     };
-    oracle::simulate(&run.model, &num, &num.start_of(&run.model), || 0.0, Some(&mut rec));
-    (gaps, volts, 4 * num.steps as u64)
+    let stats = oracle::simulate(&run.model, &num, &num.start_of(&run.model), || 0.0, Some(&mut rec));
+    (gaps, volts, 4 * num.steps as u64, stats)
+}
+
+/// The row statistics compared: FHM rms, largest |FHM|, voltage rms and peak.
+fn stats_of(s: &cfp_mc::stats::RunStats) -> [f64; 4] {
+    [s.fhm_rms_nm, s.fhm_max_abs_nm, s.v_rms_v, s.v_peak_v]
+}
+
+/// Median and largest of `v`.
+fn median_max(mut v: Vec<f64>) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    (v[v.len() / 2], v[v.len() - 1])
 }
 
 /// Largest |a - b| over the common checkpoints.
@@ -60,6 +79,16 @@ struct Row {
     gap_nm: f64,
     volt: f64,
     rejected: f64,
+    /// Relative errors of the row statistics against RK4 at 2.5 ns: median, largest.
+    stats: (f64, f64),
+}
+
+/// Relative errors of `got` against `want`, flying runs only (no contact in the reference).
+fn rel_errors(got: [f64; 4], want: &cfp_mc::stats::RunStats) -> Vec<f64> {
+    if want.contact_events > 0 {
+        return Vec::new();
+    }
+    got.iter().zip(stats_of(want)).map(|(g, w)| ((g - w) / w).abs()).collect()
 }
 
 fn adaptive<const S: usize>(
@@ -67,20 +96,24 @@ fn adaptive<const S: usize>(
     rtol: f64,
     runs: &[PreparedRun],
     num: &Numerics,
-    refs: &[(Vec<f64>, Vec<f64>)],
+    refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
 ) -> Row {
     let tol = Tolerances::new(rtol, 1e-12);
     let (mut evals, mut gap, mut volt, mut steps, mut rejected) = (0u64, 0.0f64, 0.0f64, 0u64, 0u64);
-    for (run, (g, v)) in runs.iter().zip(refs) {
+    let mut errs = Vec::new();
+    for (run, (g, v, st)) in runs.iter().zip(refs) {
         let a = embedded::simulate(&run.model, num, &num.start_of(&run.model), pair, &tol, EVERY, 1e-6);
         evals += a.rhs_evaluations;
         steps += a.steps;
         rejected += a.rejected;
         gap = gap.max(worst(&a.gaps, g));
         volt = volt.max(worst(&a.volts, v));
+        let s = a.stats;
+        errs.extend(rel_errors([s.fhm_rms_nm, s.fhm_max_abs_nm, s.v_rms_v, s.v_peak_v], st));
     }
     let ms = runs.len() as f64 * num.steps as f64 * num.dt * 1e3;
     Row {
+        stats: median_max(errs),
         method: format!("{} rtol {rtol:.0e}", pair.name),
         evals_per_ms: evals as f64 / ms,
         gap_nm: gap * 1e9,
@@ -101,21 +134,22 @@ fn main() {
             .filter(|r| r.model.controller.is_some() && r.model.digital_loop.is_none())
             .collect();
         let num = study.numerics();
-        let refs: Vec<(Vec<f64>, Vec<f64>)> = prepared
+        let refs: Vec<(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)> = prepared
             .iter()
             .map(|r| {
-                let (g, v, _) = rk4(r, &num, 2.5e-9);
-                (g, v)
+                let (g, v, _, st) = rk4(r, &num, 2.5e-9);
+                (g, v, st)
             })
             .collect();
         let ms = prepared.len() as f64 * num.steps as f64 * num.dt * 1e3;
         let mut rows = Vec::new();
-        let (mut gap, mut volt, mut evals) = (0.0f64, 0.0f64, 0u64);
-        for (r, (g, v)) in prepared.iter().zip(&refs) {
-            let (g10, v10, e) = rk4(r, &num, 10e-9);
+        let (mut gap, mut volt, mut evals, mut errs) = (0.0f64, 0.0f64, 0u64, Vec::new());
+        for (r, (g, v, st)) in prepared.iter().zip(&refs) {
+            let (g10, v10, e, s10) = rk4(r, &num, 10e-9);
             gap = gap.max(worst(&g10, g));
             volt = volt.max(worst(&v10, v));
             evals += e;
+            errs.extend(rel_errors(stats_of(&s10), st));
         }
         rows.push(Row {
             method: "RK4 at 10 ns".into(),
@@ -123,22 +157,28 @@ fn main() {
             gap_nm: gap * 1e9,
             volt,
             rejected: 0.0,
+            stats: median_max(errs),
         });
         for rtol in [1e-4, 1e-5, 1e-6, 1e-7] {
             rows.push(adaptive(&BS32, rtol, &prepared, &num, &refs));
             rows.push(adaptive(&DP54, rtol, &prepared, &num, &refs));
         }
         println!("\n{name}: {} runs × {duration_ms} ms against RK4 at 2.5 ns (gap atol 1e-3 nm)", prepared.len());
-        println!("| method | RHS evaluations per simulated ms | max gap error (nm) | max V error (V) | rejected |");
-        println!("|---|---:|---:|---:|---:|");
+        println!(
+            "| method | RHS evaluations per simulated ms | max gap error (nm) | max V error (V) | rejected \
+             | row statistics: median / largest relative error |"
+        );
+        println!("|---|---:|---:|---:|---:|---:|");
         for r in rows {
             println!(
-                "| {} | {:.0} | {:.2e} | {:.2e} | {:.1} % |",
+                "| {} | {:.0} | {:.2e} | {:.2e} | {:.1} % | {:.1e} / {:.1e} |",
                 r.method,
                 r.evals_per_ms,
                 r.gap_nm,
                 r.volt,
-                100.0 * r.rejected
+                100.0 * r.rejected,
+                r.stats.0,
+                r.stats.1
             );
         }
     }

@@ -160,7 +160,7 @@ impl Usage for ReportError {
         match self {
             ReportError::Folder(_) => true,
             ReportError::Output(e) => e.is_usage(),
-            ReportError::Part(_) | ReportError::Draw { .. } => false,
+            ReportError::Part(_) | ReportError::Draw(_) => false,
         }
     }
 }
@@ -178,7 +178,7 @@ impl Usage for crate::validate::ValidateError {
             // The folder the user named cannot be written.
             E::Output(_) => true,
             E::Run(e) => e.is_usage(),
-            E::Case { .. } | E::Design(_) | E::Draw { .. } => false,
+            E::Case { .. } | E::Design(_) | E::Draw(_) => false,
         }
     }
 }

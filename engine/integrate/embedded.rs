@@ -109,6 +109,75 @@ pub struct AdaptiveRun {
     pub volts: Vec<f64>,
     /// Whether the run left the finite state (it then stops).
     pub diverged: bool,
+    /// The statistics of the solution after the settling time.
+    pub stats: FlightStats,
+}
+
+/// A run's statistics from the continuous solution after `settle`: means
+/// and rms as time integrals (the trapezoid rule over the accepted steps),
+/// extremes over the step ends (not yet on the interpolant between them).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FlightStats {
+    /// Mean FHM (nm).
+    pub fhm_mean_nm: f64,
+    /// FHM standard deviation about its mean (nm), as `RunStats::fhm_rms_nm`.
+    pub fhm_rms_nm: f64,
+    /// Largest |FHM| (nm).
+    pub fhm_max_abs_nm: f64,
+    /// Smallest gap (nm).
+    pub gap_min_nm: f64,
+    /// Mean control voltage (V).
+    pub v_mean_v: f64,
+    /// Voltage standard deviation about its mean (V).
+    pub v_rms_v: f64,
+    /// Largest |V| (V).
+    pub v_peak_v: f64,
+}
+
+/// Time integrals of FHM and voltage and their squares, and the extremes.
+#[derive(Clone, Copy, Debug)]
+struct Integrals {
+    time: f64,
+    d: f64,
+    d2: f64,
+    v: f64,
+    v2: f64,
+    max_abs_d: f64,
+    h_min: f64,
+    v_peak: f64,
+}
+
+impl Integrals {
+    fn new() -> Self {
+        Integrals { time: 0.0, d: 0.0, d2: 0.0, v: 0.0, v2: 0.0, max_abs_d: 0.0, h_min: f64::INFINITY, v_peak: 0.0 }
+    }
+
+    /// The step from `(d0, v0)` to `(d1, v1)` (FHM in nm, V) of length `h` (s).
+    fn add(&mut self, h: f64, (d0, v0): (f64, f64), (d1, v1): (f64, f64), h_nm: f64) {
+        let half = 0.5 * h;
+        self.time += h;
+        self.d += half * (d0 + d1);
+        self.d2 += half * (d0 * d0 + d1 * d1);
+        self.v += half * (v0 + v1);
+        self.v2 += half * (v0 * v0 + v1 * v1);
+        self.max_abs_d = self.max_abs_d.max(d1.abs()).max(d0.abs());
+        self.h_min = self.h_min.min(h_nm);
+        self.v_peak = self.v_peak.max(v1.abs()).max(v0.abs());
+    }
+
+    fn finish(&self) -> FlightStats {
+        let t = self.time.max(f64::MIN_POSITIVE);
+        let (md, mv) = (self.d / t, self.v / t);
+        FlightStats {
+            fhm_mean_nm: md,
+            fhm_rms_nm: (self.d2 / t - md * md).max(0.0).sqrt(),
+            fhm_max_abs_nm: self.max_abs_d,
+            gap_min_nm: self.h_min,
+            v_mean_v: mv,
+            v_rms_v: (self.v2 / t - mv * mv).max(0.0).sqrt(),
+            v_peak_v: self.v_peak,
+        }
+    }
 }
 
 /// Largest step ratio per step, smallest, and the safety factor (Hairer).
@@ -146,7 +215,12 @@ pub fn simulate<const S: usize>(
         gaps: vec![aux.h],
         volts: vec![aux.v],
         diverged: false,
+        stats: FlightStats::default(),
     };
+    let settle = num.settle_step as f64 * num.dt;
+    let fhm_nm = |h: f64| (h - model.fh0_design) * 1e9;
+    let mut at = (fhm_nm(aux.h), aux.v);
+    let mut integrals = Integrals::new();
     let mut k = [[0.0; STATES]; S];
     k[0] = k0;
     let mut next_check = every;
@@ -186,16 +260,24 @@ pub fn simulate<const S: usize>(
         let ratio =
             if err == 0.0 { GROW } else { (SAFETY * err.powf(-0.7 / q) * err_prev.powf(0.4 / q)).clamp(SHRINK, GROW) };
         if err <= 1.0 {
+            let t0 = t;
             t += step;
             x = x_new;
+            // The statistics' own evaluation (gap and voltage at the step
+            // end) is not the method's work; a step across `settle` counts
+            // its part after it.
+            let (_, a) = f(t, &x);
+            let next = (fhm_nm(a.h), a.v);
+            if t > settle {
+                integrals.add(t - t0.max(settle), at, next, a.h * 1e9);
+            }
+            at = next;
             run.steps += 1;
             err_prev = err.max(1e-4);
             // FSAL: the last stage was evaluated at the new point.
             k[0] = if pair.fsal { k[S - 1] } else { f(t, &x).0 };
             run.rhs_evaluations += u64::from(!pair.fsal);
             if lands && target == next_check {
-                // The record's own evaluation is not the method's work.
-                let (_, a) = f(t, &x);
                 run.gaps.push(a.h);
                 run.volts.push(a.v);
                 next_check += every;
@@ -206,6 +288,7 @@ pub fn simulate<const S: usize>(
             h = (step * ratio.min(1.0)).min(h_max);
         }
     }
+    run.stats = integrals.finish();
     run
 }
 

@@ -5,14 +5,14 @@
 
 use plotters::prelude::*;
 
-use super::report::ReportError;
+use super::report::{DrawError, ReportError};
 use super::sensitivity::Sensitivity;
 
 /// An SVG document, or why it could not be drawn.
 pub(super) type Svg = Result<String, ReportError>;
 
 fn draw_err<E: std::fmt::Debug>(figure: &str) -> impl Fn(E) -> ReportError + '_ {
-    move |e| ReportError::Draw { figure: figure.to_string(), message: format!("{e:?}") }
+    move |e| ReportError::Draw(DrawError { figure: figure.to_string(), message: format!("{e:?}") })
 }
 
 /// Run counts on an axis: whole numbers.

@@ -19,6 +19,16 @@ use crate::study::Study;
 /// Rows read for the histograms and the worst-run table at most.
 pub const REPORT_ROWS: usize = 1_000_000;
 
+/// A figure that could not be drawn (the report's or the validation page's).
+#[derive(Debug, thiserror::Error)]
+#[error("cannot draw {figure}: {message}")]
+pub struct DrawError {
+    /// The figure.
+    pub figure: String,
+    /// plotters' message.
+    pub message: String,
+}
+
 /// Why a report could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum ReportError {
@@ -29,13 +39,8 @@ pub enum ReportError {
     #[error(transparent)]
     Part(#[from] super::BadPart),
     /// A figure could not be drawn.
-    #[error("cannot draw {figure}: {message}")]
-    Draw {
-        /// The figure.
-        figure: String,
-        /// plotters' message.
-        message: String,
-    },
+    #[error(transparent)]
+    Draw(#[from] DrawError),
     /// Writing failed.
     #[error(transparent)]
     Output(#[from] OutputError),

@@ -5,6 +5,7 @@
 use plotters::prelude::*;
 
 use super::{Figure, ValidateError};
+use crate::output::report::DrawError;
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,14 +70,18 @@ fn finite(series: &[Series]) -> impl Iterator<Item = (f64, f64)> + '_ {
 impl Chart<'_> {
     /// Draw `series` (the first colour of the palette to the first series).
     pub fn draw(&self, series: &[Series]) -> Result<Figure, ValidateError> {
-        let err =
-            |e: &dyn std::fmt::Debug| ValidateError::Draw { figure: self.file.to_string(), message: format!("{e:?}") };
+        let err = |e: &dyn std::fmt::Debug| {
+            ValidateError::Draw(DrawError { figure: self.file.to_string(), message: format!("{e:?}") })
+        };
         let (x0, x1, y0, y1) = finite(series)
             .fold((f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY), |a, (x, y)| {
                 (a.0.min(x), a.1.max(x), a.2.min(y), a.3.max(y))
             });
         if !x0.is_finite() {
-            return Err(ValidateError::Draw { figure: self.file.to_string(), message: "no finite points".into() });
+            return Err(ValidateError::Draw(DrawError {
+                figure: self.file.to_string(),
+                message: "no finite points".into(),
+            }));
         }
         let pad = if y1 > y0 { 0.06 * (y1 - y0) } else { 0.5 * y0.abs().max(1e-12) };
         let x1 = if x1 > x0 { x1 } else { x0 + 1.0 };

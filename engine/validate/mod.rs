@@ -203,13 +203,8 @@ pub enum ValidateError {
     #[error(transparent)]
     Run(#[from] RunError),
     /// A figure could not be drawn.
-    #[error("cannot draw {figure}: {message}")]
-    Draw {
-        /// The figure.
-        figure: String,
-        /// plotters' message.
-        message: String,
-    },
+    #[error(transparent)]
+    Draw(#[from] crate::output::report::DrawError),
     /// Writing the page failed.
     #[error(transparent)]
     Output(#[from] OutputError),
