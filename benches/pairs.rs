@@ -7,11 +7,16 @@
 //! 1 µs checkpoints, and the relative errors of the flying runs' row
 //! statistics (FHM rms, largest |FHM|, voltage rms and peak; the adaptive
 //! ones as time integrals over the solution, RK4's at its step starts).
-//! `cargo bench --bench pairs [runs] [duration_ms]`.
+//! `cargo bench --bench pairs [runs] [duration_ms] [gap_atol_nm]`.
 
 use cfp_mc::integrate::embedded::{self, Pair, Tolerances, BS32, DP54};
 use cfp_mc::integrate::{oracle, Numerics};
 use cfp_mc::study::{parse_study, PreparedRun, Sampler};
+
+/// The gap group's absolute tolerance (nm): the third argument, default 1e-3.
+fn gap_atol_nm() -> f64 {
+    std::env::args().skip(1).filter(|a| !a.starts_with('-')).nth(2).and_then(|a| a.parse().ok()).unwrap_or(1e-3)
+}
 
 /// Checkpoint spacing (s).
 const EVERY: f64 = 1e-6;
@@ -98,7 +103,7 @@ fn adaptive<const S: usize>(
     num: &Numerics,
     refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
 ) -> Row {
-    let tol = Tolerances::new(rtol, 1e-12);
+    let tol = Tolerances::new(rtol, gap_atol_nm() * 1e-9);
     let (mut evals, mut gap, mut volt, mut steps, mut rejected) = (0u64, 0.0f64, 0.0f64, 0u64, 0u64);
     let mut errs = Vec::new();
     for (run, (g, v, st)) in runs.iter().zip(refs) {
@@ -163,7 +168,11 @@ fn main() {
             rows.push(adaptive(&BS32, rtol, &prepared, &num, &refs));
             rows.push(adaptive(&DP54, rtol, &prepared, &num, &refs));
         }
-        println!("\n{name}: {} runs × {duration_ms} ms against RK4 at 2.5 ns (gap atol 1e-3 nm)", prepared.len());
+        println!(
+            "\n{name}: {} runs × {duration_ms} ms against RK4 at 2.5 ns (gap atol {:e} nm)",
+            prepared.len(),
+            gap_atol_nm()
+        );
         println!(
             "| method | RHS evaluations per simulated ms | max gap error (nm) | max V error (V) | rejected \
              | row statistics: median / largest relative error |"
