@@ -1,4 +1,4 @@
-//! Which embedded pair for the adaptive kernel (issue: adaptive steps):
+//! Which embedded pair for an adaptive lane kernel (not built yet):
 //! work against accuracy on the scalar oracle, on runs of
 //! `specs/yield-physical.toml` and `specs/yield-baseline.toml` (continuous
 //! loop, tolerances, random waviness, bumps, no sensor noise), each

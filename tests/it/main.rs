@@ -1,5 +1,5 @@
-//! The integration tests, as one binary: each test file used to be a binary
-//! of its own, linking arrow, parquet and plotters again (ripgrep's layout).
+//! The integration tests, as one binary with a module per file (ripgrep's
+//! layout): a binary per file would link arrow, parquet and plotters again.
 //! Data they read stays beside them: `tests/data/` (digests), `tests/golden/`
 //! (the runs away from the nominal point).
 
