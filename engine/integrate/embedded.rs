@@ -208,6 +208,8 @@ pub fn simulate<const S: usize>(
     let mut x = start.x;
     let (mut t, mut h) = (0.0f64, 1e-9f64.min(h_max));
     let (k0, aux) = f(0.0, &x);
+    // The side outputs (gap, voltage) of the last stage evaluated.
+    let mut last = aux;
     let mut run = AdaptiveRun {
         steps: 0,
         rejected: 0,
@@ -233,7 +235,7 @@ pub fn simulate<const S: usize>(
         for s in 1..S {
             let xs: [f64; STATES] =
                 std::array::from_fn(|i| (0..s).fold(x[i], |v, j| (step * pair.a[s][j]).mul_add(k[j][i], v)));
-            k[s] = f(t + pair.c[s] * step, &xs).0;
+            (k[s], last) = f(t + pair.c[s] * step, &xs);
         }
         run.rhs_evaluations += (S - 1) as u64;
         let mut x_new = x;
@@ -263,10 +265,19 @@ pub fn simulate<const S: usize>(
             let t0 = t;
             t += step;
             x = x_new;
-            // The statistics' own evaluation (gap and voltage at the step
-            // end) is not the method's work; a step across `settle` counts
-            // its part after it.
-            let (_, a) = f(t, &x);
+            // FSAL: the last stage was evaluated at the new point, so its
+            // derivative starts the next step and its side outputs are the
+            // statistics'; otherwise one evaluation serves both.
+            let a = if pair.fsal {
+                k[0] = k[S - 1];
+                last
+            } else {
+                let (k_end, a) = f(t, &x);
+                k[0] = k_end;
+                run.rhs_evaluations += 1;
+                a
+            };
+            // A step across `settle` counts its part after it.
             let next = (fhm_nm(a.h), a.v);
             if t > settle {
                 integrals.add(t - t0.max(settle), at, next, a.h * 1e9);
@@ -274,9 +285,6 @@ pub fn simulate<const S: usize>(
             at = next;
             run.steps += 1;
             err_prev = err.max(1e-4);
-            // FSAL: the last stage was evaluated at the new point.
-            k[0] = if pair.fsal { k[S - 1] } else { f(t, &x).0 };
-            run.rhs_evaluations += u64::from(!pair.fsal);
             if lands && target == next_check {
                 run.gaps.push(a.h);
                 run.volts.push(a.v);

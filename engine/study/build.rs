@@ -12,7 +12,7 @@ use super::keys::{HarmonicField, Key, ParamKey, Section, WordKey};
 use super::physics::check_physics;
 use super::raw::{self, NumOrWord, RawStudy};
 use super::settings::{HarmonicSpec, RunSettings};
-use super::validated::{OutputSettings, Study, Swept, Varied};
+use super::validated::{OutputSettings, Study, Swept, Varied, MAX_RUNS};
 use super::vary::build_dist;
 use crate::control::DesignMode;
 use crate::model::params::{Physics, Word};
@@ -57,7 +57,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             "sweep",
             format!("{points} sweep points is more than {MAX_POINTS}: each is a design of its own; sweep fewer values"),
         );
-    } else if points.saturating_mul(h.runs) > 1u64 << 40 {
+    } else if points.saturating_mul(h.runs) > MAX_RUNS {
         cx.err_nospan("runs", format!("{points} sweep points × {} runs is too many", h.runs));
     }
     let output = output(raw, points.saturating_mul(h.runs), cx);

@@ -80,6 +80,10 @@ impl Default for Estimation {
     }
 }
 
+/// Most runs a study may have in all (points × runs per point), checked for
+/// the file's `runs` and for `--runs` alike.
+pub const MAX_RUNS: u64 = 1 << 40;
+
 /// A validated study: what to simulate, what varies, where results go. SI units.
 ///
 /// Its fields are private: a `Study` exists only as [`super::build`] (or
@@ -311,8 +315,8 @@ impl Study {
                     message: "--runs must be at least 1".into(),
                 });
             }
-            // The same limit as `study.runs`: points × runs at most 2^40.
-            if self.points().checked_mul(r).is_none_or(|t| t > 1u64 << 40) {
+            // The same limit as `study.runs`.
+            if self.points().checked_mul(r).is_none_or(|t| t > MAX_RUNS) {
                 return Err(StudyError::Override {
                     flag: "--runs".into(),
                     message: format!(
