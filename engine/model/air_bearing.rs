@@ -54,20 +54,8 @@ impl LawChoice {
 /// closed-form integral at this run's `FH0`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AirBearingModel {
-    /// Force law.
-    pub law: AirBearingLaw,
-    /// `β_k` (N/m per ln nm).
-    pub beta_k: f64,
-    /// `α_k` (N/m).
-    pub alpha_k: f64,
-    /// Stiffness floor (N/m).
-    pub k_floor: f64,
-    /// `β_c` (N·s/m per nm).
-    pub beta_c: f64,
-    /// `α_c` (N·s/m).
-    pub alpha_c: f64,
-    /// Gap where the damping fit stops (nm).
-    pub c_knee_nm: f64,
+    /// The fits as the file gives them (law, `β_k`, `α_k`, floor, `β_c`, `α_c`, knee).
+    pub fit: AirBearing,
     /// Floor knee `h* = exp((k_floor - α_k)/β_k)` (nm).
     pub h_star_nm: f64,
     /// `G(h*)` (N/m·nm).
@@ -85,8 +73,7 @@ pub struct AirBearingModel {
 }
 
 crate::lanes!(AirBearingModel => AirBearingLanes {
-    law: AirBearingLaw, beta_k: f64, alpha_k: f64, k_floor: f64, beta_c: f64, alpha_c: f64, c_knee_nm: f64,
-    h_star_nm: f64, g_star: f64, fh0_nm: f64, g_fh0: f64, h_min_paper_nm: f64, ln: LnCoefficients,
+    fit: AirBearing, h_star_nm: f64, g_star: f64, fh0_nm: f64, g_fh0: f64, h_min_paper_nm: f64, ln: LnCoefficients,
 });
 
 impl AirBearingModel {
@@ -94,13 +81,7 @@ impl AirBearingModel {
     pub fn new(p: &AirBearing, fh0: f64, h_contact: f64) -> Self {
         let h_star_nm = ((p.k_floor - p.alpha_k) / p.beta_k).exp();
         let mut m = AirBearingModel {
-            law: p.law,
-            beta_k: p.beta_k,
-            alpha_k: p.alpha_k,
-            k_floor: p.k_floor,
-            beta_c: p.beta_c,
-            alpha_c: p.alpha_c,
-            c_knee_nm: p.c_knee_nm,
+            fit: *p,
             h_star_nm,
             g_star: 0.0,
             fh0_nm: fh0 * NM,
@@ -116,20 +97,20 @@ impl AirBearingModel {
     /// Stiffness `k(h) = max(β_k ln h + α_k, k_floor)` (N/m), Eq. 4, `h` in nm.
     #[inline(always)]
     pub fn stiffness(&self, h_nm: f64) -> f64 {
-        max(self.beta_k * ln(h_nm) + self.alpha_k, self.k_floor)
+        max(self.fit.beta_k * ln(h_nm) + self.fit.alpha_k, self.fit.k_floor)
     }
 
     /// Damping `c(h) = β_c min(h, knee) + α_c` (N·s/m), Eq. 5, `h` in nm (clamped at 0).
     #[inline(always)]
     pub fn damping(&self, h_nm: f64) -> f64 {
-        self.beta_c.mul_add(min(max(h_nm, 0.0), self.c_knee_nm), self.alpha_c)
+        self.fit.beta_c.mul_add(min(max(h_nm, 0.0), self.fit.c_knee_nm), self.fit.alpha_c)
     }
 
     /// `β_k (h ln h - h) + α_k h = h (β_k ln h + α_k - β_k)`, the integral of
     /// the log fit from 0 (N/m·nm), given `ln_h = ln h` for `h > 0`.
     #[inline(always)]
     fn g_below_knee_ln(&self, h_nm: f64, ln_h: f64) -> f64 {
-        h_nm * self.beta_k.mul_add(ln_h, self.alpha_k - self.beta_k)
+        h_nm * self.fit.beta_k.mul_add(ln_h, self.fit.alpha_k - self.fit.beta_k)
     }
 
     /// `β_k (h ln h - h) + α_k h` (N/m·nm), `h > 0`.
@@ -149,7 +130,7 @@ impl AirBearingModel {
     #[inline(always)]
     fn integral_ln(&self, h_nm: f64, arg: f64, ln_arg: f64) -> f64 {
         let below = self.g_below_knee_ln(arg, ln_arg);
-        let above = self.k_floor.mul_add(h_nm - self.h_star_nm, self.g_star);
+        let above = self.fit.k_floor.mul_add(h_nm - self.h_star_nm, self.g_star);
         if h_nm <= self.h_star_nm {
             below
         } else {
@@ -172,18 +153,18 @@ impl AirBearingModel {
 
     /// [`Self::elastic_force`] with the law fixed at compile time by `L` (a
     /// [`LawChoice`] constant): a batch whose runs share one law computes only
-    /// that law; [`LawChoice::PER_MODEL`] computes both and selects `self.law`.
+    /// that law; [`LawChoice::PER_MODEL`] computes both and selects `self.fit.law`.
     #[inline(always)]
     pub fn elastic_force_as<const L: u8>(&self, h: f64) -> f64 {
         let h_nm = h * NM;
         // One logarithm, of the argument the law needs; both laws are then
         // evaluated from it and one is selected (branch-free).
-        let paper_law = LawChoice::is_paper::<L>(self.law);
+        let paper_law = LawChoice::is_paper::<L>(self.fit.law);
         let arg_int = self.integral_arg(h_nm);
         let arg = if paper_law { max(h_nm, self.h_min_paper_nm) } else { arg_int };
         let ln_arg = self.ln.ln(arg);
         let integrated = (self.g_fh0 - self.integral_ln(h_nm, arg_int, ln_arg)) * INV_NM;
-        let k_paper = max(self.beta_k.mul_add(ln_arg, self.alpha_k), self.k_floor);
+        let k_paper = max(self.fit.beta_k.mul_add(ln_arg, self.fit.alpha_k), self.fit.k_floor);
         let paper = k_paper * (self.fh0_nm - h_nm) * INV_NM;
         if paper_law {
             paper

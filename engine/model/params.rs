@@ -143,7 +143,7 @@ pub enum AirBearingLaw {
 crate::lanes!(enum AirBearingLaw);
 
 /// Centre trailing-pad air bearing fits (paper Eq. 4, 5; docs/model.md §3).
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AirBearing {
     /// Force law.
     pub law: AirBearingLaw,
@@ -160,6 +160,10 @@ pub struct AirBearing {
     /// Gap above which `c` is constant (nm), paper: "almost constant between 3 and 9".
     pub c_knee_nm: f64,
 }
+
+crate::lanes!(AirBearing => AirBearingFitLanes {
+    law: AirBearingLaw, beta_k: f64, alpha_k: f64, k_floor: f64, beta_c: f64, alpha_c: f64, c_knee_nm: f64,
+});
 
 /// Intermolecular and electrostatic forces on the tip (paper Eq. 6, 7; docs/model.md §4).
 #[derive(Clone, Debug, PartialEq)]

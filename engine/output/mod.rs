@@ -2,6 +2,7 @@
 //! run, written atomically; `manifest.json`; `summary.json`; traces.
 
 pub mod causes;
+pub mod chart;
 mod charts;
 pub mod compare;
 pub mod folder;

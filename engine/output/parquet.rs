@@ -18,16 +18,13 @@ use parquet::file::properties::WriterProperties;
 use super::OutputError;
 use crate::integrate::TraceRow;
 use crate::stats::RunStats;
+use crate::study::RunIndex;
 
 /// One run's output row.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunRow {
-    /// Global run index.
-    pub run_id: u64,
-    /// Sweep point.
-    pub point: u64,
-    /// Replicate within the point.
-    pub replicate: u64,
+    /// Which run it is.
+    pub id: RunIndex,
     /// Swept and varied inputs (file units), in column order.
     pub inputs: Vec<f64>,
     /// What the run was exposed to while its statistics were taken.
@@ -178,9 +175,9 @@ pub fn rows_to_batch(
     path: &str,
 ) -> Result<RecordBatch, OutputError> {
     let mut cols: Vec<ArrayRef> = vec![
-        Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.run_id as i64))),
-        Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| r.point as i32))),
-        Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.replicate as i64))),
+        Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.id.run_id as i64))),
+        Arc::new(Int32Array::from_iter_values(rows.iter().map(|r| r.id.point as i32))),
+        Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| r.id.replicate as i64))),
     ];
     for (i, c) in inputs.iter().enumerate() {
         match &c.words {

@@ -44,8 +44,8 @@ pub struct RowDigest {
 impl From<&RunRow> for RowDigest {
     fn from(r: &RunRow) -> Self {
         RowDigest {
-            run_id: r.run_id,
-            point: r.point,
+            run_id: r.id.run_id,
+            point: r.id.point,
             status: r.stats.status,
             pass: r.stats.pass(),
             contact_events: r.stats.contact_events,

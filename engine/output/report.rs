@@ -8,6 +8,7 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
+use super::chart::{DrawError, Figure};
 use super::charts::*;
 use super::sensitivity::Sensitivity;
 use super::summary::{significant, PointSummary};
@@ -18,16 +19,6 @@ use crate::study::Study;
 
 /// Rows read for the histograms and the worst-run table at most.
 pub const REPORT_ROWS: usize = 1_000_000;
-
-/// A figure that could not be drawn (the report's or the validation page's).
-#[derive(Debug, thiserror::Error)]
-#[error("cannot draw {figure}: {message}")]
-pub struct DrawError {
-    /// The figure.
-    pub figure: String,
-    /// plotters' message.
-    pub message: String,
-}
 
 /// Why a report could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -70,13 +61,6 @@ struct Inputs {
     cols: Columns,
     /// Trace columns (`run_id`, `t_us`, `gap_nm`, `v_ctrl_v`); empty without traces.
     traces: Columns,
-}
-
-/// One figure: its file name, its caption and its SVG text.
-struct Figure {
-    file: String,
-    title: String,
-    svg: String,
 }
 
 impl Inputs {

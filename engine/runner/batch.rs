@@ -107,9 +107,7 @@ pub fn simulate_with(
                 .zip(stats)
                 .enumerate()
                 .map(|(i, (r, s))| RunRow {
-                    run_id: r.run_id,
-                    point: r.point,
-                    replicate: r.replicate,
+                    id: r.id,
                     exposure: exposure(&r, &num),
                     inputs: r.inputs,
                     stats: s,

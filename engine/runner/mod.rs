@@ -457,7 +457,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
         write_parquet_atomic(&path, cx.folder.root(), schema, &[batch], meta)?;
         entry.digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
         for r in &rows {
-            out.points[r.point as usize].add(&RowDigest::from(r));
+            out.points[r.id.point as usize].add(&RowDigest::from(r));
         }
         out.history.push(progress_of(&out.points));
         out.entries.push(entry);

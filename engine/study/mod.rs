@@ -17,7 +17,7 @@ mod vary;
 
 pub use build::{parse_study, read_study};
 pub use error::{SpecError, StudyError};
-pub use sample::{Draws, PreparedRun, Sampler};
+pub use sample::{Draws, PreparedRun, RunIndex, Sampler};
 pub use validated::{spec_hash, Estimation, Method, OutputSettings, Overrides, Study, Swept, Varied};
 
 /// `x` with at most 6 significant digits, for messages.

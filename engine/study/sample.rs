@@ -43,15 +43,23 @@ pub fn stream(seed: u64, purpose: &str, index: u64) -> ChaCha12Rng {
     rng
 }
 
-/// One run ready to simulate.
-#[derive(Clone, Debug)]
-pub struct PreparedRun {
+/// Which run of its study a run is: the identity its row carries in every
+/// file (`run_id`, `point`, `replicate` columns).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct RunIndex {
     /// Global run index: `point · runs + replicate`.
     pub run_id: u64,
     /// Sweep point.
     pub point: u64,
     /// Replicate within the point.
     pub replicate: u64,
+}
+
+/// One run ready to simulate.
+#[derive(Clone, Debug)]
+pub struct PreparedRun {
+    /// Which run it is.
+    pub id: RunIndex,
     /// Values of [`Study::input_columns`] for this run (file units).
     pub inputs: Vec<f64>,
     /// The run's dynamics.
@@ -253,9 +261,7 @@ impl<'a> Sampler<'a> {
         let noise = SensorNoise::new(rms, stream(st.seed, "sensor.noise", index));
         let digital_loop = controller.as_ref().and_then(|_| DigitalLoop::new(&s.digital_loop, st.dt));
         Ok(PreparedRun {
-            run_id,
-            point,
-            replicate,
+            id: RunIndex { run_id, point, replicate },
             inputs,
             model: RunModel {
                 plant,

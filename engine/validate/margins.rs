@@ -2,7 +2,7 @@
 //! reference values and against growth and decay rates measured in the time
 //! domain, and each physics option of docs/model.md §13 against its limit case.
 
-use super::figure::{Chart, Series};
+use super::chart;
 use super::{study, within, Check, Mark, Section, ValidateError};
 use crate::integrate::{margin, TraceRow};
 use crate::model::cantilever::{rayleigh_tip_mass, stiffness};
@@ -10,6 +10,7 @@ use crate::model::linear::{eigenvalues, Mode};
 use crate::model::params::{Actuator, BodyMass, Compliance, Params, TipMass};
 use crate::model::plant::DiskInput;
 use crate::model::Plant;
+use crate::output::chart::Series;
 use crate::runner::trace_run;
 use crate::study::Sampler;
 
@@ -244,12 +245,12 @@ pub fn section() -> Result<Section, ValidateError> {
     let mut checks = Vec::new();
     let series = margins(&mut checks)?;
     options(&mut checks);
-    let figure = Chart {
-        file: "margin_growth.svg",
-        title: "docs/model.md §12: oscillation envelopes against the margin's slope",
-        x_label: "t (ms)",
-        y_label: "ln max|Δz_m| (ln nm)",
-    }
+    let figure = chart(
+        "margin_growth.svg",
+        "docs/model.md §12: oscillation envelopes against the margin's slope",
+        "t (ms)",
+        "ln max|Δz_m| (ln nm)",
+    )
     .draw(&series)?;
     Ok(Section {
         title:

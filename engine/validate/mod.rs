@@ -17,13 +17,13 @@
 //!    their limits ([`margins`]).
 //! 8. The paper's known inconsistencies, both readings ([`tables`]).
 
-pub mod figure;
 pub mod html;
 pub mod margins;
 pub mod tables;
 pub mod time_domain;
 
 use crate::control::DesignError;
+use crate::output::chart::{Chart, Ticks};
 use crate::output::OutputError;
 use crate::runner::RunError;
 use crate::study::StudyError;
@@ -116,15 +116,12 @@ impl Check {
     }
 }
 
-/// One SVG figure of a section.
-#[derive(Clone, Debug)]
-pub struct Figure {
-    /// File name (`fig05_deflection.svg`).
-    pub file: String,
-    /// Caption.
-    pub title: String,
-    /// The SVG text.
-    pub svg: String,
+pub use crate::output::chart::Figure;
+
+/// The validation page's frame: 720 × 380, tick labels of three significant
+/// digits on y.
+fn chart(file: &str, title: &str, x_label: &str, y_label: &str) -> Chart {
+    Chart::new(file, title).x(x_label).y(y_label).sized(720, 380).y_axis(|a| a.ticks = Ticks::Significant)
 }
 
 /// One section of the report.
@@ -204,7 +201,7 @@ pub enum ValidateError {
     Run(#[from] RunError),
     /// A figure could not be drawn.
     #[error(transparent)]
-    Draw(#[from] crate::output::report::DrawError),
+    Draw(#[from] crate::output::chart::DrawError),
     /// Writing the page failed.
     #[error(transparent)]
     Output(#[from] OutputError),

@@ -3,12 +3,13 @@
 //! volt), Fig. 9 (k(h), c(h)), and the paper's inconsistencies in its
 //! cantilever (Eq. 1's compliance, Eq. 2's ω_n).
 
-use super::figure::{Chart, Series};
+use super::chart;
 use super::{rel_pct, within, Check, Mark, Section, ValidateError};
 use crate::model::air_bearing::AirBearingModel;
 use crate::model::cantilever::{deflection_per_volt, stiffness};
 use crate::model::linear::{two_dof_modes, TwoDofRow, TABLE1, TABLE2};
 use crate::model::params::{Compliance, Params};
+use crate::output::chart::Series;
 
 /// Paper Table 2 as printed (k*, k_l in MN/m; c*, c_l in N·s/m; d_l, d_t in
 /// mm): the printed digits bound what the table can reproduce.
@@ -161,7 +162,7 @@ pub fn table3() -> Result<Section, ValidateError> {
             "5 %",
             mark,
         );
-        if raw < ab.k_floor + 1.0 {
+        if raw < ab.fit.k_floor + 1.0 {
             check = check.note(format!(
                 "Eq. 4 itself gives {:.4} MN/m here (the log fit turns negative above 8.8 nm); the engine takes \
                  docs/model.md §3's floor k_floor = 0.04 MN/m, Table 3's value at 9.02 nm.",
@@ -310,12 +311,12 @@ pub fn fig5() -> Result<Section, ValidateError> {
         "0.05 %",
         Mark::of(within(b80, -0.4756, 5e-4, 0.0)),
     ));
-    let figure = Chart {
-        file: "fig05_deflection_per_volt.svg",
-        title: "Fig. 5: free tip deflection under 1 V (Eq. 1), E_p 62 GPa, E_s 398 GPa, d31 -360 pm/V",
-        x_label: "PZT thickness t_p (µm)",
-        y_label: "|b| (nm/V)",
-    }
+    let figure = chart(
+        "fig05_deflection_per_volt.svg",
+        "Fig. 5: free tip deflection under 1 V (Eq. 1), E_p 62 GPa, E_s 398 GPa, d31 -360 pm/V",
+        "PZT thickness t_p (µm)",
+        "|b| (nm/V)",
+    )
     .draw(&series)?;
     Ok(Section {
         title: "3. Fig. 5: tip deflection per volt against PZT thickness".into(),
@@ -333,12 +334,12 @@ pub fn fig5() -> Result<Section, ValidateError> {
 pub fn fig9() -> Result<Section, ValidateError> {
     let ab = air();
     let hs: Vec<f64> = (30..=1000).map(|i| i as f64 * 0.01).collect();
-    let k_fig = Chart {
-        file: "fig09a_stiffness.svg",
-        title: "Fig. 9(a): centre-pad stiffness k(FH), Eq. 4 with the floor of docs/model.md §3",
-        x_label: "FH at the pole tip (nm)",
-        y_label: "k (MN/m)",
-    }
+    let k_fig = chart(
+        "fig09a_stiffness.svg",
+        "Fig. 9(a): centre-pad stiffness k(FH), Eq. 4 with the floor of docs/model.md §3",
+        "FH at the pole tip (nm)",
+        "k (MN/m)",
+    )
     .draw(&[
         Series::line("Eq. 4 (engine)", hs.iter().map(|&h| (h, ab.stiffness(h) / 1e6)).collect()),
         Series::dashed(
@@ -347,12 +348,12 @@ pub fn fig9() -> Result<Section, ValidateError> {
         ),
         Series::points("Table 3", TABLE3.iter().map(|&(h, k, _)| (h, k / 1e6)).collect()),
     ])?;
-    let c_fig = Chart {
-        file: "fig09b_damping.svg",
-        title: "Fig. 9(b): centre-pad damping c(FH), Eq. 5, constant above 3 nm",
-        x_label: "FH at the pole tip (nm)",
-        y_label: "c (N·s/m)",
-    }
+    let c_fig = chart(
+        "fig09b_damping.svg",
+        "Fig. 9(b): centre-pad damping c(FH), Eq. 5, constant above 3 nm",
+        "FH at the pole tip (nm)",
+        "c (N·s/m)",
+    )
     .draw(&[
         Series::line("Eq. 5 (engine)", hs.iter().map(|&h| (h, ab.damping(h))).collect()),
         Series::points("Table 3", TABLE3.iter().map(|&(h, _, c)| (h, c)).collect()),

@@ -3,9 +3,10 @@
 //! beside them, and the statistics' convergence in dt (a contact case
 //! included).
 
-use super::figure::{thin, Chart, Series};
+use super::chart;
 use super::{rel_pct, study, within, Check, Mark, Section, ValidateError};
 use crate::integrate::TraceRow;
+use crate::output::chart::{thin, Series};
 use crate::runner::{trace_run, TracedRun};
 use crate::stats::{RunStats, Status};
 use crate::study::Sampler;
@@ -86,7 +87,7 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
         ));
     }
     let fig = |file: &'static str, title: &'static str, y: &'static str, s: Vec<Series>| {
-        Chart { file, title, x_label: "t (µs)", y_label: y }.draw(&s)
+        chart(file, title, "t (µs)", y).draw(&s)
     };
     let by_lambda = |runs: &[TracedRun], f: &dyn Fn(&TraceRow) -> f64| -> Vec<Series> {
         LAMBDAS.iter().zip(runs).map(|(l, r)| Series::line(format!("λ = {l} mm"), series(&r.rows, f))).collect()

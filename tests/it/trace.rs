@@ -44,10 +44,20 @@ fn a_traced_run_has_its_rows_statistics_bit_for_bit() {
     for width in [LaneWidth::W4, LaneWidth::W8] {
         let rows = simulate_ids(&sampler, &ids, width, &AtomicU64::new(0)).unwrap();
         for row in &rows {
-            let closed = trace_run(&sampler, row.run_id, true, 1).unwrap();
-            assert_eq!(format!("{:?}", closed.stats), format!("{:?}", row.stats), "run {} ({width} lanes)", row.run_id);
-            let open = trace_run(&sampler, row.run_id, false, 1).unwrap();
-            assert_eq!(format!("{:?}", Some(open.stats)), format!("{:?}", row.open), "open twin of run {}", row.run_id);
+            let closed = trace_run(&sampler, row.id.run_id, true, 1).unwrap();
+            assert_eq!(
+                format!("{:?}", closed.stats),
+                format!("{:?}", row.stats),
+                "run {} ({width} lanes)",
+                row.id.run_id
+            );
+            let open = trace_run(&sampler, row.id.run_id, false, 1).unwrap();
+            assert_eq!(
+                format!("{:?}", Some(open.stats)),
+                format!("{:?}", row.open),
+                "open twin of run {}",
+                row.id.run_id
+            );
         }
     }
 }

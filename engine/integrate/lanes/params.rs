@@ -31,8 +31,8 @@ enum RhsCopy {
 impl RhsCopy {
     /// The copy for a batch of runs `models`.
     fn of(models: &[&RunModel]) -> Self {
-        let law = models[0].plant.air.law;
-        let one_law = models.iter().all(|m| m.plant.air.law == law);
+        let law = models[0].plant.air.fit.law;
+        let one_law = models.iter().all(|m| m.plant.air.fit.law == law);
         let all_closed = models.iter().all(|m| m.controller.is_some());
         let plain = models.iter().all(|m| m.controller.as_ref().is_none_or(|c| c.terms.rhs_terms_zero()))
             && models.iter().all(|m| m.digital_loop.is_none());
