@@ -1,6 +1,7 @@
 //! The instruction-count workload of the single-thread kernel (issue 16):
 //! 16 runs of each target scenario (paper and yield, as in `kernel.rs`),
-//! two batches of 8 lanes, 1,250 steps each, on the calling thread.
+//! two batches of 8 lanes, 1,250 steps each, on the calling thread; and the
+//! yield scenario over 50 µs with `integrator = "adaptive"` (`adaptive`).
 //!
 //! `.ci/instructions` runs it under valgrind's callgrind, counting only
 //! inside [`workload`], and fails on more than 5 % above the stored
@@ -16,6 +17,9 @@ use cfp_mc::study::{parse_study, PreparedRun, Sampler};
 fn spec(name: &str) -> String {
     match name {
         "paper" => common::paper_spec(16),
+        "adaptive" => {
+            common::yield_spec(16, 0.05).replace("start = \"rest\"", "start = \"rest\"\nintegrator = \"adaptive\"")
+        }
         _ => common::yield_spec(16, 0.0125),
     }
 }
@@ -27,8 +31,9 @@ fn workload(runs: &mut [PreparedRun], num: &Numerics) -> usize {
 }
 
 fn main() {
-    let asked: Vec<String> = std::env::args().skip(1).filter(|a| a == "paper" || a == "yield").collect();
-    let names = if asked.is_empty() { vec!["paper".to_string(), "yield".to_string()] } else { asked };
+    const SCENARIOS: [&str; 3] = ["paper", "yield", "adaptive"];
+    let asked: Vec<String> = std::env::args().skip(1).filter(|a| SCENARIOS.contains(&a.as_str())).collect();
+    let names = if asked.is_empty() { SCENARIOS.map(String::from).to_vec() } else { asked };
     for name in names {
         let study = parse_study(&spec(&name), &name).expect("valid spec");
         let sampler = Sampler::new(&study).expect("designed");

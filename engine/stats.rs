@@ -1,6 +1,7 @@
 //! Per-run statistics of docs/model.md §10, accumulated while stepping (no stored time
 //! series), and the run status.
 
+pub mod flight;
 pub mod intervals;
 
 /// Outcome class of a run (docs/model.md §10); the worst wins, in this order.
@@ -298,8 +299,73 @@ impl StatsAccumulator {
     /// the FHM limit, `closed_loop` whether observer columns are defined,
     /// `diverged_at` the stop time (s) of a diverged run.
     pub fn finish(&self, dt: f64, fh0_design: f64, closed_loop: bool, diverged_at: Option<f64>) -> RunStats {
-        let n = self.n.max(1) as f64;
-        let nan_if_empty = |v: f64| if self.n == 0 { f64::NAN } else { v };
+        Totals {
+            weight: self.n.max(1) as f64,
+            samples: self.n,
+            sum_d: self.sum_d,
+            sum_d2: self.sum_d2,
+            sum_v: self.sum_v,
+            sum_v2: self.sum_v2,
+            sum_e2: self.sum_e2,
+            shift_d: self.shift_d,
+            shift_v: self.shift_v,
+            h_min: self.h_min,
+            h_max: self.h_max,
+            max_abs_d: self.max_abs_d,
+            v_min: self.v_min,
+            v_max: self.v_max,
+            saturated: self.sat_steps as f64,
+            events: self.events,
+            max_pen: self.max_pen,
+            contact_time: self.contact_steps as f64 * dt,
+            first_contact: if self.first_contact >= 0 { self.first_contact as f64 * dt } else { f64::NAN },
+            in_contact_at_end: self.prev_contact,
+        }
+        .finish(fh0_design, closed_loop, diverged_at)
+    }
+}
+
+/// What a run's counted samples add up to, as weighted sums: the fixed step
+/// weights each step start by 1, the adaptive one each step by its length
+/// (`flight.rs`). FHM in nm, voltages in V, times in s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Totals {
+    /// Total weight (steps, or s), at least one step's.
+    pub weight: f64,
+    /// Samples (steps) counted.
+    pub samples: i64,
+    /// Weighted sums of the shifted FHM, voltage, and the squared observer error.
+    pub sum_d: f64,
+    pub sum_d2: f64,
+    pub sum_v: f64,
+    pub sum_v2: f64,
+    pub sum_e2: f64,
+    /// The shifts (the first sample's FHM and voltage).
+    pub shift_d: f64,
+    pub shift_v: f64,
+    /// Extremes.
+    pub h_min: f64,
+    pub h_max: f64,
+    pub max_abs_d: f64,
+    pub v_min: f64,
+    pub v_max: f64,
+    /// Weight at the amplifier limit.
+    pub saturated: f64,
+    /// Contact entries, deepest penetration (nm), time in contact (s).
+    pub events: i64,
+    pub max_pen: f64,
+    pub contact_time: f64,
+    /// First contact since `t = 0` (s), NaN without one.
+    pub first_contact: f64,
+    /// In contact at the last counted sample.
+    pub in_contact_at_end: bool,
+}
+
+impl Totals {
+    /// The docs/model.md §10 statistics of these totals (see [`StatsAccumulator::finish`]).
+    pub fn finish(&self, fh0_design: f64, closed_loop: bool, diverged_at: Option<f64>) -> RunStats {
+        let n = self.weight;
+        let nan_if_empty = |v: f64| if self.samples == 0 { f64::NAN } else { v };
         let (md, mv) = (self.sum_d / n, self.sum_v / n);
         let var_d = (self.sum_d2 / n - md * md).max(0.0);
         let var_v = (self.sum_v2 / n - mv * mv).max(0.0);
@@ -334,19 +400,19 @@ impl StatsAccumulator {
             gap_min_nm: nan_if_empty(self.h_min),
             gap_max_nm: nan_if_empty(self.h_max),
             contact_events: self.events,
-            contact_time_us: self.contact_steps as f64 * dt * 1e6,
+            contact_time_us: self.contact_time * 1e6,
             max_penetration_nm: self.max_pen,
-            first_contact_us: if self.first_contact >= 0 { self.first_contact as f64 * dt * 1e6 } else { f64::NAN },
-            in_contact_at_end: self.prev_contact,
+            first_contact_us: self.first_contact * 1e6,
+            in_contact_at_end: self.in_contact_at_end,
             v_mean_v: v_mean,
             v_rms_v: v_rms,
             v_peak_v: v_peak,
             v_pkpk_v: v_pkpk,
-            v_saturated_frac: if closed_loop { self.sat_steps as f64 / n } else { 0.0 },
+            v_saturated_frac: if closed_loop { self.saturated / n } else { 0.0 },
             obs_err_rms_nm: if closed_loop { nan_if_empty((self.sum_e2 / n).sqrt()) } else { f64::NAN },
             status,
             diverged_at_us: diverged_at.map_or(f64::NAN, |t| t * 1e6),
-            samples: self.n,
+            samples: self.samples,
             margin_per_s: f64::NAN,
             critical_mode_khz: f64::NAN,
             critical_zeta: f64::NAN,

@@ -88,6 +88,9 @@ pub fn annotated() -> String {
          # duration_ms = 1.0         # simulated time per run (ms)\n\
          # settle_ms = 0.2           # statistics from here on (ms)\n\
          # dt_ns = 10.0              # RK4 step (ns), checked against RK4's stability limit\n\
+         # integrator = \"rk4\"       # \"rk4\" | \"adaptive\": fixed steps, or Dormand-Prince 5(4) per run (docs/model.md §9)\n\
+         # rtol = 1e-6               # adaptive only: relative tolerance of every state\n\
+         # atol_nm = 0.01            # adaptive only: absolute tolerance of the displacements (nm)\n\
          # open_loop_baseline = false  # also run each run with the controller off (open_* columns)\n\
          # start = \"equilibrium\"     # \"equilibrium\" | \"rest\": each run starts in steady flight, or from rest\n\
          # fade_in_ms = 0.1          # the disk ramps in over this time (default settle_ms / 2, at most settle_ms)\n\
@@ -187,6 +190,9 @@ mod tests {
                     && !l.starts_with("zeta_c = [")
                     // (stops at part boundaries, so it takes no sweep)
                     && !l.starts_with("target_rel_ci")
+                    // (apply to integrator = "adaptive" only, refused with rk4)
+                    && !l.starts_with("rtol")
+                    && !l.starts_with("atol_nm")
             })
             .collect();
         // Every key at once: the calibration errors need a calibrated design,

@@ -50,6 +50,20 @@ pub struct Numerics {
     pub start: Start,
     /// The disk's fade-in time `T_f` (s); 0 = present from `t = 0`.
     pub fade_in: f64,
+    /// How the steps are taken.
+    pub integrator: Integrator,
+}
+
+/// How a run is integrated (docs/model.md §9).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Integrator {
+    /// Classical RK4 at the fixed step `dt`; statistics over the step starts.
+    Rk4,
+    /// Dormand–Prince 5(4) with each lane's own step under these
+    /// tolerances; statistics as time integrals of the solution
+    /// (`stats/flight.rs`). The run still ends at `steps · dt` and its
+    /// statistics start at `settle_step · dt`.
+    Adaptive(super::embedded::Tolerances),
 }
 
 impl Numerics {
@@ -59,13 +73,34 @@ impl Numerics {
     pub fn new(dt: f64, duration: f64, settle: f64) -> Self {
         let steps = (duration / dt).round() as usize;
         let settle_step = (settle / dt - 1e-9).ceil().max(0.0) as usize;
-        Numerics { dt, steps, settle_step, start: Start::Rest, fade_in: 0.0 }
+        Numerics { dt, steps, settle_step, start: Start::Rest, fade_in: 0.0, integrator: Integrator::Rk4 }
     }
 
     /// These settings with the run starting at `start` and the disk fading
     /// in over `fade_in` (s).
     pub fn starting(self, start: Start, fade_in: f64) -> Self {
         Numerics { start, fade_in, ..self }
+    }
+
+    /// These settings integrated by `integrator`.
+    pub fn integrated_by(self, integrator: Integrator) -> Self {
+        Numerics { integrator, ..self }
+    }
+
+    /// The fixed step (s), if the steps are fixed: RK4's stability limit
+    /// applies to it (docs/model.md §9).
+    pub fn fixed_step(&self) -> Option<f64> {
+        (self.integrator == Integrator::Rk4).then_some(self.dt)
+    }
+
+    /// The end of the run (s): `steps · dt`.
+    pub fn end(&self) -> f64 {
+        self.steps as f64 * self.dt
+    }
+
+    /// The first counted instant (s): `settle_step · dt`.
+    pub fn settle_time(&self) -> f64 {
+        self.settle_step as f64 * self.dt
     }
 
     /// Whether the disk is still fading in at time `t` (s).

@@ -24,7 +24,8 @@ pub fn simulate_runs<O: StepObserver>(
     num: &Numerics,
     observer: &mut O,
 ) -> Vec<RunStats> {
-    let dt = num.dt;
+    // Adaptive steps have no fixed step to be unstable at (step 0).
+    let dt = num.fixed_step().unwrap_or(0.0);
     let margins: Vec<_> = runs.iter().map(|r| margin(&r.model)).collect();
     let stability: Vec<_> = margins.iter().map(|m| m.stability(dt)).collect();
     let mut lanes: Vec<Lane> = runs

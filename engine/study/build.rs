@@ -74,8 +74,10 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     }
     let estimation = estimation(raw, header, &vary, &sweep, points, h.runs, cx);
     let (start, fade_in_ms) = start(header, h.settle_ms, cx);
+    let integrator = super::header::integrator(header, cx);
     let study = Study {
         start,
+        integrator,
         fade_in: fade_in_ms * 1e-3,
         estimation,
         name: h.name,

@@ -10,6 +10,8 @@ use super::keys::describe_range;
 use super::raw::{RawStudy, RawStudyHeader};
 use super::validated::{Estimation, Method};
 use super::validated::{Swept, Varied};
+use crate::integrate::embedded::Tolerances;
+use crate::integrate::system::Integrator;
 use crate::integrate::Start;
 
 /// The `[study]` header's run counts and times, in file units.
@@ -220,4 +222,49 @@ pub(super) fn estimation(
 
 fn valid_name(n: &str) -> bool {
     !n.is_empty() && !n.starts_with('.') && n.chars().all(|c| c.is_ascii_alphanumeric() || "-_.".contains(c))
+}
+
+/// The integrator a study names (`[study] integrator`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+enum IntegratorWord {
+    #[default]
+    Rk4,
+    Adaptive,
+}
+
+impl crate::model::params::Word for IntegratorWord {
+    const WORDS: &'static [(&'static str, Self)] =
+        &[("rk4", IntegratorWord::Rk4), ("adaptive", IntegratorWord::Adaptive)];
+}
+
+/// Default relative tolerance of the adaptive integrator.
+pub const DEFAULT_RTOL: f64 = 1e-6;
+
+/// Default absolute tolerance of the adaptive integrator's gap states (nm).
+pub const DEFAULT_ATOL_NM: f64 = 1e-2;
+
+/// `[study] integrator`, `rtol` and `atol_nm` (docs/model.md §9): fixed-step
+/// RK4 (the default), or the adaptive pair under the tolerances, which
+/// apply only to it.
+pub(super) fn integrator(header: Option<&RawStudyHeader>, cx: &mut Ctx) -> Integrator {
+    let mut which = IntegratorWord::default();
+    word(header.and_then(|h| h.integrator.as_ref()), "integrator", &mut which, cx);
+    let mut tol = |key: &'static str, v: Option<&Spanned<f64>>, default: f64, hi: f64| match v {
+        Some(x) if which == IntegratorWord::Rk4 => {
+            cx.err(x, key, format!("{key} applies to integrator = \"adaptive\"; this study steps with rk4"));
+            default
+        }
+        Some(x) if x.get_ref().is_finite() && *x.get_ref() > 0.0 && *x.get_ref() <= hi => *x.get_ref(),
+        Some(x) => {
+            cx.err(x, key, format!("{key} = {} must be in (0, {hi}]", x.get_ref()));
+            default
+        }
+        None => default,
+    };
+    let rtol = tol("rtol", header.and_then(|h| h.rtol.as_ref()), DEFAULT_RTOL, 0.1);
+    let atol_nm = tol("atol_nm", header.and_then(|h| h.atol_nm.as_ref()), DEFAULT_ATOL_NM, 1.0);
+    match which {
+        IntegratorWord::Rk4 => Integrator::Rk4,
+        IntegratorWord::Adaptive => Integrator::Adaptive(Tolerances::new(rtol, atol_nm * 1e-9)),
+    }
 }

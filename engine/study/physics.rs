@@ -6,6 +6,7 @@
 use super::error::Ctx;
 use super::keys::{Key, ParamKey};
 use super::raw::RawStudy;
+use super::settings::RunSettings;
 use super::validated::Study;
 use crate::model::params::Word;
 use crate::model::Plant;
@@ -128,7 +129,13 @@ pub(super) fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
                 return;
             }
             Ok(model) => {
-                if let Err(e) = crate::integrate::check_dt(&model, study.dt) {
+                if !adaptive_fits(study, &settings, raw, &at, cx) {
+                    return;
+                }
+                // RK4's stability limit bounds a fixed step only; the adaptive
+                // step is bounded by its error estimate.
+                let fixed = study.integrator == crate::integrate::system::Integrator::Rk4;
+                if let Some(e) = fixed.then(|| crate::integrate::check_dt(&model, study.dt).err()).flatten() {
                     let msg = format!("{e}{at}");
                     match (&dt_span, e.re.is_finite()) {
                         (Some(s), true) => cx.err(s, "dt_ns", msg),
@@ -141,6 +148,33 @@ pub(super) fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
             }
         }
     }
+}
+
+/// Whether the adaptive integrator, if the study asks for it, can run sweep
+/// point `settings` (`at` names it): it covers the continuous loop without
+/// sensor noise (a sampled loop's instants and a per-step noise are tied to
+/// a fixed step).
+fn adaptive_fits(study: &Study, settings: &RunSettings, raw: &RawStudy, at: &str, cx: &mut Ctx) -> bool {
+    if study.integrator == crate::integrate::system::Integrator::Rk4 {
+        return true;
+    }
+    let noise_varied =
+        study.vary.iter().any(|v| matches!(v.key.name().as_str(), "noise_rms_nm" | "sensor_noise_fm_rthz"));
+    let why = if settings.digital_loop.active() {
+        "a sampled [loop]"
+    } else if settings.noise_rms > 0.0 || settings.digital_loop.sensor_density > 0.0 || noise_varied {
+        "sensor noise"
+    } else {
+        return true;
+    };
+    let msg = format!(
+        "integrator = \"adaptive\" covers the continuous, noiseless loop; this study has {why}{at}: use integrator = \"rk4\""
+    );
+    match raw.study.as_ref().and_then(|s| s.get_ref().integrator.as_ref()) {
+        Some(w) => cx.err(w, "integrator", msg),
+        None => cx.err_nospan("integrator", msg),
+    }
+    false
 }
 
 /// An error about the physics as a whole: placed at the first numeric key the

@@ -66,6 +66,12 @@ pub struct RawStudyHeader {
     pub start: Option<Spanned<String>>,
     /// The disk's fade-in time (ms); default `settle_ms / 2`.
     pub fade_in_ms: Option<Spanned<f64>>,
+    /// `"rk4"` (default) or `"adaptive"`: how the steps are taken (docs/model.md §9).
+    pub integrator: Option<Spanned<String>>,
+    /// The adaptive integrator's relative tolerance.
+    pub rtol: Option<Spanned<f64>>,
+    /// The adaptive integrator's absolute tolerance of the gap states (nm).
+    pub atol_nm: Option<Spanned<f64>>,
     /// `"paper"` (default) or `"corrected"`: every docs/model.md §13 correction at once.
     pub physics: Option<Spanned<String>>,
     /// `"mc"` (default), `"importance"` or `"subset"` (`engine/rare/README.md`).

@@ -110,6 +110,8 @@ pub struct Study {
     pub(super) open_loop_baseline: bool,
     /// Where each run's state starts (docs/model.md §14).
     pub(super) start: crate::integrate::Start,
+    /// How the steps are taken (docs/model.md §9).
+    pub(super) integrator: crate::integrate::system::Integrator,
     /// The disk's fade-in time (s), at most `settle`.
     pub(super) fade_in: f64,
     /// Replicate r of every sweep point draws the same tolerances and disk.
@@ -363,6 +365,8 @@ impl Study {
 
     /// The time program of every run: the fixed step and how a run starts.
     pub fn numerics(&self) -> crate::integrate::Numerics {
-        crate::integrate::Numerics::new(self.dt, self.duration, self.settle).starting(self.start, self.fade_in)
+        crate::integrate::Numerics::new(self.dt, self.duration, self.settle)
+            .starting(self.start, self.fade_in)
+            .integrated_by(self.integrator)
     }
 }

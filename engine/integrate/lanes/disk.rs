@@ -21,11 +21,36 @@ struct ToneLanes<const W: usize> {
     /// Phase advance per half step `k V dt/2` and phase at t = 0 `φ`, for the exact re-evaluation.
     omega_half: [f64; W],
     phase0: [f64; W],
-    /// Per pad: height factor `A e^{iks}` and rate factor `A k V e^{iks}`.
-    h_re: [[f64; W]; 3],
-    h_im: [[f64; W]; 3],
-    r_re: [[f64; W]; 3],
-    r_im: [[f64; W]; 3],
+    /// What each pad sees of the tone.
+    pads: PadFactors<W>,
+}
+
+/// One tone's factors per pad and lane: height `A e^{iks}` and rate
+/// `A k V e^{iks}`, so that a pad at `s` sees `Im(P · A e^{iks})` and its rate
+/// `Re(P · A k V e^{iks})` for the phasor `P` at the mass centre.
+#[derive(Clone, Copy)]
+pub(super) struct PadFactors<const W: usize> {
+    pub h_re: [[f64; W]; 3],
+    pub h_im: [[f64; W]; 3],
+    pub r_re: [[f64; W]; 3],
+    pub r_im: [[f64; W]; 3],
+}
+
+impl<const W: usize> PadFactors<W> {
+    pub(super) const ZERO: Self =
+        PadFactors { h_re: [[0.0; W]; 3], h_im: [[0.0; W]; 3], r_re: [[0.0; W]; 3], r_im: [[0.0; W]; 3] };
+
+    /// Lane `l`'s factors of `tone` under `pads`.
+    pub(super) fn set(&mut self, l: usize, tone: &crate::disk::Tone, pads: &PadGeometry) {
+        let (k, v) = (tone.wavenumber, pads.velocity);
+        for (p, s) in pad_offsets(pads).into_iter().enumerate() {
+            let (s, c) = (k * s).sin_cos();
+            self.h_re[p][l] = tone.amplitude * c;
+            self.h_im[p][l] = tone.amplitude * s;
+            self.r_re[p][l] = tone.amplitude * k * v * c;
+            self.r_im[p][l] = tone.amplitude * k * v * s;
+        }
+    }
 }
 
 impl<const W: usize> ToneLanes<W> {
@@ -35,8 +60,9 @@ impl<const W: usize> ToneLanes<W> {
         for p in 0..3 {
             for l in 0..W {
                 let (c, s) = (self.p_cos[l], self.p_sin[l]);
-                z[p][l] = s.mul_add(self.h_re[p][l], c.mul_add(self.h_im[p][l], z[p][l]));
-                r[p][l] = c.mul_add(self.r_re[p][l], (-s).mul_add(self.r_im[p][l], r[p][l]));
+                let f = &self.pads;
+                z[p][l] = s.mul_add(f.h_re[p][l], c.mul_add(f.h_im[p][l], z[p][l]));
+                r[p][l] = c.mul_add(f.r_re[p][l], (-s).mul_add(f.r_im[p][l], r[p][l]));
             }
         }
     }
@@ -66,15 +92,11 @@ impl<const W: usize> DiskLanes<W> {
             rot_s: [0.0; W],
             omega_half: [0.0; W],
             phase0: [0.0; W],
-            h_re: [[0.0; W]; 3],
-            h_im: [[0.0; W]; 3],
-            r_re: [[0.0; W]; 3],
-            r_im: [[0.0; W]; 3],
+            pads: PadFactors::ZERO,
         };
         let mut d = DiskLanes { tones: vec![zero; tones], half_steps: 0, bumps: BumpLanes::new(&surfaces, dt) };
         for (l, (disk, pads)) in surfaces.iter().enumerate() {
             let v = pads.velocity;
-            let pad_s = pad_offsets(pads);
             for (j, t) in disk.tones.iter().enumerate() {
                 let tl = &mut d.tones[j];
                 let w = t.wavenumber * v * 0.5 * dt;
@@ -83,13 +105,7 @@ impl<const W: usize> DiskLanes<W> {
                 let (s, c) = w.sin_cos();
                 tl.rot_c[l] = c;
                 tl.rot_s[l] = s;
-                for p in 0..3 {
-                    let (s, c) = (t.wavenumber * pad_s[p]).sin_cos();
-                    tl.h_re[p][l] = t.amplitude * c;
-                    tl.h_im[p][l] = t.amplitude * s;
-                    tl.r_re[p][l] = t.amplitude * t.wavenumber * v * c;
-                    tl.r_im[p][l] = t.amplitude * t.wavenumber * v * s;
-                }
+                tl.pads.set(l, t, pads);
             }
         }
         d.exact();
@@ -159,13 +175,13 @@ impl<const W: usize> DiskLanes<W> {
 
 /// Pad offsets `s` from the mass centre (m): leading `+d_l`, trailing `-d_t`,
 /// pole tip `-l` (docs/model.md §1).
-fn pad_offsets(pads: &PadGeometry) -> [f64; 3] {
+pub(super) fn pad_offsets(pads: &PadGeometry) -> [f64; 3] {
     [pads.d_l, -pads.d_t, -pads.l]
 }
 
 /// A lane's bumps in the order its windows walk them: by where their reach
 /// begins.
-fn by_reach_start(bumps: &[Bump]) -> Vec<Bump> {
+pub(super) fn by_reach_start(bumps: &[Bump]) -> Vec<Bump> {
     let mut sorted = bumps.to_vec();
     sorted.sort_by(|x, y| x.reach_start().total_cmp(&y.reach_start()));
     sorted

@@ -9,6 +9,9 @@
 //! - `params.rs`: the batch's problem, transposed, and its right-hand side;
 //! - `state.rs`: the state in lanes and which lanes still run (`LaneMask`);
 //! - `step.rs`: one RK4 step of every lane;
+//! - `adaptive.rs`: the adaptive method (Dormand–Prince 5(4)), each lane on
+//!   its own step, and its driver; `clock.rs`: the disk at each lane's own
+//!   time;
 //! - `observe.rs`: the statistics and the trace rows at each step start;
 //! - `level.rs`: the kernel level as a type, the one dispatch (and the only
 //!   `unsafe`);
@@ -33,6 +36,8 @@
 // Lane loops index several SoA arrays by the same lane: that is the layout.
 #![allow(clippy::needless_range_loop)]
 
+mod adaptive;
+mod clock;
 mod disk;
 mod level;
 mod observe;
@@ -43,7 +48,7 @@ mod step;
 use super::isa::Isa;
 use super::noise::SensorNoise;
 use super::start::InitialState;
-use super::system::{Numerics, RunModel};
+use super::system::{Integrator, Numerics, RunModel};
 use super::trace::{NoTrace, StepObserver};
 use crate::stats::RunStats;
 use level::Level;
@@ -206,6 +211,9 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     debug_assert!(Lv::ISA.supported());
     let n = lanes.len();
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
+    if let Integrator::Adaptive(tol) = num.integrator {
+        return adaptive::kernel::<W, O, Lv>(lv, lanes, num, &tol, observer);
+    }
     let mut par = Params::<W>::new(lanes);
     let mut rk = Rk4Lanes::<W>::new(lanes, num);
     let mut mask = LaneMask::<W>::first(n);

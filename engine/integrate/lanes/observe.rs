@@ -3,7 +3,7 @@
 //! a [`StepObserver`] (a trace) receives.
 
 use super::params::Params;
-use super::state::LaneMask;
+use super::state::{AuxSoa, LaneMask, State};
 use super::step::Rk4Lanes;
 use crate::integrate::trace::{StepObserver, TraceRow};
 use crate::math::lanes::Lanes;
@@ -57,15 +57,7 @@ impl<const W: usize> LaneStats<W> {
         let stats = &mut self.0;
         let after = |stats: &<StatsAccumulator as Lanes>::Soa<W>, l: usize| {
             let mut a = StatsAccumulator::get(stats, l);
-            let (saturated, obs_err) = par.stage0_controller::<SAMPLED>(l, x, aux, noise);
-            a.add(&Sample {
-                fhm: aux.h[l] - par.fh0_design[l],
-                h: aux.h[l],
-                penetration: par.plant.contact.h_contact[l] - aux.h[l],
-                v: aux.v[l],
-                saturated,
-                obs_err,
-            });
+            a.add(&sample::<W, SAMPLED>(par, l, x, aux, noise));
             a
         };
         if mask.all_on {
@@ -92,6 +84,27 @@ impl<const W: usize> LaneStats<W> {
     }
 }
 
+/// The sample the statistics take of lane `l` at state `x` with side
+/// outputs `aux` and sensor noise `noise` (a `SAMPLED` loop: its held values).
+#[inline(always)]
+pub(super) fn sample<const W: usize, const SAMPLED: bool>(
+    par: &Params<W>,
+    l: usize,
+    x: &State<W>,
+    aux: &AuxSoa<W>,
+    noise: &[f64; W],
+) -> Sample {
+    let (saturated, obs_err) = par.stage0_controller::<SAMPLED>(l, x, aux, noise);
+    Sample {
+        fhm: aux.h[l] - par.fh0_design[l],
+        h: aux.h[l],
+        penetration: par.plant.contact.h_contact[l] - aux.h[l],
+        v: aux.v[l],
+        saturated,
+        obs_err,
+    }
+}
+
 /// Hand the step start `step` (time `t`, s) of every running lane of the
 /// first `n` to `observer`.
 #[inline(always)]
@@ -104,22 +117,34 @@ pub(super) fn trace<const W: usize, O: StepObserver>(
     rk: &Rk4Lanes<W>,
     mask: &LaneMask<W>,
 ) {
-    let (x, aux, d0) = (&rk.x.0, &rk.aux, &rk.d0);
     for l in 0..n {
         if mask.active[l] {
-            let plant = Plant::get(&par.plant, l);
-            let xp: [f64; 6] = std::array::from_fn(|i| x[i][l]);
-            let row = TraceRow {
-                t_us: t * 1e6,
-                gap_nm: aux.h[l] * 1e9,
-                fhm_nm: (aux.h[l] - par.fh0_design[l]) * 1e9,
-                disk_nm: d0.z_tip[l] * 1e9,
-                zm_nm: x[4][l] * 1e9,
-                v_ctrl_v: aux.v[l],
-                zhat5_nm: x[10][l] * 1e9,
-                f_short_n: plant.tip(&xp, &DiskInput::get(d0, l)).f_sr,
-            };
-            observer.observe(l, step, &row);
+            observer.observe(l, step, &trace_row(par, l, t, &rk.x.0, &rk.aux, &rk.d0));
         }
+    }
+}
+
+/// The trace row of lane `l` at time `t` (s), state `x`, side outputs `aux`
+/// and disk `d`.
+#[inline(always)]
+pub(super) fn trace_row<const W: usize>(
+    par: &Params<W>,
+    l: usize,
+    t: f64,
+    x: &State<W>,
+    aux: &AuxSoa<W>,
+    d: &<DiskInput as Lanes>::Soa<W>,
+) -> TraceRow {
+    let plant = Plant::get(&par.plant, l);
+    let xp: [f64; 6] = std::array::from_fn(|i| x[i][l]);
+    TraceRow {
+        t_us: t * 1e6,
+        gap_nm: aux.h[l] * 1e9,
+        fhm_nm: (aux.h[l] - par.fh0_design[l]) * 1e9,
+        disk_nm: d.z_tip[l] * 1e9,
+        zm_nm: x[4][l] * 1e9,
+        v_ctrl_v: aux.v[l],
+        zhat5_nm: x[10][l] * 1e9,
+        f_short_n: plant.tip(&xp, &DiskInput::get(d, l)).f_sr,
     }
 }

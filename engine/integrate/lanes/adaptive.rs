@@ -1,0 +1,361 @@
+//! The adaptive method of the lane kernel (docs/model.md §9): Dormand–Prince
+//! 5(4) ([`DP54`]) with every lane on its own time `t` and step `h`.
+//!
+//! Each attempt advances every running lane by its own step; whether a lane
+//! accepts is a mask, so the stages run over all lanes without branches.
+//! A lane's sequence of attempts depends on its own run only, so its row is
+//! the same in any batch, lane width or kernel level. The step of a lane is
+//! bounded by
+//! - the error estimate, normed by `atol + rtol |x|` per state (PI control,
+//!   Hairer & Wanner, *Solving ODEs II*, §IV.2);
+//! - the tones: at most [`MAX_ANGLE`](super::clock::MAX_ANGLE) of phase of the fastest one;
+//! - the bumps: [`STEPS_PER_SIGMA`](super::clock::STEPS_PER_SIGMA) steps per width σ while one is in
+//!   reach of a pad;
+//! - the settling time and the end of the run, on which steps land;
+//! - [`MAX_STEP`].
+//!
+//! The statistics are time integrals over the accepted steps
+//! ([`FlightAccumulator`]), watched at every step end; a trace receives
+//! every accepted step's end (numbered by the lane's accepted steps).
+
+use super::clock::{hermite, Basis, DiskClock, EXACT_EVERY};
+use super::level::Level;
+use super::observe::{self, trace_row};
+use super::params::{padded, Params};
+use super::state::{Aligned, AuxSoa, LaneMask, State};
+use super::step::DiskSoa;
+use super::Lane;
+use crate::integrate::embedded::{Tolerances, DP54};
+use crate::integrate::start::fade;
+use crate::integrate::system::{Numerics, GAP_LIMITS, STATES};
+use crate::integrate::trace::StepObserver;
+use crate::math::lanes::Lanes;
+use crate::math::ln;
+use crate::model::plant::DiskInput;
+use crate::stats::flight::FlightAccumulator;
+use crate::stats::{RunStats, Sample};
+
+/// The longest step (s).
+pub const MAX_STEP: f64 = 1e-6;
+
+/// The first step of every lane (s): the controller grows it by up to
+/// [`GROW`] per accepted step.
+const FIRST_STEP: f64 = 1e-9;
+
+/// Largest and smallest step ratio per attempt, and the safety factor.
+const GROW: f64 = 5.0;
+const SHRINK: f64 = 0.2;
+const SAFETY: f64 = 0.9;
+
+/// A step below this (s) that is still rejected stops the lane as diverged.
+const SMALLEST_STEP: f64 = 1e-15;
+
+/// Stages of the pair.
+const S: usize = 7;
+
+/// Every state and side output of an adaptive batch.
+struct DpLanes<const W: usize> {
+    x: Aligned<State<W>>,
+    k: Aligned<[State<W>; S]>,
+    stage: Aligned<State<W>>,
+    aux: AuxSoa<W>,
+    d: DiskSoa<W>,
+    disk: DiskClock<W>,
+    /// Each lane's time and proposed step (s), and the log of its last
+    /// accepted error (at least 1e-4).
+    t: [f64; W],
+    h: [f64; W],
+    ln_err_prev: [f64; W],
+    /// The interpolation basis at each stage's node (inner stages only).
+    basis: [Basis; S],
+}
+
+/// The disk in `d` weighted by the fade-in at each lane's `t + δ`.
+#[inline(always)]
+fn fade_in<const W: usize>(d: &mut DiskSoa<W>, num: &Numerics, t: &[f64; W], delta: &[f64; W]) {
+    if (0..W).any(|l| num.fading(t[l] + delta[l])) {
+        let r: [f64; W] = std::array::from_fn(|l| {
+            let at = t[l] + delta[l];
+            if num.fading(at) {
+                fade(at, num.fade_in)
+            } else {
+                1.0
+            }
+        });
+        for a in [&mut d.z_l, &mut d.v_l, &mut d.z_t, &mut d.v_t, &mut d.z_tip, &mut d.v_tip] {
+            for l in 0..W {
+                a[l] *= r[l];
+            }
+        }
+    }
+}
+
+/// The sample the statistics take of lane `l` (the loop is continuous and noiseless).
+#[inline(always)]
+fn sample<const W: usize>(par: &Params<W>, l: usize, x: &State<W>, aux: &AuxSoa<W>) -> Sample {
+    observe::sample::<W, false>(par, l, x, aux, &[0.0; W])
+}
+
+/// Run `lanes` with the adaptive method under `tol` to the end of `num`,
+/// with `observer` at every accepted step's end; statistics in lane order. The loop must be continuous
+/// and noiseless (validated: `[study] integrator`).
+#[inline(always)]
+pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
+    lv: Lv,
+    lanes: &mut [Lane<'_>],
+    num: &Numerics,
+    tol: &Tolerances,
+    observer: &mut O,
+) -> Vec<RunStats> {
+    let n = lanes.len();
+    let par = Params::<W>::new(lanes);
+    debug_assert!(par.digital_loop.is_none(), "the adaptive kernel runs the continuous loop");
+    let models = padded::<W>(lanes);
+    let mut dp = DpLanes {
+        x: Aligned([[0.0; W]; STATES]),
+        k: Aligned([[[0.0; W]; STATES]; S]),
+        stage: Aligned([[0.0; W]; STATES]),
+        aux: AuxSoa::zeroed(),
+        d: DiskInput::zeroed(),
+        disk: DiskClock::new(models.map(|m| (&m.disk, &m.pads)), MAX_STEP),
+        t: [0.0; W],
+        h: [FIRST_STEP; W],
+        ln_err_prev: [ln(1e-4); W],
+        basis: DP54.c.map(hermite),
+    };
+    for l in 0..W {
+        let x0 = &lanes[l.min(n - 1)].start.x;
+        for i in 0..STATES {
+            dp.x.0[i][l] = x0[i];
+        }
+    }
+    let (t_end, settle) = (num.end(), num.settle_time());
+    let zero = [0.0; W];
+    dp.disk.at_start(&zero, &mut dp.d);
+    fade_in(&mut dp.d, num, &zero, &zero);
+    par.rhs(lv, &dp.x.0, &dp.d, &zero, &mut dp.k.0[0], &mut dp.aux);
+    let mut mask = LaneMask::<W>::first(n);
+    let mut stats = [FlightAccumulator::default(); W];
+    for l in 0..n {
+        stats[l].watch(0.0, par.plant.contact.h_contact[l] - dp.aux.h[l]);
+        if settle <= 0.0 {
+            stats[l].add(&sample(&par, l, &dp.x.0, &dp.aux), 0.0);
+        }
+    }
+    let sound = |x: &State<W>, aux: &AuxSoa<W>, l: usize| {
+        let finite = (0..STATES).fold(true, |ok, i| ok & x[i][l].is_finite());
+        finite & (aux.h[l] >= GAP_LIMITS.0) & (aux.h[l] <= GAP_LIMITS.1)
+    };
+    for l in 0..n {
+        if !sound(&dp.x.0, &dp.aux, l) {
+            mask.active[l] = false;
+            mask.stopped_at[l] = 0.0;
+        } else if O::ACTIVE {
+            observer.observe(l, 0, &trace_row(&par, l, 0.0, &dp.x.0, &dp.aux, &dp.d));
+        }
+    }
+    let mut attempt = 0u64;
+    // Accepted steps per lane: a trace numbers its rows by them.
+    let mut accepted = [0u64; W];
+    loop {
+        let running: [bool; W] = std::array::from_fn(|l| mask.active[l] & (dp.t[l] < t_end));
+        if !running.iter().any(|&r| r) {
+            break;
+        }
+        if attempt > 0 && attempt.is_multiple_of(EXACT_EVERY) {
+            dp.disk.exact(&dp.t);
+        }
+        attempt += 1;
+        // This attempt's step per lane, and whether it lands on the settling
+        // time or the end.
+        let mut hs: [f64; W] = std::array::from_fn(|l| dp.h[l].min(MAX_STEP).min(dp.disk.tone_step[l]));
+        dp.disk.prepare(&dp.t, &mut hs);
+        let mut land = [f64::NAN; W];
+        for l in 0..W {
+            let target = if dp.t[l] < settle { settle } else { t_end };
+            if dp.t[l] + hs[l] >= target * (1.0 - 1e-12) {
+                hs[l] = target - dp.t[l];
+                land[l] = target;
+            }
+            // Padding and finished lanes take a harmless step that is never accepted.
+            if !running[l] {
+                hs[l] = FIRST_STEP;
+            }
+        }
+        attempt_step(lv, &par, num, &mut dp, &hs);
+        // The error of each lane, normed per state.
+        let mut err2 = [0.0; W];
+        let xn = &dp.stage.0;
+        let coef: [[f64; W]; S] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * DP54.e[j]));
+        for i in 0..STATES {
+            for l in 0..W {
+                let mut e = 0.0;
+                for j in 0..S {
+                    e = coef[j][l].mul_add(dp.k.0[j][i][l], e);
+                }
+                let sc = tol.atol[i] + tol.rtol * dp.x.0[i][l].abs().max(xn[i][l].abs());
+                err2[l] += (e / sc) * (e / sc);
+            }
+        }
+        let q = DP54.order as f64;
+        let mut take = [0u64; W];
+        for l in 0..W {
+            let err = (err2[l] / STATES as f64).sqrt();
+            let finite = err.is_finite() & (0..STATES).all(|i| xn[i][l].is_finite());
+            let ok = running[l] & finite & (err <= 1.0);
+            take[l] = if ok { u64::MAX } else { 0 };
+            if !running[l] {
+                continue;
+            }
+            let ratio = if !finite {
+                SHRINK
+            } else if err == 0.0 {
+                GROW
+            } else {
+                // err^(-0.7/q) prev^(0.4/q), from logarithms (`prev` is kept as one).
+                let ln_err = ln(err.max(1e-300));
+                (SAFETY * rough_exp((-0.7 / q) * ln_err + (0.4 / q) * dp.ln_err_prev[l])).clamp(SHRINK, GROW)
+            };
+            if ok {
+                dp.ln_err_prev[l] = ln(err.max(1e-4));
+                dp.h[l] = if land[l].is_nan() { hs[l] * ratio } else { dp.h[l].max(hs[l]) };
+            } else {
+                dp.h[l] = hs[l] * ratio.min(1.0);
+                if hs[l] < SMALLEST_STEP {
+                    mask.active[l] = false;
+                    mask.stopped_at[l] = dp.t[l];
+                }
+            }
+        }
+        dp.disk.accept(&take);
+        // The accepted lanes move to their step's end (the last stage: FSAL).
+        for i in 0..STATES {
+            for l in 0..W {
+                dp.x.0[i][l] = f64::from_bits((xn[i][l].to_bits() & take[l]) | (dp.x.0[i][l].to_bits() & !take[l]));
+                dp.k.0[0][i][l] =
+                    f64::from_bits((dp.k.0[S - 1][i][l].to_bits() & take[l]) | (dp.k.0[0][i][l].to_bits() & !take[l]));
+            }
+        }
+        for l in 0..n {
+            if take[l] == 0 {
+                continue;
+            }
+            let t_new = if land[l].is_nan() { dp.t[l] + hs[l] } else { land[l] };
+            accepted[l] += 1;
+            dp.t[l] = t_new;
+            if !sound(&dp.x.0, &dp.aux, l) {
+                mask.active[l] = false;
+                mask.stopped_at[l] = t_new;
+                continue;
+            }
+            if O::ACTIVE {
+                observer.observe(l, accepted[l], &trace_row(&par, l, t_new, &dp.x.0, &dp.aux, &dp.d));
+            }
+            let s = sample(&par, l, &dp.x.0, &dp.aux);
+            stats[l].watch(t_new, s.penetration);
+            if t_new >= settle {
+                stats[l].add(&s, if t_new > settle { hs[l] } else { 0.0 });
+            }
+        }
+    }
+    (0..n)
+        .map(|l| {
+            let at = (!mask.stopped_at[l].is_nan()).then_some(mask.stopped_at[l]);
+            stats[l].finish(par.fh0_design[l], par.closed[l], at)
+        })
+        .collect()
+}
+
+/// Stages 1–6 of one attempt from every lane's `(t, x, k₀)` with steps
+/// `hs`; the last stage's state (the new solution) is left in `stage`, its
+/// derivative in `k[6]` and its side outputs in `aux`.
+#[inline(always)]
+fn attempt_step<const W: usize, Lv: Level>(
+    lv: Lv,
+    par: &Params<W>,
+    num: &Numerics,
+    dp: &mut DpLanes<W>,
+    hs: &[f64; W],
+) {
+    let zero = [0.0; W];
+    // The step's end first: the stages inside interpolate towards it.
+    let mut end = dp.d;
+    dp.disk.at_end(&dp.t, hs, &mut end);
+    fade_in(&mut end, num, &dp.t, hs);
+    for s in 1..S {
+        {
+            let (x, k, stage) = (&dp.x.0, &dp.k.0, &mut dp.stage.0);
+            match s {
+                1 => combine::<W, 1>(x, k, DP54.a[1], hs, stage),
+                2 => combine::<W, 2>(x, k, DP54.a[2], hs, stage),
+                3 => combine::<W, 3>(x, k, DP54.a[3], hs, stage),
+                4 => combine::<W, 4>(x, k, DP54.a[4], hs, stage),
+                5 => combine::<W, 5>(x, k, DP54.a[5], hs, stage),
+                _ => combine::<W, 6>(x, k, DP54.a[6], hs, stage),
+            }
+        }
+        // The stages inside the step between its ends; the last two at the
+        // end (c = 1).
+        let delta: [f64; W] = std::array::from_fn(|l| DP54.c[s] * hs[l]);
+        if s < S - 2 {
+            dp.disk.between(&dp.t, hs, DP54.c[s], &dp.basis[s], &mut dp.d);
+            fade_in(&mut dp.d, num, &dp.t, &delta);
+        } else if s == S - 2 {
+            dp.d = end;
+        }
+        let (stage, k) = (&dp.stage.0, &mut dp.k.0);
+        par.rhs(lv, stage, &dp.d, &zero, &mut k[s], &mut dp.aux);
+    }
+}
+
+/// `e^y` to about 1e-7 relative for `|y| ≤ 700`, branch-free: the step
+/// controller's ratio needs no more (it is clamped to [0.2, 5] and
+/// multiplied by a safety factor), and it must be cheap for every lane and
+/// attempt. `y log₂e = n + f`, `|f| ≤ ½`, `2^f` by its Taylor series to
+/// `f⁷`, `2^n` in the exponent bits.
+#[inline(always)]
+fn rough_exp(y: f64) -> f64 {
+    let z = (y * std::f64::consts::LOG2_E).clamp(-1000.0, 1000.0);
+    let n = z.round();
+    let f = (z - n) * std::f64::consts::LN_2;
+    let mut p: f64 = 1.0 / 5040.0;
+    for c in [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
+        p = p.mul_add(f, c);
+    }
+    p * f64::from_bits(((n as i64 + 1023) as u64) << 52)
+}
+
+/// `out = x + h Σ_{j<J} a_j k_j` per lane, in one pass over the state
+/// (each stage derivative read once).
+#[inline(always)]
+fn combine<const W: usize, const J: usize>(
+    x: &State<W>,
+    k: &[State<W>; S],
+    a: [f64; S],
+    hs: &[f64; W],
+    out: &mut State<W>,
+) {
+    let coef: [[f64; W]; J] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * a[j]));
+    for i in 0..STATES {
+        for l in 0..W {
+            let mut v = x[i][l];
+            for j in 0..J {
+                v = coef[j][l].mul_add(k[j][i][l], v);
+            }
+            out[i][l] = v;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_rough_exponential_is_within_1e_7() {
+        for i in -300..=300 {
+            let y = i as f64 * 0.05;
+            assert!((rough_exp(y) / y.exp() - 1.0).abs() < 1e-7, "{y}");
+        }
+    }
+}

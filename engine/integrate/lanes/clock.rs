@@ -1,0 +1,487 @@
+//! The disk under a batch's pads when every lane keeps its own time, as the
+//! adaptive kernel's lanes do (docs/model.md §7, §9).
+//!
+//! The tones are evaluated exactly once per attempt, at the step's end:
+//! each keeps the phasor `P = e^{iθ}` of its phase at the lane's step start,
+//! rotated by `e^{i k V h}` with the sine and cosine of the small angle from
+//! their Taylor series (branch-free, vectorised over lanes; the step is
+//! bounded so that the angle stays below [`MAX_ANGLE`]). Heights, rates and
+//! accelerations at both ends of the step give the stages inside it by
+//! quintic Hermite interpolation: its error is below `(kVh)⁶ / 46080` of a
+//! tone's amplitude (4e-12 at the fastest shipped tone and a typical step),
+//! where evaluating every tone at every stage would cost five times as
+//! much. An accepted step makes its end the next start; every
+//! [`EXACT_EVERY`] attempts the phasors are evaluated anew with `sin_cos`.
+//! Bumps are evaluated exactly at every stage, per lane, while a pad is
+//! within their reach of the step's span.
+
+use super::disk::PadFactors;
+use super::step::DiskSoa;
+use crate::disk::{Bump, DiskProfile, PadGeometry};
+
+/// The largest tone angle per step (rad): it bounds the step, so that the
+/// Taylor series below are exact to about 1e-17 and the interpolation
+/// inside a step to 5e-9 of a tone's amplitude; the fastest tone has at
+/// least 25 steps per period.
+pub(super) const MAX_ANGLE: f64 = 0.25;
+
+/// Attempts between exact evaluations of the phasors.
+pub(super) const EXACT_EVERY: u64 = 512;
+
+/// Steps per bump width σ at least while a bump is within reach of a pad.
+pub(super) const STEPS_PER_SIGMA: f64 = 8.0;
+
+/// `(cos θ, sin θ)` for `|θ| ≤ MAX_ANGLE` from their Taylor series to the
+/// 14th and 15th power (the first omitted terms are below 1.2e-17 there).
+#[inline(always)]
+pub(super) fn small_sin_cos(theta: f64) -> (f64, f64) {
+    let x2 = theta * theta;
+    // Horner from the highest term: cos = Σ (-1)^n x^{2n}/(2n)!, sin = x Σ (-1)^n x^{2n}/(2n+1)!.
+    let c = (-1.0f64 / 87_178_291_200.0).mul_add(x2, 1.0 / 479_001_600.0);
+    let c = c.mul_add(x2, -1.0 / 3_628_800.0);
+    let c = c.mul_add(x2, 1.0 / 40_320.0);
+    let c = c.mul_add(x2, -1.0 / 720.0);
+    let c = c.mul_add(x2, 1.0 / 24.0);
+    let c = c.mul_add(x2, -0.5);
+    let c = c.mul_add(x2, 1.0);
+    let s = (-1.0f64 / 1_307_674_368_000.0).mul_add(x2, 1.0 / 6_227_020_800.0);
+    let s = s.mul_add(x2, -1.0 / 39_916_800.0);
+    let s = s.mul_add(x2, 1.0 / 362_880.0);
+    let s = s.mul_add(x2, -1.0 / 5_040.0);
+    let s = s.mul_add(x2, 1.0 / 120.0);
+    let s = s.mul_add(x2, -1.0 / 6.0);
+    let s = s.mul_add(x2, 1.0);
+    (c, s * theta)
+}
+
+/// The tones' heights, rates and accelerations under the three pads of
+/// every lane at one instant (m, m/s, m/s²).
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct PadState<const W: usize> {
+    z: [[f64; W]; 3],
+    v: [[f64; W]; 3],
+    a: [[f64; W]; 3],
+}
+
+impl<const W: usize> PadState<W> {
+    const ZERO: Self = PadState { z: [[0.0; W]; 3], v: [[0.0; W]; 3], a: [[0.0; W]; 3] };
+}
+
+/// The quintic Hermite basis at one `τ` and its derivative.
+pub(super) type Basis = ([f64; 6], [f64; 6]);
+
+/// The quintic Hermite basis at `τ` and its derivative, for the values
+/// `(p₀, h p₀', h² p₀'', h² p₁'', h p₁', p₁)` in that order.
+pub(super) fn hermite(tau: f64) -> Basis {
+    let (t2, t3, t4, t5) = (tau * tau, tau.powi(3), tau.powi(4), tau.powi(5));
+    let w = [
+        1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5,
+        tau - 6.0 * t3 + 8.0 * t4 - 3.0 * t5,
+        0.5 * t2 - 1.5 * t3 + 1.5 * t4 - 0.5 * t5,
+        0.5 * t3 - t4 + 0.5 * t5,
+        -4.0 * t3 + 7.0 * t4 - 3.0 * t5,
+        10.0 * t3 - 15.0 * t4 + 6.0 * t5,
+    ];
+    let dw = [
+        -30.0 * t2 + 60.0 * t3 - 30.0 * t4,
+        1.0 - 18.0 * t2 + 32.0 * t3 - 15.0 * t4,
+        tau - 4.5 * t2 + 6.0 * t3 - 2.5 * t4,
+        1.5 * t2 - 4.0 * t3 + 2.5 * t4,
+        -12.0 * t2 + 28.0 * t3 - 15.0 * t4,
+        30.0 * t2 - 60.0 * t3 + 30.0 * t4,
+    ];
+    (w, dw)
+}
+
+/// One tone of every lane (zero amplitude where a lane has fewer tones).
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct ToneClock<const W: usize> {
+    /// Phasor at the lane's step start.
+    p_cos: [f64; W],
+    p_sin: [f64; W],
+    /// The rotation to the last step end evaluated.
+    end_cos: [f64; W],
+    end_sin: [f64; W],
+    /// Phase rate `k V` (rad/s), its square negated (the acceleration per
+    /// height), and the phase at t = 0.
+    omega: [f64; W],
+    minus_omega2: [f64; W],
+    phase0: [f64; W],
+    /// What each pad sees of the tone (as the fixed-step disk).
+    pads: PadFactors<W>,
+}
+
+/// The disk of a batch whose lanes keep their own times.
+pub(super) struct DiskClock<const W: usize> {
+    tones: Vec<ToneClock<W>>,
+    /// The tones at the lanes' step starts and at the last step ends evaluated.
+    start: PadState<W>,
+    end: PadState<W>,
+    bumps: Option<Box<BumpClock<W>>>,
+    /// The longest step each lane's tones allow (s): `MAX_ANGLE / max k V`.
+    pub tone_step: [f64; W],
+}
+
+impl<const W: usize> DiskClock<W> {
+    /// The disks and pad geometries of a batch's lanes, with steps of at
+    /// most `h_cap` (s).
+    pub(super) fn new(surfaces: [(&DiskProfile, &PadGeometry); W], h_cap: f64) -> Self {
+        let n = surfaces.iter().map(|(d, _)| d.tones.len()).max().unwrap_or(0);
+        let zero = ToneClock {
+            p_cos: [1.0; W],
+            p_sin: [0.0; W],
+            end_cos: [1.0; W],
+            end_sin: [0.0; W],
+            omega: [0.0; W],
+            minus_omega2: [0.0; W],
+            phase0: [0.0; W],
+            pads: PadFactors::ZERO,
+        };
+        let mut d = DiskClock {
+            tones: vec![zero; n],
+            start: PadState::ZERO,
+            end: PadState::ZERO,
+            bumps: BumpClock::new(&surfaces, h_cap),
+            tone_step: [h_cap; W],
+        };
+        for (l, (disk, pads)) in surfaces.iter().enumerate() {
+            let v = pads.velocity;
+            for (j, t) in disk.tones.iter().enumerate() {
+                let tc = &mut d.tones[j];
+                tc.omega[l] = t.wavenumber * v;
+                tc.minus_omega2[l] = -(t.wavenumber * v) * (t.wavenumber * v);
+                tc.phase0[l] = t.phase;
+                d.tone_step[l] = d.tone_step[l].min(MAX_ANGLE / (t.wavenumber * v).abs().max(f64::MIN_POSITIVE));
+                tc.pads.set(l, t, pads);
+            }
+        }
+        d.exact(&[0.0; W]);
+        d
+    }
+
+    /// Phasors from `sin_cos` at the lanes' times `t` (s), and the step
+    /// starts' heights, rates and accelerations from them.
+    pub(super) fn exact(&mut self, t: &[f64; W]) {
+        for tc in &mut self.tones {
+            for l in 0..W {
+                let (s, c) = tc.omega[l].mul_add(t[l], tc.phase0[l]).sin_cos();
+                tc.p_cos[l] = c;
+                tc.p_sin[l] = s;
+            }
+        }
+        self.start = self.project(&[0.0; W], false);
+    }
+
+    /// The tones at `δ` after the step starts, rotated from the phasors
+    /// (`δ ≤ h`, within [`MAX_ANGLE`] of every tone); with `keep`, the
+    /// rotations are kept for [`Self::accept`].
+    #[inline(always)]
+    fn project(&mut self, delta: &[f64; W], keep: bool) -> PadState<W> {
+        let mut out = PadState::ZERO;
+        for tc in &mut self.tones {
+            // Loops over lanes only, each vectorised.
+            let mut rc = [0.0; W];
+            let mut rs = [0.0; W];
+            for l in 0..W {
+                (rc[l], rs[l]) = small_sin_cos(tc.omega[l] * delta[l]);
+            }
+            let mut c = [0.0; W];
+            let mut s = [0.0; W];
+            for l in 0..W {
+                let (pc, ps) = (tc.p_cos[l], tc.p_sin[l]);
+                c[l] = pc.mul_add(rc[l], -(ps * rs[l]));
+                s[l] = ps.mul_add(rc[l], pc * rs[l]);
+            }
+            if keep {
+                tc.end_cos = rc;
+                tc.end_sin = rs;
+            }
+            for p in 0..3 {
+                for l in 0..W {
+                    let f = &tc.pads;
+                    let y = s[l].mul_add(f.h_re[p][l], c[l] * f.h_im[p][l]);
+                    out.z[p][l] += y;
+                    out.a[p][l] = tc.minus_omega2[l].mul_add(y, out.a[p][l]);
+                    out.v[p][l] = c[l].mul_add(f.r_re[p][l], (-s[l]).mul_add(f.r_im[p][l], out.v[p][l]));
+                }
+            }
+        }
+        out
+    }
+
+    /// The disk under the pads at the lanes' step ends `t + h` into `out`
+    /// (the tones exactly, and kept for [`Self::between`] and
+    /// [`Self::accept`]).
+    #[inline(always)]
+    pub(super) fn at_end(&mut self, t: &[f64; W], h: &[f64; W], out: &mut DiskSoa<W>) {
+        self.end = self.project(h, true);
+        let (z, r) = (self.end.z, self.end.v);
+        self.write(t, h, z, r, out);
+    }
+
+    /// The disk at `t + τ h`, `0 < τ < 1`, into `out`: the tones
+    /// interpolated between the step's start and the end of [`Self::at_end`]
+    /// with the basis `(w, dw)` of [`hermite`] at `τ`.
+    #[inline(always)]
+    pub(super) fn between(&self, t: &[f64; W], h: &[f64; W], tau: f64, basis: &Basis, out: &mut DiskSoa<W>) {
+        let (w, dw) = basis;
+        let mut z = [[0.0; W]; 3];
+        let mut r = [[0.0; W]; 3];
+        let (a, b) = (&self.start, &self.end);
+        for p in 0..3 {
+            for l in 0..W {
+                let (hl, h2) = (h[l], h[l] * h[l]);
+                let vals = [a.z[p][l], hl * a.v[p][l], h2 * a.a[p][l], h2 * b.a[p][l], hl * b.v[p][l], b.z[p][l]];
+                let (mut zz, mut rr) = (0.0, 0.0);
+                for k in 0..6 {
+                    zz = w[k].mul_add(vals[k], zz);
+                    rr = dw[k].mul_add(vals[k], rr);
+                }
+                z[p][l] = zz;
+                r[p][l] = rr / hl;
+            }
+        }
+        let delta: [f64; W] = std::array::from_fn(|l| tau * h[l]);
+        self.write(t, &delta, z, r, out);
+    }
+
+    /// The tones' `z`, `r` with the bumps at `t + δ` added, into `out`.
+    #[inline(always)]
+    fn write(&self, t: &[f64; W], delta: &[f64; W], mut z: [[f64; W]; 3], mut r: [[f64; W]; 3], out: &mut DiskSoa<W>) {
+        if let Some(b) = &self.bumps {
+            b.add(t, delta, &mut z, &mut r);
+        }
+        out.z_l = z[0];
+        out.v_l = r[0];
+        out.z_t = z[1];
+        out.v_t = r[1];
+        out.z_tip = z[2];
+        out.v_tip = r[2];
+    }
+
+    /// The disk at the step starts `t` into `out`.
+    pub(super) fn at_start(&self, t: &[f64; W], out: &mut DiskSoa<W>) {
+        self.write(t, &[0.0; W], self.start.z, self.start.v, out);
+    }
+
+    /// Move the lanes with `take[l]` (all bits set) to their step's end
+    /// ([`Self::at_end`]): phasors and the step start's tones.
+    #[inline(always)]
+    pub(super) fn accept(&mut self, take: &[u64; W]) {
+        use crate::math::lanes::Blend;
+        for tc in &mut self.tones {
+            for l in 0..W {
+                let (pc, ps) = (tc.p_cos[l], tc.p_sin[l]);
+                let c = pc.mul_add(tc.end_cos[l], -(ps * tc.end_sin[l]));
+                let s = ps.mul_add(tc.end_cos[l], pc * tc.end_sin[l]);
+                tc.p_cos[l] = f64::blend(c, pc, take[l]);
+                tc.p_sin[l] = f64::blend(s, ps, take[l]);
+            }
+        }
+        let (a, b) = (&mut self.start, &self.end);
+        for p in 0..3 {
+            for l in 0..W {
+                a.z[p][l] = f64::blend(b.z[p][l], a.z[p][l], take[l]);
+                a.v[p][l] = f64::blend(b.v[p][l], a.v[p][l], take[l]);
+                a.a[p][l] = f64::blend(b.a[p][l], a.a[p][l], take[l]);
+            }
+        }
+    }
+
+    /// Move each lane's bump windows to its step start `t` (s) and bound
+    /// `h` (s) where a bump is within reach (see [`BumpClock::bound`]).
+    pub(super) fn prepare(&mut self, t: &[f64; W], h: &mut [f64; W]) {
+        if let Some(b) = &mut self.bumps {
+            b.update(t);
+            b.bound(h);
+        }
+    }
+}
+
+/// The bumps of a batch whose lanes keep their own times. Per pad and lane
+/// a window `[first, next)` of the lane's bumps (sorted by where their
+/// reach starts) holds every bump whose reach meets the pad's path over
+/// `[t, t + h_cap]`, `t` the lane's step start; its time only grows, so the
+/// windows only move forward. A lane's windows are looked at again only
+/// from the time one of them may change (`recheck`).
+struct BumpClock<const W: usize> {
+    bumps: Vec<Vec<Bump>>,
+    window: [[(usize, usize); W]; 3],
+    pad_s: [[f64; W]; 3],
+    velocity: [f64; W],
+    h_cap: f64,
+    /// Per lane: the step start from which a window may change (s).
+    recheck: [f64; W],
+    /// Per lane: the step bound of the bumps in its windows (s; ∞ without).
+    bound: [f64; W],
+    /// Whether any window of the batch holds a bump.
+    occupied: bool,
+}
+
+impl<const W: usize> BumpClock<W> {
+    fn new(surfaces: &[(&DiskProfile, &PadGeometry); W], h_cap: f64) -> Option<Box<Self>> {
+        if surfaces.iter().all(|(d, _)| d.bumps.is_empty()) {
+            return None;
+        }
+        let mut b = Box::new(BumpClock {
+            bumps: Vec::with_capacity(W),
+            window: [[(0, 0); W]; 3],
+            pad_s: [[0.0; W]; 3],
+            velocity: [0.0; W],
+            h_cap,
+            recheck: [f64::NEG_INFINITY; W],
+            bound: [f64::INFINITY; W],
+            occupied: false,
+        });
+        for (l, (disk, pads)) in surfaces.iter().enumerate() {
+            b.velocity[l] = pads.velocity;
+            for (p, s) in super::disk::pad_offsets(pads).into_iter().enumerate() {
+                b.pad_s[p][l] = s;
+            }
+            b.bumps.push(super::disk::by_reach_start(&disk.bumps));
+        }
+        Some(b)
+    }
+
+    /// Windows for step starts `t`: the lanes due for a look move theirs,
+    /// and learn when to look next and what their bumps bound the step to.
+    fn update(&mut self, t: &[f64; W]) {
+        let mut moved = false;
+        for l in 0..W {
+            if t[l] < self.recheck[l] {
+                continue;
+            }
+            moved = true;
+            let bumps = &self.bumps[l];
+            let v = self.velocity[l];
+            let (mut recheck, mut bound) = (f64::INFINITY, f64::INFINITY);
+            for p in 0..3 {
+                let x0 = v * t[l] + self.pad_s[p][l];
+                let x1 = v * (t[l] + self.h_cap) + self.pad_s[p][l];
+                let (first, next) = &mut self.window[p][l];
+                while *next < bumps.len() && bumps[*next].reach_start() <= x1 {
+                    *next += 1;
+                }
+                while *first < *next && bumps[*first].reach_end() < x0 {
+                    *first += 1;
+                }
+                // The window changes once the path's far end reaches the next
+                // bump, or its start passes the first one's reach: a little
+                // early, for the rounding of the positions.
+                if v > 0.0 {
+                    if let Some(b) = bumps.get(*next) {
+                        recheck = recheck.min((b.reach_start() - self.pad_s[p][l]) / v - self.h_cap);
+                    }
+                    if *first < *next {
+                        recheck = recheck.min((bumps[*first].reach_end() - self.pad_s[p][l]) / v);
+                    }
+                } else {
+                    recheck = f64::NEG_INFINITY;
+                }
+                for b in &bumps[*first..*next] {
+                    bound = bound.min(b.sigma / (STEPS_PER_SIGMA * v.abs().max(f64::MIN_POSITIVE)));
+                }
+            }
+            self.recheck[l] = recheck - 1e-9 * recheck.abs();
+            self.bound[l] = bound;
+        }
+        if moved {
+            self.occupied = self.window.iter().flatten().any(|(first, next)| first < next);
+        }
+    }
+
+    /// `h` at most σ / (8 V) of every bump in a lane's windows, so that a
+    /// bump's passage is resolved whatever the error estimate says.
+    #[inline(always)]
+    fn bound(&self, h: &mut [f64; W]) {
+        for l in 0..W {
+            h[l] = h[l].min(self.bound[l]);
+        }
+    }
+
+    /// Add the bumps in the windows at `t + δ` to `z` and `r` (m, m/s).
+    #[inline(always)]
+    fn add(&self, t: &[f64; W], delta: &[f64; W], z: &mut [[f64; W]; 3], r: &mut [[f64; W]; 3]) {
+        if !self.occupied {
+            return;
+        }
+        for l in 0..W {
+            for p in 0..3 {
+                let (first, next) = self.window[p][l];
+                if first == next {
+                    continue;
+                }
+                let xi = self.velocity[l] * (t[l] + delta[l]) + self.pad_s[p][l];
+                for b in &self.bumps[l][first..next] {
+                    let (hb, dh) = b.eval(xi);
+                    z[p][l] += hb;
+                    r[p][l] += self.velocity[l] * dh;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_small_angle_series_is_exact_to_the_last_bits() {
+        for i in -1000..=1000 {
+            let th = MAX_ANGLE * i as f64 / 1000.0;
+            let (c, s) = small_sin_cos(th);
+            let (s0, c0) = th.sin_cos();
+            assert!((c - c0).abs() < 3e-16 && (s - s0).abs() < 3e-16, "θ = {th}: {c} {s} against {c0} {s0}");
+        }
+    }
+}
+
+#[cfg(test)]
+mod interpolation {
+    use super::*;
+    use crate::disk::Tone;
+    use crate::math::lanes::Lanes;
+
+    /// The disk between the step ends against the disk evaluated exactly,
+    /// for a step at the angle bound of the fastest tone.
+    #[test]
+    fn the_interpolated_disk_is_the_exact_one_to_its_bound() {
+        const W: usize = 4;
+        let pads = PadGeometry { d_l: 0.5e-3, d_t: 0.45e-3, l: 0.6e-3, velocity: 15.0 };
+        let tones: Vec<Tone> = (0..16)
+            .map(|i| Tone {
+                amplitude: 0.1e-9,
+                wavenumber: 2.0 * std::f64::consts::PI / (1e-4 * (1.0 + 0.7 * i as f64)),
+                phase: 0.3 * i as f64,
+            })
+            .collect();
+        let disk = DiskProfile { tones, bumps: Vec::new() };
+        let mut clock = DiskClock::<W>::new([(&disk, &pads); W], 1e-6);
+        let t = [0.0, 1e-6, 2.5e-5, 3e-4];
+        clock.exact(&t);
+        let h: [f64; W] = std::array::from_fn(|l| clock.tone_step[l] * (0.25 + 0.25 * l as f64));
+        let mut out: DiskSoa<W> = crate::model::plant::DiskInput::zeroed();
+        clock.at_end(&t, &h, &mut out);
+        // The interpolation's error bounds at the largest angle of each lane's
+        // step (θ = k V h of the fastest tone): θ⁶/46080 of the amplitudes for
+        // heights, θ⁵/1920 of the rate amplitudes for rates, with a factor 2.
+        let amplitude: f64 = disk.tones.iter().map(|t| t.amplitude).sum();
+        let rate: f64 = disk.tones.iter().map(|t| t.amplitude * t.wavenumber * pads.velocity).sum();
+        for tau in [0.2, 0.3, 0.8, 8.0 / 9.0] {
+            clock.between(&t, &h, tau, &hermite(tau), &mut out);
+            for l in 0..W {
+                let theta = MAX_ANGLE * h[l] / clock.tone_step[l];
+                let want = disk.input(&pads, t[l] + tau * h[l]);
+                let (dz, dv) = ((out.z_tip[l] - want.z_tip).abs(), (out.v_tip[l] - want.v_tip).abs());
+                assert!(
+                    dz <= 2.0 * theta.powi(6) / 46080.0 * amplitude + 1e-24,
+                    "τ {tau}, lane {l}: height off by {dz:e}"
+                );
+                assert!(dv <= 2.0 * theta.powi(5) / 1920.0 * rate + 1e-18, "τ {tau}, lane {l}: rate off by {dv:e}");
+            }
+        }
+    }
+}

@@ -1,0 +1,208 @@
+//! The docs/model.md §10 statistics of a run integrated with adaptive steps:
+//! means, rms and fractions as time integrals over the accepted steps (the
+//! trapezoid rule), extremes and contact entries at the step ends. With
+//! steps of any length the statistics are those of the solution, nearly
+//! independent of the step; the fixed-step statistics
+//! ([`super::StatsAccumulator`]) are sums over step starts instead.
+
+use super::{RunStats, Sample, Totals};
+
+/// Running time integrals of one run from its first counted instant (the
+/// settling time, on which a step ends). FHM in nm, voltages in V, times in s.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlightAccumulator {
+    steps: i64,
+    time: f64,
+    sum_d: f64,
+    sum_d2: f64,
+    sum_v: f64,
+    sum_v2: f64,
+    sum_e2: f64,
+    saturated: f64,
+    contact_time: f64,
+    h_min: f64,
+    h_max: f64,
+    max_abs_d: f64,
+    v_min: f64,
+    v_max: f64,
+    events: i64,
+    max_pen: f64,
+    shift_d: f64,
+    shift_v: f64,
+    first_contact: f64,
+    /// The last sample: shifted FHM, shifted voltage, observer error (nm),
+    /// saturated and in contact (0 or 1); `started` once there is one.
+    last: [f64; 5],
+    started: bool,
+}
+
+impl Default for FlightAccumulator {
+    fn default() -> Self {
+        FlightAccumulator {
+            steps: 0,
+            time: 0.0,
+            sum_d: 0.0,
+            sum_d2: 0.0,
+            sum_v: 0.0,
+            sum_v2: 0.0,
+            sum_e2: 0.0,
+            saturated: 0.0,
+            contact_time: 0.0,
+            h_min: f64::INFINITY,
+            h_max: f64::NEG_INFINITY,
+            max_abs_d: 0.0,
+            v_min: f64::INFINITY,
+            v_max: f64::NEG_INFINITY,
+            events: 0,
+            max_pen: 0.0,
+            shift_d: 0.0,
+            shift_v: 0.0,
+            first_contact: f64::NAN,
+            last: [0.0; 5],
+            started: false,
+        }
+    }
+}
+
+impl FlightAccumulator {
+    /// The solution at time `t` (s, every step end from `t = 0`) with
+    /// penetration `penetration` (m): the first contact.
+    #[inline]
+    pub fn watch(&mut self, t: f64, penetration: f64) {
+        if penetration > 0.0 && self.first_contact.is_nan() {
+            self.first_contact = t;
+        }
+    }
+
+    /// The sample `s` at the end of a step of `h` (s) that ends after the
+    /// first counted instant; `h` is ignored for the first sample (at that
+    /// instant), which opens the integrals.
+    #[inline]
+    pub fn add(&mut self, s: &Sample, h: f64) {
+        let d = s.fhm * 1e9;
+        let contact = s.penetration > 0.0;
+        if !self.started {
+            self.shift_d = d;
+            self.shift_v = s.v;
+        }
+        let now =
+            [d - self.shift_d, s.v - self.shift_v, s.obs_err * 1e9, s.saturated as u8 as f64, contact as u8 as f64];
+        if self.started {
+            let half = 0.5 * h;
+            let [d0, v0, e0, s0, c0] = self.last;
+            let [d1, v1, e1, s1, c1] = now;
+            self.time += h;
+            self.sum_d += half * (d0 + d1);
+            self.sum_d2 += half * (d0 * d0 + d1 * d1);
+            self.sum_v += half * (v0 + v1);
+            self.sum_v2 += half * (v0 * v0 + v1 * v1);
+            self.sum_e2 += half * (e0 * e0 + e1 * e1);
+            self.saturated += half * (s0 + s1);
+            self.contact_time += half * (c0 + c1);
+            self.steps += 1;
+        }
+        let prev_contact = self.started && self.last[4] > 0.0;
+        self.events += (contact && !prev_contact) as i64;
+        let h_nm = s.h * 1e9;
+        self.h_min = self.h_min.min(h_nm);
+        self.h_max = self.h_max.max(h_nm);
+        self.max_abs_d = self.max_abs_d.max(d.abs());
+        self.v_min = self.v_min.min(s.v);
+        self.v_max = self.v_max.max(s.v);
+        self.max_pen = self.max_pen.max(if contact { s.penetration * 1e9 } else { 0.0 });
+        self.last = now;
+        self.started = true;
+    }
+
+    /// Final statistics (see [`super::StatsAccumulator::finish`]); `samples`
+    /// counts the accepted steps.
+    pub fn finish(&self, fh0_design: f64, closed_loop: bool, diverged_at: Option<f64>) -> RunStats {
+        let counted = self.steps + self.started as i64;
+        // A run stopped at its first counted instant has one sample and no
+        // length: the sample alone, with unit weight.
+        let (weight, flat) = if self.time > 0.0 { (self.time, false) } else { (1.0, true) };
+        let [d, v, e, s, c] = self.last;
+        let pick = |integral: f64, point: f64| if flat { point } else { integral };
+        Totals {
+            weight,
+            samples: counted,
+            sum_d: pick(self.sum_d, d),
+            sum_d2: pick(self.sum_d2, d * d),
+            sum_v: pick(self.sum_v, v),
+            sum_v2: pick(self.sum_v2, v * v),
+            sum_e2: pick(self.sum_e2, e * e),
+            shift_d: self.shift_d,
+            shift_v: self.shift_v,
+            h_min: self.h_min,
+            h_max: self.h_max,
+            max_abs_d: self.max_abs_d,
+            v_min: self.v_min,
+            v_max: self.v_max,
+            saturated: pick(self.saturated, s),
+            events: self.events,
+            max_pen: self.max_pen,
+            contact_time: if flat { 0.0 } else { self.contact_time },
+            first_contact: self.first_contact,
+            in_contact_at_end: c > 0.0,
+        }
+        .finish(fh0_design, closed_loop, diverged_at)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stats::Status;
+
+    fn sample(h_nm: f64, v: f64) -> Sample {
+        Sample {
+            fhm: (h_nm - 2.35) * 1e-9,
+            h: h_nm * 1e-9,
+            penetration: (0.5 - h_nm) * 1e-9,
+            v,
+            saturated: v > 2.5,
+            obs_err: 0.0,
+        }
+    }
+
+    /// A linear ramp of FHM over unequal steps: the trapezoid rule
+    /// integrates it exactly, whatever the steps.
+    #[test]
+    fn a_ramp_is_integrated_exactly_over_unequal_steps() {
+        let mut acc = FlightAccumulator::default();
+        let ts = [0.0, 1e-8, 3e-8, 3.5e-8, 8e-8, 1e-7];
+        let fhm = |t: f64| 2.35 + 1e7 * t; // 0 to 1 nm over 100 ns
+        acc.add(&sample(fhm(0.0), 1.0), 0.0);
+        for w in ts.windows(2) {
+            acc.add(&sample(fhm(w[1]), 1.0 + 2e7 * w[1]), w[1] - w[0]);
+        }
+        let s = acc.finish(2.35e-9, true, None);
+        assert!((s.fhm_mean_nm - 0.5).abs() < 1e-12, "{}", s.fhm_mean_nm);
+        assert!((s.v_mean_v - 2.0).abs() < 1e-12, "{}", s.v_mean_v);
+        assert_eq!(s.samples, 6);
+        assert_eq!(s.fhm_max_abs_nm, fhm(1e-7) - 2.35);
+        // 1 nm is more than 10 % of 2.35 nm.
+        assert_eq!(s.status, Status::FhmExceeded);
+        // Saturated (v > 2.5) at the last two step ends (80 and 100 ns): the
+        // trapezoid counts the last step whole and half of the one before.
+        assert!((s.v_saturated_frac - (2e-8 + 0.5 * 4.5e-8) / 1e-7).abs() < 1e-12, "{}", s.v_saturated_frac);
+    }
+
+    #[test]
+    fn contact_entries_and_the_first_contact() {
+        let mut acc = FlightAccumulator::default();
+        acc.add(&sample(2.0, 0.0), 0.0);
+        for (i, h) in [0.4, 0.45, 1.0, 0.3, 2.0].into_iter().enumerate() {
+            acc.watch((i + 1) as f64 * 1e-8, (0.5 - h) * 1e-9);
+            acc.add(&sample(h, 0.0), 1e-8);
+        }
+        let s = acc.finish(2.35e-9, true, None);
+        assert_eq!(s.contact_events, 2);
+        assert!((s.first_contact_us - 0.01).abs() < 1e-15);
+        assert!((s.max_penetration_nm - 0.2).abs() < 1e-12);
+        // In contact at the ends of steps 1, 2 and 4: 0.5 + 1 + 0.5 + 0.5 + 0.5 steps.
+        assert!((s.contact_time_us - 0.03).abs() < 1e-12, "{}", s.contact_time_us);
+        assert!(!s.in_contact_at_end);
+        assert_eq!(s.status, Status::Contact);
+    }
+}

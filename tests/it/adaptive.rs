@@ -1,0 +1,148 @@
+//! `integrator = "adaptive"`: Dormand–Prince 5(4) in the lane kernel, each
+//! lane on its own step. Its rows are the same at every lane width and
+//! kernel level; its statistics follow fixed-step RK4 at 2.5 ns and the
+//! scalar adaptive oracle; a trace is its row's run; and what it cannot
+//! run is refused by name.
+
+use std::sync::atomic::AtomicU64;
+
+use cfp_mc::integrate::embedded::{self, DP54};
+use cfp_mc::integrate::isa::Isa;
+use cfp_mc::integrate::lanes::{simulate_lanes_at, Lane, LaneWidth};
+use cfp_mc::integrate::system::Integrator;
+use cfp_mc::integrate::NoTrace;
+use cfp_mc::runner::{simulate_ids, trace_run};
+use cfp_mc::stats::Status;
+use cfp_mc::study::Sampler;
+
+/// yield-physical in small: corrected physics, 16 tones, bumps, the 40 V
+/// amplifier, drawn tolerances and bias.
+fn spec(integrator: &str) -> String {
+    format!(
+        "[study]\nname = \"adaptive\"\nphysics = \"corrected\"\nruns = 12\nseed = 5\nduration_ms = 0.25\n\
+         settle_ms = 0.05\n{integrator}\n\
+         [cantilever]\nzeta_c = 0.01\n[slider]\nzeta_t = 0.01\n[controller]\nv_max_v = 40.0\n\
+         [disk.random]\nwaviness_rms_nm = 0.3\nwaviness_tones = 16\nwaviness_lambda_min_mm = 0.1\n\
+         waviness_lambda_max_mm = 2.0\n\
+         [disk.bumps]\nbumps_per_mm = 2.0\nbump_height_nm = 1.0\nbump_sigma_um = 20.0\n\
+         [vary]\nlength_mm = {{ dist = \"uniform\", rel = 0.01 }}\nbias_v = {{ dist = \"uniform\", lo = 0.0, hi = 1.0 }}\n\
+         bump_height_nm = {{ dist = \"uniform\", lo = 0.5, hi = 3.0 }}\n"
+    )
+}
+
+const ADAPTIVE: &str = "integrator = \"adaptive\"";
+
+#[test]
+fn rows_do_not_depend_on_the_lane_width_or_the_kernel_level() {
+    let study = crate::common::study(&spec(ADAPTIVE));
+    assert!(matches!(study.numerics().integrator, Integrator::Adaptive(_)));
+    let sampler = Sampler::new(&study).unwrap();
+    let ids: Vec<u64> = (0..study.total_runs()).collect();
+    // Compared as text: a NaN (a run that never touched) equals itself there.
+    let rows = |w| format!("{:?}", simulate_ids(&sampler, &ids, w, &AtomicU64::new(0)).unwrap());
+    let four = rows(LaneWidth::W4);
+    for width in [LaneWidth::W1, LaneWidth::W8] {
+        assert!(rows(width) == four, "{width} lanes against 4");
+    }
+    // The baseline level against the process's own, on four lanes.
+    let num = study.numerics();
+    let mut runs: Vec<_> = (0..4).map(|id| sampler.prepare(id, true).unwrap()).collect();
+    let at = |isa: Isa, runs: &mut Vec<cfp_mc::study::PreparedRun>| {
+        let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane::new(&r.model, &mut r.noise, &num)).collect();
+        simulate_lanes_at::<4, _>(isa, &mut lanes, &num, &mut NoTrace)
+    };
+    let baseline = format!("{:?}", at(Isa::Baseline, &mut runs));
+    assert!(
+        format!("{:?}", at(Isa::active(), &mut runs)) == baseline,
+        "the {} level against the baseline",
+        Isa::active()
+    );
+}
+
+#[test]
+fn statistics_follow_rk4_at_2_5_ns_and_the_adaptive_oracle() {
+    let fine = crate::common::study(&spec("dt_ns = 2.5"));
+    let adaptive = crate::common::study(&spec(ADAPTIVE));
+    let ids: Vec<u64> = (0..adaptive.total_runs()).collect();
+    let run = |st| {
+        let sampler = Sampler::new(st).unwrap();
+        simulate_ids(&sampler, &ids, LaneWidth::W4, &AtomicU64::new(0)).unwrap()
+    };
+    let (want, got) = (run(&fine), run(&adaptive));
+    let sampler = Sampler::new(&adaptive).unwrap();
+    let num = adaptive.numerics();
+    let Integrator::Adaptive(tol) = num.integrator else { unreachable!() };
+    let mut flying = 0;
+    for (w, g) in want.iter().zip(&got) {
+        let id = g.id.run_id;
+        assert_eq!(g.stats.status, w.stats.status, "run {id}");
+        if w.stats.status != Status::Ok {
+            continue;
+        }
+        flying += 1;
+        let oracle = embedded::simulate(
+            &sampler.prepare(id, true).unwrap().model,
+            &num,
+            &num.start_of(&sampler.prepare(id, true).unwrap().model),
+            &DP54,
+            &tol,
+            num.end(),
+            1e-6,
+        );
+        let rms = w.stats.fhm_rms_nm;
+        // Time integrals within 1e-3 (of the FHM's rms for its mean, near 0);
+        // extremes, taken at the step ends, within 5e-3.
+        for (what, g, r, o, rel) in [
+            ("fhm_rms_nm", g.stats.fhm_rms_nm, w.stats.fhm_rms_nm, oracle.stats.fhm_rms_nm, 1e-3),
+            ("fhm_mean_nm", g.stats.fhm_mean_nm, w.stats.fhm_mean_nm, oracle.stats.fhm_mean_nm, 1e-3),
+            ("v_rms_v", g.stats.v_rms_v, w.stats.v_rms_v, oracle.stats.v_rms_v, 1e-3),
+            ("fhm_max_abs_nm", g.stats.fhm_max_abs_nm, w.stats.fhm_max_abs_nm, oracle.stats.fhm_max_abs_nm, 5e-3),
+            ("v_peak_v", g.stats.v_peak_v, w.stats.v_peak_v, oracle.stats.v_peak_v, 5e-3),
+        ] {
+            let scale = if what == "fhm_mean_nm" { rms } else { r.abs() };
+            assert!((g - r).abs() <= rel * scale, "run {id} {what}: adaptive {g}, RK4 at 2.5 ns {r}");
+            assert!((g - o).abs() <= rel * scale, "run {id} {what}: lanes {g}, scalar oracle {o}");
+        }
+    }
+    assert!(flying >= 6, "the test means something: {flying} flying runs");
+}
+
+#[test]
+fn a_trace_is_its_rows_run() {
+    let study = crate::common::study(&spec(ADAPTIVE));
+    let sampler = Sampler::new(&study).unwrap();
+    let rows = simulate_ids(&sampler, &[3], LaneWidth::W4, &AtomicU64::new(0)).unwrap();
+    let traced = trace_run(&sampler, 3, true, 1).unwrap();
+    assert_eq!(format!("{:?}", traced.stats), format!("{:?}", rows[0].stats));
+    // One row per accepted step end (and the start), in time order, to the end.
+    let t: Vec<f64> = traced.rows.iter().map(|r| r.t_us).collect();
+    assert!(t.windows(2).all(|w| w[1] > w[0]), "times increase");
+    assert_eq!(t[0], 0.0);
+    assert!((t[t.len() - 1] - 250.0).abs() < 1e-9, "ends at 0.25 ms: {}", t[t.len() - 1]);
+    // Far fewer than RK4's 25,000 steps of 10 ns.
+    assert!(t.len() < 10_000, "{} steps", t.len());
+}
+
+fn refusal(text: &str) -> String {
+    match cfp_mc::study::parse_study(text, "t.toml") {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn what_the_adaptive_integrator_cannot_run_is_refused_by_name() {
+    let base = "[study]\nname = \"x\"\nintegrator = \"adaptive\"\n";
+    let e = refusal(&format!("{base}[loop]\nsample_rate_mhz = 1.0\n"));
+    assert!(e.contains("integrator") && e.contains("sampled [loop]"), "{e}");
+    let e = refusal(&format!("{base}[sensor]\nnoise_rms_nm = 0.01\n"));
+    assert!(e.contains("integrator") && e.contains("sensor noise"), "{e}");
+    let e = refusal("[study]\nname = \"x\"\nrtol = 1e-5\n");
+    assert!(e.contains("rtol applies to integrator = \"adaptive\""), "{e}");
+    let e = refusal(&format!("{base}atol_nm = -1.0\n"));
+    assert!(e.contains("atol_nm = -1 must be in (0, 1]"), "{e}");
+    let e = refusal("[study]\nname = \"x\"\nintegrator = \"euler\"\n");
+    assert!(e.contains("euler") && e.contains("adaptive") && e.contains("rk4"), "{e}");
+    // A step RK4 could not take is no matter for the adaptive integrator.
+    assert!(cfp_mc::study::parse_study(&format!("{base}dt_ns = 40.0\n"), "t.toml").is_ok());
+}
