@@ -113,6 +113,13 @@ pub struct RunStats {
     pub diverged_at_us: f64,
     /// Steps that entered the statistics.
     pub samples: i64,
+    /// Steps taken from `t = 0` (accepted ones, with adaptive steps).
+    pub steps: i64,
+    /// Rejected attempts (adaptive steps; 0 with RK4).
+    pub rejected_steps: i64,
+    /// Right-hand-side evaluations: `4 · steps` with RK4, one plus six per
+    /// attempt with Dormand–Prince 5(4).
+    pub rhs_evaluations: i64,
     /// Linear stability margin `-max Re λ` (1/s), docs/model.md §12; NaN without an
     /// equilibrium out of contact.
     pub margin_per_s: f64,
@@ -147,6 +154,27 @@ impl RunStats {
             status: Status::DesignFailed,
             diverged_at_us: f64::NAN,
             samples: 0,
+            steps: 0,
+            rejected_steps: 0,
+            rhs_evaluations: 0,
+            ..self
+        }
+    }
+
+    /// These statistics with the work of `steps` fixed RK4 steps.
+    pub fn with_fixed_steps(self, steps: u64) -> Self {
+        RunStats { steps: steps as i64, rejected_steps: 0, rhs_evaluations: 4 * steps as i64, ..self }
+    }
+
+    /// These statistics with the work of an adaptive run: `accepted` steps
+    /// and `rejected` attempts of an `stages`-stage FSAL pair (one evaluation
+    /// to start, `stages - 1` per attempt).
+    pub fn with_adaptive_steps(self, accepted: u64, rejected: u64, stages: u64) -> Self {
+        let attempts = (accepted + rejected) as i64;
+        RunStats {
+            steps: accepted as i64,
+            rejected_steps: rejected as i64,
+            rhs_evaluations: 1 + (stages as i64 - 1) * attempts,
             ..self
         }
     }
@@ -413,6 +441,9 @@ impl Totals {
             status,
             diverged_at_us: diverged_at.map_or(f64::NAN, |t| t * 1e6),
             samples: self.samples,
+            steps: 0,
+            rejected_steps: 0,
+            rhs_evaluations: 0,
             margin_per_s: f64::NAN,
             critical_mode_khz: f64::NAN,
             critical_zeta: f64::NAN,

@@ -84,5 +84,6 @@ pub fn simulate(
         }
         d0 = d1;
     }
-    acc.finish(dt, model.fh0_design, closed, diverged_at)
+    let steps = diverged_at.map_or(num.steps as u64, |t| (t / dt).round() as u64);
+    acc.finish(dt, model.fh0_design, closed, diverged_at).with_fixed_steps(steps)
 }

@@ -106,7 +106,14 @@ fn stat_fields(prefix: &str, fields: &mut Vec<Field>) {
     fields.push(Field::new(format!("{prefix}in_contact_at_end"), DataType::Boolean, false));
     fields.push(Field::new(format!("{prefix}status"), DataType::Utf8, false));
     fields.push(Field::new(format!("{prefix}pass"), DataType::Boolean, false));
+    for name in WORK_COLUMNS {
+        fields.push(Field::new(format!("{prefix}{name}"), DataType::Int64, false));
+    }
 }
+
+/// What a run cost, after its statistics: steps taken, rejected attempts
+/// and right-hand-side evaluations.
+pub const WORK_COLUMNS: [&str; 3] = ["steps", "rejected_steps", "rhs_evaluations"];
 
 /// An input column of the run table: a number in file units, or, for a swept
 /// word setting (`law`, `design`), the word its index names.
@@ -164,7 +171,10 @@ fn stat_columns<'a>(stats: impl Iterator<Item = &'a RunStats> + Clone, cols: &mu
     cols.push(Arc::new(Int64Array::from_iter_values(stats.clone().map(|s| s.contact_events))));
     cols.push(Arc::new(BooleanArray::from_iter(stats.clone().map(|s| Some(s.in_contact_at_end)))));
     cols.push(Arc::new(StringArray::from_iter_values(stats.clone().map(|s| s.status.name()))));
-    cols.push(Arc::new(BooleanArray::from_iter(stats.map(|s| Some(s.pass())))));
+    cols.push(Arc::new(BooleanArray::from_iter(stats.clone().map(|s| Some(s.pass())))));
+    cols.push(Arc::new(Int64Array::from_iter_values(stats.clone().map(|s| s.steps))));
+    cols.push(Arc::new(Int64Array::from_iter_values(stats.clone().map(|s| s.rejected_steps))));
+    cols.push(Arc::new(Int64Array::from_iter_values(stats.map(|s| s.rhs_evaluations))));
 }
 
 /// Rows as one record batch of `schema` (made by [`run_schema`] from `inputs`).

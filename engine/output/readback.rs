@@ -39,6 +39,8 @@ pub struct RowDigest {
     pub bumps_met: u64,
     /// Track flown over the statistics window (mm).
     pub track_mm: f64,
+    /// Steps taken, rejected attempts, right-hand-side evaluations.
+    pub work: [u64; 3],
 }
 
 impl From<&RunRow> for RowDigest {
@@ -56,6 +58,7 @@ impl From<&RunRow> for RowDigest {
             margin_per_s: r.stats.margin_per_s,
             bumps_met: r.exposure.bumps_met,
             track_mm: r.exposure.track_mm,
+            work: [r.stats.steps as u64, r.stats.rejected_steps as u64, r.stats.rhs_evaluations as u64],
         }
     }
 }
@@ -151,6 +154,9 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
         "margin_per_s",
         "bumps_met",
         "track_mm",
+        "steps",
+        "rejected_steps",
+        "rhs_evaluations",
     ];
     let (meta, reader) = open_projected(path, &names)?;
     if let Some(why) = expect.and_then(|e| e.mismatch(path, &meta)) {
@@ -180,6 +186,8 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
         let margin = typed!("margin_per_s", Float64Array);
         let bumps = typed!("bumps_met", Int64Array);
         let track = typed!("track_mm", Float64Array);
+        let work =
+            [typed!("steps", Int64Array), typed!("rejected_steps", Int64Array), typed!("rhs_evaluations", Int64Array)];
         for i in 0..batch.num_rows() {
             let name = status.value(i);
             let status = Status::ALL
@@ -199,6 +207,7 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
                 margin_per_s: if margin.is_null(i) { f64::NAN } else { margin.value(i) },
                 bumps_met: bumps.value(i) as u64,
                 track_mm: track.value(i),
+                work: work.map(|c| c.value(i) as u64),
             });
         }
         if batch.column(0).null_count() > 0 {

@@ -98,6 +98,16 @@ pub struct PointSummary {
     /// runs met bumps).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bump_rates: Option<BumpRates>,
+    /// What the point's runs cost: steps taken, rejected attempts (adaptive
+    /// steps) and right-hand-side evaluations, summed over its runs.
+    #[serde(default)]
+    pub steps: u64,
+    /// See `steps`.
+    #[serde(default)]
+    pub rejected_steps: u64,
+    /// See `steps`.
+    #[serde(default)]
+    pub rhs_evaluations: u64,
 }
 
 /// Contact events against the exposure of the runs (docs/model.md §7 bumps): a longer
@@ -252,6 +262,8 @@ pub struct PointAccumulator {
     stable_runs: u64,
     /// Stable runs by bumps met: (passed, failed).
     by_bumps: BTreeMap<u64, (u64, u64)>,
+    /// Steps, rejected attempts, right-hand-side evaluations.
+    work: [u64; 3],
 }
 
 impl PointAccumulator {
@@ -278,6 +290,9 @@ impl PointAccumulator {
         self.captured += r.in_contact_at_end as u64;
         self.slow_settling += !settles_within(r.margin_per_s, self.settle) as u64;
         self.status[Status::ALL.iter().position(|s| *s == r.status).expect("known status")] += 1;
+        for (w, r) in self.work.iter_mut().zip(r.work) {
+            *w += r;
+        }
         self.fhm_rms.add(r.fhm_rms_nm);
         self.fhm_max.add(r.fhm_max_abs_nm);
         self.v_peak.add(r.v_peak_v);
@@ -308,6 +323,9 @@ impl PointAccumulator {
             sweep,
             runs: self.runs,
             passes: self.passes,
+            steps: self.work[0],
+            rejected_steps: self.work[1],
+            rhs_evaluations: self.work[2],
             yield_: self.passes as f64 / n,
             yield_lo: lo,
             yield_hi: hi,
@@ -443,6 +461,20 @@ impl std::fmt::Display for Summary {
         }
         if self.points.iter().any(|p| p.bump_rates.is_some()) {
             out.write_char('\n')?;
+        }
+        let (runs, steps, rejected, rhs) = self
+            .points
+            .iter()
+            .fold((0, 0, 0, 0), |a, p| (a.0 + p.runs, a.1 + p.steps, a.2 + p.rejected_steps, a.3 + p.rhs_evaluations));
+        if runs > 0 && steps > 0 {
+            let per = |v: u64| v as f64 / runs as f64;
+            write!(
+                out,
+                "\nwork per run: {:.0} steps, {:.0} rejected, {:.0} right-hand-side evaluations\n",
+                per(steps),
+                per(rejected),
+                per(rhs)
+            )?;
         }
         if !self.sensitivity.is_empty() {
             let top: Vec<String> =

@@ -146,3 +146,25 @@ fn what_the_adaptive_integrator_cannot_run_is_refused_by_name() {
     // A step RK4 could not take is no matter for the adaptive integrator.
     assert!(cfp_mc::study::parse_study(&format!("{base}dt_ns = 40.0\n"), "t.toml").is_ok());
 }
+
+#[test]
+fn each_row_says_what_it_cost() {
+    let ids: Vec<u64> = (0..4).collect();
+    let rows = |text: &str| {
+        let st = crate::common::study(text);
+        let sampler = Sampler::new(&st).unwrap();
+        (simulate_ids(&sampler, &ids, LaneWidth::W4, &AtomicU64::new(0)).unwrap(), st.numerics().steps as i64)
+    };
+    let (fixed, steps) = rows(&spec(""));
+    for r in &fixed {
+        let s = &r.stats;
+        assert_eq!((s.steps, s.rejected_steps, s.rhs_evaluations), (steps, 0, 4 * steps), "run {}", r.id.run_id);
+    }
+    let (adaptive, _) = rows(&spec(ADAPTIVE));
+    for r in &adaptive {
+        let s = &r.stats;
+        assert_eq!(s.rhs_evaluations, 1 + 6 * (s.steps + s.rejected_steps), "run {}", r.id.run_id);
+        // Under a quarter of RK4's 4 evaluations per 10 ns step.
+        assert!(s.steps > 100 && s.rhs_evaluations < steps, "run {}: {s:?}", r.id.run_id);
+    }
+}

@@ -155,8 +155,9 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         }
     }
     let mut attempt = 0u64;
-    // Accepted steps per lane: a trace numbers its rows by them.
+    // Accepted steps per lane (a trace numbers its rows by them), and rejected attempts.
     let mut accepted = [0u64; W];
+    let mut rejected = [0u64; W];
     loop {
         let running: [bool; W] = std::array::from_fn(|l| mask.active[l] & (dp.t[l] < t_end));
         if !running.iter().any(|&r| r) {
@@ -220,6 +221,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
                 dp.ln_err_prev[l] = ln(err.max(1e-4));
                 dp.h[l] = if land[l].is_nan() { hs[l] * ratio } else { dp.h[l].max(hs[l]) };
             } else {
+                rejected[l] += 1;
                 dp.h[l] = hs[l] * ratio.min(1.0);
                 if hs[l] < SMALLEST_STEP {
                     mask.active[l] = false;
@@ -261,7 +263,11 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     (0..n)
         .map(|l| {
             let at = (!mask.stopped_at[l].is_nan()).then_some(mask.stopped_at[l]);
-            stats[l].finish(par.fh0_design[l], par.closed[l], at)
+            stats[l].finish(par.fh0_design[l], par.closed[l], at).with_adaptive_steps(
+                accepted[l],
+                rejected[l],
+                S as u64,
+            )
         })
         .collect()
 }

@@ -241,7 +241,7 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         }
         rk.finish(lv, &par, num, t, &noise.0, &mask);
     }
-    stats.finish(n, num.dt, &par, &mask)
+    stats.finish(n, num, &par, &mask)
 }
 
 #[cfg(test)]

@@ -5,6 +5,7 @@
 use super::params::Params;
 use super::state::{AuxSoa, LaneMask, State};
 use super::step::Rk4Lanes;
+use crate::integrate::system::Numerics;
 use crate::integrate::trace::{StepObserver, TraceRow};
 use crate::math::lanes::Lanes;
 use crate::model::plant::DiskInput;
@@ -73,12 +74,16 @@ impl<const W: usize> LaneStats<W> {
         }
     }
 
-    /// The statistics of the first `n` lanes, with step `dt` (s).
-    pub fn finish(&self, n: usize, dt: f64, par: &Params<W>, mask: &LaneMask<W>) -> Vec<RunStats> {
+    /// The statistics of the first `n` lanes, with the steps of `num`
+    /// (a stopped lane took those before it stopped).
+    pub fn finish(&self, n: usize, num: &Numerics, par: &Params<W>, mask: &LaneMask<W>) -> Vec<RunStats> {
         (0..n)
             .map(|l| {
                 let at = (!mask.stopped_at[l].is_nan()).then_some(mask.stopped_at[l]);
-                StatsAccumulator::get(&self.0, l).finish(dt, par.fh0_design[l], par.closed[l], at)
+                let steps = at.map_or(num.steps as u64, |t| (t / num.dt).round() as u64);
+                StatsAccumulator::get(&self.0, l)
+                    .finish(num.dt, par.fh0_design[l], par.closed[l], at)
+                    .with_fixed_steps(steps)
             })
             .collect()
     }
