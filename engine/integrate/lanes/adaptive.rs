@@ -22,14 +22,14 @@ use super::clock::{hermite, Basis, DiskClock, EXACT_EVERY};
 use super::level::Level;
 use super::observe::{self, trace_row};
 use super::params::{padded, Params};
-use super::state::{Aligned, AuxSoa, LaneMask, State};
+use super::state::{sound, Aligned, AuxSoa, LaneMask, State};
 use super::step::DiskSoa;
 use super::Lane;
 use crate::integrate::embedded::{Tolerances, DP54};
 use crate::integrate::start::fade;
-use crate::integrate::system::{Numerics, GAP_LIMITS, STATES};
+use crate::integrate::system::{Numerics, STATES};
 use crate::integrate::trace::StepObserver;
-use crate::math::lanes::Lanes;
+use crate::math::lanes::{Blend, Lanes};
 use crate::math::ln;
 use crate::model::plant::DiskInput;
 use crate::stats::flight::FlightAccumulator;
@@ -142,10 +142,6 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             stats[l].add(&sample(&par, l, &dp.x.0, &dp.aux), 0.0);
         }
     }
-    let sound = |x: &State<W>, aux: &AuxSoa<W>, l: usize| {
-        let finite = (0..STATES).fold(true, |ok, i| ok & x[i][l].is_finite());
-        finite & (aux.h[l] >= GAP_LIMITS.0) & (aux.h[l] <= GAP_LIMITS.1)
-    };
     for l in 0..n {
         if !sound(&dp.x.0, &dp.aux, l) {
             mask.active[l] = false;
@@ -233,9 +229,8 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         // The accepted lanes move to their step's end (the last stage: FSAL).
         for i in 0..STATES {
             for l in 0..W {
-                dp.x.0[i][l] = f64::from_bits((xn[i][l].to_bits() & take[l]) | (dp.x.0[i][l].to_bits() & !take[l]));
-                dp.k.0[0][i][l] =
-                    f64::from_bits((dp.k.0[S - 1][i][l].to_bits() & take[l]) | (dp.k.0[0][i][l].to_bits() & !take[l]));
+                dp.x.0[i][l] = f64::blend(xn[i][l], dp.x.0[i][l], take[l]);
+                dp.k.0[0][i][l] = f64::blend(dp.k.0[S - 1][i][l], dp.k.0[0][i][l], take[l]);
             }
         }
         for l in 0..n {
@@ -302,8 +297,8 @@ fn attempt_step<const W: usize, Lv: Level>(
         }
         // The stages inside the step between its ends; the last two at the
         // end (c = 1).
-        let delta: [f64; W] = std::array::from_fn(|l| DP54.c[s] * hs[l]);
         if s < S - 2 {
+            let delta: [f64; W] = std::array::from_fn(|l| DP54.c[s] * hs[l]);
             dp.disk.between(&dp.t, hs, DP54.c[s], &dp.basis[s], &mut dp.d);
             fade_in(&mut dp.d, num, &dp.t, &delta);
         } else if s == S - 2 {

@@ -2,7 +2,7 @@
 //! per-stage side outputs, and which lanes still run ([`LaneMask`]).
 
 use super::super::rk4::rk4_combine;
-use super::super::system::STATES;
+use super::super::system::{GAP_LIMITS, STATES};
 use crate::math::lanes::Blend;
 
 /// The state of `W` lanes: row `i` holds state element `i` of every lane
@@ -34,6 +34,16 @@ impl<const W: usize> AuxSoa<W> {
     pub fn zeroed() -> Self {
         AuxSoa { h: [0.0; W], f_tip: [0.0; W], v: [0.0; W] }
     }
+}
+
+/// Whether lane `l` of state `x` with side outputs `aux` (of that state) is
+/// sound: a finite state with the gap in [`GAP_LIMITS`]; otherwise the lane
+/// stops as diverged (docs/model.md §9).
+#[inline(always)]
+pub(super) fn sound<const W: usize>(x: &State<W>, aux: &AuxSoa<W>, l: usize) -> bool {
+    let finite = (0..STATES).fold(true, |ok, i| ok & x[i][l].is_finite());
+    let h = aux.h[l];
+    finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1)
 }
 
 /// Which lanes still run. A lane stops (is frozen, keeping its state and

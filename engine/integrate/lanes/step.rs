@@ -9,7 +9,7 @@ use super::state::{axpy, rk4_update, Aligned, AuxSoa, LaneMask, State};
 use super::Lane;
 use crate::control::{Controller, LoopState};
 use crate::integrate::start::fade;
-use crate::integrate::system::{Numerics, GAP_LIMITS, STATES};
+use crate::integrate::system::{Numerics, STATES};
 use crate::math::lanes::Lanes;
 use crate::model::plant::DiskInput;
 use crate::model::Plant;
@@ -103,10 +103,7 @@ impl<const W: usize> Rk4Lanes<W> {
     /// the gap in [`GAP_LIMITS`].
     #[inline(always)]
     pub fn sound(&self, l: usize) -> bool {
-        let x = &self.x.0;
-        let finite = (0..STATES).fold(true, |ok, i| ok & x[i][l].is_finite());
-        let h = self.aux.h[l];
-        finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1)
+        super::state::sound(&self.x.0, &self.aux, l)
     }
 
     /// The rest of the step from time `t` (s): stages 1–3 and the update of
