@@ -18,6 +18,7 @@
 //! - [`study`]: study files to validated studies, sampling;
 //! - [`output`]: Parquet, manifest and summary;
 //! - [`runner`]: executing a study in parallel batches;
+//! - [`optimize`]: which design to build (`[optimize]`, CMA-ES on common random numbers);
 //! - [`validate`]: the paper's tables and figures beside its numbers;
 //! - [`cli`]: the `cfp-mc` commands.
 
@@ -31,6 +32,7 @@ pub mod disk;
 pub mod integrate;
 pub mod math;
 pub mod model;
+pub mod optimize;
 pub mod output;
 pub mod rare;
 pub mod runner;

@@ -26,6 +26,7 @@ fn main() -> ExitCode {
         Some(Command::Docs(a)) => cli::docs::run(a),
         Some(Command::Compare(a)) => cli::compare::run(a),
         Some(Command::Validate(a)) => cli::validate::run(a),
+        Some(Command::Optimize(a)) => cli::optimize::run(a),
     });
     match result {
         Ok(text) => {

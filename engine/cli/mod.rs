@@ -6,6 +6,7 @@ pub mod compare;
 pub mod docs;
 pub mod keys;
 pub mod modal;
+pub mod optimize;
 pub mod report;
 pub mod run;
 pub mod summarize;
@@ -81,6 +82,11 @@ pub enum Command {
         after_help = "Examples:\n  cfp-mc compare results/yield-baseline results/yield-physical\n  cfp-mc compare results/a results/b --json | jq '.points[0].ci'"
     )]
     Compare(compare::CompareArgs),
+    /// Which design to build: search the study's [optimize] keys on common random numbers, re-check the best on fresh draws.
+    #[command(
+        after_help = "Examples:\n  cfp-mc optimize specs/optimize-corrected.toml\n  cfp-mc optimize specs/optimize-paper.toml --out /tmp/opt --threads 2\n  cfp-mc optimize specs/optimize-corrected.toml --resume   # after an interruption\n  cfp-mc optimize specs/optimize-paper.toml --json | jq .paired_difference"
+    )]
+    Optimize(optimize::OptimizeArgs),
     /// The paper's tables and figures regenerated beside its numbers, with tolerances: DIR/index.html.
     #[command(after_help = "Examples:\n  cfp-mc validate\n  cfp-mc validate --out /tmp/validation")]
     Validate(validate::ValidateArgs),
@@ -165,6 +171,18 @@ impl Usage for ReportError {
     }
 }
 
+impl Usage for crate::optimize::OptimizeError {
+    fn is_usage(&self) -> bool {
+        use crate::optimize::OptimizeError as E;
+        match self {
+            E::NoSection { .. } | E::Start(_) | E::Folder { .. } | E::Study(_) => true,
+            E::Run { source, .. } => source.is_usage(),
+            E::Output(e) => e.is_usage(),
+            E::Draw(_) => false,
+        }
+    }
+}
+
 impl Usage for crate::output::compare::CompareError {
     fn is_usage(&self) -> bool {
         true
@@ -216,6 +234,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || of(cause.downcast_ref::<crate::output::compare::CompareError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::integrate::isa::IsaError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::validate::ValidateError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<crate::optimize::OptimizeError>().map(|e| e as &dyn Usage))
     }
     if e.chain().any(usage) {
         2

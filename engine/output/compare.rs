@@ -16,9 +16,7 @@ use serde::Serialize;
 use super::summary::wilson;
 use super::table::read_columns;
 use super::{Manifest, StudyFolder, Summary};
-
-/// The 95 % normal quantile.
-const Z: f64 = 1.959963984540054;
+use crate::stats::intervals::paired_difference;
 
 /// One sweep point's comparison.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -142,15 +140,9 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison, CompareError> {
         let d = q.yield_ - p.yield_;
         let (ci, lost, gained) = if paired {
             let range = (p.point * ma.runs_per_point) as usize..((p.point + 1) * ma.runs_per_point) as usize;
-            let (mut n10, mut n01) = (0u64, 0u64);
-            for (xa, xb) in pa[range.clone()].iter().zip(&pb[range]) {
-                n10 += (*xa == 1.0 && *xb == 0.0) as u64;
-                n01 += (*xa == 0.0 && *xb == 1.0) as u64;
-            }
-            let n = p.runs.max(1) as f64;
-            let dp = (n01 as f64 - n10 as f64) / n;
-            let se = ((n10 + n01) as f64 - n * dp * dp).max(0.0).sqrt() / n;
-            ((dp - Z * se, dp + Z * se), Some(n10), Some(n01))
+            let pass = |v: &[f64]| v[range.clone()].iter().map(|x| *x == 1.0).collect::<Vec<bool>>();
+            let (_, ci, n10, n01) = paired_difference(&pass(&pa), &pass(&pb));
+            (ci, Some(n10), Some(n01))
         } else {
             let (l1, u1) = wilson(p.passes, p.runs);
             let (l2, u2) = wilson(q.passes, q.runs);

@@ -67,31 +67,7 @@ pub struct Exposure {
     pub bump_max_nm: f64,
 }
 
-/// Reads one statistic of a run.
-pub type StatGetter = fn(&RunStats) -> f64;
-
-/// The f64 statistic columns, in schema order.
-pub const F64_STATS: [(&str, StatGetter); 19] = [
-    ("fhm_mean_nm", |s| s.fhm_mean_nm),
-    ("fhm_rms_nm", |s| s.fhm_rms_nm),
-    ("fhm_pkpk_nm", |s| s.fhm_pkpk_nm),
-    ("fhm_max_abs_nm", |s| s.fhm_max_abs_nm),
-    ("gap_min_nm", |s| s.gap_min_nm),
-    ("gap_max_nm", |s| s.gap_max_nm),
-    ("contact_time_us", |s| s.contact_time_us),
-    ("max_penetration_nm", |s| s.max_penetration_nm),
-    ("first_contact_us", |s| s.first_contact_us),
-    ("v_mean_v", |s| s.v_mean_v),
-    ("v_rms_v", |s| s.v_rms_v),
-    ("v_peak_v", |s| s.v_peak_v),
-    ("v_pkpk_v", |s| s.v_pkpk_v),
-    ("v_saturated_frac", |s| s.v_saturated_frac),
-    ("obs_err_rms_nm", |s| s.obs_err_rms_nm),
-    ("diverged_at_us", |s| s.diverged_at_us),
-    ("margin_per_s", |s| s.margin_per_s),
-    ("critical_mode_khz", |s| s.critical_mode_khz),
-    ("critical_zeta", |s| s.critical_zeta),
-];
+pub use crate::stats::{StatGetter, F64_STATS};
 
 /// The statistic columns that may be "not applicable" (a null, not a NaN):
 /// the divergence time of a run that did not diverge, the first contact of

@@ -1,7 +1,9 @@
 //! 95 % intervals and the estimators behind them, with the normal quantile
 //! written once ([`Z95`]): Wilson's interval of a proportion, the exact
 //! Poisson interval of a count, the likelihood-ratio interval of a per-bump
-//! failure probability, and the plain Monte Carlo runs an estimate is worth.
+//! failure probability, the plain Monte Carlo runs an estimate is worth, the
+//! paired difference of two proportions on the same sliders, and the
+//! distribution-free interval of a quantile.
 
 /// The standard normal's 97.5 % quantile: the `z` of every two-sided 95 %
 /// interval in cfp-mc.
@@ -114,9 +116,61 @@ pub fn equivalent_mc_runs(p: f64, h: f64) -> f64 {
     }
 }
 
+/// The difference `b - a` of two proportions measured on the same units
+/// (run `i` of `a` is the same slider as run `i` of `b`), with its 95 %
+/// interval: `d = (n01 - n10)/n ± z sqrt(n10 + n01 - n d²)/n`, the Wald
+/// interval of the McNemar setting, where `n10` units are 1 in `a` and 0 in
+/// `b` and `n01` the other way. Returns `(d, (lo, hi), n10, n01)`.
+pub fn paired_difference(a: &[bool], b: &[bool]) -> (f64, (f64, f64), u64, u64) {
+    debug_assert_eq!(a.len(), b.len());
+    let (mut n10, mut n01) = (0u64, 0u64);
+    for (&x, &y) in a.iter().zip(b) {
+        n10 += (x && !y) as u64;
+        n01 += (!x && y) as u64;
+    }
+    let n = a.len().max(1) as f64;
+    let d = (n01 as f64 - n10 as f64) / n;
+    let se = ((n10 + n01) as f64 - n * d * d).max(0.0).sqrt() / n;
+    (d, (d - Z95 * se, d + Z95 * se), n10, n01)
+}
+
+/// The distribution-free 95 % interval of the `q`-quantile of the sorted
+/// values `v`: the order statistics at ranks `nq ∓ z sqrt(nq(1-q))`
+/// (the binomial count below the quantile, normal approximation), clamped
+/// to the sample.
+pub fn quantile_interval(sorted: &[f64], q: f64) -> (f64, f64) {
+    if sorted.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = sorted.len() as f64;
+    let half = Z95 * (n * q * (1.0 - q)).sqrt();
+    let at = |r: f64| sorted[(r.clamp(1.0, n) as usize).saturating_sub(1)];
+    (at((n * q - half).floor()), at((n * q + half).ceil() + 1.0))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_paired_difference_counts_the_sliders_that_changed() {
+        let a = [true, true, false, false, true];
+        let b = [true, false, true, true, true];
+        let (d, (lo, hi), n10, n01) = paired_difference(&a, &b);
+        assert_eq!((n10, n01), (1, 2));
+        assert!((d - 0.2).abs() < 1e-15 && lo < d && d < hi);
+        // The same sliders with the same fate: no difference, no width.
+        assert_eq!(paired_difference(&a, &a).1, (0.0, 0.0));
+    }
+
+    #[test]
+    fn the_quantile_interval_brackets_the_quantile() {
+        let v: Vec<f64> = (1..=1000).map(f64::from).collect();
+        let (lo, hi) = quantile_interval(&v, 0.99);
+        // The 99th percentile of 1..1000 is 990: ranks 990 ∓ 6.2.
+        assert!(lo <= 990.0 && 990.0 <= hi && hi - lo < 20.0, "{lo} {hi}");
+        assert_eq!(quantile_interval(&v[..3], 0.5), (1.0, 3.0));
+    }
 
     #[test]
     fn wilson_matches_known_values() {

@@ -75,7 +75,9 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let estimation = estimation(raw, header, &vary, &sweep, points, h.runs, cx);
     let (start, fade_in_ms) = start(header, h.settle_ms, cx);
     let integrator = super::header::integrator(header, cx);
+    let optimize = super::optimize::optimize(raw, harmonics, estimation.method, h.runs, cx);
     let study = Study {
+        optimize,
         start,
         integrator,
         fade_in: fade_in_ms * 1e-3,

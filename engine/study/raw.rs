@@ -158,6 +158,8 @@ pub struct RawStudy {
     pub sweep: Option<BTreeMap<Spanned<String>, Spanned<Vec<NumOrWord>>>>,
     /// `[output]`.
     pub output: Option<Spanned<RawOutput>>,
+    /// `[optimize]`: the design search of `cfp-mc optimize`.
+    pub optimize: Option<Spanned<super::optimize::RawOptimize>>,
 }
 
 impl RawStudy {

@@ -126,6 +126,8 @@ pub struct Study {
     pub(super) output: OutputSettings,
     /// The estimation method and its stopping rule.
     pub(super) estimation: Estimation,
+    /// `[optimize]`, the design search of `cfp-mc optimize`.
+    pub(super) optimize: Option<super::optimize::Optimize>,
 }
 
 /// Read access to the validated values.
@@ -208,6 +210,11 @@ impl Study {
     /// The estimation method and its stopping rule.
     pub fn estimation(&self) -> Estimation {
         self.estimation
+    }
+
+    /// `[optimize]`, when the file has it.
+    pub fn optimize(&self) -> Option<&super::optimize::Optimize> {
+        self.optimize.as_ref()
     }
 }
 

@@ -43,8 +43,6 @@ pub fn paper_case(lambda_mm: f64, closed: bool, forces: bool, bias: f64) -> Stri
 /// Every row of the Parquet parts in `dir`, each as strings (f64 by bit
 /// pattern), sorted by `run_id` (the first column): equal values, equal rows.
 pub fn rows(dir: &std::path::Path) -> Vec<Vec<String>> {
-    use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
-    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     let mut names: Vec<_> = std::fs::read_dir(dir.join("parts"))
         .unwrap()
         .flatten()
@@ -52,10 +50,18 @@ pub fn rows(dir: &std::path::Path) -> Vec<Vec<String>> {
         .filter(|p| p.is_file() && p.file_name().unwrap().to_string_lossy().starts_with("part-"))
         .collect();
     names.sort();
+    file_rows(&names)
+}
+
+/// Every row of the Parquet `files`, each as strings (f64 by bit pattern),
+/// sorted by the first column.
+pub fn file_rows(files: &[std::path::PathBuf]) -> Vec<Vec<String>> {
+    use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, StringArray};
+    use parquet::arrow::arrow_reader::ParquetRecordBatchReaderBuilder;
     let mut out = Vec::new();
-    for path in names {
+    for path in files {
         let reader =
-            ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(&path).unwrap()).unwrap().build().unwrap();
+            ParquetRecordBatchReaderBuilder::try_new(std::fs::File::open(path).unwrap()).unwrap().build().unwrap();
         for batch in reader {
             let batch = batch.unwrap();
             for i in 0..batch.num_rows() {

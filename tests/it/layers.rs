@@ -1,5 +1,5 @@
 //! The architecture's layers only point down (`engine/README.md`):
-//! `cli` → `runner` → `output` → `study` → `integrate` → `control` / `disk`
+//! `cli` → `optimize` / `validate` → `runner` → `output` → `study` → `integrate` → `control` / `disk`
 //! → `model` / `stats` → `math`. A module may use its own layer and the layers
 //! below it, never one above. This test reads every source file of a layer and
 //! fails on a `crate::<layer>` path that points up.
@@ -10,6 +10,7 @@ use std::path::Path;
 const LAYERS: &[(&str, u32)] = &[
     ("cli", 0),
     ("validate", 1),
+    ("optimize", 1),
     ("runner", 1),
     ("output", 2),
     ("study", 3),

@@ -19,6 +19,7 @@ mod golden;
 mod hostile;
 mod layers;
 mod margin;
+mod optimize;
 mod paper;
 mod physics;
 mod rare;
