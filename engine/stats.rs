@@ -3,6 +3,7 @@
 
 pub mod flight;
 pub mod intervals;
+pub mod sobol;
 
 /// Outcome class of a run (docs/model.md §10); the worst wins, in this order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]

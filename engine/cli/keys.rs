@@ -147,7 +147,15 @@ pub fn annotated() -> String {
          # bias_v = { dist = \"choice\", values = [0.0, 1.0], weights = [3.0, 1.0] }\n\
          # waviness_rms_nm = { dist = \"lognormal\", median = 0.3, sigma = 0.4 }\n\n\
          # [sweep]                    # a design per point, e.g.\n\
-         # zeta_c = [0.0, 0.01]\n",
+         # zeta_c = [0.0, 0.01]\n\n\
+         # [optimize]                 # which design to build: cfp-mc optimize (docs/guide.md \"Which design to build\")\n\
+         # objective = \"yield\"        # \"yield\" (maximised) | \"failure_probability\" | \"contact_rate\" | \"p99:<column>\" | \"mean:<column>\" (minimised)\n\
+         # keys = { observer_kappa = [1.5, 10.0], lambda_khz = [30.0, 400.0] }  # design keys and their bounds (file units)\n\
+         # choices = { law = [\"paper\", \"disturbance_observer\"] }  # word keys, each word searched on its own\n\
+         # constraints = [\"p99:v_peak_v <= 35\"]  # on the same quantities, <= or >=\n\
+         # runs_per_candidate = 1000  # every candidate flies the same sliders (default: study.runs)\n\
+         # budget_runs = 100000      # every run, the fresh replicate of the start and the best included (default 100 candidates)\n\
+         # population = 6            # candidates per CMA-ES generation (default 4 + 3 ln k)\n",
     );
     o
 }
@@ -193,6 +201,10 @@ mod tests {
                     // (apply to integrator = "adaptive" only, refused with rk4)
                     && !l.starts_with("rtol")
                     && !l.starts_with("atol_nm")
+                    // (the [optimize] example needs its own study: no [sweep])
+                    && !["objective", "keys = {", "choices", "constraints", "runs_per_candidate", "budget_runs", "population"]
+                        .iter()
+                        .any(|k| l.starts_with(k))
             })
             .collect();
         // Every key at once: the calibration errors need a calibrated design,

@@ -35,6 +35,8 @@ pub struct RunRow {
     pub open: Option<RunStats>,
     /// What a rare-event method made of the run.
     pub rare: Option<RareTag>,
+    /// Its place in Saltelli's design (`method = "sobol"`).
+    pub sobol: Option<crate::study::sample::SobolTag>,
 }
 
 /// The rare-event columns of a row (`engine/rare/README.md`).
@@ -104,10 +106,23 @@ pub struct InputColumn {
 /// The columns a rare-event study adds at the end of each row.
 pub const RARE_COLUMNS: [&str; 4] = ["stage", "level", "weight", "badness"];
 
+/// The columns a `method = "sobol"` study adds at the end of each row.
+pub const SOBOL_COLUMNS: [&str; 2] = ["sobol_block", "sobol_index"];
+
+/// What a study adds at the end of each row.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Extra<'a> {
+    /// Nothing.
+    None,
+    /// The [`RARE_COLUMNS`] and `u_<key>` for each per-run `[vary]` key.
+    Rare(&'a [String]),
+    /// The [`SOBOL_COLUMNS`].
+    Sobol,
+}
+
 /// The run-table schema for input columns `inputs`, with `open_*` columns
-/// when `open`, and the [`RARE_COLUMNS`] and `u_<key>` for each of `rare`
-/// (the per-run `[vary]` keys) when it is given.
-pub fn run_schema(inputs: &[InputColumn], open: bool, rare: Option<&[String]>) -> SchemaRef {
+/// when `open`, and the columns of `extra`.
+pub fn run_schema(inputs: &[InputColumn], open: bool, extra: Extra) -> SchemaRef {
     let mut fields = vec![
         Field::new("run_id", DataType::Int64, false),
         Field::new("point", DataType::Int32, false),
@@ -124,7 +139,11 @@ pub fn run_schema(inputs: &[InputColumn], open: bool, rare: Option<&[String]>) -
     if open {
         stat_fields("open_", &mut fields);
     }
-    if let Some(keys) = rare {
+    if extra == Extra::Sobol {
+        fields.push(Field::new(SOBOL_COLUMNS[0], DataType::Utf8, false));
+        fields.push(Field::new(SOBOL_COLUMNS[1], DataType::Int64, false));
+    }
+    if let Extra::Rare(keys) = extra {
         fields.push(Field::new(RARE_COLUMNS[0], DataType::Int32, false));
         fields.push(Field::new(RARE_COLUMNS[1], DataType::Int32, false));
         fields.push(Field::new(RARE_COLUMNS[2], DataType::Float64, true));
@@ -179,6 +198,13 @@ pub fn rows_to_batch(
     stat_columns(rows.iter().map(|r| &r.stats), &mut cols);
     if rows.first().is_some_and(|r| r.open.is_some()) {
         stat_columns(rows.iter().map(|r| r.open.as_ref().expect("every row has open stats")), &mut cols);
+    }
+    if schema.column_with_name(SOBOL_COLUMNS[0]).is_some() {
+        fn tag(r: &RunRow) -> &crate::study::sample::SobolTag {
+            r.sobol.as_ref().expect("every row of a sobol study has its block")
+        }
+        cols.push(Arc::new(StringArray::from_iter_values(rows.iter().map(|r| tag(r).block.as_str()))));
+        cols.push(Arc::new(Int64Array::from_iter_values(rows.iter().map(|r| tag(r).index as i64))));
     }
     if schema.column_with_name(RARE_COLUMNS[0]).is_some() {
         fn tag(r: &RunRow) -> &RareTag {

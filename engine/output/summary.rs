@@ -186,6 +186,10 @@ pub struct Summary {
     /// The estimator's details (absent in summaries of earlier engines).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub estimator: Option<EstimatorSummary>,
+    /// With `method = "sobol"`: per output, its mean, variance and the Sobol
+    /// indices of each input group ([`super::sobol`]).
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub sobol: BTreeMap<String, super::sobol::SobolOutput>,
 }
 
 /// What the estimator of [`Summary::failure_probability`] reports beside it.
@@ -484,6 +488,12 @@ impl std::fmt::Display for Summary {
         if let Some(s) = super::causes::sentence(&self.causes) {
             writeln!(out, "{}{s}", if self.sensitivity.is_empty() { "\n" } else { "" })?;
         }
+        if !self.sobol.is_empty() {
+            out.write_str(&super::sobol::table(&self.sobol))?;
+            if let Some(s) = super::sobol::allocation(&self.sobol) {
+                writeln!(out, "\nwhich tolerance to tighten (Sobol S_T of pass): {s}")?;
+            }
+        }
         let slow: Vec<String> = self
             .points
             .iter()
@@ -525,7 +535,13 @@ impl Summary {
                 _ => "complete",
             }
         );
-        if let Some(e) = self.estimator.as_ref().filter(|_| self.method != Method::Mc) {
+        if self.method == Method::Sobol {
+            line.push_str(
+                "\n(over the rows of Saltelli's design: every row is a draw of the population, but the blocks of a \
+                 base sample share inputs, so the interval is narrower than it should be)",
+            );
+        }
+        if let Some(e) = self.estimator.as_ref().filter(|_| !matches!(self.method, Method::Mc | Method::Sobol)) {
             if e.failing_runs == 0 {
                 line.push_str(&format!(
                     "\nno failing run: P(fail) is below {} (95 %, the rule of three)",

@@ -114,6 +114,7 @@ pub fn simulate_with(
                     stats: s,
                     open: open.as_ref().map(|o| o[i]),
                     rare: None,
+                    sobol: r.sobol,
                 })
                 .collect())
         })

@@ -28,7 +28,7 @@ use std::time::Instant;
 
 use crate::control::DesignError;
 use crate::integrate::lanes::{lanes_for, LaneWidth};
-use crate::output::parquet::{rows_to_batch, run_schema, trace_schema, InputColumn};
+use crate::output::parquet::{rows_to_batch, run_schema, trace_schema, Extra, InputColumn};
 use crate::output::readback::{check_part, PartIdentity};
 use crate::output::summary::PointAccumulator;
 use crate::output::{
@@ -339,7 +339,12 @@ impl PartFormat {
             })
             .collect();
         let rare = study.is_rare().then(|| study.varied_columns());
-        let schema = run_schema(&inputs, study.open_loop_baseline(), rare.as_deref());
+        let extra = match (&rare, study.sobol()) {
+            (Some(keys), _) => Extra::Rare(keys),
+            (None, Some(_)) => Extra::Sobol,
+            (None, None) => Extra::None,
+        };
+        let schema = run_schema(&inputs, study.open_loop_baseline(), extra);
         PartFormat { inputs, schema, meta: file_metadata(study) }
     }
 

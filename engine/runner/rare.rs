@@ -180,7 +180,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
                 ..Default::default()
             },
         )?,
-        Method::Mc => unreachable!("plain Monte Carlo runs through run_parts"),
+        Method::Mc | Method::Sobol => unreachable!("plain Monte Carlo and Saltelli's design run through run_parts"),
     };
     let names = st.varied_columns();
     let per_run: Vec<_> = st.vary().iter().filter(|v| !v.key.per_bump()).collect();
@@ -206,6 +206,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
         points: Vec::new(),
         sensitivity: Vec::new(),
         causes: Vec::new(),
+        sobol: Default::default(),
         method: e.method,
         failure_probability: p,
         failure_probability_ci95: ci95,

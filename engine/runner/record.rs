@@ -90,6 +90,7 @@ pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summar
         runs_used: runs,
         stopped_because: rare::Stop::Complete,
         estimator: Some(estimator),
+        sobol: Default::default(),
         study: study.name().to_string(),
         spec_hash: study.hash(),
         runs,
@@ -124,6 +125,7 @@ pub(super) fn explain(summary: &mut Summary, study: &Study, folder: &StudyFolder
     let bad = |e: crate::output::BadPart| RunError::Folder(e.to_string());
     summary.sensitivity = crate::output::sensitivity::from_parts(&dir, &inputs).map_err(bad)?;
     summary.causes = crate::output::causes::from_parts(&dir, &inputs).map_err(bad)?;
+    summary.sobol = crate::output::sobol::from_parts(&dir, study).map_err(bad)?;
     Ok(())
 }
 

@@ -201,6 +201,19 @@ pub(super) fn estimation(
         return e;
     }
     let m = method.expect("a rare method was written");
+    if e.method == Method::Sobol {
+        let what = "method = \"sobol\" decomposes the variance of one population";
+        if !sweep.is_empty() {
+            cx.err(m, "method", format!("{what}: remove [sweep] (or run each point as its own study)"));
+        }
+        if !vary.iter().any(|v| !v.key.per_bump()) {
+            cx.err(m, "method", format!("{what} over the [vary] inputs drawn per run, and there are none"));
+        }
+        if let Some(t) = target {
+            cx.err(t, "target_rel_ci", format!("{what} from its whole design: target_rel_ci cannot stop it early"));
+        }
+        return e;
+    }
     let what = format!("method = \"{}\" estimates one failure probability", e.method.name());
     if !sweep.is_empty() {
         cx.err(m, "method", format!("{what}: remove [sweep] (or run each point as its own study)"));

@@ -14,6 +14,7 @@ pub mod raw;
 pub mod rewrite;
 pub mod sample;
 pub mod settings;
+pub mod sobol;
 pub mod validated;
 mod vary;
 

@@ -220,6 +220,9 @@ impl Optimize {
 pub(super) fn optimize(raw: &RawStudy, harmonics: usize, method: Method, runs: u64, cx: &mut Ctx) -> Option<Optimize> {
     let o = raw.optimize.as_ref()?;
     let r = o.get_ref();
+    if method == Method::Sobol {
+        cx.err(o, "optimize", "[optimize] searches designs on plain draws: remove method = \"sobol\" (or [optimize])");
+    }
     if let Some(s) = raw.sweep.as_ref().and_then(|s| s.keys().next()) {
         cx.err(
             s,

@@ -158,6 +158,8 @@ pub struct RawStudy {
     pub sweep: Option<BTreeMap<Spanned<String>, Spanned<Vec<NumOrWord>>>>,
     /// `[output]`.
     pub output: Option<Spanned<RawOutput>>,
+    /// `[sobol]`: the outputs and sequence of `method = "sobol"`.
+    pub sobol: Option<Spanned<super::sobol::RawSobol>>,
     /// `[optimize]`: the design search of `cfp-mc optimize`.
     pub optimize: Option<Spanned<super::optimize::RawOptimize>>,
 }

@@ -69,6 +69,17 @@ pub struct PreparedRun {
     /// Why the run's own controller design failed (`design = "per_run"`);
     /// such a run is written with status `design_failed`.
     pub design_failed: Option<DesignError>,
+    /// Its place in Saltelli's design, with `method = "sobol"`.
+    pub sobol: Option<SobolTag>,
+}
+
+/// A run's place in Saltelli's design (the `sobol_block` and `sobol_index` columns).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SobolTag {
+    /// `A`, `B` or `AB_<group>`.
+    pub block: String,
+    /// The base sample.
+    pub index: u64,
 }
 
 /// Where a run's `[vary]` values come from.
@@ -192,7 +203,15 @@ impl<'a> Sampler<'a> {
     /// Draw and assemble run `run_id`; `closed_loop = false` gives its open-loop
     /// twin (same draws, controller off).
     pub fn prepare(&self, run_id: u64, closed_loop: bool) -> Result<PreparedRun, DesignError> {
-        self.prepare_with(run_id, closed_loop, Draws::Streams)
+        let Some(design) = self.study.sobol() else {
+            return self.prepare_with(run_id, closed_loop, Draws::Streams);
+        };
+        // Saltelli's design: the run's block of its base sample.
+        let d = design.run(run_id, self.study.seed);
+        let z: Vec<f64> = d.unit.iter().map(|&u| crate::rare::normal::quantile(u)).collect();
+        let mut run = self.prepare_with(run_id, closed_loop, Draws::Normal { u: &z, index: d.disk })?;
+        run.sobol = Some(SobolTag { block: design.block_name(d.block), index: d.index });
+        Ok(run)
     }
 
     /// The number of per-run `[vary]` inputs: the dimension of [`Draws::Normal`].
@@ -273,6 +292,7 @@ impl<'a> Sampler<'a> {
             },
             noise,
             design_failed,
+            sobol: None,
         })
     }
 

@@ -46,11 +46,14 @@ pub enum Method {
     Importance,
     /// Subset simulation (Au & Beck 2001) on the badness.
     Subset,
+    /// Saltelli's design for Sobol indices: `runs` base samples, each in
+    /// `D + 2` blocks (`study/sobol.rs`).
+    Sobol,
 }
 
 impl Method {
     /// Every method, as written in study files.
-    pub const ALL: [Method; 3] = [Method::Mc, Method::Importance, Method::Subset];
+    pub const ALL: [Method; 4] = [Method::Mc, Method::Importance, Method::Subset, Method::Sobol];
 
     /// The study-file and `summary.json` spelling.
     pub fn name(self) -> &'static str {
@@ -58,6 +61,7 @@ impl Method {
             Method::Mc => "mc",
             Method::Importance => "importance",
             Method::Subset => "subset",
+            Method::Sobol => "sobol",
         }
     }
 }
@@ -128,6 +132,8 @@ pub struct Study {
     pub(super) estimation: Estimation,
     /// `[optimize]`, the design search of `cfp-mc optimize`.
     pub(super) optimize: Option<super::optimize::Optimize>,
+    /// Saltelli's design, with `method = "sobol"`.
+    pub(super) sobol: Option<super::sobol::SobolDesign>,
 }
 
 /// Read access to the validated values.
@@ -212,6 +218,11 @@ impl Study {
         self.estimation
     }
 
+    /// Saltelli's design, with `method = "sobol"`.
+    pub fn sobol(&self) -> Option<&super::sobol::SobolDesign> {
+        self.sobol.as_ref()
+    }
+
     /// `[optimize]`, when the file has it.
     pub fn optimize(&self) -> Option<&super::optimize::Optimize> {
         self.optimize.as_ref()
@@ -233,9 +244,13 @@ impl Study {
         self.sweep.iter().map(|s| s.values.len() as u64).product()
     }
 
-    /// Total runs: points × runs per point.
+    /// Total runs: points × runs per point; with `method = "sobol"`, the
+    /// base samples × their `D + 2` blocks.
     pub fn total_runs(&self) -> u64 {
-        self.points() * self.runs
+        match &self.sobol {
+            Some(d) => self.runs * d.blocks(),
+            None => self.points() * self.runs,
+        }
     }
 
     /// The swept values `(key, value)` of point `p`.
@@ -358,7 +373,7 @@ impl Study {
     /// Whether the study estimates by a rare-event method (its rows are not
     /// draws of the slider population).
     pub fn is_rare(&self) -> bool {
-        self.estimation.method != Method::Mc
+        matches!(self.estimation.method, Method::Importance | Method::Subset)
     }
 
     /// What is wrong when an `[output] trace_runs` id is not a run of the study.

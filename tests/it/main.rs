@@ -25,6 +25,7 @@ mod physics;
 mod rare;
 mod reliability;
 mod report;
+mod sobol;
 mod start;
 mod study_errors;
 mod study_fuzz;
