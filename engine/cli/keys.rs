@@ -96,7 +96,7 @@ pub fn annotated() -> String {
          # fade_in_ms = 0.1          # the disk ramps in over this time (default settle_ms / 2, at most settle_ms)\n\
          # common_random_numbers = true  # replicate r of every sweep point draws the same tolerances and disk\n\
          # physics = \"paper\"         # \"paper\" | \"corrected\": every docs/model.md §13 correction at once\n\
-         # method = \"mc\"            # \"mc\" | \"importance\" | \"subset\": how P(fail) is estimated (runs = budget)\n\
+         # method = \"mc\"            # \"mc\" | \"importance\" | \"subset\": how P(fail) is estimated (runs = budget); \"sobol\": Saltelli's design (runs = base samples)\n\
          # target_rel_ci = 0.2       # stop once the 95 % half-width is this fraction of P(fail)\n\
          # level_runs = 1000         # runs per subset level / importance batch (a multiple of 10)\n",
     );
@@ -148,6 +148,10 @@ pub fn annotated() -> String {
          # waviness_rms_nm = { dist = \"lognormal\", median = 0.3, sigma = 0.4 }\n\n\
          # [sweep]                    # a design per point, e.g.\n\
          # zeta_c = [0.0, 0.01]\n\n\
+         # [sobol]                    # with method = \"sobol\" (docs/guide.md \"Which tolerance to tighten\")\n\
+         # outputs = [\"pass\", \"fhm_rms_nm\", \"v_peak_v\", \"margin_per_s\"]  # the row columns whose variance is decomposed\n\
+         # sequence = \"sobol\"        # \"sobol\" (Owen-scrambled, at most 65536 base samples) | \"random\"\n\
+         # resamples = 1000          # bootstrap resamples of the 95 % intervals\n\n\
          # [optimize]                 # which design to build: cfp-mc optimize (docs/guide.md \"Which design to build\")\n\
          # objective = \"yield\"        # \"yield\" (maximised) | \"failure_probability\" | \"contact_rate\" | \"p99:<column>\" | \"mean:<column>\" (minimised)\n\
          # keys = { observer_kappa = [1.5, 10.0], lambda_khz = [30.0, 400.0] }  # design keys and their bounds (file units)\n\
@@ -202,7 +206,18 @@ mod tests {
                     && !l.starts_with("rtol")
                     && !l.starts_with("atol_nm")
                     // (the [optimize] example needs its own study: no [sweep])
-                    && !["objective", "keys = {", "choices", "constraints", "runs_per_candidate", "budget_runs", "population"]
+                    && ![
+                        "objective",
+                        "keys = {",
+                        "choices",
+                        "constraints",
+                        "runs_per_candidate",
+                        "budget_runs",
+                        "population",
+                        "outputs",
+                        "sequence",
+                        "resamples",
+                    ]
                         .iter()
                         .any(|k| l.starts_with(k))
             })

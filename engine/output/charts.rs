@@ -194,3 +194,41 @@ pub(super) fn sensitivity_figure(name: &str, ranking: &[Sensitivity]) -> Svg {
     ];
     svg(chart, &series)
 }
+
+/// The Sobol indices of one output: per input (largest S_T on top), S_T in
+/// blue and S₁ in the palette's first colour, each bar with its 95 %
+/// bootstrap interval as a black line.
+pub(super) fn sobol_figure(name: &str, output: &str, s: &super::sobol::SobolOutput) -> Svg {
+    let ranked = super::sobol::ranked(s);
+    let n = ranked.len().max(1) as f64;
+    let row = |i: usize| n - i as f64;
+    let bars = |pick: fn(&crate::stats::sobol::Index) -> f64, lo: f64, hi: f64| {
+        Mark::Bars(ranked.iter().enumerate().map(|(i, (_, x))| [0.0, row(i) - hi, pick(x), row(i) - lo]).collect())
+    };
+    let ci = |pick: fn(&crate::stats::sobol::Index) -> [f64; 2], mid: f64| {
+        Mark::Bars(
+            ranked
+                .iter()
+                .enumerate()
+                .map(|(i, (_, x))| {
+                    let [a, b] = pick(x);
+                    [a, row(i) - mid - 0.015, b, row(i) - mid + 0.015]
+                })
+                .collect(),
+        )
+    };
+    let labels =
+        ranked.iter().enumerate().map(|(i, (k, x))| (format!("{k} ({:.2})", x.st), (-0.58, row(i) - 0.5))).collect();
+    let chart = Chart::new(name, format!("Sobol indices of {output}: S_T (blue) and S1, 95 % intervals"))
+        .x("share of the variance")
+        .x_axis(|a| a.range = Some((-0.6, 1.05)))
+        .y_axis(|a| (a.range, a.hidden) = (Some((0.0, n)), true));
+    let series = [
+        Series::of(bars(|x| x.st, 0.2, 0.5)).labelled("S_T (total)").coloured(Colour::Good),
+        Series::of(bars(|x| x.s1, 0.55, 0.85)).labelled("S1 (first order)").coloured(Colour::Palette(1)),
+        Series::of(ci(|x| x.st_ci95, 0.35)).coloured(Colour::Ink),
+        Series::of(ci(|x| x.s1_ci95, 0.7)).coloured(Colour::Ink),
+        Series::of(Mark::Text(labels)).coloured(Colour::Ink),
+    ];
+    svg(chart, &series)
+}

@@ -217,6 +217,14 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
             add(file, format!("Traced runs: {label}"), svg);
         }
     }
+    // Sobol indices, one panel per output, `pass` first.
+    let mut outputs: Vec<&String> = inp.summary.sobol.keys().collect();
+    outputs.sort_by_key(|k| (k.as_str() != "pass", k.as_str()));
+    for k in outputs {
+        let file = format!("sobol_{k}.svg");
+        let svg = sobol_figure(&file, k, &inp.summary.sobol[k])?;
+        add(file, format!("Which tolerance to tighten: the Sobol indices of {k}"), svg);
+    }
     // Sensitivity: the ranking `summary.json` holds (computed when the summary was written).
     if !inp.summary.sensitivity.is_empty() {
         let svg = sensitivity_figure("sensitivity.svg", &inp.summary.sensitivity)?;
@@ -369,6 +377,30 @@ fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
     if inp.study.is_rare() {
         let _ = write!(html, "<h2>Spec</h2>\n<pre>{}</pre>\n</body></html>\n", esc(&m.spec));
         return html;
+    }
+    if let Some(pass) = summary.sobol.get("pass") {
+        let mut t = String::from(
+            "<h2>Which tolerance to tighten (Sobol indices of pass)</h2>\n<table><tr><th>input</th><th>S_T</th>\
+             <th>95 % CI</th><th>S1</th><th>95 % CI</th></tr>\n",
+        );
+        for (k, i) in super::sobol::ranked(pass) {
+            let _ = writeln!(
+                t,
+                "<tr><td>{}</td><td>{:.3}</td><td>[{:.3}, {:.3}]</td><td>{:.3}</td><td>[{:.3}, {:.3}]</td></tr>",
+                esc(k),
+                i.st,
+                i.st_ci95[0],
+                i.st_ci95[1],
+                i.s1,
+                i.s1_ci95[0],
+                i.s1_ci95[1]
+            );
+        }
+        t.push_str("</table>\n");
+        if let Some(words) = super::sobol::allocation(&summary.sobol) {
+            let _ = writeln!(t, "<p>{}.</p>", esc(&words));
+        }
+        html.push_str(&t);
     }
     let _ = write!(
         html,

@@ -12,6 +12,7 @@ use super::quantiles::nan_if_null;
 use super::table::read_columns;
 use super::BadPart;
 use crate::stats::sobol::{analyze, Index};
+use crate::study::sobol::DISK_GROUP;
 use crate::study::Study;
 
 /// One output's decomposition in `summary.json`: its mean and variance, and
@@ -109,7 +110,7 @@ pub fn allocation(sobol: &BTreeMap<String, SobolOutput>) -> Option<String> {
     let r = ranked(s);
     let mut named = Vec::new();
     let mut covered = 0.0;
-    for (k, i) in &r {
+    for (k, i) in r.iter().filter(|(k, _)| k.as_str() != DISK_GROUP) {
         if covered >= 0.8 || i.st < 0.05 {
             break;
         }
@@ -118,14 +119,17 @@ pub fn allocation(sobol: &BTreeMap<String, SobolOutput>) -> Option<String> {
     }
     let sum_st: f64 = s.inputs.values().map(|i| i.st).sum();
     let sum_s1: f64 = s.inputs.values().map(|i| i.s1).sum();
-    let head = if named.is_empty() {
-        "no single input explains 5 % of the variance of pass/fail".to_string()
+    let mut head = if named.is_empty() {
+        "no tolerance explains 5 % of the variance of pass/fail".to_string()
     } else {
         format!(
-            "the failures come mostly from {}: tighten {} first",
+            "of the tolerances, {} explain most of the failures: tighten {} first",
             named.join(" and "),
             if named.len() == 1 { "it" } else { "these" }
         )
     };
+    if let Some(d) = s.inputs.get(DISK_GROUP).filter(|d| d.st >= 0.05) {
+        head = format!("the disk (waviness phases, bumps) carries S_T {:.2}, which no tolerance removes; {head}", d.st);
+    }
     Some(format!("{head}; interactions carry Σ S_T − Σ S1 = {:.2} ({:.2} − {:.2})", sum_st - sum_s1, sum_st, sum_s1))
 }
