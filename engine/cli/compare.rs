@@ -18,13 +18,28 @@ pub struct CompareArgs {
     /// Print the comparison as JSON.
     #[arg(long)]
     pub json: bool,
+    /// Also write the paired page: DIR/index.html (see --out).
+    #[arg(long)]
+    pub report: bool,
+    /// The page's folder (default: results/compare-A-vs-B).
+    #[arg(long, requires = "report")]
+    pub out: Option<PathBuf>,
 }
 
 /// Run `compare`; returns what to print.
 pub fn run(args: &CompareArgs) -> anyhow::Result<String> {
     let c = compare(&args.a, &args.b)?;
+    let mut written = String::new();
+    if args.report {
+        let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("results/compare-{}-vs-{}", c.a, c.b)));
+        let out = crate::output::folder::OwnedFiles::claim(&dir)?;
+        let index = out.path(crate::output::folder::REPORT_INDEX);
+        crate::output::manifest::write_atomic(&index, c.page()?.as_bytes())?;
+        out.finish(&[crate::output::folder::REPORT_INDEX.to_string()])?;
+        written = format!("report: {}\n", index.display());
+    }
     if args.json {
         return Ok(serde_json::to_string_pretty(&c)? + "\n");
     }
-    Ok(c.table())
+    Ok(c.table() + &written)
 }

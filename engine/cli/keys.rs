@@ -140,7 +140,8 @@ pub fn annotated() -> String {
         "\n[output]\n\
          # dir = \"results/my-study\"  # the study folder (default results/<name>)\n\
          # trace_runs = [0]           # runs whose time series go to traces/traces.parquet\n\
-         # trace_decimate = 10        # keep every n-th step in traces\n\n\
+         # trace_decimate = 10        # keep every n-th step in traces\n\
+         # maps = [[\"length_mm\", \"t_pzt_um\"]]  # failure maps the report draws besides the top two inputs\n\n\
          # [vary]                     # per-run draws, e.g.\n\
          # length_mm = { dist = \"uniform\", rel = 0.02 }\n\
          # k_t_n_per_m = { dist = \"normal\", rel_sd = 0.05, clip = [2.4e5, 3.6e5] }\n\
@@ -215,6 +216,7 @@ mod tests {
                         "budget_runs",
                         "population",
                         "outputs",
+                        "maps",
                         "sequence",
                         "resamples",
                     ]

@@ -79,7 +79,7 @@ pub enum Command {
     Keys(keys::KeysArgs),
     /// The yield difference per sweep point between two finished studies (paired when they share draws).
     #[command(
-        after_help = "Examples:\n  cfp-mc compare results/yield-baseline results/yield-physical\n  cfp-mc compare results/a results/b --json | jq '.points[0].ci'"
+        after_help = "Examples:\n  cfp-mc compare results/yield-baseline results/yield-physical\n  cfp-mc compare results/a results/b --json | jq '.points[0].ci'\n  cfp-mc compare results/a results/b --report --out /tmp/a-vs-b   # the paired page"
     )]
     Compare(compare::CompareArgs),
     /// Which design to build: search the study's [optimize] keys on common random numbers, re-check the best on fresh draws.
@@ -235,6 +235,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || of(cause.downcast_ref::<crate::integrate::isa::IsaError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::validate::ValidateError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::optimize::OptimizeError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<crate::output::OutputError>().map(|e| e as &dyn Usage))
     }
     if e.chain().any(usage) {
         2

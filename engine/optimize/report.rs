@@ -215,10 +215,7 @@ pub fn write(
         fresh = a.fresh_seed,
     );
     for f in &figures {
-        let body = f.svg.find("<svg").map_or(f.svg.as_str(), |i| &f.svg[i..]);
-        let body = body.replacen('>', &format!("><title>{}</title>", esc(&f.title)), 1);
-        let _ =
-            writeln!(html, "<figure id=\"{}\"><figcaption>{}</figcaption>\n{body}\n</figure>", f.file, esc(&f.title));
+        html.push_str(&f.inline());
     }
     let _ = write!(
         html,

@@ -31,6 +31,20 @@ pub struct Figure {
     pub svg: String,
 }
 
+impl Figure {
+    /// The figure inlined in a page: a `<figure>` with its caption, the SVG
+    /// without its XML prolog and with a `<title>` for screen readers.
+    pub fn inline(&self) -> String {
+        let esc = |s: &str| s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;");
+        let body = self.svg.find("<svg").map_or(self.svg.as_str(), |i| &self.svg[i..]);
+        let body = match body.find('>') {
+            Some(end) => format!("{}><title>{}</title>{}", &body[..end], esc(&self.title), &body[end + 1..]),
+            None => body.to_string(),
+        };
+        format!("<figure id=\"{}\"><figcaption>{}</figcaption>\n{body}\n</figure>\n", self.file, esc(&self.title))
+    }
+}
+
 /// A series' colour: the `k`-th of plotters' 99-colour palette, or one of
 /// the two the report uses for "good" and "bad".
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -43,6 +57,8 @@ pub enum Colour {
     Bad,
     /// Black: a boundary.
     Ink,
+    /// Any colour: a run status's ([`super::overview::status_rgb`]).
+    Rgb(u8, u8, u8),
 }
 
 impl Colour {
@@ -52,6 +68,7 @@ impl Colour {
             Colour::Good => RGBColor(40, 120, 200).to_rgba(),
             Colour::Bad => RGBColor(200, 60, 40).to_rgba(),
             Colour::Ink => BLACK.to_rgba(),
+            Colour::Rgb(r, g, b) => RGBColor(r, g, b).to_rgba(),
         }
     }
 }

@@ -232,3 +232,85 @@ pub(super) fn sobol_figure(name: &str, output: &str, s: &super::sobol::SobolOutp
     ];
     svg(chart, &series)
 }
+
+/// Yield against a drawn input with the population's histogram under it:
+/// the yield in bins of equal counts (with intervals), and the runs in 20
+/// bins of equal width as light bars scaled to a quarter of the frame, so
+/// a bin's count is visible.
+pub(super) fn input_figure(name: &str, key: &str, pts: &[(f64, f64, f64, f64)], x: &[f64], size: (u32, u32)) -> Svg {
+    let finite: Vec<f64> = x.iter().copied().filter(|v| v.is_finite()).collect();
+    let (lo, hi) = finite.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| (a.min(v), b.max(v)));
+    let bins = 20usize;
+    let width = if hi > lo { (hi - lo) / bins as f64 } else { 1.0 };
+    let mut counts = vec![0u64; bins];
+    for v in &finite {
+        counts[(((v - lo) / width) as usize).min(bins - 1)] += 1;
+    }
+    let top = counts.iter().copied().max().unwrap_or(1).max(1) as f64;
+    let bars: Vec<[f64; 4]> = counts
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| [lo + i as f64 * width, 0.0, lo + (i as f64 + 0.92) * width, 0.25 * c as f64 / top])
+        .collect();
+    let chart = Chart::new(name, format!("Yield against {key} (95 % Wilson; bars: runs, the tallest {top:.0})"))
+        .x(key)
+        .y("yield")
+        .sized(size.0, size.1)
+        .x_axis(|a| (a.range, a.ticks) = (Some(padded(lo, hi, 0.04)), Ticks::Significant))
+        .y_axis(|a| a.range = Some((0.0, 1.0)));
+    let mut series = vec![Series::of(Mark::Bars(bars)).coloured(Colour::Rgb(205, 215, 228))];
+    series.extend(estimates(pts));
+    svg(chart, &series)
+}
+
+/// Where in the tolerance space sliders fail: each run at `(x, y)` coloured
+/// by its status (at most 4,000 drawn, every k-th), and the yield written in
+/// the cells of a 6 × 6 grid that hold at least 25 runs.
+pub(super) fn map_figure(name: &str, (kx, x): (&str, &[f64]), (ky, y): (&str, &[f64]), status: &[String]) -> Svg {
+    use crate::stats::Status;
+    let n = x.len().min(y.len()).min(status.len());
+    let idx: Vec<usize> = (0..n).filter(|&i| x[i].is_finite() && y[i].is_finite()).collect();
+    let ext = |v: &[f64]| idx.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &i| (a.min(v[i]), b.max(v[i])));
+    let ((x0, x1), (y0, y1)) = (ext(x), ext(y));
+    let step = idx.len().div_ceil(4000).max(1);
+    let mut series = Vec::new();
+    // Passing runs first, so the failures are drawn over them.
+    for s in Status::ALL {
+        let pts: Vec<(f64, f64)> =
+            idx.iter().step_by(step).filter(|&&i| status[i] == s.name()).map(|&i| (x[i], y[i])).collect();
+        if !pts.is_empty() {
+            let (r, g, b) = super::overview::status_rgb(s);
+            series.push(Series::points(s.name(), pts).coloured(Colour::Rgb(r, g, b)));
+        }
+    }
+    let cells = 6usize;
+    let (wx, wy) =
+        (((x1 - x0) / cells as f64).max(f64::MIN_POSITIVE), ((y1 - y0) / cells as f64).max(f64::MIN_POSITIVE));
+    let mut grid = vec![(0u64, 0u64); cells * cells];
+    for &i in &idx {
+        let cx = (((x[i] - x0) / wx) as usize).min(cells - 1);
+        let cy = (((y[i] - y0) / wy) as usize).min(cells - 1);
+        grid[cy * cells + cx].0 += 1;
+        grid[cy * cells + cx].1 += (status[i] == "ok") as u64;
+    }
+    let labels: Vec<(String, (f64, f64))> = grid
+        .iter()
+        .enumerate()
+        .filter(|(_, (runs, _))| *runs >= 25)
+        .map(|(c, (runs, ok))| {
+            let (cx, cy) = (c % cells, c / cells);
+            (
+                format!("{:.0}%", 100.0 * *ok as f64 / *runs as f64),
+                (x0 + (cx as f64 + 0.3) * wx, y0 + (cy as f64 + 0.55) * wy),
+            )
+        })
+        .collect();
+    series.push(Series::of(Mark::Text(labels)).coloured(Colour::Ink));
+    let chart = Chart::new(name, format!("Failure map: {ky} against {kx} (yield per cell of 25 runs or more)"))
+        .x(kx)
+        .y(ky)
+        .sized(640, 460)
+        .x_axis(|a| (a.range, a.ticks) = (Some(padded(x0, x1, 0.02)), Ticks::Significant))
+        .y_axis(|a| (a.range, a.ticks) = (Some(padded(y0, y1, 0.02)), Ticks::Significant));
+    svg(chart, &series)
+}

@@ -61,6 +61,23 @@ pub struct Comparison {
     pub points: Vec<PointComparison>,
     /// Inputs whose ρ with pass moved by more than 0.1, largest move first.
     pub sensitivity: Vec<SensitivityChange>,
+    /// The sliders that pass in one study and fail in the other (paired
+    /// only; at most [`CHANGED_LISTED`], in run order).
+    pub changed: Vec<ChangedSlider>,
+}
+
+/// Most changed sliders a comparison lists.
+pub const CHANGED_LISTED: usize = 200;
+
+/// A slider whose fate changed between A and B.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ChangedSlider {
+    /// Its run id (the same slider in both).
+    pub run_id: u64,
+    /// Its status in A.
+    pub status_a: String,
+    /// Its status in B.
+    pub status_b: String,
 }
 
 /// Why two folders cannot be compared.
@@ -88,14 +105,16 @@ fn read(folder: &StudyFolder) -> Result<(Manifest, Summary), CompareError> {
     Ok((m, s))
 }
 
-/// Pass (1/0) by run id, every run of the study once (`runs` of them).
-fn passes(folder: &StudyFolder, runs: u64) -> Result<Vec<f64>, CompareError> {
-    let c =
-        read_columns(&folder.parts_dir(), &["run_id", "pass"], usize::MAX).map_err(|e| CompareError(e.to_string()))?;
+/// Pass (1/0) and status by run id, every run of the study once (`runs` of them).
+fn passes(folder: &StudyFolder, runs: u64) -> Result<(Vec<f64>, Vec<String>), CompareError> {
+    let c = read_columns(&folder.parts_dir(), &["run_id", "pass", "status"], usize::MAX)
+        .map_err(|e| CompareError(e.to_string()))?;
     let mut v = vec![f64::NAN; runs as usize];
-    for (&r, &p) in c.get("run_id").iter().zip(c.get("pass")) {
+    let mut status = vec![String::new(); runs as usize];
+    for (i, (&r, &p)) in c.get("run_id").iter().zip(c.get("pass")).enumerate() {
         if let Some(slot) = v.get_mut(r as usize) {
             *slot = p;
+            status[r as usize] = c.status[i].clone();
         }
     }
     if let Some(missing) = v.iter().position(|p| p.is_nan()) {
@@ -104,7 +123,7 @@ fn passes(folder: &StudyFolder, runs: u64) -> Result<Vec<f64>, CompareError> {
             folder.root().display()
         )));
     }
-    Ok(v)
+    Ok((v, status))
 }
 
 /// Compare the finished studies in `a` and `b`.
@@ -133,8 +152,13 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison, CompareError> {
         }
     }
     let paired = ma.seed == mb.seed && ma.runs_per_point == mb.runs_per_point && ma.runs_total == mb.runs_total;
-    let (pa, pb) =
-        if paired { (passes(&fa, ma.runs_total)?, passes(&fb, mb.runs_total)?) } else { (Vec::new(), Vec::new()) };
+    let ((pa, sta), (pb, stb)) =
+        if paired { (passes(&fa, ma.runs_total)?, passes(&fb, mb.runs_total)?) } else { Default::default() };
+    let changed: Vec<ChangedSlider> = (0..pa.len())
+        .filter(|&i| pa[i] != pb[i])
+        .take(CHANGED_LISTED)
+        .map(|i| ChangedSlider { run_id: i as u64, status_a: sta[i].clone(), status_b: stb[i].clone() })
+        .collect();
     let mut points = Vec::new();
     for (p, q) in sa.points.iter().zip(&sb.points) {
         let d = q.yield_ - p.yield_;
@@ -173,7 +197,7 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison, CompareError> {
         let m = |c: &SensitivityChange| (c.rho_b - c.rho_a).abs();
         m(y).total_cmp(&m(x))
     });
-    Ok(Comparison { a: sa.study, b: sb.study, paired, points, sensitivity })
+    Ok(Comparison { a: sa.study, b: sb.study, paired, points, sensitivity, changed })
 }
 
 impl Comparison {
@@ -207,5 +231,81 @@ impl Comparison {
             o.push_str(&format!("\nsensitivity moved (ρ with pass, A → B): {}\n", moved.join(", ")));
         }
         o
+    }
+}
+
+impl Comparison {
+    /// The paired page: the difference per point with its interval (a figure
+    /// and a table), and the sliders that changed status. Self-contained.
+    pub fn page(&self) -> Result<String, super::chart::DrawError> {
+        use super::chart::{Chart, Colour, Mark, Series, Ticks};
+        use std::fmt::Write as _;
+        let pts: Vec<(f64, f64, f64)> =
+            self.points.iter().map(|p| (p.point as f64, 100.0 * p.ci.0, 100.0 * p.ci.1)).collect();
+        let mid: Vec<(f64, f64)> = self.points.iter().map(|p| (p.point as f64, 100.0 * p.difference)).collect();
+        let n = self.points.len() as f64;
+        let zero = vec![(-0.5, 0.0), (n - 0.5, 0.0)];
+        let chart = Chart::new("difference.svg", format!("Yield of {} minus {} per point (95 %)", self.b, self.a))
+            .x("sweep point")
+            .y("difference (points of yield)")
+            .x_axis(|a| (a.range, a.ticks) = (Some((-0.5, n - 0.5)), Ticks::Whole))
+            .y_axis(|a| a.ticks = Ticks::Significant);
+        let fig = chart.draw(&[
+            Series::of(Mark::Dashed(zero)).coloured(Colour::Ink),
+            Series::of(Mark::Intervals(pts)).coloured(Colour::Good),
+            Series::points("difference", mid).coloured(Colour::Good),
+        ])?;
+        let esc = super::report::esc;
+        let mut h = format!(
+            "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>cfp-mc compare: {b} against {a}</title>\n\
+             <style>{css}</style></head><body>\n<h1>{b} against {a}</h1>\n<p class=\"headline\">{kind}</p>\n",
+            a = esc(&self.a),
+            b = esc(&self.b),
+            css = super::overview::CSS,
+            kind = if self.paired {
+                "Paired: run i is the same slider in both studies, so the differences are those of the design alone."
+            } else {
+                "Unpaired: the studies drew different sliders (Newcombe's interval)."
+            }
+        );
+        h.push_str(&fig.inline());
+        h.push_str("<table><tr><th>point</th><th>yield A</th><th>yield B</th><th>B − A</th><th>95 % CI</th><th>lost</th><th>gained</th></tr>\n");
+        for p in &self.points {
+            let _ = writeln!(
+                h,
+                "<tr><td>{}</td><td>{:.1} %</td><td>{:.1} %</td><td>{:+.1} pts</td><td>[{:+.1}, {:+.1}]</td><td>{}</td><td>{}</td></tr>",
+                p.point,
+                100.0 * p.yield_a,
+                100.0 * p.yield_b,
+                100.0 * p.difference,
+                100.0 * p.ci.0,
+                100.0 * p.ci.1,
+                p.lost.map_or("—".into(), |v| v.to_string()),
+                p.gained.map_or("—".into(), |v| v.to_string())
+            );
+        }
+        h.push_str("</table>\n");
+        if !self.changed.is_empty() {
+            let _ = writeln!(
+                h,
+                "<h2>The sliders that changed status{}</h2>\n<p>Rerun one with <code>cfp-mc trace &lt;folder&gt; --run-id N</code> in either study.</p>\n\
+                 <table><tr><th>run_id</th><th>in {}</th><th>in {}</th></tr>",
+                if self.changed.len() == CHANGED_LISTED { format!(" (the first {CHANGED_LISTED})") } else { String::new() },
+                esc(&self.a),
+                esc(&self.b)
+            );
+            for c in &self.changed {
+                let _ = writeln!(
+                    h,
+                    "<tr><td>{}</td><td>{}</td><td>{}</td></tr>",
+                    c.run_id,
+                    esc(&c.status_a),
+                    esc(&c.status_b)
+                );
+            }
+            h.push_str("</table>\n");
+        }
+        h.push_str("</body></html>\n");
+        Ok(h)
     }
 }

@@ -8,6 +8,7 @@ pub mod compare;
 pub mod folder;
 pub mod layout;
 pub mod manifest;
+pub mod overview;
 pub mod parquet;
 pub mod quantiles;
 pub mod readback;

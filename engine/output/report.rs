@@ -123,8 +123,67 @@ impl Inputs {
     }
 }
 
+/// The report's figures by place on the page: the lead (the two most
+/// important inputs and the failure maps, drawn large), the other inputs
+/// (small multiples), and the rest.
+struct Sections {
+    lead: Vec<Figure>,
+    inputs: Vec<Figure>,
+    rest: Vec<Figure>,
+}
+
+impl Sections {
+    fn all(&self) -> impl Iterator<Item = &Figure> {
+        self.lead.iter().chain(&self.inputs).chain(&self.rest)
+    }
+}
+
+/// The inputs' figures, most important first ([`super::overview::importance`]):
+/// the top two large with the failure map of their plane, the rest small;
+/// then the maps the study names (`[output] maps`).
+fn input_figures(inp: &Inputs) -> Result<(Vec<Figure>, Vec<Figure>), ReportError> {
+    let (mut lead, mut small) = (Vec::new(), Vec::new());
+    let pass = inp.cols.get("pass");
+    let order = super::overview::importance(&inp.summary, &inp.study);
+    for (i, (k, _)) in order.iter().enumerate() {
+        let pts = binned_yield(inp.cols.get(k), pass, YIELD_BINS);
+        if pts.len() < 2 {
+            continue;
+        }
+        let file = format!("yield_by_{k}.svg");
+        let size = if i < 2 { (640, 360) } else { (440, 260) };
+        let svg = input_figure(&file, k, &pts, inp.cols.get(k), size)?;
+        let f = Figure {
+            title: format!("{}. Yield against the drawn {k} ({YIELD_BINS} bins of equal counts)", i + 1),
+            file,
+            svg,
+        };
+        if i < 2 {
+            lead.push(f);
+        } else {
+            small.push(f);
+        }
+    }
+    let mut pairs: Vec<(String, String)> = Vec::new();
+    if order.len() >= 2 {
+        pairs.push((order[0].0.clone(), order[1].0.clone()));
+    }
+    for (a, b) in &inp.study.output().maps {
+        if !pairs.iter().any(|(x, y)| (x == a && y == b) || (x == b && y == a)) {
+            pairs.push((a.clone(), b.clone()));
+        }
+    }
+    for (a, b) in pairs {
+        let file = format!("map_{a}_{b}.svg");
+        let svg = map_figure(&file, (&a, inp.cols.get(&a)), (&b, inp.cols.get(&b)), &inp.cols.status)?;
+        lead.push(Figure { title: format!("Where sliders fail: {b} against {a}, coloured by status"), file, svg });
+    }
+    Ok((lead, small))
+}
+
 /// Every figure of the report.
-fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
+fn figures(inp: &Inputs) -> Result<Sections, ReportError> {
+    let (lead, inputs) = if inp.study.is_rare() { (Vec::new(), Vec::new()) } else { input_figures(inp)? };
     let mut figures = Vec::new();
     let mut add = |file: String, title: String, svg: String| figures.push(Figure { file, title, svg });
     let history = inp.summary.estimator.as_ref().map_or(&[][..], |e| &e.history[..]);
@@ -136,7 +195,7 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
     // A rare-event study's rows are the method's samples, not the slider
     // population: no yields or distributions are drawn from them.
     if inp.study.is_rare() {
-        return Ok(figures);
+        return Ok(Sections { lead, inputs, rest: figures });
     }
     let points = &inp.summary.points;
     // Yield against each swept key, or against the point index.
@@ -156,17 +215,6 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
     // point by point (the figure per point and the table of the page).
     let swept: Vec<String> =
         inp.study.sweep().iter().filter(|s| !matches!(s.key, Key::Word(_))).map(|s| s.key.name()).collect();
-    // A tolerance study: yield against each varied input, in bins of equal
-    // counts, drawn whether or not there is a sweep.
-    let pass = inp.cols.get("pass");
-    for k in inp.study.varied_columns() {
-        let pts = binned_yield(inp.cols.get(&k), pass, YIELD_BINS);
-        if pts.len() > 1 {
-            let file = format!("yield_by_{k}.svg");
-            let svg = yield_figure(&file, &k, &pts)?;
-            add(file, format!("Yield against the drawn {k} ({YIELD_BINS} bins of equal counts)"), svg);
-        }
-    }
     if swept.is_empty() && points.len() > 1 {
         let words = inp.study.sweep().iter().any(|s| matches!(s.key, Key::Word(_)));
         let title = if words {
@@ -230,7 +278,7 @@ fn figures(inp: &Inputs) -> Result<Vec<Figure>, ReportError> {
         let svg = sensitivity_figure("sensitivity.svg", &inp.summary.sensitivity)?;
         add("sensitivity.svg".into(), "Sensitivity".into(), svg);
     }
-    Ok(figures)
+    Ok(Sections { lead, inputs, rest: figures })
 }
 
 /// The worst runs by max |FHM|, with their inputs and re-run commands.
@@ -335,22 +383,30 @@ fn points_table(points: &[PointSummary]) -> String {
 }
 
 /// The self-contained page: header, tables and the figures inlined.
-fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
+fn page(inp: &Inputs, sections: &Sections, folder: &Path) -> String {
     let (m, summary) = (&inp.manifest, &inp.summary);
     let n_sens = summary.sensitivity.first().map_or(0, |s| s.runs);
     let mut html = String::new();
     let _ = write!(
         html,
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>cfp-mc report: {name}</title>\n\
-         <style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222}}\
-         table{{border-collapse:collapse;font-size:13px;margin:1em 0}}td,th{{border:1px solid #ccc;padding:3px 6px;text-align:right}}\
-         th{{background:#f3f3f3}}figure{{margin:1.5em 0}}figcaption{{font-weight:bold}}code{{font-size:12px}}\
-         pre{{background:#f7f7f7;padding:1em;overflow-x:auto;font-size:12px}}</style></head><body>\n\
-         <h1>Study {name}</h1>\n<p>{runs} runs, {npts} sweep point(s); spec hash {hash}, engine {ver}, seed {seed}. \
+         <meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n<style>{css}</style></head><body>\n\
+         <h1>Study {name}</h1>\n{overview}<p class=\"small\">{runs} runs, {npts} sweep point(s); spec hash {hash}, engine {ver}, seed {seed}. \
          A run passes when max |FHM| stays within 10 % of FH0 ({limit:.3} nm at the nominal FH0), it never touches the disk, \
          and it is linearly stable at its own equilibrium (stability margin ≥ 0, docs/model.md §12), so the yield does not depend on the run length.</p>\n\
-         <h2>Failure probability</h2>\n<pre>{estimate}</pre>\n{pts}\n",
-        estimate = esc(&summary.estimate_line()),
+         {estimate}{pts}\n",
+        // The estimate line only where it adds to the overview: a rare-event
+        // method, a stopping target, Saltelli's design.
+        estimate = if inp.study.is_rare()
+            || inp.study.estimation().target_rel_ci.is_some()
+            || inp.study.sobol().is_some()
+        {
+            format!("<h2>Failure probability</h2>\n<pre>{}</pre>\n", esc(&summary.estimate_line()))
+        } else {
+            String::new()
+        },
+        css = super::overview::CSS,
+        overview = super::overview::html(summary, &inp.study, &inp.cols),
         name = esc(inp.study.name()),
         runs = summary.runs,
         npts = summary.points.len(),
@@ -365,15 +421,31 @@ fn page(inp: &Inputs, figures: &[Figure], folder: &Path) -> String {
                  The badness is max(-margin/1000 s⁻¹, max|FHM|/(0.1 FH0) - 1); a run fails when it is ≥ 0.</p>",
                 esc(summary.method.name())
             )
-        } else {
+        } else if summary.points.len() > 1 {
             format!("<h2>Sweep points</h2>\n{}", points_table(&summary.points))
+        } else {
+            String::new()
         },
     );
-    for f in figures {
-        let body = f.svg.find("<svg").map_or(f.svg.as_str(), |i| &f.svg[i..]);
-        let _ =
-            writeln!(html, "<figure id=\"{}\"><figcaption>{}</figcaption>\n{body}\n</figure>", f.file, esc(&f.title));
+    let block = |html: &mut String, class: &str, figs: &[Figure]| {
+        if figs.is_empty() {
+            return;
+        }
+        let _ = writeln!(html, "<div class=\"{class}\">");
+        for f in figs {
+            html.push_str(&f.inline());
+        }
+        html.push_str("</div>\n");
+    };
+    if !sections.lead.is_empty() {
+        html.push_str("<h2>What decides the yield</h2>\n");
+        block(&mut html, "wide", &sections.lead);
     }
+    if !sections.inputs.is_empty() {
+        html.push_str("<h2>The other inputs, in order of importance</h2>\n");
+        block(&mut html, "grid", &sections.inputs);
+    }
+    block(&mut html, "grid", &sections.rest);
     if inp.study.is_rare() {
         let _ = write!(html, "<h2>Spec</h2>\n<pre>{}</pre>\n</body></html>\n", esc(&m.spec));
         return html;
@@ -423,14 +495,14 @@ pub fn write_report(dir: &Path) -> Result<Report, ReportError> {
     // Only into a new report folder or cfp-mc's own; figures of an earlier
     // report that this one does not draw are stale and go.
     let out = super::folder::OwnedFiles::claim(&folder.report_dir())?;
-    let figures = figures(&inp)?;
-    for f in &figures {
+    let sections = figures(&inp)?;
+    for f in sections.all() {
         super::manifest::write_atomic(&out.path(&f.file), f.svg.as_bytes())?;
     }
     let index = out.path(super::folder::REPORT_INDEX);
-    super::manifest::write_atomic(&index, page(&inp, &figures, dir).as_bytes())?;
-    let mut written: Vec<String> = figures.iter().map(|f| f.file.clone()).collect();
+    super::manifest::write_atomic(&index, page(&inp, &sections, dir).as_bytes())?;
+    let mut written: Vec<String> = sections.all().map(|f| f.file.clone()).collect();
     written.push(super::folder::REPORT_INDEX.to_string());
     out.finish(&written)?;
-    Ok(Report { index, figures: figures.into_iter().map(|f| f.file).collect() })
+    Ok(Report { index, figures: sections.all().map(|f| f.file.clone()).collect() })
 }

@@ -60,7 +60,8 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     } else if points.saturating_mul(h.runs) > MAX_RUNS {
         cx.err_nospan("runs", format!("{points} sweep points × {} runs is too many", h.runs));
     }
-    let output = output(raw, points.saturating_mul(h.runs), cx);
+    let mut output = output(raw, points.saturating_mul(h.runs), cx);
+    output.maps = maps(raw, &vary, cx);
     let common_random_numbers = header.and_then(|h| h.common_random_numbers.as_ref()).is_none_or(|v| *v.get_ref());
     let open_loop_baseline = header.and_then(|h| h.open_loop_baseline.as_ref()).is_some_and(|v| *v.get_ref());
     if open_loop_baseline && !base.controller.enabled {
@@ -433,7 +434,7 @@ fn sweep(raw: &RawStudy, vary: &[Varied], harmonics: usize, cx: &mut Ctx) -> Vec
 
 /// `[output]`, with trace runs checked against the study's `total_runs`.
 fn output(raw: &RawStudy, total_runs: u64, cx: &mut Ctx) -> OutputSettings {
-    let mut output = OutputSettings { dir: None, trace_runs: Vec::new(), trace_decimate: 1 };
+    let mut output = OutputSettings { dir: None, trace_runs: Vec::new(), trace_decimate: 1, maps: Vec::new() };
     if let Some(o) = &raw.output {
         let o = o.get_ref();
         output.dir = o.dir.as_ref().map(|d| d.get_ref().clone());
@@ -463,6 +464,36 @@ fn output(raw: &RawStudy, total_runs: u64, cx: &mut Ctx) -> OutputSettings {
         }
     }
     output
+}
+
+/// `[output] maps`: pairs of per-run `[vary]` keys.
+fn maps(raw: &RawStudy, vary: &[Varied], cx: &mut Ctx) -> Vec<(String, String)> {
+    let Some(m) = raw.output.as_ref().and_then(|o| o.get_ref().maps.as_ref()) else { return Vec::new() };
+    let varied: Vec<String> = vary.iter().filter(|v| !v.key.per_bump()).map(|v| v.key.name()).collect();
+    let mut out = Vec::new();
+    for pair in m.get_ref() {
+        match pair.as_slice() {
+            [a, b] if a != b => {
+                let bad: Vec<&String> = [a, b].into_iter().filter(|k| !varied.contains(k)).collect();
+                if bad.is_empty() {
+                    out.push((a.clone(), b.clone()));
+                } else {
+                    let names: Vec<&str> = bad.iter().map(|s| s.as_str()).collect();
+                    cx.err(
+                        m,
+                        "maps",
+                        format!(
+                            "[output] maps: {} is not drawn per run under [vary] (varied: {})",
+                            names.join(", "),
+                            varied.join(", ")
+                        ),
+                    );
+                }
+            }
+            _ => cx.err(m, "maps", format!("[output] maps: {pair:?} is not a pair of two different varied keys")),
+        }
+    }
+    out
 }
 
 /// The key named by a `[vary]` or `[sweep]` entry, or an error at its position.

@@ -123,6 +123,8 @@ pub struct RawOutput {
     pub trace_runs: Option<Spanned<Vec<i64>>>,
     /// Keep every n-th step in traces.
     pub trace_decimate: Option<Spanned<i64>>,
+    /// Pairs of varied inputs whose failure map the report draws.
+    pub maps: Option<Spanned<Vec<Vec<String>>>>,
 }
 
 /// A whole study file as written.

@@ -33,6 +33,8 @@ pub struct OutputSettings {
     pub trace_runs: Vec<u64>,
     /// Keep every n-th step in traces.
     pub trace_decimate: u64,
+    /// Pairs of varied inputs whose failure map the report draws (besides the top two).
+    pub maps: Vec<(String, String)>,
 }
 
 /// How a study spends its runs (`[study] method`).

@@ -134,3 +134,81 @@ fn a_missing_column_is_named() {
     assert_eq!(c.status.len(), 80);
     assert_eq!(c.rows(), 80);
 }
+
+/// A copy of yield-baseline, short: its report leads with the answer.
+fn baseline_copy(name: &str, kappa: f64) -> String {
+    let text = std::fs::read_to_string("specs/yield-baseline.toml").unwrap();
+    text.replacen("name = \"yield-baseline\"", &format!("name = \"{name}\""), 1)
+        .replacen("runs = 10000", "runs = 300", 1)
+        .replacen("duration_ms = 1.0", "duration_ms = 0.3", 1)
+        .replacen("settle_ms = 0.2", "settle_ms = 0.1", 1)
+        .replacen("[controller]\n", &format!("[controller]\nobserver_kappa = {kappa}\n"), 1)
+}
+
+#[test]
+fn the_report_leads_with_the_yield_its_failure_modes_and_the_top_input() {
+    let (_dir, out) = run_with_report("report-overview", &baseline_copy("overview", 3.0));
+    let html = std::fs::read_to_string(out.join("report/index.html")).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    // The top input by |ρ| with pass.
+    let top = summary["sensitivity"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .max_by(|a, b| a["rho_pass"].as_f64().unwrap().abs().total_cmp(&b["rho_pass"].as_f64().unwrap().abs()))
+        .unwrap()["key"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    let overview = html.find("id=\"overview\"").expect("an overview");
+    let first_figure = html.find("<figure id=\"").expect("figures");
+    assert!(overview < first_figure, "the overview comes first");
+    let id = &html[first_figure + "<figure id=\"".len()..];
+    let id = &id[..id.find('"').unwrap()];
+    assert_eq!(id, format!("yield_by_{top}.svg"), "the first figure is the top input's");
+    let head = &html[overview..first_figure];
+    assert!(head.contains("class=\"headline\">Yield <b>"), "the yield as a number");
+    assert!(head.contains("class=\"modes\"") && head.contains("title=\"ok "), "the failure-mode bar");
+    assert!(head.contains("class=\"drivers\">What decides it"), "the driver sentence:\n{head}");
+    // A failure map of the top two inputs, drawn, with a title for screen readers.
+    let map = std::fs::read_dir(out.join("report"))
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().to_string_lossy().to_string())
+        .find(|f| f.starts_with(&format!("map_{top}_")))
+        .expect("a failure map of the top input");
+    let svg = std::fs::read_to_string(out.join("report").join(&map)).unwrap();
+    let doc = roxmltree::Document::parse(&svg).unwrap();
+    assert!(marks(&doc) > 100, "the map holds the runs");
+    assert!(html.contains("<title>Where sliders fail"), "figures carry an SVG <title>");
+}
+
+#[test]
+fn a_compare_report_shows_the_paired_differences_and_the_sliders_that_changed() {
+    let (dir, a) = run_with_report("report-compare-a", &baseline_copy("slow", 3.0));
+    let (_d, b) = run_with_report("report-compare-b", &baseline_copy("fast", 6.5));
+    let page = dir.join("page");
+    let o = Command::new(BIN)
+        .args(["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--report", "--out", page.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(page.join("index.html")).unwrap();
+    assert!(html.contains("Paired: run i is the same slider"), "paired");
+    assert!(html.contains("<th>B − A</th><th>95 % CI</th>") && html.contains(" pts</td><td>["));
+    assert!(html.contains("The sliders that changed status"), "the changed sliders are listed");
+    let doc = roxmltree::Document::parse(&html[html.find("<svg").unwrap()..html.find("</svg>").unwrap() + 6]).unwrap();
+    assert!(marks(&doc) > 3);
+    // A second page into the same folder replaces the first; a foreign folder is refused.
+    let o = Command::new(BIN)
+        .args(["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--report", "--out", page.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let o = Command::new(BIN)
+        .args(["compare", a.to_str().unwrap(), b.to_str().unwrap(), "--report", "--out", a.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2), "{}", String::from_utf8_lossy(&o.stderr));
+}
