@@ -7,9 +7,12 @@
 //! for a feasible candidate, and `INFEASIBLE + Σ violation` otherwise, so
 //! every feasible candidate ranks before every infeasible one and the less
 //! infeasible before the more. For the pass-based objectives a tie-breaker
-//! is added, at most a quarter of one run's worth: the mean badness of the
-//! runs (`rare/badness.rs`, clamped to [-1, 1]). On the plateaus of a yield
-//! on common random numbers it still points towards more margin.
+//! is added, at most a quarter of one run's worth: the mean badness
+//! (`rare/badness.rs`, clamped to [-1, 1]) of the tenth of the runs closest
+//! to failing ([`TIE_TAIL`]). On the plateaus of a yield on common random
+//! numbers it still points towards more margin where the margin is thin,
+//! which is what new sliders will test, rather than towards more margin
+//! for sliders that have plenty.
 
 use std::path::{Path, PathBuf};
 
@@ -29,6 +32,9 @@ use crate::study::Study;
 
 /// The fitness of every infeasible candidate starts here (above any objective).
 pub const INFEASIBLE: f64 = 1e9;
+
+/// The tie-breaker averages the badness of the worst `1/TIE_TAIL` of the runs.
+pub const TIE_TAIL: usize = 10;
 
 /// Bootstrap resamples of a paired quantile or mean difference.
 pub const BOOTSTRAP: usize = 1000;
@@ -73,7 +79,7 @@ pub struct Evaluation {
     /// Why the candidate is not a study (its file fails validation, or its
     /// nominal controller cannot be designed); it is then infeasible.
     pub invalid: Option<String>,
-    /// Mean clamped badness of the runs (the tie-breaker).
+    /// Mean clamped badness of the runs closest to failing (the tie-breaker).
     tie: f64,
 }
 
@@ -203,14 +209,17 @@ pub fn evaluate(
             let n = c.rows();
             let k = c.get("pass").iter().filter(|&&p| p == 1.0).count() as u64;
             let (lo, hi) = wilson(k, n as u64);
-            let tie: f64 = (0..n)
+            let mut b: Vec<f64> = (0..n)
                 .map(|i| {
                     let status = Status::ALL.into_iter().find(|s| s.name() == c.status[i]).unwrap_or(Status::Diverged);
                     badness(status, c.get("fhm_max_abs_nm")[i], c.get("margin_per_s")[i], fh0_design_nm)
                         .clamp(-1.0, 1.0)
                 })
-                .sum::<f64>()
-                / n.max(1) as f64;
+                .collect();
+            // The tenth of the runs closest to failing (or failing worst).
+            b.sort_by(|x, y| y.total_cmp(x));
+            let tail = n.div_ceil(TIE_TAIL).max(1);
+            let tie = b.iter().take(tail).sum::<f64>() / tail as f64;
             (Estimate { value: k as f64 / n.max(1) as f64, ci95: [lo, hi] }, tie)
         }
         None => (Estimate { value: f64::NAN, ci95: [f64::NAN; 2] }, 0.0),

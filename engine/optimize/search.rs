@@ -18,6 +18,9 @@
 //!   has not changed for [`PATIENCE`] generations and the judge cannot tell
 //!   it from the runner-up (its paired advantage is inside its 95 %
 //!   interval): what is left to find is below what the runs resolve.
+//! - **Where it starts.** Generation 0 is the start, the box's corners (up
+//!   to [`MAX_FACTORIAL_KEYS`] keys) and one population of an
+//!   Owen-scrambled Sobol design of the box; CMA-ES begins at the best.
 //! - **Determinism.** The generator is seeded from the study's seed, and
 //!   candidates are evaluated in the order CMA-ES samples them, so the same
 //!   study gives the same candidates on any thread count and after resume.
@@ -29,6 +32,9 @@ use cmaes::{CMAESOptions, DVector, TerminationReason};
 
 /// Unit-box coordinates are rounded to this fraction of each key's range.
 pub const RESOLUTION: f64 = 1e-3;
+
+/// Up to this many keys, generation 0 holds the box's corners (2^k of them).
+pub const MAX_FACTORIAL_KEYS: usize = 3;
 
 /// Generations without a better candidate before an indistinct best stops the search.
 pub const PATIENCE: usize = 2;
@@ -143,10 +149,34 @@ pub fn minimise<T: Clone, E>(
     let shared: Rc<RefCell<Shared<T, E>>> =
         Rc::new(RefCell::new(Shared { trials: Vec::new(), generation: 0, error: None, full: false }));
     let start: Vec<f64> = problem.start.iter().map(|&x| into_box(x)).collect();
-    {
-        let (fitness, result) = (evaluate.borrow_mut())(&start, 0)?;
-        shared.borrow_mut().trials.push(Trial { unit: start.clone(), generation: 0, fitness, result });
+    // Generation 0: the start, the box's corners (up to 3 keys: a two-level
+    // factorial), then a space-filling design of the box (an Owen-scrambled
+    // Sobol sequence, one population's worth), so that CMA-ES begins from
+    // the best of them, not only from where the file stands: an optimum at
+    // a bound of the box (the fastest observer allowed) is then found, not
+    // walked to.
+    let mut first: Vec<Vec<f64>> = vec![start.clone()];
+    if start.len() <= MAX_FACTORIAL_KEYS {
+        for c in 0..1usize << start.len() {
+            let corner: Vec<f64> = (0..start.len()).map(|d| ((c >> d) & 1) as f64).collect();
+            if !first.contains(&corner) && first.len() < problem.max_candidates / 2 {
+                first.push(corner);
+            }
+        }
     }
+    for i in 0..problem.population.min((problem.max_candidates / 2).saturating_sub(first.len())) {
+        let u: Vec<f64> = (0..start.len())
+            .map(|d| into_box(sobol_burley::sample(i as u32, d as u32, problem.seed as u32) as f64))
+            .collect();
+        if !first.contains(&u) {
+            first.push(u);
+        }
+    }
+    for u in first {
+        let (fitness, result) = (evaluate.borrow_mut())(&u, 0)?;
+        shared.borrow_mut().trials.push(Trial { unit: u, generation: 0, fitness, result });
+    }
+    let mean = shared.borrow().trials[best_two(&shared.borrow().trials).0].unit.clone();
     let objective = {
         let (shared, evaluate) = (shared.clone(), evaluate.clone());
         let max = problem.max_candidates;
@@ -179,7 +209,7 @@ pub fn minimise<T: Clone, E>(
             }
         }
     };
-    let mut cmaes = CMAESOptions::new(start.clone(), INITIAL_STEP)
+    let mut cmaes = CMAESOptions::new(mean, INITIAL_STEP)
         .population_size(problem.population)
         .seed(problem.seed)
         .tol_x(RESOLUTION / 2.0)

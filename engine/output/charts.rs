@@ -314,3 +314,36 @@ pub(super) fn map_figure(name: &str, (kx, x): (&str, &[f64]), (ky, y): (&str, &[
         .y_axis(|a| (a.range, a.ticks) = (Some(padded(y0, y1, 0.02)), Ticks::Significant));
     svg(chart, &series)
 }
+
+/// The runs of each sweep point by status, stacked (ok at the bottom, in the
+/// overview's colours), with the yield's 95 % interval on the ok share.
+pub(super) fn status_figure(name: &str, points: &[super::PointSummary]) -> Svg {
+    use crate::stats::Status;
+    let mut series = Vec::new();
+    let mut base = vec![0.0; points.len()];
+    for s in Status::ALL {
+        let bars: Vec<[f64; 4]> = points
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                let share = *p.status.get(s.name())? as f64 / p.runs.max(1) as f64;
+                let b = [i as f64 - 0.4, base[i], i as f64 + 0.4, base[i] + share];
+                base[i] += share;
+                (share > 0.0).then_some(b)
+            })
+            .collect();
+        if !bars.is_empty() {
+            let (r, g, b) = super::overview::status_rgb(s);
+            series.push(Series::of(Mark::Bars(bars)).labelled(s.name()).coloured(Colour::Rgb(r, g, b)));
+        }
+    }
+    let ci = points.iter().enumerate().map(|(i, p)| (i as f64, p.yield_lo, p.yield_hi)).collect();
+    series.push(Series::of(Mark::Intervals(ci)).coloured(Colour::Ink));
+    let n = points.len() as f64;
+    let chart = Chart::new(name, "Runs by status per sweep point (black: the yield's 95 % interval)")
+        .x("sweep point")
+        .y("share of the runs")
+        .x_axis(|a| (a.range, a.ticks) = (Some((-0.6, n - 0.4)), Ticks::Whole))
+        .y_axis(|a| a.range = Some((0.0, 1.0)));
+    svg(chart, &series)
+}

@@ -224,6 +224,10 @@ fn figures(inp: &Inputs) -> Result<Sections, ReportError> {
         };
         add("yield.svg".into(), title.into(), yield_figure("yield.svg", "sweep point", &yield_pts(None))?);
     }
+    if points.len() > 1 {
+        let svg = status_figure("status_by_point.svg", points)?;
+        add("status_by_point.svg".into(), "What fails at each sweep point".into(), svg);
+    }
     for k in &swept {
         let file = format!("yield_vs_{k}.svg");
         let svg = yield_figure(&file, k, &yield_pts(Some(k)))?;

@@ -173,3 +173,27 @@ fn a_bad_optimize_section_is_refused_whole_with_lines() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("has no [optimize] section"));
 }
+
+#[test]
+fn an_outer_choice_searches_each_word_on_its_own() {
+    let dir = temp_dir("optimize-choices");
+    let text = tolerances("choices", 8)
+        + "\n[optimize]\nobjective = \"yield\"\nkeys = { observer_kappa = [1.5, 10.0] }\n\
+           choices = { law = [\"paper\", \"boundary_layer\"] }\nconstraints = [\"p99:v_peak_v <= 39\"]\n\
+           runs_per_candidate = 8\nbudget_runs = 112\n";
+    let spec = write(&dir, "choices", &text);
+    let out = dir.join("out");
+    let o = optimize(&spec, &out, &[]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rows = candidates(&out);
+    // candidate, generation, law, observer_kappa, …: both words were searched, each from its own start.
+    let laws: Vec<&str> = rows.iter().map(|r| r[2].as_str()).collect();
+    assert!(laws.contains(&"paper") && laws.contains(&"boundary_layer"), "{laws:?}");
+    for law in ["paper", "boundary_layer"] {
+        assert!(rows.iter().any(|r| r[1] == "0" && r[2] == law), "generation 0 of {law}");
+    }
+    let a = answer(&out);
+    assert!(a["best"]["keys"]["law"].is_string(), "{a}");
+    assert!(a["best"]["constraints"]["p99:v_peak_v <= 39"].is_number(), "{a}");
+    assert!(a["runs_used"].as_u64().unwrap() <= 112);
+}

@@ -59,6 +59,7 @@ fn the_report_has_every_figure_as_valid_svg_with_data() {
     let report = out.join("report");
     let figures = [
         "yield_vs_bias_v.svg",
+        "status_by_point.svg",
         "hist_fhm_rms_nm.svg",
         "hist_fhm_max_abs_nm.svg",
         "hist_v_peak_v.svg",
