@@ -263,10 +263,78 @@ pub(super) fn input_figure(name: &str, key: &str, pts: &[(f64, f64, f64, f64)], 
     svg(chart, &series)
 }
 
+/// The least-squares plane `m ≈ a + b x + c y` of the margin over the
+/// plane's runs, and its R²; `None` with fewer than 30 finite runs.
+fn margin_plane(x: &[f64], y: &[f64], m: &[f64]) -> Option<([f64; 3], f64)> {
+    let rows: Vec<(f64, f64, f64)> = (0..x.len().min(y.len()).min(m.len()))
+        .map(|i| (x[i], y[i], m[i]))
+        .filter(|r| r.0.is_finite() && r.1.is_finite() && r.2.is_finite())
+        .collect();
+    if rows.len() < 30 {
+        return None;
+    }
+    let n = rows.len() as f64;
+    let mean = |f: &dyn Fn(&(f64, f64, f64)) -> f64| rows.iter().map(f).sum::<f64>() / n;
+    let (mx, my, mm) = (mean(&|r| r.0), mean(&|r| r.1), mean(&|r| r.2));
+    let (mut sxx, mut sxy, mut syy, mut sxm, mut sym, mut smm) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(a, b, c) in &rows {
+        let (a, b, c) = (a - mx, b - my, c - mm);
+        sxx += a * a;
+        sxy += a * b;
+        syy += b * b;
+        sxm += a * c;
+        sym += b * c;
+        smm += c * c;
+    }
+    let det = sxx * syy - sxy * sxy;
+    if !(det > 0.0 && smm > 0.0) {
+        return None;
+    }
+    let b = (sxm * syy - sym * sxy) / det;
+    let c = (sym * sxx - sxm * sxy) / det;
+    let r2 = (b * sxm + c * sym) / smm;
+    Some(([mm - b * mx - c * my, b, c], r2))
+}
+
+/// The margin's zero line across the frame, where the margin is close to
+/// a plane in the two inputs (R² ≥ [`CONTOUR_R2`]) and the line crosses it.
+fn zero_margin_line(plane: [f64; 3], (x0, x1): (f64, f64), (y0, y1): (f64, f64)) -> Vec<(f64, f64)> {
+    let [a, b, c] = plane;
+    let mut pts: Vec<(f64, f64)> = (0..=100)
+        .filter_map(|i| {
+            let t = i as f64 / 100.0;
+            if c.abs() * (y1 - y0) >= b.abs() * (x1 - x0) {
+                let x = x0 + t * (x1 - x0);
+                let y = -(a + b * x) / c;
+                (y0..=y1).contains(&y).then_some((x, y))
+            } else {
+                let y = y0 + t * (y1 - y0);
+                let x = -(a + c * y) / b;
+                (x0..=x1).contains(&x).then_some((x, y))
+            }
+        })
+        .collect();
+    if pts.len() < 2 {
+        pts.clear();
+    }
+    pts
+}
+
+/// The R² a plane fit of the margin needs before its zero line is drawn.
+pub(super) const CONTOUR_R2: f64 = 0.6;
+
 /// Where in the tolerance space sliders fail: each run at `(x, y)` coloured
-/// by its status (at most 4,000 drawn, every k-th), and the yield written in
-/// the cells of a 6 × 6 grid that hold at least 25 runs.
-pub(super) fn map_figure(name: &str, (kx, x): (&str, &[f64]), (ky, y): (&str, &[f64]), status: &[String]) -> Svg {
+/// by its status (at most 4,000 drawn, every k-th), the yield written in
+/// the cells of a 6 × 6 grid that hold at least 25 runs, and the stability
+/// margin's zero line (docs/model.md §12) where a plane in the two inputs
+/// explains the margin (R² ≥ [`CONTOUR_R2`]).
+pub(super) fn map_figure(
+    name: &str,
+    (kx, x): (&str, &[f64]),
+    (ky, y): (&str, &[f64]),
+    status: &[String],
+    margin: &[f64],
+) -> Svg {
     use crate::stats::Status;
     let n = x.len().min(y.len()).min(status.len());
     let idx: Vec<usize> = (0..n).filter(|&i| x[i].is_finite() && y[i].is_finite()).collect();
@@ -306,6 +374,12 @@ pub(super) fn map_figure(name: &str, (kx, x): (&str, &[f64]), (ky, y): (&str, &[
         })
         .collect();
     series.push(Series::of(Mark::Text(labels)).coloured(Colour::Ink));
+    if let Some((plane, r2)) = margin_plane(x, y, margin).filter(|(_, r2)| *r2 >= CONTOUR_R2) {
+        let line = zero_margin_line(plane, (x0, x1), (y0, y1));
+        if !line.is_empty() {
+            series.push(Series::dashed(format!("margin = 0 (plane fit, R² {r2:.2})"), line).coloured(Colour::Ink));
+        }
+    }
     let chart = Chart::new(name, format!("Failure map: {ky} against {kx} (yield per cell of 25 runs or more)"))
         .x(kx)
         .y(ky)

@@ -175,7 +175,13 @@ fn input_figures(inp: &Inputs) -> Result<(Vec<Figure>, Vec<Figure>), ReportError
     }
     for (a, b) in pairs {
         let file = format!("map_{a}_{b}.svg");
-        let svg = map_figure(&file, (&a, inp.cols.get(&a)), (&b, inp.cols.get(&b)), &inp.cols.status)?;
+        let svg = map_figure(
+            &file,
+            (&a, inp.cols.get(&a)),
+            (&b, inp.cols.get(&b)),
+            &inp.cols.status,
+            inp.cols.get("margin_per_s"),
+        )?;
         lead.push(Figure { title: format!("Where sliders fail: {b} against {a}, coloured by status"), file, svg });
     }
     Ok((lead, small))

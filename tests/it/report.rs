@@ -182,6 +182,8 @@ fn the_report_leads_with_the_yield_its_failure_modes_and_the_top_input() {
     let svg = std::fs::read_to_string(out.join("report").join(&map)).unwrap();
     let doc = roxmltree::Document::parse(&svg).unwrap();
     assert!(marks(&doc) > 100, "the map holds the runs");
+    // The instability boundary of the paper's physics is a line in the plane of its two top inputs.
+    assert!(svg.contains("margin = 0 (plane fit"), "the margin's zero line on {map}");
     assert!(html.contains("<title>Where sliders fail"), "figures carry an SVG <title>");
 }
 
