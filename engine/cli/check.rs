@@ -219,6 +219,16 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "observer_poles": poles.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
             "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt(), "fastest": stab.source.to_string(),
                     "lambda_max_rad_s": stab.lambda_max},
+            "sobol": study.sobol().map(|d| json!({"base_samples": study.runs(), "groups": d.groups, "blocks": d.blocks(),
+                                                  "outputs": d.outputs})),
+            "optimize": study.optimize().map(|o| json!({
+                "objective": o.objective.name(),
+                "keys": o.keys.iter().map(|b| json!({"key": b.key.name(), "lo": b.lo, "hi": b.hi})).collect::<Vec<_>>(),
+                "constraints": o.constraints.iter().map(|c| c.text()).collect::<Vec<_>>(),
+                "runs_per_candidate": o.runs_per_candidate,
+                "budget_runs": o.budget_runs,
+                "estimated_seconds": rate.map(|r| (o.budget_runs * steps) as f64 / r),
+            })),
             "calibration_lane_steps_per_s": rate,
             "warnings": warnings,
             "estimated_seconds": estimate_s,
@@ -244,6 +254,37 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             e.target_rel_ci
                 .map_or(String::new(), |t| format!(", stopping once the 95 % interval is within ±{:.0} %", 100.0 * t)),
             if study.is_rare() { format!(", {} runs per batch", e.level_runs) } else { String::new() }
+        ));
+    }
+    if let Some(d) = study.sobol() {
+        o.push_str(&format!(
+            "method     sobol: {} base samples × {} blocks (A, B and one per group: {}), outputs {}\n",
+            study.runs(),
+            d.blocks(),
+            d.groups.join(", "),
+            d.outputs.join(", ")
+        ));
+    }
+    if let Some(opt) = study.optimize() {
+        let keys: Vec<String> = opt.keys.iter().map(|b| format!("{} [{}, {}]", b.key.name(), b.lo, b.hi)).collect();
+        o.push_str(&format!(
+            "optimize   {} {} over {}{}; {} runs per candidate, at most {} runs with the fresh replicate{}: \
+             `cfp-mc optimize {}` (`run` runs the design as written)\n",
+            if opt.objective.maximised() { "maximise" } else { "minimise" },
+            opt.objective.name(),
+            keys.join(", "),
+            if opt.constraints.is_empty() {
+                String::new()
+            } else {
+                format!(" subject to {}", opt.constraints.iter().map(|c| c.text()).collect::<Vec<_>>().join(", "))
+            },
+            opt.runs_per_candidate,
+            opt.budget_runs,
+            rate.map_or(String::new(), |r| format!(
+                " (about {})",
+                human_duration((opt.budget_runs * steps) as f64 / r)
+            )),
+            args.spec.display()
         ));
     }
     o.push_str(&format!(

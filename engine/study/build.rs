@@ -60,7 +60,12 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     } else if points.saturating_mul(h.runs) > MAX_RUNS {
         cx.err_nospan("runs", format!("{points} sweep points × {} runs is too many", h.runs));
     }
-    let mut output = output(raw, points.saturating_mul(h.runs), cx);
+    // Saltelli's design has N (D + 2) runs: `[output] trace_runs` may name any.
+    let blocks = match header.and_then(|h| h.method.as_ref()) {
+        Some(m) if m.get_ref() == "sobol" => vary.iter().filter(|v| !v.key.per_bump()).count() as u64 + 3,
+        _ => 1,
+    };
+    let mut output = output(raw, points.saturating_mul(h.runs).saturating_mul(blocks), cx);
     output.maps = maps(raw, &vary, cx);
     let common_random_numbers = header.and_then(|h| h.common_random_numbers.as_ref()).is_none_or(|v| *v.get_ref());
     let open_loop_baseline = header.and_then(|h| h.open_loop_baseline.as_ref()).is_some_and(|v| *v.get_ref());

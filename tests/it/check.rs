@@ -112,3 +112,30 @@ fn check_warns_when_settle_ms_is_shorter_than_the_sliders_settle() {
     assert_eq!(settle(&long), 0, "{long:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn check_shows_the_search_of_an_optimize_study_and_the_design_of_a_sobol_study() {
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/optimize-corrected.toml");
+    let o = Command::new(BIN).args(["check", spec, "--no-calibrate"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("optimize   maximise yield over") && text.contains("subject to p99:v_peak_v <= 36"),
+        "{text}"
+    );
+    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/sobol-physical.toml");
+    let o = Command::new(BIN).args(["check", spec, "--no-calibrate", "--json"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["runs_total"], 2000 * 11);
+    assert_eq!(v["sobol"]["blocks"], 11);
+    assert_eq!(v["sobol"]["groups"].as_array().unwrap().last().unwrap(), "disk");
+    // A traced run may be any run of the design, not only one of the first N.
+    let dir = crate::common::temp_dir("check-sobol-trace");
+    let text = std::fs::read_to_string(spec).unwrap().replacen("runs = 2000", "runs = 10", 1)
+        + "\n[output]\ntrace_runs = [100]\n";
+    let p = dir.join("s.toml");
+    std::fs::write(&p, text).unwrap();
+    let o = Command::new(BIN).args(["check", p.to_str().unwrap(), "--no-calibrate"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
