@@ -1,6 +1,6 @@
 //! Throughput of the batched kernel (lane-steps per second) on the two
 //! scenarios of the performance targets, on 1 and 2 threads and at several lane
-//! widths, and one end-to-end study. Settings are chosen for stable numbers on
+//! widths, the two integrators side by side, and one end-to-end study. Settings are chosen for stable numbers on
 //! two noisy cores: few samples, flat sampling, a 5 % noise threshold.
 //!
 //! `cargo bench` measures; `cargo test --benches` runs every bench once (CI).
@@ -75,6 +75,38 @@ fn margin(c: &mut Criterion) {
     g.finish();
 }
 
+/// The two integrators side by side on the shipped tolerance studies (64
+/// runs of 1 ms each, 2 threads, 4 lanes): runs per second (criterion's
+/// throughput), and right-hand-side evaluations per simulated millisecond,
+/// counted from the rows and printed once per case.
+fn integrators(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+    for spec in ["yield-physical", "yield-baseline"] {
+        let text = std::fs::read_to_string(format!("{}/specs/{spec}.toml", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let mut g = c.benchmark_group(format!("integrator/{spec}"));
+        g.sampling_mode(SamplingMode::Flat).sample_size(10).measurement_time(Duration::from_secs(10));
+        for integrator in ["rk4", "adaptive"] {
+            let text = text.replacen("runs = 10000", &format!("runs = 64\nintegrator = \"{integrator}\""), 1);
+            let study = parse_study(&text, spec).unwrap();
+            let runs = prepared(&study);
+            let num = study.numerics();
+            let rows: Vec<cfp_mc::stats::RunStats> = pool.install(|| {
+                runs.clone().par_chunks_mut(4).flat_map(|c| common::simulate_chunk::<4>(c, &num)).collect()
+            });
+            let rhs: i64 = rows.iter().map(|r| r.rhs_evaluations).sum();
+            eprintln!(
+                "integrator/{spec}/{integrator}: {:.0} right-hand-side evaluations per simulated ms",
+                rhs as f64 / (rows.len() as f64 * study.duration() * 1e3)
+            );
+            g.throughput(Throughput::Elements(study.total_runs()));
+            g.bench_function(integrator, |b| {
+                b.iter_batched(|| runs.clone(), |runs| pool.install(|| run_all::<4>(runs, &num)), BatchSize::LargeInput)
+            });
+        }
+        g.finish();
+    }
+}
+
 /// A whole study: sampling, the kernel on 2 threads, Parquet, summary.
 fn end_to_end(c: &mut Criterion) {
     let study = parse_study(&yield_spec(512, 1.0), "yield-e2e").unwrap();
@@ -99,6 +131,6 @@ fn end_to_end(c: &mut Criterion) {
 criterion_group! {
     name = benches;
     config = Criterion::default().noise_threshold(0.05).warm_up_time(Duration::from_secs(1));
-    targets = kernel, margin, end_to_end
+    targets = kernel, margin, integrators, end_to_end
 }
 criterion_main!(benches);
