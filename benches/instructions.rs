@@ -24,10 +24,14 @@ fn spec(name: &str) -> String {
     }
 }
 
-/// The counted work: the kernel over `runs`, 8 lanes at a time.
+/// The counted work: the kernel over `runs` with their step bounds
+/// `bounds`, 8 lanes at a time.
 #[inline(never)]
-fn workload(runs: &mut [PreparedRun], num: &Numerics) -> usize {
-    runs.chunks_mut(8).map(|chunk| common::simulate_chunk::<8>(chunk, num).len()).sum()
+fn workload(runs: &mut [PreparedRun], bounds: &[f64], num: &Numerics) -> usize {
+    runs.chunks_mut(8)
+        .zip(bounds.chunks(8))
+        .map(|(chunk, b)| common::simulate_chunk_bounded::<8>(chunk, b, num).len())
+        .sum()
 }
 
 fn main() {
@@ -38,7 +42,8 @@ fn main() {
         let study = parse_study(&spec(&name), &name).expect("valid spec");
         let sampler = Sampler::new(&study).expect("designed");
         let mut runs: Vec<PreparedRun> = (0..study.runs()).map(|i| sampler.prepare(i, true).expect("run")).collect();
-        let done = workload(&mut runs, &study.numerics());
+        let bounds = common::stable_steps(&runs);
+        let done = workload(&mut runs, &bounds, &study.numerics());
         println!("{name}: {done} runs × {} steps", study.steps());
     }
 }

@@ -90,7 +90,7 @@ pub fn annotated() -> String {
          # dt_ns = 10.0              # RK4 step (ns), checked against RK4's stability limit\n\
          # integrator = \"rk4\"       # \"rk4\" | \"adaptive\": fixed steps, or Dormand-Prince 5(4) per run (docs/model.md §9)\n\
          # rtol = 1e-6               # adaptive only: relative tolerance of every state\n\
-         # atol_nm = 0.01            # adaptive only: absolute tolerance of the displacements (nm)\n\
+         # atol_nm = 0.03            # adaptive only: absolute tolerance of the displacements (nm)\n\
          # open_loop_baseline = false  # also run each run with the controller off (open_* columns)\n\
          # start = \"equilibrium\"     # \"equilibrium\" | \"rest\": each run starts in steady flight, or from rest\n\
          # fade_in_ms = 0.1          # the disk ramps in over this time (default settle_ms / 2, at most settle_ms)\n\

@@ -43,6 +43,19 @@ impl Bump {
         let w = self.height * (-0.5 * d * d * inv_s2).exp();
         (w, -d * inv_s2 * w)
     }
+
+    /// Height, slope and curvature `(w, dw/dξ, d²w/dξ²)` at `xi` (m); exactly
+    /// 0 beyond [`BUMP_REACH_SIGMAS`], and `(w, dw/dξ)` those of [`Self::eval`].
+    #[inline]
+    pub fn eval2(&self, xi: f64) -> (f64, f64, f64) {
+        let d = xi - self.centre;
+        if d.abs() > BUMP_REACH_SIGMAS * self.sigma {
+            return (0.0, 0.0, 0.0);
+        }
+        let inv_s2 = 1.0 / (self.sigma * self.sigma);
+        let w = self.height * (-0.5 * d * d * inv_s2).exp();
+        (w, -d * inv_s2 * w, (d * d * inv_s2 - 1.0) * inv_s2 * w)
+    }
 }
 
 /// Place bumps on `[lo, hi]` (m of track) at `rate` per metre, with heights and

@@ -29,6 +29,56 @@ pub struct Pair<const S: usize> {
     pub fsal: bool,
 }
 
+impl<const S: usize> Pair<S> {
+    /// `|R(z)|²`, the squared amplification of the propagated solution on
+    /// `y' = λy` for `z = λh = (re, im)`: `R = 1 + z Σ bᵢ gᵢ`, `gᵢ = 1 + z Σⱼ aᵢⱼ gⱼ`.
+    pub fn amplification2(&self, (re, im): (f64, f64)) -> f64 {
+        let mul = |(a, b): (f64, f64), (c, d): (f64, f64)| (a * c - b * d, a * d + b * c);
+        let mut g = [(0.0, 0.0); S];
+        for i in 0..S {
+            let sum = g[..i].iter().zip(&self.a[i]).fold((0.0, 0.0), |s, (gj, a)| (s.0 + a * gj.0, s.1 + a * gj.1));
+            let zs = mul((re, im), sum);
+            g[i] = (1.0 + zs.0, zs.1);
+        }
+        let sum = g.iter().zip(&self.b).fold((0.0, 0.0), |s, (gi, b)| (s.0 + b * gi.0, s.1 + b * gi.1));
+        let r = mul((re, im), sum);
+        (1.0 + r.0) * (1.0 + r.0) + r.1 * r.1
+    }
+
+    /// The longest step (s) at which the pair damps every decaying mode
+    /// `λ = (re, im)` (rad/s) of `modes`: along each `λ`'s ray, the first
+    /// `|λh|` where `|R(λh)|` exceeds 1 (a scan in 0.1 of `|λh|` up to 8,
+    /// refined by bisection). Growing and neutral modes bound nothing; ∞
+    /// without modes.
+    pub fn stable_step(&self, modes: &[(f64, f64)]) -> f64 {
+        const SCAN: f64 = 0.1;
+        let mut h = f64::INFINITY;
+        for &(re, im) in modes {
+            let r = re.hypot(im);
+            if !(re < 0.0) || !r.is_finite() {
+                continue;
+            }
+            let (u, v) = (re / r, im / r);
+            let grows = |x: f64| self.amplification2((x * u, x * v)) > 1.0;
+            let mut hi = SCAN;
+            while hi < 8.0 && !grows(hi) {
+                hi += SCAN;
+            }
+            let mut lo = hi - SCAN;
+            for _ in 0..20 {
+                let mid = 0.5 * (lo + hi);
+                if grows(mid) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            h = h.min(lo / r);
+        }
+        h
+    }
+}
+
 /// Bogacki & Shampine, "A 3(2) pair of Runge–Kutta formulas", *Appl. Math.
 /// Lett.* 2 (1989) 321–325 (FSAL, 3 new stages per step).
 pub const BS32: Pair<4> = Pair {
@@ -328,6 +378,28 @@ mod tests {
         if p.fsal {
             assert_eq!(p.a[S - 1], p.b, "{}: FSAL needs the last row to be b", p.name);
         }
+    }
+
+    /// Dormand–Prince's stability boundary: 3.31 on the negative real axis
+    /// (Hairer & Wanner, *Solving ODEs II*, Fig. IV.2.1), RK4's 2.785.
+    #[test]
+    fn the_stable_step_is_the_stability_boundary() {
+        let h = DP54.stable_step(&[(-1e7, 0.0)]);
+        assert!((h * 1e7 - 3.307).abs() < 2e-3, "{}", h * 1e7);
+        let rk4 = Pair::<4> {
+            name: "RK4",
+            order: 4,
+            a: [[0.0; 4], [0.5, 0.0, 0.0, 0.0], [0.0, 0.5, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]],
+            b: [1.0 / 6.0, 1.0 / 3.0, 1.0 / 3.0, 1.0 / 6.0],
+            e: [0.0; 4],
+            c: [0.0, 0.5, 0.5, 1.0],
+            fsal: false,
+        };
+        assert!((rk4.stable_step(&[(-1.0, 0.0)]) - 2.7853).abs() < 1e-3);
+        // Growing modes bound nothing; the fastest decaying one binds.
+        assert_eq!(DP54.stable_step(&[(1.0, 5.0)]), f64::INFINITY);
+        let both = DP54.stable_step(&[(-1e6, 1e6), (-2.45e7, 2.5e7)]);
+        assert!(both < 3.4 / 3.5e7 && both > 3.0 / 3.5e7, "{both}");
     }
 
     #[test]

@@ -22,6 +22,7 @@
 
 use nalgebra::{DMatrix, DVector};
 
+use super::embedded::DP54;
 use super::rk4::rk4_combine;
 use super::stability::{contact_eigenvalue, RK4_LIMIT};
 use super::system::{RunModel, STATES};
@@ -45,6 +46,10 @@ pub struct Margin {
     /// The fastest `|λ|` (rad/s) of the linearisation and the contact penalty,
     /// for the run's own RK4 step check.
     pub lambda_max: f64,
+    /// The longest step (s) at which the adaptive integrator's pair damps
+    /// every decaying mode of the linearisation (contact penalty off,
+    /// [`super::embedded::Pair::stable_step`]); ∞ without an equilibrium.
+    pub stable_step: f64,
     /// Gap at the equilibrium (m); NaN when Newton found none.
     pub equilibrium_gap: f64,
     /// The equilibrium state (SI units; states the run does not move are
@@ -60,6 +65,7 @@ impl Margin {
         critical_mode_khz: f64::NAN,
         critical_zeta: f64::NAN,
         lambda_max: f64::NAN,
+        stable_step: f64::INFINITY,
         equilibrium_gap: f64::NAN,
         equilibrium: None,
     };
@@ -277,12 +283,14 @@ pub fn margin(model: &RunModel) -> Margin {
             .unwrap_or((f64::NAN, f64::NAN)),
     };
     let fastest = eig.iter().map(|&(re, im)| re.hypot(im) * 1e6).fold(0.0, f64::max);
+    let modes: Vec<(f64, f64)> = eig.iter().map(|&(re, im)| (re * 1e6, im * 1e6)).collect();
     let (cr, ci) = contact_eigenvalue(model);
     Margin {
         margin_per_s: -re,
         critical_mode_khz: im.abs() / (2.0 * std::f64::consts::PI) / 1e3,
         critical_zeta: -re / re.hypot(im),
         lambda_max: fastest.max(cr.hypot(ci)),
+        stable_step: DP54.stable_step(&modes),
         equilibrium_gap: gap,
         equilibrium: Some(x),
     }

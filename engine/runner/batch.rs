@@ -31,7 +31,12 @@ pub fn simulate_runs<O: StepObserver>(
     let mut lanes: Vec<Lane> = runs
         .iter_mut()
         .zip(&margins)
-        .map(|(r, m)| Lane { start: num.initial_state(&r.model, m), model: &r.model, noise: &mut r.noise })
+        .map(|(r, m)| Lane {
+            start: num.initial_state(&r.model, m),
+            model: &r.model,
+            noise: &mut r.noise,
+            stable_step: m.stable_step,
+        })
         .collect();
     // The lanes of a kernel batch share their sampled loop (a sample instant
     // is one step for all): runs of sweep points with other loops go in

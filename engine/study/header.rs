@@ -254,7 +254,7 @@ impl crate::model::params::Word for IntegratorWord {
 pub const DEFAULT_RTOL: f64 = 1e-6;
 
 /// Default absolute tolerance of the adaptive integrator's gap states (nm).
-pub const DEFAULT_ATOL_NM: f64 = 1e-2;
+pub const DEFAULT_ATOL_NM: f64 = 3e-2;
 
 /// `[study] integrator`, `rtol` and `atol_nm` (docs/model.md §9): fixed-step
 /// RK4 (the default), or the adaptive pair under the tolerances, which

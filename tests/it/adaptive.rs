@@ -121,6 +121,11 @@ fn a_trace_is_its_rows_run() {
     assert!((t[t.len() - 1] - 250.0).abs() < 1e-9, "ends at 0.25 ms: {}", t[t.len() - 1]);
     // Far fewer than RK4's 25,000 steps of 10 ns.
     assert!(t.len() < 10_000, "{} steps", t.len());
+    // No step is longer than the pair is stable at on the run's modes.
+    let bound = cfp_mc::integrate::margin(&sampler.prepare(3, true).unwrap().model).stable_step;
+    assert!(bound > 5e-8 && bound < 2e-7, "stable step {bound:e} s");
+    let longest = t.windows(2).map(|w| (w[1] - w[0]) * 1e-6).fold(0.0, f64::max);
+    assert!(longest <= bound * (1.0 + 1e-9), "a step of {longest:e} s against {bound:e} s");
 }
 
 fn refusal(text: &str) -> String {

@@ -30,13 +30,17 @@ use crate::integrate::start::fade;
 use crate::integrate::system::{Numerics, STATES};
 use crate::integrate::trace::StepObserver;
 use crate::math::lanes::{Blend, Lanes};
-use crate::math::ln;
 use crate::model::plant::DiskInput;
 use crate::stats::flight::FlightAccumulator;
 use crate::stats::{RunStats, Sample};
 
 /// The longest step (s).
 pub const MAX_STEP: f64 = 1e-6;
+
+/// The fraction of its stable step ([`Lane::stable_step`]) a lane's step
+/// keeps to: at the stability boundary of its fastest mode the error
+/// estimate, not accuracy, would set the step, and rejections follow.
+const STABLE_FRACTION: f64 = 1.0;
 
 /// The first step of every lane (s): the controller grows it by up to
 /// [`GROW`] per accepted step.
@@ -46,6 +50,10 @@ const FIRST_STEP: f64 = 1e-9;
 const GROW: f64 = 5.0;
 const SHRINK: f64 = 0.2;
 const SAFETY: f64 = 0.9;
+
+/// The log of the smallest error the controller remembers (1e-4): a step
+/// of nearly no error grows by at most the controller's own factor.
+const LN_ERR_FLOOR: f64 = -9.210_340_371_976_182;
 
 /// A step below this (s) that is still rejected stops the lane as diverged.
 const SMALLEST_STEP: f64 = 1e-15;
@@ -62,7 +70,7 @@ struct DpLanes<const W: usize> {
     d: DiskSoa<W>,
     disk: DiskClock<W>,
     /// Each lane's time and proposed step (s), and the log of its last
-    /// accepted error (at least 1e-4).
+    /// accepted error (at least [`LN_ERR_FLOOR`]).
     t: [f64; W],
     h: [f64; W],
     ln_err_prev: [f64; W],
@@ -120,7 +128,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         disk: DiskClock::new(models.map(|m| (&m.disk, &m.pads)), MAX_STEP),
         t: [0.0; W],
         h: [FIRST_STEP; W],
-        ln_err_prev: [ln(1e-4); W],
+        ln_err_prev: [LN_ERR_FLOOR; W],
         basis: DP54.c.map(hermite),
     };
     for l in 0..W {
@@ -130,8 +138,9 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         }
     }
     let (t_end, settle) = (num.end(), num.settle_time());
+    let cap: [f64; W] = std::array::from_fn(|l| STABLE_FRACTION * lanes[l.min(n - 1)].stable_step);
     let zero = [0.0; W];
-    dp.disk.at_start(&zero, &mut dp.d);
+    dp.disk.at_start(&mut dp.d);
     fade_in(&mut dp.d, num, &zero, &zero);
     par.rhs(lv, &dp.x.0, &dp.d, &zero, &mut dp.k.0[0], &mut dp.aux);
     let mut mask = LaneMask::<W>::first(n);
@@ -165,7 +174,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         attempt += 1;
         // This attempt's step per lane, and whether it lands on the settling
         // time or the end.
-        let mut hs: [f64; W] = std::array::from_fn(|l| dp.h[l].min(MAX_STEP).min(dp.disk.tone_step[l]));
+        let mut hs: [f64; W] = std::array::from_fn(|l| dp.h[l].min(MAX_STEP).min(dp.disk.tone_step[l]).min(cap[l]));
         dp.disk.prepare(&dp.t, &mut hs);
         let mut land = [f64::NAN; W];
         for l in 0..W {
@@ -180,8 +189,10 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             }
         }
         attempt_step(lv, &par, num, &mut dp, &hs);
-        // The error of each lane, normed per state.
+        // The error of each lane, normed per state; a non-finite new state
+        // makes `bad` NaN (`x · 0` is NaN exactly for ±∞ and NaN).
         let mut err2 = [0.0; W];
+        let mut bad = [0.0; W];
         let xn = &dp.stage.0;
         let coef: [[f64; W]; S] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * DP54.e[j]));
         for i in 0..STATES {
@@ -192,45 +203,34 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
                 }
                 let sc = tol.atol[i] + tol.rtol * dp.x.0[i][l].abs().max(xn[i][l].abs());
                 err2[l] += (e / sc) * (e / sc);
+                bad[l] += xn[i][l] * 0.0;
             }
         }
-        let q = DP54.order as f64;
-        let mut take = [0u64; W];
+        let take = control(&mut dp, &hs, &land, &running, &err2, &bad);
         for l in 0..W {
-            let err = (err2[l] / STATES as f64).sqrt();
-            let finite = err.is_finite() & (0..STATES).all(|i| xn[i][l].is_finite());
-            let ok = running[l] & finite & (err <= 1.0);
-            take[l] = if ok { u64::MAX } else { 0 };
-            if !running[l] {
-                continue;
-            }
-            let ratio = if !finite {
-                SHRINK
-            } else if err == 0.0 {
-                GROW
-            } else {
-                // err^(-0.7/q) prev^(0.4/q), from logarithms (`prev` is kept as one).
-                let ln_err = ln(err.max(1e-300));
-                (SAFETY * rough_exp((-0.7 / q) * ln_err + (0.4 / q) * dp.ln_err_prev[l])).clamp(SHRINK, GROW)
-            };
-            if ok {
-                dp.ln_err_prev[l] = ln(err.max(1e-4));
-                dp.h[l] = if land[l].is_nan() { hs[l] * ratio } else { dp.h[l].max(hs[l]) };
-            } else {
+            if running[l] & (take[l] == 0) {
                 rejected[l] += 1;
-                dp.h[l] = hs[l] * ratio.min(1.0);
                 if hs[l] < SMALLEST_STEP {
                     mask.active[l] = false;
                     mask.stopped_at[l] = dp.t[l];
                 }
             }
         }
-        dp.disk.accept(&take);
         // The accepted lanes move to their step's end (the last stage: FSAL).
-        for i in 0..STATES {
-            for l in 0..W {
-                dp.x.0[i][l] = f64::blend(xn[i][l], dp.x.0[i][l], take[l]);
-                dp.k.0[0][i][l] = f64::blend(dp.k.0[S - 1][i][l], dp.k.0[0][i][l], take[l]);
+        // Lanes that no longer run may move too (nothing reads them again),
+        // so that when every running lane accepts the move is a copy.
+        let moved: [u64; W] = std::array::from_fn(|l| if running[l] { take[l] } else { u64::MAX });
+        dp.disk.accept(&moved);
+        if moved.iter().all(|&m| m != 0) {
+            dp.x.0 = dp.stage.0;
+            dp.k.0[0] = dp.k.0[S - 1];
+        } else {
+            let xn = &dp.stage.0;
+            for i in 0..STATES {
+                for l in 0..W {
+                    dp.x.0[i][l] = f64::blend(xn[i][l], dp.x.0[i][l], take[l]);
+                    dp.k.0[0][i][l] = f64::blend(dp.k.0[S - 1][i][l], dp.k.0[0][i][l], take[l]);
+                }
             }
         }
         for l in 0..n {
@@ -267,6 +267,58 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         .collect()
 }
 
+/// The step controller of every lane at once, branch-free: whether each
+/// running lane accepts (all bits set) and its next step in `dp.h`, from the
+/// squared error sums `err2` (over [`STATES`]) and `bad` (NaN for a
+/// non-finite new state). PI control, `err^(-0.7/q) prev^(0.4/q)` with the
+/// safety factor, clamped to [`SHRINK`], [`GROW`]; a lane that lands keeps
+/// its proposed step; a rejected one shrinks (at least to `SHRINK` for a
+/// non-finite state).
+#[inline(always)]
+fn control<const W: usize>(
+    dp: &mut DpLanes<W>,
+    hs: &[f64; W],
+    land: &[f64; W],
+    running: &[bool; W],
+    err2: &[f64; W],
+    bad: &[f64; W],
+) -> [u64; W] {
+    let q = DP54.order as f64;
+    let mut take = [0u64; W];
+    for l in 0..W {
+        let err = (err2[l] * (1.0 / STATES as f64)).sqrt();
+        // NaN-safe: `finite` is false for a NaN or infinite error or state.
+        let finite = (err < f64::INFINITY) & (bad[l] == 0.0);
+        let ok = running[l] & finite & (err <= 1.0);
+        let ln_err = rough_ln(crate::math::max(err, 1e-300));
+        let pi = SAFETY * rough_exp((-0.7 / q) * ln_err + (0.4 / q) * dp.ln_err_prev[l]);
+        let pi = crate::math::min(crate::math::max(pi, SHRINK), GROW);
+        let ratio = if finite {
+            if err == 0.0 {
+                GROW
+            } else {
+                pi
+            }
+        } else {
+            SHRINK
+        };
+        let grown = if land[l].is_nan() { hs[l] * ratio } else { dp.h[l].max(hs[l]) };
+        let shrunk = hs[l] * crate::math::min(ratio, 1.0);
+        dp.h[l] = if running[l] {
+            if ok {
+                grown
+            } else {
+                shrunk
+            }
+        } else {
+            dp.h[l]
+        };
+        dp.ln_err_prev[l] = if ok { crate::math::max(ln_err, LN_ERR_FLOOR) } else { dp.ln_err_prev[l] };
+        take[l] = if ok { u64::MAX } else { 0 };
+    }
+    take
+}
+
 /// Stages 1–6 of one attempt from every lane's `(t, x, k₀)` with steps
 /// `hs`; the last stage's state (the new solution) is left in `stage`, its
 /// derivative in `k[6]` and its side outputs in `aux`.
@@ -299,7 +351,7 @@ fn attempt_step<const W: usize, Lv: Level>(
         // end (c = 1).
         if s < S - 2 {
             let delta: [f64; W] = std::array::from_fn(|l| DP54.c[s] * hs[l]);
-            dp.disk.between(&dp.t, hs, DP54.c[s], &dp.basis[s], &mut dp.d);
+            dp.disk.between(&dp.basis[s], &mut dp.d);
             fade_in(&mut dp.d, num, &dp.t, &delta);
         } else if s == S - 2 {
             dp.d = end;
@@ -309,6 +361,24 @@ fn attempt_step<const W: usize, Lv: Level>(
     }
 }
 
+/// `ln x` to about 1e-8 absolute for a positive, normal, finite `x`,
+/// branch-free, for the step controller (see [`rough_exp`]): `x = 2^e m`,
+/// `m ∈ [1, 2)`, `ln m = 2 atanh u`, `u = (m - 1)/(m + 1) ≤ ⅓`, by its
+/// series to `u¹³` (the first omitted term is below 1e-8 at `u = ⅓`).
+#[inline(always)]
+fn rough_ln(x: f64) -> f64 {
+    const TWO52: f64 = 4_503_599_627_370_496.0;
+    let bits = x.to_bits();
+    // The biased exponent as a float: the bits of 2^52 + e_biased.
+    let e = f64::from_bits((bits >> 52) | TWO52.to_bits()) - (TWO52 + 1023.0);
+    let m = f64::from_bits((bits & 0x000f_ffff_ffff_ffff) | 1f64.to_bits());
+    let u = (m - 1.0) / (m + 1.0);
+    let u2 = u * u;
+    let p = (1.0 / 13.0f64).mul_add(u2, 1.0 / 11.0).mul_add(u2, 1.0 / 9.0).mul_add(u2, 1.0 / 7.0);
+    let p = p.mul_add(u2, 1.0 / 5.0).mul_add(u2, 1.0 / 3.0).mul_add(u2, 1.0);
+    e.mul_add(std::f64::consts::LN_2, 2.0 * u * p)
+}
+
 /// `e^y` to about 1e-7 relative for `|y| ≤ 700`, branch-free: the step
 /// controller's ratio needs no more (it is clamped to [0.2, 5] and
 /// multiplied by a safety factor), and it must be cheap for every lane and
@@ -316,14 +386,16 @@ fn attempt_step<const W: usize, Lv: Level>(
 /// `f⁷`, `2^n` in the exponent bits.
 #[inline(always)]
 fn rough_exp(y: f64) -> f64 {
-    let z = (y * std::f64::consts::LOG2_E).clamp(-1000.0, 1000.0);
-    let n = z.round();
+    let z = crate::math::min(crate::math::max(y * std::f64::consts::LOG2_E, -1000.0), 1000.0);
+    let n = z.round_ties_even();
     let f = (z - n) * std::f64::consts::LN_2;
     let mut p: f64 = 1.0 / 5040.0;
     for c in [1.0 / 720.0, 1.0 / 120.0, 1.0 / 24.0, 1.0 / 6.0, 0.5, 1.0, 1.0] {
         p = p.mul_add(f, c);
     }
-    p * f64::from_bits(((n as i64 + 1023) as u64) << 52)
+    // 2^n from the bits of 2^52 + n + 1023, whose low 11 bits are n + 1023
+    // (in [23, 2023]): a shift, where `n as i64` has no AVX2 instruction.
+    p * f64::from_bits((n + (1023.0 + 4_503_599_627_370_496.0)).to_bits() << 52)
 }
 
 /// `out = x + h Σ_{j<J} a_j k_j` per lane, in one pass over the state
@@ -351,6 +423,19 @@ fn combine<const W: usize, const J: usize>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_error_floor_is_the_log_of_1e_4() {
+        assert!((LN_ERR_FLOOR - 1e-4f64.ln()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn the_rough_logarithm_is_within_2e_7() {
+        for i in -3000..=3000 {
+            let x = 10f64.powf(i as f64 * 0.1);
+            assert!((rough_ln(x) - x.ln()).abs() < 2e-7, "{x}: {} against {}", rough_ln(x), x.ln());
+        }
+    }
 
     #[test]
     fn the_rough_exponential_is_within_1e_7() {

@@ -12,15 +12,18 @@
 //! where evaluating every tone at every stage would cost five times as
 //! much. An accepted step makes its end the next start; every
 //! [`EXACT_EVERY`] attempts the phasors are evaluated anew with `sin_cos`.
-//! Bumps are evaluated exactly at every stage, per lane, while a pad is
-//! within their reach of the step's span.
+//! Bumps are evaluated exactly at the step's end too (height, rate and
+//! acceleration, per lane, while a pad is within their reach of the step's
+//! span) and interpolated with the tones: the step is bounded to σ/8 of
+//! travel, where the interpolation's error is below 2e-9 of the bump's
+//! height (`15 (σ/8)⁶ / (46080 σ⁶)`).
 
 use super::disk::PadFactors;
 use super::step::DiskSoa;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
 
 /// The largest tone angle per step (rad): it bounds the step, so that the
-/// Taylor series below are exact to about 1e-17 and the interpolation
+/// Taylor series below are exact to about 4e-20 and the interpolation
 /// inside a step to 5e-9 of a tone's amplitude; the fastest tone has at
 /// least 25 steps per period.
 pub(super) const MAX_ANGLE: f64 = 0.25;
@@ -32,20 +35,18 @@ pub(super) const EXACT_EVERY: u64 = 512;
 pub(super) const STEPS_PER_SIGMA: f64 = 8.0;
 
 /// `(cos θ, sin θ)` for `|θ| ≤ MAX_ANGLE` from their Taylor series to the
-/// 14th and 15th power (the first omitted terms are below 1.2e-17 there).
+/// 12th and 13th power (the first omitted terms are below 4.3e-20 there).
 #[inline(always)]
 pub(super) fn small_sin_cos(theta: f64) -> (f64, f64) {
     let x2 = theta * theta;
     // Horner from the highest term: cos = Σ (-1)^n x^{2n}/(2n)!, sin = x Σ (-1)^n x^{2n}/(2n+1)!.
-    let c = (-1.0f64 / 87_178_291_200.0).mul_add(x2, 1.0 / 479_001_600.0);
-    let c = c.mul_add(x2, -1.0 / 3_628_800.0);
+    let c = (1.0f64 / 479_001_600.0).mul_add(x2, -1.0 / 3_628_800.0);
     let c = c.mul_add(x2, 1.0 / 40_320.0);
     let c = c.mul_add(x2, -1.0 / 720.0);
     let c = c.mul_add(x2, 1.0 / 24.0);
     let c = c.mul_add(x2, -0.5);
     let c = c.mul_add(x2, 1.0);
-    let s = (-1.0f64 / 1_307_674_368_000.0).mul_add(x2, 1.0 / 6_227_020_800.0);
-    let s = s.mul_add(x2, -1.0 / 39_916_800.0);
+    let s = (1.0f64 / 6_227_020_800.0).mul_add(x2, -1.0 / 39_916_800.0);
     let s = s.mul_add(x2, 1.0 / 362_880.0);
     let s = s.mul_add(x2, -1.0 / 5_040.0);
     let s = s.mul_add(x2, 1.0 / 120.0);
@@ -66,6 +67,40 @@ struct PadState<const W: usize> {
 
 impl<const W: usize> PadState<W> {
     const ZERO: Self = PadState { z: [[0.0; W]; 3], v: [[0.0; W]; 3], a: [[0.0; W]; 3] };
+}
+
+/// The Hermite data of one step: the values `(p₀, h p₀', h² p₀'', h² p₁'',
+/// h p₁', p₁)` of every pad and lane, and `1 / h` (1/s), computed once per
+/// attempt for the stages inside it.
+#[derive(Clone, Copy)]
+#[repr(align(64))]
+struct Span<const W: usize> {
+    vals: [[[f64; W]; 3]; 6],
+    inv_h: [f64; W],
+}
+
+impl<const W: usize> Span<W> {
+    const ZERO: Self = Span { vals: [[[0.0; W]; 3]; 6], inv_h: [0.0; W] };
+
+    #[inline(always)]
+    fn new(a: &PadState<W>, b: &PadState<W>, h: &[f64; W]) -> Self {
+        let mut s = Self::ZERO;
+        for l in 0..W {
+            s.inv_h[l] = 1.0 / h[l];
+        }
+        for p in 0..3 {
+            for l in 0..W {
+                let (hl, h2) = (h[l], h[l] * h[l]);
+                s.vals[0][p][l] = a.z[p][l];
+                s.vals[1][p][l] = hl * a.v[p][l];
+                s.vals[2][p][l] = h2 * a.a[p][l];
+                s.vals[3][p][l] = h2 * b.a[p][l];
+                s.vals[4][p][l] = hl * b.v[p][l];
+                s.vals[5][p][l] = b.z[p][l];
+            }
+        }
+        s
+    }
 }
 
 /// The quintic Hermite basis at one `τ` and its derivative.
@@ -101,7 +136,7 @@ struct ToneClock<const W: usize> {
     /// Phasor at the lane's step start.
     p_cos: [f64; W],
     p_sin: [f64; W],
-    /// The rotation to the last step end evaluated.
+    /// The phasor at the last step end evaluated.
     end_cos: [f64; W],
     end_sin: [f64; W],
     /// Phase rate `k V` (rad/s), its square negated (the acceleration per
@@ -119,6 +154,8 @@ pub(super) struct DiskClock<const W: usize> {
     /// The tones at the lanes' step starts and at the last step ends evaluated.
     start: PadState<W>,
     end: PadState<W>,
+    /// The step of the last [`Self::at_end`] as Hermite data.
+    span: Span<W>,
     bumps: Option<Box<BumpClock<W>>>,
     /// The longest step each lane's tones allow (s): `MAX_ANGLE / max k V`.
     pub tone_step: [f64; W],
@@ -143,6 +180,7 @@ impl<const W: usize> DiskClock<W> {
             tones: vec![zero; n],
             start: PadState::ZERO,
             end: PadState::ZERO,
+            span: Span::ZERO,
             bumps: BumpClock::new(&surfaces, h_cap),
             tone_step: [h_cap; W],
         };
@@ -156,6 +194,9 @@ impl<const W: usize> DiskClock<W> {
                 d.tone_step[l] = d.tone_step[l].min(MAX_ANGLE / (t.wavenumber * v).abs().max(f64::MIN_POSITIVE));
                 tc.pads.set(l, t, pads);
             }
+        }
+        if let Some(b) = &mut d.bumps {
+            b.update(&[0.0; W]);
         }
         d.exact(&[0.0; W]);
         d
@@ -171,44 +212,10 @@ impl<const W: usize> DiskClock<W> {
                 tc.p_sin[l] = s;
             }
         }
-        self.start = self.project(&[0.0; W], false);
-    }
-
-    /// The tones at `δ` after the step starts, rotated from the phasors
-    /// (`δ ≤ h`, within [`MAX_ANGLE`] of every tone); with `keep`, the
-    /// rotations are kept for [`Self::accept`].
-    #[inline(always)]
-    fn project(&mut self, delta: &[f64; W], keep: bool) -> PadState<W> {
-        let mut out = PadState::ZERO;
-        for tc in &mut self.tones {
-            // Loops over lanes only, each vectorised.
-            let mut rc = [0.0; W];
-            let mut rs = [0.0; W];
-            for l in 0..W {
-                (rc[l], rs[l]) = small_sin_cos(tc.omega[l] * delta[l]);
-            }
-            let mut c = [0.0; W];
-            let mut s = [0.0; W];
-            for l in 0..W {
-                let (pc, ps) = (tc.p_cos[l], tc.p_sin[l]);
-                c[l] = pc.mul_add(rc[l], -(ps * rs[l]));
-                s[l] = ps.mul_add(rc[l], pc * rs[l]);
-            }
-            if keep {
-                tc.end_cos = rc;
-                tc.end_sin = rs;
-            }
-            for p in 0..3 {
-                for l in 0..W {
-                    let f = &tc.pads;
-                    let y = s[l].mul_add(f.h_re[p][l], c[l] * f.h_im[p][l]);
-                    out.z[p][l] += y;
-                    out.a[p][l] = tc.minus_omega2[l].mul_add(y, out.a[p][l]);
-                    out.v[p][l] = c[l].mul_add(f.r_re[p][l], (-s[l]).mul_add(f.r_im[p][l], out.v[p][l]));
-                }
-            }
+        rotate::<W, false>(&mut self.tones, &[0.0; W], &mut self.start);
+        if let Some(b) = &self.bumps {
+            b.add(t, &[0.0; W], &mut self.start);
         }
-        out
     }
 
     /// The disk under the pads at the lanes' step ends `t + h` into `out`
@@ -216,54 +223,40 @@ impl<const W: usize> DiskClock<W> {
     /// [`Self::accept`]).
     #[inline(always)]
     pub(super) fn at_end(&mut self, t: &[f64; W], h: &[f64; W], out: &mut DiskSoa<W>) {
-        self.end = self.project(h, true);
-        let (z, r) = (self.end.z, self.end.v);
-        self.write(t, h, z, r, out);
+        rotate::<W, true>(&mut self.tones, h, &mut self.end);
+        if let Some(b) = &self.bumps {
+            b.add(t, h, &mut self.end);
+        }
+        self.span = Span::new(&self.start, &self.end, h);
+        write(&self.end.z, &self.end.v, out);
     }
 
     /// The disk at `t + τ h`, `0 < τ < 1`, into `out`: the tones
     /// interpolated between the step's start and the end of [`Self::at_end`]
     /// with the basis `(w, dw)` of [`hermite`] at `τ`.
     #[inline(always)]
-    pub(super) fn between(&self, t: &[f64; W], h: &[f64; W], tau: f64, basis: &Basis, out: &mut DiskSoa<W>) {
+    pub(super) fn between(&self, basis: &Basis, out: &mut DiskSoa<W>) {
         let (w, dw) = basis;
         let mut z = [[0.0; W]; 3];
         let mut r = [[0.0; W]; 3];
-        let (a, b) = (&self.start, &self.end);
+        let (vals, inv_h) = (&self.span.vals, &self.span.inv_h);
         for p in 0..3 {
             for l in 0..W {
-                let (hl, h2) = (h[l], h[l] * h[l]);
-                let vals = [a.z[p][l], hl * a.v[p][l], h2 * a.a[p][l], h2 * b.a[p][l], hl * b.v[p][l], b.z[p][l]];
                 let (mut zz, mut rr) = (0.0, 0.0);
                 for k in 0..6 {
-                    zz = w[k].mul_add(vals[k], zz);
-                    rr = dw[k].mul_add(vals[k], rr);
+                    zz = w[k].mul_add(vals[k][p][l], zz);
+                    rr = dw[k].mul_add(vals[k][p][l], rr);
                 }
                 z[p][l] = zz;
-                r[p][l] = rr / hl;
+                r[p][l] = rr * inv_h[l];
             }
         }
-        let delta: [f64; W] = std::array::from_fn(|l| tau * h[l]);
-        self.write(t, &delta, z, r, out);
-    }
-
-    /// The tones' `z`, `r` with the bumps at `t + δ` added, into `out`.
-    #[inline(always)]
-    fn write(&self, t: &[f64; W], delta: &[f64; W], mut z: [[f64; W]; 3], mut r: [[f64; W]; 3], out: &mut DiskSoa<W>) {
-        if let Some(b) = &self.bumps {
-            b.add(t, delta, &mut z, &mut r);
-        }
-        out.z_l = z[0];
-        out.v_l = r[0];
-        out.z_t = z[1];
-        out.v_t = r[1];
-        out.z_tip = z[2];
-        out.v_tip = r[2];
+        write(&z, &r, out);
     }
 
     /// The disk at the step starts `t` into `out`.
-    pub(super) fn at_start(&self, t: &[f64; W], out: &mut DiskSoa<W>) {
-        self.write(t, &[0.0; W], self.start.z, self.start.v, out);
+    pub(super) fn at_start(&self, out: &mut DiskSoa<W>) {
+        write(&self.start.z, &self.start.v, out);
     }
 
     /// Move the lanes with `take[l]` (all bits set) to their step's end
@@ -271,16 +264,22 @@ impl<const W: usize> DiskClock<W> {
     #[inline(always)]
     pub(super) fn accept(&mut self, take: &[u64; W]) {
         use crate::math::lanes::Blend;
+        let (a, b) = (&mut self.start, &self.end);
+        if take.iter().all(|&m| m != 0) {
+            // Every lane accepted (the common case): copies, no blends.
+            for tc in &mut self.tones {
+                tc.p_cos = tc.end_cos;
+                tc.p_sin = tc.end_sin;
+            }
+            *a = *b;
+            return;
+        }
         for tc in &mut self.tones {
             for l in 0..W {
-                let (pc, ps) = (tc.p_cos[l], tc.p_sin[l]);
-                let c = pc.mul_add(tc.end_cos[l], -(ps * tc.end_sin[l]));
-                let s = ps.mul_add(tc.end_cos[l], pc * tc.end_sin[l]);
-                tc.p_cos[l] = f64::blend(c, pc, take[l]);
-                tc.p_sin[l] = f64::blend(s, ps, take[l]);
+                tc.p_cos[l] = f64::blend(tc.end_cos[l], tc.p_cos[l], take[l]);
+                tc.p_sin[l] = f64::blend(tc.end_sin[l], tc.p_sin[l], take[l]);
             }
         }
-        let (a, b) = (&mut self.start, &self.end);
         for p in 0..3 {
             for l in 0..W {
                 a.z[p][l] = f64::blend(b.z[p][l], a.z[p][l], take[l]);
@@ -298,6 +297,45 @@ impl<const W: usize> DiskClock<W> {
             b.bound(h);
         }
     }
+}
+
+/// The tones at `δ` after the lanes' step starts into `out` (heights,
+/// rates, accelerations), rotated from the phasors (`δ` within
+/// [`MAX_ANGLE`] of every tone); with `KEEP`, the rotated phasors are kept
+/// for [`DiskClock::accept`]. One loop over lanes per tone, vectorised.
+#[inline(always)]
+fn rotate<const W: usize, const KEEP: bool>(tones: &mut [ToneClock<W>], delta: &[f64; W], out: &mut PadState<W>) {
+    *out = PadState::ZERO;
+    for tc in tones {
+        for l in 0..W {
+            let (rc, rs) = small_sin_cos(tc.omega[l] * delta[l]);
+            let (pc, ps) = (tc.p_cos[l], tc.p_sin[l]);
+            let c = pc.mul_add(rc, -(ps * rs));
+            let s = ps.mul_add(rc, pc * rs);
+            if KEEP {
+                tc.end_cos[l] = c;
+                tc.end_sin[l] = s;
+            }
+            let f = &tc.pads;
+            for p in 0..3 {
+                let y = s.mul_add(f.h_re[p][l], c * f.h_im[p][l]);
+                out.z[p][l] += y;
+                out.a[p][l] = tc.minus_omega2[l].mul_add(y, out.a[p][l]);
+                out.v[p][l] = c.mul_add(f.r_re[p][l], (-s).mul_add(f.r_im[p][l], out.v[p][l]));
+            }
+        }
+    }
+}
+
+/// Heights `z` (m) and rates `r` (m/s) of the three pads into `out`.
+#[inline(always)]
+fn write<const W: usize>(z: &[[f64; W]; 3], r: &[[f64; W]; 3], out: &mut DiskSoa<W>) {
+    out.z_l = z[0];
+    out.v_l = r[0];
+    out.z_t = z[1];
+    out.v_t = r[1];
+    out.z_tip = z[2];
+    out.v_tip = r[2];
 }
 
 /// The bumps of a batch whose lanes keep their own times. Per pad and lane
@@ -401,23 +439,26 @@ impl<const W: usize> BumpClock<W> {
         }
     }
 
-    /// Add the bumps in the windows at `t + δ` to `z` and `r` (m, m/s).
+    /// Add the bumps in the windows at `t + δ` to the heights, rates and
+    /// accelerations of `at` (m, m/s, m/s²).
     #[inline(always)]
-    fn add(&self, t: &[f64; W], delta: &[f64; W], z: &mut [[f64; W]; 3], r: &mut [[f64; W]; 3]) {
+    fn add(&self, t: &[f64; W], delta: &[f64; W], at: &mut PadState<W>) {
         if !self.occupied {
             return;
         }
         for l in 0..W {
+            let v = self.velocity[l];
             for p in 0..3 {
                 let (first, next) = self.window[p][l];
                 if first == next {
                     continue;
                 }
-                let xi = self.velocity[l] * (t[l] + delta[l]) + self.pad_s[p][l];
+                let xi = v * (t[l] + delta[l]) + self.pad_s[p][l];
                 for b in &self.bumps[l][first..next] {
-                    let (hb, dh) = b.eval(xi);
-                    z[p][l] += hb;
-                    r[p][l] += self.velocity[l] * dh;
+                    let (hb, dh, d2h) = b.eval2(xi);
+                    at.z[p][l] += hb;
+                    at.v[p][l] += v * dh;
+                    at.a[p][l] += v * v * d2h;
                 }
             }
         }
@@ -471,7 +512,7 @@ mod interpolation {
         let amplitude: f64 = disk.tones.iter().map(|t| t.amplitude).sum();
         let rate: f64 = disk.tones.iter().map(|t| t.amplitude * t.wavenumber * pads.velocity).sum();
         for tau in [0.2, 0.3, 0.8, 8.0 / 9.0] {
-            clock.between(&t, &h, tau, &hermite(tau), &mut out);
+            clock.between(&hermite(tau), &mut out);
             for l in 0..W {
                 let theta = MAX_ANGLE * h[l] / clock.tone_step[l];
                 let want = disk.input(&pads, t[l] + tau * h[l]);

@@ -157,13 +157,20 @@ pub struct Lane<'a> {
     pub start: InitialState,
     /// The run's sensor noise.
     pub noise: &'a mut SensorNoise,
+    /// The longest step (s) the adaptive integrator's pair is stable at for
+    /// this run's linearised modes ([`crate::integrate::Margin::stable_step`]).
+    pub stable_step: f64,
 }
 
 impl<'a> Lane<'a> {
     /// Run `model` with noise `noise`, starting where `num` says
     /// ([`Numerics::start_of`]).
     pub fn new(model: &'a RunModel, noise: &'a mut SensorNoise, num: &Numerics) -> Self {
-        Lane { start: num.start_of(model), model, noise }
+        if num.fixed_step().is_some() {
+            return Lane { start: num.start_of(model), model, noise, stable_step: f64::INFINITY };
+        }
+        let m = crate::integrate::margin(model);
+        Lane { start: num.initial_state(model, &m), model, noise, stable_step: m.stable_step }
     }
 }
 
