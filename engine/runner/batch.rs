@@ -57,6 +57,17 @@ pub fn simulate_runs<O: StepObserver>(
         .collect()
 }
 
+/// Runs in one batch of the adaptive kernel, whose lanes take the next run
+/// when theirs ends (docs/model.md §9): 16 batches per thread of the `runs`,
+/// at least one run per lane and at most 256. Longer batches leave fewer
+/// lanes idle at their end, while the last runs finish (about 1.5 runs'
+/// time per batch); enough batches keep every thread busy. The rows do not
+/// depend on it.
+fn refill_batch(runs: usize, lanes: usize, threads: usize) -> usize {
+    let per = runs.div_ceil(16 * threads.max(1)).div_ceil(lanes);
+    per.clamp(1, 256) * lanes
+}
+
 /// Prepare run `id` of `sampler` (`closed_loop = false`: its open-loop twin).
 pub fn prepare(sampler: &Sampler, id: u64, closed_loop: bool) -> Result<PreparedRun, RunError> {
     sampler.prepare(id, closed_loop).map_err(|source| RunError::Design { run_id: id, source })
@@ -85,8 +96,12 @@ pub fn simulate_with(
 ) -> Result<Vec<RunRow>, RunError> {
     let st = sampler.study();
     let num = st.numerics();
+    let batch = match num.fixed_step() {
+        Some(_) => width.lanes(),
+        None => refill_batch(indices.len(), width.lanes(), rayon::current_num_threads()),
+    };
     let batches: Vec<Result<Vec<RunRow>, RunError>> = indices
-        .par_chunks(width.lanes())
+        .par_chunks(batch)
         .map(|chunk| {
             let mut closed: Vec<PreparedRun> = chunk.iter().map(|&i| prepare(i)).collect::<Result<_, _>>()?;
             // The open-loop twin is the same prepared run with the controller

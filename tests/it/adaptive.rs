@@ -44,8 +44,20 @@ fn rows_do_not_depend_on_the_lane_width_or_the_kernel_level() {
     for width in [LaneWidth::W1, LaneWidth::W8] {
         assert!(rows(width) == four, "{width} lanes against 4");
     }
-    // The baseline level against the process's own, on four lanes.
+    // All twelve runs through four refilled lanes (a lane whose run ends
+    // takes the next), against four lanes at a time.
     let num = study.numerics();
+    let mut runs: Vec<_> = ids.iter().map(|&id| sampler.prepare(id, true).unwrap()).collect();
+    let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane::new(&r.model, &mut r.noise, &num)).collect();
+    let refilled: Vec<_> = simulate_lanes_at::<4, _>(Isa::active(), &mut lanes, &num, &mut NoTrace)
+        .into_iter()
+        .zip(&runs)
+        .map(|(s, r)| s.with_stability(&cfp_mc::integrate::margin(&r.model).stability(0.0)))
+        .collect();
+    let batched: Vec<_> =
+        simulate_ids(&sampler, &ids, LaneWidth::W4, &AtomicU64::new(0)).unwrap().into_iter().map(|r| r.stats).collect();
+    assert_eq!(format!("{refilled:?}"), format!("{batched:?}"), "refilled lanes against batches of four");
+    // The baseline level against the process's own, on four lanes.
     let mut runs: Vec<_> = (0..4).map(|id| sampler.prepare(id, true).unwrap()).collect();
     let at = |isa: Isa, runs: &mut Vec<cfp_mc::study::PreparedRun>| {
         let mut lanes: Vec<Lane> = runs.iter_mut().map(|r| Lane::new(&r.model, &mut r.noise, &num)).collect();

@@ -21,7 +21,7 @@
 use super::clock::{hermite, Basis, DiskClock, EXACT_EVERY};
 use super::level::Level;
 use super::observe::{self, trace_row};
-use super::params::{padded, Params};
+use super::params::Params;
 use super::state::{sound, Aligned, AuxSoa, LaneMask, State};
 use super::step::DiskSoa;
 use super::Lane;
@@ -104,9 +104,14 @@ fn sample<const W: usize>(par: &Params<W>, l: usize, x: &State<W>, aux: &AuxSoa<
     observe::sample::<W, false>(par, l, x, aux, &[0.0; W])
 }
 
-/// Run `lanes` with the adaptive method under `tol` to the end of `num`,
-/// with `observer` at every accepted step's end; statistics in lane order. The loop must be continuous
-/// and noiseless (validated: `[study] integrator`).
+/// Run `lanes` (any number) with the adaptive method under `tol` to the end
+/// of `num`, `W` at a time: a lane whose run ends takes the next run
+/// (refill), so that no lane idles while runs wait. `observer` sees every
+/// accepted step's end, by the run's index in `lanes`; statistics in the
+/// order of `lanes`. A run's row depends on that run only (each lane keeps
+/// its own time, step, counters and exact-phasor instants), not on the
+/// lane or batch it ran in. The loop must be continuous and noiseless
+/// (validated: `[study] integrator`).
 #[inline(always)]
 pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     lv: Lv,
@@ -116,65 +121,56 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     observer: &mut O,
 ) -> Vec<RunStats> {
     let n = lanes.len();
-    let par = Params::<W>::new(lanes);
+    let mut par = Params::<W>::refilled(lanes);
     debug_assert!(par.digital_loop.is_none(), "the adaptive kernel runs the continuous loop");
-    let models = padded::<W>(lanes);
+    let tones = lanes.iter().map(|l| l.model.disk.tones.len()).max().unwrap_or(0);
+    let bumps = lanes.iter().any(|l| !l.model.disk.bumps.is_empty());
     let mut dp = DpLanes {
         x: Aligned([[0.0; W]; STATES]),
         k: Aligned([[[0.0; W]; STATES]; S]),
         stage: Aligned([[0.0; W]; STATES]),
         aux: AuxSoa::zeroed(),
         d: DiskInput::zeroed(),
-        disk: DiskClock::new(models.map(|m| (&m.disk, &m.pads)), MAX_STEP),
+        disk: DiskClock::new(tones, bumps, MAX_STEP),
         t: [0.0; W],
         h: [FIRST_STEP; W],
         ln_err_prev: [LN_ERR_FLOOR; W],
         basis: DP54.c.map(hermite),
     };
-    for l in 0..W {
-        let x0 = &lanes[l.min(n - 1)].start.x;
-        for i in 0..STATES {
-            dp.x.0[i][l] = x0[i];
-        }
-    }
     let (t_end, settle) = (num.end(), num.settle_time());
-    let cap: [f64; W] = std::array::from_fn(|l| STABLE_FRACTION * lanes[l.min(n - 1)].stable_step);
-    let zero = [0.0; W];
-    dp.disk.at_start(&mut dp.d);
-    fade_in(&mut dp.d, num, &zero, &zero);
-    par.rhs(lv, &dp.x.0, &dp.d, &zero, &mut dp.k.0[0], &mut dp.aux);
-    let mut mask = LaneMask::<W>::first(n);
-    let mut stats = [FlightAccumulator::default(); W];
-    for l in 0..n {
-        stats[l].watch(0.0, par.plant.contact.h_contact[l] - dp.aux.h[l]);
-        if settle <= 0.0 {
-            stats[l].add(&sample(&par, l, &dp.x.0, &dp.aux), 0.0);
-        }
+    let mut slots = Slots::<W>::new();
+    let mut mask = LaneMask::<W>::first(0);
+    let mut results: Vec<Option<RunStats>> = vec![None; n];
+    // Padding lanes (fewer runs than lanes) hold the last run, never active.
+    for l in 0..W {
+        load(l, l.min(n - 1), lanes, &mut par, &mut dp, &mut slots);
     }
-    for l in 0..n {
-        if !sound(&dp.x.0, &dp.aux, l) {
-            mask.active[l] = false;
-            mask.stopped_at[l] = 0.0;
-        } else if O::ACTIVE {
-            observer.observe(l, 0, &trace_row(&par, l, 0.0, &dp.x.0, &dp.aux, &dp.d));
-        }
+    prime(lv, &[true; W], num, &par, &mut dp);
+    let mut next = n.min(W);
+    for l in 0..n.min(W) {
+        start(l, settle, &par, &mut dp, &mut slots, &mut mask, observer);
     }
-    let mut attempt = 0u64;
-    // Accepted steps per lane (a trace numbers its rows by them), and rejected attempts.
-    let mut accepted = [0u64; W];
-    let mut rejected = [0u64; W];
     loop {
         let running: [bool; W] = std::array::from_fn(|l| mask.active[l] & (dp.t[l] < t_end));
         if !running.iter().any(|&r| r) {
             break;
         }
-        if attempt > 0 && attempt.is_multiple_of(EXACT_EVERY) {
-            dp.disk.exact(&dp.t);
+        let due: [bool; W] = std::array::from_fn(|l| running[l] & (slots.attempts[l] >= EXACT_EVERY));
+        if due.iter().any(|&d| d) {
+            dp.disk.exact(&dp.t, &due);
+            for l in 0..W {
+                if due[l] {
+                    slots.attempts[l] = 0;
+                }
+            }
         }
-        attempt += 1;
+        for l in 0..W {
+            slots.attempts[l] += 1;
+        }
         // This attempt's step per lane, and whether it lands on the settling
         // time or the end.
-        let mut hs: [f64; W] = std::array::from_fn(|l| dp.h[l].min(MAX_STEP).min(dp.disk.tone_step[l]).min(cap[l]));
+        let mut hs: [f64; W] =
+            std::array::from_fn(|l| dp.h[l].min(MAX_STEP).min(dp.disk.tone_step[l]).min(slots.cap[l]));
         dp.disk.prepare(&dp.t, &mut hs);
         let mut land = [f64::NAN; W];
         for l in 0..W {
@@ -209,7 +205,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         let take = control(&mut dp, &hs, &land, &running, &err2, &bad);
         for l in 0..W {
             if running[l] & (take[l] == 0) {
-                rejected[l] += 1;
+                slots.rejected[l] += 1;
                 if hs[l] < SMALLEST_STEP {
                     mask.active[l] = false;
                     mask.stopped_at[l] = dp.t[l];
@@ -233,12 +229,12 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
                 }
             }
         }
-        for l in 0..n {
+        for l in 0..W {
             if take[l] == 0 {
                 continue;
             }
             let t_new = if land[l].is_nan() { dp.t[l] + hs[l] } else { land[l] };
-            accepted[l] += 1;
+            slots.accepted[l] += 1;
             dp.t[l] = t_new;
             if !sound(&dp.x.0, &dp.aux, l) {
                 mask.active[l] = false;
@@ -246,25 +242,160 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
                 continue;
             }
             if O::ACTIVE {
-                observer.observe(l, accepted[l], &trace_row(&par, l, t_new, &dp.x.0, &dp.aux, &dp.d));
+                observer.observe(slots.run[l], slots.accepted[l], &trace_row(&par, l, t_new, &dp.x.0, &dp.aux, &dp.d));
             }
             let s = sample(&par, l, &dp.x.0, &dp.aux);
-            stats[l].watch(t_new, s.penetration);
+            slots.stats[l].watch(t_new, s.penetration);
             if t_new >= settle {
-                stats[l].add(&s, if t_new > settle { hs[l] } else { 0.0 });
+                slots.stats[l].add(&s, if t_new > settle { hs[l] } else { 0.0 });
+            }
+        }
+        // Lanes whose run has ended hand in its row and take the next run.
+        let mut fresh = [false; W];
+        for l in 0..W {
+            let ended = slots.live[l] & !(mask.active[l] & (dp.t[l] < t_end));
+            if !ended {
+                continue;
+            }
+            results[slots.run[l]] = Some(slots.finish(l, &par, &mask));
+            slots.live[l] = false;
+            if next < n {
+                load(l, next, lanes, &mut par, &mut dp, &mut slots);
+                fresh[l] = true;
+                next += 1;
+            }
+        }
+        if fresh.iter().any(|&f| f) {
+            prime(lv, &fresh, num, &par, &mut dp);
+            for l in 0..W {
+                if fresh[l] {
+                    start(l, settle, &par, &mut dp, &mut slots, &mut mask, observer);
+                }
             }
         }
     }
-    (0..n)
-        .map(|l| {
-            let at = (!mask.stopped_at[l].is_nan()).then_some(mask.stopped_at[l]);
-            stats[l].finish(par.fh0_design[l], par.closed[l], at).with_adaptive_steps(
-                accepted[l],
-                rejected[l],
-                S as u64,
-            )
-        })
-        .collect()
+    for l in 0..W {
+        if slots.live[l] {
+            results[slots.run[l]] = Some(slots.finish(l, &par, &mask));
+        }
+    }
+    results.into_iter().map(|r| r.expect("every run ran")).collect()
+}
+
+/// What each lane keeps of the run it holds besides the state.
+struct Slots<const W: usize> {
+    /// The run's index in the batch's lanes, and whether it still runs or
+    /// awaits its row.
+    run: [usize; W],
+    live: [bool; W],
+    /// Attempts since the last exact phasors, accepted steps (a trace
+    /// numbers its rows by them), rejected attempts.
+    attempts: [u64; W],
+    accepted: [u64; W],
+    rejected: [u64; W],
+    /// The run's step bound ([`STABLE_FRACTION`] of its stable step, s).
+    cap: [f64; W],
+    stats: [FlightAccumulator; W],
+}
+
+impl<const W: usize> Slots<W> {
+    fn new() -> Self {
+        Slots {
+            run: [0; W],
+            live: [false; W],
+            attempts: [0; W],
+            accepted: [0; W],
+            rejected: [0; W],
+            cap: [f64::INFINITY; W],
+            stats: [FlightAccumulator::default(); W],
+        }
+    }
+
+    /// The row of lane `l`'s run.
+    fn finish(&self, l: usize, par: &Params<W>, mask: &LaneMask<W>) -> RunStats {
+        let at = (!mask.stopped_at[l].is_nan()).then_some(mask.stopped_at[l]);
+        self.stats[l].finish(par.fh0_design[l], par.closed[l], at).with_adaptive_steps(
+            self.accepted[l],
+            self.rejected[l],
+            S as u64,
+        )
+    }
+}
+
+/// Lane `l` takes run `j` of `lanes` at its time 0: its problem, disk and
+/// state; [`prime`] then gives its phasors, first derivative and side
+/// outputs.
+#[inline(always)]
+fn load<const W: usize>(
+    l: usize,
+    j: usize,
+    lanes: &[Lane<'_>],
+    par: &mut Params<W>,
+    dp: &mut DpLanes<W>,
+    slots: &mut Slots<W>,
+) {
+    let lane = &lanes[j];
+    par.set_lane(l, lane);
+    dp.t[l] = 0.0;
+    dp.h[l] = FIRST_STEP;
+    dp.ln_err_prev[l] = LN_ERR_FLOOR;
+    dp.disk.set_lane(l, (&lane.model.disk, &lane.model.pads), &dp.t);
+    for i in 0..STATES {
+        dp.x.0[i][l] = lane.start.x[i];
+    }
+    slots.run[l] = j;
+    slots.attempts[l] = 0;
+    slots.accepted[l] = 0;
+    slots.rejected[l] = 0;
+    slots.cap[l] = STABLE_FRACTION * lane.stable_step;
+    slots.stats[l] = FlightAccumulator::default();
+}
+
+/// The lanes `fresh`, just loaded ([`load`]), at their time 0: exact
+/// phasors, and the derivative and side outputs there (evaluated for every
+/// lane, kept for `fresh`; the other lanes' side outputs and disk input are
+/// not read again before the next attempt writes them).
+#[inline(always)]
+fn prime<const W: usize, Lv: Level>(lv: Lv, fresh: &[bool; W], num: &Numerics, par: &Params<W>, dp: &mut DpLanes<W>) {
+    dp.disk.exact(&dp.t, fresh);
+    let zero = [0.0; W];
+    dp.disk.at_start(&mut dp.d);
+    fade_in(&mut dp.d, num, &dp.t, &zero);
+    let mut k0 = [[0.0; W]; STATES];
+    par.rhs(lv, &dp.x.0, &dp.d, &zero, &mut k0, &mut dp.aux);
+    for i in 0..STATES {
+        for l in 0..W {
+            if fresh[l] {
+                dp.k.0[0][i][l] = k0[i][l];
+            }
+        }
+    }
+}
+
+/// Lane `l`, just loaded ([`load`]), starts: its first sample, and it runs
+/// unless its start is not sound.
+#[inline(always)]
+fn start<const W: usize, O: StepObserver>(
+    l: usize,
+    settle: f64,
+    par: &Params<W>,
+    dp: &mut DpLanes<W>,
+    slots: &mut Slots<W>,
+    mask: &mut LaneMask<W>,
+    observer: &mut O,
+) {
+    slots.live[l] = true;
+    slots.stats[l].watch(0.0, par.plant.contact.h_contact[l] - dp.aux.h[l]);
+    if settle <= 0.0 {
+        slots.stats[l].add(&sample(par, l, &dp.x.0, &dp.aux), 0.0);
+    }
+    mask.stopped_at[l] = f64::NAN;
+    mask.active[l] = sound(&dp.x.0, &dp.aux, l);
+    if !mask.active[l] {
+        mask.stopped_at[l] = 0.0;
+    } else if O::ACTIVE {
+        observer.observe(slots.run[l], 0, &trace_row(par, l, 0.0, &dp.x.0, &dp.aux, &dp.d));
+    }
 }
 
 /// The step controller of every lane at once, branch-free: whether each

@@ -159,13 +159,15 @@ pub(super) struct DiskClock<const W: usize> {
     bumps: Option<Box<BumpClock<W>>>,
     /// The longest step each lane's tones allow (s): `MAX_ANGLE / max k V`.
     pub tone_step: [f64; W],
+    /// The longest step of any lane (s).
+    h_cap: f64,
 }
 
 impl<const W: usize> DiskClock<W> {
-    /// The disks and pad geometries of a batch's lanes, with steps of at
-    /// most `h_cap` (s).
-    pub(super) fn new(surfaces: [(&DiskProfile, &PadGeometry); W], h_cap: f64) -> Self {
-        let n = surfaces.iter().map(|(d, _)| d.tones.len()).max().unwrap_or(0);
+    /// A batch's disk for runs of up to `tones` tones, with bumps if
+    /// `bumps`, and steps of at most `h_cap` (s); no lane is set yet
+    /// ([`Self::set_lane`]).
+    pub(super) fn new(tones: usize, bumps: bool, h_cap: f64) -> Self {
         let zero = ToneClock {
             p_cos: [1.0; W],
             p_sin: [0.0; W],
@@ -176,45 +178,71 @@ impl<const W: usize> DiskClock<W> {
             phase0: [0.0; W],
             pads: PadFactors::ZERO,
         };
-        let mut d = DiskClock {
-            tones: vec![zero; n],
+        DiskClock {
+            tones: vec![zero; tones],
             start: PadState::ZERO,
             end: PadState::ZERO,
             span: Span::ZERO,
-            bumps: BumpClock::new(&surfaces, h_cap),
+            bumps: bumps.then(|| BumpClock::new(h_cap)),
             tone_step: [h_cap; W],
-        };
-        for (l, (disk, pads)) in surfaces.iter().enumerate() {
-            let v = pads.velocity;
-            for (j, t) in disk.tones.iter().enumerate() {
-                let tc = &mut d.tones[j];
+            h_cap,
+        }
+    }
+
+    /// Lane `l` runs over `disk` under `pads` from its time 0; `t` are the
+    /// lanes' times (s, `t[l] = 0`). Its phasors and start follow from
+    /// [`Self::exact`] with the lane due. The disk must have at most the
+    /// tones [`Self::new`] was given, and no bumps if it was given none.
+    pub(super) fn set_lane(&mut self, l: usize, (disk, pads): (&DiskProfile, &PadGeometry), t: &[f64; W]) {
+        assert!(disk.tones.len() <= self.tones.len(), "a lane's tones fit the batch");
+        let v = pads.velocity;
+        for (j, tc) in self.tones.iter_mut().enumerate() {
+            tc.pads.clear(l);
+            tc.omega[l] = 0.0;
+            tc.minus_omega2[l] = 0.0;
+            tc.phase0[l] = 0.0;
+            if let Some(t) = disk.tones.get(j) {
                 tc.omega[l] = t.wavenumber * v;
                 tc.minus_omega2[l] = -(t.wavenumber * v) * (t.wavenumber * v);
                 tc.phase0[l] = t.phase;
-                d.tone_step[l] = d.tone_step[l].min(MAX_ANGLE / (t.wavenumber * v).abs().max(f64::MIN_POSITIVE));
                 tc.pads.set(l, t, pads);
             }
         }
-        if let Some(b) = &mut d.bumps {
-            b.update(&[0.0; W]);
+        self.tone_step[l] = self.h_cap;
+        for t in &disk.tones {
+            self.tone_step[l] = self.tone_step[l].min(MAX_ANGLE / (t.wavenumber * v).abs().max(f64::MIN_POSITIVE));
         }
-        d.exact(&[0.0; W]);
-        d
+        match &mut self.bumps {
+            Some(b) => b.set_lane(l, disk, pads, t),
+            None => assert!(disk.bumps.is_empty(), "a lane's bumps fit the batch"),
+        }
     }
 
-    /// Phasors from `sin_cos` at the lanes' times `t` (s), and the step
-    /// starts' heights, rates and accelerations from them.
-    pub(super) fn exact(&mut self, t: &[f64; W]) {
+    /// Phasors from `sin_cos` at the times `t` (s) of the lanes `due`, and
+    /// their step starts' heights, rates and accelerations from them.
+    pub(super) fn exact(&mut self, t: &[f64; W], due: &[bool; W]) {
         for tc in &mut self.tones {
             for l in 0..W {
-                let (s, c) = tc.omega[l].mul_add(t[l], tc.phase0[l]).sin_cos();
-                tc.p_cos[l] = c;
-                tc.p_sin[l] = s;
+                if due[l] {
+                    let (s, c) = tc.omega[l].mul_add(t[l], tc.phase0[l]).sin_cos();
+                    tc.p_cos[l] = c;
+                    tc.p_sin[l] = s;
+                }
             }
         }
-        rotate::<W, false>(&mut self.tones, &[0.0; W], &mut self.start);
+        let mut at = PadState::ZERO;
+        rotate::<W, false>(&mut self.tones, &[0.0; W], &mut at);
         if let Some(b) = &self.bumps {
-            b.add(t, &[0.0; W], &mut self.start);
+            b.add(t, &[0.0; W], &mut at);
+        }
+        for p in 0..3 {
+            for l in 0..W {
+                if due[l] {
+                    self.start.z[p][l] = at.z[p][l];
+                    self.start.v[p][l] = at.v[p][l];
+                    self.start.a[p][l] = at.a[p][l];
+                }
+            }
         }
     }
 
@@ -359,12 +387,9 @@ struct BumpClock<const W: usize> {
 }
 
 impl<const W: usize> BumpClock<W> {
-    fn new(surfaces: &[(&DiskProfile, &PadGeometry); W], h_cap: f64) -> Option<Box<Self>> {
-        if surfaces.iter().all(|(d, _)| d.bumps.is_empty()) {
-            return None;
-        }
-        let mut b = Box::new(BumpClock {
-            bumps: Vec::with_capacity(W),
+    fn new(h_cap: f64) -> Box<Self> {
+        Box::new(BumpClock {
+            bumps: vec![Vec::new(); W],
             window: [[(0, 0); W]; 3],
             pad_s: [[0.0; W]; 3],
             velocity: [0.0; W],
@@ -372,15 +397,21 @@ impl<const W: usize> BumpClock<W> {
             recheck: [f64::NEG_INFINITY; W],
             bound: [f64::INFINITY; W],
             occupied: false,
-        });
-        for (l, (disk, pads)) in surfaces.iter().enumerate() {
-            b.velocity[l] = pads.velocity;
-            for (p, s) in super::disk::pad_offsets(pads).into_iter().enumerate() {
-                b.pad_s[p][l] = s;
-            }
-            b.bumps.push(super::disk::by_reach_start(&disk.bumps));
+        })
+    }
+
+    /// Lane `l` meets the bumps of `disk` under `pads` from its time 0 (`t`
+    /// the lanes' times, s).
+    fn set_lane(&mut self, l: usize, disk: &DiskProfile, pads: &PadGeometry, t: &[f64; W]) {
+        self.velocity[l] = pads.velocity;
+        for (p, s) in super::disk::pad_offsets(pads).into_iter().enumerate() {
+            self.pad_s[p][l] = s;
+            self.window[p][l] = (0, 0);
         }
-        Some(b)
+        self.bumps[l] = super::disk::by_reach_start(&disk.bumps);
+        self.recheck[l] = f64::NEG_INFINITY;
+        self.bound[l] = f64::INFINITY;
+        self.update(t);
     }
 
     /// Windows for step starts `t`: the lanes due for a look move theirs,
@@ -500,9 +531,12 @@ mod interpolation {
             })
             .collect();
         let disk = DiskProfile { tones, bumps: Vec::new() };
-        let mut clock = DiskClock::<W>::new([(&disk, &pads); W], 1e-6);
+        let mut clock = DiskClock::<W>::new(disk.tones.len(), false, 1e-6);
+        for l in 0..W {
+            clock.set_lane(l, (&disk, &pads), &[0.0; W]);
+        }
         let t = [0.0, 1e-6, 2.5e-5, 3e-4];
-        clock.exact(&t);
+        clock.exact(&t, &[true; W]);
         let h: [f64; W] = std::array::from_fn(|l| clock.tone_step[l] * (0.25 + 0.25 * l as f64));
         let mut out: DiskSoa<W> = crate::model::plant::DiskInput::zeroed();
         clock.at_end(&t, &h, &mut out);

@@ -40,6 +40,16 @@ impl<const W: usize> PadFactors<W> {
     pub(super) const ZERO: Self =
         PadFactors { h_re: [[0.0; W]; 3], h_im: [[0.0; W]; 3], r_re: [[0.0; W]; 3], r_im: [[0.0; W]; 3] };
 
+    /// Lane `l` without the tone.
+    pub(super) fn clear(&mut self, l: usize) {
+        for p in 0..3 {
+            self.h_re[p][l] = 0.0;
+            self.h_im[p][l] = 0.0;
+            self.r_re[p][l] = 0.0;
+            self.r_im[p][l] = 0.0;
+        }
+    }
+
     /// Lane `l`'s factors of `tone` under `pads`.
     pub(super) fn set(&mut self, l: usize, tone: &crate::disk::Tone, pads: &PadGeometry) {
         let (k, v) = (tone.wavenumber, pads.velocity);

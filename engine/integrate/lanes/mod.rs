@@ -217,10 +217,11 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
 ) -> Vec<RunStats> {
     debug_assert!(Lv::ISA.supported());
     let n = lanes.len();
-    assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     if let Integrator::Adaptive(tol) = num.integrator {
+        assert!(n > 0, "at least one lane");
         return adaptive::kernel::<W, O, Lv>(lv, lanes, num, &tol, observer);
     }
+    assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let mut par = Params::<W>::new(lanes);
     let mut rk = Rk4Lanes::<W>::new(lanes, num);
     let mut mask = LaneMask::<W>::first(n);

@@ -108,14 +108,31 @@ impl<const W: usize> Params<W> {
             models.iter().all(|m| m.digital_loop == par.digital_loop),
             "the lanes of a batch share their [loop] (a sample boundary is one step for all)"
         );
-        for (l, m) in models.iter().enumerate() {
-            LoopState::set(&mut par.held, l, &lanes[l.min(lanes.len() - 1)].start.held);
-            Plant::set(&mut par.plant, l, &m.plant);
-            Controller::set(&mut par.ctrl, l, m.controller.as_ref().unwrap_or(&idle_controller()));
-            par.closed[l] = m.controller.is_some();
-            par.fh0_design[l] = m.fh0_design;
+        for l in 0..W {
+            par.set_lane(l, &lanes[l.min(lanes.len() - 1)]);
         }
         par
+    }
+
+    /// [`Self::new`] for the first `W` of `lanes`, with the copy of the
+    /// right-hand side chosen for all of them: the batch's lanes are
+    /// refilled from the rest ([`Self::set_lane`]).
+    pub fn refilled(lanes: &[Lane<'_>]) -> Self {
+        let mut par = Self::new(&lanes[..lanes.len().min(W)]);
+        let models: Vec<&RunModel> = lanes.iter().map(|l| l.model).collect();
+        par.copy = RhsCopy::of(&models);
+        par
+    }
+
+    /// Lane `l` runs `lane` from now on.
+    #[inline(always)]
+    pub fn set_lane(&mut self, l: usize, lane: &Lane<'_>) {
+        let m = lane.model;
+        LoopState::set(&mut self.held, l, &lane.start.held);
+        Plant::set(&mut self.plant, l, &m.plant);
+        Controller::set(&mut self.ctrl, l, m.controller.as_ref().unwrap_or(&idle_controller()));
+        self.closed[l] = m.controller.is_some();
+        self.fh0_design[l] = m.fh0_design;
     }
 
     /// `dx/dt` of every lane at disk `d` with noise `w`: the per-lane formula of
