@@ -158,14 +158,9 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         let due: [bool; W] = std::array::from_fn(|l| running[l] & (slots.attempts[l] >= EXACT_EVERY));
         if due.iter().any(|&d| d) {
             dp.disk.exact(&dp.t, &due);
-            for l in 0..W {
-                if due[l] {
-                    slots.attempts[l] = 0;
-                }
-            }
         }
         for l in 0..W {
-            slots.attempts[l] += 1;
+            slots.attempts[l] = if due[l] { 1 } else { slots.attempts[l] + 1 };
         }
         // This attempt's step per lane, and whether it lands on the settling
         // time or the end.

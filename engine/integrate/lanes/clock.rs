@@ -11,14 +11,15 @@
 //! tone's amplitude (4e-12 at the fastest shipped tone and a typical step),
 //! where evaluating every tone at every stage would cost five times as
 //! much. An accepted step makes its end the next start; every
-//! [`EXACT_EVERY`] attempts the phasors are evaluated anew with `sin_cos`.
+//! [`EXACT_EVERY`] of a lane's attempts its phasors are evaluated anew
+//! with `sin_cos`.
 //! Bumps are evaluated exactly at the step's end too (height, rate and
 //! acceleration, per lane, while a pad is within their reach of the step's
 //! span) and interpolated with the tones: the step is bounded to σ/8 of
 //! travel, where the interpolation's error is below 2e-9 of the bump's
 //! height (`15 (σ/8)⁶ / (46080 σ⁶)`).
 
-use super::disk::PadFactors;
+use super::disk::{write_pads, PadFactors};
 use super::step::DiskSoa;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
 
@@ -196,6 +197,7 @@ impl<const W: usize> DiskClock<W> {
     pub(super) fn set_lane(&mut self, l: usize, (disk, pads): (&DiskProfile, &PadGeometry), t: &[f64; W]) {
         assert!(disk.tones.len() <= self.tones.len(), "a lane's tones fit the batch");
         let v = pads.velocity;
+        self.tone_step[l] = self.h_cap;
         for (j, tc) in self.tones.iter_mut().enumerate() {
             tc.pads.clear(l);
             tc.omega[l] = 0.0;
@@ -206,11 +208,8 @@ impl<const W: usize> DiskClock<W> {
                 tc.minus_omega2[l] = -(t.wavenumber * v) * (t.wavenumber * v);
                 tc.phase0[l] = t.phase;
                 tc.pads.set(l, t, pads);
+                self.tone_step[l] = self.tone_step[l].min(MAX_ANGLE / (t.wavenumber * v).abs().max(f64::MIN_POSITIVE));
             }
-        }
-        self.tone_step[l] = self.h_cap;
-        for t in &disk.tones {
-            self.tone_step[l] = self.tone_step[l].min(MAX_ANGLE / (t.wavenumber * v).abs().max(f64::MIN_POSITIVE));
         }
         match &mut self.bumps {
             Some(b) => b.set_lane(l, disk, pads, t),
@@ -256,7 +255,7 @@ impl<const W: usize> DiskClock<W> {
             b.add(t, h, &mut self.end);
         }
         self.span = Span::new(&self.start, &self.end, h);
-        write(&self.end.z, &self.end.v, out);
+        write_pads(&self.end.z, &self.end.v, out);
     }
 
     /// The disk at `t + τ h`, `0 < τ < 1`, into `out`: the tones
@@ -279,12 +278,12 @@ impl<const W: usize> DiskClock<W> {
                 r[p][l] = rr * inv_h[l];
             }
         }
-        write(&z, &r, out);
+        write_pads(&z, &r, out);
     }
 
     /// The disk at the step starts `t` into `out`.
     pub(super) fn at_start(&self, out: &mut DiskSoa<W>) {
-        write(&self.start.z, &self.start.v, out);
+        write_pads(&self.start.z, &self.start.v, out);
     }
 
     /// Move the lanes with `take[l]` (all bits set) to their step's end
@@ -353,17 +352,6 @@ fn rotate<const W: usize, const KEEP: bool>(tones: &mut [ToneClock<W>], delta: &
             }
         }
     }
-}
-
-/// Heights `z` (m) and rates `r` (m/s) of the three pads into `out`.
-#[inline(always)]
-fn write<const W: usize>(z: &[[f64; W]; 3], r: &[[f64; W]; 3], out: &mut DiskSoa<W>) {
-    out.z_l = z[0];
-    out.v_l = r[0];
-    out.z_t = z[1];
-    out.v_t = r[1];
-    out.z_tip = z[2];
-    out.v_tip = r[2];
 }
 
 /// The bumps of a batch whose lanes keep their own times. Per pad and lane

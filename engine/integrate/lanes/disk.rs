@@ -174,13 +174,20 @@ impl<const W: usize> DiskLanes<W> {
         if let Some(bumps) = &mut self.bumps {
             bumps.add(self.half_steps, &mut z, &mut r);
         }
-        out.z_l = z[0];
-        out.v_l = r[0];
-        out.z_t = z[1];
-        out.v_t = r[1];
-        out.z_tip = z[2];
-        out.v_tip = r[2];
+        write_pads(&z, &r, out);
     }
+}
+
+/// Heights `z` (m) and rates `r` (m/s) of the three pads (leading,
+/// trailing, tip) into `out`.
+#[inline(always)]
+pub(super) fn write_pads<const W: usize>(z: &[[f64; W]; 3], r: &[[f64; W]; 3], out: &mut DiskSoa<W>) {
+    out.z_l = z[0];
+    out.v_l = r[0];
+    out.z_t = z[1];
+    out.v_t = r[1];
+    out.z_tip = z[2];
+    out.v_tip = r[2];
 }
 
 /// Pad offsets `s` from the mass centre (m): leading `+d_l`, trailing `-d_t`,
