@@ -1,7 +1,7 @@
-//! The two target scenarios of the kernel benches (`kernel.rs`, `instructions.rs`,
-//! `versus_c.rs`, which uses only the paper case). Both start from rest with
-//! the disk there at once, as the C twin does: the benches time the step,
-//! and a start at equilibrium would add each run's Newton solve to it.
+//! The two target scenarios of the kernel benches (`kernel.rs`,
+//! `instructions.rs`, and the paper case of `versus_c.rs`). Both start from
+//! rest with the disk there at once: the benches time the step, and a start
+//! at equilibrium would add each run's Newton solve to it.
 #![allow(dead_code)]
 
 /// Paper case with `runs` runs: closed loop, short-range forces, 0.5 V bias,

@@ -1,19 +1,28 @@
-/* A hand-written C kernel of the paper case (issue 16's reference shape),
- * for `cargo bench --bench versus_c`: the same model as the engine's lane
- * kernel for a batch of closed-loop runs on the integrated air-bearing law,
- * with short-range forces, contact, one disk tone and the paper's
- * sliding-mode law (docs/model.md §2-§9), the same per-step statistics the engine
- * keeps (FHM sums and extremes, contact events, voltage sums and extremes,
- * observer error) and the same divergence check and lane freezing.
+/* A hand-written C kernel of the engine's fixed-step lane kernel, for
+ * `cargo bench --bench versus_c`: the same model for a batch of closed-loop
+ * runs on the integrated air-bearing law, with short-range forces, contact,
+ * the paper's sliding-mode law with the amplifier limit (docs/model.md §2-§9),
+ * any number of disk tones and Gaussian bumps per run (§7), the disk faded in
+ * from the run's start state (§14), and the same per-step statistics the
+ * engine keeps (FHM sums and extremes, contact events, voltage sums and
+ * extremes, observer error), divergence check and lane freezing. The paper
+ * case is one tone, no bumps, from rest; the yield case 16 tones and bumps
+ * from each run's equilibrium.
  *
- * Layout: SoA blocks of 8 lanes, one OpenMP thread per block at a time; the
- * lane loops are written for the vectoriser (gcc -O3 -march=x86-64-v3, FMA
- * contraction, no fast-math). The log is the engine's branch-free one
- * (engine/math.rs) so that both evaluate the same function.
+ * Layout: SoA blocks of W lanes (W = 8 unless built with -DW=4), one OpenMP
+ * thread per block at a time; the lane loops are written for the vectoriser
+ * (gcc -O3 -march=x86-64-v3, FMA contraction, no fast-math). The log is the
+ * engine's branch-free one (engine/math.rs) so that both evaluate the same
+ * function. Tones rotate their phasors by k V dt/2 per half step (an exact
+ * sin/cos every RENORM half steps) and are projected onto the three pads; a
+ * bump is evaluated only while its reach (6.5 sigma) covers a pad, found by
+ * a window over the lane's bumps sorted by where their reach begins.
  *
- * Input (argv[1]): little-endian f64s: lanes, steps, settle_step, dt, P, then
- * lanes x P parameters in the order of `enum param` (benches/versus_c.rs
- * writes them). Output (argv[2]): per lane h_min_nm, h_max_nm, v_mean_v,
+ * Input (argv[1]): little-endian f64s: lanes, steps, settle_step, dt,
+ * fade_in (s), P, then per run: P parameters in the order of `enum param`,
+ * the 12 start states, the tone count nt, the bump count nb, nt x (amplitude,
+ * wavenumber, phase) and nb x (centre, height, sigma) (benches/versus_c.rs
+ * writes them). Output (argv[2]): per run h_min_nm, h_max_nm, v_mean_v,
  * contact_events as text. Prints "lane_steps_per_s <x>" on stdout.
  */
 #include <math.h>
@@ -34,11 +43,13 @@ enum param {
     B_Z = L_GAIN + 6, B_TH, C_M, C_INV_M, C_INV_G, C_G, C_FH0, LAMBDA, ETA, V_MAX,
     CSR_A, CSR_B, CSR_E, CSR_HSAT,
     FH0_DESIGN,
-    AMP, WAVENUMBER, PHASE, VELOCITY, PAD0, PAD1, PAD2,
+    VELOCITY, PAD0, PAD1, PAD2,
     NPARAM
 };
 
+#ifndef W
 #define W 8
+#endif
 #define NS 12
 #define RENORM 1024
 
@@ -148,43 +159,112 @@ static inline void rhs(const block_params *restrict P, const double (*restrict x
 #undef Q
 }
 
+/* One tone of every lane of a block (zero amplitude where a lane has fewer). */
 typedef struct {
     double pc[W], ps[W], rc[W], rs[W], w[W], phase[W];
     double hre[3][W], him[3][W], rre[3][W], rim[3][W];
-    uint64_t half;
 } tone;
 
-static void tone_exact(tone *t) {
-    for (int l = 0; l < W; l++) {
-        double th = t->w[l] * (double)t->half + t->phase[l];
-        t->pc[l] = cos(th);
-        t->ps[l] = sin(th);
+/* One lane's bumps, sorted by where their reach begins, and each pad's window
+ * [first, next) of those whose reach covers it. */
+typedef struct {
+    int n;
+    double *centre, *height, *sigma, *inv_s2, *start, *end;
+    int first[3], next[3];
+} lane_bumps;
+
+/* The disk of a block: its tones, bumps, pad offsets and velocity. */
+typedef struct {
+    int nt;
+    tone *t;
+    lane_bumps b[W];
+    int any_bumps;
+    double pad_s[3][W], vel[W], dt, fade_in;
+    uint64_t half;
+} disk;
+
+static void disk_exact(disk *D) {
+    for (int j = 0; j < D->nt; j++) {
+        tone *t = &D->t[j];
+        for (int l = 0; l < W; l++) {
+            double th = t->w[l] * (double)D->half + t->phase[l];
+            t->pc[l] = cos(th);
+            t->ps[l] = sin(th);
+        }
     }
 }
 
-static inline void tone_project(const tone *t, disk_in *d) {
+/* The tones' heights and rates under the pads (added to d, which starts at 0). */
+static inline void tone_project(const tone *restrict t, disk_in *restrict d) {
     for (int p = 0; p < 3; p++)
 #pragma omp simd
         for (int l = 0; l < W; l++) {
             double c = t->pc[l], s = t->ps[l];
-            d->z[p][l] = fma(s, t->hre[p][l], c * t->him[p][l]);
-            d->r[p][l] = fma(c, t->rre[p][l], -s * t->rim[p][l]);
+            d->z[p][l] = fma(s, t->hre[p][l], fma(c, t->him[p][l], d->z[p][l]));
+            d->r[p][l] = fma(c, t->rre[p][l], fma(-s, t->rim[p][l], d->r[p][l]));
         }
 }
 
-static inline void tone_advance(tone *t, disk_in *d) {
-    t->half++;
-    if (t->half % RENORM == 0) {
-        tone_exact(t);
-    } else {
-#pragma omp simd
-        for (int l = 0; l < W; l++) {
-            double c = t->pc[l], s = t->ps[l];
-            t->pc[l] = fma(c, t->rc[l], -(s * t->rs[l]));
-            t->ps[l] = fma(s, t->rc[l], c * t->rs[l]);
+/* Add the bumps under the pads at the current half step, moving each pad's
+ * window first (a bump enters when the pad reaches its reach's start and
+ * leaves once the pad is past its end). */
+static void bumps_add(disk *D, disk_in *d) {
+    double t = (double)D->half * 0.5 * D->dt;
+    for (int l = 0; l < W; l++) {
+        lane_bumps *b = &D->b[l];
+        if (b->n == 0) continue;
+        for (int p = 0; p < 3; p++) {
+            double xi = D->vel[l] * t + D->pad_s[p][l];
+            while (b->next[p] < b->n && b->start[b->next[p]] <= xi) b->next[p]++;
+            while (b->first[p] < b->next[p] && b->end[b->first[p]] < xi) b->first[p]++;
+            double z = d->z[p][l], r = d->r[p][l];
+            for (int i = b->first[p]; i < b->next[p]; i++) {
+                double dd = xi - b->centre[i];
+                if (fabs(dd) > 6.5 * b->sigma[i]) continue;
+                double w = b->height[i] * exp(-0.5 * dd * dd * b->inv_s2[i]);
+                z += w;
+                r += D->vel[l] * (-dd * b->inv_s2[i] * w);
+            }
+            d->z[p][l] = z;
+            d->r[p][l] = r;
         }
     }
-    tone_project(t, d);
+}
+
+/* The disk under the pads at the current half step, faded in. */
+static void disk_sample(disk *D, disk_in *d) {
+    memset(d, 0, sizeof *d);
+    for (int j = 0; j < D->nt; j++) tone_project(&D->t[j], d);
+    if (D->any_bumps) bumps_add(D, d);
+    double t = (double)D->half * 0.5 * D->dt;
+    if (t < D->fade_in) {
+        double f = 0.5 * (1.0 - cos(M_PI * t / D->fade_in));
+        for (int p = 0; p < 3; p++)
+            for (int l = 0; l < W; l++) {
+                d->z[p][l] *= f;
+                d->r[p][l] *= f;
+            }
+    }
+}
+
+/* Half a step on: rotate every tone's phasor (exactly every RENORM half
+ * steps), then sample. */
+static void disk_advance(disk *D, disk_in *d) {
+    D->half++;
+    if (D->half % RENORM == 0) {
+        disk_exact(D);
+    } else {
+        for (int j = 0; j < D->nt; j++) {
+            tone *t = &D->t[j];
+#pragma omp simd
+            for (int l = 0; l < W; l++) {
+                double c = t->pc[l], s = t->ps[l];
+                t->pc[l] = fma(c, t->rc[l], -(s * t->rs[l]));
+                t->ps[l] = fma(s, t->rc[l], c * t->rs[l]);
+            }
+        }
+    }
+    disk_sample(D, d);
 }
 
 typedef struct {
@@ -200,27 +280,78 @@ static inline void stage(double (*restrict st)[W], const double (*restrict x)[W]
         for (int l = 0; l < W; l++) st[i][l] = fma(c, k[i][l], x[i][l]);
 }
 
-static void run_block(const block_params *P, int nl, long steps, long settle, double dt, double *res) {
-    tone t;
-    memset(&t, 0, sizeof t);
+/* One run's input: its parameters, start state, tones and bumps. */
+typedef struct {
+    const double *p, *x0, *tones, *bumps;
+    int nt, nb;
+} run_in;
+
+static void run_block(const block_params *P, const run_in *runs, int nl, long steps, long settle, double dt,
+                      double fade_in, double *res) {
+    disk D;
+    memset(&D, 0, sizeof D);
+    D.dt = dt;
+    D.fade_in = fade_in;
+    for (int l = 0; l < nl; l++) D.nt = runs[l].nt > D.nt ? runs[l].nt : D.nt;
+    D.t = aligned_alloc(64, sizeof(tone) * (D.nt > 0 ? D.nt : 1));
+    memset(D.t, 0, sizeof(tone) * (D.nt > 0 ? D.nt : 1));
     for (int l = 0; l < W; l++) {
-        double k = P->v[WAVENUMBER][l], v = P->v[VELOCITY][l], a = P->v[AMP][l];
-        t.w[l] = k * v * 0.5 * dt;
-        t.phase[l] = P->v[PHASE][l];
-        t.rc[l] = cos(t.w[l]);
-        t.rs[l] = sin(t.w[l]);
-        for (int p = 0; p < 3; p++) {
-            double ks = k * P->v[PAD0 + p][l];
-            t.hre[p][l] = a * cos(ks);
-            t.him[p][l] = a * sin(ks);
-            t.rre[p][l] = a * k * v * cos(ks);
-            t.rim[p][l] = a * k * v * sin(ks);
+        const run_in *R = &runs[l < nl ? l : nl - 1];
+        double v = P->v[VELOCITY][l];
+        D.vel[l] = v;
+        for (int p = 0; p < 3; p++) D.pad_s[p][l] = P->v[PAD0 + p][l];
+        for (int j = 0; j < R->nt; j++) {
+            tone *t = &D.t[j];
+            double a = R->tones[3 * j], k = R->tones[3 * j + 1];
+            t->w[l] = k * v * 0.5 * dt;
+            t->phase[l] = R->tones[3 * j + 2];
+            t->rc[l] = cos(t->w[l]);
+            t->rs[l] = sin(t->w[l]);
+            for (int p = 0; p < 3; p++) {
+                double ks = k * P->v[PAD0 + p][l];
+                t->hre[p][l] = a * cos(ks);
+                t->him[p][l] = a * sin(ks);
+                t->rre[p][l] = a * k * v * cos(ks);
+                t->rim[p][l] = a * k * v * sin(ks);
+            }
+        }
+        lane_bumps *b = &D.b[l];
+        b->n = R->nb;
+        D.any_bumps |= R->nb > 0;
+        double *mem = malloc(sizeof(double) * 6 * (R->nb > 0 ? R->nb : 1));
+        b->centre = mem;
+        b->height = mem + R->nb;
+        b->sigma = mem + 2 * R->nb;
+        b->inv_s2 = mem + 3 * R->nb;
+        b->start = mem + 4 * R->nb;
+        b->end = mem + 5 * R->nb;
+        /* Insertion sort by reach start (stable, as the engine's). */
+        for (int i = 0; i < R->nb; i++) {
+            double c = R->bumps[3 * i], h = R->bumps[3 * i + 1], sg = R->bumps[3 * i + 2];
+            double st = c - 6.5 * sg;
+            int j = i;
+            while (j > 0 && b->start[j - 1] > st) {
+                b->centre[j] = b->centre[j - 1];
+                b->height[j] = b->height[j - 1];
+                b->sigma[j] = b->sigma[j - 1];
+                b->inv_s2[j] = b->inv_s2[j - 1];
+                b->start[j] = b->start[j - 1];
+                b->end[j] = b->end[j - 1];
+                j--;
+            }
+            b->centre[j] = c;
+            b->height[j] = h;
+            b->sigma[j] = sg;
+            b->inv_s2[j] = 1.0 / (sg * sg);
+            b->start[j] = st;
+            b->end[j] = c + 6.5 * sg;
         }
     }
-    tone_exact(&t);
+    disk_exact(&D);
     double x[NS][W], st[NS][W], k0[NS][W], k1[NS][W], k2[NS][W], k3[NS][W];
     double ah[W], av[W], ae[W], on[W], dummy_h[W], dummy_v[W], dummy_e[W];
-    memset(x, 0, sizeof x);
+    for (int i = 0; i < NS; i++)
+        for (int l = 0; l < W; l++) x[i][l] = runs[l < nl ? l : nl - 1].x0[i];
     stats S;
     memset(&S, 0, sizeof S);
     for (int l = 0; l < W; l++) {
@@ -229,7 +360,7 @@ static void run_block(const block_params *P, int nl, long steps, long settle, do
         S.hmax[l] = S.vmax[l] = -INFINITY;
     }
     disk_in d0, dh;
-    tone_project(&t, &d0);
+    disk_sample(&D, &d0);
     const double dt6 = dt / 6.0, hdt = 0.5 * dt;
     for (long step = 0; step <= steps; step++) {
         rhs(P, (const double(*)[W])x, &d0, k0, ah, av, ae);
@@ -269,12 +400,12 @@ static void run_block(const block_params *P, int nl, long steps, long settle, do
                 S.se2[l] += act ? e * e : 0.0;
             }
         }
-        tone_advance(&t, &dh);
+        disk_advance(&D, &dh);
         stage(st, x, hdt, k0);
         rhs(P, (const double(*)[W])st, &dh, k1, dummy_h, dummy_v, dummy_e);
         stage(st, x, hdt, k1);
         rhs(P, (const double(*)[W])st, &dh, k2, dummy_h, dummy_v, dummy_e);
-        tone_advance(&t, &d0);
+        disk_advance(&D, &d0);
         stage(st, x, dt, k2);
         rhs(P, (const double(*)[W])st, &d0, k3, dummy_h, dummy_v, dummy_e);
         for (int i = 0; i < NS; i++)
@@ -290,6 +421,8 @@ static void run_block(const block_params *P, int nl, long steps, long settle, do
         res[4 * l + 2] = S.shv[l] + S.sv[l] / mx(S.n[l], 1.0);
         res[4 * l + 3] = S.ev[l];
     }
+    for (int l = 0; l < W; l++) free(D.b[l].centre);
+    free(D.t);
 }
 
 int main(int argc, char **argv) {
@@ -299,27 +432,43 @@ int main(int argc, char **argv) {
     }
     FILE *f = fopen(argv[1], "rb");
     if (!f) { perror(argv[1]); return 1; }
-    double hdr[5];
-    if (fread(hdr, 8, 5, f) != 5) { fprintf(stderr, "short header\n"); return 1; }
-    long lanes = (long)hdr[0], steps = (long)hdr[1], settle = (long)hdr[2];
-    double dt = hdr[3];
-    if ((long)hdr[4] != NPARAM) { fprintf(stderr, "expected %d parameters, file has %ld\n", NPARAM, (long)hdr[4]); return 1; }
-    double *all = malloc(sizeof(double) * lanes * NPARAM);
-    if (fread(all, 8, lanes * NPARAM, f) != (size_t)(lanes * NPARAM)) { fprintf(stderr, "short file\n"); return 1; }
+    fseek(f, 0, SEEK_END);
+    long bytes = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    double *all = malloc(bytes);
+    long nv = bytes / 8;
+    if (nv < 6 || fread(all, 8, nv, f) != (size_t)nv) { fprintf(stderr, "short file\n"); return 1; }
     fclose(f);
+    long lanes = (long)all[0], steps = (long)all[1], settle = (long)all[2];
+    double dt = all[3], fade_in = all[4];
+    if ((long)all[5] != NPARAM) { fprintf(stderr, "expected %d parameters, file has %ld\n", NPARAM, (long)all[5]); return 1; }
+    run_in *runs = malloc(sizeof(run_in) * lanes);
+    long at = 6;
+    for (long r = 0; r < lanes; r++) {
+        if (at + NPARAM + NS + 2 > nv) { fprintf(stderr, "short file at run %ld\n", r); return 1; }
+        runs[r].p = all + at;
+        runs[r].x0 = all + at + NPARAM;
+        runs[r].nt = (int)all[at + NPARAM + NS];
+        runs[r].nb = (int)all[at + NPARAM + NS + 1];
+        at += NPARAM + NS + 2;
+        runs[r].tones = all + at;
+        runs[r].bumps = all + at + 3 * runs[r].nt;
+        at += 3 * (runs[r].nt + runs[r].nb);
+        if (at > nv) { fprintf(stderr, "short file at run %ld\n", r); return 1; }
+    }
     long blocks = (lanes + W - 1) / W;
     block_params *bp = aligned_alloc(64, sizeof(block_params) * blocks);
     for (long b = 0; b < blocks; b++)
         for (int l = 0; l < W; l++) {
             long run = b * W + l < lanes ? b * W + l : lanes - 1;
-            for (int k = 0; k < NPARAM; k++) bp[b].v[k][l] = all[run * NPARAM + k];
+            for (int k = 0; k < NPARAM; k++) bp[b].v[k][l] = runs[run].p[k];
         }
     double *res = calloc(blocks * W * 4, sizeof(double));
     double t0 = omp_get_wtime();
 #pragma omp parallel for schedule(dynamic, 1)
     for (long b = 0; b < blocks; b++) {
         int nl = (int)(lanes - b * W < W ? lanes - b * W : W);
-        run_block(&bp[b], nl, steps, settle, dt, res + b * W * 4);
+        run_block(&bp[b], runs + b * W, nl, steps, settle, dt, fade_in, res + b * W * 4);
     }
     double t1 = omp_get_wtime();
     printf("lane_steps_per_s %.6e\n", (double)lanes * (double)steps / (t1 - t0));
