@@ -77,6 +77,34 @@ pub fn fade(t: f64, t_f: f64) -> f64 {
     }
 }
 
+/// [`fade`] at `u = t / t_f` in `[0, 1]` by a polynomial, branch-free, for
+/// lanes that evaluate it at every stage (the adaptive kernel): within
+/// 4e-16 of `fade`. `(1 - cos πu) / 2 = (1 + sin x) / 2` with
+/// `x = π (u - ½)`, `|x| ≤ π/2`, and `sin x` by its Taylor series to `x²¹`
+/// (the first omitted term is below 1.2e-18 there).
+#[inline(always)]
+pub fn fade_series(u: f64) -> f64 {
+    let x = std::f64::consts::PI * (u - 0.5);
+    let x2 = x * x;
+    // Σ (-1)^n x^{2n} / (2n+1)!, n = 10 down to 0, by Horner.
+    let mut p: f64 = 1.0 / 51_090_942_171_709_440_000.0;
+    for c in [
+        -1.0 / 121_645_100_408_832_000.0,
+        1.0 / 355_687_428_096_000.0,
+        -1.0 / 1_307_674_368_000.0,
+        1.0 / 6_227_020_800.0,
+        -1.0 / 39_916_800.0,
+        1.0 / 362_880.0,
+        -1.0 / 5_040.0,
+        1.0 / 120.0,
+        -1.0 / 6.0,
+        1.0,
+    ] {
+        p = p.mul_add(x2, c);
+    }
+    0.5 * x.mul_add(p, 1.0)
+}
+
 /// `d` weighted by `r` (every height and rate).
 #[inline]
 pub fn faded(d: DiskInput, r: f64) -> DiskInput {
@@ -86,6 +114,17 @@ pub fn faded(d: DiskInput, r: f64) -> DiskInput {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_series_is_the_raised_cosine() {
+        let tf = 1e-4;
+        for i in 0..=10_000 {
+            let u = i as f64 / 10_000.0;
+            let (a, b) = (fade_series(u), fade(u * tf, tf));
+            assert!((a - b).abs() < 4e-16 || (u == 1.0 && (a - 1.0).abs() < 4e-16), "u = {u}: {a} against {b}");
+        }
+        assert!(fade_series(0.0).abs() < 1e-16);
+    }
 
     #[test]
     fn the_ramp_is_a_raised_cosine_from_0_to_1() {

@@ -67,7 +67,7 @@ impl Default for FlightAccumulator {
 impl FlightAccumulator {
     /// The solution at time `t` (s, every step end from `t = 0`) with
     /// penetration `penetration` (m): the first contact.
-    #[inline]
+    #[inline(always)]
     pub fn watch(&mut self, t: f64, penetration: f64) {
         if penetration > 0.0 && self.first_contact.is_nan() {
             self.first_contact = t;
@@ -76,8 +76,9 @@ impl FlightAccumulator {
 
     /// The sample `s` at the end of a step of `h` (s) that ends after the
     /// first counted instant; `h` is ignored for the first sample (at that
-    /// instant), which opens the integrals.
-    #[inline]
+    /// instant), which opens the integrals. Inlined into the kernel's loop
+    /// over its lanes.
+    #[inline(always)]
     pub fn add(&mut self, s: &Sample, h: f64) {
         let d = s.fhm * 1e9;
         let contact = s.penetration > 0.0;

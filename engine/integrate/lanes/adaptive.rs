@@ -26,7 +26,7 @@ use super::state::{sound, Aligned, AuxSoa, LaneMask, State};
 use super::step::DiskSoa;
 use super::Lane;
 use crate::integrate::embedded::{Tolerances, DP54};
-use crate::integrate::start::fade;
+use crate::integrate::start::fade_series;
 use crate::integrate::system::{Numerics, STATES};
 use crate::integrate::trace::StepObserver;
 use crate::math::lanes::{Blend, Lanes};
@@ -61,11 +61,19 @@ const SMALLEST_STEP: f64 = 1e-15;
 /// Stages of the pair.
 const S: usize = 7;
 
-/// Every state and side output of an adaptive batch.
+/// Every state and side output of an adaptive batch. The state at the
+/// step starts and an attempt's new state take turns in `xs` (`cur` and
+/// `1 - cur`), and so do their derivatives in `k0s` (the pair is FSAL), so
+/// that accepting a step flips `cur` instead of copying.
 struct DpLanes<const W: usize> {
-    x: Aligned<State<W>>,
-    k: Aligned<[State<W>; S]>,
+    xs: Aligned<[State<W>; 2]>,
+    k0s: Aligned<[State<W>; 2]>,
+    cur: usize,
+    /// The derivatives of stages 1–5.
+    k: Aligned<[State<W>; S - 2]>,
     stage: Aligned<State<W>>,
+    /// The error estimate's sum over stages 0–5, `h Σ e_j k_j`.
+    err: Aligned<State<W>>,
     aux: AuxSoa<W>,
     d: DiskSoa<W>,
     disk: DiskClock<W>,
@@ -78,14 +86,25 @@ struct DpLanes<const W: usize> {
     basis: [Basis; S],
 }
 
-/// The disk in `d` weighted by the fade-in at each lane's `t + δ`.
+impl<const W: usize> DpLanes<W> {
+    /// The lanes' states at their step starts.
+    #[inline(always)]
+    fn x(&self) -> &State<W> {
+        &self.xs.0[self.cur]
+    }
+}
+
+/// The disk in `d` weighted by the fade-in at each lane's `t + δ`
+/// ([`fade_series`], over all lanes at once).
 #[inline(always)]
 fn fade_in<const W: usize>(d: &mut DiskSoa<W>, num: &Numerics, t: &[f64; W], delta: &[f64; W]) {
-    if (0..W).any(|l| num.fading(t[l] + delta[l])) {
+    if (0..W).fold(false, |any, l| any | num.fading(t[l] + delta[l])) {
+        let inv = 1.0 / num.fade_in;
         let r: [f64; W] = std::array::from_fn(|l| {
             let at = t[l] + delta[l];
+            let r = fade_series(at * inv);
             if num.fading(at) {
-                fade(at, num.fade_in)
+                r
             } else {
                 1.0
             }
@@ -126,9 +145,12 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     let tones = lanes.iter().map(|l| l.model.disk.tones.len()).max().unwrap_or(0);
     let bumps = lanes.iter().any(|l| !l.model.disk.bumps.is_empty());
     let mut dp = DpLanes {
-        x: Aligned([[0.0; W]; STATES]),
-        k: Aligned([[[0.0; W]; STATES]; S]),
+        xs: Aligned([[[0.0; W]; STATES]; 2]),
+        k0s: Aligned([[[0.0; W]; STATES]; 2]),
+        cur: 0,
+        k: Aligned([[[0.0; W]; STATES]; S - 2]),
         stage: Aligned([[0.0; W]; STATES]),
+        err: Aligned([[0.0; W]; STATES]),
         aux: AuxSoa::zeroed(),
         d: DiskInput::zeroed(),
         disk: DiskClock::new(tones, bumps, MAX_STEP),
@@ -180,19 +202,17 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             }
         }
         attempt_step(lv, &par, num, &mut dp, &hs);
-        // The error of each lane, normed per state; a non-finite new state
-        // makes `bad` NaN (`x · 0` is NaN exactly for ±∞ and NaN).
+        // The error of each lane, normed per state: the last stage's term
+        // added to the sum of the others; a non-finite new state makes
+        // `bad` NaN (`x · 0` is NaN exactly for ±∞ and NaN).
         let mut err2 = [0.0; W];
         let mut bad = [0.0; W];
-        let xn = &dp.stage.0;
-        let coef: [[f64; W]; S] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * DP54.e[j]));
+        let (x, xn, kn) = (&dp.xs.0[dp.cur], &dp.xs.0[1 - dp.cur], &dp.k0s.0[1 - dp.cur]);
+        let coef: [f64; W] = std::array::from_fn(|l| hs[l] * DP54.e[S - 1]);
         for i in 0..STATES {
             for l in 0..W {
-                let mut e = 0.0;
-                for j in 0..S {
-                    e = coef[j][l].mul_add(dp.k.0[j][i][l], e);
-                }
-                let sc = tol.atol[i] + tol.rtol * dp.x.0[i][l].abs().max(xn[i][l].abs());
+                let e = coef[l].mul_add(kn[i][l], dp.err.0[i][l]);
+                let sc = tol.atol[i] + tol.rtol * x[i][l].abs().max(xn[i][l].abs());
                 err2[l] += (e / sc) * (e / sc);
                 bad[l] += xn[i][l] * 0.0;
             }
@@ -209,21 +229,19 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         }
         // The accepted lanes move to their step's end (the last stage: FSAL).
         // Lanes that no longer run may move too (nothing reads them again),
-        // so that when every running lane accepts the move is a copy.
+        // so that when every running lane accepts the move is a flip.
         let moved: [u64; W] = std::array::from_fn(|l| if running[l] { take[l] } else { u64::MAX });
         dp.disk.accept(&moved);
-        if moved.iter().all(|&m| m != 0) {
-            dp.x.0 = dp.stage.0;
-            dp.k.0[0] = dp.k.0[S - 1];
-        } else {
-            let xn = &dp.stage.0;
+        if !moved.iter().all(|&m| m != 0) {
+            let (c, n) = (dp.cur, 1 - dp.cur);
             for i in 0..STATES {
                 for l in 0..W {
-                    dp.x.0[i][l] = f64::blend(xn[i][l], dp.x.0[i][l], take[l]);
-                    dp.k.0[0][i][l] = f64::blend(dp.k.0[S - 1][i][l], dp.k.0[0][i][l], take[l]);
+                    dp.xs.0[n][i][l] = f64::blend(dp.xs.0[n][i][l], dp.xs.0[c][i][l], take[l]);
+                    dp.k0s.0[n][i][l] = f64::blend(dp.k0s.0[n][i][l], dp.k0s.0[c][i][l], take[l]);
                 }
             }
         }
+        dp.cur = 1 - dp.cur;
         for l in 0..W {
             if take[l] == 0 {
                 continue;
@@ -231,15 +249,15 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             let t_new = if land[l].is_nan() { dp.t[l] + hs[l] } else { land[l] };
             slots.accepted[l] += 1;
             dp.t[l] = t_new;
-            if !sound(&dp.x.0, &dp.aux, l) {
+            if !sound(dp.x(), &dp.aux, l) {
                 mask.active[l] = false;
                 mask.stopped_at[l] = t_new;
                 continue;
             }
             if O::ACTIVE {
-                observer.observe(slots.run[l], slots.accepted[l], &trace_row(&par, l, t_new, &dp.x.0, &dp.aux, &dp.d));
+                observer.observe(slots.run[l], slots.accepted[l], &trace_row(&par, l, t_new, dp.x(), &dp.aux, &dp.d));
             }
-            let s = sample(&par, l, &dp.x.0, &dp.aux);
+            let s = sample(&par, l, dp.x(), &dp.aux);
             slots.stats[l].watch(t_new, s.penetration);
             if t_new >= settle {
                 slots.stats[l].add(&s, if t_new > settle { hs[l] } else { 0.0 });
@@ -336,7 +354,7 @@ fn load<const W: usize>(
     dp.ln_err_prev[l] = LN_ERR_FLOOR;
     dp.disk.set_lane(l, (&lane.model.disk, &lane.model.pads), &dp.t);
     for i in 0..STATES {
-        dp.x.0[i][l] = lane.start.x[i];
+        dp.xs.0[dp.cur][i][l] = lane.start.x[i];
     }
     slots.run[l] = j;
     slots.attempts[l] = 0;
@@ -357,11 +375,11 @@ fn prime<const W: usize, Lv: Level>(lv: Lv, fresh: &[bool; W], num: &Numerics, p
     dp.disk.at_start(&mut dp.d);
     fade_in(&mut dp.d, num, &dp.t, &zero);
     let mut k0 = [[0.0; W]; STATES];
-    par.rhs(lv, &dp.x.0, &dp.d, &zero, &mut k0, &mut dp.aux);
+    par.rhs(lv, &dp.xs.0[dp.cur], &dp.d, &zero, &mut k0, &mut dp.aux);
     for i in 0..STATES {
         for l in 0..W {
             if fresh[l] {
-                dp.k.0[0][i][l] = k0[i][l];
+                dp.k0s.0[dp.cur][i][l] = k0[i][l];
             }
         }
     }
@@ -382,14 +400,14 @@ fn start<const W: usize, O: StepObserver>(
     slots.live[l] = true;
     slots.stats[l].watch(0.0, par.plant.contact.h_contact[l] - dp.aux.h[l]);
     if settle <= 0.0 {
-        slots.stats[l].add(&sample(par, l, &dp.x.0, &dp.aux), 0.0);
+        slots.stats[l].add(&sample(par, l, dp.x(), &dp.aux), 0.0);
     }
     mask.stopped_at[l] = f64::NAN;
-    mask.active[l] = sound(&dp.x.0, &dp.aux, l);
+    mask.active[l] = sound(dp.x(), &dp.aux, l);
     if !mask.active[l] {
         mask.stopped_at[l] = 0.0;
     } else if O::ACTIVE {
-        observer.observe(slots.run[l], 0, &trace_row(par, l, 0.0, &dp.x.0, &dp.aux, &dp.d));
+        observer.observe(slots.run[l], 0, &trace_row(par, l, 0.0, dp.x(), &dp.aux, &dp.d));
     }
 }
 
@@ -446,8 +464,9 @@ fn control<const W: usize>(
 }
 
 /// Stages 1–6 of one attempt from every lane's `(t, x, k₀)` with steps
-/// `hs`; the last stage's state (the new solution) is left in `stage`, its
-/// derivative in `k[6]` and its side outputs in `aux`.
+/// `hs`: the last stage's state (the new solution) is left in
+/// `xs[1 - cur]`, its derivative in `k0s[1 - cur]`, its side outputs in
+/// `aux`, and the error estimate's sum over the other stages in `err`.
 #[inline(always)]
 fn attempt_step<const W: usize, Lv: Level>(
     lv: Lv,
@@ -461,16 +480,16 @@ fn attempt_step<const W: usize, Lv: Level>(
     let mut end = dp.d;
     dp.disk.at_end(&dp.t, hs, &mut end);
     fade_in(&mut end, num, &dp.t, hs);
-    for s in 1..S {
+    let (c, n) = (dp.cur, 1 - dp.cur);
+    for s in 1..S - 1 {
         {
-            let (x, k, stage) = (&dp.x.0, &dp.k.0, &mut dp.stage.0);
+            let (x, k0, k, stage) = (&dp.xs.0[c], &dp.k0s.0[c], &dp.k.0, &mut dp.stage.0);
             match s {
-                1 => combine::<W, 1>(x, k, DP54.a[1], hs, stage),
-                2 => combine::<W, 2>(x, k, DP54.a[2], hs, stage),
-                3 => combine::<W, 3>(x, k, DP54.a[3], hs, stage),
-                4 => combine::<W, 4>(x, k, DP54.a[4], hs, stage),
-                5 => combine::<W, 5>(x, k, DP54.a[5], hs, stage),
-                _ => combine::<W, 6>(x, k, DP54.a[6], hs, stage),
+                1 => combine::<W, 1>(x, k0, k, DP54.a[1], hs, stage),
+                2 => combine::<W, 2>(x, k0, k, DP54.a[2], hs, stage),
+                3 => combine::<W, 3>(x, k0, k, DP54.a[3], hs, stage),
+                4 => combine::<W, 4>(x, k0, k, DP54.a[4], hs, stage),
+                _ => combine::<W, 5>(x, k0, k, DP54.a[5], hs, stage),
             }
         }
         // The stages inside the step between its ends; the last two at the
@@ -479,12 +498,19 @@ fn attempt_step<const W: usize, Lv: Level>(
             let delta: [f64; W] = std::array::from_fn(|l| DP54.c[s] * hs[l]);
             dp.disk.between(&dp.basis[s], &mut dp.d);
             fade_in(&mut dp.d, num, &dp.t, &delta);
-        } else if s == S - 2 {
+        } else {
             dp.d = end;
         }
-        let (stage, k) = (&dp.stage.0, &mut dp.k.0);
-        par.rhs(lv, stage, &dp.d, &zero, &mut k[s], &mut dp.aux);
+        par.rhs(lv, &dp.stage.0, &dp.d, &zero, &mut dp.k.0[s - 1], &mut dp.aux);
     }
+    {
+        let [x0, x1] = &mut dp.xs.0;
+        let (x, xn) = if c == 0 { (&*x0, x1) } else { (&*x1, x0) };
+        last_combine(x, &dp.k0s.0[c], &dp.k.0, hs, xn, &mut dp.err.0);
+    }
+    let [k00, k01] = &mut dp.k0s.0;
+    let kn = if n == 0 { k00 } else { k01 };
+    par.rhs(lv, &dp.xs.0[n], &dp.d, &zero, kn, &mut dp.aux);
 }
 
 /// `ln x` to about 1e-8 absolute for a positive, normal, finite `x`,
@@ -524,12 +550,23 @@ fn rough_exp(y: f64) -> f64 {
     p * f64::from_bits((n + (1023.0 + 4_503_599_627_370_496.0)).to_bits() << 52)
 }
 
+/// Stage derivative `j` of an attempt: `k₀` or stage `j`'s.
+#[inline(always)]
+fn stage_k<'a, const W: usize>(k0: &'a State<W>, k: &'a [State<W>; S - 2], j: usize) -> &'a State<W> {
+    if j == 0 {
+        k0
+    } else {
+        &k[j - 1]
+    }
+}
+
 /// `out = x + h Σ_{j<J} a_j k_j` per lane, in one pass over the state
-/// (each stage derivative read once).
+/// (each stage derivative read once; the pair's zero coefficients skipped).
 #[inline(always)]
 fn combine<const W: usize, const J: usize>(
     x: &State<W>,
-    k: &[State<W>; S],
+    k0: &State<W>,
+    k: &[State<W>; S - 2],
     a: [f64; S],
     hs: &[f64; W],
     out: &mut State<W>,
@@ -539,9 +576,44 @@ fn combine<const W: usize, const J: usize>(
         for l in 0..W {
             let mut v = x[i][l];
             for j in 0..J {
-                v = coef[j][l].mul_add(k[j][i][l], v);
+                if a[j] != 0.0 {
+                    v = coef[j][l].mul_add(stage_k(k0, k, j)[i][l], v);
+                }
             }
             out[i][l] = v;
+        }
+    }
+}
+
+/// The last stage's state `out = x + h Σ_{j<6} b_j k_j` and, in the same
+/// pass, the error estimate's sum over those stages `err = h Σ_{j<6} e_j k_j`
+/// (the last stage's term is added once its derivative is known).
+#[inline(always)]
+fn last_combine<const W: usize>(
+    x: &State<W>,
+    k0: &State<W>,
+    k: &[State<W>; S - 2],
+    hs: &[f64; W],
+    out: &mut State<W>,
+    err: &mut State<W>,
+) {
+    let (a, e) = (DP54.a[S - 1], DP54.e);
+    let coef: [[f64; W]; S - 1] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * a[j]));
+    let ecoef: [[f64; W]; S - 1] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * e[j]));
+    for i in 0..STATES {
+        for l in 0..W {
+            let (mut v, mut r) = (x[i][l], 0.0);
+            for j in 0..S - 1 {
+                let kj = stage_k(k0, k, j)[i][l];
+                if a[j] != 0.0 {
+                    v = coef[j][l].mul_add(kj, v);
+                }
+                if e[j] != 0.0 {
+                    r = ecoef[j][l].mul_add(kj, r);
+                }
+            }
+            out[i][l] = v;
+            err[i][l] = r;
         }
     }
 }

@@ -24,7 +24,7 @@ use super::step::DiskSoa;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
 
 /// The largest tone angle per step (rad): it bounds the step, so that the
-/// Taylor series below are exact to about 4e-20 and the interpolation
+/// Taylor series below are within 3e-13 and the interpolation
 /// inside a step to 5e-9 of a tone's amplitude; the fastest tone has at
 /// least 25 steps per period.
 pub(super) const MAX_ANGLE: f64 = 0.25;
@@ -36,20 +36,19 @@ pub(super) const EXACT_EVERY: u64 = 512;
 pub(super) const STEPS_PER_SIGMA: f64 = 8.0;
 
 /// `(cos θ, sin θ)` for `|θ| ≤ MAX_ANGLE` from their Taylor series to the
-/// 12th and 13th power (the first omitted terms are below 4.3e-20 there).
+/// 8th and 9th power: the first omitted terms are below 2.6e-13 at
+/// `MAX_ANGLE` and below 3e-17 at 0.1 rad; a phasor
+/// rotated by it is evaluated anew every [`EXACT_EVERY`] attempts, so that
+/// a tone's height is within 1.3e-10 of its amplitude.
 #[inline(always)]
 pub(super) fn small_sin_cos(theta: f64) -> (f64, f64) {
     let x2 = theta * theta;
     // Horner from the highest term: cos = Σ (-1)^n x^{2n}/(2n)!, sin = x Σ (-1)^n x^{2n}/(2n+1)!.
-    let c = (1.0f64 / 479_001_600.0).mul_add(x2, -1.0 / 3_628_800.0);
-    let c = c.mul_add(x2, 1.0 / 40_320.0);
-    let c = c.mul_add(x2, -1.0 / 720.0);
+    let c = (1.0f64 / 40_320.0).mul_add(x2, -1.0 / 720.0);
     let c = c.mul_add(x2, 1.0 / 24.0);
     let c = c.mul_add(x2, -0.5);
     let c = c.mul_add(x2, 1.0);
-    let s = (1.0f64 / 6_227_020_800.0).mul_add(x2, -1.0 / 39_916_800.0);
-    let s = s.mul_add(x2, 1.0 / 362_880.0);
-    let s = s.mul_add(x2, -1.0 / 5_040.0);
+    let s = (1.0f64 / 362_880.0).mul_add(x2, -1.0 / 5_040.0);
     let s = s.mul_add(x2, 1.0 / 120.0);
     let s = s.mul_add(x2, -1.0 / 6.0);
     let s = s.mul_add(x2, 1.0);
@@ -134,12 +133,10 @@ pub(super) fn hermite(tau: f64) -> Basis {
 #[derive(Clone, Copy)]
 #[repr(align(64))]
 struct ToneClock<const W: usize> {
-    /// Phasor at the lane's step start.
-    p_cos: [f64; W],
-    p_sin: [f64; W],
-    /// The phasor at the last step end evaluated.
-    end_cos: [f64; W],
-    end_sin: [f64; W],
+    /// The phasor at the lane's step start (slot `cur` of the clock) and at
+    /// the last step end evaluated (slot `1 - cur`).
+    cos: [[f64; W]; 2],
+    sin: [[f64; W]; 2],
     /// Phase rate `k V` (rad/s), its square negated (the acceleration per
     /// height), and the phase at t = 0.
     omega: [f64; W],
@@ -152,9 +149,10 @@ struct ToneClock<const W: usize> {
 /// The disk of a batch whose lanes keep their own times.
 pub(super) struct DiskClock<const W: usize> {
     tones: Vec<ToneClock<W>>,
-    /// The tones at the lanes' step starts and at the last step ends evaluated.
-    start: PadState<W>,
-    end: PadState<W>,
+    /// The tones at the lanes' step starts (slot `cur`) and at the last step
+    /// ends evaluated (slot `1 - cur`): accepting a step flips `cur`.
+    pads: [PadState<W>; 2],
+    cur: usize,
     /// The step of the last [`Self::at_end`] as Hermite data.
     span: Span<W>,
     bumps: Option<Box<BumpClock<W>>>,
@@ -170,10 +168,8 @@ impl<const W: usize> DiskClock<W> {
     /// ([`Self::set_lane`]).
     pub(super) fn new(tones: usize, bumps: bool, h_cap: f64) -> Self {
         let zero = ToneClock {
-            p_cos: [1.0; W],
-            p_sin: [0.0; W],
-            end_cos: [1.0; W],
-            end_sin: [0.0; W],
+            cos: [[1.0; W]; 2],
+            sin: [[0.0; W]; 2],
             omega: [0.0; W],
             minus_omega2: [0.0; W],
             phase0: [0.0; W],
@@ -181,8 +177,8 @@ impl<const W: usize> DiskClock<W> {
         };
         DiskClock {
             tones: vec![zero; tones],
-            start: PadState::ZERO,
-            end: PadState::ZERO,
+            pads: [PadState::ZERO; 2],
+            cur: 0,
             span: Span::ZERO,
             bumps: bumps.then(|| BumpClock::new(h_cap)),
             tone_step: [h_cap; W],
@@ -219,27 +215,31 @@ impl<const W: usize> DiskClock<W> {
 
     /// Phasors from `sin_cos` at the times `t` (s) of the lanes `due`, and
     /// their step starts' heights, rates and accelerations from them.
+    /// Inlined, so that it is compiled at the kernel's level (its series
+    /// and projections are multiply-adds).
+    #[inline(always)]
     pub(super) fn exact(&mut self, t: &[f64; W], due: &[bool; W]) {
         for tc in &mut self.tones {
             for l in 0..W {
                 if due[l] {
                     let (s, c) = tc.omega[l].mul_add(t[l], tc.phase0[l]).sin_cos();
-                    tc.p_cos[l] = c;
-                    tc.p_sin[l] = s;
+                    tc.cos[self.cur][l] = c;
+                    tc.sin[self.cur][l] = s;
                 }
             }
         }
         let mut at = PadState::ZERO;
-        rotate::<W, false>(&mut self.tones, &[0.0; W], &mut at);
+        rotate::<W, false>(&mut self.tones, self.cur, &[0.0; W], &mut at);
         if let Some(b) = &self.bumps {
             b.add(t, &[0.0; W], &mut at);
         }
         for p in 0..3 {
             for l in 0..W {
                 if due[l] {
-                    self.start.z[p][l] = at.z[p][l];
-                    self.start.v[p][l] = at.v[p][l];
-                    self.start.a[p][l] = at.a[p][l];
+                    let start = &mut self.pads[self.cur];
+                    start.z[p][l] = at.z[p][l];
+                    start.v[p][l] = at.v[p][l];
+                    start.a[p][l] = at.a[p][l];
                 }
             }
         }
@@ -250,12 +250,14 @@ impl<const W: usize> DiskClock<W> {
     /// [`Self::accept`]).
     #[inline(always)]
     pub(super) fn at_end(&mut self, t: &[f64; W], h: &[f64; W], out: &mut DiskSoa<W>) {
-        rotate::<W, true>(&mut self.tones, h, &mut self.end);
+        let [p0, p1] = &mut self.pads;
+        let (start, end) = if self.cur == 0 { (&*p0, p1) } else { (&*p1, p0) };
+        rotate::<W, true>(&mut self.tones, self.cur, h, end);
         if let Some(b) = &self.bumps {
-            b.add(t, h, &mut self.end);
+            b.add(t, h, end);
         }
-        self.span = Span::new(&self.start, &self.end, h);
-        write_pads(&self.end.z, &self.end.v, out);
+        self.span = Span::new(start, end, h);
+        write_pads(&end.z, &end.v, out);
     }
 
     /// The disk at `t + τ h`, `0 < τ < 1`, into `out`: the tones
@@ -283,7 +285,8 @@ impl<const W: usize> DiskClock<W> {
 
     /// The disk at the step starts `t` into `out`.
     pub(super) fn at_start(&self, out: &mut DiskSoa<W>) {
-        write_pads(&self.start.z, &self.start.v, out);
+        let start = &self.pads[self.cur];
+        write_pads(&start.z, &start.v, out);
     }
 
     /// Move the lanes with `take[l]` (all bits set) to their step's end
@@ -291,33 +294,34 @@ impl<const W: usize> DiskClock<W> {
     #[inline(always)]
     pub(super) fn accept(&mut self, take: &[u64; W]) {
         use crate::math::lanes::Blend;
-        let (a, b) = (&mut self.start, &self.end);
+        let (c, n) = (self.cur, 1 - self.cur);
+        self.cur = n;
         if take.iter().all(|&m| m != 0) {
-            // Every lane accepted (the common case): copies, no blends.
-            for tc in &mut self.tones {
-                tc.p_cos = tc.end_cos;
-                tc.p_sin = tc.end_sin;
-            }
-            *a = *b;
+            // Every lane accepted (the common case): the ends become the starts.
             return;
         }
+        // The lanes that rejected keep their starts, copied to the new slot.
         for tc in &mut self.tones {
+            let (old_c, old_s) = (tc.cos[c], tc.sin[c]);
             for l in 0..W {
-                tc.p_cos[l] = f64::blend(tc.end_cos[l], tc.p_cos[l], take[l]);
-                tc.p_sin[l] = f64::blend(tc.end_sin[l], tc.p_sin[l], take[l]);
+                tc.cos[n][l] = f64::blend(tc.cos[n][l], old_c[l], take[l]);
+                tc.sin[n][l] = f64::blend(tc.sin[n][l], old_s[l], take[l]);
             }
         }
+        let [p0, p1] = &mut self.pads;
+        let (a, b) = if c == 0 { (&*p0, p1) } else { (&*p1, p0) };
         for p in 0..3 {
             for l in 0..W {
-                a.z[p][l] = f64::blend(b.z[p][l], a.z[p][l], take[l]);
-                a.v[p][l] = f64::blend(b.v[p][l], a.v[p][l], take[l]);
-                a.a[p][l] = f64::blend(b.a[p][l], a.a[p][l], take[l]);
+                b.z[p][l] = f64::blend(b.z[p][l], a.z[p][l], take[l]);
+                b.v[p][l] = f64::blend(b.v[p][l], a.v[p][l], take[l]);
+                b.a[p][l] = f64::blend(b.a[p][l], a.a[p][l], take[l]);
             }
         }
     }
 
     /// Move each lane's bump windows to its step start `t` (s) and bound
     /// `h` (s) where a bump is within reach (see [`BumpClock::bound`]).
+    #[inline(always)]
     pub(super) fn prepare(&mut self, t: &[f64; W], h: &mut [f64; W]) {
         if let Some(b) = &mut self.bumps {
             b.update(t);
@@ -328,30 +332,43 @@ impl<const W: usize> DiskClock<W> {
 
 /// The tones at `δ` after the lanes' step starts into `out` (heights,
 /// rates, accelerations), rotated from the phasors (`δ` within
-/// [`MAX_ANGLE`] of every tone); with `KEEP`, the rotated phasors are kept
-/// for [`DiskClock::accept`]. One loop over lanes per tone, vectorised.
+/// [`MAX_ANGLE`] of every tone), from the phasors in slot `cur`; with
+/// `KEEP`, the rotated phasors are kept in the other slot for
+/// [`DiskClock::accept`]. One loop over lanes per tone, vectorised.
 #[inline(always)]
-fn rotate<const W: usize, const KEEP: bool>(tones: &mut [ToneClock<W>], delta: &[f64; W], out: &mut PadState<W>) {
-    *out = PadState::ZERO;
+fn rotate<const W: usize, const KEEP: bool>(
+    tones: &mut [ToneClock<W>],
+    cur: usize,
+    delta: &[f64; W],
+    out: &mut PadState<W>,
+) {
+    // Sums in a local, and the slots as values: the loop then reads one
+    // slot and writes the other without an aliasing question, keeps the
+    // sums in registers and vectorises.
+    let mut acc = PadState::ZERO;
     for tc in tones {
+        let (pc, ps) = (tc.cos[cur], tc.sin[cur]);
+        let (mut nc, mut ns) = ([0.0; W], [0.0; W]);
         for l in 0..W {
             let (rc, rs) = small_sin_cos(tc.omega[l] * delta[l]);
-            let (pc, ps) = (tc.p_cos[l], tc.p_sin[l]);
-            let c = pc.mul_add(rc, -(ps * rs));
-            let s = ps.mul_add(rc, pc * rs);
-            if KEEP {
-                tc.end_cos[l] = c;
-                tc.end_sin[l] = s;
-            }
+            let c = pc[l].mul_add(rc, -(ps[l] * rs));
+            let s = ps[l].mul_add(rc, pc[l] * rs);
+            nc[l] = c;
+            ns[l] = s;
             let f = &tc.pads;
             for p in 0..3 {
                 let y = s.mul_add(f.h_re[p][l], c * f.h_im[p][l]);
-                out.z[p][l] += y;
-                out.a[p][l] = tc.minus_omega2[l].mul_add(y, out.a[p][l]);
-                out.v[p][l] = c.mul_add(f.r_re[p][l], (-s).mul_add(f.r_im[p][l], out.v[p][l]));
+                acc.z[p][l] += y;
+                acc.a[p][l] = tc.minus_omega2[l].mul_add(y, acc.a[p][l]);
+                acc.v[p][l] = c.mul_add(f.r_re[p][l], (-s).mul_add(f.r_im[p][l], acc.v[p][l]));
             }
         }
+        if KEEP {
+            tc.cos[1 - cur] = nc;
+            tc.sin[1 - cur] = ns;
+        }
     }
+    *out = acc;
 }
 
 /// The bumps of a batch whose lanes keep their own times. Per pad and lane
@@ -402,9 +419,18 @@ impl<const W: usize> BumpClock<W> {
         self.update(t);
     }
 
-    /// Windows for step starts `t`: the lanes due for a look move theirs,
-    /// and learn when to look next and what their bumps bound the step to.
+    /// Windows for step starts `t`: the lanes due for a look move theirs
+    /// ([`Self::move_windows`]; most attempts have none).
+    #[inline(always)]
     fn update(&mut self, t: &[f64; W]) {
+        if (0..W).fold(false, |due, l| due | (t[l] >= self.recheck[l])) {
+            self.move_windows(t);
+        }
+    }
+
+    /// The lanes due for a look move their windows, and learn when to look
+    /// next and what their bumps bound the step to.
+    fn move_windows(&mut self, t: &[f64; W]) {
         let mut moved = false;
         for l in 0..W {
             if t[l] < self.recheck[l] {
@@ -489,13 +515,17 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_small_angle_series_is_exact_to_the_last_bits() {
+    fn the_small_angle_series_is_within_its_first_omitted_term() {
         for i in -1000..=1000 {
             let th = MAX_ANGLE * i as f64 / 1000.0;
             let (c, s) = small_sin_cos(th);
             let (s0, c0) = th.sin_cos();
-            assert!((c - c0).abs() < 3e-16 && (s - s0).abs() < 3e-16, "θ = {th}: {c} {s} against {c0} {s0}");
+            // θ¹⁰/10! and θ¹¹/11!, with a margin for the rounding.
+            let (ec, es) = (th.powi(10) / 3_628_800.0 + 3e-16, th.powi(11).abs() / 39_916_800.0 + 3e-16);
+            assert!((c - c0).abs() < ec && (s - s0).abs() < es, "θ = {th}: {c} {s} against {c0} {s0}");
         }
+        let (c, _) = small_sin_cos(MAX_ANGLE);
+        assert!((c - MAX_ANGLE.cos()).abs() < 3e-13);
     }
 }
 
