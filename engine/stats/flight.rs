@@ -1,6 +1,8 @@
 //! The docs/model.md §10 statistics of a run integrated with adaptive steps:
 //! means, rms and fractions as time integrals over the accepted steps (the
-//! trapezoid rule), extremes and contact entries at the step ends. With
+//! trapezoid rule), extremes and contact entries at the step ends, and the
+//! contact time and first contact with each crossing of the contact height
+//! located inside its step ([`crossing`]). With
 //! steps of any length the statistics are those of the solution, nearly
 //! independent of the step; the fixed-step statistics
 //! ([`super::StatsAccumulator`]) are sums over step starts instead.
@@ -34,6 +36,9 @@ pub struct FlightAccumulator {
     /// saturated and in contact (0 or 1); `started` once there is one.
     last: [f64; 5],
     started: bool,
+    /// The penetration (m) at the last sample, and at the last step end watched.
+    last_pen: f64,
+    watched_pen: f64,
 }
 
 impl Default for FlightAccumulator {
@@ -60,18 +65,22 @@ impl Default for FlightAccumulator {
             first_contact: f64::NAN,
             last: [0.0; 5],
             started: false,
+            last_pen: f64::NEG_INFINITY,
+            watched_pen: f64::NEG_INFINITY,
         }
     }
 }
 
 impl FlightAccumulator {
-    /// The solution at time `t` (s, every step end from `t = 0`) with
-    /// penetration `penetration` (m): the first contact.
+    /// The solution at the end `t` (s) of a step of `h` (s; every step end
+    /// from `t = 0`, where `h = 0`) with penetration `penetration` (m): the
+    /// first contact, at the crossing inside the step ([`crossing`]).
     #[inline(always)]
-    pub fn watch(&mut self, t: f64, penetration: f64) {
+    pub fn watch(&mut self, t: f64, h: f64, penetration: f64) {
         if penetration > 0.0 && self.first_contact.is_nan() {
-            self.first_contact = t;
+            self.first_contact = t - h * (1.0 - crossing(self.watched_pen, penetration));
         }
+        self.watched_pen = penetration;
     }
 
     /// The sample `s` at the end of a step of `h` (s) that ends after the
@@ -90,8 +99,8 @@ impl FlightAccumulator {
             [d - self.shift_d, s.v - self.shift_v, s.obs_err * 1e9, s.saturated as u8 as f64, contact as u8 as f64];
         if self.started {
             let half = 0.5 * h;
-            let [d0, v0, e0, s0, c0] = self.last;
-            let [d1, v1, e1, s1, c1] = now;
+            let [d0, v0, e0, s0, _] = self.last;
+            let [d1, v1, e1, s1, _] = now;
             self.time += h;
             self.sum_d += half * (d0 + d1);
             self.sum_d2 += half * (d0 * d0 + d1 * d1);
@@ -99,7 +108,7 @@ impl FlightAccumulator {
             self.sum_v2 += half * (v0 * v0 + v1 * v1);
             self.sum_e2 += half * (e0 * e0 + e1 * e1);
             self.saturated += half * (s0 + s1);
-            self.contact_time += half * (c0 + c1);
+            self.contact_time += h * contact_share(self.last_pen, s.penetration);
             self.steps += 1;
         }
         let prev_contact = self.started && self.last[4] > 0.0;
@@ -112,6 +121,7 @@ impl FlightAccumulator {
         self.v_max = self.v_max.max(s.v);
         self.max_pen = self.max_pen.max(if contact { s.penetration * 1e9 } else { 0.0 });
         self.last = now;
+        self.last_pen = s.penetration;
         self.started = true;
     }
 
@@ -147,6 +157,33 @@ impl FlightAccumulator {
             in_contact_at_end: c > 0.0,
         }
         .finish(fh0_design, closed_loop, diverged_at)
+    }
+}
+
+/// Where the penetration, linear over a step from `p0` to `p1` (m), first
+/// rises above 0, as a fraction of the step: 0 when it is in contact from
+/// the start, 1 when it never is. An entry or exit is then placed to
+/// `O(h²)` where the step ends alone place it to `O(h)`.
+#[inline(always)]
+pub fn crossing(p0: f64, p1: f64) -> f64 {
+    if p0 > 0.0 {
+        0.0
+    } else if p1 > 0.0 && p0 > f64::NEG_INFINITY {
+        p0 / (p0 - p1)
+    } else {
+        1.0
+    }
+}
+
+/// The share of a step in contact with the penetration linear from `p0` to
+/// `p1` (m): 1 or 0 when both ends agree, else up to the crossing of 0.
+#[inline(always)]
+fn contact_share(p0: f64, p1: f64) -> f64 {
+    match (p0 > 0.0, p1 > 0.0) {
+        (true, true) => 1.0,
+        (false, false) => 0.0,
+        (false, true) => p1 / (p1 - p0),
+        (true, false) => p0 / (p0 - p1),
     }
 }
 
@@ -193,16 +230,21 @@ mod tests {
     fn contact_entries_and_the_first_contact() {
         let mut acc = FlightAccumulator::default();
         acc.add(&sample(2.0, 0.0), 0.0);
+        acc.watch(0.0, 0.0, (0.5 - 2.0) * 1e-9);
         for (i, h) in [0.4, 0.45, 1.0, 0.3, 2.0].into_iter().enumerate() {
-            acc.watch((i + 1) as f64 * 1e-8, (0.5 - h) * 1e-9);
+            acc.watch((i + 1) as f64 * 1e-8, 1e-8, (0.5 - h) * 1e-9);
             acc.add(&sample(h, 0.0), 1e-8);
         }
         let s = acc.finish(2.35e-9, true, None);
         assert_eq!(s.contact_events, 2);
-        assert!((s.first_contact_us - 0.01).abs() < 1e-15);
+        // The penetration goes -1.5, 0.1, 0.05, -0.5, 0.2, -1.5 (0.1 nm) at
+        // the step ends: it crosses 0 at 15/16 of step 1, ...
+        assert!((s.first_contact_us - 0.01 * 15.0 / 16.0).abs() < 1e-15, "{}", s.first_contact_us);
         assert!((s.max_penetration_nm - 0.2).abs() < 1e-12);
-        // In contact at the ends of steps 1, 2 and 4: 0.5 + 1 + 0.5 + 0.5 + 0.5 steps.
-        assert!((s.contact_time_us - 0.03).abs() < 1e-12, "{}", s.contact_time_us);
+        // ... is in contact for 1/16 of step 1, steps 2, 1/11 of step 3, 2/7
+        // of step 4 and 2/17 of step 5 (steps of 0.01 µs).
+        let share = 1.0 / 16.0 + 1.0 + 1.0 / 11.0 + 2.0 / 7.0 + 2.0 / 17.0;
+        assert!((s.contact_time_us - 0.01 * share).abs() < 1e-12, "{}", s.contact_time_us);
         assert!(!s.in_contact_at_end);
         assert_eq!(s.status, Status::Contact);
     }

@@ -258,7 +258,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
                 observer.observe(slots.run[l], slots.accepted[l], &trace_row(&par, l, t_new, dp.x(), &dp.aux, &dp.d));
             }
             let s = sample(&par, l, dp.x(), &dp.aux);
-            slots.stats[l].watch(t_new, s.penetration);
+            slots.stats[l].watch(t_new, hs[l], s.penetration);
             if t_new >= settle {
                 slots.stats[l].add(&s, if t_new > settle { hs[l] } else { 0.0 });
             }
@@ -398,7 +398,7 @@ fn start<const W: usize, O: StepObserver>(
     observer: &mut O,
 ) {
     slots.live[l] = true;
-    slots.stats[l].watch(0.0, par.plant.contact.h_contact[l] - dp.aux.h[l]);
+    slots.stats[l].watch(0.0, 0.0, par.plant.contact.h_contact[l] - dp.aux.h[l]);
     if settle <= 0.0 {
         slots.stats[l].add(&sample(par, l, dp.x(), &dp.aux), 0.0);
     }
