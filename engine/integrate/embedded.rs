@@ -8,6 +8,7 @@
 
 use super::start::InitialState;
 use super::system::{Numerics, RunModel, STATES};
+use crate::stats::flight::hermite_turns;
 
 /// An explicit embedded pair with `S` stages: `a` lower triangular, `b` the
 /// propagated weights, `e = b - b̂` the error weights, `c` the nodes.
@@ -215,6 +216,12 @@ impl Integrals {
         self.v_peak = self.v_peak.max(v1.abs()).max(v0.abs());
     }
 
+    /// A turning point of the gap inside a step: FHM `d` and gap `h_nm` (nm).
+    fn turn(&mut self, d: f64, h_nm: f64) {
+        self.max_abs_d = self.max_abs_d.max(d.abs());
+        self.h_min = self.h_min.min(h_nm);
+    }
+
     fn finish(&self) -> FlightStats {
         let t = self.time.max(f64::MIN_POSITIVE);
         let (md, mv) = (self.d / t, self.v / t);
@@ -272,6 +279,8 @@ pub fn simulate<const S: usize>(
     let settle = num.settle_step as f64 * num.dt;
     let fhm_nm = |h: f64| (h - model.fh0_design) * 1e9;
     let mut at = (fhm_nm(aux.h), aux.v);
+    // The gap (m) and its rate (m/s) at the last step end.
+    let mut gap = (aux.h, x[5] - num.disk_at(model, 0.0).v_tip);
     let mut integrals = Integrals::new();
     let mut k = [[0.0; STATES]; S];
     k[0] = k0;
@@ -332,6 +341,16 @@ pub fn simulate<const S: usize>(
             if t > settle {
                 integrals.add(t - t0.max(settle), at, next, a.h * 1e9);
             }
+            // The gap's turning points inside a counted step (as the lanes).
+            let rate = x[5] - num.disk_at(model, t).v_tip;
+            if t0 >= settle {
+                for y in hermite_turns(gap.0, a.h, step * gap.1, step * rate) {
+                    if !y.is_nan() {
+                        integrals.turn(fhm_nm(y), y * 1e9);
+                    }
+                }
+            }
+            gap = (a.h, rate);
             at = next;
             run.steps += 1;
             err_prev = err.max(1e-4);

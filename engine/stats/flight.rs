@@ -2,7 +2,9 @@
 //! means, rms and fractions as time integrals over the accepted steps (the
 //! trapezoid rule), extremes and contact entries at the step ends, and the
 //! contact time and first contact with each crossing of the contact height
-//! located inside its step ([`crossing`]). With
+//! located inside its step ([`crossing`]), and the
+//! gap's extremes also at its turning points inside a step
+//! ([`hermite_turns`], [`FlightAccumulator::turn`]). With
 //! steps of any length the statistics are those of the solution, nearly
 //! independent of the step; the fixed-step statistics
 //! ([`super::StatsAccumulator`]) are sums over step starts instead.
@@ -125,6 +127,20 @@ impl FlightAccumulator {
         self.started = true;
     }
 
+    /// An extreme of the gap inside a counted step: gap `h` and FHM `fhm`
+    /// (m) at an interior turning point of the solution (see
+    /// [`hermite_turns`]); it counts in the gap's and the FHM's extremes.
+    #[inline]
+    pub fn turn(&mut self, h: f64, fhm: f64) {
+        if !self.started {
+            return;
+        }
+        let h_nm = h * 1e9;
+        self.h_min = self.h_min.min(h_nm);
+        self.h_max = self.h_max.max(h_nm);
+        self.max_abs_d = self.max_abs_d.max((fhm * 1e9).abs());
+    }
+
     /// Final statistics (see [`super::StatsAccumulator::finish`]); `samples`
     /// counts the accepted steps.
     pub fn finish(&self, fh0_design: f64, closed_loop: bool, diverged_at: Option<f64>) -> RunStats {
@@ -187,6 +203,50 @@ fn contact_share(p0: f64, p1: f64) -> f64 {
     }
 }
 
+/// The interior turning points of the cubic Hermite interpolant through
+/// `y0`, `y1` with slopes `s0`, `s1` per unit `τ` (the rate times the step)
+/// over `τ ∈ (0, 1)`: the values at the zeros of its derivative there, NaN
+/// where there is none. The interpolant follows a solution that is smooth
+/// within the step to `O(h⁴)`, where the step ends alone miss a peak by
+/// `O(h²)`.
+pub fn hermite_turns(y0: f64, y1: f64, s0: f64, s1: f64) -> [f64; 2] {
+    let p = |t: f64| {
+        let (t2, t3) = (t * t, t * t * t);
+        (2.0 * t3 - 3.0 * t2 + 1.0) * y0 + (t3 - 2.0 * t2 + t) * s0 + (-2.0 * t3 + 3.0 * t2) * y1 + (t3 - t2) * s1
+    };
+    // p'(τ) = a τ² + b τ + c.
+    let dy = y0 - y1;
+    let a = 6.0 * dy + 3.0 * (s0 + s1);
+    let b = -6.0 * dy - 4.0 * s0 - 2.0 * s1;
+    let c = s0;
+    // Most steps are monotone: with slopes of one sign at both ends
+    // (`p'(0) = s0`, `p'(1) = s1`), p' has a zero inside only if its vertex
+    // is inside and of the other sign; else no turn, without the roots.
+    if s0 * s1 > 0.0 {
+        let tv = -b / (2.0 * a);
+        if !(tv > 0.0 && tv < 1.0) || (c - b * b / (4.0 * a)) * c > 0.0 {
+            return [f64::NAN; 2];
+        }
+    }
+    let inside = |t: f64| if t > 0.0 && t < 1.0 { p(t) } else { f64::NAN };
+    let scale = a.abs().max(b.abs()).max(c.abs());
+    if !(scale > 0.0) {
+        return [f64::NAN; 2];
+    }
+    if a.abs() <= 1e-12 * scale {
+        return [if b != 0.0 { inside(-c / b) } else { f64::NAN }, f64::NAN];
+    }
+    let disc = b * b - 4.0 * a * c;
+    if disc < 0.0 {
+        return [f64::NAN; 2];
+    }
+    // The numerically stable pair of roots.
+    let q = -0.5 * (b + b.signum() * disc.sqrt());
+    let r1 = q / a;
+    let r2 = if q != 0.0 { c / q } else { f64::NAN };
+    [inside(r1), inside(r2)]
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -224,6 +284,32 @@ mod tests {
         // Saturated (v > 2.5) at the last two step ends (80 and 100 ns): the
         // trapezoid counts the last step whole and half of the one before.
         assert!((s.v_saturated_frac - (2e-8 + 0.5 * 4.5e-8) / 1e-7).abs() < 1e-12, "{}", s.v_saturated_frac);
+    }
+
+    /// A sine sampled every 0.2 of its period: the step ends miss its peak
+    /// by 5 %, the Hermite interpolant (with the exact slopes) by 0.3 %.
+    #[test]
+    fn the_interpolant_finds_the_peaks_between_step_ends() {
+        let w = 2.0 * std::f64::consts::PI;
+        let h = 0.2;
+        let mut best = f64::NEG_INFINITY;
+        let mut at_ends = f64::NEG_INFINITY;
+        for i in 0..10 {
+            let (t0, t1) = (i as f64 * h + 0.1, (i + 1) as f64 * h + 0.1);
+            let (y0, y1) = ((w * t0).sin(), (w * t1).sin());
+            at_ends = at_ends.max(y0).max(y1);
+            for y in hermite_turns(y0, y1, h * w * (w * t0).cos(), h * w * (w * t1).cos()) {
+                if !y.is_nan() {
+                    best = best.max(y);
+                }
+            }
+        }
+        assert!(at_ends < 0.97, "{at_ends}");
+        assert!((best - 1.0).abs() < 5e-3, "{best}");
+        // A monotone step has no turn; a parabola's vertex is found exactly.
+        assert!(hermite_turns(0.0, 1.0, 1.0, 1.0).iter().all(|y| y.is_nan()));
+        let [y, _] = hermite_turns(0.0, 0.0, 1.0, -1.0);
+        assert!((y - 0.25).abs() < 1e-15, "{y}");
     }
 
     #[test]

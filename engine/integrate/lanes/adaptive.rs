@@ -15,8 +15,11 @@
 //! - [`MAX_STEP`].
 //!
 //! The statistics are time integrals over the accepted steps
-//! ([`FlightAccumulator`]), watched at every step end; a trace receives
-//! every accepted step's end (numbered by the lane's accepted steps).
+//! ([`FlightAccumulator`]), watched at every step end; the gap's extremes
+//! also at its turning points inside each step, on the cubic Hermite
+//! interpolant of its values and rates at the step's ends
+//! ([`hermite_turns`]); a trace receives every accepted step's end
+//! (numbered by the lane's accepted steps).
 
 use super::clock::{hermite, Basis, DiskClock, EXACT_EVERY};
 use super::level::Level;
@@ -31,7 +34,7 @@ use crate::integrate::system::{Numerics, STATES};
 use crate::integrate::trace::StepObserver;
 use crate::math::lanes::{Blend, Lanes};
 use crate::model::plant::DiskInput;
-use crate::stats::flight::FlightAccumulator;
+use crate::stats::flight::{hermite_turns, FlightAccumulator};
 use crate::stats::{RunStats, Sample};
 
 /// The longest step (s).
@@ -262,6 +265,19 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             if t_new >= settle {
                 slots.stats[l].add(&s, if t_new > settle { hs[l] } else { 0.0 });
             }
+            // The gap's turning points inside a counted step, on the cubic
+            // through its values and rates at the step's ends.
+            let rate = dp.x()[5][l] - dp.d.v_tip[l];
+            if t_new - hs[l] >= settle {
+                let turns = hermite_turns(slots.gap[l], s.h, hs[l] * slots.gap_rate[l], hs[l] * rate);
+                for h in turns {
+                    if !h.is_nan() {
+                        slots.stats[l].turn(h, h - par.fh0_design[l]);
+                    }
+                }
+            }
+            slots.gap[l] = s.h;
+            slots.gap_rate[l] = rate;
         }
         // Lanes whose run has ended hand in its row and take the next run.
         let mut fresh = [false; W];
@@ -308,6 +324,9 @@ struct Slots<const W: usize> {
     rejected: [u64; W],
     /// The run's step bound ([`STABLE_FRACTION`] of its stable step, s).
     cap: [f64; W],
+    /// The gap (m) and its rate (m/s) at the last step end.
+    gap: [f64; W],
+    gap_rate: [f64; W],
     stats: [FlightAccumulator; W],
 }
 
@@ -320,6 +339,8 @@ impl<const W: usize> Slots<W> {
             accepted: [0; W],
             rejected: [0; W],
             cap: [f64::INFINITY; W],
+            gap: [0.0; W],
+            gap_rate: [0.0; W],
             stats: [FlightAccumulator::default(); W],
         }
     }
@@ -398,6 +419,8 @@ fn start<const W: usize, O: StepObserver>(
     observer: &mut O,
 ) {
     slots.live[l] = true;
+    slots.gap[l] = dp.aux.h[l];
+    slots.gap_rate[l] = dp.x()[5][l] - dp.d.v_tip[l];
     slots.stats[l].watch(0.0, 0.0, par.plant.contact.h_contact[l] - dp.aux.h[l]);
     if settle <= 0.0 {
         slots.stats[l].add(&sample(par, l, dp.x(), &dp.aux), 0.0);

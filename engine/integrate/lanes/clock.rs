@@ -109,7 +109,13 @@ pub(super) type Basis = ([f64; 6], [f64; 6]);
 /// The quintic Hermite basis at `τ` and its derivative, for the values
 /// `(p₀, h p₀', h² p₀'', h² p₁'', h p₁', p₁)` in that order.
 pub(super) fn hermite(tau: f64) -> Basis {
-    let (t2, t3, t4, t5) = (tau * tau, tau.powi(3), tau.powi(4), tau.powi(5));
+    // Products, not `powi`: LLVM leaves `powi`'s order of multiplications
+    // open, so that a copy of the kernel compiled elsewhere (another crate,
+    // another inlining) could fold it to other roundings, and its rows with them.
+    let t2 = tau * tau;
+    let t3 = t2 * tau;
+    let t4 = t3 * tau;
+    let t5 = t4 * tau;
     let w = [
         1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5,
         tau - 6.0 * t3 + 8.0 * t4 - 3.0 * t5,
