@@ -305,7 +305,7 @@ fn main() {
                 best_e = best_e.max((n * steps) as f64 / secs);
                 if let Some(num) = &case.adaptive {
                     // Batches as the runner makes them: the lanes refilled.
-                    let batch = (n.div_ceil(16 * threads).div_ceil(width.lanes())).clamp(1, 256) * width.lanes();
+                    let batch = cfp_mc::runner::refill_batch(n, width.lanes(), threads);
                     let (secs, a_rows) = run_engine(&case.runs, &case.starts, num, width, batch, threads);
                     best_a = best_a.max((n * steps) as f64 / secs);
                     spreads = spread(&c_rows, &a_rows);

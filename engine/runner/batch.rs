@@ -63,7 +63,7 @@ pub fn simulate_runs<O: StepObserver>(
 /// lanes idle at their end, while the last runs finish (about 1.5 runs'
 /// time per batch); enough batches keep every thread busy. The rows do not
 /// depend on it.
-fn refill_batch(runs: usize, lanes: usize, threads: usize) -> usize {
+pub fn refill_batch(runs: usize, lanes: usize, threads: usize) -> usize {
     let per = runs.div_ceil(16 * threads.max(1)).div_ceil(lanes);
     per.clamp(1, 256) * lanes
 }

@@ -16,7 +16,7 @@ mod rare;
 mod record;
 mod summarize;
 
-pub use batch::{prepare, simulate_ids, simulate_runs, trace_prepared, trace_run, TracedRun};
+pub use batch::{prepare, refill_batch, simulate_ids, simulate_runs, trace_prepared, trace_run, TracedRun};
 pub use progress::Progress;
 pub use record::file_metadata;
 pub use summarize::{summarize, SummarizeReport};

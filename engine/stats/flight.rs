@@ -34,11 +34,12 @@ pub struct FlightAccumulator {
     shift_d: f64,
     shift_v: f64,
     first_contact: f64,
-    /// The last sample: shifted FHM, shifted voltage, observer error (nm),
-    /// saturated and in contact (0 or 1); `started` once there is one.
-    last: [f64; 5],
+    /// The last sample: shifted FHM, shifted voltage, observer error (nm)
+    /// and saturated (0 or 1); `started` once there is one.
+    last: [f64; 4],
     started: bool,
-    /// The penetration (m) at the last sample, and at the last step end watched.
+    /// The penetration (m) at the last sample (in contact where it is
+    /// positive), and at the last step end watched.
     last_pen: f64,
     watched_pen: f64,
 }
@@ -65,7 +66,7 @@ impl Default for FlightAccumulator {
             shift_d: 0.0,
             shift_v: 0.0,
             first_contact: f64::NAN,
-            last: [0.0; 5],
+            last: [0.0; 4],
             started: false,
             last_pen: f64::NEG_INFINITY,
             watched_pen: f64::NEG_INFINITY,
@@ -97,12 +98,11 @@ impl FlightAccumulator {
             self.shift_d = d;
             self.shift_v = s.v;
         }
-        let now =
-            [d - self.shift_d, s.v - self.shift_v, s.obs_err * 1e9, s.saturated as u8 as f64, contact as u8 as f64];
+        let now = [d - self.shift_d, s.v - self.shift_v, s.obs_err * 1e9, s.saturated as u8 as f64];
         if self.started {
             let half = 0.5 * h;
-            let [d0, v0, e0, s0, _] = self.last;
-            let [d1, v1, e1, s1, _] = now;
+            let [d0, v0, e0, s0] = self.last;
+            let [d1, v1, e1, s1] = now;
             self.time += h;
             self.sum_d += half * (d0 + d1);
             self.sum_d2 += half * (d0 * d0 + d1 * d1);
@@ -113,7 +113,7 @@ impl FlightAccumulator {
             self.contact_time += h * contact_share(self.last_pen, s.penetration);
             self.steps += 1;
         }
-        let prev_contact = self.started && self.last[4] > 0.0;
+        let prev_contact = self.started && self.last_pen > 0.0;
         self.events += (contact && !prev_contact) as i64;
         let h_nm = s.h * 1e9;
         self.h_min = self.h_min.min(h_nm);
@@ -148,7 +148,7 @@ impl FlightAccumulator {
         // A run stopped at its first counted instant has one sample and no
         // length: the sample alone, with unit weight.
         let (weight, flat) = if self.time > 0.0 { (self.time, false) } else { (1.0, true) };
-        let [d, v, e, s, c] = self.last;
+        let [d, v, e, s] = self.last;
         let pick = |integral: f64, point: f64| if flat { point } else { integral };
         Totals {
             weight,
@@ -170,7 +170,7 @@ impl FlightAccumulator {
             max_pen: self.max_pen,
             contact_time: if flat { 0.0 } else { self.contact_time },
             first_contact: self.first_contact,
-            in_contact_at_end: c > 0.0,
+            in_contact_at_end: self.last_pen > 0.0,
         }
         .finish(fh0_design, closed_loop, diverged_at)
     }
