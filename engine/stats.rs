@@ -25,6 +25,12 @@ pub enum Status {
     /// (docs/model.md §9, checked per run): its statistics are not to be trusted.
     /// Ranked above `diverged` (**chosen**).
     DtUnstable,
+    /// The adaptive integrator could not meet the study's tolerances within
+    /// its work bound (docs/model.md §9: a step below 0.1 ps still rejected,
+    /// or more attempts than 100 RK4 steps of 10 ns would take): stopped, its
+    /// statistics those of the part it ran. A numerics failure, not the
+    /// slider's: never counted as `diverged`. Ranked above `dt_unstable`.
+    StepLimit,
     /// The run's own controller could not be designed (`design = "per_run"`):
     /// it has no statistics. Ranked worst.
     DesignFailed,
@@ -40,18 +46,20 @@ impl Status {
             Status::Contact => "contact",
             Status::Diverged => "diverged",
             Status::DtUnstable => "dt_unstable",
+            Status::StepLimit => "step_limit",
             Status::DesignFailed => "design_failed",
         }
     }
 
     /// Every status, best first.
-    pub const ALL: [Status; 7] = [
+    pub const ALL: [Status; 8] = [
         Status::Ok,
         Status::FhmExceeded,
         Status::Unstable,
         Status::Contact,
         Status::Diverged,
         Status::DtUnstable,
+        Status::StepLimit,
         Status::DesignFailed,
     ];
 }
@@ -67,6 +75,9 @@ pub struct Stability {
     pub critical_zeta: f64,
     /// The run's fastest eigenvalue breaks RK4's limit at the study's step.
     pub dt_unstable: bool,
+    /// The run was to start at its equilibrium (docs/model.md §14) and has
+    /// none it can hold: it started from rest instead.
+    pub no_equilibrium_start: bool,
 }
 
 /// The docs/model.md §10 statistics of one run, in output units (nm, µs, V).
@@ -167,6 +178,16 @@ impl RunStats {
         RunStats { steps: steps as i64, rejected_steps: 0, rhs_evaluations: 4 * steps as i64, ..self }
     }
 
+    /// These statistics as those of a run the adaptive integrator stopped
+    /// at its work bound (`hit`): status [`Status::StepLimit`].
+    pub fn with_step_limit(self, hit: bool) -> Self {
+        if hit {
+            RunStats { status: self.status.max(Status::StepLimit), ..self }
+        } else {
+            self
+        }
+    }
+
     /// These statistics with the work of an adaptive run: `accepted` steps
     /// and `rejected` attempts of an `stages`-stage FSAL pair (one evaluation
     /// to start, `stages - 1` per attempt).
@@ -188,6 +209,13 @@ impl RunStats {
         self.critical_zeta = s.critical_zeta;
         if !(s.margin_per_s >= 0.0) {
             self.status = self.status.max(Status::Unstable);
+        }
+        // No equilibrium it can hold (docs/model.md §14): the run started
+        // from rest and its contact is the switch-on's, not a measurement of
+        // the slider, so it is `unstable` whatever it touched; a run that
+        // left the model (`diverged` and worse) keeps that.
+        if s.no_equilibrium_start && self.status == Status::Contact {
+            self.status = Status::Unstable;
         }
         if s.dt_unstable {
             self.status = self.status.max(Status::DtUnstable);

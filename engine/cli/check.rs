@@ -15,7 +15,7 @@ use crate::integrate::lanes::lanes_for;
 use crate::integrate::{check_dt, margin, Margin, NoTrace, Numerics};
 use crate::model::cantilever::CantileverLumped;
 use crate::model::params::Word;
-use crate::output::summary::{settles_within, SLOW_SETTLING_WARN};
+use crate::output::summary::{Settling, SLOW_SETTLING_WARN};
 use crate::runner::simulate_runs;
 use crate::study::keys::{Key, ParamKey};
 use crate::study::sample::{design_on, nominal_model};
@@ -38,27 +38,55 @@ pub struct CheckArgs {
     pub threads: Option<usize>,
 }
 
-/// Lane-steps per second of the kernel on a sample of `study`'s runs, on `threads`.
-fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<f64> {
+/// What the calibration measured: the kernel on a sample of the study's
+/// own runs, with the study's own integrator (and tolerances).
+#[derive(Clone, Copy, Debug)]
+struct Calibration {
+    /// Simulated run time per wall second (s/s), all threads together.
+    run_s_per_s: f64,
+    /// Mean accepted steps, rejected attempts and right-hand-side
+    /// evaluations per simulated millisecond of one run.
+    steps_per_ms: f64,
+    rejected_per_ms: f64,
+    rhs_per_ms: f64,
+    /// Runs measured.
+    runs: u64,
+}
+
+/// Run a sample of `study`'s runs (at most 256, over at most 40 µs of
+/// simulated time each) on `threads`, twice, and keep the faster pass.
+fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<Calibration> {
     let sampler = Sampler::new(study)?;
     let full = study.numerics();
     let steps = full.steps.min(4000);
     let num = Numerics { steps, settle_step: full.settle_step.min(steps / 2), ..full };
+    let simulated = steps as f64 * num.dt;
     let n = study.total_runs().min(256);
     let runs: Vec<PreparedRun> = (0..n).map(|i| sampler.prepare(i, true)).collect::<Result<_, _>>()?;
     let lanes = lanes_for(&runs[0].model);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads.unwrap_or(0)).build()?;
     // Twice: the first pass warms up the threads, caches and clock.
     let mut best = 0.0f64;
+    let mut work = (0i64, 0i64, 0i64);
     for _ in 0..2 {
         let mut runs = runs.clone();
         let start = Instant::now();
-        pool.install(|| {
-            runs.par_chunks_mut(lanes.lanes()).for_each(|chunk| drop(simulate_runs(chunk, lanes, &num, &mut NoTrace)))
+        let rows: Vec<crate::stats::RunStats> = pool.install(|| {
+            runs.par_chunks_mut(lanes.lanes())
+                .flat_map_iter(|chunk| simulate_runs(chunk, lanes, &num, &mut NoTrace))
+                .collect()
         });
-        best = best.max((n * steps as u64) as f64 / start.elapsed().as_secs_f64());
+        best = best.max(n as f64 * simulated / start.elapsed().as_secs_f64());
+        work = rows.iter().fold((0, 0, 0), |(a, r, e), s| (a + s.steps, r + s.rejected_steps, e + s.rhs_evaluations));
     }
-    Ok(best)
+    let per_ms = |v: i64| v as f64 / (n as f64 * simulated * 1e3);
+    Ok(Calibration {
+        run_s_per_s: best,
+        steps_per_ms: per_ms(work.0),
+        rejected_per_ms: per_ms(work.1),
+        rhs_per_ms: per_ms(work.2),
+        runs: n,
+    })
 }
 
 /// The nominal slider of one physics (docs/model.md §13): its cantilever, modes and
@@ -177,7 +205,13 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let base = &study.base();
     let model = nominal_model(&study, base)?;
     let design = design_on(base, base)?;
-    let stab = check_dt(&model, study.dt()).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let adaptive = study.tolerances();
+    // RK4's limit bounds a fixed step only (docs/model.md §9): an adaptive
+    // study's step is its error control's, bounded by each run's own modes.
+    let stab = match adaptive {
+        None => check_dt(&model, study.dt()).map_err(|e| anyhow::anyhow!("{e}"))?,
+        Some(_) => crate::integrate::stability::analyse(&model),
+    };
     let views = physics_views(&study)?;
     let cant = model.plant.cantilever;
     let total = study.total_runs();
@@ -185,9 +219,11 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let twins = if study.open_loop_baseline() { 2 } else { 1 };
     let lane_steps = total * steps * twins;
     let rate = if args.no_calibrate { None } else { Some(calibrate(&study, args.threads)?) };
+    let run_seconds = (total * twins) as f64 * study.duration();
     let mut warnings = warnings(&study);
     warnings.extend(settling_warning(&study)?);
-    let estimate_s = rate.map(|r| lane_steps as f64 / r);
+    let estimate_s = rate.map(|r| run_seconds / r.run_s_per_s);
+    let nominal_step = margin(&model).stable_step;
     let params: Vec<(&str, &str, f64)> = ParamKey::ALL
         .iter()
         .filter(|p| !p.per_bump())
@@ -206,9 +242,15 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "runs_per_point": study.runs(),
             "runs_total": total,
             "open_loop_baseline": study.open_loop_baseline(),
-            "steps_per_run": steps,
-            "dt_s": study.dt(),
-            "lane_steps": lane_steps,
+            "integrator": if adaptive.is_some() { "adaptive" } else { "rk4" },
+            "steps_per_run": if adaptive.is_some() { rate.map(|r| r.steps_per_ms * study.duration() * 1e3) }
+                             else { Some(steps as f64) },
+            "dt_s": adaptive.is_none().then(|| study.dt()),
+            "lane_steps": adaptive.is_none().then_some(lane_steps),
+            "adaptive": adaptive.map(|t| json!({"rtol": t.rtol, "atol_nm": t.atol[4] * 1e9,
+                "nominal_stable_step_s": nominal_step,
+                "calibration": rate.map(|r| json!({"runs": r.runs, "steps_per_ms": r.steps_per_ms,
+                    "rejected_per_ms": r.rejected_per_ms, "rhs_evaluations_per_ms": r.rhs_per_ms}))})),
             "varied": varied,
             "swept": study.sweep().iter().map(|s| s.key.name()).collect::<Vec<_>>(),
             "nominal": params.iter().map(|(s, n, v)| json!({"section": s, "key": n, "value": v})).collect::<Vec<_>>(),
@@ -217,8 +259,8 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "physics": views.iter().map(PhysicsView::json).collect::<Vec<_>>(),
             "modes": modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
             "observer_poles": poles.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
-            "rk4": {"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt(), "fastest": stab.source.to_string(),
-                    "lambda_max_rad_s": stab.lambda_max},
+            "rk4": adaptive.is_none().then(|| json!({"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt(),
+                    "fastest": stab.source.to_string(), "lambda_max_rad_s": stab.lambda_max})),
             "sobol": study.sobol().map(|d| json!({"base_samples": study.runs(), "groups": d.groups, "blocks": d.blocks(),
                                                   "outputs": d.outputs})),
             "optimize": study.optimize().map(|o| json!({
@@ -227,9 +269,9 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
                 "constraints": o.constraints.iter().map(|c| c.text()).collect::<Vec<_>>(),
                 "runs_per_candidate": o.runs_per_candidate,
                 "budget_runs": o.budget_runs,
-                "estimated_seconds": rate.map(|r| (o.budget_runs * steps) as f64 / r),
+                "estimated_seconds": rate.map(|r| o.budget_runs as f64 * study.duration() / r.run_s_per_s),
             })),
-            "calibration_lane_steps_per_s": rate,
+            "calibration_run_seconds_per_s": rate.map(|r| r.run_s_per_s),
             "warnings": warnings,
             "estimated_seconds": estimate_s,
         });
@@ -282,19 +324,37 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             opt.budget_runs,
             rate.map_or(String::new(), |r| format!(
                 " (about {})",
-                human_duration((opt.budget_runs * steps) as f64 / r)
+                human_duration(opt.budget_runs as f64 * study.duration() / r.run_s_per_s)
             )),
             args.spec.display()
         ));
     }
-    o.push_str(&format!(
-        "time       {} ms per run ({} ms settling), dt {} ns: {} steps; {:.3e} lane-steps in all\n",
-        study.duration() * 1e3,
-        study.settle() * 1e3,
-        study.dt() * 1e9,
-        steps,
-        lane_steps as f64
-    ));
+    match (adaptive, rate) {
+        (None, _) => o.push_str(&format!(
+            "time       {} ms per run ({} ms settling), rk4 at dt {} ns: {} steps; {:.3e} lane-steps in all\n",
+            number(study.duration() * 1e3),
+            number(study.settle() * 1e3),
+            number(study.dt() * 1e9),
+            steps,
+            lane_steps as f64
+        )),
+        (Some(t), r) => o.push_str(&format!(
+            "time       {} ms per run ({} ms settling), adaptive at rtol {} and atol {} nm: {}\n",
+            number(study.duration() * 1e3),
+            number(study.settle() * 1e3),
+            number(t.rtol),
+            number(t.atol[4] * 1e9),
+            r.map_or("steps not measured (--no-calibrate)".to_string(), |r| format!(
+                "about {:.0} steps per run ({:.0} ns mean step, {:.1} % rejected, {:.0} evaluations per ms; \
+                 measured on {} runs)",
+                r.steps_per_ms * study.duration() * 1e3,
+                1e6 / r.steps_per_ms.max(1e-300),
+                100.0 * r.rejected_per_ms / (r.steps_per_ms + r.rejected_per_ms).max(1e-300),
+                r.rhs_per_ms,
+                r.runs
+            ))
+        )),
+    }
     if !varied.is_empty() {
         o.push_str(&format!("varied     {}\n", varied.join(", ")));
     }
@@ -331,17 +391,27 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     for v in &views {
         o.push_str(&v.text());
     }
-    o.push_str(&format!(
-        "RK4         dt {} ns, stable up to {:.2} ns ({}): margin {:.1}×\n",
-        study.dt() * 1e9,
-        stab.dt_max() * 1e9,
-        stab.source,
-        stab.dt_max() / study.dt()
-    ));
+    if adaptive.is_none() {
+        o.push_str(&format!(
+            "RK4         dt {} ns, stable up to {:.2} ns ({}): margin {:.1}×\n",
+            number(study.dt() * 1e9),
+            stab.dt_max() * 1e9,
+            stab.source,
+            stab.dt_max() / study.dt()
+        ));
+    } else {
+        o.push_str(&format!(
+            "adaptive    the nominal run's step is bounded at {} ns by its fastest mode ({}, |λ| {:.3e} rad/s); \
+             RK4's dt limit does not apply\n",
+            if nominal_step.is_finite() { format!("{:.1}", nominal_step * 1e9) } else { "∞".to_string() },
+            stab.source,
+            stab.lambda_max
+        ));
+    }
     match (rate, estimate_s) {
         (Some(r), Some(s)) => o.push_str(&format!(
-            "estimate    {:.1} M lane-steps/s here (calibration on {} threads): about {}\n",
-            r / 1e6,
+            "estimate    {:.3} ms of run per second here (calibration on {} threads): about {}\n",
+            r.run_s_per_s * 1e3,
             args.threads.map_or_else(|| rayon::current_num_threads().to_string(), |t| t.to_string()),
             human_duration(s)
         )),
@@ -355,16 +425,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
 
 /// What a study may have left out that a drive would not.
 pub fn warnings(study: &Study) -> Vec<String> {
-    let mut w = Vec::new();
-    let lp = &study.base().digital_loop;
-    if study.base().controller.enabled && lp.active() && lp.sample_rate == 0.0 {
-        w.push(format!(
-            "[loop] without sample_rate_mhz: the measurement and the voltage are held over each RK4 step, a \
-             sample-and-hold at 1/dt = {:.0} MHz, so pass and fail depend on dt_ns (even for an ideal sensor); \
-             set sample_rate_mhz to the drive's controller rate, a whole number of steps",
-            1e-6 / study.dt()
-        ));
-    }
+    let mut w = study.result_warnings();
     if study.base().controller.enabled && study.base().controller.v_max.is_none() {
         w.push(
             "no amplifier limit ([controller] v_max_v): the control voltage is unbounded, as no drive's is; \
@@ -378,31 +439,39 @@ pub fn warnings(study: &Study) -> Vec<String> {
 /// Draws `check` takes the margin of, for [`settling_warning`].
 const SETTLING_DRAWS: u64 = 256;
 
-/// What a drive engineer should know when `settle_ms` is too short for the
-/// start to have decayed (docs/model.md §14): the share of the first
-/// [`SETTLING_DRAWS`] draws that are stable but slower than `3 / margin`,
-/// when it is at least [`SLOW_SETTLING_WARN`].
+/// What a drive engineer should know when the start is still in the
+/// statistics window (docs/model.md §14): the share of the first
+/// [`SETTLING_DRAWS`] draws that are stable but keep more than 5 % of a
+/// switch-on transient at `settle_ms` ([`Settling::left`]), when it is at
+/// least [`SLOW_SETTLING_WARN`]. The same rule as the run's summary.
 fn settling_warning(study: &Study) -> anyhow::Result<Option<String>> {
     let sampler = Sampler::new(study)?;
     let n = study.total_runs().min(SETTLING_DRAWS);
-    let margins: Vec<f64> = (0..n)
+    let settling = Settling::of(study);
+    let modes: Vec<(f64, f64)> = (0..n)
         .into_par_iter()
-        .map(|i| sampler.prepare(i, true).map(|r| margin(&r.model).margin_per_s))
+        .map(|i| {
+            sampler.prepare(i, true).map(|r| {
+                let m = margin(&r.model);
+                (m.margin_per_s, m.critical_mode_khz)
+            })
+        })
         .collect::<Result<_, _>>()?;
-    let slow: Vec<f64> = margins.iter().copied().filter(|&m| !settles_within(m, study.settle())).collect();
+    let slow: Vec<(f64, f64)> = modes.iter().copied().filter(|&(m, f)| !settling.settled(m, f)).collect();
     let share = slow.len() as f64 / n.max(1) as f64;
     if share < SLOW_SETTLING_WARN {
         return Ok(None);
     }
-    let slowest = slow.iter().copied().fold(f64::INFINITY, f64::min);
+    let worst = slow.iter().map(|&(m, f)| settling.left(m, f)).fold(0.0, f64::max);
     Ok(Some(format!(
-        "settle_ms = {} is shorter than 3/margin for {:.0} % of {n} draws (the slowest decays at {:.3e} 1/s, \
-         3/margin = {:.3} ms): what their start and the disk's fade-in leave is still in the statistics window; \
-         a longer settle_ms, or more damping, removes it",
+        "at settle_ms = {}, {:.0} % of {n} draws keep more than 5 % of a switch-on transient (up to {:.0} %, from \
+         their own margin and mode{}): their start is still in the statistics window; a longer settle_ms{}, or \
+         more damping, removes it",
         study.settle() * 1e3,
         100.0 * share,
-        slowest,
-        3.0 / slowest * 1e3
+        100.0 * worst,
+        if settling.from_rest { ", starting from rest" } else { " and the fade-in" },
+        if settling.from_rest { "" } else { " or fade_in_ms" },
     )))
 }
 
@@ -415,9 +484,11 @@ fn number(v: f64) -> String {
     }
 }
 
-/// `s` seconds as `12 s`, `3.4 min` or `2.1 h`.
+/// `s` seconds as `under a second`, `12 s`, `3.4 min` or `2.1 h`.
 fn human_duration(s: f64) -> String {
-    if s < 120.0 {
+    if s < 1.0 {
+        "under a second".to_string()
+    } else if s < 120.0 {
         format!("{s:.0} s")
     } else if s < 7200.0 {
         format!("{:.1} min", s / 60.0)

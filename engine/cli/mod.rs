@@ -176,7 +176,7 @@ impl Usage for crate::optimize::OptimizeError {
         use crate::optimize::OptimizeError as E;
         match self {
             E::NoSection { .. } | E::Start(_) | E::Folder { .. } | E::Study(_) => true,
-            E::Run { source, .. } => source.is_usage(),
+            E::Run { source, .. } | E::Lock(source) => source.is_usage(),
             E::Output(e) => e.is_usage(),
             E::Draw(_) => false,
         }

@@ -82,6 +82,7 @@ impl Margin {
             critical_mode_khz: self.critical_mode_khz,
             critical_zeta: self.critical_zeta,
             dt_unstable: self.dt_unstable(dt),
+            no_equilibrium_start: false,
         }
     }
 }

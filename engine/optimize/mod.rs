@@ -56,6 +56,9 @@ pub enum OptimizeError {
         /// What is wrong and what to do.
         what: String,
     },
+    /// The folder could not be locked: another search (or study) writes it.
+    #[error(transparent)]
+    Lock(RunError),
     /// A candidate's study could not be run.
     #[error("candidate {candidate}")]
     Run {
@@ -199,11 +202,32 @@ pub struct OptimizeReport {
 /// The names optimize writes into its folder; with `--force` these (and only these) are replaced.
 const OURS: [&str; 6] = ["candidates", "candidates.parquet", "start", "best", "optimize.json", "report"];
 
+/// Take the optimization folder's lock for the whole search: the folder
+/// itself locked exclusively, with this process's pid in `.lock` (the lock
+/// of `runner::folder`, so a second search, a `--force`, a `--resume` or a
+/// `cfp-mc run` into the same folder is refused, naming the holder, before
+/// anything is read or removed). A folder created here and then refused is
+/// removed again.
+fn lock_folder(dir: &Path) -> Result<crate::runner::folder::FolderLock, OptimizeError> {
+    let existed = dir.exists();
+    crate::runner::folder::check_out_dir(dir).map_err(OptimizeError::Lock)?;
+    std::fs::create_dir_all(dir).map_err(|e| OutputError::Io { path: dir.display().to_string(), source: e })?;
+    let folder = crate::output::StudyFolder::new(dir);
+    crate::runner::folder::lock(&folder, None).map_err(|e| {
+        if !existed {
+            let _ = std::fs::remove_file(folder.lock());
+            let _ = std::fs::remove_dir(dir);
+        }
+        OptimizeError::Lock(e)
+    })
+}
+
 /// Check the output folder: new or empty, or an optimization to resume or replace.
 fn open_folder(dir: &Path, existing: Existing) -> Result<(), OptimizeError> {
     let shown = dir.display().to_string();
+    let lock = crate::output::folder::LOCK;
     let entries: Vec<String> = match std::fs::read_dir(dir) {
-        Ok(it) => it.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).collect(),
+        Ok(it) => it.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n != lock).collect(),
         Err(_) => Vec::new(),
     };
     if entries.is_empty() {
@@ -240,6 +264,18 @@ fn open_folder(dir: &Path, existing: Existing) -> Result<(), OptimizeError> {
     }
 }
 
+/// `--resume` found candidates of another version of the study file: the
+/// file was edited since the search began.
+fn edited(dir: &Path, path: &str) -> OptimizeError {
+    OptimizeError::Folder {
+        path: dir.display().to_string(),
+        what: format!(
+            "holds a search of another version of {path}: the file was edited since the search began, and \
+             --resume completes only the search it began; run it again with --force, or into another --out"
+        ),
+    }
+}
+
 /// The design of unit-box point `unit` with the outer `choice`.
 fn design_of(opt: &Optimize, unit: &[f64], choice: &[(Key, f64)]) -> Vec<(Key, f64)> {
     let mut d: Vec<(Key, f64)> = choice.to_vec();
@@ -265,6 +301,7 @@ fn candidate_study(study: &Study, design: &[(Key, f64)], runs: u64, seed: u64, l
 pub fn run_optimize(study: &Study, path: &str, opts: &OptimizeOptions) -> Result<OptimizeReport, OptimizeError> {
     let started = Instant::now();
     let opt = study.optimize().ok_or_else(|| OptimizeError::NoSection { path: path.to_string() })?.clone();
+    let _lock = lock_folder(&opts.out_dir)?;
     open_folder(&opts.out_dir, opts.existing)?;
     std::fs::create_dir_all(opts.out_dir.join("candidates"))
         .map_err(|e| OutputError::Io { path: opts.out_dir.display().to_string(), source: e })?;
@@ -300,8 +337,10 @@ pub fn run_optimize(study: &Study, path: &str, opts: &OptimizeOptions) -> Result
                     }
                 }
                 let folder = opts.out_dir.join("candidates").join(&label);
-                let e = evaluate(cand, design, &folder, opts.threads, resume)
-                    .map_err(|source| OptimizeError::Run { candidate: label.clone(), source })?;
+                let e = evaluate(cand, design, &folder, opts.threads, resume).map_err(|source| match source {
+                    RunError::Mismatch { .. } if resume => edited(&opts.out_dir, path),
+                    source => OptimizeError::Run { candidate: label.clone(), source },
+                })?;
                 if opts.verbose {
                     eprintln!("cfp-mc: {label} (generation {generation}) {}", record::describe(&opt, &e));
                 }
@@ -320,8 +359,12 @@ pub fn run_optimize(study: &Study, path: &str, opts: &OptimizeOptions) -> Result
     let fresh = fresh_seed(study.seed());
     let run_fresh = |label: &str, design: &[(Key, f64)]| -> Result<Evaluation, OptimizeError> {
         let cand = candidate_study(study, design, rpc, fresh, label).map_err(OptimizeError::Start)?;
-        evaluate(Ok(cand), design.to_vec(), &opts.out_dir.join(label), opts.threads, resume)
-            .map_err(|source| OptimizeError::Run { candidate: label.to_string(), source })
+        evaluate(Ok(cand), design.to_vec(), &opts.out_dir.join(label), opts.threads, resume).map_err(|source| {
+            match source {
+                RunError::Mismatch { .. } if resume => edited(&opts.out_dir, path),
+                source => OptimizeError::Run { candidate: label.to_string(), source },
+            }
+        })
     };
     let start_fresh = run_fresh("start", &[])?;
     let best_fresh = run_fresh("best", &best_trial.result.design)?;

@@ -18,29 +18,38 @@ pub enum Mode {
     Captured,
     /// Touched the disk and flew again.
     Touched,
-    /// Linearly unstable at its equilibrium, or no equilibrium it can hold.
+    /// Linearly unstable at its equilibrium.
     Unstable,
+    /// No flying equilibrium it can hold (none out of contact, or its
+    /// voltage beyond `v_max_v`): it starts from rest and cannot fly
+    /// (docs/model.md §12, §14).
+    NoEquilibrium,
     /// FHM beyond ±10 % of the design gap, without contact.
     FhmExceeded,
     /// The state left the model (non-finite, or the gap out of range).
     Diverged,
     /// The study's step is too long for the run's own dynamics.
     DtUnstable,
+    /// The adaptive integrator could not meet the tolerances within its work bound.
+    StepLimit,
     /// The run's controller could not be designed.
     DesignFailed,
 }
 
 impl Mode {
-    /// The mode of a failed run with `status`, in contact at its end or not.
-    pub fn of(status: Status, in_contact_at_end: bool) -> Option<Mode> {
+    /// The mode of a failed run with `status`, in contact at its end or
+    /// not, of stability margin `margin_per_s` (NaN: no equilibrium).
+    pub fn of(status: Status, in_contact_at_end: bool, margin_per_s: f64) -> Option<Mode> {
         match status {
             Status::Ok => None,
             Status::Contact if in_contact_at_end => Some(Mode::Captured),
             Status::Contact => Some(Mode::Touched),
+            Status::Unstable if margin_per_s.is_nan() => Some(Mode::NoEquilibrium),
             Status::Unstable => Some(Mode::Unstable),
             Status::FhmExceeded => Some(Mode::FhmExceeded),
             Status::Diverged => Some(Mode::Diverged),
             Status::DtUnstable => Some(Mode::DtUnstable),
+            Status::StepLimit => Some(Mode::StepLimit),
             Status::DesignFailed => Some(Mode::DesignFailed),
         }
     }
@@ -56,9 +65,13 @@ impl Mode {
             Mode::Captured => "captured in contact",
             Mode::Touched => "touched the disk and flew again",
             Mode::Unstable => "linearly unstable",
+            Mode::NoEquilibrium => {
+                "with no flying equilibrium it can hold (none out of contact, or not within v_max_v)"
+            }
             Mode::FhmExceeded => "beyond ±10 % FHM",
             Mode::Diverged => "diverged",
             Mode::DtUnstable => "unstable at this dt",
+            Mode::StepLimit => "stopped at the adaptive step's work bound (tolerances it could not meet)",
             Mode::DesignFailed => "without a controller design",
         }
     }
@@ -135,11 +148,18 @@ pub fn best_threshold(x: &[f64], f: &[bool]) -> Option<(bool, f64, f64, f64, f64
 }
 
 /// The failure modes of runs with `status`, `captured` (in contact at the
-/// end) and `bumps` met, with drivers among `inputs` (name, values), most
-/// frequent first.
-pub fn causes(status: &[Status], captured: &[bool], bumps: &[f64], inputs: &[(String, &[f64])]) -> Vec<Cause> {
+/// end), `margins` (1/s, NaN without an equilibrium) and `bumps` met, with
+/// drivers among `inputs` (name, values), most frequent first.
+pub fn causes(
+    status: &[Status],
+    captured: &[bool],
+    margins: &[f64],
+    bumps: &[f64],
+    inputs: &[(String, &[f64])],
+) -> Vec<Cause> {
     let n = status.len();
-    let modes: Vec<Option<Mode>> = status.iter().zip(captured).map(|(&s, &c)| Mode::of(s, c)).collect();
+    let modes: Vec<Option<Mode>> =
+        (0..n).map(|i| Mode::of(status[i], captured[i], margins.get(i).copied().unwrap_or(0.0))).collect();
     let mut present: Vec<Mode> = modes.iter().flatten().copied().collect();
     present.sort();
     present.dedup();
@@ -175,7 +195,7 @@ pub fn causes(status: &[Status], captured: &[bool], bumps: &[f64], inputs: &[(St
 /// The causes over the parts in `dir` (the first [`SENSITIVITY_ROWS`] runs),
 /// with drivers among the varied `inputs`.
 pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Cause>, super::BadPart> {
-    let mut names: Vec<&str> = vec!["status", "in_contact_at_end", "bumps_met"];
+    let mut names: Vec<&str> = vec!["status", "in_contact_at_end", "margin_per_s", "bumps_met"];
     names.extend(inputs.iter().map(String::as_str));
     let cols = super::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
     let status: Vec<Status> = cols
@@ -185,7 +205,7 @@ pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Cause>
         .collect();
     let captured: Vec<bool> = cols.get("in_contact_at_end").iter().map(|&v| v != 0.0).collect();
     let pairs: Vec<(String, &[f64])> = inputs.iter().map(|k| (k.clone(), cols.get(k))).collect();
-    Ok(causes(&status, &captured, cols.get("bumps_met"), &pairs))
+    Ok(causes(&status, &captured, cols.get("margin_per_s"), cols.get("bumps_met"), &pairs))
 }
 
 /// The causes as one sentence: "what failed: 4.1 % captured in contact (61 %
@@ -238,7 +258,7 @@ mod tests {
         let x: Vec<f64> = (0..200).map(|i| 0.49 + 0.02 * i as f64 / 199.0).collect();
         let y: Vec<f64> = (0..200).map(|i| ((i * 37) % 200) as f64).collect();
         let status: Vec<Status> = x.iter().map(|&v| if v < 0.495 { Status::Unstable } else { Status::Ok }).collect();
-        let c = causes(&status, &[false; 200], &[0.0; 200], &[("y".into(), &y), ("x".into(), &x)]);
+        let c = causes(&status, &[false; 200], &[1.0; 200], &[0.0; 200], &[("y".into(), &y), ("x".into(), &x)]);
         assert_eq!(c.len(), 1);
         assert_eq!(c[0].mode, Mode::Unstable);
         let d = c[0].driver.as_ref().expect("x separates");
@@ -253,7 +273,7 @@ mod tests {
     fn captured_and_touched_runs_are_told_apart() {
         let status = [Status::Contact, Status::Contact, Status::Ok, Status::Contact];
         let captured = [true, false, false, true];
-        let c = causes(&status, &captured, &[1.0, 0.0, 0.0, 0.0], &[]);
+        let c = causes(&status, &captured, &[1.0; 4], &[1.0, 0.0, 0.0, 0.0], &[]);
         assert_eq!((c[0].mode, c[0].runs, c[0].after_bump), (Mode::Captured, 2, 0.5));
         assert_eq!((c[1].mode, c[1].runs), (Mode::Touched, 1));
         assert!(c.iter().all(|c| c.driver.is_none()));

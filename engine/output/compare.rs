@@ -94,8 +94,9 @@ fn read(folder: &StudyFolder) -> Result<(Manifest, Summary), CompareError> {
     let s: Summary = serde_json::from_str(&text).map_err(|e| bad(format!("summary.json: {e}")))?;
     if s.points.is_empty() {
         return Err(bad(format!(
-            "a {} study estimates one failure probability ({:.3e} [{:.3e}, {:.3e}]) and has no sliders per point \
+            "{} {} study estimates one failure probability ({:.3e} [{:.3e}, {:.3e}]) and has no sliders per point \
              to pair; compare their failure_probability instead",
+            if s.method.name().starts_with(['a', 'e', 'i', 'o', 'u']) { "an" } else { "a" },
             s.method.name(),
             s.failure_probability,
             s.failure_probability_ci95[0],

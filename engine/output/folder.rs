@@ -161,6 +161,14 @@ impl OwnedFiles {
             .map(|e| e.file_name().to_string_lossy().to_string())
             .filter(|n| n != FILES_LISTING && !n.starts_with(TEMP_PREFIX) && !before.contains(n))
             .collect();
+        if !foreign.is_empty() && ["manifest.json", "optimize.json"].iter().any(|m| dir.join(m).is_file()) {
+            return Err(super::OutputError::NotOurs {
+                path: dir.display().to_string(),
+                what: "a cfp-mc study (or optimization) folder, whose files are its own: the pages go into a \
+                       folder of their own (a new one, or the `report/` cfp-mc writes inside a study)"
+                    .into(),
+            });
+        }
         if !foreign.is_empty() {
             let mut foreign = foreign;
             foreign.sort();

@@ -75,8 +75,16 @@ pub fn write_atomic_with(
         let shown = p.display().to_string();
         move |source| OutputError::Io { path: shown, source }
     };
-    let named =
-        tempfile::Builder::new().prefix(folder::TEMP_PREFIX).suffix(".tmp").tempfile_in(tmp_dir).map_err(io(path))?;
+    // Mode 0666 less the umask, as any file a program creates: the
+    // temporary's mode survives the rename, and a study on a shared file
+    // system is the group's to read when the umask says so.
+    use std::os::unix::fs::PermissionsExt;
+    let named = tempfile::Builder::new()
+        .prefix(folder::TEMP_PREFIX)
+        .suffix(".tmp")
+        .permissions(std::fs::Permissions::from_mode(0o666))
+        .tempfile_in(tmp_dir)
+        .map_err(io(path))?;
     let (file, temp) = named.into_parts();
     let file = fill(file)?;
     file.sync_all().map_err(io(path))?;

@@ -24,6 +24,7 @@ pub fn status_rgb(s: Status) -> (u8, u8, u8) {
         Status::Contact => (200, 60, 40),
         Status::Diverged => (60, 60, 60),
         Status::DtUnstable => (140, 110, 80),
+        Status::StepLimit => (170, 140, 120),
         Status::DesignFailed => (120, 170, 60),
     }
 }

@@ -35,6 +35,8 @@ pub struct RowDigest {
     pub v_peak_v: f64,
     /// Linear stability margin (1/s), docs/model.md §12.
     pub margin_per_s: f64,
+    /// Frequency of the least-stable mode (kHz), docs/model.md §12.
+    pub critical_mode_khz: f64,
     /// Bumps met over the statistics window.
     pub bumps_met: u64,
     /// Track flown over the statistics window (mm).
@@ -56,6 +58,7 @@ impl From<&RunRow> for RowDigest {
             fhm_max_abs_nm: r.stats.fhm_max_abs_nm,
             v_peak_v: r.stats.v_peak_v,
             margin_per_s: r.stats.margin_per_s,
+            critical_mode_khz: r.stats.critical_mode_khz,
             bumps_met: r.exposure.bumps_met,
             track_mm: r.exposure.track_mm,
             work: [r.stats.steps as u64, r.stats.rejected_steps as u64, r.stats.rhs_evaluations as u64],
@@ -152,6 +155,7 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
         "fhm_max_abs_nm",
         "v_peak_v",
         "margin_per_s",
+        "critical_mode_khz",
         "bumps_met",
         "track_mm",
         "steps",
@@ -184,6 +188,7 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
         let max_abs = typed!("fhm_max_abs_nm", Float64Array);
         let v_peak = typed!("v_peak_v", Float64Array);
         let margin = typed!("margin_per_s", Float64Array);
+        let mode = typed!("critical_mode_khz", Float64Array);
         let bumps = typed!("bumps_met", Int64Array);
         let track = typed!("track_mm", Float64Array);
         let work =
@@ -205,6 +210,7 @@ pub fn read_digests(path: &Path, expect: Option<&PartIdentity>) -> Result<Vec<Ro
                 fhm_max_abs_nm: max_abs.value(i),
                 v_peak_v: v_peak.value(i),
                 margin_per_s: if margin.is_null(i) { f64::NAN } else { margin.value(i) },
+                critical_mode_khz: if mode.is_null(i) { f64::NAN } else { mode.value(i) },
                 bumps_met: bumps.value(i) as u64,
                 track_mm: track.value(i),
                 work: work.map(|c| c.value(i) as u64),

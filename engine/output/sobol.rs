@@ -73,6 +73,20 @@ pub fn ranked(o: &SobolOutput) -> Vec<(&String, &Index)> {
     v
 }
 
+/// A 95 % interval as the table prints it; one of no width (every resample
+/// the same: no spread to estimate from) is not an interval, and says so.
+fn interval(ci: [f64; 2]) -> String {
+    let fixed = (format!("{:.3}", ci[0]), format!("{:.3}", ci[1]));
+    if !(ci[1] - ci[0] > 0.0) {
+        "(no spread)".to_string()
+    } else if fixed.0 == fixed.1 {
+        // Narrower than the table's digits: in significant digits instead.
+        format!("[{:.2e}, {:.2e}]", ci[0], ci[1])
+    } else {
+        format!("[{}, {}]", fixed.0, fixed.1)
+    }
+}
+
 /// The table for the terminal: per output, the inputs sorted by S_T.
 pub fn table(sobol: &BTreeMap<String, SobolOutput>) -> String {
     let mut o = String::new();
@@ -85,15 +99,15 @@ pub fn table(sobol: &BTreeMap<String, SobolOutput>) -> String {
             s.base_samples,
             if s.dropped > 0 { format!(", {} left out for a non-finite value", s.dropped) } else { String::new() }
         );
-        let _ = writeln!(o, "{:<18} {:>8} {:>18} {:>8} {:>18}", "input", "S1", "95% CI", "ST", "95% CI");
+        let _ = writeln!(o, "{:<18} {:>8} {:>20} {:>8} {:>20}", "input", "S1", "95% CI", "ST", "95% CI");
         for (k, i) in ranked(s) {
             let _ = writeln!(
                 o,
-                "{k:<18} {:>8.3} {:>18} {:>8.3} {:>18}",
+                "{k:<18} {:>8.3} {:>20} {:>8.3} {:>20}",
                 i.s1,
-                format!("[{:.3}, {:.3}]", i.s1_ci95[0], i.s1_ci95[1]),
+                interval(i.s1_ci95),
                 i.st,
-                format!("[{:.3}, {:.3}]", i.st_ci95[0], i.st_ci95[1])
+                interval(i.st_ci95)
             );
         }
     }

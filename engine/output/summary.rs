@@ -72,9 +72,9 @@ pub struct PointSummary {
     /// touchdown that recovers is not (docs/model.md §14).
     #[serde(default)]
     pub capture_rate: f64,
-    /// Fraction of runs that are linearly stable but decay so slowly that
-    /// `settle_ms < 3 / margin_per_s`: what their start left is then still
-    /// above 5 % in the statistics window.
+    /// Fraction of runs that are linearly stable but in whose statistics
+    /// window their start is still more than 5 % of a switch-on transient
+    /// (`Settling::left`: each run's own margin and mode, and the fade-in).
     #[serde(default)]
     pub slow_settling_rate: f64,
     /// Runs per status.
@@ -190,6 +190,11 @@ pub struct Summary {
     /// indices of each input group ([`super::sobol`]).
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub sobol: BTreeMap<String, super::sobol::SobolOutput>,
+    /// What the study's own settings make of its answer that a reader must
+    /// know (`Study::result_warnings`: a [loop] held over each fixed step,
+    /// so pass and fail depend on `dt_ns`), printed after the table.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<String>,
 }
 
 /// What the estimator of [`Summary::failure_probability`] reports beside it.
@@ -237,18 +242,88 @@ pub struct ProposalComponent {
 /// from which `check` and the summary warn (**chosen**: 1 %).
 pub const SLOW_SETTLING_WARN: f64 = 0.01;
 
-/// Whether a run of margin `margin_per_s` (1/s) has settled to 5 % of its
-/// start by `settle` (s): `settle ≥ 3 / margin`. Unstable runs fail anyway
-/// and count as settled.
-pub fn settles_within(margin_per_s: f64, settle: f64) -> bool {
-    !(margin_per_s >= 0.0) || margin_per_s * settle >= 3.0
+/// What a start leaves of a switch-on transient at `settle` (docs/model.md
+/// §14): the share of the warning (**chosen**: 5 %, `e^-3`, the old rule's
+/// `settle ≥ 3/margin`) below which a run's statistics window is free of its
+/// start.
+pub const SETTLED_SHARE: f64 = 0.05;
+
+/// How the runs of a study start, for [`Settling::left`]: what the start
+/// leaves in the statistics window is judged on each run's own
+/// least-damped mode (its margin and frequency) and on the fade-in.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Settling {
+    /// The settling time (s).
+    pub settle: f64,
+    /// The disk's fade-in (s).
+    pub fade_in: f64,
+    /// The runs start from rest (a switch-on step at t = 0).
+    pub from_rest: bool,
+    /// The fastest tone of the disk (rad/s), 0 without tones: the ramp
+    /// moves a tone's content by its own spectrum, so what it excites of a
+    /// mode is its leakage at the mode's distance from the nearest tone.
+    pub tone_top_rad_s: f64,
+}
+
+impl Settling {
+    /// The settling of `study`'s runs.
+    pub fn of(study: &crate::study::Study) -> Settling {
+        let b = study.base();
+        let v = b.params.velocity;
+        let mut top: f64 = 0.0;
+        for h in &b.harmonics {
+            top = top.max(2.0 * std::f64::consts::PI * v / h.wavelength);
+        }
+        if b.waviness_rms > 0.0 || study.vary().iter().any(|x| x.key.name() == "waviness_rms_nm") {
+            top = top.max(2.0 * std::f64::consts::PI * v / b.waviness_lambda_min);
+        }
+        Settling {
+            settle: study.settle(),
+            fade_in: study.fade_in(),
+            from_rest: study.start() == crate::integrate::Start::Rest,
+            tone_top_rad_s: top,
+        }
+    }
+
+    /// A study of settling time `settle` (s) that starts from rest.
+    pub fn from_rest(settle: f64) -> Settling {
+        Settling { settle, fade_in: 0.0, from_rest: true, tone_top_rad_s: 0.0 }
+    }
+
+    /// The share of a switch-on transient left at `settle` by a run whose
+    /// least-damped mode decays at `margin_per_s` (1/s) and rings at
+    /// `mode_khz`: `ε · exp(-margin · (settle - T_f))`. From rest, or with no
+    /// fade-in, `ε = 1` and the decay runs from 0 (the old `3/margin` rule).
+    /// With a raised-cosine fade-in of `T_f`, `ε` is the ramp's leakage at
+    /// the mode: `|R'(Ω)| ≤ π²/|π² - (ΩT_f)²|` with `Ω` the mode's distance
+    /// from the disk's fastest tone (1 when `ΩT_f ≤ 2π`, where the ramp is
+    /// no slower than the mode). NaN for an unstable run (it fails anyway).
+    pub fn left(&self, margin_per_s: f64, mode_khz: f64) -> f64 {
+        if !(margin_per_s >= 0.0) {
+            return f64::NAN;
+        }
+        if self.from_rest || self.fade_in <= 0.0 {
+            return (-margin_per_s * self.settle).exp();
+        }
+        let omega = (2.0 * std::f64::consts::PI * mode_khz * 1e3 - self.tone_top_rad_s).abs();
+        let x = omega * self.fade_in;
+        let pi2 = std::f64::consts::PI * std::f64::consts::PI;
+        let leak = if x.is_finite() && x > 2.0 * std::f64::consts::PI { (pi2 / (x * x - pi2)).min(1.0) } else { 1.0 };
+        leak * (-margin_per_s * (self.settle - self.fade_in)).exp()
+    }
+
+    /// Whether the run has settled by `settle` ([`Self::left`] at most
+    /// [`SETTLED_SHARE`]); unstable runs fail anyway and count as settled.
+    pub fn settled(&self, margin_per_s: f64, mode_khz: f64) -> bool {
+        !(self.left(margin_per_s, mode_khz) > SETTLED_SHARE)
+    }
 }
 
 /// Accumulates rows of one point.
 #[derive(Clone, Debug, Default)]
 pub struct PointAccumulator {
-    /// The study's settling time (s).
-    settle: f64,
+    /// How the study's runs start.
+    settling: Settling,
     runs: u64,
     passes: u64,
     contacts: u64,
@@ -272,8 +347,8 @@ pub struct PointAccumulator {
 
 impl PointAccumulator {
     /// An empty accumulator for a study that settles for `settle` (s).
-    pub fn new(settle: f64) -> Self {
-        PointAccumulator { settle, ..Default::default() }
+    pub fn new(settling: Settling) -> Self {
+        PointAccumulator { settling, ..Default::default() }
     }
 
     /// Passing runs added so far.
@@ -292,7 +367,7 @@ impl PointAccumulator {
         self.passes += r.pass as u64;
         self.contacts += (r.contact_events > 0) as u64;
         self.captured += r.in_contact_at_end as u64;
-        self.slow_settling += !settles_within(r.margin_per_s, self.settle) as u64;
+        self.slow_settling += !self.settling.settled(r.margin_per_s, r.critical_mode_khz) as u64;
         self.status[Status::ALL.iter().position(|s| *s == r.status).expect("known status")] += 1;
         for (w, r) in self.work.iter_mut().zip(r.work) {
             *w += r;
@@ -500,11 +575,15 @@ impl std::fmt::Display for Summary {
             .filter(|p| p.slow_settling_rate >= SLOW_SETTLING_WARN)
             .map(|p| format!("{:.0} % of the runs at point {}", 100.0 * p.slow_settling_rate, p.point))
             .collect();
+        for w in &self.warnings {
+            writeln!(out, "warning: {w}")?;
+        }
         if !slow.is_empty() {
             writeln!(
                 out,
-                "warning: settle_ms is shorter than 3/margin for {}: what their start and the \
-                 disk's fade-in left may still be in the statistics window",
+                "warning: more than 5 % of a switch-on transient is left at settle_ms for {}: their start is \
+                 still in the statistics window (each run's own margin and mode, and the fade-in); a longer \
+                 settle_ms or fade_in_ms, or more damping, removes it",
                 slow.join(", ")
             )?;
         }

@@ -51,6 +51,15 @@ pub fn check_out_dir(dir: &Path) -> Result<(), RunError> {
     if std::env::var_os("HOME").is_some_and(|h| Path::new(&h) == resolved) {
         return Err(unsafe_dir("the home folder itself"));
     }
+    // The folder itself is one of cfp-mc's names: never followed when it is
+    // a link (a link to an empty folder would be written, and its target
+    // later removed from, through it).
+    if std::fs::symlink_metadata(dir).is_ok_and(|m| m.file_type().is_symlink()) {
+        return Err(unsafe_dir(&format!(
+            "it is a symbolic link (to {}); cfp-mc writes into no folder through one: pass the target itself",
+            std::fs::read_link(dir).map(|t| t.display().to_string()).unwrap_or_else(|_| "?".into())
+        )));
+    }
     Ok(())
 }
 
@@ -107,7 +116,12 @@ fn lock_file(path: &Path) -> Result<File, RunError> {
                 path: path.display().to_string(),
                 why: "it is a symbolic link; cfp-mc writes none of its files through one".into(),
             },
-            _ => RunError::OutDir { path: path.display().to_string(), source },
+            Some(libc::EISDIR) => RunError::UnsafeDir {
+                path: path.display().to_string(),
+                why: "it is a folder where cfp-mc keeps its lock file; remove that folder (cfp-mc did not make it)"
+                    .into(),
+            },
+            _ => RunError::Options(format!("cannot open the lock file {}: {source}", path.display())),
         })
 }
 

@@ -23,6 +23,80 @@ pub(super) fn open_folder(
     folder: &StudyFolder,
     lanes: LaneWidth,
 ) -> Result<(PartPlan, folder::FolderLock, Vec<PartEntry>), RunError> {
+    let before = Debris::before(folder, opts);
+    let opened = open_checked(study, opts, folder, lanes);
+    if opened.is_err() {
+        before.sweep(folder, opts);
+    }
+    opened
+}
+
+/// What existed of the folder before a run opened it, so that a refused run
+/// leaves nothing behind: the folder, its lock, `parts/`, `shards/` and the
+/// shard's lock file that the refused run created.
+struct Debris {
+    root: bool,
+    lock: bool,
+    parts: bool,
+    shards: bool,
+    shard_lock: bool,
+}
+
+impl Debris {
+    fn shard_lock(folder: &StudyFolder, opts: &RunOptions) -> Option<PathBuf> {
+        opts.shard.map(|s| folder.shards_dir().join(format!("shard-{}-of-{}.lock", s.index, s.count)))
+    }
+
+    fn before(folder: &StudyFolder, opts: &RunOptions) -> Debris {
+        let here = |p: &std::path::Path| std::fs::symlink_metadata(p).is_ok();
+        Debris {
+            root: here(folder.root()),
+            lock: here(&folder.lock()),
+            parts: here(&folder.parts_dir()),
+            shards: here(&folder.shards_dir()),
+            shard_lock: Self::shard_lock(folder, opts).is_none_or(|p| here(&p)),
+        }
+    }
+
+    /// Remove what the refused run created (folders only while empty; a
+    /// lock file only while no other process holds it).
+    fn sweep(&self, folder: &StudyFolder, opts: &RunOptions) {
+        let unheld = |p: &std::path::Path| {
+            std::fs::File::open(p).is_ok_and(|f| {
+                let free = f.try_lock().is_ok();
+                if free {
+                    let _ = std::fs::remove_file(p);
+                }
+                free
+            })
+        };
+        if !self.shard_lock {
+            if let Some(p) = Self::shard_lock(folder, opts) {
+                unheld(&p);
+            }
+        }
+        if !self.shards {
+            let _ = std::fs::remove_dir(folder.shards_dir());
+        }
+        if !self.parts {
+            let _ = std::fs::remove_dir(folder.parts_dir());
+        }
+        if !self.lock {
+            unheld(&folder.lock());
+        }
+        if !self.root {
+            let _ = std::fs::remove_dir(folder.root());
+        }
+    }
+}
+
+/// [`open_folder`]'s checks, which may leave what they created on refusal.
+fn open_checked(
+    study: &Study,
+    opts: &RunOptions,
+    folder: &StudyFolder,
+    lanes: LaneWidth,
+) -> Result<(PartPlan, folder::FolderLock, Vec<PartEntry>), RunError> {
     let dir = folder.root();
     folder::check_out_dir(dir)?;
     // A rare-event study writes one part per batch its estimator asks for,

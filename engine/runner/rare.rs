@@ -223,6 +223,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
             by_status: ls.by_status.1.iter().map(|(k, w)| (*k, w / ls.by_status.0.max(1) as f64)).collect(),
             history: estimate.history,
         }),
+        warnings: st.result_warnings(),
     };
     Ok((summary, ls))
 }

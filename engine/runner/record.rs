@@ -114,6 +114,7 @@ pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summar
             .collect(),
         sensitivity: Vec::new(),
         causes: Vec::new(),
+        warnings: study.result_warnings(),
     }
 }
 

@@ -9,7 +9,7 @@ use super::folder::{lock, manifests};
 use super::record::{manifest_of, summary_of, write_json};
 use super::{RunError, ENGINE_VERSION};
 use crate::output::readback::{read_digests, PartIdentity};
-use crate::output::summary::PointAccumulator;
+use crate::output::summary::{PointAccumulator, Settling};
 use crate::output::table::part_files;
 use crate::output::{PartEntry, PartPlan, StudyFolder, Summary};
 use crate::study::{parse_study, Overrides, Study};
@@ -86,7 +86,7 @@ pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError>
         .collect();
     let mut seen = vec![false; total as usize];
     let mut duplicates = 0u64;
-    let mut points: Vec<PointAccumulator> = vec![PointAccumulator::new(study.settle()); study.points() as usize];
+    let mut points: Vec<PointAccumulator> = vec![PointAccumulator::new(Settling::of(&study)); study.points() as usize];
     let mut parts = Vec::new();
     for name in &names {
         // Every part must be vouched for by a manifest, bit for bit.

@@ -19,7 +19,11 @@ pub fn wilson(k: u64, n: u64) -> (f64, f64) {
     let den = 1.0 + z * z / n;
     let centre = (p + z * z / (2.0 * n)) / den;
     let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / den;
-    ((centre - half).max(0.0), (centre + half).min(1.0))
+    // At k = 0 (k = n) the bound is 0 (1) exactly; `centre - half` leaves
+    // round-off there (8.7e-19 for 0 of 1000), which reads as a rate.
+    let lo = if k == 0 { 0.0 } else { (centre - half).max(0.0) };
+    let hi = if k as f64 == n { 1.0 } else { (centre + half).min(1.0) };
+    (lo, hi)
 }
 
 /// The maximum-likelihood per-bump failure probability, with its 95 %

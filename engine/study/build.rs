@@ -82,8 +82,17 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let (start, fade_in_ms) = start(header, h.settle_ms, cx);
     let integrator = super::header::integrator(header, cx);
     let optimize = super::optimize::optimize(raw, harmonics, estimation.method, h.runs, cx);
-    let sobol = super::sobol::sobol(raw, estimation.method == super::validated::Method::Sobol, &vary, h.runs, cx);
+    let copula = super::correlation::copula(raw.correlation.as_ref(), &vary, cx);
+    let sobol = super::sobol::sobol(
+        raw,
+        estimation.method == super::validated::Method::Sobol,
+        &vary,
+        copula.as_ref(),
+        h.runs,
+        cx,
+    );
     let study = Study {
+        copula,
         sobol,
         optimize,
         start,

@@ -65,7 +65,7 @@ pub(super) fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: 
                     key,
                     format!(
                         "{key} = {} is out of range: valid is {}",
-                        x.get_ref(),
+                        super::shown(*x.get_ref()),
                         describe_range(0.0, f64::INFINITY, true, false)
                     ),
                 );
@@ -81,7 +81,15 @@ pub(super) fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: 
     let settle_ms = match header.and_then(|h| h.settle_ms.as_ref()) {
         Some(x) if x.get_ref().is_finite() && *x.get_ref() >= 0.0 && *x.get_ref() < duration_ms => *x.get_ref(),
         Some(x) => {
-            cx.err(x, "settle_ms", format!("settle_ms = {} must be in [0, duration_ms = {duration_ms})", x.get_ref()));
+            cx.err(
+                x,
+                "settle_ms",
+                format!(
+                    "settle_ms = {} must be in [0, duration_ms = {})",
+                    super::shown(*x.get_ref()),
+                    super::shown(duration_ms)
+                ),
+            );
             0.0
         }
         None if 0.2 < duration_ms => 0.2,
@@ -171,7 +179,7 @@ pub(super) fn estimation(
         if v.is_finite() && v > 0.0 && v <= 1.0 {
             e.target_rel_ci = Some(v);
         } else {
-            cx.err(t, "target_rel_ci", format!("target_rel_ci = {v} is out of range: valid is (0, 1]"));
+            cx.err(t, "target_rel_ci", format!("target_rel_ci = {} is out of range: valid is (0, 1]", super::shown(v)));
         }
     }
     let mut level_ok = true;
@@ -256,26 +264,44 @@ pub const DEFAULT_RTOL: f64 = 1e-6;
 /// Default absolute tolerance of the adaptive integrator's gap states (nm).
 pub const DEFAULT_ATOL_NM: f64 = 3e-2;
 
+/// The valid `rtol`: from 1e-12, about 4,500 ulp of 1 and the precision of
+/// the disk's phasor series (2.6e-13), below which the error estimate is
+/// round-off and the step shrinks without end.
+pub const RTOL_RANGE: (f64, f64) = (1e-12, 0.1);
+const RTOL_WHY: &str = "the error estimate of a step is round-off below about 1e-12";
+
+/// The valid `atol_nm`: from 1e-9 nm, a millionth of the gap's 2.35 nm scale
+/// to the round-off of the phasors' heights.
+pub const ATOL_NM_RANGE: (f64, f64) = (1e-9, 1.0);
+const ATOL_WHY: &str = "the disk's heights are exact to about 1e-12 nm, and the gap's states to round-off";
+
 /// `[study] integrator`, `rtol` and `atol_nm` (docs/model.md §9): fixed-step
 /// RK4 (the default), or the adaptive pair under the tolerances, which
 /// apply only to it.
 pub(super) fn integrator(header: Option<&RawStudyHeader>, cx: &mut Ctx) -> Integrator {
     let mut which = IntegratorWord::default();
     word(header.and_then(|h| h.integrator.as_ref()), "integrator", &mut which, cx);
-    let mut tol = |key: &'static str, v: Option<&Spanned<f64>>, default: f64, hi: f64| match v {
+    let mut tol = |key: &'static str, v: Option<&Spanned<f64>>, default: f64, (lo, hi): (f64, f64), why: &str| match v {
         Some(x) if which == IntegratorWord::Rk4 => {
             cx.err(x, key, format!("{key} applies to integrator = \"adaptive\"; this study steps with rk4"));
             default
         }
-        Some(x) if x.get_ref().is_finite() && *x.get_ref() > 0.0 && *x.get_ref() <= hi => *x.get_ref(),
+        Some(x) if x.get_ref().is_finite() && *x.get_ref() >= lo && *x.get_ref() <= hi => *x.get_ref(),
         Some(x) => {
-            cx.err(x, key, format!("{key} = {} must be in (0, {hi}]", x.get_ref()));
+            let v = *x.get_ref();
+            let (what, reason) = if v.is_finite() && v > 0.0 && v < lo {
+                ("below what f64 arithmetic can meet", format!(" ({why})"))
+            } else {
+                ("out of range", String::new())
+            };
+            let (v, lo, hi) = (super::shown(v), super::shown(lo), super::shown(hi));
+            cx.err(x, key, format!("{key} = {v} is {what}: valid is [{lo}, {hi}]{reason}"));
             default
         }
         None => default,
     };
-    let rtol = tol("rtol", header.and_then(|h| h.rtol.as_ref()), DEFAULT_RTOL, 0.1);
-    let atol_nm = tol("atol_nm", header.and_then(|h| h.atol_nm.as_ref()), DEFAULT_ATOL_NM, 1.0);
+    let rtol = tol("rtol", header.and_then(|h| h.rtol.as_ref()), DEFAULT_RTOL, RTOL_RANGE, RTOL_WHY);
+    let atol_nm = tol("atol_nm", header.and_then(|h| h.atol_nm.as_ref()), DEFAULT_ATOL_NM, ATOL_NM_RANGE, ATOL_WHY);
     match which {
         IntegratorWord::Rk4 => Integrator::Rk4,
         IntegratorWord::Adaptive => Integrator::Adaptive(Tolerances::new(rtol, atol_nm * 1e-9)),

@@ -452,16 +452,24 @@ impl Key {
         if ok {
             Ok(())
         } else {
-            Err(format!("{} = {v} is out of range: valid is {}", self.name(), describe_range(min, max, open, integer)))
+            Err(format!(
+                "{} = {} is out of range: valid is {}",
+                self.name(),
+                super::shown(v),
+                describe_range(min, max, open, integer)
+            ))
         }
     }
 }
 
 /// Human-readable interval.
 pub fn describe_range(min: f64, max: f64, open: bool, integer: bool) -> String {
-    let lo =
-        if min == f64::NEG_INFINITY { "(-∞".to_string() } else { format!("{}{min}", if open { "(" } else { "[" }) };
-    let hi = if max == f64::INFINITY { "∞)".to_string() } else { format!("{max}]") };
+    let lo = if min == f64::NEG_INFINITY {
+        "(-∞".to_string()
+    } else {
+        format!("{}{}", if open { "(" } else { "[" }, super::shown(min))
+    };
+    let hi = if max == f64::INFINITY { "∞)".to_string() } else { format!("{}]", super::shown(max)) };
     format!("{lo}, {hi}{}", if integer { ", whole numbers" } else { "" })
 }
 

@@ -4,6 +4,7 @@
 //! declared once, in [`keys`].
 
 pub mod build;
+pub mod correlation;
 pub mod dist;
 pub mod error;
 mod header;
@@ -24,6 +25,17 @@ pub use sample::{Draws, PreparedRun, RunIndex, Sampler};
 pub use validated::{spec_hash, Estimation, Method, OutputSettings, Overrides, Study, Swept, Varied};
 
 /// `x` with at most 6 significant digits, for messages.
+/// A number as a person writes it in a message: the shortest text that
+/// reads back to `x`, in scientific notation outside [1e-4, 1e7) (so 1e300
+/// is `1e300`, not 301 digits).
+pub fn shown(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e7).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 pub(crate) fn summary_number(x: f64) -> String {
     let s = format!("{x:.6e}");
     match s.parse::<f64>() {

@@ -58,7 +58,22 @@ pub enum Quantity {
     },
 }
 
+/// Row columns that are null unless something happens in the run (the
+/// first contact's time, the time a run diverged): no candidate can be
+/// ranked by them.
+const NULL_WHEN_NOTHING_HAPPENS: [&str; 2] = ["first_contact_us", "diverged_at_us"];
+
 impl Quantity {
+    /// Whether `value` is a value this quantity can take: a rate in [0, 1]
+    /// for the yield, the failure probability and the contact rate; any
+    /// finite number for a row statistic's quantile or mean.
+    pub fn admits(&self, value: f64) -> bool {
+        match self {
+            Quantity::Yield | Quantity::FailureProbability | Quantity::ContactRate => (0.0..=1.0).contains(&value),
+            Quantity::Quantile { .. } | Quantity::Mean { .. } => value.is_finite(),
+        }
+    }
+
     /// Read `yield`, `failure_probability`, `contact_rate`, `p99:v_peak_v`,
     /// `p50.5:…`, `mean:fhm_rms_nm`.
     pub fn parse(s: &str) -> Result<Quantity, String> {
@@ -75,6 +90,12 @@ impl Quantity {
             "failure_probability" => Ok(Quantity::FailureProbability),
             "contact_rate" => Ok(Quantity::ContactRate),
             q => match q.split_once(':') {
+                Some((_, c)) if NULL_WHEN_NOTHING_HAPPENS.contains(&c.trim()) => Err(format!(
+                    "`{}` is null in every run where nothing happens (no contact, no divergence), so a \
+                     candidate without such runs has no value to rank by; use contact_rate, yield or \
+                     failure_probability, or a column every run has (contact_time_us, max_penetration_nm)",
+                    c.trim()
+                )),
                 Some(("mean", c)) => Ok(Quantity::Mean { column: column(c.trim())? }),
                 Some((p, c)) if p.starts_with('p') => {
                     let level: f64 =
@@ -140,7 +161,20 @@ impl Constraint {
             return Err(format!("{s:?}: write `quantity <= bound` or `quantity >= bound`"));
         };
         let bound: f64 = b.trim().parse().map_err(|_| format!("{s:?}: the bound {:?} is not a number", b.trim()))?;
-        Ok(Constraint { quantity: Quantity::parse(q)?, side, bound })
+        let quantity = Quantity::parse(q)?;
+        if !bound.is_finite() {
+            return Err(format!("{s:?}: the bound must be a finite number"));
+        }
+        let rate = matches!(quantity, Quantity::Yield | Quantity::FailureProbability | Quantity::ContactRate);
+        if rate && !quantity.admits(bound) {
+            return Err(format!(
+                "{s:?}: {} is a rate in [0, 1], so a bound of {} either no design can meet or every design \
+                 meets; give a bound in [0, 1]",
+                quantity.name(),
+                super::shown(bound)
+            ));
+        }
+        Ok(Constraint { quantity, side, bound })
     }
 
     /// How far `value` is on the wrong side, relative to the bound (0 when met; NaN counts as violated by 1).
@@ -216,6 +250,37 @@ impl Optimize {
     }
 }
 
+/// Why the searched key `name` would not follow the design a candidate
+/// writes in: `[vary]` draws it on an absolute range (`lo`/`hi`, `mean`,
+/// `median`, `choice`), or `[sweep]` sets it; with the line that does so.
+fn drawn_apart_from_nominal(raw: &RawStudy, name: &str, text: &str) -> Option<String> {
+    let line = |pos: usize| super::error::line_col(text, pos).0;
+    if let Some((k, _)) = raw.vary.iter().flatten().find(|(k, _)| k.get_ref() == name) {
+        let d = raw.vary.as_ref().and_then(|v| v.get(k)).expect("found");
+        let r = d.get_ref();
+        let absolute = [
+            ("lo", r.lo.is_some()),
+            ("hi", r.hi.is_some()),
+            ("mean", r.mean.is_some()),
+            ("median", r.median.is_some()),
+            ("values", r.values.is_some()),
+        ];
+        let fixed: Vec<&str> = absolute.iter().filter(|(_, on)| *on).map(|(n, _)| *n).collect();
+        let choice = r.dist.as_ref().is_some_and(|d| d.get_ref() == "choice");
+        if choice || !fixed.is_empty() {
+            return Some(format!(
+                "[vary] draws it with {} at line {}",
+                if choice { "`choice`".to_string() } else { format!("an absolute {}", fixed.join("/")) },
+                line(k.span().start)
+            ));
+        }
+    }
+    if let Some((k, _)) = raw.sweep.iter().flatten().find(|(k, _)| k.get_ref() == name) {
+        return Some(format!("[sweep] sets it at line {}", line(k.span().start)));
+    }
+    None
+}
+
 /// Validate `[optimize]` (`None` when the file has none).
 pub(super) fn optimize(raw: &RawStudy, harmonics: usize, method: Method, runs: u64, cx: &mut Ctx) -> Option<Optimize> {
     let o = raw.optimize.as_ref()?;
@@ -280,6 +345,19 @@ pub(super) fn optimize(raw: &RawStudy, harmonics: usize, method: Method, runs: u
                 continue;
             }
         };
+        if let Some(why) = drawn_apart_from_nominal(raw, k.get_ref(), cx.text) {
+            cx.err(
+                k,
+                k.get_ref(),
+                format!(
+                    "[optimize] keys: {} is searched, but {why}, so every candidate would draw the same values \
+                     and the search could not move it; draw it about its nominal (`rel`, `rel_sd`, or `sd` \
+                     without `mean`) or search another key",
+                    k.get_ref()
+                ),
+            );
+            continue;
+        }
         match b.get_ref().as_slice() {
             &[lo, hi] if lo < hi => {
                 let bad: Vec<String> = [lo, hi].iter().filter_map(|&v| key.check(v).err()).collect();

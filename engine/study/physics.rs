@@ -160,10 +160,21 @@ fn adaptive_fits(study: &Study, settings: &RunSettings, raw: &RawStudy, at: &str
     }
     let noise_varied =
         study.vary.iter().any(|v| matches!(v.key.name().as_str(), "noise_rms_nm" | "sensor_noise_fm_rthz"));
-    let why = if settings.digital_loop.active() {
-        "a sampled [loop]"
-    } else if settings.noise_rms > 0.0 || settings.digital_loop.sensor_density > 0.0 || noise_varied {
-        "sensor noise"
+    let lp = &settings.digital_loop;
+    let filters: Vec<&str> = [
+        (lp.sensor_bandwidth > 0.0, "sensor_bandwidth_mhz"),
+        (lp.amp_bandwidth > 0.0, "amp_bandwidth_khz"),
+        (lp.amp_slew > 0.0, "amp_slew_v_per_us"),
+    ]
+    .into_iter()
+    .filter_map(|(on, k)| on.then_some(k))
+    .collect();
+    let why = if lp.sample_rate > 0.0 {
+        "a sampled [loop] (sample_rate_mhz)".to_string()
+    } else if !filters.is_empty() {
+        format!("a [loop] filter ({}), whose state the engine advances once per fixed step", filters.join(", "))
+    } else if settings.noise_rms > 0.0 || lp.sensor_density > 0.0 || noise_varied {
+        "sensor noise".to_string()
     } else {
         return true;
     };

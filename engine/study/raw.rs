@@ -156,6 +156,8 @@ pub struct RawStudy {
     pub disk: Option<Spanned<RawDisk>>,
     /// `[vary]`: key → distribution.
     pub vary: Option<BTreeMap<Spanned<String>, Spanned<RawDist>>>,
+    /// `[correlation]`: rank correlations of `[vary]` keys (a Gaussian copula).
+    pub correlation: Option<Spanned<super::correlation::RawCorrelation>>,
     /// `[sweep]`: key → values (words for `law` and `design`).
     pub sweep: Option<BTreeMap<Spanned<String>, Spanned<Vec<NumOrWord>>>>,
     /// `[output]`.

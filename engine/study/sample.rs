@@ -235,10 +235,33 @@ impl<'a> Sampler<'a> {
         };
         let pd = &self.points[point as usize];
         let mut s = pd.settings.clone();
-        for (j, v) in st.vary.iter().filter(|v| !v.key.per_bump()).enumerate() {
-            let value = match draws {
-                Draws::Streams => v.dist.sample(&mut stream(st.seed, &format!("vary:{}", v.key.name()), index)),
-                Draws::Normal { u, .. } => v.dist.from_normal(u[j]),
+        let per_run: Vec<&super::validated::Varied> = st.vary.iter().filter(|v| !v.key.per_bump()).collect();
+        let vary_stream = |v: &super::validated::Varied| stream(st.seed, &format!("vary:{}", v.key.name()), index);
+        // The copula's keys: each its own stream's standard normal (or the
+        // rare method's), mixed by the Cholesky factor, then its marginal.
+        let mixed: Option<Vec<f64>> = st.copula.as_ref().map(|c| {
+            let mut z: Vec<f64> = match draws {
+                Draws::Streams => per_run
+                    .iter()
+                    .enumerate()
+                    .map(|(j, v)| {
+                        if c.has(j) {
+                            rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, &mut vary_stream(v))
+                        } else {
+                            0.0
+                        }
+                    })
+                    .collect(),
+                Draws::Normal { u, .. } => u.to_vec(),
+            };
+            c.correlate(&mut z);
+            z
+        });
+        for (j, v) in per_run.iter().enumerate() {
+            let value = match (draws, &mixed) {
+                (_, Some(z)) if st.copula.as_ref().is_some_and(|c| c.has(j)) => v.dist.from_normal(z[j]),
+                (Draws::Streams, _) => v.dist.sample(&mut vary_stream(v)),
+                (Draws::Normal { u, .. }, _) => v.dist.from_normal(u[j]),
             };
             s.set(v.key, value);
         }

@@ -45,6 +45,10 @@ pub enum Sequence {
 /// The most base samples the Sobol sequence has (`sobol_burley`: 2^16).
 pub const MAX_SOBOL_POINTS: u64 = 1 << 16;
 
+/// The fewest base samples a Sobol study takes (**chosen**): 20, below
+/// which one slider more or less moves an index by more than its size.
+pub const MIN_BASE_SAMPLES: u64 = 20;
+
 /// The name of the group of everything else drawn at random.
 pub const DISK_GROUP: &str = "disk";
 
@@ -54,8 +58,14 @@ pub const DEFAULT_OUTPUTS: [&str; 4] = ["pass", "fhm_rms_nm", "v_peak_v", "margi
 /// The validated design.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SobolDesign {
-    /// The input groups: the per-run `[vary]` keys, then [`DISK_GROUP`].
+    /// The input groups: the per-run `[vary]` keys (the keys of one
+    /// `[correlation]` joined as one group, `a+b`), then [`DISK_GROUP`].
     pub groups: Vec<String>,
+    /// Each group's dimensions of the unit point (one per per-run key), but
+    /// the disk's.
+    pub dims: Vec<Vec<usize>>,
+    /// The per-run keys: the unit point's dimensions.
+    pub keys: usize,
     /// The row columns whose variance is decomposed.
     pub outputs: Vec<String>,
     /// Where the base points come from.
@@ -95,7 +105,7 @@ impl SobolDesign {
     /// The design point of run `run_id` of a study with master `seed`.
     pub fn run(&self, run_id: u64, seed: u64) -> DesignRun {
         let (j, block) = (run_id / self.blocks(), (run_id % self.blocks()) as usize);
-        let k = self.groups.len() - 1;
+        let (k, g) = (self.keys, self.groups.len() - 1);
         let point = |matrix: u32| -> Vec<f64> {
             match self.sequence {
                 Sequence::Sobol => (0..k as u32)
@@ -116,11 +126,13 @@ impl SobolDesign {
         let (a, b) = (point(0), point(1));
         let (unit, disk) = match block {
             0 => (a, 2 * j),
-            x if x == k + 2 => (b, 2 * j + 1),
-            x if x == k + 1 => (a, 2 * j + 1),
+            x if x == g + 2 => (b, 2 * j + 1),
+            x if x == g + 1 => (a, 2 * j + 1),
             x => {
                 let mut m = a;
-                m[x - 1] = b[x - 1];
+                for &d in &self.dims[x - 1] {
+                    m[d] = b[d];
+                }
                 (m, 2 * j)
             }
         };
@@ -134,6 +146,7 @@ pub(super) fn sobol(
     raw: &RawStudy,
     sobol_method: bool,
     vary: &[Varied],
+    copula: Option<&super::correlation::Copula>,
     runs: u64,
     cx: &mut Ctx,
 ) -> Option<SobolDesign> {
@@ -145,7 +158,19 @@ pub(super) fn sobol(
         return None;
     }
     let r = r.map(|s| s.get_ref());
-    let mut groups: Vec<String> = vary.iter().filter(|v| !v.key.per_bump()).map(|v| v.key.name()).collect();
+    let names: Vec<String> = vary.iter().filter(|v| !v.key.per_bump()).map(|v| v.key.name()).collect();
+    // Correlated keys cannot be moved one without the other: one group.
+    let joined = copula.map(|c| c.components()).unwrap_or_default();
+    let mut dims: Vec<Vec<usize>> = Vec::new();
+    for j in 0..names.len() {
+        match joined.iter().find(|g| g.contains(&j)) {
+            Some(g) if g[0] != j => {}
+            Some(g) => dims.push(g.clone()),
+            None => dims.push(vec![j]),
+        }
+    }
+    let mut groups: Vec<String> =
+        dims.iter().map(|d| d.iter().map(|&j| names[j].as_str()).collect::<Vec<_>>().join("+")).collect();
     groups.push(DISK_GROUP.to_string());
     let columns: Vec<&str> = std::iter::once("pass").chain(F64_STATS.iter().map(|(n, _)| *n)).collect();
     let outputs = match r.and_then(|r| r.outputs.as_ref()) {
@@ -175,6 +200,17 @@ pub(super) fn sobol(
             }
         },
     };
+    if runs < MIN_BASE_SAMPLES {
+        let msg = format!(
+            "method = \"sobol\" with runs = {runs}: give at least {MIN_BASE_SAMPLES} base samples; with fewer the \
+             variance the indices divide and their bootstrap intervals are not estimated, only guessed (the runs \
+             are N (D + 2) for N base samples and D input groups)"
+        );
+        match raw.study.as_ref().and_then(|s| s.get_ref().runs.as_ref()) {
+            Some(at) => cx.err(at, "runs", msg),
+            None => cx.err_nospan("runs", msg),
+        }
+    }
     if sequence == Sequence::Sobol && runs > MAX_SOBOL_POINTS {
         let msg = format!(
             "method = \"sobol\" with runs = {runs}: the Sobol sequence has {MAX_SOBOL_POINTS} points; give fewer \
@@ -196,7 +232,8 @@ pub(super) fn sobol(
             1000
         }
     };
-    Some(SobolDesign { groups, outputs, sequence, resamples })
+    let keys = names.len();
+    Some(SobolDesign { groups, dims, keys, outputs, sequence, resamples })
 }
 
 #[cfg(test)]
@@ -206,6 +243,8 @@ mod tests {
     fn design(sequence: Sequence) -> SobolDesign {
         SobolDesign {
             groups: vec!["length_mm".into(), "t_pzt_um".into(), DISK_GROUP.into()],
+            dims: vec![vec![0], vec![1]],
+            keys: 2,
             outputs: vec!["pass".into()],
             sequence,
             resamples: 10,

@@ -136,6 +136,8 @@ pub struct Study {
     pub(super) optimize: Option<super::optimize::Optimize>,
     /// Saltelli's design, with `method = "sobol"`.
     pub(super) sobol: Option<super::sobol::SobolDesign>,
+    /// `[correlation]`: the Gaussian copula over correlated `[vary]` keys.
+    pub(super) copula: Option<super::correlation::Copula>,
 }
 
 /// Read access to the validated values.
@@ -173,6 +175,38 @@ impl Study {
     /// RK4 step (s).
     pub fn dt(&self) -> f64 {
         self.dt
+    }
+
+    /// What the study's settings make of its answer that a reader of its
+    /// summary must know: a `[loop]` without `sample_rate_mhz` holds the
+    /// measurement and the voltage over each RK4 step, a sample-and-hold
+    /// at `1/dt`, so pass and fail depend on `dt_ns` even for an ideal
+    /// sensor (docs/model.md §9). `check`, `run` and `summary.json` say so.
+    pub fn result_warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        let lp = &self.base().digital_loop;
+        if self.base().controller.enabled && lp.active() && lp.sample_rate == 0.0 {
+            w.push(format!(
+                "[loop] without sample_rate_mhz: the measurement and the voltage are held over each RK4 step, a \
+                 sample-and-hold at 1/dt = {} MHz, so pass and fail depend on dt_ns (even for an ideal sensor); \
+                 set sample_rate_mhz to the drive's controller rate, a whole number of steps",
+                super::shown((1e-6 / self.dt * 1e6).round() / 1e6)
+            ));
+        }
+        w
+    }
+
+    /// The Gaussian copula of `[correlation]`, if any (docs/model.md §15).
+    pub fn copula(&self) -> Option<&super::correlation::Copula> {
+        self.copula.as_ref()
+    }
+
+    /// The adaptive integrator's tolerances, `None` for RK4 (docs/model.md §9).
+    pub fn tolerances(&self) -> Option<crate::integrate::embedded::Tolerances> {
+        match self.integrator {
+            crate::integrate::system::Integrator::Adaptive(t) => Some(t),
+            crate::integrate::system::Integrator::Rk4 => None,
+        }
     }
 
     /// Also run each run with the controller off (`open_*` columns).
@@ -348,6 +382,15 @@ impl Study {
                     message: format!(
                         "--runs {r}: {} sweep points × {r} runs is too many (at most 2^40)",
                         self.points()
+                    ),
+                });
+            }
+            if self.sobol.is_some() && r < super::sobol::MIN_BASE_SAMPLES {
+                return Err(StudyError::Override {
+                    flag: "--runs".into(),
+                    message: format!(
+                        "--runs {r}: method = \"sobol\" needs at least {} base samples",
+                        super::sobol::MIN_BASE_SAMPLES
                     ),
                 });
             }

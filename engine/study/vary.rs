@@ -79,7 +79,7 @@ pub(super) fn build_dist(
                 }
             };
             if !(sd >= 0.0 && sd.is_finite()) {
-                bad(cx, format!("sd = {sd} must be ≥ 0"));
+                bad(cx, format!("sd = {} must be ≥ 0", super::shown(sd)));
                 return None;
             }
             let clip = match &raw.clip {
@@ -112,7 +112,7 @@ pub(super) fn build_dist(
                 (Some(lo), Some(hi), None) => (lo, hi),
                 (None, None, Some(r)) if r >= 0.0 => (nominal - r * nominal.abs(), nominal + r * nominal.abs()),
                 (None, None, Some(r)) => {
-                    bad(cx, format!("rel = {r} must be ≥ 0"));
+                    bad(cx, format!("rel = {} must be ≥ 0", super::shown(r)));
                     return None;
                 }
                 _ => {

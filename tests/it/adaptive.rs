@@ -157,7 +157,7 @@ fn what_the_adaptive_integrator_cannot_run_is_refused_by_name() {
     let e = refusal("[study]\nname = \"x\"\nrtol = 1e-5\n");
     assert!(e.contains("rtol applies to integrator = \"adaptive\""), "{e}");
     let e = refusal(&format!("{base}atol_nm = -1.0\n"));
-    assert!(e.contains("atol_nm = -1 must be in (0, 1]"), "{e}");
+    assert!(e.contains("atol_nm = -1 is out of range: valid is [1e-9, 1]"), "{e}");
     let e = refusal("[study]\nname = \"x\"\nintegrator = \"euler\"\n");
     assert!(e.contains("euler") && e.contains("adaptive") && e.contains("rk4"), "{e}");
     // A step RK4 could not take is no matter for the adaptive integrator.

@@ -12,7 +12,8 @@ fn check_reports_what_the_study_will_run() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["points"], 5);
     assert_eq!(v["runs_total"], 2500);
-    assert_eq!(v["lane_steps"].as_u64().unwrap(), 2500 * v["steps_per_run"].as_u64().unwrap());
+    assert_eq!(v["integrator"], "rk4");
+    assert_eq!(v["lane_steps"].as_u64().unwrap(), 2500 * v["steps_per_run"].as_f64().unwrap() as u64);
     assert_eq!(v["swept"][0], "bias_v");
     let modes = v["modes"].as_array().unwrap();
     assert_eq!(modes.len(), 3);
@@ -21,7 +22,8 @@ fn check_reports_what_the_study_will_run() {
     let margin = v["rk4"]["margin"].as_f64().unwrap();
     assert!(margin > 1.0 && v["rk4"]["dt_max_s"].as_f64().unwrap() > 1e-8, "{}", v["rk4"]);
     assert!(v["cantilever"]["k_c_n_per_m"].as_f64().unwrap() > 1e6);
-    assert!(v["calibration_lane_steps_per_s"].as_f64().unwrap() > 1e5);
+    // Simulated run time per wall second: more than 1 ms of run per second.
+    assert!(v["calibration_run_seconds_per_s"].as_f64().unwrap() > 1e-3);
     assert!(v["estimated_seconds"].as_f64().unwrap() > 0.0);
     // The text form names the same things.
     let o = Command::new(BIN).args(["check", spec, "--no-calibrate"]).output().unwrap();
@@ -90,12 +92,16 @@ fn amplifier(w: &[String]) -> Vec<String> {
 fn check_warns_when_settle_ms_is_shorter_than_the_sliders_settle() {
     let dir = std::env::temp_dir().join(format!("cfp-mc-check-settle-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let spec = |settle: f64| {
-        let p = dir.join(format!("s{settle}.toml"));
+    // With the disk arriving as a step (no fade-in) the start's transient
+    // decays at the margin; a raised-cosine ramp leaks little of it into
+    // the slider's 127 kHz mode (docs/guide.md).
+    let spec = |settle: f64, fade: f64| {
+        let p = dir.join(format!("s{settle}-{fade}.toml"));
         std::fs::write(
             &p,
             format!(
                 "[study]\nname = \"s\"\nruns = 64\nphysics = \"corrected\"\nduration_ms = {}\nsettle_ms = {settle}\n\
+                 fade_in_ms = {fade}\n\
                  [cantilever]\nzeta_c = 0.01\n[slider]\nzeta_t = 0.01\n[controller]\nv_max_v = 40.0\n\
                  [vary]\nlength_mm = {{ dist = \"uniform\", rel = 0.005 }}\n",
                 settle + 0.1
@@ -104,12 +110,14 @@ fn check_warns_when_settle_ms_is_shorter_than_the_sliders_settle() {
         .unwrap();
         check_warnings(p.to_str().unwrap())
     };
-    let settle = |w: &[String]| w.iter().filter(|w| w.contains("3/margin")).count();
-    let short = spec(0.05);
+    let settle = |w: &[String]| w.iter().filter(|w| w.contains("switch-on transient")).count();
+    let short = spec(0.05, 0.0);
     assert_eq!(settle(&short), 1, "{short:?}");
     assert!(short[0].contains("settle_ms = 0.05"), "{short:?}");
-    let long = spec(2.0);
+    let long = spec(2.0, 0.0);
     assert_eq!(settle(&long), 0, "{long:?}");
+    let ramped = spec(0.05, 0.025);
+    assert_eq!(settle(&ramped), 0, "{ramped:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
@@ -132,7 +140,7 @@ fn check_shows_the_search_of_an_optimize_study_and_the_design_of_a_sobol_study()
     assert_eq!(v["sobol"]["groups"].as_array().unwrap().last().unwrap(), "disk");
     // A traced run may be any run of the design, not only one of the first N.
     let dir = crate::common::temp_dir("check-sobol-trace");
-    let text = std::fs::read_to_string(spec).unwrap().replacen("runs = 2000", "runs = 10", 1)
+    let text = std::fs::read_to_string(spec).unwrap().replacen("runs = 2000", "runs = 20", 1)
         + "\n[output]\ntrace_runs = [100]\n";
     let p = dir.join("s.toml");
     std::fs::write(&p, text).unwrap();

@@ -1,12 +1,17 @@
-//! Hostile use of the `cfp-mc` binary (issue 31): each test is one attack
-//! of a hostile new user's round, which failed on the engine before its fix.
-//! One module per group: data destroyed, wrong answers accepted silently,
-//! panics and hangs, messages and manners.
+//! Hostile use of the `cfp-mc` binary: each test is one attack of a hostile
+//! new user's round, which failed on the engine before its fix. One module
+//! per group: data destroyed, wrong answers accepted silently, panics and
+//! hangs, messages and manners (the third round); searches, files, numbers
+//! and words (the fourth).
 
 mod answers;
 mod data;
+mod files;
 mod manners;
+mod numbers;
 mod panics;
+mod search;
+mod words;
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};

@@ -10,6 +10,7 @@ mod batch;
 mod check;
 mod compare;
 mod controllers;
+mod correlation;
 mod digests;
 mod digital_loop;
 mod docs;

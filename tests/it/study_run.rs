@@ -169,7 +169,9 @@ fn schema_metadata_manifest_summary() {
     assert!(rows[0].contains("point=0;") && rows[9].contains("point=1;"));
     let kt = |r: &str| r.split(';').find(|c| c.starts_with("k_t_n_per_m=")).unwrap().to_string();
     assert_eq!(kt(&rows[2]), kt(&rows[11]));
-    assert!(rows.iter().all(|r| r.contains("open_status=contact;")), "the open loop with forces touches down");
+    // The open loop with forces has no equilibrium out of contact: it
+    // starts from rest, snaps in, and is `unstable` (docs/model.md §14).
+    assert!(rows.iter().all(|r| r.contains("open_status=unstable;")), "the open loop with forces cannot fly");
     let part = std::fs::File::open(dir.join("parts").join("part-00000.parquet")).unwrap();
     let meta = ParquetRecordBatchReaderBuilder::try_new(part).unwrap().metadata().clone();
     let kv = meta.file_metadata().key_value_metadata().unwrap();

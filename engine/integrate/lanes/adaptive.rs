@@ -58,8 +58,15 @@ const SAFETY: f64 = 0.9;
 /// of nearly no error grows by at most the controller's own factor.
 const LN_ERR_FLOOR: f64 = -9.210_340_371_976_182;
 
-/// A step below this (s) that is still rejected stops the lane as diverged.
-const SMALLEST_STEP: f64 = 1e-15;
+/// A step below this (s) that is still rejected stops the lane with status
+/// `step_limit` (1/25,000 of RK4's 2.5 ns reference step: the tolerances
+/// cannot be met in f64 there).
+const SMALLEST_STEP: f64 = 1e-13;
+
+/// The most attempts a run may take per second of simulated time: 100 times
+/// the steps of RK4 at its default 10 ns, past which fixed steps would be
+/// the cheaper method. A run that needs more stops with status `step_limit`.
+const MAX_ATTEMPTS_PER_S: f64 = 1e10;
 
 /// Stages of the pair.
 const S: usize = 7;
@@ -163,6 +170,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         basis: DP54.c.map(hermite),
     };
     let (t_end, settle) = (num.end(), num.settle_time());
+    let work_bound = (t_end * MAX_ATTEMPTS_PER_S).max(1e4);
     let mut slots = Slots::<W>::new();
     let mut mask = LaneMask::<W>::first(0);
     let mut results: Vec<Option<RunStats>> = vec![None; n];
@@ -224,10 +232,12 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         for l in 0..W {
             if running[l] & (take[l] == 0) {
                 slots.rejected[l] += 1;
-                if hs[l] < SMALLEST_STEP {
-                    mask.active[l] = false;
-                    mask.stopped_at[l] = dp.t[l];
-                }
+            }
+            let attempts = (slots.accepted[l] + slots.rejected[l]) as f64;
+            let over = attempts > work_bound || (take[l] == 0 && hs[l] < SMALLEST_STEP);
+            if running[l] & over {
+                mask.active[l] = false;
+                slots.limited[l] = true;
             }
         }
         // The accepted lanes move to their step's end (the last stage: FSAL).
@@ -322,6 +332,8 @@ struct Slots<const W: usize> {
     attempts: [u64; W],
     accepted: [u64; W],
     rejected: [u64; W],
+    /// The run was stopped at the work bound ([`SMALLEST_STEP`], [`MAX_ATTEMPTS_PER_S`]).
+    limited: [bool; W],
     /// The run's step bound ([`STABLE_FRACTION`] of its stable step, s).
     cap: [f64; W],
     /// The gap (m) and its rate (m/s) at the last step end.
@@ -338,6 +350,7 @@ impl<const W: usize> Slots<W> {
             attempts: [0; W],
             accepted: [0; W],
             rejected: [0; W],
+            limited: [false; W],
             cap: [f64::INFINITY; W],
             gap: [0.0; W],
             gap_rate: [0.0; W],
@@ -348,11 +361,10 @@ impl<const W: usize> Slots<W> {
     /// The row of lane `l`'s run.
     fn finish(&self, l: usize, par: &Params<W>, mask: &LaneMask<W>) -> RunStats {
         let at = (!mask.stopped_at[l].is_nan()).then_some(mask.stopped_at[l]);
-        self.stats[l].finish(par.fh0_design[l], par.closed[l], at).with_adaptive_steps(
-            self.accepted[l],
-            self.rejected[l],
-            S as u64,
-        )
+        self.stats[l]
+            .finish(par.fh0_design[l], par.closed[l], at)
+            .with_adaptive_steps(self.accepted[l], self.rejected[l], S as u64)
+            .with_step_limit(self.limited[l])
     }
 }
 
@@ -381,6 +393,7 @@ fn load<const W: usize>(
     slots.attempts[l] = 0;
     slots.accepted[l] = 0;
     slots.rejected[l] = 0;
+    slots.limited[l] = false;
     slots.cap[l] = STABLE_FRACTION * lane.stable_step;
     slots.stats[l] = FlightAccumulator::default();
 }
