@@ -191,7 +191,7 @@ pub struct Summary {
     #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
     pub sobol: BTreeMap<String, super::sobol::SobolOutput>,
     /// What the study's own settings make of its answer that a reader must
-    /// know (`Study::result_warnings`: a [loop] held over each fixed step,
+    /// know (`Study::result_warnings`: a `[loop]` held over each fixed step,
     /// so pass and fail depend on `dt_ns`), printed after the table.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
