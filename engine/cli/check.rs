@@ -15,7 +15,7 @@ use crate::integrate::lanes::lanes_for;
 use crate::integrate::{check_dt, margin, Margin, NoTrace, Numerics};
 use crate::model::cantilever::CantileverLumped;
 use crate::model::params::Word;
-use crate::output::summary::{Settling, SLOW_SETTLING_WARN};
+use crate::output::settling::{Settling, SLOW_SETTLING_WARN};
 use crate::runner::simulate_runs;
 use crate::study::keys::{Key, ParamKey};
 use crate::study::sample::{design_on, nominal_model};

@@ -100,7 +100,7 @@ fn kind(v: &serde_json::Value) -> &'static str {
 
 /// A summary with one point, as `summary.json` writes it.
 fn sample_summary() -> serde_json::Value {
-    let point = PointAccumulator::new(crate::output::summary::Settling::from_rest(2e-4))
+    let point = PointAccumulator::new(crate::output::settling::Settling::from_rest(2e-4))
         .finish(0, vec![("bias_v".into(), crate::output::summary::Coord::Num(0.5))]);
     let s = Summary {
         study: "name".into(),

@@ -75,14 +75,15 @@ impl Margin {
         self.lambda_max * dt >= RK4_LIMIT
     }
 
-    /// What a row records of this margin, for a study at step `dt` (s).
-    pub fn stability(&self, dt: f64) -> Stability {
+    /// What a row records of this margin, for a study at step `dt` (s)
+    /// whose runs are to start as `start` says (docs/model.md §14).
+    pub fn stability(&self, dt: f64, start: super::Start) -> Stability {
         Stability {
             margin_per_s: self.margin_per_s,
             critical_mode_khz: self.critical_mode_khz,
             critical_zeta: self.critical_zeta,
             dt_unstable: self.dt_unstable(dt),
-            no_equilibrium_start: false,
+            no_equilibrium_start: start == super::Start::Equilibrium && self.equilibrium.is_none(),
         }
     }
 }

@@ -14,6 +14,7 @@ pub mod quantiles;
 pub mod readback;
 pub mod report;
 pub mod sensitivity;
+pub mod settling;
 pub mod sobol;
 pub mod summary;
 pub mod table;

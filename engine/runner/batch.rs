@@ -27,14 +27,7 @@ pub fn simulate_runs<O: StepObserver>(
     // Adaptive steps have no fixed step to be unstable at (step 0).
     let dt = num.fixed_step().unwrap_or(0.0);
     let margins: Vec<_> = runs.iter().map(|r| margin(&r.model)).collect();
-    let at_equilibrium = num.start == crate::integrate::Start::Equilibrium;
-    let stability: Vec<_> = margins
-        .iter()
-        .map(|m| crate::stats::Stability {
-            no_equilibrium_start: at_equilibrium && m.equilibrium.is_none(),
-            ..m.stability(dt)
-        })
-        .collect();
+    let stability: Vec<_> = margins.iter().map(|m| m.stability(dt, num.start)).collect();
     let mut lanes: Vec<Lane> = runs
         .iter_mut()
         .zip(&margins)

@@ -422,7 +422,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
     let (inputs, schema, meta) = (&format.inputs, &format.schema, &format.meta);
     let manifest_path = cx.plan.manifest_path(cx.folder);
     let mut out = PartsDone {
-        points: vec![PointAccumulator::new(crate::output::summary::Settling::of(study)); study.points() as usize],
+        points: vec![PointAccumulator::new(crate::output::settling::Settling::of(study)); study.points() as usize],
         stopped: if study.estimation().target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete },
         history: Vec::new(),
         entries: Vec::new(),

@@ -61,18 +61,14 @@ impl Debris {
     /// Remove what the refused run created (folders only while empty; a
     /// lock file only while no other process holds it).
     fn sweep(&self, folder: &StudyFolder, opts: &RunOptions) {
-        let unheld = |p: &std::path::Path| {
-            std::fs::File::open(p).is_ok_and(|f| {
-                let free = f.try_lock().is_ok();
-                if free {
-                    let _ = std::fs::remove_file(p);
-                }
-                free
-            })
+        let remove_unheld = |p: &std::path::Path| {
+            if std::fs::File::open(p).is_ok_and(|f| f.try_lock().is_ok()) {
+                let _ = std::fs::remove_file(p);
+            }
         };
         if !self.shard_lock {
             if let Some(p) = Self::shard_lock(folder, opts) {
-                unheld(&p);
+                remove_unheld(&p);
             }
         }
         if !self.shards {
@@ -82,7 +78,7 @@ impl Debris {
             let _ = std::fs::remove_dir(folder.parts_dir());
         }
         if !self.lock {
-            unheld(&folder.lock());
+            remove_unheld(&folder.lock());
         }
         if !self.root {
             let _ = std::fs::remove_dir(folder.root());

@@ -237,31 +237,29 @@ impl<'a> Sampler<'a> {
         let mut s = pd.settings.clone();
         let per_run: Vec<&super::validated::Varied> = st.vary.iter().filter(|v| !v.key.per_bump()).collect();
         let vary_stream = |v: &super::validated::Varied| stream(st.seed, &format!("vary:{}", v.key.name()), index);
-        // The copula's keys: each its own stream's standard normal (or the
-        // rare method's), mixed by the Cholesky factor, then its marginal.
-        let mixed: Option<Vec<f64>> = st.copula.as_ref().map(|c| {
-            let mut z: Vec<f64> = match draws {
-                Draws::Streams => per_run
-                    .iter()
-                    .enumerate()
-                    .map(|(j, v)| {
-                        if c.has(j) {
-                            rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, &mut vary_stream(v))
-                        } else {
-                            0.0
-                        }
-                    })
-                    .collect(),
-                Draws::Normal { u, .. } => u.to_vec(),
-            };
-            c.correlate(&mut z);
+        // Standard normals for the keys that go through `from_normal`: every
+        // key of a rare method's point, and the copula's keys, each from its
+        // own stream; the copula mixes its keys' normals (docs/model.md §15).
+        let copula = st.copula.as_ref();
+        let normal = |v: &super::validated::Varied| {
+            rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, &mut vary_stream(v))
+        };
+        let z: Option<Vec<f64>> = match draws {
+            Draws::Normal { u, .. } => Some(u.to_vec()),
+            Draws::Streams => copula
+                .map(|c| per_run.iter().enumerate().map(|(j, v)| if c.has(j) { normal(v) } else { 0.0 }).collect()),
+        };
+        let z = z.map(|mut z| {
+            if let Some(c) = copula {
+                c.correlate(&mut z);
+            }
             z
         });
+        let through_normal = |j: usize| matches!(draws, Draws::Normal { .. }) || copula.is_some_and(|c| c.has(j));
         for (j, v) in per_run.iter().enumerate() {
-            let value = match (draws, &mixed) {
-                (_, Some(z)) if st.copula.as_ref().is_some_and(|c| c.has(j)) => v.dist.from_normal(z[j]),
-                (Draws::Streams, _) => v.dist.sample(&mut vary_stream(v)),
-                (Draws::Normal { u, .. }, _) => v.dist.from_normal(u[j]),
+            let value = match &z {
+                Some(z) if through_normal(j) => v.dist.from_normal(z[j]),
+                _ => v.dist.sample(&mut vary_stream(v)),
             };
             s.set(v.key, value);
         }

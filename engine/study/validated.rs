@@ -190,7 +190,7 @@ impl Study {
                 "[loop] without sample_rate_mhz: the measurement and the voltage are held over each RK4 step, a \
                  sample-and-hold at 1/dt = {} MHz, so pass and fail depend on dt_ns (even for an ideal sensor); \
                  set sample_rate_mhz to the drive's controller rate, a whole number of steps",
-                super::shown((1e-6 / self.dt * 1e6).round() / 1e6)
+                super::shown(1e-6 / self.dt)
             ));
         }
         w

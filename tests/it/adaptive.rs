@@ -52,7 +52,7 @@ fn rows_do_not_depend_on_the_lane_width_or_the_kernel_level() {
     let refilled: Vec<_> = simulate_lanes_at::<4, _>(Isa::active(), &mut lanes, &num, &mut NoTrace)
         .into_iter()
         .zip(&runs)
-        .map(|(s, r)| s.with_stability(&cfp_mc::integrate::margin(&r.model).stability(0.0)))
+        .map(|(s, r)| s.with_stability(&cfp_mc::integrate::margin(&r.model).stability(0.0, num.start)))
         .collect();
     let batched: Vec<_> =
         simulate_ids(&sampler, &ids, LaneWidth::W4, &AtomicU64::new(0)).unwrap().into_iter().map(|r| r.stats).collect();

@@ -39,7 +39,7 @@ fn the_passive_slider_has_no_equilibrium_out_of_contact_with_forces() {
     assert!(m.margin_per_s.is_nan(), "{m:?}");
     let s = cfp_mc::stats::StatsAccumulator::default()
         .finish(1e-8, 2.35e-9, false, None)
-        .with_stability(&m.stability(1e-8));
+        .with_stability(&m.stability(1e-8, cfp_mc::integrate::Start::Rest));
     assert_eq!(s.status, cfp_mc::stats::Status::Unstable);
 }
 

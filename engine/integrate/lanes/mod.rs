@@ -44,6 +44,7 @@ mod observe;
 mod params;
 mod state;
 mod step;
+mod step_control;
 
 use super::isa::Isa;
 use super::noise::SensorNoise;
