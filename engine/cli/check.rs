@@ -358,6 +358,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     if !varied.is_empty() {
         o.push_str(&format!("varied     {}\n", varied.join(", ")));
     }
+    o.push_str(&data_lines(&study));
     if !study.sweep().is_empty() {
         let swept: Vec<String> = study.sweep().iter().map(|s| s.key.name()).collect();
         o.push_str(&format!("swept      {}\n", swept.join(", ")));
@@ -438,6 +439,39 @@ pub fn warnings(study: &Study) -> Vec<String> {
 
 /// Draws `check` takes the margin of, for [`settling_warning`].
 const SETTLING_DRAWS: u64 = 256;
+
+/// What the study read from data and how its draws are joined: each
+/// measured marginal's values and range (draws stay within it), each data
+/// file with its digest, and each requested rank correlation.
+fn data_lines(study: &Study) -> String {
+    let mut o = String::new();
+    for v in study.vary() {
+        if let crate::study::dist::Dist::Data { sorted } = &v.dist {
+            o.push_str(&format!(
+                "data       {}: {} measured values from {} to {} (the empirical distribution; no draw beyond them)\n",
+                v.key.name(),
+                sorted.len(),
+                crate::output::summary::significant(sorted[0], 6),
+                crate::output::summary::significant(sorted[sorted.len() - 1], 6)
+            ));
+        }
+    }
+    if let Some(m) = study.measured() {
+        let keys: Vec<String> = m.keys.iter().map(|k| k.name()).collect();
+        o.push_str(&format!(
+            "measured   {} sliders, each run one of them whole (with replacement): {}\n",
+            m.rows.len(),
+            keys.join(", ")
+        ));
+    }
+    for d in study.data_files() {
+        o.push_str(&format!("read       {} (digest {})\n", d.resolved.display(), d.digest));
+    }
+    for (a, b, rho) in study.copula().map(|c| c.pairs.clone()).unwrap_or_default() {
+        o.push_str(&format!("correlated {a} and {b}: Spearman ρ {rho} (Gaussian copula)\n"));
+    }
+    o
+}
 
 /// What a drive engineer should know when the start is still in the
 /// statistics window (docs/model.md §14): the share of the first

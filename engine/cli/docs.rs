@@ -37,7 +37,11 @@ globally unique, so `[vary]` and `[sweep]` name them bare, and each varied or
 swept key becomes a Parquet column of the same name. `[vary]` draws a run's own
 values (`normal`: `sd` or `rel_sd`, optional `mean` and `clip = [lo, hi]`;
 `uniform`: `lo`/`hi` or `rel`; `lognormal`: `median`, `sigma`; `choice`:
-`values`, optional `weights`; whole-number keys only by `choice`). `[sweep]` is
+`values`, optional `weights`; `data`: `file`, `column`, a measured marginal
+from a CSV file relative to the study file, whose digest joins the spec hash;
+whole-number keys only by `choice`). `[correlation] spearman = [[a, b, rho], …]`
+joins `[vary]` keys by rank correlation (a Gaussian copula); `[measured] file`
+gives each run one row of a CSV table of measured sliders. `[sweep]` is
 a cartesian product, the first key slowest; each point is a design of its own.
 
 ## Output folder
@@ -133,6 +137,11 @@ fn sample_summary() -> serde_json::Value {
         .into_iter()
         .collect(),
         warnings: vec!["what the study's settings make of its answer".into()],
+        correlations: vec![crate::output::summary::RealisedCorrelation {
+            keys: ["k_t_n_per_m".into(), "k_l_n_per_m".into()],
+            requested: 0.8,
+            realised: 0.8,
+        }],
     };
     serde_json::to_value(&s).expect("serialisable")
 }
@@ -158,6 +167,12 @@ fn sample_manifest() -> serde_json::Value {
         shard: None,
         parts: vec![PartEntry { file: String::new(), first_run: 0, runs: 0, digest: String::new() }],
         complete: true,
+        study_dir: Some(String::new()),
+        data_files: vec![crate::output::manifest::DataFileEntry {
+            path: String::new(),
+            resolved: String::new(),
+            digest: String::new(),
+        }],
     };
     serde_json::to_value(&m).expect("serialisable")
 }

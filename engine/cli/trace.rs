@@ -38,7 +38,8 @@ fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
         .map_err(|e| super::BadInput(format!("{} is a folder but not a finished study: {e}", path.display())))?;
     // The rerun must be of the sliders the rows hold.
     m.verify(&folder).map_err(super::BadInput)?;
-    let study = crate::study::parse_study(&m.spec, &folder.manifest().display().to_string())?
+    let study = m
+        .study(&folder.manifest().display().to_string())?
         .with_overrides(crate::study::Overrides { runs: Some(m.runs_per_point), seed: Some(m.seed) })?;
     // The traces go into that folder, whatever its spec's [output] dir says.
     Ok(study.with_out_dir(path.display().to_string()))

@@ -67,6 +67,54 @@ pub struct Manifest {
     pub parts: Vec<PartEntry>,
     /// Whether every part of this manifest's scope is written.
     pub complete: bool,
+    /// The study file's folder, against which its data files are read
+    /// again (only for a study with data files).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub study_dir: Option<String>,
+    /// The data files the study read, each with its digest (docs/model.md
+    /// §15): part of the spec hash, so a study whose data changed is refused.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub data_files: Vec<DataFileEntry>,
+}
+
+/// A data file in a manifest.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct DataFileEntry {
+    /// The path as the study file writes it.
+    pub path: String,
+    /// Where it was read.
+    pub resolved: String,
+    /// xxh3-64 of its bytes.
+    pub digest: String,
+}
+
+impl Manifest {
+    /// Read the manifest's spec again as a study, its data files from where
+    /// the study read them; `label` names it in errors.
+    pub fn study(&self, label: &str) -> Result<crate::study::Study, crate::study::StudyError> {
+        crate::study::build::parse_study_in(&self.spec, label, self.study_dir.as_deref().map(std::path::Path::new))
+    }
+
+    /// The hash the spec text and the data files' recorded digests give.
+    pub fn expected_hash(&self) -> String {
+        crate::study::validated::study_hash(
+            &self.spec,
+            self.data_files.iter().map(|d| (d.path.as_str(), d.digest.as_str())),
+        )
+    }
+
+    /// The first data file whose bytes no longer have the recorded digest.
+    pub fn changed_data(&self) -> Option<String> {
+        self.data_files.iter().find_map(|d| {
+            let now = super::file_digest(std::path::Path::new(&d.resolved)).ok();
+            (now.as_deref() != Some(d.digest.as_str())).then(|| {
+                format!(
+                    "the data file {} changed (or went) since the study ran: its digest was {}",
+                    d.resolved, d.digest
+                )
+            })
+        })
+    }
 }
 
 /// Why a manifest could not be read.
@@ -139,12 +187,15 @@ impl Manifest {
     /// it does not list. What `compare`, `report`, `trace` and `summarize`
     /// check before they read a row.
     pub fn verify(&self, folder: &super::StudyFolder) -> Result<(), String> {
-        if crate::study::spec_hash(&self.spec) != self.spec_hash {
+        if self.expected_hash() != self.spec_hash {
             return Err(format!(
                 "the spec in {} does not give its spec_hash {} (was it edited?)",
                 folder.manifest().display(),
                 self.spec_hash
             ));
+        }
+        if let Some(why) = self.changed_data() {
+            return Err(format!("{}: {why}", folder.manifest().display()));
         }
         let mut parts: Vec<&PartEntry> = self.parts.iter().collect();
         parts.sort_by_key(|p| p.first_run);

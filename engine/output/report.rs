@@ -77,7 +77,8 @@ impl Inputs {
         })?;
         let summary: Summary =
             serde_json::from_str(&summary_text).map_err(|e| ReportError::Folder(format!("summary.json: {e}")))?;
-        let study = crate::study::parse_study(&manifest.spec, "manifest.json")
+        let study = manifest
+            .study("manifest.json")
             .map_err(|e| ReportError::Folder(format!("the spec in manifest.json does not parse: {e}")))?;
         let missing: Vec<&str> = manifest
             .parts

@@ -196,6 +196,21 @@ pub struct Summary {
     /// so pass and fail depend on `dt_ns`), printed after the table.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub warnings: Vec<String>,
+    /// Each `[correlation]` pair: the requested Spearman ρ against the one
+    /// the rows realise (the inputs as drawn, docs/model.md §15).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub correlations: Vec<RealisedCorrelation>,
+}
+
+/// A requested rank correlation against the one the drawn inputs realise.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RealisedCorrelation {
+    /// The two keys.
+    pub keys: [String; 2],
+    /// Spearman's ρ as the study file asks it.
+    pub requested: f64,
+    /// Spearman's ρ of the drawn values in the rows.
+    pub realised: f64,
 }
 
 /// What the estimator of [`Summary::failure_probability`] reports beside it.
@@ -495,6 +510,13 @@ impl std::fmt::Display for Summary {
             .filter(|p| p.slow_settling_rate >= SLOW_SETTLING_WARN)
             .map(|p| format!("{:.0} % of the runs at point {}", 100.0 * p.slow_settling_rate, p.point))
             .collect();
+        for c in &self.correlations {
+            writeln!(
+                out,
+                "rank correlation of {} and {}: requested {}, realised {:.3} in the rows",
+                c.keys[0], c.keys[1], c.requested, c.realised
+            )?;
+        }
         for w in &self.warnings {
             writeln!(out, "warning: {w}")?;
         }

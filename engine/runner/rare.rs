@@ -224,6 +224,7 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
             history: estimate.history,
         }),
         warnings: st.result_warnings(),
+        correlations: Vec::new(),
     };
     Ok((summary, ls))
 }

@@ -52,7 +52,7 @@ pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError>
         return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no shards/*.json)")));
     };
     for (path, m) in &found {
-        if crate::study::spec_hash(&m.spec) != m.spec_hash {
+        if m.expected_hash() != m.spec_hash {
             return Err(RunError::Folder(format!(
                 "{}: its spec text does not match its spec hash {} (edited by hand?)",
                 path.display(),
@@ -69,7 +69,8 @@ pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError>
             )));
         }
     }
-    let study = parse_study(&first.spec, &format!("{} (spec)", first_path.display()))
+    let study = first
+        .study(&format!("{} (spec)", first_path.display()))
         .and_then(|s| s.with_overrides(Overrides { runs: Some(first.runs_per_point), seed: Some(first.seed) }))
         .map_err(|e| RunError::Folder(format!("the spec in {} does not parse: {e}", first_path.display())))?;
     if study.is_rare() || study.estimation().target_rel_ci.is_some() {

@@ -17,11 +17,25 @@ use super::vary::build_dist;
 use crate::control::DesignMode;
 use crate::model::params::{Physics, Word};
 
-/// Read and validate study `text`; `path` names it in errors.
+/// Read and validate study `text`; `path` names it in errors. A study
+/// with data files takes [`parse_study_in`].
 pub fn parse_study(text: &str, path: &str) -> Result<Study, StudyError> {
+    parse_study_in(text, path, None)
+}
+
+/// Read and validate study `text`, whose relative data paths are read
+/// from `base` (the study file's folder).
+pub fn parse_study_in(text: &str, path: &str, base: Option<&std::path::Path>) -> Result<Study, StudyError> {
     let parsed = raw::parse(text);
-    let mut cx = Ctx { text, errors: parsed.errors };
-    let study = if parsed.syntax { None } else { Some(build(&parsed.raw, &mut cx)) };
+    let mut cx = Ctx { text, errors: parsed.errors, base, data: Vec::new() };
+    let study = if parsed.syntax {
+        None
+    } else {
+        let mut st = build(&parsed.raw, &mut cx);
+        st.data_files = std::mem::take(&mut cx.data);
+        st.base_dir = base.map(std::path::Path::to_path_buf);
+        Some(st)
+    };
     match study {
         Some(study) if cx.errors.is_empty() => Ok(study),
         _ => {
@@ -35,7 +49,8 @@ pub fn parse_study(text: &str, path: &str) -> Result<Study, StudyError> {
 pub fn read_study(path: &std::path::Path) -> Result<Study, StudyError> {
     let text = std::fs::read_to_string(path)
         .map_err(|source| StudyError::Read { path: path.display().to_string(), source })?;
-    parse_study(&text, &path.display().to_string())
+    let base = path.parent().map(|p| if p.as_os_str().is_empty() { std::path::Path::new(".") } else { p });
+    parse_study_in(&text, &path.display().to_string(), base)
 }
 
 fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
@@ -83,6 +98,18 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let integrator = super::header::integrator(header, cx);
     let optimize = super::optimize::optimize(raw, harmonics, estimation.method, h.runs, cx);
     let copula = super::correlation::copula(raw.correlation.as_ref(), &vary, cx);
+    let measured = super::measured::measured(raw.measured.as_ref(), &vary, harmonics, cx);
+    if let (Some(m), true) = (&raw.measured, measured.is_some() && estimation.method != super::validated::Method::Mc) {
+        cx.err(
+            m,
+            "measured",
+            format!(
+                "[measured] draws whole table rows, which have no place in the standard normal space that method = \
+                 \"{}\" works in: use method = \"mc\" (or draw the keys by dist = \"data\")",
+                estimation.method.name()
+            ),
+        );
+    }
     let sobol = super::sobol::sobol(
         raw,
         estimation.method == super::validated::Method::Sobol,
@@ -92,6 +119,9 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         cx,
     );
     let study = Study {
+        measured,
+        data_files: Vec::new(),
+        base_dir: None,
         copula,
         sobol,
         optimize,

@@ -18,11 +18,14 @@ pub enum DistKind {
     LogNormal,
     /// `choice`: `values`, optional `weights`.
     Choice,
+    /// `data`: a measured marginal, `file` and `column` (docs/model.md §15).
+    Data,
 }
 
 impl DistKind {
     /// Every kind, in the order the reference lists them.
-    pub const ALL: [DistKind; 4] = [DistKind::Normal, DistKind::Uniform, DistKind::LogNormal, DistKind::Choice];
+    pub const ALL: [DistKind; 5] =
+        [DistKind::Normal, DistKind::Uniform, DistKind::LogNormal, DistKind::Choice, DistKind::Data];
 
     /// The name as written in study files.
     pub const fn name(self) -> &'static str {
@@ -31,6 +34,7 @@ impl DistKind {
             DistKind::Uniform => "uniform",
             DistKind::LogNormal => "lognormal",
             DistKind::Choice => "choice",
+            DistKind::Data => "data",
         }
     }
 
@@ -41,6 +45,7 @@ impl DistKind {
             DistKind::Uniform => &["lo", "hi", "rel"],
             DistKind::LogNormal => &["median", "sigma"],
             DistKind::Choice => &["values", "weights"],
+            DistKind::Data => &["file", "column"],
         }
     }
 
@@ -88,6 +93,27 @@ pub enum Dist {
         /// Cumulative normalised weights (last = 1).
         cumulative: Vec<f64>,
     },
+    /// The empirical distribution of measured values: the inverse CDF
+    /// interpolated linearly between the order statistics (Hyndman & Fan's
+    /// type 7: `u (n - 1)` places `u` between `x₍ᵢ₎` and `x₍ᵢ₊₁₎`), so every
+    /// draw lies within the data's extremes.
+    Data {
+        /// The values, ascending (at least [`MIN_DATA_ROWS`]).
+        sorted: std::sync::Arc<[f64]>,
+    },
+}
+
+/// The fewest values a `data` marginal takes (**chosen**): below it the
+/// empirical quantiles say little about the population.
+pub const MIN_DATA_ROWS: usize = 10;
+
+/// The empirical quantile at `u ∈ [0, 1]` of ascending `sorted` (type 7).
+pub fn empirical_quantile(sorted: &[f64], u: f64) -> f64 {
+    let n = sorted.len();
+    let h = u.clamp(0.0, 1.0) * (n - 1) as f64;
+    let i = (h.floor() as usize).min(n - 1);
+    let j = (i + 1).min(n - 1);
+    (h - i as f64).mul_add(sorted[j] - sorted[i], sorted[i])
 }
 
 /// Redraws before a clipped normal gives up and clamps (validation keeps the
@@ -121,6 +147,7 @@ impl Dist {
                 let z: f64 = StandardNormal.sample(rng);
                 median * (sigma * z).exp()
             }
+            Dist::Data { sorted } => empirical_quantile(sorted, rng.random::<f64>()),
             Dist::Choice { values, cumulative } => {
                 if values.len() == 1 {
                     return values[0];
@@ -156,6 +183,9 @@ impl Dist {
             Dist::Uniform { lo, hi } if u <= 0.0 => lo + (hi - lo) * cdf(u),
             Dist::Uniform { lo, hi } => hi - (hi - lo) * tail(u),
             Dist::LogNormal { median, sigma } => median * (sigma * u).exp(),
+            // Each half from its own tail, as the uniform.
+            Dist::Data { sorted } if u <= 0.0 => empirical_quantile(sorted, cdf(u)),
+            Dist::Data { sorted } => empirical_quantile(sorted, 1.0 - tail(u)),
             Dist::Choice { values, cumulative } => {
                 let f = cdf(u);
                 values[cumulative.iter().position(|&c| f < c).unwrap_or(values.len() - 1)]
@@ -175,6 +205,7 @@ impl Dist {
                 values.iter().copied().fold(f64::INFINITY, f64::min),
                 values.iter().copied().fold(f64::NEG_INFINITY, f64::max),
             ),
+            Dist::Data { sorted } => (sorted[0], sorted[sorted.len() - 1]),
         }
     }
 
@@ -185,6 +216,7 @@ impl Dist {
             Dist::Uniform { .. } => DistKind::Uniform,
             Dist::LogNormal { .. } => DistKind::LogNormal,
             Dist::Choice { .. } => DistKind::Choice,
+            Dist::Data { .. } => DistKind::Data,
         }
     }
 

@@ -87,6 +87,10 @@ pub(super) struct Ctx<'a> {
     pub text: &'a str,
     /// Every error so far.
     pub errors: Vec<SpecError>,
+    /// The study file's folder, against which its data files are read.
+    pub base: Option<&'a std::path::Path>,
+    /// The data files read so far (docs/model.md §15).
+    pub data: Vec<super::data::DataFile>,
 }
 
 impl Ctx<'_> {

@@ -5,10 +5,12 @@
 
 pub mod build;
 pub mod correlation;
+pub mod data;
 pub mod dist;
 pub mod error;
 mod header;
 pub mod keys;
+pub mod measured;
 pub mod optimize;
 mod physics;
 pub mod raw;
@@ -19,7 +21,7 @@ pub mod sobol;
 pub mod validated;
 mod vary;
 
-pub use build::{parse_study, read_study};
+pub use build::{parse_study, parse_study_in, read_study};
 pub use error::{SpecError, StudyError};
 pub use sample::{Draws, PreparedRun, RunIndex, Sampler};
 pub use validated::{spec_hash, Estimation, Method, OutputSettings, Overrides, Study, Swept, Varied};

@@ -264,6 +264,7 @@ fn drawn_apart_from_nominal(raw: &RawStudy, name: &str, text: &str) -> Option<St
             ("mean", r.mean.is_some()),
             ("median", r.median.is_some()),
             ("values", r.values.is_some()),
+            ("file", r.file.is_some()),
         ];
         let fixed: Vec<&str> = absolute.iter().filter(|(_, on)| *on).map(|(n, _)| *n).collect();
         let choice = r.dist.as_ref().is_some_and(|d| d.get_ref() == "choice");

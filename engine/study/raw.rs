@@ -111,6 +111,10 @@ pub struct RawDist {
     pub values: Option<Spanned<Vec<f64>>>,
     /// Choice weights (default: equal).
     pub weights: Option<Spanned<Vec<f64>>>,
+    /// Data: the CSV file of measured values, relative to the study file.
+    pub file: Option<Spanned<String>>,
+    /// Data: the file's column.
+    pub column: Option<Spanned<String>>,
 }
 
 /// `[output]`.
@@ -156,6 +160,8 @@ pub struct RawStudy {
     pub disk: Option<Spanned<RawDisk>>,
     /// `[vary]`: key → distribution.
     pub vary: Option<BTreeMap<Spanned<String>, Spanned<RawDist>>>,
+    /// `[measured]`: measured sliders, one table row per run.
+    pub measured: Option<Spanned<super::measured::RawMeasured>>,
     /// `[correlation]`: rank correlations of `[vary]` keys (a Gaussian copula).
     pub correlation: Option<Spanned<super::correlation::RawCorrelation>>,
     /// `[sweep]`: key → values (words for `law` and `design`).

@@ -93,7 +93,7 @@ impl Study {
                 message: format!("{} cannot be set by optimize", k.name()),
             })?;
         }
-        let mut study = super::parse_study(&text, label)?;
+        let mut study = super::parse_study_in(&text, label, self.base_dir.as_deref())?;
         for &(k, v) in design {
             let got = study.base.get(k);
             // The file's units go through SI and back: equal to rounding.

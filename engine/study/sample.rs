@@ -263,6 +263,13 @@ impl<'a> Sampler<'a> {
             };
             s.set(v.key, value);
         }
+        // A measured slider, whole: one row of the table from its own stream.
+        if let Some(m) = &st.measured {
+            let row = stream(st.seed, "measured", index).random_range(0..m.rows.len());
+            for (&k, &v) in m.keys.iter().zip(&m.rows[row]) {
+                s.set(k, v);
+            }
+        }
         let inputs = self.columns.iter().map(|k| s.get(*k)).collect();
         let plant = Plant::new(&s.params, &st.base.params);
         let mut design_failed = None;

@@ -138,6 +138,12 @@ pub struct Study {
     pub(super) sobol: Option<super::sobol::SobolDesign>,
     /// `[correlation]`: the Gaussian copula over correlated `[vary]` keys.
     pub(super) copula: Option<super::correlation::Copula>,
+    /// `[measured]`: the measured sliders each run takes one of.
+    pub(super) measured: Option<super::measured::Measured>,
+    /// The data files the study read, in the order it read them.
+    pub(super) data_files: Vec<super::data::DataFile>,
+    /// The study file's folder (data paths are relative to it), if read from a file.
+    pub(super) base_dir: Option<std::path::PathBuf>,
 }
 
 /// Read access to the validated values.
@@ -319,9 +325,10 @@ impl Study {
     /// Columns for the sampled inputs: swept keys then varied per-run keys.
     pub fn input_columns(&self) -> Vec<Key> {
         let mut v: Vec<Key> = self.sweep.iter().map(|s| s.key).collect();
-        for x in &self.vary {
-            if !x.key.per_bump() && !v.contains(&x.key) {
-                v.push(x.key);
+        let measured = self.measured.iter().flat_map(|m| m.keys.iter().copied());
+        for k in self.vary.iter().filter(|x| !x.key.per_bump()).map(|x| x.key).chain(measured) {
+            if !v.contains(&k) {
+                v.push(k);
             }
         }
         v
@@ -339,9 +346,37 @@ impl Study {
         std::path::PathBuf::from(self.output.dir.clone().unwrap_or_else(|| format!("results/{}", self.name)))
     }
 
-    /// FNV-1a 64-bit hash of the study text, as 16 hex digits.
+    /// FNV-1a 64-bit hash of the study text, as 16 hex digits; with data
+    /// files, of the text and each file's digest (a study whose data
+    /// changed is another study).
     pub fn hash(&self) -> String {
-        spec_hash(&self.text)
+        study_hash(&self.text, self.data_files.iter().map(|d| (d.written.as_str(), d.digest.as_str())))
+    }
+
+    /// `[measured]`: the measured sliders, if any (docs/model.md §15).
+    pub fn measured(&self) -> Option<&super::measured::Measured> {
+        self.measured.as_ref()
+    }
+
+    /// The data files the study read (docs/model.md §15).
+    pub fn data_files(&self) -> &[super::data::DataFile] {
+        &self.data_files
+    }
+
+    /// The study file's folder, if it was read from a file.
+    pub fn base_dir(&self) -> Option<&std::path::Path> {
+        self.base_dir.as_deref()
+    }
+}
+
+/// The hash of a study: its text's [`spec_hash`], or with data files, that
+/// of the text followed by each file's path as written and digest.
+pub fn study_hash<'a>(text: &str, data: impl Iterator<Item = (&'a str, &'a str)>) -> String {
+    let digests: Vec<String> = data.map(|(path, digest)| format!("{path} {digest}")).collect();
+    if digests.is_empty() {
+        spec_hash(text)
+    } else {
+        spec_hash(&format!("{text}\n{}", digests.join("\n")))
     }
 }
 

@@ -46,6 +46,8 @@ pub(super) fn build_dist(
         ("sigma", raw.sigma.is_some()),
         ("values", raw.values.is_some()),
         ("weights", raw.weights.is_some()),
+        ("file", raw.file.is_some()),
+        ("column", raw.column.is_some()),
     ];
     for (p, is) in present {
         if is && !allowed.contains(&p) {
@@ -165,6 +167,44 @@ pub(super) fn build_dist(
                 })
                 .collect();
             Dist::Choice { values, cumulative }
+        }
+        DistKind::Data => {
+            let (Some(file), Some(column)) = (&raw.file, &raw.column) else {
+                bad(cx, "data needs `file` (a CSV file, relative to the study file) and `column`".into());
+                return None;
+            };
+            let read = super::data::read_table(file.get_ref(), cx.base).and_then(|t| {
+                let values = t.column(column.get_ref())?;
+                Ok((t.file, values))
+            });
+            let (source, values) = match read {
+                Ok(x) => x,
+                Err(m) => {
+                    cx.err(file, name, format!("[vary] {name}: {m}"));
+                    return None;
+                }
+            };
+            let shown = source.resolved.display().to_string();
+            if values.len() < super::dist::MIN_DATA_ROWS {
+                let msg = format!(
+                    "[vary] {name}: {shown} has {} values of `{}`; a measured marginal takes at least {}",
+                    values.len(),
+                    column.get_ref(),
+                    super::dist::MIN_DATA_ROWS
+                );
+                cx.err(file, name, msg);
+                return None;
+            }
+            if let Some((line, m)) = values.iter().find_map(|&(line, v)| key.check(v).err().map(|m| (line, m))) {
+                cx.err(file, name, format!("[vary] {name}: {shown}:{line}: {m}"));
+                return None;
+            }
+            if !cx.data.iter().any(|d| d.resolved == source.resolved) {
+                cx.data.push(source);
+            }
+            let mut sorted: Vec<f64> = values.into_iter().map(|(_, v)| v).collect();
+            sorted.sort_by(f64::total_cmp);
+            Dist::Data { sorted: sorted.into() }
         }
     };
     let (lo, hi) = dist.support();

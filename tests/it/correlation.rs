@@ -113,6 +113,14 @@ fn correlated_rows_are_the_same_on_any_thread_count() {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     }
     assert_eq!(crate::common::rows(&dir.join("t1")), crate::common::rows(&dir.join("t2")));
+    // The summary shows the inputs as drawn: requested against realised ρ.
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("t1/summary.json")).unwrap()).unwrap();
+    let c = &v["correlations"][0];
+    assert_eq!(c["keys"], serde_json::json!(["k_t_n_per_m", "k_l_n_per_m"]), "{v}");
+    assert_eq!(c["requested"], 0.8, "{v}");
+    // 40 runs: Spearman's ρ to about ±0.1.
+    assert!((c["realised"].as_f64().unwrap() - 0.8).abs() < 0.15, "{c}");
 }
 
 /// A matrix that is not positive definite is refused with the smallest

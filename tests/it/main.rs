@@ -11,6 +11,7 @@ mod check;
 mod compare;
 mod controllers;
 mod correlation;
+mod data_inputs;
 mod digests;
 mod digital_loop;
 mod docs;
