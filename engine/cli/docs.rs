@@ -137,7 +137,7 @@ fn sample_summary() -> serde_json::Value {
         .into_iter()
         .collect(),
         warnings: vec!["what the study's settings make of its answer".into()],
-        correlations: vec![crate::output::summary::RealisedCorrelation {
+        correlations: vec![crate::output::sensitivity::RealisedCorrelation {
             keys: ["k_t_n_per_m".into(), "k_l_n_per_m".into()],
             requested: 0.8,
             realised: 0.8,

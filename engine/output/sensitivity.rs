@@ -84,6 +84,41 @@ pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Sensit
     Ok(rank_inputs(&pairs, cols.get("pass"), cols.get("fhm_rms_nm"), cols.get("margin_per_s")))
 }
 
+/// A requested rank correlation against the one the drawn inputs realise.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RealisedCorrelation {
+    /// The two keys.
+    pub keys: [String; 2],
+    /// Spearman's ρ as the study file asks it.
+    pub requested: f64,
+    /// Spearman's ρ of the drawn values in the rows.
+    pub realised: f64,
+}
+
+/// Each of `pairs` (two input columns and the requested Spearman ρ) with
+/// the ρ its rows in the parts folder `dir` realise (the first
+/// [`SENSITIVITY_ROWS`] rows).
+pub fn realised_correlations(
+    dir: &std::path::Path,
+    pairs: &[(String, String, f64)],
+) -> Result<Vec<RealisedCorrelation>, super::BadPart> {
+    if pairs.is_empty() {
+        return Ok(Vec::new());
+    }
+    let mut names: Vec<&str> = pairs.iter().flat_map(|(a, b, _)| [a.as_str(), b.as_str()]).collect();
+    names.sort_unstable();
+    names.dedup();
+    let cols = super::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
+    Ok(pairs
+        .iter()
+        .map(|(a, b, rho)| RealisedCorrelation {
+            keys: [a.clone(), b.clone()],
+            requested: *rho,
+            realised: spearman(cols.get(a), cols.get(b)),
+        })
+        .collect())
+}
+
 /// Rank `inputs` (name, values) by |ρ| with `pass`, largest first.
 pub fn rank_inputs(inputs: &[(String, &[f64])], pass: &[f64], fhm_rms: &[f64], margin: &[f64]) -> Vec<Sensitivity> {
     let mut out: Vec<Sensitivity> = inputs

@@ -199,18 +199,7 @@ pub struct Summary {
     /// Each `[correlation]` pair: the requested Spearman ρ against the one
     /// the rows realise (the inputs as drawn, docs/model.md §15).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub correlations: Vec<RealisedCorrelation>,
-}
-
-/// A requested rank correlation against the one the drawn inputs realise.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct RealisedCorrelation {
-    /// The two keys.
-    pub keys: [String; 2],
-    /// Spearman's ρ as the study file asks it.
-    pub requested: f64,
-    /// Spearman's ρ of the drawn values in the rows.
-    pub realised: f64,
+    pub correlations: Vec<super::sensitivity::RealisedCorrelation>,
 }
 
 /// What the estimator of [`Summary::failure_probability`] reports beside it.

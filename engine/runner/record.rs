@@ -140,29 +140,9 @@ pub(super) fn explain(summary: &mut Summary, study: &Study, folder: &StudyFolder
     summary.sensitivity = crate::output::sensitivity::from_parts(&dir, &inputs).map_err(bad)?;
     summary.causes = crate::output::causes::from_parts(&dir, &inputs).map_err(bad)?;
     summary.sobol = crate::output::sobol::from_parts(&dir, study).map_err(bad)?;
-    summary.correlations = realised_correlations(study, &dir).map_err(bad)?;
+    let pairs = study.copula().map(|c| c.pairs.clone()).unwrap_or_default();
+    summary.correlations = crate::output::sensitivity::realised_correlations(&dir, &pairs).map_err(bad)?;
     Ok(())
-}
-
-/// The `[correlation]` pairs' requested and realised Spearman ρ over the
-/// rows in the parts folder `dir` (the first rows the sensitivity reads).
-fn realised_correlations(
-    study: &Study,
-    dir: &Path,
-) -> Result<Vec<crate::output::summary::RealisedCorrelation>, crate::output::BadPart> {
-    let Some(c) = study.copula() else { return Ok(Vec::new()) };
-    let mut names: Vec<&str> = c.pairs.iter().flat_map(|(a, b, _)| [a.as_str(), b.as_str()]).collect();
-    names.sort_unstable();
-    names.dedup();
-    let cols = crate::output::table::read_columns(dir, &names, crate::output::sensitivity::SENSITIVITY_ROWS)?;
-    Ok(c.pairs
-        .iter()
-        .map(|(a, b, rho)| crate::output::summary::RealisedCorrelation {
-            keys: [a.clone(), b.clone()],
-            requested: *rho,
-            realised: crate::output::sensitivity::spearman(cols.get(a), cols.get(b)),
-        })
-        .collect())
 }
 
 pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
