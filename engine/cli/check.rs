@@ -444,6 +444,7 @@ const SETTLING_DRAWS: u64 = 256;
 /// measured marginal's values and range (draws stay within it), each data
 /// file with its digest, and each requested rank correlation.
 fn data_lines(study: &Study) -> String {
+    use crate::output::summary::significant;
     let mut o = String::new();
     for v in study.vary() {
         if let crate::study::dist::Dist::Data { sorted } = &v.dist {
@@ -451,8 +452,8 @@ fn data_lines(study: &Study) -> String {
                 "data       {}: {} measured values from {} to {} (the empirical distribution; no draw beyond them)\n",
                 v.key.name(),
                 sorted.len(),
-                crate::output::summary::significant(sorted[0], 6),
-                crate::output::summary::significant(sorted[sorted.len() - 1], 6)
+                significant(sorted[0], 6),
+                significant(sorted[sorted.len() - 1], 6)
             ));
         }
     }
@@ -462,6 +463,42 @@ fn data_lines(study: &Study) -> String {
             "measured   {} sliders, each run one of them whole (with replacement): {}\n",
             m.rows.len(),
             keys.join(", ")
+        ));
+    }
+    let disk = study.measured_disk();
+    if let Some(p) = &disk.profile {
+        let s = &p.series;
+        o.push_str(&format!(
+            "profile    {} samples at {} µm ({} mm of track, periodic): {} tone{} of wavelength ≥ {} mm carry rms {} \
+             of the file's {} nm{}; offset {}\n",
+            p.samples,
+            significant(s.spacing * 1e6, 4),
+            significant(s.length * 1e3, 6),
+            s.tones.len(),
+            if s.tones.len() == 1 { "" } else { "s" },
+            significant(p.cutoff * 1e3, 4),
+            significant(s.rms_kept * 1e9, 4),
+            significant(s.rms_file * 1e9, 4),
+            if s.dropped > 0 {
+                format!(" ({} smaller terms left out: power_kept {}, max_tones)", s.dropped, p.power_kept)
+            } else {
+                String::new()
+            },
+            p.offset.map_or("random (each run its own place along the track)".to_string(), |o| format!(
+                "{} mm",
+                significant(o * 1e3, 6)
+            ))
+        ));
+    }
+    if let Some(p) = &disk.psd {
+        let (lo, hi) = p.spectrum.band();
+        o.push_str(&format!(
+            "psd        {} points, wavelengths {} to {} mm, rms {} nm: each run a random track of {} tones\n",
+            p.points,
+            significant(1e3 / hi, 4),
+            significant(1e3 / lo, 4),
+            significant(p.spectrum.rms() * 1e9, 4),
+            p.spectrum.tones()
         ));
     }
     for d in study.data_files() {

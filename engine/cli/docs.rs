@@ -41,7 +41,12 @@ values (`normal`: `sd` or `rel_sd`, optional `mean` and `clip = [lo, hi]`;
 from a CSV file relative to the study file, whose digest joins the spec hash;
 whole-number keys only by `choice`). `[correlation] spearman = [[a, b, rho], …]`
 joins `[vary]` keys by rank correlation (a Gaussian copula); `[measured] file`
-gives each run one row of a CSV table of measured sliders. `[sweep]` is
+gives each run one row of a CSV table of measured sliders. `[disk.profile]
+file` (columns `position_mm`, `height_nm`, uniform spacing; `offset =
+\"random\"` or mm, `cutoff_mm`, `power_kept`, `max_tones`) flies a measured
+track as its Fourier series, and `[disk.psd] file` (columns `wavelength_mm`,
+`psd_nm2_mm`, one-sided; `tones_per_octave`) random tracks of a measured
+spectrum (docs/model.md §7). `[sweep]` is
 a cartesian product, the first key slowest; each point is a design of its own.
 
 ## Output folder

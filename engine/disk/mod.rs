@@ -3,6 +3,7 @@
 //! bumps, and the heights the three pads see at time `t`.
 
 pub mod bumps;
+pub mod track;
 pub mod waviness;
 
 pub use bumps::Bump;

@@ -5,6 +5,7 @@ pub mod causes;
 pub mod chart;
 mod charts;
 pub mod compare;
+mod drawn;
 pub mod folder;
 pub mod layout;
 pub mod manifest;

@@ -130,12 +130,14 @@ impl Inputs {
 struct Sections {
     lead: Vec<Figure>,
     inputs: Vec<Figure>,
+    /// "The inputs as drawn" ([`super::drawn`]): its table and figures.
+    drawn: (String, Vec<Figure>),
     rest: Vec<Figure>,
 }
 
 impl Sections {
     fn all(&self) -> impl Iterator<Item = &Figure> {
-        self.lead.iter().chain(&self.inputs).chain(&self.rest)
+        self.lead.iter().chain(&self.inputs).chain(&self.drawn.1).chain(&self.rest)
     }
 }
 
@@ -202,8 +204,9 @@ fn figures(inp: &Inputs) -> Result<Sections, ReportError> {
     // A rare-event study's rows are the method's samples, not the slider
     // population: no yields or distributions are drawn from them.
     if inp.study.is_rare() {
-        return Ok(Sections { lead, inputs, rest: figures });
+        return Ok(Sections { lead, inputs, drawn: Default::default(), rest: figures });
     }
+    let drawn = super::drawn::section(&inp.study, &inp.summary.correlations, |k| inp.cols.get(k))?;
     let points = &inp.summary.points;
     // Yield against each swept key, or against the point index.
     let yield_pts = |key: Option<&str>| -> Vec<(f64, f64, f64, f64)> {
@@ -289,7 +292,7 @@ fn figures(inp: &Inputs) -> Result<Sections, ReportError> {
         let svg = sensitivity_figure("sensitivity.svg", &inp.summary.sensitivity)?;
         add("sensitivity.svg".into(), "Sensitivity".into(), svg);
     }
-    Ok(Sections { lead, inputs, rest: figures })
+    Ok(Sections { lead, inputs, drawn, rest: figures })
 }
 
 /// The worst runs by max |FHM|, with their inputs and re-run commands.
@@ -456,6 +459,8 @@ fn page(inp: &Inputs, sections: &Sections, folder: &Path) -> String {
         html.push_str("<h2>The other inputs, in order of importance</h2>\n");
         block(&mut html, "grid", &sections.inputs);
     }
+    html.push_str(&sections.drawn.0);
+    block(&mut html, "grid", &sections.drawn.1);
     block(&mut html, "grid", &sections.rest);
     if inp.study.is_rare() {
         let _ = write!(html, "<h2>Spec</h2>\n<pre>{}</pre>\n</body></html>\n", esc(&m.spec));

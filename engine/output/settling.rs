@@ -42,6 +42,13 @@ impl Settling {
         if b.waviness_rms > 0.0 || study.vary().iter().any(|x| x.key.name() == "waviness_rms_nm") {
             top = top.max(2.0 * std::f64::consts::PI * v / b.waviness_lambda_min);
         }
+        let measured = study.measured_disk();
+        if let Some(p) = &measured.profile {
+            top = p.series.tones.iter().map(|t| t.wavenumber * v).fold(top, f64::max);
+        }
+        if let Some(p) = &measured.psd {
+            top = top.max(2.0 * std::f64::consts::PI * v * p.spectrum.band().1);
+        }
         Settling {
             settle: study.settle(),
             fade_in: study.fade_in(),

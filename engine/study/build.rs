@@ -99,6 +99,9 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let optimize = super::optimize::optimize(raw, harmonics, estimation.method, h.runs, cx);
     let copula = super::correlation::copula(raw.correlation.as_ref(), &vary, cx);
     let measured = super::measured::measured(raw.measured.as_ref(), &vary, harmonics, cx);
+    let disk = raw.disk.as_ref().map(|d| d.get_ref());
+    let measured_disk =
+        super::surface::measured_disk(disk.and_then(|d| d.profile.as_ref()), disk.and_then(|d| d.psd.as_ref()), cx);
     if let (Some(m), true) = (&raw.measured, measured.is_some() && estimation.method != super::validated::Method::Mc) {
         cx.err(
             m,
@@ -120,6 +123,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     );
     let study = Study {
         measured,
+        measured_disk,
         data_files: Vec::new(),
         base_dir: None,
         copula,

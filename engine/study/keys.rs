@@ -262,6 +262,10 @@ define_keys! {
         random: Option<Spanned<RawRandom>>,
         /// `[disk.bumps]`.
         bumps: Option<Spanned<RawBumps>>,
+        /// `[disk.profile]`: a measured track.
+        profile: Option<Spanned<super::surface::RawProfile>>,
+        /// `[disk.psd]`: a measured spectrum.
+        psd: Option<Spanned<super::surface::RawPsd>>,
     }
     /// `[disk.random]`: band-limited random waviness (docs/model.md §7).
     Random "disk.random" => RawRandom {

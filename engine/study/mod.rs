@@ -18,6 +18,7 @@ pub mod rewrite;
 pub mod sample;
 pub mod settings;
 pub mod sobol;
+pub mod surface;
 pub mod validated;
 mod vary;
 

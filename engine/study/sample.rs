@@ -336,6 +336,17 @@ impl<'a> Sampler<'a> {
             };
             tones.push(Tone::harmonic(h.amplitude_pkpk, h.wavelength, phase));
         }
+        // A measured track from the run's place along it, and a random track
+        // of a measured spectrum, each from its own stream (docs/model.md §7).
+        if let Some(p) = &st.measured_disk.profile {
+            let offset = p
+                .offset
+                .unwrap_or_else(|| p.series.length * stream(st.seed, "disk.profile.offset", index).random::<f64>());
+            p.series.tones_at(offset, &mut tones);
+        }
+        if let Some(p) = &st.measured_disk.psd {
+            p.spectrum.sample(&mut stream(st.seed, "disk.psd", index), &mut tones);
+        }
         if s.waviness_rms > 0.0 {
             let w = RandomWaviness {
                 rms: s.waviness_rms,

@@ -140,6 +140,8 @@ pub struct Study {
     pub(super) copula: Option<super::correlation::Copula>,
     /// `[measured]`: the measured sliders each run takes one of.
     pub(super) measured: Option<super::measured::Measured>,
+    /// `[disk.profile]` and `[disk.psd]`: the measured disk.
+    pub(super) measured_disk: super::surface::MeasuredDisk,
     /// The data files the study read, in the order it read them.
     pub(super) data_files: Vec<super::data::DataFile>,
     /// The study file's folder (data paths are relative to it), if read from a file.
@@ -351,6 +353,11 @@ impl Study {
     /// changed is another study).
     pub fn hash(&self) -> String {
         study_hash(&self.text, self.data_files.iter().map(|d| (d.written.as_str(), d.digest.as_str())))
+    }
+
+    /// `[disk.profile]` and `[disk.psd]`, the measured disk (docs/model.md §7).
+    pub fn measured_disk(&self) -> &super::surface::MeasuredDisk {
+        &self.measured_disk
     }
 
     /// `[measured]`: the measured sliders, if any (docs/model.md §15).

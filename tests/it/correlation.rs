@@ -169,3 +169,67 @@ fn sobol_joins_correlated_keys_in_one_group() {
     assert!(a.inputs[cols[0]] != ab.inputs[cols[0]] && a.inputs[cols[1]] != ab.inputs[cols[1]]);
     assert_eq!(a.inputs[cols[2]], ab.inputs[cols[2]]);
 }
+
+/// `k_t/k̄_t + k_l/k̄_l ≤ 2 - c` for two normal marginals of 5 % sd joined at
+/// Spearman 0.8, on the engine's own path from standard normal space (the
+/// copula, then the marginals: `Draws::Normal`), in units of 5 % so that the
+/// failure is at badness ≥ 0.
+struct LowPads<'a> {
+    sampler: Sampler<'a>,
+    cols: (usize, usize),
+    nominal: (f64, f64),
+    c: f64,
+}
+
+impl cfp_mc::rare::LimitState for LowPads<'_> {
+    type Error = std::convert::Infallible;
+    fn dim(&self) -> usize {
+        self.sampler.normal_dim()
+    }
+    fn badness(&mut self, points: &[Vec<f64>], _: cfp_mc::rare::Stage) -> Result<Vec<f64>, Self::Error> {
+        Ok(points
+            .iter()
+            .enumerate()
+            .map(|(i, u)| {
+                let draws = cfp_mc::study::Draws::Normal { u, index: i as u64 };
+                let x = self.sampler.prepare_with(i as u64, false, draws).unwrap().inputs;
+                let sum = x[self.cols.0] / self.nominal.0 + x[self.cols.1] / self.nominal.1;
+                (2.0 - self.c - sum) / 0.05
+            })
+            .collect())
+    }
+}
+
+/// Importance sampling through the copula meets the known probability of a
+/// correlated 2-D limit state: with Pearson r = 2 sin(π 0.8/6) between the
+/// copula's normals, `0.05 (z₁ + z₂) ≤ -c` has P = Φ(-c / (0.05 sqrt(2 + 2r))).
+/// At β = 4 (3.2e-5) the independent answer would be Φ(-4 sqrt(1 + r)) =
+/// 3.6e-8, 900 times smaller: the test cannot pass without the correlation.
+#[test]
+fn importance_sampling_meets_a_correlated_limit_state() {
+    let text = "[study]\nname = \"c\"\nmethod = \"importance\"\n[controller]\nenabled = false\n\
+                [vary]\nk_t_n_per_m = { dist = \"normal\", rel_sd = 0.05 }\nk_l_n_per_m = { dist = \"normal\", rel_sd = 0.05 }\n\
+                [correlation]\nspearman = [[\"k_t_n_per_m\", \"k_l_n_per_m\", 0.8]]\n";
+    let st = parse_study(text, "<test>").unwrap_or_else(|e| panic!("{e}"));
+    let names: Vec<String> = st.input_columns().iter().map(|k| k.name()).collect();
+    let col = |n: &str| names.iter().position(|x| x == n).unwrap();
+    let base = &st.base().params.slider;
+    let r = 2.0 * (std::f64::consts::PI * 0.8 / 6.0).sin();
+    let beta = 4.0;
+    let want = cfp_mc::rare::normal_tail(beta);
+    let make = || LowPads {
+        sampler: Sampler::new(&st).unwrap(),
+        cols: (col("k_t_n_per_m"), col("k_l_n_per_m")),
+        nominal: (base.k_t, base.k_l),
+        c: beta * 0.05 * (2.0 + 2.0 * r).sqrt(),
+    };
+    let mut covered = 0;
+    for seed in 0..40 {
+        let s = cfp_mc::rare::importance::ImportanceSettings { budget: 3000, seed, ..Default::default() };
+        let e = cfp_mc::rare::importance::estimate(&mut make(), &s).unwrap();
+        covered += (e.ci95[0] <= want && want <= e.ci95[1]) as u32;
+        assert!((e.probability / want - 1.0).abs() < 0.3, "seed {seed}: {:e} against {want:e}", e.probability);
+    }
+    // A true 95 % interval covers in 35 or more of 40 with probability 0.98.
+    assert!(covered >= 35, "{covered}/40 intervals cover {want:e}");
+}

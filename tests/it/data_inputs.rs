@@ -227,3 +227,29 @@ fn bad_measured_tables_are_refused_with_file_and_line() {
         assert!(e.contains(needle) && e.contains("t.toml:"), "{needle}: {e}");
     }
 }
+
+/// The report shows the inputs as drawn: the requested against the realised
+/// rank correlation, and each measured input's draws against its file.
+#[test]
+fn the_report_shows_the_inputs_as_drawn() {
+    let dir = crate::common::temp_dir("data-report");
+    let spec = study(
+        &dir,
+        400,
+        "k_l_n_per_m = { dist = \"normal\", rel_sd = 0.05 }\n\
+         [correlation]\nspearman = [[\"k_t_n_per_m\", \"k_l_n_per_m\", 0.7]]\n",
+    );
+    let run = |args: &[&str]| Command::new(BIN).current_dir(&dir).args(args).output().unwrap();
+    let o = run(&["run", spec.to_str().unwrap(), "--out", "st", "--quiet"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = run(&["report", "st"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let html = std::fs::read_to_string(dir.join("st/report/index.html")).unwrap();
+    assert!(html.contains("<h2>The inputs as drawn</h2>"), "no section");
+    let row = html.find("<td>k_t_n_per_m and k_l_n_per_m</td><td>0.7</td><td>").expect("the correlation row");
+    let realised: f64 = html[row..].split("<td>").nth(3).unwrap().split('<').next().unwrap().parse().unwrap();
+    assert!((realised - 0.7).abs() < 0.1, "realised {realised} of 400 rows");
+    let svg = std::fs::read_to_string(dir.join("st/report/drawn_k_t_n_per_m.svg")).unwrap();
+    assert!(svg.contains("400 draws, 200 measured values"), "{}", &svg[..svg.len().min(400)]);
+    assert!(html.contains("<figure id=\"drawn_k_t_n_per_m.svg\">"));
+}

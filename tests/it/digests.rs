@@ -225,6 +225,11 @@ fn starting_from_rest_reproduces_the_earlier_rows() {
     let specs_dir = tmp.join("specs");
     std::fs::create_dir_all(&specs_dir).unwrap();
     let specs: Vec<PathBuf> = shipped_specs().iter().map(|s| from_rest(s, &specs_dir)).collect();
+    // The copies read their data files (relative to the study file) beside them.
+    std::fs::create_dir_all(specs_dir.join("data")).unwrap();
+    for e in std::fs::read_dir("specs/data").unwrap().flatten() {
+        std::fs::copy(e.path(), specs_dir.join("data").join(e.file_name())).unwrap();
+    }
     let lines = digest_lines(&tmp.join("out"), &specs, None);
     let _ = std::fs::remove_dir_all(&tmp);
     if std::env::var_os("CFP_MC_RECORD_REST_DIGESTS").is_some() {

@@ -21,6 +21,7 @@ mod golden;
 mod hostile;
 mod layers;
 mod margin;
+mod measured_disk;
 mod optimize;
 mod paper;
 mod physics;
