@@ -123,7 +123,7 @@ fn sample_summary() -> serde_json::Value {
         failure_probability_ci95: [0.0, 0.0],
         runs_used: 0,
         stopped_because: crate::rare::Stop::Complete,
-        estimator: None,
+        estimator: Some(sample_estimator()),
         sobol: [(
             "pass".to_string(),
             crate::output::sobol::SobolOutput {
@@ -149,6 +149,41 @@ fn sample_summary() -> serde_json::Value {
         }],
     };
     serde_json::to_value(&s).expect("serialisable")
+}
+
+/// A rare-event estimator's block with every field present.
+fn sample_estimator() -> crate::output::summary::EstimatorSummary {
+    use crate::output::summary::{EstimatorSummary, FailureDescription, FormMode, FormSummary, ProposalComponent};
+    let named = || vec![("k_t_n_per_m".to_string(), 0.0)];
+    EstimatorSummary {
+        cov: 0.0,
+        effective_samples: 0.0,
+        equivalent_mc_runs: 0.0,
+        target_rel_ci: Some(0.1),
+        failing_runs: 0,
+        levels: vec![0.0],
+        proposal: vec![ProposalComponent { share: 1.0, centre: named() }],
+        by_status: [(crate::stats::Status::Unstable, 0.0)].into_iter().collect(),
+        mode_scales: named(),
+        level_stats: vec![crate::rare::subset::LevelStats {
+            threshold: 0.0,
+            acceptance: Some(0.44),
+            spread_scale: Some(0.6),
+            gamma: 0.0,
+            chains_failing: 0,
+        }],
+        failures: Some(FailureDescription { basis: String::new(), at: named(), importance: named(), distance: 0.0 }),
+        form: Some(FormSummary {
+            mode: Some(String::new()),
+            beta: 0.0,
+            p_form: 0.0,
+            p_sorm: 0.0,
+            curvatures: vec![0.0],
+            modes: vec![FormMode { name: String::new(), beta: 0.0, converged: true, iterations: 0 }],
+            evaluations: 0,
+        }),
+        history: vec![crate::rare::HistoryPoint { evaluations: 0, probability: 0.0, ci95: [0.0; 2] }],
+    }
 }
 
 /// A manifest with one part, as `manifest.json` writes it.
@@ -220,6 +255,7 @@ fn sample_optimize() -> (serde_json::Value, Vec<String>) {
         candidates_run: 0,
         runs_used: 0,
         stopped_because: String::new(),
+        on_bounds: vec![String::new()],
     };
     (serde_json::to_value(&j).expect("serialisable"), crate::optimize::record::column_names(opt))
 }

@@ -96,7 +96,7 @@ pub fn annotated() -> String {
          # fade_in_ms = 0.1          # the disk ramps in over this time (default settle_ms / 2, at most settle_ms)\n\
          # common_random_numbers = true  # replicate r of every sweep point draws the same tolerances and disk\n\
          # physics = \"paper\"         # \"paper\" | \"corrected\": every docs/model.md §13 correction at once\n\
-         # method = \"mc\"            # \"mc\" | \"importance\" | \"subset\": how P(fail) is estimated (runs = budget); \"sobol\": Saltelli's design (runs = base samples)\n\
+         # method = \"mc\"            # \"mc\" | \"importance\" | \"subset\" | \"form\": how P(fail) is estimated (runs = budget); \"sobol\": Saltelli's design (runs = base samples)\n\
          # target_rel_ci = 0.2       # stop once the 95 % half-width is this fraction of P(fail)\n\
          # level_runs = 1000         # runs per subset level / importance batch (a multiple of 10)\n",
     );

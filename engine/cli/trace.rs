@@ -46,8 +46,9 @@ fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
 }
 
 /// The standard normal point of run `id` (its `u_<key>` columns) as the
-/// rare-event study folder `dir` recorded it in its rows.
-fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) -> anyhow::Result<Vec<f64>> {
+/// rare-event study folder `dir` recorded it in its rows, and the index of
+/// its other randomness (run 0's for a FORM search row, else its own).
+fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) -> anyhow::Result<(Vec<f64>, u64)> {
     let method = study.estimation().method.name();
     if !dir.is_dir() {
         return Err(super::BadInput(format!(
@@ -58,13 +59,16 @@ fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) 
         .into());
     }
     let names: Vec<String> = study.varied_columns().iter().map(|k| format!("u_{k}")).collect();
-    let mut cols: Vec<&str> = vec!["run_id"];
+    let mut cols: Vec<&str> = vec!["run_id", crate::output::parquet::RARE_COLUMNS[1]];
     cols.extend(names.iter().map(String::as_str));
     let table = crate::output::table::read_columns(&StudyFolder::new(dir).parts_dir(), &cols, usize::MAX)?;
     let row = table.get("run_id").iter().position(|&r| r == id as f64).ok_or_else(|| {
         super::BadInput(format!("--run-id {id}: {} has no row with that run id ({} rows)", dir.display(), table.rows()))
     })?;
-    Ok(names.iter().map(|n| table.get(n)[row]).collect())
+    let level = table.get(crate::output::parquet::RARE_COLUMNS[1])[row];
+    let common =
+        study.estimation().method == crate::study::Method::Form && level == crate::rare::form::SEARCH_LEVEL as f64;
+    Ok((names.iter().map(|n| table.get(n)[row]).collect(), if common { 0 } else { id }))
 }
 
 /// Refuse a trace file that would replace what is not a trace: a folder, a
@@ -102,8 +106,8 @@ pub fn run(args: &TraceArgs) -> anyhow::Result<String> {
     let given = if study.is_rare() { Some(rare_row_values(&args.spec, &study, args.run_id)?) } else { None };
     let prepared = |closed: bool| -> anyhow::Result<crate::study::PreparedRun> {
         Ok(match &given {
-            Some(values) => {
-                let draws = crate::study::Draws::Normal { u: values, index: args.run_id };
+            Some((values, index)) => {
+                let draws = crate::study::Draws::Normal { u: values, index: *index };
                 sampler.prepare_with(args.run_id, closed, draws)?
             }
             None => {

@@ -99,6 +99,31 @@ pub fn fresh_seed(seed: u64) -> u64 {
     seed.wrapping_add(0x9e37_79b9_7f4a_7c15)
 }
 
+/// "observer_kappa is at its upper bound 10: the box, not the physics, limits
+/// the answer; widen it to see past it" for each key of `design` within
+/// [`search::RESOLUTION`] of its range from a bound.
+fn on_bounds(opt: &Optimize, design: &[(Key, f64)]) -> Vec<String> {
+    opt.keys
+        .iter()
+        .filter_map(|b| {
+            let v = design.iter().find(|(k, _)| *k == b.key)?.1;
+            let tol = search::RESOLUTION * (b.hi - b.lo).abs();
+            let (side, at) = if (v - b.hi).abs() <= tol {
+                ("upper", b.hi)
+            } else if (v - b.lo).abs() <= tol {
+                ("lower", b.lo)
+            } else {
+                return None;
+            };
+            Some(format!(
+                "{} is at its {side} bound {}: the box, not the physics, limits the answer; widen it to see past it",
+                b.key.name(),
+                record::short(b.key, at)
+            ))
+        })
+        .collect()
+}
+
 /// A design's keys as `optimize.json` and the tables write them: numbers in
 /// file units, words as words.
 fn keys_json(design: &[(Key, f64)]) -> BTreeMap<String, serde_json::Value> {
@@ -184,6 +209,10 @@ pub struct OptimizeJson {
     pub runs_used: u64,
     /// `budget`, `converged` or `indistinct` (the last outer choice's search).
     pub stopped_because: String,
+    /// The design keys the chosen design holds at a bound of the box, each
+    /// as a sentence: there the box, not the physics, limits the answer.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub on_bounds: Vec<String>,
 }
 
 /// What a finished optimization reports.
@@ -404,6 +433,7 @@ pub fn run_optimize(study: &Study, path: &str, opts: &OptimizeOptions) -> Result
         candidates_run: rows.len() as u64,
         runs_used,
         stopped_because: stopped.name().to_string(),
+        on_bounds: on_bounds(&opt, &best_trial.result.design),
     };
     record::write(study, &opt, &opts.out_dir, &rows, &answer)?;
     let report = report::write(study, &opt, &opts.out_dir, &rows, &answer)?;

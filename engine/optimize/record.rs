@@ -200,7 +200,7 @@ pub fn answer_lines(rep: &super::OptimizeReport) -> String {
          {cands} candidates × {rpc} runs on the same sliders; {runs} runs of a budget of {budget} in {secs:.1} s; stopped: {why}\n\
          best  ({best_c}, fresh draws): {bd}: {obj} {be}{bf}\n\
          start (the file, fresh draws): {sd}: {obj} {se}{sf}\n\
-         best − start, paired on {rpc} fresh sliders: {d}\n",
+         best − start, paired on {rpc} fresh sliders: {d}\n{bounds}",
         study = a.study,
         sense = if a.maximised { "maximise" } else { "minimise" },
         obj = a.objective,
@@ -219,5 +219,6 @@ pub fn answer_lines(rep: &super::OptimizeReport) -> String {
         se = est(a.start.objective, a.start.objective_ci95),
         sf = feasible(&a.start),
         d = est(a.paired_difference.estimate, a.paired_difference.ci95),
+        bounds = a.on_bounds.iter().map(|b| format!("note: {b}\n")).collect::<String>(),
     )
 }

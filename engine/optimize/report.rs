@@ -198,7 +198,7 @@ pub fn write(
          <p class=\"answer\">The chosen design changes {obj} by <b>{d} [{lo}, {hi}]</b> against the study file as written \
          (95 %, paired on {n} fresh sliders that neither the search nor the choice saw).</p>\n{table}\n\
          <p>{cands} candidates on the same {rpc} sliders each (common random numbers), {runs} runs in all of a budget of {budget}; \
-         the search stopped: {why}. Search seed {seed}, fresh replicate seed {fresh}.</p>\n<div class=\"grid\">\n",
+         the search stopped: {why}. Search seed {seed}, fresh replicate seed {fresh}.</p>\n{bounds}<div class=\"grid\">\n",
         name = esc(study.name()),
         obj = esc(&a.objective),
         d = sig(d.estimate),
@@ -213,6 +213,7 @@ pub fn write(
         why = esc(&a.stopped_because),
         seed = a.seed,
         fresh = a.fresh_seed,
+        bounds = a.on_bounds.iter().map(|b| format!("<p class=\"answer\"><b>Note:</b> {}.</p>\n", esc(b))).collect::<String>(),
     );
     for f in &figures {
         html.push_str(&f.inline());

@@ -6,6 +6,7 @@ pub mod chart;
 mod charts;
 pub mod compare;
 mod drawn;
+pub mod estimator;
 pub mod folder;
 pub mod layout;
 pub mod manifest;

@@ -432,7 +432,9 @@ fn page(inp: &Inputs, sections: &Sections, folder: &Path) -> String {
             format!(
                 "<p>Estimated by {}: the rows in parts/ are the method's samples (columns stage, level, weight and \
                  badness), not draws of the slider population, so no yields or distributions are shown. \
-                 The badness is max(-margin/1000 s⁻¹, max|FHM|/(0.1 FH0) - 1); a run fails when it is ≥ 0.</p>",
+                 A run fails when one of its two failure modes is ≥ 0: flight, max|FHM|/(0.1 FH0) - 1 (contact \
+                 and the FHM budget), and stability, -margin/1000 s⁻¹; the method climbs each on the scale it \
+                 has in direct draws (summary.json estimator.mode_scales).</p>",
                 esc(summary.method.name())
             )
         } else if summary.points.len() > 1 {

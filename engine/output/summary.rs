@@ -14,6 +14,7 @@ use crate::rare::Stop;
 use crate::stats::Status;
 use crate::study::Method;
 
+pub use super::estimator::{EstimatorSummary, FailureDescription, FormMode, FormSummary, ProposalComponent};
 pub use super::quantiles::{
     nan_if_null, quantile, LowQuantiles, QuantileSketch, Quantiles, EXACT_QUANTILE_LIMIT, SKETCH_RELATIVE_ERROR,
 };
@@ -200,47 +201,6 @@ pub struct Summary {
     /// the rows realise (the inputs as drawn, docs/model.md §15).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub correlations: Vec<super::sensitivity::RealisedCorrelation>,
-}
-
-/// What the estimator of [`Summary::failure_probability`] reports beside it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct EstimatorSummary {
-    /// Estimated coefficient of variation of the estimate.
-    #[serde(deserialize_with = "nan_if_null")]
-    pub cov: f64,
-    /// Effective sample size (plain Monte Carlo: the runs).
-    pub effective_samples: f64,
-    /// Plain Monte Carlo runs that would give the same relative half-width:
-    /// `1.96² (1 - p) / (p h²)`, `h` the achieved relative half-width.
-    #[serde(deserialize_with = "nan_if_null")]
-    pub equivalent_mc_runs: f64,
-    /// The `target_rel_ci` in force, if any.
-    pub target_rel_ci: Option<f64>,
-    /// Rows that failed (badness ≥ 0).
-    pub failing_runs: u64,
-    /// Subset simulation's intermediate badness thresholds.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub levels: Vec<f64>,
-    /// Importance sampling's proposal: each Gaussian's share and centre,
-    /// the centre in the inputs' file units.
-    #[serde(default, skip_serializing_if = "Vec::is_empty")]
-    pub proposal: Vec<ProposalComponent>,
-    /// Importance sampling: the estimate split by the status the failing
-    /// draws had (`contact`, `unstable`, ...): which failure mode costs what.
-    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
-    pub by_status: BTreeMap<Status, f64>,
-    /// The estimate against runs used (plain Monte Carlo with
-    /// `target_rel_ci`: after each part; empty without it).
-    pub history: Vec<crate::rare::HistoryPoint>,
-}
-
-/// One Gaussian of an importance-sampling proposal, in file units.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct ProposalComponent {
-    /// Its weight in the mixture.
-    pub share: f64,
-    /// Its centre: each varied input's value there.
-    pub centre: Vec<(String, f64)>,
 }
 
 /// Accumulates rows of one point.
@@ -523,57 +483,6 @@ impl std::fmt::Display for Summary {
             out.write_str(&self.estimate_line())?;
         }
         Ok(())
-    }
-}
-
-impl Summary {
-    /// The failure probability, its interval, the runs used and why the
-    /// study stopped, as a line (with the plain-MC equivalent of a
-    /// rare-event estimate).
-    pub fn estimate_line(&self) -> String {
-        let [lo, hi] = self.failure_probability_ci95;
-        let mut line = format!(
-            "P(fail) = {} [{}, {}] (95 %, {}) from {} runs; stopped: {}",
-            significant(self.failure_probability, 3),
-            significant(lo, 3),
-            significant(hi, 3),
-            self.method.name(),
-            self.runs_used,
-            match self.stopped_because.name() {
-                "target_rel_ci" => "the interval reached target_rel_ci",
-                "runs" => "the run budget was used up before target_rel_ci",
-                _ => "complete",
-            }
-        );
-        if self.method == Method::Sobol {
-            line.push_str(
-                "\n(over the rows of Saltelli's design: every row is a draw of the population, but the blocks of a \
-                 base sample share inputs, so the interval is narrower than it should be)",
-            );
-        }
-        if let Some(e) = self.estimator.as_ref().filter(|_| !matches!(self.method, Method::Mc | Method::Sobol)) {
-            if e.failing_runs == 0 {
-                line.push_str(&format!(
-                    "\nno failing run: P(fail) is below {} (95 %, the rule of three)",
-                    significant(self.failure_probability_ci95[1], 3)
-                ));
-            } else if e.equivalent_mc_runs.is_finite() && e.equivalent_mc_runs > 0.0 {
-                line.push_str(&format!(
-                    "\n{} failing runs; plain Monte Carlo would need about {} runs for the same interval ({:.0}× more)",
-                    e.failing_runs,
-                    significant(e.equivalent_mc_runs, 3),
-                    e.equivalent_mc_runs / self.runs_used.max(1) as f64
-                ));
-            } else {
-                line.push_str(&format!("\n{} failing runs", e.failing_runs));
-            }
-            if !e.by_status.is_empty() {
-                let parts: Vec<String> =
-                    e.by_status.iter().map(|(k, p)| format!("{} {}", k.name(), significant(*p, 3))).collect();
-                line.push_str(&format!("\nby failure mode: {}", parts.join(", ")));
-            }
-        }
-        line + "\n"
     }
 }
 

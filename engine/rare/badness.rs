@@ -27,9 +27,48 @@ pub fn badness(status: Status, fhm_max_abs_nm: f64, margin_per_s: f64, fh0_desig
     }
 }
 
+/// The failure modes of [`modes`], in order.
+pub const MODE_NAMES: [&str; 2] = ["flight", "stability"];
+
+/// The run's two failure modes, each its own limit state (failure at `≥ 0`):
+/// - **flight**, `max|FHM| / (0.1 FH0ᵈ) - 1`, and at least 0 for every
+///   failing status but `unstable` (contact, FHM, a failed design or step),
+///   at least 1 for `diverged`;
+/// - **stability**, `-margin_per_s / 1000 s⁻¹`, at least 0 for `unstable`.
+///
+/// A NaN counts as 1; a passing run has both below 0. So a run fails
+/// exactly when some mode is `≥ 0`, and `max` of the two is [`badness`]
+/// where neither is NaN. The estimators put each on the scale it has
+/// in direct draws ([`super::ModeScales`]), so the 1000 s⁻¹ here only
+/// fixes the unit.
+pub fn modes(status: Status, fhm_max_abs_nm: f64, margin_per_s: f64, fh0_design_nm: f64) -> [f64; 2] {
+    let or_one = |x: f64| if x.is_nan() { 1.0 } else { x };
+    let flight = or_one(fhm_max_abs_nm / (0.1 * fh0_design_nm) - 1.0);
+    let stability = or_one(-margin_per_s / MARGIN_SCALE_PER_S);
+    match status {
+        Status::Ok => [flight.min(-f64::MIN_POSITIVE), stability.min(-f64::MIN_POSITIVE)],
+        Status::Unstable => [flight, stability.max(0.0)],
+        Status::Diverged => [flight.max(1.0), stability],
+        _ => [flight.max(0.0), stability],
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn some_mode_fails_exactly_when_the_run_does() {
+        for s in Status::ALL {
+            for (fhm, margin) in [(0.05, 100.0), (0.5, 100.0), (0.05, -100.0), (f64::NAN, f64::NAN)] {
+                let m = modes(s, fhm, margin, 2.35);
+                assert_eq!(m.iter().any(|&g| g >= 0.0), s != Status::Ok, "{s:?} {fhm} {margin}");
+                if !fhm.is_nan() {
+                    assert_eq!(m[0].max(m[1]), badness(s, fhm, margin, 2.35), "{s:?} {fhm} {margin}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn the_sign_is_the_status() {

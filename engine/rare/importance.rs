@@ -23,7 +23,7 @@ use crate::stats::intervals::Z95;
 use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 
-use super::{rel_half_width, stream, Estimate, HistoryPoint, LimitState, Stage, Stop};
+use super::{rel_half_width, stream, Estimate, HistoryPoint, LimitState, ModeScales, Stage, Stop};
 
 /// Settings of an importance-sampling estimate.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -105,13 +105,14 @@ pub const SPREAD_RANGE: (f64, f64) = (1.0, 1.5);
 const EM_ITERATIONS: usize = 30;
 
 impl Proposal {
-    fn standard(d: usize) -> Self {
+    /// N(0, I) in `d` dimensions.
+    pub fn standard(d: usize) -> Self {
         Proposal { components: vec![Component { share: 1.0, centre: vec![0.0; d], spread: vec![1.0; d] }] }
     }
 
     /// `block` points from the stream `stage`, numbered from `from`: each
     /// picks its component, then its coordinates.
-    fn draw(&self, seed: u64, stage: &str, from: u64, block: usize) -> Vec<Vec<f64>> {
+    pub fn draw(&self, seed: u64, stage: &str, from: u64, block: usize) -> Vec<Vec<f64>> {
         (from..from + block as u64)
             .map(|i| {
                 let mut r = stream(seed, stage, i);
@@ -139,7 +140,7 @@ impl Proposal {
     }
 
     /// The likelihood ratio `φ(u)/q(u)` of N(0, I) to this proposal.
-    fn ratio(&self, u: &[f64]) -> f64 {
+    pub fn ratio(&self, u: &[f64]) -> f64 {
         let ln_phi = -0.5 * u.iter().map(|x| x * x).sum::<f64>();
         let ln: Vec<f64> = self.components.iter().map(|c| c.share.ln() + c.ln_density(u)).collect();
         let top = ln.iter().copied().fold(f64::NEG_INFINITY, f64::max);
@@ -213,16 +214,19 @@ impl Proposal {
 /// likelihood ratio to N(0, I) (Kurtz & Song 2013). It ends once `γ`
 /// reaches 0 (the proposal then matches the failures), or when another
 /// stage would pass half the budget.
-pub fn search<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<(Proposal, u64), L::Error> {
+pub fn search<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<(Proposal, ModeScales, u64), L::Error> {
     let d = ls.dim();
     let mut q = Proposal::standard(d);
     let mut calls = 0u64;
+    let mut scales: Option<ModeScales> = None;
     for stage in 0..s.max_stages {
         if calls + s.block as u64 > s.budget / 2 {
             break;
         }
         let points = q.draw(s.seed, &format!("importance:search{stage}"), 0, s.block);
-        let b = ls.badness(&points, Stage { level: 0, weights: None })?;
+        // The first stage draws from N(0, I): each mode's scale comes from it.
+        let modes = ls.modes(&points, Stage::at(0))?;
+        let b = scales.get_or_insert_with(|| ModeScales::learn(&modes)).badness(&modes);
         calls += points.len() as u64;
         let mut order: Vec<usize> = (0..b.len()).collect();
         order.sort_by(|&i, &j| b[j].total_cmp(&b[i]));
@@ -242,7 +246,8 @@ pub fn search<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<(Prop
             break;
         }
     }
-    Ok((q, calls))
+    // No stage ran (a budget below two blocks): every mode on scale 1.
+    Ok((q, scales.unwrap_or(ModeScales(Vec::new())), calls))
 }
 
 /// The running sums of the weighted failure indicator.
@@ -268,11 +273,26 @@ impl Sums {
 /// cross-entropy centre, in batches of `block` draws until the target or
 /// the budget is reached. Only the draws count in the estimate.
 pub fn estimate<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<Estimate, L::Error> {
-    let (q, search_calls) = search(ls, s)?;
+    let (q, scales, search_calls) = search(ls, s)?;
+    sample(ls, s, &q, &scales, search_calls)
+}
+
+/// Draw from the proposal `q` in batches of `block` (stream
+/// `importance:sample`) until `target_rel_ci` or the budget, `search_calls`
+/// of which are spent: the estimate `mean(w·1[b ≥ 0])`, `w = φ(u)/q(u)`
+/// (unbiased whatever `q`, as long as it covers the failures).
+pub fn sample<L: LimitState>(
+    ls: &mut L,
+    s: &ImportanceSettings,
+    q: &Proposal,
+    scales: &ModeScales,
+    search_calls: u64,
+) -> Result<Estimate, L::Error> {
     let mut sums = Sums::default();
     let mut history = Vec::new();
     let mut drawn = 0u64;
-    let available = s.budget - search_calls;
+    let mut failures = Vec::new();
+    let available = s.budget.saturating_sub(search_calls);
     let stopped_because = loop {
         let block = (s.block as u64).min(available - drawn) as usize;
         if block == 0 {
@@ -281,9 +301,12 @@ pub fn estimate<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<Est
         let points = q.draw(s.seed, "importance:sample", drawn, block);
         // w = φ(u)/q(u) for every draw; the estimator uses w·1[b ≥ 0].
         let weights: Vec<f64> = points.iter().map(|u| q.ratio(u)).collect();
-        let bad = ls.badness(&points, Stage { level: 1, weights: Some(&weights) })?;
+        let bad = scales.badness(&ls.modes(&points, Stage { level: 1, weights: Some(&weights), common: false })?);
         drawn += block as u64;
-        for (w, b) in weights.iter().zip(&bad) {
+        for ((w, b), u) in weights.iter().zip(&bad).zip(&points) {
+            if *b >= 0.0 {
+                failures.push((u.clone(), *w));
+            }
             let fw = if *b >= 0.0 { *w } else { 0.0 };
             sums.n += 1.0;
             sums.w += fw;
@@ -304,6 +327,10 @@ pub fn estimate<L: LimitState>(ls: &mut L, s: &ImportanceSettings) -> Result<Est
         effective_samples: ess,
         levels: Vec::new(),
         proposal: q.components.iter().map(|c| (c.share, c.centre.clone())).collect(),
+        scales: scales.0.clone(),
+        level_stats: Vec::new(),
+        failures,
+        form: None,
         stopped_because,
         history,
     })
@@ -320,7 +347,7 @@ mod tests {
     #[test]
     fn the_centre_of_a_linear_limit_state_is_on_its_normal_past_beta() {
         let s = ImportanceSettings { block: 1000, budget: 20_000, ..Default::default() };
-        let (q, calls) = search(&mut linear(10, 4.75), &s).unwrap();
+        let (q, _, calls) = search(&mut linear(10, 4.75), &s).unwrap();
         let u = &q.components.iter().max_by(|a, b| a.share.total_cmp(&b.share)).unwrap().centre;
         let r: f64 = u.iter().map(|x| x * x).sum::<f64>().sqrt();
         let along: f64 = u.iter().sum::<f64>() / 10f64.sqrt();

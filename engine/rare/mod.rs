@@ -13,6 +13,7 @@
 //! them the coverage of their 95 % intervals across 50 seeds.
 
 pub mod badness;
+pub mod form;
 pub mod importance;
 pub mod normal;
 pub mod subset;
@@ -32,6 +33,17 @@ pub struct Stage<'a> {
     pub level: u32,
     /// The likelihood ratio of each point (importance-sampling draws only).
     pub weights: Option<&'a [f64]>,
+    /// Every point takes the same other randomness (the engine: run 0's
+    /// disk), so that differences between them are the inputs' alone:
+    /// FORM's finite differences.
+    pub common: bool,
+}
+
+impl Stage<'_> {
+    /// A batch of `level` with its own randomness per point and no weights.
+    pub fn at(level: u32) -> Self {
+        Stage { level, weights: None, common: false }
+    }
 }
 
 /// A limit state in standard normal space.
@@ -42,6 +54,69 @@ pub trait LimitState {
     fn dim(&self) -> usize;
     /// The badness of each point (failure at `≥ 0`), in order.
     fn badness(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<f64>, Self::Error>;
+
+    /// Each failure mode's own limit state at each point, `[point][mode]`
+    /// (failure: any mode `≥ 0`). The estimators climb these on the scales
+    /// [`ModeScales`] learns from direct draws, never on fixed weights of one
+    /// mode against another. One mode, the badness, unless overridden.
+    fn modes(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<Vec<f64>>, Self::Error> {
+        Ok(self.badness(points, stage)?.into_iter().map(|b| vec![b]).collect())
+    }
+}
+
+/// Each failure mode's scale, learned from the limit state's values at
+/// direct draws from N(0, I) (subset simulation's level 0, importance
+/// sampling's first search stage): the estimators climb
+/// `max_k g_k / s_k`, which fails exactly where some mode does, and in
+/// which each mode counts by how many of its own spreads it is from
+/// failure. Fixed weights (1000 s⁻¹ of margin against 10 % of FHM) let the
+/// mode that varies most in the bulk steer the levels, whichever carries
+/// the failures (issue 43: subset simulation 2.8× high on rare-failure).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModeScales(pub Vec<f64>);
+
+impl ModeScales {
+    /// The scales of the modes `values` (`[point][mode]`): each mode's
+    /// interquartile range / 1.349 over its finite values (the standard
+    /// deviation of a normal, robust to a few diverged runs), or its
+    /// standard deviation where that is 0, or 1 where both are.
+    pub fn learn(values: &[Vec<f64>]) -> Self {
+        let modes = values.first().map_or(1, Vec::len);
+        ModeScales(
+            (0..modes)
+                .map(|k| {
+                    let mut v: Vec<f64> = values.iter().map(|m| m[k]).filter(|x| x.is_finite()).collect();
+                    v.sort_by(f64::total_cmp);
+                    if v.len() < 2 {
+                        return 1.0;
+                    }
+                    let q = |p: f64| {
+                        let h = p * (v.len() - 1) as f64;
+                        let (i, f) = (h.floor() as usize, h - h.floor());
+                        v[i] + f * (v[(i + 1).min(v.len() - 1)] - v[i])
+                    };
+                    let iqr = (q(0.75) - q(0.25)) / 1.349;
+                    let mean = v.iter().sum::<f64>() / v.len() as f64;
+                    let sd = (v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (v.len() - 1) as f64).sqrt();
+                    [iqr, sd].into_iter().find(|s| *s > 0.0 && s.is_finite()).unwrap_or(1.0)
+                })
+                .collect(),
+        )
+    }
+
+    /// The scaled badness of each point: `max_k g_k / s_k` (a NaN mode
+    /// counts as failing; a mode without a learned scale has scale 1).
+    pub fn badness(&self, values: &[Vec<f64>]) -> Vec<f64> {
+        values
+            .iter()
+            .map(|m| {
+                m.iter()
+                    .enumerate()
+                    .map(|(k, g)| if g.is_nan() { f64::INFINITY } else { g / self.0.get(k).copied().unwrap_or(1.0) })
+                    .fold(f64::NEG_INFINITY, f64::max)
+            })
+            .collect()
+    }
 }
 
 /// Why an estimator stopped.
@@ -103,6 +178,19 @@ pub struct Estimate {
     /// Importance sampling's proposal: each Gaussian's share and centre
     /// (empty for subset simulation).
     pub proposal: Vec<(f64, Vec<f64>)>,
+    /// The failure modes' scales the levels were climbed on (of the first
+    /// replicate): `levels` are in these units.
+    pub scales: Vec<f64>,
+    /// Subset simulation's diagnostics per level (of its first replicate).
+    pub level_stats: Vec<subset::LevelStats>,
+    /// The failing points the estimate rests on, each with its weight as a
+    /// sample of N(0, I) given failure: importance sampling's failing draws
+    /// with their likelihood ratios, subset simulation's failing states
+    /// (level-0 draws and chain states, repeats included) with weight 1.
+    /// [`Estimate::failure_mean`] and the importance factors come from them.
+    pub failures: Vec<(Vec<f64>, f64)>,
+    /// FORM's and SORM's answers (`method = "form"`).
+    pub form: Option<form::FormResult>,
     /// The estimate as it developed (subset simulation: the probability of
     /// each level's threshold, then each replicate's combined estimate).
     pub history: Vec<HistoryPoint>,
@@ -113,6 +201,37 @@ impl Estimate {
     pub fn rel_half_width(&self) -> f64 {
         rel_half_width(self.probability, self.ci95)
     }
+
+    /// `E[f(u) | failure]` estimated from [`Estimate::failures`] with their
+    /// weights (`None` without a failing point): with `f` the inputs in
+    /// file units, the mean failing slider under the true density, which
+    /// an importance sample's plain mean is not.
+    pub fn failure_mean(&self, f: impl Fn(&[f64]) -> Vec<f64>) -> Option<Vec<f64>> {
+        let total: f64 = self.failures.iter().map(|(_, w)| w).sum();
+        let first = self.failures.first()?;
+        if !(total > 0.0) {
+            return None;
+        }
+        let mut mean = vec![0.0; f(&first.0).len()];
+        for (u, w) in &self.failures {
+            for (m, x) in mean.iter_mut().zip(f(u)) {
+                *m += w / total * x;
+            }
+        }
+        Some(mean)
+    }
+}
+
+/// Importance factors `α_k² = ū_k² / |ū|²` of the direction `ū` to the
+/// failures in standard normal space (the design point, or the mean
+/// failing point): each input's share of the reliability index, summing
+/// to 1 (empty at the origin).
+pub fn importance_factors(u: &[f64]) -> Vec<f64> {
+    let r2: f64 = u.iter().map(|x| x * x).sum();
+    if !(r2 > 0.0) {
+        return Vec::new();
+    }
+    u.iter().map(|x| x * x / r2).collect()
 }
 
 /// `(hi - lo) / 2p`, ∞ when `p` is 0.
@@ -161,6 +280,18 @@ pub(crate) mod analytic {
         } else {
             (want - e.probability).abs() <= z * e.cov * e.probability
         }
+    }
+
+    /// How many of the 95 % intervals of `estimate(seed)`, for 50 fixed
+    /// seeds, cover `want`, and the mean ratio of the estimates to it.
+    pub fn coverage_50_seeds(want: f64, estimate: impl Fn(u64) -> Estimate) -> (u32, f64) {
+        let (mut covered, mut sum) = (0, 0.0);
+        for seed in 0..50 {
+            let e = estimate(seed);
+            covered += (e.ci95[0] <= want && want <= e.ci95[1]) as u32;
+            sum += e.probability / want;
+        }
+        (covered, sum / 50.0)
     }
 
     /// Run `estimate(seed)` for 50 fixed seeds against the true `want`: at
@@ -221,6 +352,47 @@ pub(crate) mod analytic {
         }
     }
 
+    /// Two failure modes on scales ten times apart, in 2 dimensions:
+    /// `A = 0.1 u₁ - 0.8` (fails at u₁ ≥ 8, P 6·10⁻¹⁶) and `B = u₂ - 4`
+    /// (fails at u₂ ≥ 4): `A` is the larger of the two at nearly every
+    /// point, but `B` carries the failures, as the FHM term and the margin
+    /// do on `specs/rare-failure.toml`. P = 1 - (1 - Φ(-8))(1 - Φ(-4)).
+    pub struct TwoScales;
+
+    impl TwoScales {
+        /// The exact probability.
+        pub fn exact() -> f64 {
+            1.0 - (1.0 - normal_tail(8.0)) * (1.0 - normal_tail(4.0))
+        }
+    }
+
+    impl LimitState for TwoScales {
+        type Error = std::convert::Infallible;
+        fn dim(&self) -> usize {
+            2
+        }
+        fn badness(&mut self, points: &[Vec<f64>], _: Stage) -> Result<Vec<f64>, Self::Error> {
+            Ok(points.iter().map(|u| (0.1 * u[0] - 0.8).max(u[1] - 4.0)).collect())
+        }
+        fn modes(&mut self, points: &[Vec<f64>], _: Stage) -> Result<Vec<Vec<f64>>, Self::Error> {
+            Ok(points.iter().map(|u| vec![0.1 * u[0] - 0.8, u[1] - 4.0]).collect())
+        }
+    }
+
+    /// [`TwoScales`] as one mode, `max(A, B)`: the limit state the
+    /// estimators climbed before they learned each mode's scale.
+    pub struct TwoScalesAsOne;
+
+    impl LimitState for TwoScalesAsOne {
+        type Error = std::convert::Infallible;
+        fn dim(&self) -> usize {
+            2
+        }
+        fn badness(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<f64>, Self::Error> {
+            TwoScales.badness(points, stage)
+        }
+    }
+
     /// `b(u) = u₁ - β - κ u₂²` in 2 dimensions: P = ∫ φ(t) Φ(-(β + κt²)) dt.
     pub struct Parabolic {
         pub beta: f64,
@@ -251,5 +423,49 @@ pub(crate) mod analytic {
         fn badness(&mut self, points: &[Vec<f64>], _: Stage) -> Result<Vec<f64>, Self::Error> {
             Ok(points.iter().map(|u| u[0] - self.beta - self.kappa * u[1] * u[1]).collect())
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::analytic::{coverage_50_seeds, TwoScales, TwoScalesAsOne};
+    use super::importance::{self, ImportanceSettings};
+    use super::subset::{self, SubsetSettings};
+    use super::*;
+
+    /// Issue 43's test: with one mode ten times the other's scale and the
+    /// failures in the smaller one, both estimators meet the known
+    /// probability, their intervals covering it in at least 45 of 50 seeds
+    /// (90 %). Climbing `max(A, B)` as one mode, as before, they miss it:
+    /// the levels and the search follow `A`, which never fails.
+    #[test]
+    fn two_modes_on_different_scales() {
+        let want = TwoScales::exact();
+        let ss = |seed| SubsetSettings { n: 1000, seed, ..Default::default() };
+        let is = |seed| ImportanceSettings { budget: 4000, seed, ..Default::default() };
+        let (covered, ratio) = coverage_50_seeds(want, |seed| subset::estimate(&mut TwoScales, &ss(seed)).unwrap());
+        eprintln!("two scales, subset: {covered}/50 cover, mean ratio {ratio:.3}");
+        assert!(covered >= 45 && (ratio - 1.0).abs() < 0.15, "subset: {covered}/50, mean ratio {ratio}");
+        let (covered, ratio) = coverage_50_seeds(want, |seed| importance::estimate(&mut TwoScales, &is(seed)).unwrap());
+        eprintln!("two scales, importance: {covered}/50 cover, mean ratio {ratio:.3}");
+        assert!(covered >= 45 && (ratio - 1.0).abs() < 0.1, "importance: {covered}/50, mean ratio {ratio}");
+        let (covered, ratio) =
+            coverage_50_seeds(want, |seed| subset::estimate(&mut TwoScalesAsOne, &ss(seed)).unwrap());
+        assert!(covered < 30, "subset, one mode: {covered}/50, mean ratio {ratio} (measured 10/50, 1.37)");
+        let (covered, ratio) =
+            coverage_50_seeds(want, |seed| importance::estimate(&mut TwoScalesAsOne, &is(seed)).unwrap());
+        assert!(covered < 30, "importance, one mode: {covered}/50, mean ratio {ratio} (measured 14/50, 0.38)");
+    }
+
+    #[test]
+    fn scales_are_robust_spreads() {
+        let values: Vec<Vec<f64>> = (0..1001).map(|i| vec![i as f64 / 1000.0, 5.0, f64::NAN]).collect();
+        let s = ModeScales::learn(&values);
+        // Uniform on [0, 1]: IQR 0.5; a constant mode's sd 0 falls back to 1,
+        // and so does a mode with no finite value.
+        assert!((s.0[0] - 0.5 / 1.349).abs() < 1e-9 && s.0[1] == 1.0 && s.0[2] == 1.0, "{s:?}");
+        let b = s.badness(&[vec![-0.5, -2.0, -1.0], vec![-1.0, -1.0, f64::NAN]]);
+        assert_eq!(b[0], -1.0);
+        assert_eq!(b[1], f64::INFINITY);
     }
 }

@@ -1,4 +1,4 @@
-//! Executing a rare-event study (`[study] method = "importance" | "subset"`,
+//! Executing a rare-event study (`[study] method = "importance" | "subset" | "form"`,
 //! `engine/rare/README.md`): the estimators of [`crate::rare`] drive the lane kernel through
 //! [`EngineLimitState`]. Each batch the estimator asks for is one Parquet
 //! part (`parts/part-<stage>.parquet`) of consecutive run ids, with the
@@ -13,14 +13,18 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::batch::simulate_with;
 use super::record::{io_err, manifest_of};
 use super::{PartFormat, PartsRun, RunError};
-use crate::output::summary::{equivalent_mc_runs, EstimatorSummary, ProposalComponent};
+use crate::output::summary::{
+    equivalent_mc_runs, EstimatorSummary, FailureDescription, FormMode, FormSummary, ProposalComponent,
+};
 use crate::output::{write_parquet_atomic, PartEntry, RowDigest, Summary};
-use crate::rare::badness::badness;
+use crate::rare::badness::{badness, modes, MODE_NAMES};
+use crate::rare::form::{self, FormSettings};
 use crate::rare::importance::{self, ImportanceSettings};
+use crate::rare::importance_factors;
 use crate::rare::subset::{self, SubsetSettings};
 use crate::rare::{Estimate, LimitState, Stage};
 use crate::stats::Status;
-use crate::study::{Draws, Method};
+use crate::study::{Draws, Method, Study};
 
 /// The lane kernel as a limit state: each batch of standard normal points
 /// becomes runs (their `[vary]` inputs by the isoprobabilistic transform),
@@ -63,16 +67,10 @@ impl<'a> EngineLimitState<'a> {
     fn of_digest(&self, d: &RowDigest) -> f64 {
         badness(d.status, d.fhm_max_abs_nm, d.margin_per_s, self.fh0_design_nm)
     }
-}
 
-impl LimitState for EngineLimitState<'_> {
-    type Error = RunError;
-
-    fn dim(&self) -> usize {
-        self.dim
-    }
-
-    fn badness(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<f64>, RunError> {
+    /// Run `points` as one part (or read it back on `--resume`): each run's
+    /// digest of what the estimators need.
+    fn evaluate(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<RowDigest>, RunError> {
         if points.is_empty() {
             return Ok(Vec::new());
         }
@@ -109,7 +107,8 @@ impl LimitState for EngineLimitState<'_> {
                 let idx: Vec<usize> = (0..points.len()).collect();
                 let prepare = |i: usize| {
                     let id = first + i as u64;
-                    let draws = Draws::Normal { u: &points[i], index: id };
+                    // FORM's finite differences: every point on run 0's disk.
+                    let draws = Draws::Normal { u: &points[i], index: if stage.common { 0 } else { id } };
                     cx.sampler.prepare_with(id, true, draws).map_err(|source| RunError::Design { run_id: id, source })
                 };
                 let mut rows = simulate_with(cx.sampler, &idx, prepare, cx.lanes, self.done)?;
@@ -143,7 +142,27 @@ impl LimitState for EngineLimitState<'_> {
         self.failing += bad.iter().filter(|&&b| b >= 0.0).count() as u64;
         let manifest = manifest_of(cx.study, cx.plan, cx.lanes.lanes(), &self.entries, false);
         manifest.write(&cx.plan.manifest_path(cx.folder))?;
-        Ok(bad)
+        Ok(digests)
+    }
+}
+
+impl LimitState for EngineLimitState<'_> {
+    type Error = RunError;
+
+    fn dim(&self) -> usize {
+        self.dim
+    }
+
+    fn badness(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<f64>, RunError> {
+        Ok(self.evaluate(points, stage)?.iter().map(|d| self.of_digest(d)).collect())
+    }
+
+    /// The slider's two failure modes, flight and stability
+    /// ([`crate::rare::badness::modes`]), each on its own scale.
+    fn modes(&mut self, points: &[Vec<f64>], stage: Stage) -> Result<Vec<Vec<f64>>, RunError> {
+        let fh0 = self.fh0_design_nm;
+        let digests = self.evaluate(points, stage)?;
+        Ok(digests.iter().map(|d| modes(d.status, d.fhm_max_abs_nm, d.margin_per_s, fh0).to_vec()).collect())
     }
 }
 
@@ -180,23 +199,26 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
                 ..Default::default()
             },
         )?,
+        Method::Form => form::estimate(
+            &mut ls,
+            &FormSettings {
+                budget: st.runs(),
+                block: e.level_runs as usize,
+                target_rel_ci: e.target_rel_ci,
+                seed: st.seed(),
+                ..Default::default()
+            },
+        )?,
         Method::Mc | Method::Sobol => unreachable!("plain Monte Carlo and Saltelli's design run through run_parts"),
     };
     let names = st.varied_columns();
-    let per_run: Vec<_> = st.vary().iter().filter(|v| !v.key.per_bump()).collect();
+    let in_file_units = |u: &[f64]| -> Vec<(String, f64)> { names.iter().cloned().zip(file_values(st, u)).collect() };
     let proposal = estimate
         .proposal
         .iter()
-        .map(|(share, centre)| ProposalComponent {
-            share: *share,
-            centre: centre
-                .iter()
-                .zip(&per_run)
-                .zip(&names)
-                .map(|((&u, v), n)| (n.clone(), v.dist.from_normal(u)))
-                .collect(),
-        })
+        .map(|(share, centre)| ProposalComponent { share: *share, centre: in_file_units(centre) })
         .collect();
+    let failures = failure_description(st, &estimate);
     let (p, ci95) =
         bounded(estimate.probability, estimate.ci95, ls.failing, estimate.evaluations, estimate.effective_samples);
     let summary = Summary {
@@ -221,12 +243,76 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
             levels: estimate.levels,
             proposal,
             by_status: ls.by_status.1.iter().map(|(k, w)| (*k, w / ls.by_status.0.max(1) as f64)).collect(),
+            mode_scales: MODE_NAMES.iter().map(|m| m.to_string()).zip(estimate.scales.iter().copied()).collect(),
+            level_stats: estimate.level_stats,
+            failures,
+            form: estimate.form.as_ref().map(form_summary),
             history: estimate.history,
         }),
         warnings: st.result_warnings(),
         correlations: Vec::new(),
     };
     Ok((summary, ls))
+}
+
+/// The per-key standard normals of the standard normal point `u` (the
+/// copula's linear map where the study has one, docs/model.md §15), as
+/// [`crate::study::Sampler::prepare_with`] draws a run from it.
+fn key_normals(st: &Study, u: &[f64]) -> Vec<f64> {
+    let mut z = u.to_vec();
+    if let Some(c) = st.copula() {
+        c.correlate(&mut z);
+    }
+    z
+}
+
+/// The per-run `[vary]` inputs, in file units, of the standard normal point `u`.
+fn file_values(st: &Study, u: &[f64]) -> Vec<f64> {
+    let per_run = st.vary().iter().filter(|v| !v.key.per_bump());
+    key_normals(st, u).into_iter().zip(per_run).map(|(z, v)| v.dist.from_normal(z)).collect()
+}
+
+/// FORM's answers as `summary.json` has them.
+fn form_summary(f: &crate::rare::form::FormResult) -> FormSummary {
+    let g = f.governing;
+    FormSummary {
+        mode: g.map(|k| MODE_NAMES.get(k).map_or(format!("mode {k}"), |m| m.to_string())),
+        beta: g.map_or(f64::NAN, |k| f.modes[k].beta),
+        p_form: f.p_form,
+        p_sorm: f.p_sorm,
+        curvatures: f.curvatures.clone(),
+        modes: f
+            .modes
+            .iter()
+            .enumerate()
+            .map(|(k, m)| FormMode {
+                name: MODE_NAMES.get(k).map_or(format!("mode {k}"), |m| m.to_string()),
+                beta: m.beta,
+                converged: m.converged,
+                iterations: m.iterations,
+            })
+            .collect(),
+        evaluations: f.evaluations,
+    }
+}
+
+/// Where the estimate's failures lie: FORM's design point where it has
+/// one, else the failing samples' mean under the true density, in file
+/// units, with the importance factors of that point in the keys' standard
+/// normal space (`None` without either).
+fn failure_description(st: &Study, e: &Estimate) -> Option<FailureDescription> {
+    let names = st.varied_columns();
+    let design = e.form.as_ref().and_then(|f| f.governing.map(|k| f.modes[k].point.clone()));
+    let (basis, at, z) = match design {
+        Some(u) => ("design point", file_values(st, &u), key_normals(st, &u)),
+        None => ("failing mean", e.failure_mean(|u| file_values(st, u))?, e.failure_mean(|u| key_normals(st, u))?),
+    };
+    Some(FailureDescription {
+        basis: basis.into(),
+        at: names.iter().cloned().zip(at).collect(),
+        importance: names.iter().cloned().zip(importance_factors(&z)).collect(),
+        distance: z.iter().map(|x| x * x).sum::<f64>().sqrt(),
+    })
 }
 
 /// `p` and `ci` of an estimate from `runs` runs, `failing` of which failed,

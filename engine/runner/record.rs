@@ -85,6 +85,10 @@ pub(super) fn mc_estimate(points: &[PointAccumulator]) -> (f64, [f64; 2], Estima
         levels: Vec::new(),
         proposal: Vec::new(),
         by_status: Default::default(),
+        mode_scales: Vec::new(),
+        level_stats: Vec::new(),
+        failures: None,
+        form: None,
         history: Vec::new(),
     };
     (p, [lo, hi], estimator)

@@ -40,7 +40,7 @@ pub enum Quantity {
     /// The fraction of runs that pass (higher is better).
     Yield,
     /// The failure probability: `1 - yield` with plain Monte Carlo, the
-    /// estimator's with `method = "importance"` or `"subset"`.
+    /// estimator's with `method = "importance"`, `"subset"` or `"form"`.
     FailureProbability,
     /// The fraction of runs with a contact event.
     ContactRate,

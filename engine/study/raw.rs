@@ -74,7 +74,7 @@ pub struct RawStudyHeader {
     pub atol_nm: Option<Spanned<f64>>,
     /// `"paper"` (default) or `"corrected"`: every docs/model.md §13 correction at once.
     pub physics: Option<Spanned<String>>,
-    /// `"mc"` (default), `"importance"` or `"subset"` (`engine/rare/README.md`).
+    /// `"mc"` (default), `"importance"`, `"subset"` or `"form"` (`engine/rare/README.md`).
     pub method: Option<Spanned<String>>,
     /// Stop once the 95 % interval's half-width is at most this fraction of
     /// the failure-probability estimate.

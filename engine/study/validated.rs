@@ -48,6 +48,9 @@ pub enum Method {
     Importance,
     /// Subset simulation (Au & Beck 2001) on the badness.
     Subset,
+    /// FORM and SORM at each failure mode's design point, then importance
+    /// sampling about the design points (`rare/form.rs`).
+    Form,
     /// Saltelli's design for Sobol indices: `runs` base samples, each in
     /// `D + 2` blocks (`study/sobol.rs`).
     Sobol,
@@ -55,7 +58,7 @@ pub enum Method {
 
 impl Method {
     /// Every method, as written in study files.
-    pub const ALL: [Method; 4] = [Method::Mc, Method::Importance, Method::Subset, Method::Sobol];
+    pub const ALL: [Method; 5] = [Method::Mc, Method::Importance, Method::Subset, Method::Form, Method::Sobol];
 
     /// The study-file and `summary.json` spelling.
     pub fn name(self) -> &'static str {
@@ -63,6 +66,7 @@ impl Method {
             Method::Mc => "mc",
             Method::Importance => "importance",
             Method::Subset => "subset",
+            Method::Form => "form",
             Method::Sobol => "sobol",
         }
     }
@@ -460,7 +464,7 @@ impl Study {
     /// Whether the study estimates by a rare-event method (its rows are not
     /// draws of the slider population).
     pub fn is_rare(&self) -> bool {
-        matches!(self.estimation.method, Method::Importance | Method::Subset)
+        matches!(self.estimation.method, Method::Importance | Method::Subset | Method::Form)
     }
 
     /// What is wrong when an `[output] trace_runs` id is not a run of the study.

@@ -100,6 +100,20 @@ fn two_keys_find_the_best_of_an_8_by_8_grid_with_half_its_runs() {
     assert!((d["estimate"].as_f64().unwrap() - (chosen - start)).abs() < 1e-12, "{a}");
     assert!(d["ci95"][0].as_f64().unwrap() <= d["estimate"].as_f64().unwrap());
     assert_eq!(a["start"]["keys"]["observer_kappa"].as_f64(), Some(3.0));
+    // A key held at a bound of the box is named as such (the box, not the
+    // physics, limits the answer there), and no other.
+    let notes: Vec<String> =
+        a["on_bounds"].as_array().map_or(Vec::new(), |v| v.iter().map(|n| n.as_str().unwrap().to_string()).collect());
+    for (key, lo, hi) in [("observer_kappa", 1.5, 10.0), ("lambda_khz", 30.0, 400.0)] {
+        let v = a["best"]["keys"][key].as_f64().unwrap();
+        let at_bound = (v - lo).abs() <= 1e-3 * (hi - lo) || (v - hi).abs() <= 1e-3 * (hi - lo);
+        let named = notes.iter().any(|n| n.starts_with(&format!("{key} is at its")));
+        assert_eq!(at_bound, named, "{key} = {v}: {notes:?}");
+    }
+    let printed = String::from_utf8_lossy(&o.stdout);
+    for n in &notes {
+        assert!(printed.contains(n.as_str()), "the terminal names {n}: {printed}");
+    }
     for f in ["candidates.parquet", "start/summary.json", "best/summary.json", "report/index.html"] {
         assert!(dir.join("opt").join(f).exists(), "{f} missing");
     }

@@ -63,7 +63,8 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     assert!((5e-4..5e-3).contains(&p), "the reference is at the 1e-3 level: {p}");
     let (dir, is) = run(&with("method = \"importance\"\ntarget_rel_ci = 0.15", 20_000), "rare-is", 2, 8, 16384);
     let (_, ss) = run(&with("method = \"subset\"", 20_000), "rare-ss", 2, 8, 16384);
-    for e in [&is, &ss] {
+    let (form_dir, fo) = run(&with("method = \"form\"\ntarget_rel_ci = 0.15", 20_000), "rare-form", 2, 8, 16384);
+    for e in [&is, &ss, &fo] {
         assert!(
             overlap(e.failure_probability_ci95, mc.failure_probability_ci95),
             "{}: {:.3e} {:?} vs plain MC {p:.3e} {:?}",
@@ -86,6 +87,23 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     // Subset simulation climbs through levels and records them.
     let sse = ss.estimator.as_ref().unwrap();
     assert!(!sse.levels.is_empty() && sse.levels.iter().all(|&c| c < 0.0), "{sse:?}");
+    // FORM: the design point of the instability and its importance
+    // factors, in a fraction of the runs; a search row traces bit for bit
+    // although it ran on run 0's disk.
+    let fe = fo.estimator.as_ref().unwrap();
+    let f = fe.form.as_ref().expect("FORM's answers");
+    assert_eq!(f.mode.as_deref(), Some("stability"), "{f:?}");
+    assert!(
+        f.p_sorm > 0.0 && (f.p_sorm / fo.failure_probability).ln().abs() < 0.5,
+        "{f:?} vs {}",
+        fo.failure_probability
+    );
+    let d = fe.failures.as_ref().unwrap();
+    assert_eq!(d.basis, "design point");
+    let factor = |k: &str| d.importance.iter().find(|(n, _)| n == k).unwrap().1;
+    assert!(factor("k_t_n_per_m") > 0.3 && factor("bias_v") > 0.3, "{d:?}");
+    assert!(fo.runs_used <= 10_000, "{}", fo.runs_used);
+    trace_matches_row(&form_dir, 3);
     // Every row records its stage, level, weight and badness; the weights
     // of the draws reproduce the estimate.
     let rows = crate::common::rows(&dir);
@@ -103,24 +121,33 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     // A failing draw traced from the folder is its row, bit for bit (from
     // its `u_<key>` columns): the printed statistics equal the row's.
     let failing = drawn.iter().find(|r| f(&r[badness]) >= 0.0).expect("a failing draw");
-    let id = &failing[0];
-    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cfp-mc"))
-        .args(["trace", dir.to_str().unwrap(), "--run-id", id])
-        .output()
-        .unwrap();
-    let text = String::from_utf8_lossy(&o.stdout);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert!(text.contains(&format!("{:<20} {}", "status", failing[col("status")])), "{text}");
-    for name in ["fhm_max_abs_nm", "gap_min_nm", "v_peak_v", "margin_per_s"] {
-        let want = format!("{name:<20} {:.6}", f(&failing[col(name)]));
-        assert!(text.contains(&want), "{want} not in\n{text}");
-    }
+    trace_matches_row(&dir, failing[0].parse().unwrap());
     // The report shows the estimate and its history, and draws no yields
     // from rows that are not the slider population.
     let report = cfp_mc::output::report::write_report(&dir).unwrap();
     assert_eq!(report.figures, vec!["failure_estimate.svg".to_string()]);
     let html = std::fs::read_to_string(&report.index).unwrap();
     assert!(html.contains("P(fail) = ") && html.contains("not draws of the slider population"), "{html}");
+}
+
+/// `cfp-mc trace <dir> --run-id <id>` prints the statistics of the row.
+fn trace_matches_row(dir: &std::path::Path, id: u64) {
+    let rows = crate::common::rows(dir);
+    let schema = first_schema(dir);
+    let col = |n: &str| schema.iter().position(|c| c == n).unwrap();
+    let f = |s: &str| f64::from_bits(u64::from_str_radix(s, 16).unwrap());
+    let row = rows.iter().find(|r| r[0] == id.to_string()).expect("the row");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_cfp-mc"))
+        .args(["trace", dir.to_str().unwrap(), "--run-id", &id.to_string()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(text.contains(&format!("{:<20} {}", "status", row[col("status")])), "{text}");
+    for name in ["fhm_max_abs_nm", "gap_min_nm", "v_peak_v", "margin_per_s"] {
+        let want = format!("{name:<20} {:.6}", f(&row[col(name)]));
+        assert!(text.contains(&want), "run {id}: {want} not in\n{text}");
+    }
 }
 
 fn first_schema(dir: &std::path::Path) -> Vec<String> {
