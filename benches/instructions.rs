@@ -18,7 +18,7 @@ fn spec(name: &str) -> String {
     match name {
         "paper" => common::paper_spec(16),
         "adaptive" => {
-            common::yield_spec(16, 0.05).replace("start = \"rest\"", "start = \"rest\"\nintegrator = \"adaptive\"")
+            common::yield_spec(16, 0.05).replace("integrator = \"rk4\"", "integrator = \"adaptive\"")
         }
         _ => common::yield_spec(16, 0.0125),
     }

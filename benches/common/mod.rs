@@ -9,18 +9,19 @@
 pub fn paper_spec(runs: u64) -> String {
     format!(
         "[study]\nname = \"bench-paper\"\nruns = {runs}\nduration_ms = 0.0125\nsettle_ms = 0.01\n\
-         start = \"rest\"\nfade_in_ms = 0.0\n\
+         start = \"rest\"\nfade_in_ms = 0.0\nintegrator = \"rk4\"\n\
          [forces]\nbias_v = 0.5\n[[disk.harmonic]]\namplitude_pkpk_nm = 2.0\nwavelength_mm = 0.2\n"
     )
 }
 
-/// The yield-baseline runs (tolerances, 16-tone random waviness, bumps), shortened.
+/// The yield-baseline runs (tolerances, 16-tone random waviness, bumps),
+/// shortened, on RK4 at 10 ns (the fixed step the kernel benches time).
 pub fn yield_spec(runs: u64, duration_ms: f64) -> String {
     std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/yield-baseline.toml"))
         .expect("specs/yield-baseline.toml")
         .replace("runs = 10000", &format!("runs = {runs}"))
         .replace("duration_ms = 1.0", &format!("duration_ms = {duration_ms}"))
-        .replace("settle_ms = 0.2", "settle_ms = 0.01\nstart = \"rest\"\nfade_in_ms = 0.0")
+        .replace("settle_ms = 0.2", "settle_ms = 0.01\nstart = \"rest\"\nfade_in_ms = 0.0\nintegrator = \"rk4\"")
         .replace("trace_runs = [0]", "trace_runs = []")
 }
 

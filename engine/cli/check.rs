@@ -199,6 +199,56 @@ pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
     Ok(views)
 }
 
+/// What bounds the adaptive pair's step at the nominal run: the stable
+/// step of its closed-loop linearisation (docs/model.md §9), and that of
+/// the observer's poles and of the plant's modes alone, so that the one
+/// that binds can be named.
+struct StepBound {
+    /// `"the observer's poles"`, `"the plant's modes"` or `"the closed loop"`.
+    by: &'static str,
+    /// The stable step on the observer's poles alone (s).
+    observer: f64,
+    /// The stable step on the plant's open-loop modes alone (s).
+    plant: f64,
+}
+
+impl StepBound {
+    /// From the closed loop's stable step `closed` (s), the observer's poles
+    /// `(re, im)` (rad/s) and the plant's modes `(f kHz, ζ)`.
+    fn of(closed: f64, poles: &[(f64, f64)], modes: &[(f64, f64)]) -> Self {
+        use crate::integrate::embedded::DP54;
+        let observer = DP54.stable_step(poles);
+        let plant_ev: Vec<(f64, f64)> = modes
+            .iter()
+            .map(|&(f, z)| {
+                let w = 2.0 * std::f64::consts::PI * f * 1e3;
+                (-z * w, w * (1.0 - z * z).max(0.0).sqrt())
+            })
+            .collect();
+        let plant = DP54.stable_step(&plant_ev);
+        // The closed loop's modes are near the two sets': the one within
+        // 10 % of its bound binds.
+        let near = |h: f64| h.is_finite() && (h / closed - 1.0).abs() < 0.1;
+        let by = if near(observer) && observer <= plant {
+            "the observer's poles"
+        } else if near(plant) {
+            "the plant's modes"
+        } else {
+            "the closed loop"
+        };
+        StepBound { by, observer, plant }
+    }
+}
+
+/// A step (s) in ns for a line, `∞` when unbounded.
+fn ns(h: f64) -> String {
+    if h.is_finite() {
+        format!("{:.1}", h * 1e9)
+    } else {
+        "∞".to_string()
+    }
+}
+
 /// Run `check`; returns what to print on stdout.
 pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let study = read_study(&args.spec)?;
@@ -233,6 +283,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let modes: Vec<(f64, f64)> =
         design.as_ref().map(|d| d.plant_modes.iter().map(|m| (m.freq_hz / 1e3, m.zeta)).collect()).unwrap_or_default();
     let poles: Vec<(f64, f64)> = design.as_ref().map(|d| d.observer_eigenvalues.clone()).unwrap_or_default();
+    let bound = StepBound::of(nominal_step, &poles, &modes);
     let varied: Vec<String> = study.vary().iter().map(|v| v.key.name()).collect();
     if args.json {
         let v = json!({
@@ -249,6 +300,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "lane_steps": adaptive.is_none().then_some(lane_steps),
             "adaptive": adaptive.map(|t| json!({"rtol": t.rtol, "atol_nm": t.atol[4] * 1e9,
                 "nominal_stable_step_s": nominal_step,
+                "step_bound": {"by": bound.by, "observer_s": bound.observer, "plant_s": bound.plant},
                 "calibration": rate.map(|r| json!({"runs": r.runs, "steps_per_ms": r.steps_per_ms,
                     "rejected_per_ms": r.rejected_per_ms, "rhs_evaluations_per_ms": r.rhs_per_ms}))})),
             "varied": varied,
@@ -402,11 +454,12 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         ));
     } else {
         o.push_str(&format!(
-            "adaptive    the nominal run's step is bounded at {} ns by its fastest mode ({}, |λ| {:.3e} rad/s); \
-             RK4's dt limit does not apply\n",
-            if nominal_step.is_finite() { format!("{:.1}", nominal_step * 1e9) } else { "∞".to_string() },
-            stab.source,
-            stab.lambda_max
+            "adaptive    the nominal run's step is bounded at {} ns by {} (the pair's stability on the observer's poles \
+             alone: {} ns; on the plant's modes alone: {} ns); RK4's dt limit does not apply\n",
+            ns(nominal_step),
+            bound.by,
+            ns(bound.observer),
+            ns(bound.plant),
         ));
     }
     match (rate, estimate_s) {

@@ -87,8 +87,8 @@ pub fn annotated() -> String {
          # seed = 1                  # master seed of every random stream\n\
          # duration_ms = 1.0         # simulated time per run (ms)\n\
          # settle_ms = 0.2           # statistics from here on (ms)\n\
-         # dt_ns = 10.0              # RK4 step (ns), checked against RK4's stability limit\n\
-         # integrator = \"rk4\"       # \"rk4\" | \"adaptive\": fixed steps, or Dormand-Prince 5(4) per run (docs/model.md §9)\n\
+         # dt_ns = 10.0              # RK4 step (ns), checked against RK4's stability limit; setting it alone means rk4\n\
+         # integrator = \"adaptive\"  # \"adaptive\" | \"rk4\": Dormand-Prince 5(4) per run, or fixed steps (default adaptive; rk4 where dt_ns is set, docs/model.md §9)\n\
          # rtol = 1e-6               # adaptive only: relative tolerance of every state\n\
          # atol_nm = 0.03            # adaptive only: absolute tolerance of the displacements (nm)\n\
          # open_loop_baseline = false  # also run each run with the controller off (open_* columns)\n\

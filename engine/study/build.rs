@@ -95,7 +95,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     }
     let estimation = estimation(raw, header, &vary, &sweep, points, h.runs, cx);
     let (start, fade_in_ms) = start(header, h.settle_ms, cx);
-    let integrator = super::header::integrator(header, cx);
+    let (integrator, integrator_defaulted) = super::header::integrator(header, cx);
     let optimize = super::optimize::optimize(raw, harmonics, estimation.method, h.runs, cx);
     let copula = super::correlation::copula(raw.correlation.as_ref(), &vary, cx);
     let measured = super::measured::measured(raw.measured.as_ref(), &vary, harmonics, cx);
@@ -121,7 +121,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         h.runs,
         cx,
     );
-    let study = Study {
+    let mut study = Study {
         measured,
         measured_disk,
         data_files: Vec::new(),
@@ -147,6 +147,15 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
         sweep,
         output,
     };
+    // The default adaptive pair covers the continuous, noiseless loop; a
+    // study that did not ask for it and has a sampled loop, a loop filter
+    // or sensor noise steps with RK4 instead (docs/model.md §9).
+    if integrator_defaulted && cx.errors.is_empty() {
+        let unfit = (0..study.points()).find_map(|p| super::physics::adaptive_unfit(&study, &study.point_settings(p)));
+        if unfit.is_some() {
+            study.integrator = crate::integrate::system::Integrator::Rk4;
+        }
+    }
     if cx.errors.is_empty() {
         check_physics(&study, raw, cx);
     }

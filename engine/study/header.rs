@@ -246,9 +246,8 @@ fn valid_name(n: &str) -> bool {
 }
 
 /// The integrator a study names (`[study] integrator`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum IntegratorWord {
-    #[default]
     Rk4,
     Adaptive,
 }
@@ -275,15 +274,27 @@ const RTOL_WHY: &str = "the error estimate of a step is round-off below about 1e
 pub const ATOL_NM_RANGE: (f64, f64) = (1e-9, 1.0);
 const ATOL_WHY: &str = "the disk's heights are exact to about 1e-12 nm, and the gap's states to round-off";
 
-/// `[study] integrator`, `rtol` and `atol_nm` (docs/model.md §9): fixed-step
-/// RK4 (the default), or the adaptive pair under the tolerances, which
-/// apply only to it.
-pub(super) fn integrator(header: Option<&RawStudyHeader>, cx: &mut Ctx) -> Integrator {
-    let mut which = IntegratorWord::default();
-    word(header.and_then(|h| h.integrator.as_ref()), "integrator", &mut which, cx);
+/// `[study] integrator`, `rtol` and `atol_nm` (docs/model.md §9): the
+/// adaptive pair under the tolerances, which apply only to it, or fixed-step
+/// RK4. A study that names neither `integrator` nor `dt_ns` gets the
+/// adaptive pair (chosen by the model's definition), and the flag that says
+/// it was not asked for (the study falls back to RK4 where the adaptive
+/// pair cannot run it: [`super::physics::adaptive_unfit`]); `dt_ns` alone
+/// means RK4.
+pub(super) fn integrator(header: Option<&RawStudyHeader>, cx: &mut Ctx) -> (Integrator, bool) {
+    let named = header.and_then(|h| h.integrator.as_ref());
+    let defaulted = named.is_none() && header.and_then(|h| h.dt_ns.as_ref()).is_none();
+    let mut which = if defaulted { IntegratorWord::Adaptive } else { IntegratorWord::Rk4 };
+    word(named, "integrator", &mut which, cx);
     let mut tol = |key: &'static str, v: Option<&Spanned<f64>>, default: f64, (lo, hi): (f64, f64), why: &str| match v {
         Some(x) if which == IntegratorWord::Rk4 => {
-            cx.err(x, key, format!("{key} applies to integrator = \"adaptive\"; this study steps with rk4"));
+            cx.err(
+                x,
+                key,
+                format!(
+                    "{key} applies to integrator = \"adaptive\"; this study steps with rk4 (dt_ns alone means rk4)"
+                ),
+            );
             default
         }
         Some(x) if x.get_ref().is_finite() && *x.get_ref() >= lo && *x.get_ref() <= hi => *x.get_ref(),
@@ -302,8 +313,9 @@ pub(super) fn integrator(header: Option<&RawStudyHeader>, cx: &mut Ctx) -> Integ
     };
     let rtol = tol("rtol", header.and_then(|h| h.rtol.as_ref()), DEFAULT_RTOL, RTOL_RANGE, RTOL_WHY);
     let atol_nm = tol("atol_nm", header.and_then(|h| h.atol_nm.as_ref()), DEFAULT_ATOL_NM, ATOL_NM_RANGE, ATOL_WHY);
-    match which {
+    let integrator = match which {
         IntegratorWord::Rk4 => Integrator::Rk4,
         IntegratorWord::Adaptive => Integrator::Adaptive(Tolerances::new(rtol, atol_nm * 1e-9)),
-    }
+    };
+    (integrator, defaulted)
 }

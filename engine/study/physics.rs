@@ -158,6 +158,21 @@ fn adaptive_fits(study: &Study, settings: &RunSettings, raw: &RawStudy, at: &str
     if study.integrator == crate::integrate::system::Integrator::Rk4 {
         return true;
     }
+    let Some(why) = adaptive_unfit(study, settings) else { return true };
+    let msg = format!(
+        "integrator = \"adaptive\" covers the continuous, noiseless loop; this study has {why}{at}: use integrator = \"rk4\""
+    );
+    match raw.study.as_ref().and_then(|s| s.get_ref().integrator.as_ref()) {
+        Some(w) => cx.err(w, "integrator", msg),
+        None => cx.err_nospan("integrator", msg),
+    }
+    false
+}
+
+/// Why the adaptive integrator cannot run sweep point `settings` (`None`
+/// where it can): a sampled loop's instants and a per-step noise or filter
+/// state are tied to a fixed step.
+pub(super) fn adaptive_unfit(study: &Study, settings: &RunSettings) -> Option<String> {
     let noise_varied =
         study.vary.iter().any(|v| matches!(v.key.name().as_str(), "noise_rms_nm" | "sensor_noise_fm_rthz"));
     let lp = &settings.digital_loop;
@@ -169,23 +184,15 @@ fn adaptive_fits(study: &Study, settings: &RunSettings, raw: &RawStudy, at: &str
     .into_iter()
     .filter_map(|(on, k)| on.then_some(k))
     .collect();
-    let why = if lp.sample_rate > 0.0 {
+    Some(if lp.sample_rate > 0.0 {
         "a sampled [loop] (sample_rate_mhz)".to_string()
     } else if !filters.is_empty() {
         format!("a [loop] filter ({}), whose state the engine advances once per fixed step", filters.join(", "))
     } else if settings.noise_rms > 0.0 || lp.sensor_density > 0.0 || noise_varied {
         "sensor noise".to_string()
     } else {
-        return true;
-    };
-    let msg = format!(
-        "integrator = \"adaptive\" covers the continuous, noiseless loop; this study has {why}{at}: use integrator = \"rk4\""
-    );
-    match raw.study.as_ref().and_then(|s| s.get_ref().integrator.as_ref()) {
-        Some(w) => cx.err(w, "integrator", msg),
-        None => cx.err_nospan("integrator", msg),
-    }
-    false
+        return None;
+    })
 }
 
 /// An error about the physics as a whole: placed at the first numeric key the

@@ -66,7 +66,8 @@ pub struct RawStudyHeader {
     pub start: Option<Spanned<String>>,
     /// The disk's fade-in time (ms); default `settle_ms / 2`.
     pub fade_in_ms: Option<Spanned<f64>>,
-    /// `"rk4"` (default) or `"adaptive"`: how the steps are taken (docs/model.md §9).
+    /// `"adaptive"` (default, unless `dt_ns` is set or the loop needs a
+    /// fixed step) or `"rk4"`: how the steps are taken (docs/model.md §9).
     pub integrator: Option<Spanned<String>>,
     /// The adaptive integrator's relative tolerance.
     pub rtol: Option<Spanned<f64>>,

@@ -20,7 +20,7 @@ use crate::study::Sampler;
 /// from rest so that its own transient excites every mode.
 fn length_case(factor: f64, duration_ms: f64) -> String {
     format!(
-        "[study]\nname = \"validate-margin\"\nruns = 1\nduration_ms = {duration_ms}\nsettle_ms = 0.1\nstart = \"rest\"\n\
+        "[study]\nname = \"validate-margin\"\nintegrator = \"rk4\"\nruns = 1\nduration_ms = {duration_ms}\nsettle_ms = 0.1\nstart = \"rest\"\n\
          [vary]\nlength_mm = {{ dist = \"uniform\", lo = {l}, hi = {l} }}\n",
         l = 0.5 * factor
     )

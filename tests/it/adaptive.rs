@@ -154,14 +154,31 @@ fn what_the_adaptive_integrator_cannot_run_is_refused_by_name() {
     assert!(e.contains("integrator") && e.contains("sampled [loop]"), "{e}");
     let e = refusal(&format!("{base}[sensor]\nnoise_rms_nm = 0.01\n"));
     assert!(e.contains("integrator") && e.contains("sensor noise"), "{e}");
-    let e = refusal("[study]\nname = \"x\"\nrtol = 1e-5\n");
-    assert!(e.contains("rtol applies to integrator = \"adaptive\""), "{e}");
+    let e = refusal("[study]\nname = \"x\"\ndt_ns = 10.0\nrtol = 1e-5\n");
+    assert!(e.contains("rtol applies to integrator = \"adaptive\"") && e.contains("dt_ns alone means rk4"), "{e}");
     let e = refusal(&format!("{base}atol_nm = -1.0\n"));
     assert!(e.contains("atol_nm = -1 is out of range: valid is [1e-9, 1]"), "{e}");
     let e = refusal("[study]\nname = \"x\"\nintegrator = \"euler\"\n");
     assert!(e.contains("euler") && e.contains("adaptive") && e.contains("rk4"), "{e}");
     // A step RK4 could not take is no matter for the adaptive integrator.
     assert!(cfp_mc::study::parse_study(&format!("{base}dt_ns = 40.0\n"), "t.toml").is_ok());
+}
+
+/// Which integrator a study gets (docs/model.md §9): the adaptive pair where
+/// it names neither `integrator` nor `dt_ns`, RK4 where it sets `dt_ns`
+/// alone, and RK4 where it names neither but only a fixed step can run it.
+#[test]
+fn the_default_integrator_is_adaptive_unless_the_study_needs_a_fixed_step() {
+    let tolerances = |text: &str| cfp_mc::study::parse_study(text, "t.toml").unwrap().tolerances().is_some();
+    let base = "[study]\nname = \"x\"\n";
+    assert!(tolerances(base), "neither key: adaptive");
+    assert!(tolerances(&format!("{base}rtol = 1e-5\n")), "tolerances without integrator: adaptive");
+    assert!(!tolerances(&format!("{base}dt_ns = 5.0\n")), "dt_ns alone: rk4");
+    assert!(!tolerances(&format!("{base}integrator = \"rk4\"\n")));
+    assert!(tolerances(&format!("{base}dt_ns = 5.0\nintegrator = \"adaptive\"\n")));
+    for fixed_only in ["[sensor]\nnoise_rms_nm = 0.01\n", "[loop]\nsample_rate_mhz = 1.0\n"] {
+        assert!(!tolerances(&format!("{base}{fixed_only}")), "falls back to rk4: {fixed_only}");
+    }
 }
 
 #[test]
@@ -172,7 +189,7 @@ fn each_row_says_what_it_cost() {
         let sampler = Sampler::new(&st).unwrap();
         (simulate_ids(&sampler, &ids, LaneWidth::W4, &AtomicU64::new(0)).unwrap(), st.numerics().steps as i64)
     };
-    let (fixed, steps) = rows(&spec(""));
+    let (fixed, steps) = rows(&spec("integrator = \"rk4\""));
     for r in &fixed {
         let s = &r.stats;
         assert_eq!((s.steps, s.rejected_steps, s.rhs_evaluations), (steps, 0, 4 * steps), "run {}", r.id.run_id);

@@ -6,7 +6,19 @@ const BIN: &str = env!("CARGO_BIN_EXE_cfp-mc");
 
 #[test]
 fn check_reports_what_the_study_will_run() {
-    let spec = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/bias-sweep.toml");
+    // The shipped sweep names no integrator: the adaptive default.
+    let shipped = concat!(env!("CARGO_MANIFEST_DIR"), "/specs/bias-sweep.toml");
+    let o = Command::new(BIN).args(["check", shipped, "--json", "--no-calibrate"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["integrator"], "adaptive");
+    // The same study pinned to RK4.
+    let dir = std::env::temp_dir().join(format!("cfp-mc-check-rk4-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let pinned = dir.join("bias-sweep.toml");
+    let text = std::fs::read_to_string(shipped).unwrap().replacen("[study]\n", "[study]\nintegrator = \"rk4\"\n", 1);
+    std::fs::write(&pinned, text).unwrap();
+    let spec = pinned.to_str().unwrap();
     let o = Command::new(BIN).args(["check", spec, "--json"]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();

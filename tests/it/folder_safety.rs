@@ -248,7 +248,8 @@ fn messages_say_what_is_wrong() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains(":4:15:") && stderr(&o).contains("k_t_n_per_m = 1e308"), "{}", stderr(&o));
     // A tiny largest step is printed with its digits.
-    let fine = spec_named(&base, "fine.toml", "[study]\nname = \"x\"\n[contact]\nk_contact_n_per_m = 1e21\n");
+    let fine =
+        spec_named(&base, "fine.toml", "[study]\nname = \"x\"\ndt_ns = 10.0\n[contact]\nk_contact_n_per_m = 1e21\n");
     let o = Command::new(BIN).args(["check", fine.to_str().unwrap(), "--no-calibrate"]).output().unwrap();
     assert!(!stderr(&o).contains("< 0.000\n") && stderr(&o).contains("use dt_ns < 0.00"), "{}", stderr(&o));
 }

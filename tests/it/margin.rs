@@ -68,7 +68,7 @@ fn margins_agree_with_the_time_domain_growth_and_decay_rates() {
     // 1 ms the least-stable one dominates the envelope.
     for f in [0.996, 0.997, 1.003, 1.004] {
         let text = format!(
-            "[study]\nname = \"v\"\nruns = 1\nduration_ms = 5.0\nsettle_ms = 0.1\nstart = \"rest\"\n\
+            "[study]\nname = \"v\"\nintegrator = \"rk4\"\nruns = 1\nduration_ms = 5.0\nsettle_ms = 0.1\nstart = \"rest\"\n\
              [vary]\nlength_mm = {{ dist = \"uniform\", lo = {l}, hi = {l} }}\n",
             l = 0.5 * f
         );

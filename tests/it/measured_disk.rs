@@ -9,7 +9,7 @@ use cfp_mc::study::{read_study, Sampler};
 
 const BIN: &str = env!("CARGO_BIN_EXE_cfp-mc");
 
-const HEAD: &str = "[study]\nname = \"m\"\nruns = 16\nduration_ms = 0.2\nsettle_ms = 0.1\n\
+const HEAD: &str = "[study]\nname = \"m\"\nintegrator = \"rk4\"\nruns = 16\nduration_ms = 0.2\nsettle_ms = 0.1\n\
                     [vary]\nlength_mm = { dist = \"uniform\", rel = 0.02 }\nbias_v = { dist = \"uniform\", lo = 0.0, hi = 1.0 }\n";
 
 fn write(dir: &Path, name: &str, text: &str) -> PathBuf {

@@ -269,7 +269,7 @@ fn runs_that_blow_up_are_written_as_diverged_and_leave_their_neighbours_alone() 
     // study with the stiffness at its nominal value for every run is the control.
     let study = |stiff: &str| {
         format!(
-            "[study]\nname = \"blowup\"\nruns = 64\nseed = 5\nduration_ms = 0.05\nsettle_ms = 0.01\n\
+            "[study]\nname = \"blowup\"\nintegrator = \"rk4\"\nruns = 64\nseed = 5\nduration_ms = 0.05\nsettle_ms = 0.01\n\
              [disk.random]\nwaviness_rms_nm = 0.3\nwaviness_tones = 4\n\
              [vary]\nk_t_n_per_m = {{ dist = \"choice\", values = [3.0e5, {stiff}] }}\n\
              bias_v = {{ dist = \"uniform\", lo = 0.0, hi = 1.0 }}\n"

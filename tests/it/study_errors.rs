@@ -90,7 +90,8 @@ fn silently_wrong_or_panicking_studies_are_refused() {
         ),
         ("[study]\nname = \"x\"\ndt_ns = 1e-6\n", "steps per run"),
         ("[study]\nname = \"x\"\n[slider]\nk_t_n_per_m = 1e308\n", "controller design failed"),
-        ("[study]\nname = \"x\"\n[contact]\nk_contact_n_per_m = 1e308\n", "k_contact_n_per_m = 1e308"),
+        // RK4's stability limit (the adaptive default has none to break).
+        ("[study]\nname = \"x\"\ndt_ns = 10.0\n[contact]\nk_contact_n_per_m = 1e308\n", "k_contact_n_per_m = 1e308"),
     ];
     for (text, want) in cases {
         let e = errors(text).join("\n");
