@@ -18,6 +18,13 @@
 //!   has not changed for [`PATIENCE`] generations and the judge cannot tell
 //!   it from the runner-up (its paired advantage is inside its 95 %
 //!   interval): what is left to find is below what the runs resolve.
+//! - **Refinement.** A fifth of the candidates ([`REFINE_SHARE`]) is kept
+//!   back from CMA-ES, which can stall on a plateau or stop short of a
+//!   face of the box. With them a compass search polls the best's
+//!   neighbours one key at a time, `±step` of its range, clamped to the
+//!   box, so that at a bound it searches along that face; it moves to the
+//!   first better one and halves the step when none is better, down to
+//!   the resolution.
 //! - **Where it starts.** Generation 0 is the start, the box's corners (up
 //!   to [`MAX_FACTORIAL_KEYS`] keys) and one population of an
 //!   Owen-scrambled Sobol design of the box; CMA-ES begins at the best.
@@ -44,6 +51,15 @@ pub const PATIENCE: usize = 2;
 /// search: on a plateau far from the optimum every candidate ties, and that
 /// says nothing about the optimum.
 pub const LOCAL_STEP: f64 = 0.05;
+
+/// The share of the candidates kept back from CMA-ES for the local
+/// refinement around its best (**chosen**: a fifth; measured on the 8 × 8
+/// grid test, `tests/it/optimize.rs`).
+pub const REFINE_SHARE: f64 = 0.2;
+
+/// The refinement's first step, a fraction of each range (**chosen**: an
+/// eighth, the spacing of an 8-point grid).
+pub const REFINE_STEP: f64 = 0.125;
 
 /// The initial step size of CMA-ES in the unit box (**chosen**: a third of
 /// each range, the usual advice for a box).
@@ -177,9 +193,12 @@ pub fn minimise<T: Clone, E>(
         shared.borrow_mut().trials.push(Trial { unit: u, generation: 0, fitness, result });
     }
     let mean = shared.borrow().trials[best_two(&shared.borrow().trials).0].unit.clone();
+    // What CMA-ES may spend: the rest is the refinement's.
+    let reserve = (problem.max_candidates as f64 * REFINE_SHARE).floor() as usize;
+    let cma_max = problem.max_candidates - reserve;
     let objective = {
         let (shared, evaluate) = (shared.clone(), evaluate.clone());
-        let max = problem.max_candidates;
+        let max = cma_max;
         move |x: &DVector<f64>| -> f64 {
             let unit: Vec<f64> = x.iter().map(|&v| into_box(v)).collect();
             let mut s = shared.borrow_mut();
@@ -219,7 +238,7 @@ pub fn minimise<T: Clone, E>(
     let mut best_before = best_two(&shared.borrow().trials).0;
     let stopped = loop {
         // A generation must fit whole in what is left of the budget.
-        if shared.borrow().trials.len() + problem.population > problem.max_candidates {
+        if shared.borrow().trials.len() + problem.population > cma_max {
             break Stopped::Budget;
         }
         shared.borrow_mut().generation += 1;
@@ -244,8 +263,56 @@ pub fn minimise<T: Clone, E>(
         }
     };
     drop(cmaes);
-    let trials = std::mem::take(&mut shared.borrow_mut().trials);
-    Ok(Outcome { trials, stopped })
+    let generation = shared.borrow().generation + 1;
+    let mut s = Rc::try_unwrap(shared).ok().expect("CMA-ES is gone").into_inner();
+    let mut evaluate = Rc::try_unwrap(evaluate).ok().expect("CMA-ES is gone").into_inner();
+    refine(&mut s.trials, problem.max_candidates, generation, &mut evaluate)?;
+    Ok(Outcome { trials: s.trials, stopped })
+}
+
+/// The compass search around the best of `trials` (module docs), adding
+/// its candidates to `trials` (generation `generation`) until the step is
+/// below the resolution or `trials` holds `max`.
+fn refine<T: Clone, E>(
+    trials: &mut Vec<Trial<T>>,
+    max: usize,
+    generation: usize,
+    evaluate: &mut impl FnMut(&[f64], usize) -> Result<(f64, T), E>,
+) -> Result<(), E> {
+    let mut step = REFINE_STEP;
+    while step >= 2.0 * RESOLUTION {
+        let best = best_two(trials).0;
+        let (centre, f0) = (trials[best].unit.clone(), trials[best].fitness);
+        let mut moved = false;
+        'poll: for d in 0..centre.len() {
+            for sign in [1.0, -1.0] {
+                let mut u = centre.clone();
+                u[d] = into_box((u[d] + sign * step).clamp(0.0, 1.0));
+                if u == centre {
+                    continue;
+                }
+                let fitness = match trials.iter().find(|t| t.unit == u) {
+                    Some(t) => t.fitness,
+                    None => {
+                        if trials.len() >= max {
+                            return Ok(());
+                        }
+                        let (fitness, result) = evaluate(&u, generation)?;
+                        trials.push(Trial { unit: u, generation, fitness, result });
+                        fitness
+                    }
+                };
+                if fitness < f0 {
+                    moved = true;
+                    break 'poll;
+                }
+            }
+        }
+        if !moved {
+            step *= 0.5;
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
@@ -319,6 +386,26 @@ mod tests {
                 out.trials.len(),
                 out.stopped
             );
+        }
+    }
+
+    /// The best lies on a face of the box: a staircase in u₀ whose top step
+    /// is the bound u₀ = 1, and a smooth optimum in u₁ along that face. The
+    /// refinement walks the face to it.
+    #[test]
+    fn a_best_on_a_bound_is_refined_along_the_face() {
+        for seed in 0..5 {
+            let out = minimise(
+                &Problem { start: vec![0.3, 0.9], population: 6, max_candidates: 80, seed },
+                |u: &[f64], _| -> Result<(f64, ()), ()> {
+                    Ok((-(8.0 * u[0]).floor() / 8.0 + (u[1] - 0.37).powi(2), ()))
+                },
+                |a, b| a.fitness == b.fitness,
+            )
+            .unwrap();
+            let best = &out.trials[out.best()].unit;
+            assert!(best[0] == 1.0 && (best[1] - 0.37).abs() < 0.02, "seed {seed}: best {best:?} ({:?})", out.stopped);
+            assert!(out.trials.len() <= 80);
         }
     }
 
