@@ -17,9 +17,7 @@ use cfp_mc::study::{parse_study, PreparedRun, Sampler};
 fn spec(name: &str) -> String {
     match name {
         "paper" => common::paper_spec(16),
-        "adaptive" => {
-            common::yield_spec(16, 0.05).replace("integrator = \"rk4\"", "integrator = \"adaptive\"")
-        }
+        "adaptive" => common::yield_spec(16, 0.05).replace("integrator = \"rk4\"", "integrator = \"adaptive\""),
         _ => common::yield_spec(16, 0.0125),
     }
 }
