@@ -175,9 +175,9 @@ fn sample_estimator() -> crate::output::summary::EstimatorSummary {
         failures: Some(FailureDescription { basis: String::new(), at: named(), importance: named(), distance: 0.0 }),
         form: Some(FormSummary {
             mode: Some(String::new()),
-            beta: 0.0,
+            beta: Some(0.0),
             p_form: 0.0,
-            p_sorm: 0.0,
+            p_sorm: Some(0.0),
             curvatures: vec![0.0],
             modes: vec![FormMode { name: String::new(), beta: 0.0, converged: true, iterations: 0 }],
             evaluations: 0,

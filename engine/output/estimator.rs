@@ -74,14 +74,13 @@ pub struct ProposalComponent {
 pub struct FormSummary {
     /// The governing failure mode (the smallest β), if a search converged.
     pub mode: Option<String>,
-    /// Its reliability index β (NaN without one).
-    #[serde(deserialize_with = "nan_if_null")]
-    pub beta: f64,
+    /// Its reliability index β (none without a governing mode).
+    pub beta: Option<f64>,
     /// FORM's `Φ(-β)`.
     pub p_form: f64,
-    /// Breitung's SORM (NaN where it does not apply).
-    #[serde(deserialize_with = "nan_if_null")]
-    pub p_sorm: f64,
+    /// Breitung's SORM (none where it does not apply, or where the budget
+    /// left no room for the Hessian).
+    pub p_sorm: Option<f64>,
     /// The principal curvatures there (1/σ).
     pub curvatures: Vec<f64>,
     /// Each mode's search.
@@ -107,14 +106,14 @@ pub struct FormMode {
 impl FormSummary {
     /// "FORM: β 5.15 (stability), P 1.30e-7; SORM 1.02e-7; flight: no design point within 10 σ".
     pub fn sentence(&self) -> String {
-        let Some(mode) = &self.mode else {
+        let (Some(mode), Some(beta)) = (&self.mode, self.beta) else {
             return "FORM: no design-point search converged; the estimate samples about N(0, I)".into();
         };
-        let mut line = format!("FORM: β {:.3} ({mode}), P {}", self.beta, significant(self.p_form, 3));
-        line.push_str(&if self.p_sorm.is_finite() {
-            format!("; SORM {}", significant(self.p_sorm, 3))
-        } else {
-            "; SORM does not apply (a curvature below -1/β)".into()
+        let mut line = format!("FORM: β {beta:.3} ({mode}), P {}", significant(self.p_form, 3));
+        line.push_str(&match self.p_sorm {
+            Some(p) => format!("; SORM {}", significant(p, 3)),
+            None if self.curvatures.is_empty() => "; no SORM (the budget left no room for its Hessian)".into(),
+            None => "; SORM does not apply (a curvature below -1/β)".into(),
         });
         for m in self.modes.iter().filter(|m| !m.converged) {
             line.push_str(&format!("; {}: no design point found (search ended {:.1} σ out)", m.name, m.beta.abs()));

@@ -277,9 +277,9 @@ fn form_summary(f: &crate::rare::form::FormResult) -> FormSummary {
     let g = f.governing;
     FormSummary {
         mode: g.map(|k| MODE_NAMES.get(k).map_or(format!("mode {k}"), |m| m.to_string())),
-        beta: g.map_or(f64::NAN, |k| f.modes[k].beta),
+        beta: g.map(|k| f.modes[k].beta),
         p_form: f.p_form,
-        p_sorm: f.p_sorm,
+        p_sorm: f.p_sorm.is_finite().then_some(f.p_sorm),
         curvatures: f.curvatures.clone(),
         modes: f
             .modes

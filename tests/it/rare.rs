@@ -94,7 +94,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     let f = fe.form.as_ref().expect("FORM's answers");
     assert_eq!(f.mode.as_deref(), Some("stability"), "{f:?}");
     assert!(
-        f.p_sorm > 0.0 && (f.p_sorm / fo.failure_probability).ln().abs() < 0.5,
+        f.p_sorm.is_some_and(|p| p > 0.0 && (p / fo.failure_probability).ln().abs() < 0.5),
         "{f:?} vs {}",
         fo.failure_probability
     );
@@ -158,7 +158,7 @@ fn first_schema(dir: &std::path::Path) -> Vec<String> {
 
 #[test]
 fn rare_rows_are_the_same_on_any_threads_and_lanes_and_after_a_resume() {
-    for method in ["importance", "subset"] {
+    for method in ["importance", "subset", "form"] {
         let text = with(&format!("method = \"{method}\"\nlevel_runs = 200"), 1500);
         let (a, sa) = run(&text, &format!("{method}-t1"), 1, 4, 16384);
         let (b, sb) = run(&text, &format!("{method}-t2"), 2, 8, 16384);
