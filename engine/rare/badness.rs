@@ -1,5 +1,7 @@
-//! The badness of a slider run: the scalar whose sign is the
-//! run's fate, for the rare-event estimators to climb.
+//! The failure modes of a slider run ([`modes`]), which the rare-event
+//! estimators climb each on its own scale (`super::ModeScales`), and the
+//! badness, the scalar whose sign is the run's fate (the rows' `badness`
+//! column).
 //!
 //! `b = max(-margin_per_s / M, max|FHM| / (0.1 FH0ᵈ) - 1)` with `M =`
 //! [`MARGIN_SCALE_PER_S`]: the negative stability margin (docs/model.md §12) and the
