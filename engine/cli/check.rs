@@ -199,47 +199,6 @@ pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
     Ok(views)
 }
 
-/// What bounds the adaptive pair's step at the nominal run: the stable
-/// step of its closed-loop linearisation (docs/model.md §9), and that of
-/// the observer's poles and of the plant's modes alone, so that the one
-/// that binds can be named.
-struct StepBound {
-    /// `"the observer's poles"`, `"the plant's modes"` or `"the closed loop"`.
-    by: &'static str,
-    /// The stable step on the observer's poles alone (s).
-    observer: f64,
-    /// The stable step on the plant's open-loop modes alone (s).
-    plant: f64,
-}
-
-impl StepBound {
-    /// From the closed loop's stable step `closed` (s), the observer's poles
-    /// `(re, im)` (rad/s) and the plant's modes `(f kHz, ζ)`.
-    fn of(closed: f64, poles: &[(f64, f64)], modes: &[(f64, f64)]) -> Self {
-        use crate::integrate::embedded::DP54;
-        let observer = DP54.stable_step(poles);
-        let plant_ev: Vec<(f64, f64)> = modes
-            .iter()
-            .map(|&(f, z)| {
-                let w = 2.0 * std::f64::consts::PI * f * 1e3;
-                (-z * w, w * (1.0 - z * z).max(0.0).sqrt())
-            })
-            .collect();
-        let plant = DP54.stable_step(&plant_ev);
-        // The closed loop's modes are near the two sets': the one within
-        // 10 % of its bound binds.
-        let near = |h: f64| h.is_finite() && (h / closed - 1.0).abs() < 0.1;
-        let by = if near(observer) && observer <= plant {
-            "the observer's poles"
-        } else if near(plant) {
-            "the plant's modes"
-        } else {
-            "the closed loop"
-        };
-        StepBound { by, observer, plant }
-    }
-}
-
 /// A step (s) in ns for a line, `∞` when unbounded.
 fn ns(h: f64) -> String {
     if h.is_finite() {
@@ -283,7 +242,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let modes: Vec<(f64, f64)> =
         design.as_ref().map(|d| d.plant_modes.iter().map(|m| (m.freq_hz / 1e3, m.zeta)).collect()).unwrap_or_default();
     let poles: Vec<(f64, f64)> = design.as_ref().map(|d| d.observer_eigenvalues.clone()).unwrap_or_default();
-    let bound = StepBound::of(nominal_step, &poles, &modes);
+    let bound = crate::integrate::embedded::StepBound::of(nominal_step, &poles, &modes);
     let varied: Vec<String> = study.vary().iter().map(|v| v.key.name()).collect();
     if args.json {
         let v = json!({

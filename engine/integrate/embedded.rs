@@ -369,9 +369,65 @@ pub fn simulate<const S: usize>(
     run
 }
 
+/// What bounds the adaptive pair's step at the nominal run: the stable
+/// step of its closed-loop linearisation (docs/model.md §9; `cfp-mc check` prints it), and that of
+/// the observer's poles and of the plant's modes alone, so that the one
+/// that binds can be named.
+pub struct StepBound {
+    /// `"the observer's poles"`, `"the plant's modes"` or `"the closed loop"`.
+    pub by: &'static str,
+    /// The stable step on the observer's poles alone (s).
+    pub observer: f64,
+    /// The stable step on the plant's open-loop modes alone (s).
+    pub plant: f64,
+}
+
+impl StepBound {
+    /// From the closed loop's stable step `closed` (s), the observer's poles
+    /// `(re, im)` (rad/s) and the plant's modes `(f kHz, ζ)`.
+    pub fn of(closed: f64, poles: &[(f64, f64)], modes: &[(f64, f64)]) -> Self {
+        let observer = DP54.stable_step(poles);
+        let plant_ev: Vec<(f64, f64)> = modes
+            .iter()
+            .map(|&(f, z)| {
+                let w = 2.0 * std::f64::consts::PI * f * 1e3;
+                (-z * w, w * (1.0 - z * z).max(0.0).sqrt())
+            })
+            .collect();
+        let plant = DP54.stable_step(&plant_ev);
+        // The closed loop's modes are near the two sets': the one within
+        // 10 % of its bound binds.
+        let near = |h: f64| h.is_finite() && (h / closed - 1.0).abs() < 0.1;
+        let by = if near(observer) && observer <= plant {
+            "the observer's poles"
+        } else if near(plant) {
+            "the plant's modes"
+        } else {
+            "the closed loop"
+        };
+        StepBound { by, observer, plant }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The bound is named by the set of modes whose own stable step it is.
+    #[test]
+    fn the_step_bound_names_what_binds() {
+        let poles = [(-2.0e7, 6.0e7), (-2.0e7, -6.0e7)];
+        let slow_plant = [(100.0, 0.02)];
+        let closed = DP54.stable_step(&poles);
+        let b = StepBound::of(closed, &poles, &slow_plant);
+        assert_eq!(b.by, "the observer's poles");
+        assert!(b.observer < b.plant, "{} {}", b.observer, b.plant);
+        // A plant mode at 50 MHz binds before slow observer poles.
+        let (fast_plant, slow_poles) = ([(5.0e4, 0.02)], [(-1.0e5, 1.0e5)]);
+        let plant = StepBound::of(1.0, &slow_poles, &fast_plant).plant;
+        assert_eq!(StepBound::of(plant, &slow_poles, &fast_plant).by, "the plant's modes");
+        assert_eq!(StepBound::of(plant / 3.0, &slow_poles, &fast_plant).by, "the closed loop");
+    }
 
     /// The quadrature and consistency conditions of a pair: rows of `a` sum
     /// to `c`, `Σ b c^(k-1) = 1/k` up to the pair's order, the embedded
