@@ -65,10 +65,8 @@ fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) 
     let row = table.get("run_id").iter().position(|&r| r == id as f64).ok_or_else(|| {
         super::BadInput(format!("--run-id {id}: {} has no row with that run id ({} rows)", dir.display(), table.rows()))
     })?;
-    let level = table.get(crate::output::parquet::RARE_COLUMNS[1])[row];
-    let common =
-        study.estimation().method == crate::study::Method::Form && level == crate::rare::form::SEARCH_LEVEL as f64;
-    Ok((names.iter().map(|n| table.get(n)[row]).collect(), if common { 0 } else { id }))
+    let level = table.get(crate::output::parquet::RARE_COLUMNS[1])[row] as u32;
+    Ok((names.iter().map(|n| table.get(n)[row]).collect(), crate::runner::draw_index(study, level, id)))
 }
 
 /// Refuse a trace file that would replace what is not a trace: a folder, a

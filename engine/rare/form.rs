@@ -12,7 +12,7 @@
 //!    Systems*, 1995): the HL-RF step `u' = ((∇g·u - g)/|∇g|²) ∇g`, at most
 //!    [`MAX_STEP`] long, halved until the merit `½|u|² + c|g|` falls. The
 //!    gradients are central differences; every point of a search batch
-//!    takes the same other randomness ([`Stage::common`]), so they are the
+//!    takes the same other randomness ([`SEARCH_LEVEL`]), so they are the
 //!    inputs' alone. All modes step together, one batch per iteration. A
 //!    mode whose search passes [`FormSettings::beta_max`] has no design
 //!    point that matters (P below `Φ(-beta_max)`).
@@ -31,8 +31,9 @@ use super::importance::{self, Component, ImportanceSettings, Proposal};
 use super::{normal_tail, Estimate, LimitState, ModeScales, Stage};
 
 /// The `level` of the design-point searches' rows (importance sampling's
-/// draws are level 1): their points share run 0's other randomness
-/// ([`Stage::common`]), so a trace of one uses run 0's disk.
+/// draws are level 1). The engine runs every point of them on run 0's
+/// other randomness (its disk), so that the finite differences are the
+/// inputs' alone (`runner::draw_index`, which `trace` uses too).
 pub const SEARCH_LEVEL: u32 = 2;
 
 /// The longest HL-RF step in standard normal space (chosen: a step past
@@ -156,9 +157,9 @@ fn dot(a: &[f64], b: &[f64]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
-/// Evaluate `points` as one batch of common randomness; mode `k` of each.
+/// Evaluate `points` as one search batch ([`SEARCH_LEVEL`]): every mode of each.
 fn evaluate<L: LimitState>(ls: &mut L, points: &[Vec<f64>]) -> Result<Vec<Vec<f64>>, L::Error> {
-    ls.modes(points, Stage { level: SEARCH_LEVEL, weights: None, common: true })
+    ls.modes(points, Stage::at(SEARCH_LEVEL))
 }
 
 /// The HL-RF step from `u` with value `g` and gradient `grad`, at most

@@ -301,7 +301,7 @@ pub fn sample<L: LimitState>(
         let points = q.draw(s.seed, "importance:sample", drawn, block);
         // w = φ(u)/q(u) for every draw; the estimator uses w·1[b ≥ 0].
         let weights: Vec<f64> = points.iter().map(|u| q.ratio(u)).collect();
-        let bad = scales.badness(&ls.modes(&points, Stage { level: 1, weights: Some(&weights), common: false })?);
+        let bad = scales.badness(&ls.modes(&points, Stage { level: 1, weights: Some(&weights) })?);
         drawn += block as u64;
         for ((w, b), u) in weights.iter().zip(&bad).zip(&points) {
             if *b >= 0.0 {

@@ -33,16 +33,12 @@ pub struct Stage<'a> {
     pub level: u32,
     /// The likelihood ratio of each point (importance-sampling draws only).
     pub weights: Option<&'a [f64]>,
-    /// Every point takes the same other randomness (the engine: run 0's
-    /// disk), so that differences between them are the inputs' alone:
-    /// FORM's finite differences.
-    pub common: bool,
 }
 
 impl Stage<'_> {
     /// A batch of `level` with its own randomness per point and no weights.
     pub fn at(level: u32) -> Self {
-        Stage { level, weights: None, common: false }
+        Stage { level, weights: None }
     }
 }
 

@@ -18,6 +18,7 @@ mod summarize;
 
 pub use batch::{prepare, refill_batch, simulate_ids, simulate_runs, trace_prepared, trace_run, TracedRun};
 pub use progress::Progress;
+pub use rare::draw_index;
 pub use record::file_metadata;
 pub use summarize::{summarize, SummarizeReport};
 

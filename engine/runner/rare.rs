@@ -107,8 +107,7 @@ impl<'a> EngineLimitState<'a> {
                 let idx: Vec<usize> = (0..points.len()).collect();
                 let prepare = |i: usize| {
                     let id = first + i as u64;
-                    // FORM's finite differences: every point on run 0's disk.
-                    let draws = Draws::Normal { u: &points[i], index: if stage.common { 0 } else { id } };
+                    let draws = Draws::Normal { u: &points[i], index: draw_index(cx.study, stage.level, id) };
                     cx.sampler.prepare_with(id, true, draws).map_err(|source| RunError::Design { run_id: id, source })
                 };
                 let mut rows = simulate_with(cx.sampler, &idx, prepare, cx.lanes, self.done)?;
@@ -255,21 +254,23 @@ pub(super) fn run<'a>(cx: &'a PartsRun<'a>, done: &'a AtomicU64) -> Result<(Summ
     Ok((summary, ls))
 }
 
-/// The per-key standard normals of the standard normal point `u` (the
-/// copula's linear map where the study has one, docs/model.md §15), as
-/// [`crate::study::Sampler::prepare_with`] draws a run from it.
-fn key_normals(st: &Study, u: &[f64]) -> Vec<f64> {
-    let mut z = u.to_vec();
-    if let Some(c) = st.copula() {
-        c.correlate(&mut z);
+/// The index of the other randomness (disk, per-bump values, noise) of
+/// rare-event run `run_id` at `level`: its own, but run 0's for a FORM
+/// search row ([`crate::rare::form::SEARCH_LEVEL`]), so that its finite
+/// differences are the inputs' alone. The runs and `trace` both use it.
+pub fn draw_index(study: &Study, level: u32, run_id: u64) -> u64 {
+    let search = study.estimation().method == Method::Form && level == crate::rare::form::SEARCH_LEVEL;
+    if search {
+        0
+    } else {
+        run_id
     }
-    z
 }
 
 /// The per-run `[vary]` inputs, in file units, of the standard normal point `u`.
 fn file_values(st: &Study, u: &[f64]) -> Vec<f64> {
     let per_run = st.vary().iter().filter(|v| !v.key.per_bump());
-    key_normals(st, u).into_iter().zip(per_run).map(|(z, v)| v.dist.from_normal(z)).collect()
+    st.key_normals(u.to_vec()).into_iter().zip(per_run).map(|(z, v)| v.dist.from_normal(z)).collect()
 }
 
 /// FORM's answers as `summary.json` has them.
@@ -304,8 +305,10 @@ fn failure_description(st: &Study, e: &Estimate) -> Option<FailureDescription> {
     let names = st.varied_columns();
     let design = e.form.as_ref().and_then(|f| f.governing.map(|k| f.modes[k].point.clone()));
     let (basis, at, z) = match design {
-        Some(u) => ("design point", file_values(st, &u), key_normals(st, &u)),
-        None => ("failing mean", e.failure_mean(|u| file_values(st, u))?, e.failure_mean(|u| key_normals(st, u))?),
+        Some(u) => ("design point", file_values(st, &u), st.key_normals(u.clone())),
+        None => {
+            ("failing mean", e.failure_mean(|u| file_values(st, u))?, e.failure_mean(|u| st.key_normals(u.to_vec()))?)
+        }
     };
     Some(FailureDescription {
         basis: basis.into(),

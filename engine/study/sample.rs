@@ -249,12 +249,7 @@ impl<'a> Sampler<'a> {
             Draws::Streams => copula
                 .map(|c| per_run.iter().enumerate().map(|(j, v)| if c.has(j) { normal(v) } else { 0.0 }).collect()),
         };
-        let z = z.map(|mut z| {
-            if let Some(c) = copula {
-                c.correlate(&mut z);
-            }
-            z
-        });
+        let z = z.map(|z| st.key_normals(z));
         let through_normal = |j: usize| matches!(draws, Draws::Normal { .. }) || copula.is_some_and(|c| c.has(j));
         for (j, v) in per_run.iter().enumerate() {
             let value = match &z {

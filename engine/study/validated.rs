@@ -208,6 +208,17 @@ impl Study {
         w
     }
 
+    /// The per-key standard normals of the independent standard normals `z`
+    /// (one per per-run `[vary]` key): the copula's linear map `L z` where
+    /// the study has one (docs/model.md §15), else `z`. Runs are drawn
+    /// through it, and the rare-event answers are mapped back through it.
+    pub fn key_normals(&self, mut z: Vec<f64>) -> Vec<f64> {
+        if let Some(c) = &self.copula {
+            c.correlate(&mut z);
+        }
+        z
+    }
+
     /// The Gaussian copula of `[correlation]`, if any (docs/model.md §15).
     pub fn copula(&self) -> Option<&super::correlation::Copula> {
         self.copula.as_ref()
