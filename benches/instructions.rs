@@ -22,10 +22,10 @@ fn spec(name: &str) -> String {
     }
 }
 
-/// The counted work: the kernel over `runs` with their step bounds
+/// The counted work: the kernel over `runs` with their methods and step bounds
 /// `bounds`, 8 lanes at a time.
 #[inline(never)]
-fn workload(runs: &mut [PreparedRun], bounds: &[f64], num: &Numerics) -> usize {
+fn workload(runs: &mut [PreparedRun], bounds: &[cfp_mc::integrate::lanes::StepMethod], num: &Numerics) -> usize {
     runs.chunks_mut(8)
         .zip(bounds.chunks(8))
         .map(|(chunk, b)| common::simulate_chunk_bounded::<8>(chunk, b, num).len())
@@ -40,7 +40,7 @@ fn main() {
         let study = parse_study(&spec(&name), &name).expect("valid spec");
         let sampler = Sampler::new(&study).expect("designed");
         let mut runs: Vec<PreparedRun> = (0..study.runs()).map(|i| sampler.prepare(i, true).expect("run")).collect();
-        let bounds = common::stable_steps(&runs);
+        let bounds = common::step_methods(&runs);
         let done = workload(&mut runs, &bounds, &study.numerics());
         println!("{name}: {done} runs × {} steps", study.steps());
     }

@@ -1,28 +1,38 @@
-//! Which embedded pair for an adaptive lane kernel (not built yet):
-//! work against accuracy on the scalar oracle, on runs of
+//! Which method for the adaptive lane kernel: work against accuracy on the
+//! scalar oracles (explicit pairs, `integrate/embedded.rs`; the
+//! Rosenbrock–W method, `integrate/rosenbrock.rs`), on runs of
 //! `specs/yield-physical.toml` and `specs/yield-baseline.toml` (continuous
-//! loop, tolerances, random waviness, bumps, no sensor noise), each
-//! against fixed-step RK4 at 2.5 ns. Prints, per method, right-hand-side
+//! loop, tolerances, random waviness, bumps, no sensor noise) at the
+//! shipped design (κ 3, λ = η = 150 kHz) and at the one `optimize`
+//! recommends (κ 10, λ = η = 30 kHz), each against fixed-step RK4 at 2.5 ns. Prints, per method, right-hand-side
 //! evaluations per simulated ms and the largest gap and voltage errors at
 //! 1 µs checkpoints, and the relative errors of the flying runs' row
 //! statistics (FHM rms, largest |FHM|, voltage rms and peak; the adaptive
 //! ones as time integrals over the solution, RK4's at its step starts).
-//! `cargo bench --bench pairs [runs] [duration_ms] [gap_atol_nm]`.
+//! `cargo bench --bench pairs [runs] [duration_ms] [gap_atol_nm]`;
+//! `PAIRS_EACH=1` also prints each run's statistics and relative errors.
 
 use cfp_mc::integrate::embedded::{self, Pair, Tolerances, BS32, DP54};
+use cfp_mc::integrate::rosenbrock::{self, LinearPart, ROS34PW2};
 use cfp_mc::integrate::{oracle, Numerics};
 use cfp_mc::study::{parse_study, PreparedRun, Sampler};
 
-/// The gap group's absolute tolerance (nm): the third argument, default 1e-3.
+/// The gap group's absolute tolerance (nm): the third argument, default
+/// the studies' 0.03.
 fn gap_atol_nm() -> f64 {
-    std::env::args().skip(1).filter(|a| !a.starts_with('-')).nth(2).and_then(|a| a.parse().ok()).unwrap_or(1e-3)
+    std::env::args().skip(1).filter(|a| !a.starts_with('-')).nth(2).and_then(|a| a.parse().ok()).unwrap_or(0.03)
 }
+
+/// The designs compared: the shipped one, and `optimize`'s answer.
+const DESIGNS: [(&str, &str); 2] =
+    [("κ 3, λ = η = 150 kHz", ""), ("κ 10, λ = η = 30 kHz", "observer_kappa = 10\nlambda_khz = 30\neta_khz = 30\n")];
 
 /// Checkpoint spacing (s).
 const EVERY: f64 = 1e-6;
 
-/// `name`'s spec with `runs` runs of `duration_ms`, statistics from 0.01 ms.
-fn spec(name: &str, runs: u64, duration_ms: f64) -> String {
+/// `name`'s spec with `runs` runs of `duration_ms`, statistics from 0.01
+/// ms, the `design` lines added to its `[controller]`.
+fn spec(name: &str, runs: u64, duration_ms: f64, design: &str) -> String {
     let text = std::fs::read_to_string(format!("{}/specs/{name}.toml", env!("CARGO_MANIFEST_DIR"))).expect("spec");
     let mut out = String::new();
     for line in text.lines() {
@@ -31,7 +41,12 @@ fn spec(name: &str, runs: u64, duration_ms: f64) -> String {
             "runs" => out.push_str(&format!("runs = {runs}\n")),
             "duration_ms" => out.push_str(&format!("duration_ms = {duration_ms}\n")),
             "settle_ms" => out.push_str("settle_ms = 0.01\n"),
-            "dt_ns" | "trace_runs" | "fade_in_ms" => {}
+            "dt_ns" | "trace_runs" | "fade_in_ms" | "integrator" => {}
+            "[controller]" => {
+                out.push_str(line);
+                out.push('\n');
+                out.push_str(design);
+            }
             _ => {
                 out.push_str(line);
                 out.push('\n');
@@ -93,7 +108,16 @@ fn rel_errors(got: [f64; 4], want: &cfp_mc::stats::RunStats) -> Vec<f64> {
     if want.contact_events > 0 {
         return Vec::new();
     }
-    got.iter().zip(stats_of(want)).map(|(g, w)| ((g - w) / w).abs()).collect()
+    let e: Vec<f64> = got.iter().zip(stats_of(want)).map(|(g, w)| ((g - w) / w).abs()).collect();
+    if std::env::var("PAIRS_EACH").is_ok() {
+        eprintln!(
+            "rel errors got {got:?} want {:?} v_mean {} [fhm_rms, fhm_max_abs, v_rms, v_peak]: {:?}",
+            stats_of(want),
+            want.v_mean_v,
+            e.iter().map(|v| format!("{v:.1e}")).collect::<Vec<_>>()
+        );
+    }
+    e
 }
 
 fn adaptive<const S: usize>(
@@ -127,12 +151,46 @@ fn adaptive<const S: usize>(
     }
 }
 
+fn rosenbrock(
+    rtol: f64,
+    runs: &[PreparedRun],
+    num: &Numerics,
+    refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
+) -> Row {
+    let tol = Tolerances::new(rtol, gap_atol_nm() * 1e-9);
+    let (mut evals, mut gap, mut volt, mut steps, mut rejected) = (0u64, 0.0f64, 0.0f64, 0u64, 0u64);
+    let mut errs = Vec::new();
+    for (run, (g, v, st)) in runs.iter().zip(refs) {
+        let linear = cfp_mc::integrate::margin(&run.model).linear.unwrap_or(LinearPart::NONE);
+        let start = num.start_of(&run.model);
+        let a = rosenbrock::simulate(&run.model, num, &start, &ROS34PW2, &linear, &tol, EVERY, 1e-6);
+        evals += a.rhs_evaluations;
+        steps += a.steps;
+        rejected += a.rejected;
+        gap = gap.max(worst(&a.gaps, g));
+        volt = volt.max(worst(&a.volts, v));
+        let s = a.stats;
+        errs.extend(rel_errors([s.fhm_rms_nm, s.fhm_max_abs_nm, s.v_rms_v, s.v_peak_v], st));
+    }
+    let ms = runs.len() as f64 * num.steps as f64 * num.dt * 1e3;
+    Row {
+        stats: median_max(errs),
+        method: format!("{} rtol {rtol:.0e}", ROS34PW2.name),
+        evals_per_ms: evals as f64 / ms,
+        gap_nm: gap * 1e9,
+        volt,
+        rejected: rejected as f64 / (steps + rejected).max(1) as f64,
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
     let runs: u64 = args.first().and_then(|a| a.parse().ok()).unwrap_or(8);
     let duration_ms: f64 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(0.2);
-    for name in ["yield-physical", "yield-baseline"] {
-        let study = parse_study(&spec(name, runs, duration_ms), name).expect("valid spec");
+    for (name, (design, lines)) in
+        ["yield-physical", "yield-baseline"].into_iter().flat_map(|n| DESIGNS.into_iter().map(move |d| (n, d)))
+    {
+        let study = parse_study(&spec(name, runs, duration_ms, lines), name).expect("valid spec");
         let sampler = Sampler::new(&study).expect("designed");
         let prepared: Vec<PreparedRun> = (0..runs)
             .map(|i| sampler.prepare(i, true).expect("run"))
@@ -164,12 +222,13 @@ fn main() {
             rejected: 0.0,
             stats: median_max(errs),
         });
-        for rtol in [1e-4, 1e-5, 1e-6, 1e-7] {
+        for rtol in [1e-5, 1e-6, 1e-7] {
             rows.push(adaptive(&BS32, rtol, &prepared, &num, &refs));
             rows.push(adaptive(&DP54, rtol, &prepared, &num, &refs));
+            rows.push(rosenbrock(rtol, &prepared, &num, &refs));
         }
         println!(
-            "\n{name}: {} runs × {duration_ms} ms against RK4 at 2.5 ns (gap atol {:e} nm)",
+            "\n{name} at {design}: {} runs × {duration_ms} ms against RK4 at 2.5 ns (gap atol {:e} nm)",
             prepared.len(),
             gap_atol_nm()
         );

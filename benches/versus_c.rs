@@ -28,7 +28,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use cfp_mc::integrate::lanes::{lanes_for, simulate_batch, Lane, LaneWidth};
+use cfp_mc::integrate::lanes::{lanes_for, simulate_batch, Lane, LaneWidth, StepMethod};
 use cfp_mc::integrate::{InitialState, NoTrace, Numerics};
 use cfp_mc::stats::RunStats;
 use cfp_mc::study::{parse_study, PreparedRun, Sampler};
@@ -144,7 +144,7 @@ fn run_c(exe: &Path, input: &Path, dir: &Path, threads: usize) -> (f64, Vec<[f64
 /// of `batch` runs at `width` lanes on `threads` threads: seconds and rows.
 fn run_engine(
     runs: &[PreparedRun],
-    starts: &[(InitialState, f64)],
+    starts: &[(InitialState, StepMethod)],
     num: &Numerics,
     width: LaneWidth,
     batch: usize,
@@ -160,11 +160,11 @@ fn run_engine(
                 let mut lanes: Vec<Lane> = chunk
                     .iter_mut()
                     .zip(starts)
-                    .map(|(r, (start, stable_step))| Lane {
+                    .map(|(r, (start, method))| Lane {
                         model: &r.model,
                         start: *start,
                         noise: &mut r.noise,
-                        stable_step: *stable_step,
+                        method: *method,
                     })
                     .collect();
                 simulate_batch(&mut lanes, width, num, &mut NoTrace)
@@ -178,7 +178,7 @@ fn run_engine(
 struct Case {
     name: &'static str,
     runs: Vec<PreparedRun>,
-    starts: Vec<(InitialState, f64)>,
+    starts: Vec<(InitialState, StepMethod)>,
     num: Numerics,
     /// The same runs on the adaptive integrator, if the case compares it.
     adaptive: Option<Numerics>,
@@ -194,7 +194,7 @@ impl Case {
             .iter()
             .map(|r| {
                 let m = cfp_mc::integrate::margin(&r.model);
-                (num.initial_state(&r.model, &m), m.stable_step)
+                (num.initial_state(&r.model, &m), StepMethod::of(&m))
             })
             .collect();
         let adaptive = adaptive.then(|| {

@@ -36,28 +36,29 @@ pub fn simulate_chunk<const W: usize>(
     cfp_mc::integrate::lanes::simulate_lanes::<W>(&mut lanes, num)
 }
 
-/// Each run's adaptive step bound ([`cfp_mc::integrate::Margin::stable_step`]),
-/// computed outside a timed or counted region, as the runner computes it
-/// with the margin every row reports.
-pub fn stable_steps(runs: &[cfp_mc::study::PreparedRun]) -> Vec<f64> {
-    runs.iter().map(|r| cfp_mc::integrate::margin(&r.model).stable_step).collect()
+/// Each run's adaptive method and step bound
+/// ([`cfp_mc::integrate::lanes::StepMethod::of`]), computed outside a timed
+/// or counted region, as the runner computes it with the margin every row
+/// reports.
+pub fn step_methods(runs: &[cfp_mc::study::PreparedRun]) -> Vec<cfp_mc::integrate::lanes::StepMethod> {
+    runs.iter().map(|r| cfp_mc::integrate::lanes::StepMethod::of(&cfp_mc::integrate::margin(&r.model))).collect()
 }
 
-/// [`simulate_chunk`] with the runs' step bounds given (`bounds`, one per
+/// [`simulate_chunk`] with the runs' methods given (`methods`, one per
 /// run of `chunk`), so that the kernel alone is measured.
 pub fn simulate_chunk_bounded<const W: usize>(
     chunk: &mut [cfp_mc::study::PreparedRun],
-    bounds: &[f64],
+    methods: &[cfp_mc::integrate::lanes::StepMethod],
     num: &cfp_mc::integrate::Numerics,
 ) -> Vec<cfp_mc::stats::RunStats> {
     let mut lanes: Vec<cfp_mc::integrate::lanes::Lane> = chunk
         .iter_mut()
-        .zip(bounds)
-        .map(|(r, &stable_step)| cfp_mc::integrate::lanes::Lane {
+        .zip(methods)
+        .map(|(r, &method)| cfp_mc::integrate::lanes::Lane {
             start: num.start_of(&r.model),
             model: &r.model,
             noise: &mut r.noise,
-            stable_step,
+            method,
         })
         .collect();
     cfp_mc::integrate::lanes::simulate_lanes::<W>(&mut lanes, num)

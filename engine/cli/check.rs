@@ -232,7 +232,9 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let mut warnings = warnings(&study);
     warnings.extend(settling_warning(&study)?);
     let estimate_s = rate.map(|r| run_seconds / r.run_s_per_s);
-    let nominal_step = margin(&model).stable_step;
+    let nominal = margin(&model);
+    let (nominal_step, method) = (nominal.stable_step, crate::integrate::lanes::StepMethod::of(&nominal));
+    let rosenbrock = method.linear().is_some();
     let params: Vec<(&str, &str, f64)> = ParamKey::ALL
         .iter()
         .filter(|p| !p.per_bump())
@@ -259,6 +261,8 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             "lane_steps": adaptive.is_none().then_some(lane_steps),
             "adaptive": adaptive.map(|t| json!({"rtol": t.rtol, "atol_nm": t.atol[4] * 1e9,
                 "nominal_stable_step_s": nominal_step,
+                "nominal_method": if rosenbrock { "rosenbrock_w" } else { "dormand_prince" },
+                "nominal_step_bound_s": method.bound(), "nominal_fidelity_step_s": nominal.fidelity_step,
                 "step_bound": {"by": bound.by, "observer_s": bound.observer, "plant_s": bound.plant},
                 "calibration": rate.map(|r| json!({"runs": r.runs, "steps_per_ms": r.steps_per_ms,
                     "rejected_per_ms": r.rejected_per_ms, "rhs_evaluations_per_ms": r.rhs_per_ms}))})),
@@ -412,11 +416,22 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
             stab.dt_max() / study.dt()
         ));
     } else {
+        let (taken, other) = if rosenbrock {
+            (
+                "the Rosenbrock–W method (ROS34PW2), its step bounded at",
+                "by its fidelity to the slow modes; Dormand–Prince's would be",
+            )
+        } else {
+            ("Dormand–Prince 5(4), its step bounded at", "by its stability; the Rosenbrock–W method's would be")
+        };
+        let (first, second) =
+            if rosenbrock { (method.bound(), nominal_step) } else { (nominal_step, nominal.fidelity_step) };
         o.push_str(&format!(
-            "adaptive    the nominal run's step is bounded at {} ns by {} (the pair's stability on the observer's poles \
-             alone: {} ns; on the plant's modes alone: {} ns); RK4's dt limit does not apply\n",
-            ns(nominal_step),
-            bound.by,
+            "adaptive    the nominal run takes {taken} {} ns {other} {} ns ({}; the pair's stability on the observer's \
+             poles alone: {} ns, on the plant's modes alone: {} ns); RK4's dt limit does not apply\n",
+            ns(first),
+            ns(second),
+            if rosenbrock { format!("Dormand–Prince is bound by {}", bound.by) } else { format!("bound by {}", bound.by) },
             ns(bound.observer),
             ns(bound.plant),
         ));

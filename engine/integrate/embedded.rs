@@ -120,6 +120,12 @@ pub const DP54: Pair<7> = Pair {
     fsal: true,
 };
 
+/// The voltage's absolute tolerance per metre of the gap's (V/m): 1 mV at
+/// the default 0.03 nm (**chosen** by measurement: at 10 mV the
+/// Rosenbrock–W runs' `v_rms_v` was off RK4 at 2.5 ns by up to 4 %, at
+/// 1 mV by 0.1 %; `benches/README.md`).
+pub const VOLTS_PER_GAP_TOLERANCE: f64 = 1e-3 / 0.03e-9;
+
 /// Absolute tolerances per state group (SI): body and tip displacements
 /// (m), their rates (m/s), pitch (rad) and its rate (rad/s), and the law's
 /// state; the observer copies the plant's. `rtol` applies to every state.
@@ -129,19 +135,24 @@ pub struct Tolerances {
     pub rtol: f64,
     /// Absolute tolerance of each of the [`STATES`] states.
     pub atol: [f64; STATES],
+    /// Absolute tolerance of the control voltage (V), which the
+    /// Rosenbrock–W method's error estimate also holds
+    /// ([`super::rosenbrock`]).
+    pub atol_v: f64,
 }
 
 impl Tolerances {
     /// `rtol` with the gap-group tolerance `gap_m` (m): displacements at
     /// `gap_m`, rates at `gap_m` per µs, pitch at `gap_m` per mm of lever,
-    /// the law's state (m·s) at `gap_m` × 1 µs.
+    /// the law's state (m·s) at `gap_m` × 1 µs, the voltage at
+    /// [`VOLTS_PER_GAP_TOLERANCE`] × `gap_m`.
     pub fn new(rtol: f64, gap_m: f64) -> Self {
         let plant = [gap_m, gap_m * 1e6, gap_m * 1e3, gap_m * 1e9, gap_m, gap_m * 1e6];
         let mut atol = [0.0; STATES];
         atol[..6].copy_from_slice(&plant);
         atol[6..12].copy_from_slice(&plant);
         atol[12] = gap_m * 1e-6;
-        Tolerances { rtol, atol }
+        Tolerances { rtol, atol, atol_v: gap_m * VOLTS_PER_GAP_TOLERANCE }
     }
 }
 
@@ -187,7 +198,7 @@ pub struct FlightStats {
 
 /// Time integrals of FHM and voltage and their squares, and the extremes.
 #[derive(Clone, Copy, Debug)]
-struct Integrals {
+pub(crate) struct Integrals {
     time: f64,
     d: f64,
     d2: f64,
@@ -199,12 +210,12 @@ struct Integrals {
 }
 
 impl Integrals {
-    fn new() -> Self {
+    pub(crate) fn new() -> Self {
         Integrals { time: 0.0, d: 0.0, d2: 0.0, v: 0.0, v2: 0.0, max_abs_d: 0.0, h_min: f64::INFINITY, v_peak: 0.0 }
     }
 
     /// The step from `(d0, v0)` to `(d1, v1)` (FHM in nm, V) of length `h` (s).
-    fn add(&mut self, h: f64, (d0, v0): (f64, f64), (d1, v1): (f64, f64), h_nm: f64) {
+    pub(crate) fn add(&mut self, h: f64, (d0, v0): (f64, f64), (d1, v1): (f64, f64), h_nm: f64) {
         let half = 0.5 * h;
         self.time += h;
         self.d += half * (d0 + d1);
@@ -217,12 +228,12 @@ impl Integrals {
     }
 
     /// A turning point of the gap inside a step: FHM `d` and gap `h_nm` (nm).
-    fn turn(&mut self, d: f64, h_nm: f64) {
+    pub(crate) fn turn(&mut self, d: f64, h_nm: f64) {
         self.max_abs_d = self.max_abs_d.max(d.abs());
         self.h_min = self.h_min.min(h_nm);
     }
 
-    fn finish(&self) -> FlightStats {
+    pub(crate) fn finish(&self) -> FlightStats {
         let t = self.time.max(f64::MIN_POSITIVE);
         let (md, mv) = (self.d / t, self.v / t);
         FlightStats {

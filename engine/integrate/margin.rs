@@ -24,6 +24,7 @@ use nalgebra::{DMatrix, DVector};
 
 use super::embedded::DP54;
 use super::rk4::rk4_combine;
+use super::rosenbrock::{LinearPart, ROS34PW2};
 use super::stability::{contact_eigenvalue, RK4_LIMIT};
 use super::system::{RunModel, STATES};
 use crate::control::{DigitalLoop, LoopState, MAX_DELAY};
@@ -50,12 +51,19 @@ pub struct Margin {
     /// every decaying mode of the linearisation (contact penalty off,
     /// [`super::embedded::Pair::stable_step`]); ∞ without an equilibrium.
     pub stable_step: f64,
+    /// The longest step (s) at which the Rosenbrock–W method keeps every
+    /// lightly damped mode's decay ([`super::rosenbrock::WMethod::fidelity_step`]);
+    /// 0 without an equilibrium.
+    pub fidelity_step: f64,
     /// Gap at the equilibrium (m); NaN when Newton found none.
     pub equilibrium_gap: f64,
     /// The equilibrium state (SI units; states the run does not move are
     /// 0), where a run that starts in steady flight starts; `None` when the
     /// run has no equilibrium it can hold.
     pub equilibrium: Option<[f64; STATES]>,
+    /// The linearisation itself, the adaptive method's linear part
+    /// ([`super::rosenbrock`]); `None` without an equilibrium.
+    pub linear: Option<LinearPart>,
 }
 
 impl Margin {
@@ -66,8 +74,10 @@ impl Margin {
         critical_zeta: f64::NAN,
         lambda_max: f64::NAN,
         stable_step: f64::INFINITY,
+        fidelity_step: 0.0,
         equilibrium_gap: f64::NAN,
         equilibrium: None,
+        linear: None,
     };
 
     /// Whether RK4 at step `dt` (s) is unstable for this run (docs/model.md §9).
@@ -125,6 +135,40 @@ fn jacobian_scaled(model: &RunModel, n: usize, xs: &[f64]) -> DMatrix<f64> {
         jac.set_column(j, &((fp - fm) / (2.0 * delta)));
     }
     jac
+}
+
+/// `∂f/∂d` (SI) at state `x` on the flat disk: each disk input
+/// ([`DiskInput`]'s fields: heights in m, rates in m/s) moved by ±1e-4 of
+/// 1 nm or 0.1 mm/s, by central differences.
+fn disk_jacobian(model: &RunModel, x: &[f64; STATES]) -> [[f64; 6]; STATES] {
+    let at = |j: usize, v: f64| {
+        let mut f = [0.0; 6];
+        f[j] = v;
+        let d = DiskInput { z_l: f[0], v_l: f[1], z_t: f[2], v_t: f[3], z_tip: f[4], v_tip: f[5] };
+        model.rhs(x, &d, 0.0).0
+    };
+    let columns: [[f64; STATES]; 6] = std::array::from_fn(|j| {
+        let delta = 1e-4 * if j % 2 == 0 { 1e-9 } else { 1e-4 };
+        let (p, m) = (at(j, delta), at(j, -delta));
+        std::array::from_fn(|i| (p[i] - m[i]) / (2.0 * delta))
+    });
+    std::array::from_fn(|i| std::array::from_fn(|j| columns[j][i]))
+}
+
+/// `∂V/∂x` (V per SI unit of each state) of the unclipped control voltage
+/// at state `x` on the flat disk, by central differences (±1e-4 of each
+/// state's scale); zero for the states beyond the first `n`.
+fn volt_gradient(model: &RunModel, n: usize, x: &[f64; STATES]) -> [f64; STATES] {
+    let mut out = [0.0; STATES];
+    for (j, o) in out.iter_mut().enumerate().take(n) {
+        let delta = 1e-4 * model.state_scale(j);
+        let (mut p, mut m) = (*x, *x);
+        p[j] += delta;
+        m[j] -= delta;
+        let flat = DiskInput::default();
+        *o = (model.rhs(&p, &flat, 0.0).1.v - model.rhs(&m, &flat, 0.0).1.v) / (2.0 * delta);
+    }
+    out
 }
 
 /// The equilibrium of `model` (scaled units) by Newton from `start`, if it
@@ -293,7 +337,14 @@ pub fn margin(model: &RunModel) -> Margin {
         critical_zeta: -re / re.hypot(im),
         lambda_max: fastest.max(cr.hypot(ci)),
         stable_step: DP54.stable_step(&modes),
+        fidelity_step: ROS34PW2.fidelity_step(&modes),
         equilibrium_gap: gap,
         equilibrium: Some(x),
+        linear: Some(LinearPart {
+            jac: std::array::from_fn(|i| std::array::from_fn(|j| if i < n && j < n { jac[(i, j)] } else { 0.0 })),
+            scale: std::array::from_fn(|i| if i < n { free.state_scale(i) } else { 1.0 }),
+            disk: disk_jacobian(&free, &x),
+            volt: volt_gradient(&free, n, &x),
+        }),
     }
 }

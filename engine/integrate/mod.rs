@@ -1,7 +1,9 @@
 //! Time integration (docs/model.md §9): the 12-state plant + observer system, classical
-//! RK4 at fixed `dt` in structure-of-arrays lanes (the one production path,
-//! for rows and traces alike), how a run starts (docs/model.md §14), the dt check, and
-//! the scalar oracle the lane kernel is tested against.
+//! RK4 at fixed `dt` and the adaptive methods (Dormand–Prince 5(4), the
+//! Rosenbrock–W method ROS34PW2) in structure-of-arrays lanes (the one
+//! production path, for rows and traces alike), how a run starts
+//! (docs/model.md §14), the dt check, and the scalar oracles the lane kernel
+//! is tested against.
 
 pub mod embedded;
 pub mod isa;
@@ -10,6 +12,7 @@ pub mod margin;
 pub mod noise;
 pub mod oracle;
 pub mod rk4;
+pub mod rosenbrock;
 pub mod stability;
 pub mod start;
 pub mod system;

@@ -28,16 +28,8 @@ pub fn simulate_runs<O: StepObserver>(
     let dt = num.fixed_step().unwrap_or(0.0);
     let margins: Vec<_> = runs.iter().map(|r| margin(&r.model)).collect();
     let stability: Vec<_> = margins.iter().map(|m| m.stability(dt, num.start)).collect();
-    let mut lanes: Vec<Lane> = runs
-        .iter_mut()
-        .zip(&margins)
-        .map(|(r, m)| Lane {
-            start: num.initial_state(&r.model, m),
-            model: &r.model,
-            noise: &mut r.noise,
-            stable_step: m.stable_step,
-        })
-        .collect();
+    let mut lanes: Vec<Lane> =
+        runs.iter_mut().zip(&margins).map(|(r, m)| Lane::with_margin(&r.model, &mut r.noise, num, m)).collect();
     // The lanes of a kernel batch share their sampled loop (a sample instant
     // is one step for all): runs of sweep points with other loops go in
     // batches of their own. Lanes stay in order.

@@ -1,14 +1,17 @@
-//! `integrator = "adaptive"`: Dormand–Prince 5(4) in the lane kernel, each
-//! lane on its own step. Its rows are the same at every lane width and
-//! kernel level; its statistics follow fixed-step RK4 at 2.5 ns and the
-//! scalar adaptive oracle; a trace is its row's run; and what it cannot
-//! run is refused by name.
+//! `integrator = "adaptive"`: each lane on its own step, by Dormand–Prince
+//! 5(4) or the Rosenbrock–W method ROS34PW2, whichever the run's modes let
+//! step longer. Its rows are the same at every lane width and kernel level;
+//! its statistics follow fixed-step RK4 at 2.5 ns and the scalar oracle of
+//! the run's method; a trace is its row's run; and what it cannot run is
+//! refused by name.
 
 use std::sync::atomic::AtomicU64;
 
 use cfp_mc::integrate::embedded::{self, DP54};
 use cfp_mc::integrate::isa::Isa;
+use cfp_mc::integrate::lanes::StepMethod;
 use cfp_mc::integrate::lanes::{simulate_lanes_at, Lane, LaneWidth};
+use cfp_mc::integrate::rosenbrock::{self, ROS34PW2};
 use cfp_mc::integrate::system::Integrator;
 use cfp_mc::integrate::NoTrace;
 use cfp_mc::runner::{simulate_ids, trace_run};
@@ -32,9 +35,15 @@ fn spec(integrator: &str) -> String {
 
 const ADAPTIVE: &str = "integrator = \"adaptive\"";
 
+/// For both methods: Dormand–Prince (κ 3) and the Rosenbrock–W method (κ 10).
 #[test]
 fn rows_do_not_depend_on_the_lane_width_or_the_kernel_level() {
-    let study = crate::common::study(&spec(ADAPTIVE));
+    rows_are_the_runs_own(&spec(ADAPTIVE));
+    rows_are_the_runs_own(&fast(ADAPTIVE));
+}
+
+fn rows_are_the_runs_own(text: &str) {
+    let study = crate::common::study(text);
     assert!(matches!(study.numerics().integrator, Integrator::Adaptive(_)));
     let sampler = Sampler::new(&study).unwrap();
     let ids: Vec<u64> = (0..study.total_runs()).collect();
@@ -71,10 +80,26 @@ fn rows_do_not_depend_on_the_lane_width_or_the_kernel_level() {
     );
 }
 
+/// The spec at the design `optimize` recommends (κ 10, λ = η = 30 kHz),
+/// whose observer holds the explicit pair's step below 30 ns.
+fn fast(integrator: &str) -> String {
+    spec(integrator).replace("v_max_v = 40.0", "v_max_v = 40.0\nobserver_kappa = 10\nlambda_khz = 30\neta_khz = 30")
+}
+
 #[test]
 fn statistics_follow_rk4_at_2_5_ns_and_the_adaptive_oracle() {
-    let fine = crate::common::study(&spec("dt_ns = 2.5"));
-    let adaptive = crate::common::study(&spec(ADAPTIVE));
+    let mut rosenbrock_runs = 0;
+    for design in [spec as fn(&str) -> String, fast] {
+        rosenbrock_runs += follow_rk4_and_the_oracle(&design("dt_ns = 2.5"), &design(ADAPTIVE));
+    }
+    assert!(rosenbrock_runs >= 6, "the κ 10 runs take the Rosenbrock–W method: {rosenbrock_runs}");
+}
+
+/// The adaptive rows of `adaptive` against `fine`'s (RK4) and the scalar
+/// oracle of each run's method; how many runs took the Rosenbrock–W method.
+fn follow_rk4_and_the_oracle(fine: &str, adaptive: &str) -> usize {
+    let fine = crate::common::study(fine);
+    let adaptive = crate::common::study(adaptive);
     let ids: Vec<u64> = (0..adaptive.total_runs()).collect();
     let run = |st| {
         let sampler = Sampler::new(st).unwrap();
@@ -84,7 +109,7 @@ fn statistics_follow_rk4_at_2_5_ns_and_the_adaptive_oracle() {
     let sampler = Sampler::new(&adaptive).unwrap();
     let num = adaptive.numerics();
     let Integrator::Adaptive(tol) = num.integrator else { unreachable!() };
-    let mut flying = 0;
+    let (mut flying, mut rosenbrock_runs) = (0, 0);
     for (w, g) in want.iter().zip(&got) {
         let id = g.id.run_id;
         assert_eq!(g.stats.status, w.stats.status, "run {id}");
@@ -92,15 +117,21 @@ fn statistics_follow_rk4_at_2_5_ns_and_the_adaptive_oracle() {
             continue;
         }
         flying += 1;
-        let oracle = embedded::simulate(
-            &sampler.prepare(id, true).unwrap().model,
-            &num,
-            &num.start_of(&sampler.prepare(id, true).unwrap().model),
-            &DP54,
-            &tol,
-            num.end(),
-            1e-6,
-        );
+        let model = sampler.prepare(id, true).unwrap().model;
+        let start = num.start_of(&model);
+        let (oracle, loose) = match StepMethod::of(&cfp_mc::integrate::margin(&model)) {
+            StepMethod::Explicit { .. } => {
+                (embedded::simulate(&model, &num, &start, &DP54, &tol, num.end(), 1e-6), 1.0)
+            }
+            StepMethod::RosenbrockW { bound, linear } => {
+                rosenbrock_runs += 1;
+                let run =
+                    rosenbrock::simulate(&model, &num, &start, &ROS34PW2, &linear, &tol, num.end(), bound.min(1e-6));
+                // Order 3: three times the pair's bounds (on 1,000
+                // yield-physical runs its p99 was 2.4e-3, v_rms_v).
+                (run, 3.0)
+            }
+        };
         let rms = w.stats.fhm_rms_nm;
         // Time integrals within 1e-3 (of the FHM's rms for its mean, near 0);
         // extremes, taken at the step ends, within 5e-3.
@@ -111,12 +142,41 @@ fn statistics_follow_rk4_at_2_5_ns_and_the_adaptive_oracle() {
             ("fhm_max_abs_nm", g.stats.fhm_max_abs_nm, w.stats.fhm_max_abs_nm, oracle.stats.fhm_max_abs_nm, 5e-3),
             ("v_peak_v", g.stats.v_peak_v, w.stats.v_peak_v, oracle.stats.v_peak_v, 5e-3),
         ] {
-            let scale = if what == "fhm_mean_nm" { rms } else { r.abs() };
+            let scale = loose * if what == "fhm_mean_nm" { rms } else { r.abs() };
             assert!((g - r).abs() <= rel * scale, "run {id} {what}: adaptive {g}, RK4 at 2.5 ns {r}");
             assert!((g - o).abs() <= rel * scale, "run {id} {what}: lanes {g}, scalar oracle {o}");
         }
     }
     assert!(flying >= 6, "the test means something: {flying} flying runs");
+    rosenbrock_runs
+}
+
+/// Each run takes the method that steps it cheaper: on the corrected
+/// physics (1 % structural damping) at κ 10 the Rosenbrock–W method, whose
+/// step no observer pole bounds; at the shipped κ 3 (the pair stable to 94
+/// ns) Dormand–Prince; on the paper's physics, whose closed loop has a
+/// mode of 0.2 % damping near 330 kHz, Dormand–Prince at κ 10 too.
+#[test]
+fn each_run_takes_the_method_its_modes_let_step_longer() {
+    let methods = |text: &str| -> Vec<StepMethod> {
+        let study = crate::common::study(text);
+        let sampler = Sampler::new(&study).unwrap();
+        (0..study.total_runs())
+            .map(|id| StepMethod::of(&cfp_mc::integrate::margin(&sampler.prepare(id, true).unwrap().model)))
+            .collect()
+    };
+    let is_w = |m: &StepMethod| matches!(m, StepMethod::RosenbrockW { .. });
+    let ms = methods(&fast(ADAPTIVE));
+    assert!(ms.iter().all(is_w), "{ms:?}");
+    // The bound is the slow modes' fidelity, well beyond the pair's stability.
+    assert!(ms.iter().all(|m| m.bound() > 1.5e-7), "{:?}", ms.iter().map(|m| m.bound()).collect::<Vec<_>>());
+    assert!(methods(&spec(ADAPTIVE)).iter().all(|m| !is_w(m)));
+    let paper = |text: String| {
+        text.replace("physics = \"corrected\"\n", "")
+            .replace("[cantilever]\nzeta_c = 0.01\n[slider]\nzeta_t = 0.01\n", "")
+    };
+    let ms = methods(&paper(fast(ADAPTIVE)));
+    assert!(ms.iter().all(|m| !is_w(m)), "{ms:?}");
 }
 
 #[test]
@@ -133,9 +193,11 @@ fn a_trace_is_its_rows_run() {
     assert!((t[t.len() - 1] - 250.0).abs() < 1e-9, "ends at 0.25 ms: {}", t[t.len() - 1]);
     // Far fewer than RK4's 25,000 steps of 10 ns.
     assert!(t.len() < 10_000, "{} steps", t.len());
-    // No step is longer than the pair is stable at on the run's modes.
-    let bound = cfp_mc::integrate::margin(&sampler.prepare(3, true).unwrap().model).stable_step;
-    assert!(bound > 5e-8 && bound < 2e-7, "stable step {bound:e} s");
+    // No step is longer than the run's method's bound (the Rosenbrock–W
+    // method's fidelity to the run's slow modes, beyond the pair's stability).
+    let margin = cfp_mc::integrate::margin(&sampler.prepare(3, true).unwrap().model);
+    let bound = StepMethod::of(&margin).bound();
+    assert!(bound >= margin.stable_step && bound < 5e-7, "step bound {bound:e} s, stable {:e} s", margin.stable_step);
     let longest = t.windows(2).map(|w| (w[1] - w[0]) * 1e-6).fold(0.0, f64::max);
     assert!(longest <= bound * (1.0 + 1e-9), "a step of {longest:e} s against {bound:e} s");
 }
@@ -197,7 +259,10 @@ fn each_row_says_what_it_cost() {
     let (adaptive, _) = rows(&spec(ADAPTIVE));
     for r in &adaptive {
         let s = &r.stats;
-        assert_eq!(s.rhs_evaluations, 1 + 6 * (s.steps + s.rejected_steps), "run {}", r.id.run_id);
+        // Dormand–Prince evaluates 6 times per attempt, ROS34PW2 4 times.
+        let per = (s.rhs_evaluations - 1) / (s.steps + s.rejected_steps);
+        assert!(per == 6 || per == 4, "run {}: {per}", r.id.run_id);
+        assert_eq!(s.rhs_evaluations, 1 + per * (s.steps + s.rejected_steps), "run {}", r.id.run_id);
         // Under a quarter of RK4's 4 evaluations per 10 ns step.
         assert!(s.steps > 100 && s.rhs_evaluations < steps, "run {}: {s:?}", r.id.run_id);
     }

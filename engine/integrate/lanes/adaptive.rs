@@ -1,5 +1,7 @@
-//! The adaptive method of the lane kernel (docs/model.md §9): Dormand–Prince
-//! 5(4) ([`DP54`]) with every lane on its own time `t` and step `h`.
+//! The adaptive driver of the lane kernel (docs/model.md §9): every lane on
+//! its own time `t` and step `h`, stepped by one of two methods
+//! ([`Method`]), chosen per run ([`super::StepMethod::of`]): Dormand–Prince
+//! 5(4) (`dp54.rs`) or the Rosenbrock–W method ROS34PW2 (`rosenbrock.rs`).
 //!
 //! Each attempt advances every running lane by its own step; whether a lane
 //! accepts is a mask, so the stages run over all lanes without branches.
@@ -8,6 +10,7 @@
 //! bounded by
 //! - the error estimate, normed by `atol + rtol |x|` per state (PI control,
 //!   Hairer & Wanner, *Solving ODEs II*, §IV.2);
+//! - the method's bound for the run's modes ([`super::StepMethod::bound`]);
 //! - the tones: at most [`MAX_ANGLE`](super::clock::MAX_ANGLE) of phase of the fastest one;
 //! - the bumps: [`STEPS_PER_SIGMA`](super::clock::STEPS_PER_SIGMA) steps per width σ while one is in
 //!   reach of a pad;
@@ -21,7 +24,7 @@
 //! ([`hermite_turns`]); a trace receives every accepted step's end
 //! (numbered by the lane's accepted steps).
 
-use super::clock::{hermite, Basis, DiskClock, EXACT_EVERY};
+use super::clock::{DiskClock, EXACT_EVERY};
 use super::level::Level;
 use super::observe::{self, trace_row};
 use super::params::Params;
@@ -29,7 +32,7 @@ use super::state::{sound, Aligned, AuxSoa, LaneMask, State};
 use super::step::DiskSoa;
 use super::step_control::{control, LN_ERR_FLOOR};
 use super::Lane;
-use crate::integrate::embedded::{Tolerances, DP54};
+use crate::integrate::embedded::Tolerances;
 use crate::integrate::start::fade_series;
 use crate::integrate::system::{Numerics, STATES};
 use crate::integrate::trace::StepObserver;
@@ -40,11 +43,6 @@ use crate::stats::{RunStats, Sample};
 
 /// The longest step (s).
 pub const MAX_STEP: f64 = 1e-6;
-
-/// The fraction of its stable step ([`Lane::stable_step`]) a lane's step
-/// keeps to: at the stability boundary of its fastest mode the error
-/// estimate, not accuracy, would set the step, and rejections follow.
-const STABLE_FRACTION: f64 = 1.0;
 
 /// The first step of every lane (s): the controller grows it by up to
 /// [`GROW`](super::step_control::GROW) per accepted step.
@@ -60,35 +58,64 @@ const SMALLEST_STEP: f64 = 1e-13;
 /// the cheaper method. A run that needs more stops with status `step_limit`.
 const MAX_ATTEMPTS_PER_S: f64 = 1e10;
 
-/// Stages of the pair.
-const S: usize = 7;
+/// An adaptive method of the lane kernel: its own buffers beside the
+/// batch's [`AdaptiveLanes`], and one attempt of every lane.
+pub(super) trait Method<const W: usize> {
+    /// Right-hand-side evaluations per attempt (with the new state's own,
+    /// which starts the next step).
+    const EVALUATIONS: u64;
+    /// The order `q` of the error estimate's step controller.
+    const ORDER: f64;
 
-/// Every state and side output of an adaptive batch. The state at the
-/// step starts and an attempt's new state take turns in `xs` (`cur` and
-/// `1 - cur`), and so do their derivatives in `k0s` (the pair is FSAL), so
-/// that accepting a step flips `cur` instead of copying.
-struct DpLanes<const W: usize> {
-    xs: Aligned<[State<W>; 2]>,
-    k0s: Aligned<[State<W>; 2]>,
-    cur: usize,
-    /// The derivatives of stages 1–5.
-    k: Aligned<[State<W>; S - 2]>,
-    stage: Aligned<State<W>>,
-    /// The error estimate's sum over stages 0–5, `h Σ e_j k_j`.
-    err: Aligned<State<W>>,
-    aux: AuxSoa<W>,
-    d: DiskSoa<W>,
-    disk: DiskClock<W>,
-    /// Each lane's time and proposed step (s), and the log of its last
-    /// accepted error (at least [`LN_ERR_FLOOR`]).
-    t: [f64; W],
-    h: [f64; W],
-    ln_err_prev: [f64; W],
-    /// The interpolation basis at each stage's node (inner stages only).
-    basis: [Basis; S],
+    /// The method's buffers for a batch.
+    fn new() -> Self;
+
+    /// Lane `l` runs `lane` from now on.
+    fn set_lane(&mut self, l: usize, lane: &Lane<'_>);
+
+    /// The steps this attempt takes, from the controller's `hs` (s), before
+    /// they land on the settling time or the end (the Rosenbrock–W method
+    /// takes the rung of its ladder at or below each).
+    fn quantise(&mut self, hs: &mut [f64; W]);
+
+    /// One attempt of every lane from `(t, x, f(x))` with steps `hs` (s),
+    /// `land` non-NaN where a lane's step lands: the new state in
+    /// `xs[1 - cur]`, its derivative in `k0s[1 - cur]` and its side outputs
+    /// in `aux`; returns each lane's squared error sum (over the states,
+    /// normed by `tol`) and `bad` (NaN for a non-finite new state: `x · 0`
+    /// is NaN exactly for ±∞ and NaN).
+    #[allow(clippy::too_many_arguments)]
+    fn attempt<Lv: Level>(
+        &mut self,
+        lv: Lv,
+        par: &Params<W>,
+        num: &Numerics,
+        al: &mut AdaptiveLanes<W>,
+        hs: &[f64; W],
+        land: &[f64; W],
+        tol: &Tolerances,
+    ) -> ([f64; W], [f64; W]);
 }
 
-impl<const W: usize> DpLanes<W> {
+/// Every state and side output of an adaptive batch that both methods
+/// share. The state at the step starts and an attempt's new state take
+/// turns in `xs` (`cur` and `1 - cur`), and so do their derivatives in
+/// `k0s`, so that accepting a step flips `cur` instead of copying.
+pub(super) struct AdaptiveLanes<const W: usize> {
+    pub xs: Aligned<[State<W>; 2]>,
+    pub k0s: Aligned<[State<W>; 2]>,
+    pub cur: usize,
+    pub aux: AuxSoa<W>,
+    pub d: DiskSoa<W>,
+    pub disk: DiskClock<W>,
+    /// Each lane's time and proposed step (s), and the log of its last
+    /// accepted error (at least [`LN_ERR_FLOOR`]).
+    pub t: [f64; W],
+    h: [f64; W],
+    ln_err_prev: [f64; W],
+}
+
+impl<const W: usize> AdaptiveLanes<W> {
     /// The lanes' states at their step starts.
     #[inline(always)]
     fn x(&self) -> &State<W> {
@@ -99,7 +126,7 @@ impl<const W: usize> DpLanes<W> {
 /// The disk in `d` weighted by the fade-in at each lane's `t + δ`
 /// ([`fade_series`], over all lanes at once).
 #[inline(always)]
-fn fade_in<const W: usize>(d: &mut DiskSoa<W>, num: &Numerics, t: &[f64; W], delta: &[f64; W]) {
+pub(super) fn fade_in<const W: usize>(d: &mut DiskSoa<W>, num: &Numerics, t: &[f64; W], delta: &[f64; W]) {
     if (0..W).fold(false, |any, l| any | num.fading(t[l] + delta[l])) {
         let inv = 1.0 / num.fade_in;
         let r: [f64; W] = std::array::from_fn(|l| {
@@ -125,41 +152,40 @@ fn sample<const W: usize>(par: &Params<W>, l: usize, x: &State<W>, aux: &AuxSoa<
     observe::sample::<W, false>(par, l, x, aux, &[0.0; W])
 }
 
-/// Run `lanes` (any number) with the adaptive method under `tol` to the end
-/// of `num`, `W` at a time: a lane whose run ends takes the next run
-/// (refill), so that no lane idles while runs wait. `observer` sees every
-/// accepted step's end, by the run's index in `lanes`; statistics in the
-/// order of `lanes`. A run's row depends on that run only (each lane keeps
+/// Run the lanes `picks` of `lanes` (any number) with method `M` under
+/// `tol` to the end of `num`, `W` at a time: a lane whose run ends takes
+/// the next run (refill), so that no lane idles while runs wait. `observer`
+/// sees every accepted step's end, by the run's index in `lanes`;
+/// statistics in the order of `picks`. A run's row depends on that run only (each lane keeps
 /// its own time, step, counters and exact-phasor instants), not on the
 /// lane or batch it ran in. The loop must be continuous and noiseless
 /// (validated: `[study] integrator`).
 #[inline(always)]
-pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
+pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level, M: Method<W>>(
     lv: Lv,
-    lanes: &mut [Lane<'_>],
+    lanes: &[Lane<'_>],
+    picks: &[usize],
     num: &Numerics,
     tol: &Tolerances,
     observer: &mut O,
 ) -> Vec<RunStats> {
-    let n = lanes.len();
-    let mut par = Params::<W>::refilled(lanes);
+    let n = picks.len();
+    let mine: Vec<&Lane<'_>> = picks.iter().map(|&j| &lanes[j]).collect();
+    let mut par = Params::<W>::refilled(&mine);
     debug_assert!(par.digital_loop.is_none(), "the adaptive kernel runs the continuous loop");
-    let tones = lanes.iter().map(|l| l.model.disk.tones.len()).max().unwrap_or(0);
-    let bumps = lanes.iter().any(|l| !l.model.disk.bumps.is_empty());
-    let mut dp = DpLanes {
+    let tones = mine.iter().map(|l| l.model.disk.tones.len()).max().unwrap_or(0);
+    let bumps = mine.iter().any(|l| !l.model.disk.bumps.is_empty());
+    let mut method = M::new();
+    let mut dp = AdaptiveLanes {
         xs: Aligned([[[0.0; W]; STATES]; 2]),
         k0s: Aligned([[[0.0; W]; STATES]; 2]),
         cur: 0,
-        k: Aligned([[[0.0; W]; STATES]; S - 2]),
-        stage: Aligned([[0.0; W]; STATES]),
-        err: Aligned([[0.0; W]; STATES]),
         aux: AuxSoa::zeroed(),
         d: DiskInput::zeroed(),
         disk: DiskClock::new(tones, bumps, MAX_STEP),
         t: [0.0; W],
         h: [FIRST_STEP; W],
         ln_err_prev: [LN_ERR_FLOOR; W],
-        basis: DP54.c.map(hermite),
     };
     let (t_end, settle) = (num.end(), num.settle_time());
     let work_bound = (t_end * MAX_ATTEMPTS_PER_S).max(1e4);
@@ -168,7 +194,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     let mut results: Vec<Option<RunStats>> = vec![None; n];
     // Padding lanes (fewer runs than lanes) hold the last run, never active.
     for l in 0..W {
-        load(l, l.min(n - 1), lanes, &mut par, &mut dp, &mut slots);
+        load(l, l.min(n - 1), &mine, picks, &mut par, &mut dp, &mut method, &mut slots);
     }
     prime(lv, &[true; W], num, &par, &mut dp);
     let mut next = n.min(W);
@@ -192,6 +218,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
         let mut hs: [f64; W] =
             std::array::from_fn(|l| dp.h[l].min(MAX_STEP).min(dp.disk.tone_step[l]).min(slots.cap[l]));
         dp.disk.prepare(&dp.t, &mut hs);
+        method.quantise(&mut hs);
         let mut land = [f64::NAN; W];
         for l in 0..W {
             let target = if dp.t[l] < settle { settle } else { t_end };
@@ -199,28 +226,15 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
                 hs[l] = target - dp.t[l];
                 land[l] = target;
             }
-            // Padding and finished lanes take a harmless step that is never accepted.
+            // Padding and finished lanes take a harmless step that is never
+            // accepted, and land nowhere.
             if !running[l] {
                 hs[l] = FIRST_STEP;
+                land[l] = f64::NAN;
             }
         }
-        attempt_step(lv, &par, num, &mut dp, &hs);
-        // The error of each lane, normed per state: the last stage's term
-        // added to the sum of the others; a non-finite new state makes
-        // `bad` NaN (`x · 0` is NaN exactly for ±∞ and NaN).
-        let mut err2 = [0.0; W];
-        let mut bad = [0.0; W];
-        let (x, xn, kn) = (&dp.xs.0[dp.cur], &dp.xs.0[1 - dp.cur], &dp.k0s.0[1 - dp.cur]);
-        let coef: [f64; W] = std::array::from_fn(|l| hs[l] * DP54.e[S - 1]);
-        for i in 0..STATES {
-            for l in 0..W {
-                let e = coef[l].mul_add(kn[i][l], dp.err.0[i][l]);
-                let sc = tol.atol[i] + tol.rtol * x[i][l].abs().max(xn[i][l].abs());
-                err2[l] += (e / sc) * (e / sc);
-                bad[l] += xn[i][l] * 0.0;
-            }
-        }
-        let take = control(&mut dp.h, &mut dp.ln_err_prev, &hs, &land, &running, &err2, &bad);
+        let (err2, bad) = method.attempt(lv, &par, num, &mut dp, &hs, &land, tol);
+        let take = control(M::ORDER, &mut dp.h, &mut dp.ln_err_prev, &hs, &land, &running, &err2, &bad);
         for l in 0..W {
             if running[l] & (take[l] == 0) {
                 slots.rejected[l] += 1;
@@ -288,10 +302,10 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             if !ended {
                 continue;
             }
-            results[slots.run[l]] = Some(slots.finish(l, &par, &mask));
+            results[slots.slot[l]] = Some(slots.finish(l, &par, &mask, M::EVALUATIONS));
             slots.live[l] = false;
             if next < n {
-                load(l, next, lanes, &mut par, &mut dp, &mut slots);
+                load(l, next, &mine, picks, &mut par, &mut dp, &mut method, &mut slots);
                 fresh[l] = true;
                 next += 1;
             }
@@ -307,7 +321,7 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     }
     for l in 0..W {
         if slots.live[l] {
-            results[slots.run[l]] = Some(slots.finish(l, &par, &mask));
+            results[slots.slot[l]] = Some(slots.finish(l, &par, &mask, M::EVALUATIONS));
         }
     }
     results.into_iter().map(|r| r.expect("every run ran")).collect()
@@ -315,9 +329,10 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level>(
 
 /// What each lane keeps of the run it holds besides the state.
 struct Slots<const W: usize> {
-    /// The run's index in the batch's lanes, and whether it still runs or
-    /// awaits its row.
+    /// The run's index in the batch's lanes (for the observer) and in the
+    /// picks (for its row), and whether it still runs or awaits its row.
     run: [usize; W],
+    slot: [usize; W],
     live: [bool; W],
     /// Attempts since the last exact phasors, accepted steps (a trace
     /// numbers its rows by them), rejected attempts.
@@ -326,7 +341,7 @@ struct Slots<const W: usize> {
     rejected: [u64; W],
     /// The run was stopped at the work bound ([`SMALLEST_STEP`], [`MAX_ATTEMPTS_PER_S`]).
     limited: [bool; W],
-    /// The run's step bound ([`STABLE_FRACTION`] of its stable step, s).
+    /// The run's step bound for its method ([`super::StepMethod::bound`], s).
     cap: [f64; W],
     /// The gap (m) and its rate (m/s) at the last step end.
     gap: [f64; W],
@@ -338,6 +353,7 @@ impl<const W: usize> Slots<W> {
     fn new() -> Self {
         Slots {
             run: [0; W],
+            slot: [0; W],
             live: [false; W],
             attempts: [0; W],
             accepted: [0; W],
@@ -351,29 +367,33 @@ impl<const W: usize> Slots<W> {
     }
 
     /// The row of lane `l`'s run.
-    fn finish(&self, l: usize, par: &Params<W>, mask: &LaneMask<W>) -> RunStats {
+    fn finish(&self, l: usize, par: &Params<W>, mask: &LaneMask<W>, evaluations: u64) -> RunStats {
         let at = (!mask.stopped_at[l].is_nan()).then_some(mask.stopped_at[l]);
         self.stats[l]
             .finish(par.fh0_design[l], par.closed[l], at)
-            .with_adaptive_steps(self.accepted[l], self.rejected[l], S as u64)
+            .with_adaptive_steps(self.accepted[l], self.rejected[l], evaluations + 1)
             .with_step_limit(self.limited[l])
     }
 }
 
-/// Lane `l` takes run `j` of `lanes` at its time 0: its problem, disk and
-/// state; [`prime`] then gives its phasors, first derivative and side
-/// outputs.
+/// Lane `l` takes run `j` of `mine` (`picks[j]` of the batch) at its time
+/// 0: its problem, disk and state; [`prime`] then gives its phasors, first
+/// derivative and side outputs.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn load<const W: usize>(
+fn load<const W: usize, M: Method<W>>(
     l: usize,
     j: usize,
-    lanes: &[Lane<'_>],
+    mine: &[&Lane<'_>],
+    picks: &[usize],
     par: &mut Params<W>,
-    dp: &mut DpLanes<W>,
+    dp: &mut AdaptiveLanes<W>,
+    method: &mut M,
     slots: &mut Slots<W>,
 ) {
-    let lane = &lanes[j];
+    let lane = mine[j];
     par.set_lane(l, lane);
+    method.set_lane(l, lane);
     dp.t[l] = 0.0;
     dp.h[l] = FIRST_STEP;
     dp.ln_err_prev[l] = LN_ERR_FLOOR;
@@ -381,12 +401,13 @@ fn load<const W: usize>(
     for i in 0..STATES {
         dp.xs.0[dp.cur][i][l] = lane.start.x[i];
     }
-    slots.run[l] = j;
+    slots.run[l] = picks[j];
+    slots.slot[l] = j;
     slots.attempts[l] = 0;
     slots.accepted[l] = 0;
     slots.rejected[l] = 0;
     slots.limited[l] = false;
-    slots.cap[l] = STABLE_FRACTION * lane.stable_step;
+    slots.cap[l] = lane.method.bound();
     slots.stats[l] = FlightAccumulator::default();
 }
 
@@ -395,7 +416,13 @@ fn load<const W: usize>(
 /// lane, kept for `fresh`; the other lanes' side outputs and disk input are
 /// not read again before the next attempt writes them).
 #[inline(always)]
-fn prime<const W: usize, Lv: Level>(lv: Lv, fresh: &[bool; W], num: &Numerics, par: &Params<W>, dp: &mut DpLanes<W>) {
+fn prime<const W: usize, Lv: Level>(
+    lv: Lv,
+    fresh: &[bool; W],
+    num: &Numerics,
+    par: &Params<W>,
+    dp: &mut AdaptiveLanes<W>,
+) {
     dp.disk.exact(&dp.t, fresh);
     let zero = [0.0; W];
     dp.disk.at_start(&mut dp.d);
@@ -418,7 +445,7 @@ fn start<const W: usize, O: StepObserver>(
     l: usize,
     settle: f64,
     par: &Params<W>,
-    dp: &mut DpLanes<W>,
+    dp: &mut AdaptiveLanes<W>,
     slots: &mut Slots<W>,
     mask: &mut LaneMask<W>,
     observer: &mut O,
@@ -436,123 +463,5 @@ fn start<const W: usize, O: StepObserver>(
         mask.stopped_at[l] = 0.0;
     } else if O::ACTIVE {
         observer.observe(slots.run[l], 0, &trace_row(par, l, 0.0, dp.x(), &dp.aux, &dp.d));
-    }
-}
-
-/// Stages 1–6 of one attempt from every lane's `(t, x, k₀)` with steps
-/// `hs`: the last stage's state (the new solution) is left in
-/// `xs[1 - cur]`, its derivative in `k0s[1 - cur]`, its side outputs in
-/// `aux`, and the error estimate's sum over the other stages in `err`.
-#[inline(always)]
-fn attempt_step<const W: usize, Lv: Level>(
-    lv: Lv,
-    par: &Params<W>,
-    num: &Numerics,
-    dp: &mut DpLanes<W>,
-    hs: &[f64; W],
-) {
-    let zero = [0.0; W];
-    // The step's end first: the stages inside interpolate towards it.
-    let mut end = dp.d;
-    dp.disk.at_end(&dp.t, hs, &mut end);
-    fade_in(&mut end, num, &dp.t, hs);
-    let (c, n) = (dp.cur, 1 - dp.cur);
-    for s in 1..S - 1 {
-        {
-            let (x, k0, k, stage) = (&dp.xs.0[c], &dp.k0s.0[c], &dp.k.0, &mut dp.stage.0);
-            match s {
-                1 => combine::<W, 1>(x, k0, k, DP54.a[1], hs, stage),
-                2 => combine::<W, 2>(x, k0, k, DP54.a[2], hs, stage),
-                3 => combine::<W, 3>(x, k0, k, DP54.a[3], hs, stage),
-                4 => combine::<W, 4>(x, k0, k, DP54.a[4], hs, stage),
-                _ => combine::<W, 5>(x, k0, k, DP54.a[5], hs, stage),
-            }
-        }
-        // The stages inside the step between its ends; the last two at the
-        // end (c = 1).
-        if s < S - 2 {
-            let delta: [f64; W] = std::array::from_fn(|l| DP54.c[s] * hs[l]);
-            dp.disk.between(&dp.basis[s], &mut dp.d);
-            fade_in(&mut dp.d, num, &dp.t, &delta);
-        } else {
-            dp.d = end;
-        }
-        par.rhs(lv, &dp.stage.0, &dp.d, &zero, &mut dp.k.0[s - 1], &mut dp.aux);
-    }
-    {
-        let [x0, x1] = &mut dp.xs.0;
-        let (x, xn) = if c == 0 { (&*x0, x1) } else { (&*x1, x0) };
-        last_combine(x, &dp.k0s.0[c], &dp.k.0, hs, xn, &mut dp.err.0);
-    }
-    let [k00, k01] = &mut dp.k0s.0;
-    let kn = if n == 0 { k00 } else { k01 };
-    par.rhs(lv, &dp.xs.0[n], &dp.d, &zero, kn, &mut dp.aux);
-}
-
-/// Stage derivative `j` of an attempt: `k₀` or stage `j`'s.
-#[inline(always)]
-fn stage_k<'a, const W: usize>(k0: &'a State<W>, k: &'a [State<W>; S - 2], j: usize) -> &'a State<W> {
-    if j == 0 {
-        k0
-    } else {
-        &k[j - 1]
-    }
-}
-
-/// `out = x + h Σ_{j<J} a_j k_j` per lane, in one pass over the state
-/// (each stage derivative read once; the pair's zero coefficients skipped).
-#[inline(always)]
-fn combine<const W: usize, const J: usize>(
-    x: &State<W>,
-    k0: &State<W>,
-    k: &[State<W>; S - 2],
-    a: [f64; S],
-    hs: &[f64; W],
-    out: &mut State<W>,
-) {
-    let coef: [[f64; W]; J] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * a[j]));
-    for i in 0..STATES {
-        for l in 0..W {
-            let mut v = x[i][l];
-            for j in 0..J {
-                if a[j] != 0.0 {
-                    v = coef[j][l].mul_add(stage_k(k0, k, j)[i][l], v);
-                }
-            }
-            out[i][l] = v;
-        }
-    }
-}
-
-/// The last stage's state `out = x + h Σ_{j<6} b_j k_j` and, in the same
-/// pass, the error estimate's sum over those stages `err = h Σ_{j<6} e_j k_j`
-/// (the last stage's term is added once its derivative is known).
-#[inline(always)]
-fn last_combine<const W: usize>(
-    x: &State<W>,
-    k0: &State<W>,
-    k: &[State<W>; S - 2],
-    hs: &[f64; W],
-    out: &mut State<W>,
-    err: &mut State<W>,
-) {
-    let (a, e) = (DP54.a[S - 1], DP54.e);
-    let coef: [[f64; W]; S - 1] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * a[j]));
-    let ecoef: [[f64; W]; S - 1] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * e[j]));
-    for i in 0..STATES {
-        for l in 0..W {
-            let (mut v, mut r) = (x[i][l], 0.0);
-            for j in 0..S - 1 {
-                let kj = stage_k(k0, k, j)[i][l];
-                if a[j] != 0.0 {
-                    v = coef[j][l].mul_add(kj, v);
-                }
-                if e[j] != 0.0 {
-                    r = ecoef[j][l].mul_add(kj, r);
-                }
-            }
-            out[i][l] = v;
-            err[i][l] = r;
-        }
     }
 }

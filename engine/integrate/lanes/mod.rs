@@ -9,9 +9,11 @@
 //! - `params.rs`: the batch's problem, transposed, and its right-hand side;
 //! - `state.rs`: the state in lanes and which lanes still run (`LaneMask`);
 //! - `step.rs`: one RK4 step of every lane;
-//! - `adaptive.rs`: the adaptive method (Dormand–Prince 5(4)), each lane on
-//!   its own step, and its driver; `clock.rs`: the disk at each lane's own
-//!   time;
+//! - `adaptive.rs`: the adaptive driver, each lane on its own step, with
+//!   one of two methods per run ([`StepMethod`]): `dp54.rs` (Dormand–Prince
+//!   5(4)) and `rosenbrock.rs` (the Rosenbrock–W method ROS34PW2), and
+//!   `step_control.rs`, their step controller; `clock.rs`: the disk at each
+//!   lane's own time;
 //! - `observe.rs`: the statistics and the trace rows at each step start;
 //! - `level.rs`: the kernel level as a type, the one dispatch (and the only
 //!   `unsafe`);
@@ -39,15 +41,19 @@
 mod adaptive;
 mod clock;
 mod disk;
+mod dp54;
 mod level;
 mod observe;
 mod params;
+mod rosenbrock;
 mod state;
 mod step;
 mod step_control;
 
 use super::isa::Isa;
+use super::margin::Margin;
 use super::noise::SensorNoise;
+use super::rosenbrock::LinearPart;
 use super::start::InitialState;
 use super::system::{Integrator, Numerics, RunModel};
 use super::trace::{NoTrace, StepObserver};
@@ -150,6 +156,73 @@ pub fn simulate_batch<O: StepObserver>(
 /// Half steps between exact re-evaluations of the disk phasors.
 pub const RENORM_HALF_STEPS: u64 = 1024;
 
+/// How an adaptive lane steps (docs/model.md §9), chosen per run from its
+/// linearisation ([`StepMethod::of`]).
+// The linear part (2 KB) is held by value: one per run, built outside the
+// step, copied into the kernel's buffers once; a box would be an
+// allocation per run for nothing.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum StepMethod {
+    /// Dormand–Prince 5(4), its step at most `bound` (s): the pair's stable
+    /// step on the run's modes ([`Margin::stable_step`]).
+    Explicit {
+        /// The step bound (s).
+        bound: f64,
+    },
+    /// The Rosenbrock–W method ROS34PW2 on the run's linear part, its step
+    /// at most `bound` (s): the step at which it keeps every lightly damped
+    /// mode's decay ([`Margin::fidelity_step`]).
+    RosenbrockW {
+        /// The step bound (s).
+        bound: f64,
+        /// The run's linearisation.
+        linear: LinearPart,
+    },
+}
+
+/// The pair's stable step below which a run takes the Rosenbrock–W method
+/// (s; **chosen** by measurement, `benches/README.md`): an attempt of it
+/// costs about 1.6 of the pair's in the kernel, and its mean step on the
+/// corrected physics was 122–126 ns (the bumps, the tones and its error
+/// estimate bind before its fidelity bound), so it pays where the pair's
+/// mean step is below about 80 ns: at κ 10 (the pair stable to 28 ns) and
+/// not at the shipped κ 3 (94 ns, a mean step of 87 ns).
+pub const ROSENBROCK_BELOW: f64 = 6e-8;
+
+impl StepMethod {
+    /// The method for the run of margin `m`: the Rosenbrock–W method where
+    /// the explicit pair's stability (the observer's poles, the
+    /// cantilever's mode) holds its step below [`ROSENBROCK_BELOW`] and the
+    /// Rosenbrock–W method's fidelity to the run's slow modes allows a
+    /// longer one (the corrected physics at κ 10; never the paper's, whose
+    /// closed loop has a mode of 0.2 % damping); Dormand–Prince otherwise,
+    /// and without a linearisation.
+    pub fn of(m: &Margin) -> Self {
+        match m.linear {
+            Some(linear) if m.stable_step < ROSENBROCK_BELOW && m.fidelity_step > m.stable_step => {
+                StepMethod::RosenbrockW { bound: m.fidelity_step, linear }
+            }
+            _ => StepMethod::Explicit { bound: m.stable_step },
+        }
+    }
+
+    /// The step bound (s).
+    pub fn bound(&self) -> f64 {
+        match self {
+            StepMethod::Explicit { bound } | StepMethod::RosenbrockW { bound, .. } => *bound,
+        }
+    }
+
+    /// The linear part of a Rosenbrock–W lane.
+    pub fn linear(&self) -> Option<&LinearPart> {
+        match self {
+            StepMethod::Explicit { .. } => None,
+            StepMethod::RosenbrockW { linear, .. } => Some(linear),
+        }
+    }
+}
+
 /// One lane's inputs: its dynamics, where it starts and its noise stream.
 pub struct Lane<'a> {
     /// The run's dynamics.
@@ -158,9 +231,8 @@ pub struct Lane<'a> {
     pub start: InitialState,
     /// The run's sensor noise.
     pub noise: &'a mut SensorNoise,
-    /// The longest step (s) the adaptive integrator's pair is stable at for
-    /// this run's linearised modes ([`crate::integrate::Margin::stable_step`]).
-    pub stable_step: f64,
+    /// How the adaptive integrator steps this run (unused at fixed steps).
+    pub method: StepMethod,
 }
 
 impl<'a> Lane<'a> {
@@ -168,10 +240,16 @@ impl<'a> Lane<'a> {
     /// ([`Numerics::start_of`]).
     pub fn new(model: &'a RunModel, noise: &'a mut SensorNoise, num: &Numerics) -> Self {
         if num.fixed_step().is_some() {
-            return Lane { start: num.start_of(model), model, noise, stable_step: f64::INFINITY };
+            let method = StepMethod::Explicit { bound: f64::INFINITY };
+            return Lane { start: num.start_of(model), model, noise, method };
         }
         let m = crate::integrate::margin(model);
-        Lane { start: num.initial_state(model, &m), model, noise, stable_step: m.stable_step }
+        Lane::with_margin(model, noise, num, &m)
+    }
+
+    /// [`Self::new`] with the run's margin `m` already computed.
+    pub fn with_margin(model: &'a RunModel, noise: &'a mut SensorNoise, num: &Numerics, m: &Margin) -> Self {
+        Lane { start: num.initial_state(model, m), model, noise, method: StepMethod::of(m) }
     }
 }
 
@@ -220,7 +298,24 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
     let n = lanes.len();
     if let Integrator::Adaptive(tol) = num.integrator {
         assert!(n > 0, "at least one lane");
-        return adaptive::kernel::<W, O, Lv>(lv, lanes, num, &tol, observer);
+        // Each method runs its own lanes (a batch's stages are one method's);
+        // the rows go back in the lanes' order.
+        let (row, dp): (Vec<usize>, Vec<usize>) =
+            (0..n).partition(|&i| matches!(lanes[i].method, StepMethod::RosenbrockW { .. }));
+        let mut out: Vec<Option<RunStats>> = vec![None; n];
+        if !dp.is_empty() {
+            let stats = adaptive::kernel::<W, O, Lv, dp54::Dp54<W>>(lv, lanes, &dp, num, &tol, observer);
+            for (i, s) in dp.into_iter().zip(stats) {
+                out[i] = Some(s);
+            }
+        }
+        if !row.is_empty() {
+            let stats = adaptive::kernel::<W, O, Lv, rosenbrock::RosenbrockW<W>>(lv, lanes, &row, num, &tol, observer);
+            for (i, s) in row.into_iter().zip(stats) {
+                out[i] = Some(s);
+            }
+        }
+        return out.into_iter().map(|s| s.expect("every lane ran")).collect();
     }
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let mut par = Params::<W>::new(lanes);

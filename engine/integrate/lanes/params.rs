@@ -95,15 +95,7 @@ impl<const W: usize> Params<W> {
     #[inline(always)]
     pub fn new(lanes: &[Lane<'_>]) -> Self {
         let models = padded::<W>(lanes);
-        let mut par = Params {
-            plant: Plant::zeroed(),
-            ctrl: Controller::zeroed(),
-            closed: [false; W],
-            fh0_design: [0.0; W],
-            copy: RhsCopy::of(&models),
-            digital_loop: models[0].digital_loop,
-            held: LoopState::zeroed(),
-        };
+        let mut par = Self::unset(&models);
         assert!(
             models.iter().all(|m| m.digital_loop == par.digital_loop),
             "the lanes of a batch share their [loop] (a sample boundary is one step for all)"
@@ -114,14 +106,31 @@ impl<const W: usize> Params<W> {
         par
     }
 
-    /// [`Self::new`] for the first `W` of `lanes`, with the copy of the
-    /// right-hand side chosen for all of them: the batch's lanes are
-    /// refilled from the rest ([`Self::set_lane`]).
-    pub fn refilled(lanes: &[Lane<'_>]) -> Self {
-        let mut par = Self::new(&lanes[..lanes.len().min(W)]);
+    /// The problem of the first `W` of `lanes` (padded with the last), with
+    /// the copy of the right-hand side chosen for all of them: the batch's
+    /// lanes are refilled from the rest ([`Self::set_lane`]). The adaptive
+    /// kernel's batches (the continuous loop only).
+    pub fn refilled(lanes: &[&Lane<'_>]) -> Self {
         let models: Vec<&RunModel> = lanes.iter().map(|l| l.model).collect();
-        par.copy = RhsCopy::of(&models);
+        let mut par = Self::unset(&models);
+        for l in 0..W {
+            par.set_lane(l, lanes[l.min(lanes.len() - 1)]);
+        }
         par
+    }
+
+    /// A batch of `models` with the copy of the right-hand side chosen for
+    /// them and their first's loop, before any lane is set.
+    fn unset(models: &[&RunModel]) -> Self {
+        Params {
+            plant: Plant::zeroed(),
+            ctrl: Controller::zeroed(),
+            closed: [false; W],
+            fh0_design: [0.0; W],
+            copy: RhsCopy::of(models),
+            digital_loop: models[0].digital_loop,
+            held: LoopState::zeroed(),
+        }
     }
 
     /// Lane `l` runs `lane` from now on.

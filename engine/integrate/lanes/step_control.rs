@@ -2,7 +2,6 @@
 //! every lane's step at once, branch-free (Hairer & Wanner, *Solving ODEs
 //! II*, §IV.2), with the rough `ln` and `exp` it needs per lane and attempt.
 
-use crate::integrate::embedded::DP54;
 use crate::integrate::system::STATES;
 
 /// Largest and smallest step ratio per attempt, and the safety factor.
@@ -17,12 +16,14 @@ pub(super) const LN_ERR_FLOOR: f64 = -9.210_340_371_976_182;
 /// The step controller of every lane at once, branch-free: whether each
 /// running lane accepts (all bits set) and its next step in `h`, from the
 /// squared error sums `err2` (over [`STATES`]) and `bad` (NaN for a
-/// non-finite new state). PI control, `err^(-0.7/q) prev^(0.4/q)` with the
+/// non-finite new state). PI control for a method of order `q`, `err^(-0.7/q) prev^(0.4/q)` with the
 /// safety factor, clamped to [`SHRINK`], [`GROW`]; a lane that lands keeps
 /// its proposed step; a rejected one shrinks (at least to `SHRINK` for a
 /// non-finite state).
 #[inline(always)]
+#[allow(clippy::too_many_arguments)]
 pub(super) fn control<const W: usize>(
+    q: f64,
     h: &mut [f64; W],
     ln_err_prev: &mut [f64; W],
     hs: &[f64; W],
@@ -31,7 +32,6 @@ pub(super) fn control<const W: usize>(
     err2: &[f64; W],
     bad: &[f64; W],
 ) -> [u64; W] {
-    let q = DP54.order as f64;
     let mut take = [0u64; W];
     for l in 0..W {
         let err = (err2[l] * (1.0 / STATES as f64)).sqrt();

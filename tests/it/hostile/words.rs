@@ -25,6 +25,8 @@ fn check_speaks_of_the_adaptive_integrator() {
     assert!(text.contains("adaptive at rtol 1e-6 and atol 0.03 nm"), "{text}");
     assert!(text.contains("steps per run") && text.contains("measured on 20 runs"), "{text}");
     assert!(!text.contains("RK4         dt") && !text.contains("lane-steps in all"), "{text}");
+    // The method the nominal run takes is named, with both methods' bounds.
+    assert!(text.contains("the nominal run takes") && text.contains("ns by its"), "{text}");
     let o = cfp(&d, &["run", "a.toml", "--out", "st", "--quiet"]);
     assert!(o.status.success(), "{}", err(&o));
 }
