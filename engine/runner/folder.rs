@@ -296,11 +296,16 @@ pub fn force_clear(
         // The report of the study replaced would sit beside the new data.
         crate::output::folder::OwnedFiles::clear(&folder.report_dir());
     }
-    remove_temporaries(folder);
+    // A shard's temporaries beside it may be another shard's, being written.
+    if own.is_none() {
+        remove_temporaries(folder);
+    }
     Ok(())
 }
 
-/// Remove the temporary files a killed writer left in the folder.
+/// Remove the temporary files a killed writer left in the folder (only by a
+/// run that has the folder to itself: a shard's neighbours write theirs
+/// there too).
 pub fn remove_temporaries(folder: &StudyFolder) {
     if let Ok(entries) = std::fs::read_dir(folder.root()) {
         for e in entries.flatten() {

@@ -59,7 +59,8 @@ impl Debris {
     }
 
     /// Remove what the refused run created (folders only while empty; a
-    /// lock file only while no other process holds it).
+    /// lock file only while no other process holds it); a refused shard
+    /// removes only its own lock file.
     fn sweep(&self, folder: &StudyFolder, opts: &RunOptions) {
         let remove_unheld = |p: &std::path::Path| {
             if std::fs::File::open(p).is_ok_and(|f| f.try_lock().is_ok()) {
@@ -70,6 +71,13 @@ impl Debris {
             if let Some(p) = Self::shard_lock(folder, opts) {
                 remove_unheld(&p);
             }
+        }
+        if opts.shard.is_some() {
+            // The folder, its lock, `parts/` and `shards/` are the shards'
+            // together: a shard beside this one may be about to write into
+            // them (a refused shard took `parts/` from under one that was
+            // about to write its first part).
+            return;
         }
         if !self.shards {
             let _ = std::fs::remove_dir(folder.shards_dir());
@@ -153,7 +161,11 @@ fn open_checked(
         let own: Option<Vec<String>> = plan.shard.map(|_| plan.owned().iter().map(|p| p.file_name()).collect());
         folder::force_clear(folder, &found, own.as_deref())?;
     }
-    folder::remove_temporaries(folder);
+    // A shard shares the folder with shards that may be writing: their
+    // temporaries are not debris (removing one failed that shard's part).
+    if plan.shard.is_none() {
+        folder::remove_temporaries(folder);
+    }
     let names: Vec<String> = plan.all().map(|p| p.file_name()).collect();
     let stray = folder::stray_parts(folder, &names);
     if !stray.is_empty() {
