@@ -1,7 +1,10 @@
 //! The instruction-count workload of the single-thread kernel (issue 16):
 //! 16 runs of each target scenario (paper and yield, as in `kernel.rs`),
 //! two batches of 8 lanes, 1,250 steps each, on the calling thread; and the
-//! yield scenario over 50 µs with `integrator = "adaptive"` (`adaptive`).
+//! yield scenario over 50 µs with `integrator = "adaptive"` (`adaptive`,
+//! Dormand–Prince); and the corrected physics at κ 10 over 50 µs, whose runs
+//! take the Rosenbrock–W method (`rosenbrock`: 8 runs, from rest, four of
+//! them into contact, whose penalty no linearisation holds).
 //!
 //! `.ci/instructions` runs it under valgrind's callgrind, counting only
 //! inside [`workload`], and fails on more than 5 % above the stored
@@ -18,6 +21,7 @@ fn spec(name: &str) -> String {
     match name {
         "paper" => common::paper_spec(16),
         "adaptive" => common::yield_spec(16, 0.05).replace("integrator = \"rk4\"", "integrator = \"adaptive\""),
+        "rosenbrock" => common::fast_observer_spec(8, 0.05),
         _ => common::yield_spec(16, 0.0125),
     }
 }
@@ -33,7 +37,7 @@ fn workload(runs: &mut [PreparedRun], bounds: &[cfp_mc::integrate::lanes::StepMe
 }
 
 fn main() {
-    const SCENARIOS: [&str; 3] = ["paper", "yield", "adaptive"];
+    const SCENARIOS: [&str; 4] = ["paper", "yield", "adaptive", "rosenbrock"];
     let asked: Vec<String> = std::env::args().skip(1).filter(|a| SCENARIOS.contains(&a.as_str())).collect();
     let names = if asked.is_empty() { SCENARIOS.map(String::from).to_vec() } else { asked };
     for name in names {

@@ -25,6 +25,19 @@ pub fn yield_spec(runs: u64, duration_ms: f64) -> String {
         .replace("trace_runs = [0]", "trace_runs = []")
 }
 
+/// [`yield_spec`]'s settings on `specs/yield-physical.toml` (the corrected
+/// physics) at the design `optimize` recommends (κ 10, λ = η = 30 kHz),
+/// adaptive: its runs take the Rosenbrock–W method.
+pub fn fast_observer_spec(runs: u64, duration_ms: f64) -> String {
+    std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/specs/yield-physical.toml"))
+        .expect("specs/yield-physical.toml")
+        .replace("runs = 10000", &format!("runs = {runs}"))
+        .replace("duration_ms = 1.0", &format!("duration_ms = {duration_ms}"))
+        .replace("settle_ms = 0.2", "settle_ms = 0.01\nstart = \"rest\"\nfade_in_ms = 0.0\nintegrator = \"adaptive\"")
+        .replace("v_max_v = 40.0", "v_max_v = 40.0\nobserver_kappa = 10\nlambda_khz = 30\neta_khz = 30")
+        .replace("trace_runs = [0]", "trace_runs = []")
+}
+
 /// The lane kernel over one chunk of at most `W` prepared runs (their noise
 /// streams advance): the rows, in run order.
 pub fn simulate_chunk<const W: usize>(

@@ -7,7 +7,7 @@
 //! normed by `atol + rtol |x|` per state.
 
 use super::start::InitialState;
-use super::system::{Numerics, RunModel, STATES};
+use super::system::{Aux, Numerics, RunModel, STATES};
 use crate::stats::flight::hermite_turns;
 
 /// An explicit embedded pair with `S` stages: `a` lower triangular, `b` the
@@ -198,7 +198,7 @@ pub struct FlightStats {
 
 /// Time integrals of FHM and voltage and their squares, and the extremes.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Integrals {
+struct Integrals {
     time: f64,
     d: f64,
     d2: f64,
@@ -210,12 +210,12 @@ pub(crate) struct Integrals {
 }
 
 impl Integrals {
-    pub(crate) fn new() -> Self {
+    fn new() -> Self {
         Integrals { time: 0.0, d: 0.0, d2: 0.0, v: 0.0, v2: 0.0, max_abs_d: 0.0, h_min: f64::INFINITY, v_peak: 0.0 }
     }
 
     /// The step from `(d0, v0)` to `(d1, v1)` (FHM in nm, V) of length `h` (s).
-    pub(crate) fn add(&mut self, h: f64, (d0, v0): (f64, f64), (d1, v1): (f64, f64), h_nm: f64) {
+    fn add(&mut self, h: f64, (d0, v0): (f64, f64), (d1, v1): (f64, f64), h_nm: f64) {
         let half = 0.5 * h;
         self.time += h;
         self.d += half * (d0 + d1);
@@ -228,12 +228,12 @@ impl Integrals {
     }
 
     /// A turning point of the gap inside a step: FHM `d` and gap `h_nm` (nm).
-    pub(crate) fn turn(&mut self, d: f64, h_nm: f64) {
+    fn turn(&mut self, d: f64, h_nm: f64) {
         self.max_abs_d = self.max_abs_d.max(d.abs());
         self.h_min = self.h_min.min(h_nm);
     }
 
-    pub(crate) fn finish(&self) -> FlightStats {
+    fn finish(&self) -> FlightStats {
         let t = self.time.max(f64::MIN_POSITIVE);
         let (md, mv) = (self.d / t, self.v / t);
         FlightStats {
@@ -245,6 +245,85 @@ impl Integrals {
             v_rms_v: (self.v2 / t - mv * mv).max(0.0).sqrt(),
             v_peak_v: self.v_peak,
         }
+    }
+}
+
+/// What an adaptive oracle records over its accepted steps: the run's
+/// statistics after the settling time (time integrals, the gap's turning
+/// points inside each counted step, as the lanes take them) and the gap
+/// and voltage at every checkpoint `k · every` (s). One record for both
+/// oracles ([`simulate`] and [`super::rosenbrock::simulate`]).
+pub(crate) struct Recorder {
+    settle: f64,
+    fh0_design: f64,
+    every: f64,
+    next_check: f64,
+    /// FHM (nm) and voltage (V) at the last step end.
+    at: (f64, f64),
+    /// The gap (m) and its rate (m/s) at the last step end.
+    gap: (f64, f64),
+    integrals: Integrals,
+}
+
+impl Recorder {
+    /// The record of `model` under `num` from state `x` with side outputs `aux` at `t = 0`.
+    pub(crate) fn new(model: &RunModel, num: &Numerics, x: &[f64; STATES], aux: &Aux, every: f64) -> Self {
+        Recorder {
+            settle: num.settle_time(),
+            fh0_design: model.fh0_design,
+            every,
+            next_check: every,
+            at: ((aux.h - model.fh0_design) * 1e9, aux.v),
+            gap: (aux.h, x[5] - num.disk_at(model, 0.0).v_tip),
+            integrals: Integrals::new(),
+        }
+    }
+
+    /// The next checkpoint (s).
+    pub(crate) fn next_check(&self) -> f64 {
+        self.next_check
+    }
+
+    /// An accepted step of `step` (s) from `t0` to `t` (s), to state `x`
+    /// with side outputs `a`, landing on `target` (s) if `lands`.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn accept(
+        &mut self,
+        run: &mut AdaptiveRun,
+        (model, num): (&RunModel, &Numerics),
+        (t0, t, step): (f64, f64, f64),
+        x: &[f64; STATES],
+        a: &Aux,
+        lands: bool,
+        target: f64,
+    ) {
+        let fhm_nm = |h: f64| (h - self.fh0_design) * 1e9;
+        // A step across `settle` counts its part after it.
+        let next = (fhm_nm(a.h), a.v);
+        if t > self.settle {
+            self.integrals.add(t - t0.max(self.settle), self.at, next, a.h * 1e9);
+        }
+        let rate = x[5] - num.disk_at(model, t).v_tip;
+        if t0 >= self.settle {
+            for y in hermite_turns(self.gap.0, a.h, step * self.gap.1, step * rate) {
+                if !y.is_nan() {
+                    self.integrals.turn(fhm_nm(y), y * 1e9);
+                }
+            }
+        }
+        self.gap = (a.h, rate);
+        self.at = next;
+        run.steps += 1;
+        if lands && target == self.next_check {
+            run.gaps.push(a.h);
+            run.volts.push(a.v);
+            self.next_check += self.every;
+        }
+    }
+
+    /// The statistics of the run.
+    pub(crate) fn finish(&self) -> FlightStats {
+        self.integrals.finish()
     }
 }
 
@@ -287,19 +366,13 @@ pub fn simulate<const S: usize>(
         diverged: false,
         stats: FlightStats::default(),
     };
-    let settle = num.settle_step as f64 * num.dt;
-    let fhm_nm = |h: f64| (h - model.fh0_design) * 1e9;
-    let mut at = (fhm_nm(aux.h), aux.v);
-    // The gap (m) and its rate (m/s) at the last step end.
-    let mut gap = (aux.h, x[5] - num.disk_at(model, 0.0).v_tip);
-    let mut integrals = Integrals::new();
+    let mut rec = Recorder::new(model, num, &x, &aux, every);
     let mut k = [[0.0; STATES]; S];
     k[0] = k0;
-    let mut next_check = every;
     let mut err_prev = 1e-4f64;
     let q = (pair.order - 1) as f64 + 1.0;
     while t < t_end * (1.0 - 1e-12) {
-        let target = next_check.min(t_end);
+        let target = rec.next_check().min(t_end);
         let lands = t + h >= target * (1.0 - 1e-12);
         let step = if lands { target - t } else { h };
         for s in 1..S {
@@ -347,36 +420,15 @@ pub fn simulate<const S: usize>(
                 run.rhs_evaluations += 1;
                 a
             };
-            // A step across `settle` counts its part after it.
-            let next = (fhm_nm(a.h), a.v);
-            if t > settle {
-                integrals.add(t - t0.max(settle), at, next, a.h * 1e9);
-            }
-            // The gap's turning points inside a counted step (as the lanes).
-            let rate = x[5] - num.disk_at(model, t).v_tip;
-            if t0 >= settle {
-                for y in hermite_turns(gap.0, a.h, step * gap.1, step * rate) {
-                    if !y.is_nan() {
-                        integrals.turn(fhm_nm(y), y * 1e9);
-                    }
-                }
-            }
-            gap = (a.h, rate);
-            at = next;
-            run.steps += 1;
+            rec.accept(&mut run, (model, num), (t0, t, step), &x, &a, lands, target);
             err_prev = err.max(1e-4);
-            if lands && target == next_check {
-                run.gaps.push(a.h);
-                run.volts.push(a.v);
-                next_check += every;
-            }
             h = if lands { h.max(step) } else { step * ratio }.min(h_max);
         } else {
             run.rejected += 1;
             h = (step * ratio.min(1.0)).min(h_max);
         }
     }
-    run.stats = integrals.finish();
+    run.stats = rec.finish();
     run
 }
 

@@ -32,11 +32,10 @@
 // Matrix loops index several arrays by the same row and column.
 #![allow(clippy::needless_range_loop)]
 
-use super::embedded::{AdaptiveRun, FlightStats, Integrals, Tolerances};
+use super::embedded::{AdaptiveRun, FlightStats, Recorder, Tolerances};
 use super::start::InitialState;
 use super::system::{Numerics, RunModel, STATES};
 use crate::model::plant::DiskInput;
-use crate::stats::flight::hermite_turns;
 
 /// A Rosenbrock–W method with `S` stages as published: `X_i = x₀ + Σ_{j<i}
 /// α_ij k_j`, `(I - γhJ) k_i = h f(t + α_i h, X_i) + hJ Σ_{j<i} γ_ij k_j`,
@@ -363,17 +362,12 @@ pub fn simulate<const S: usize>(
         diverged: false,
         stats: FlightStats::default(),
     };
-    let settle = num.settle_time();
-    let fhm_nm = |h: f64| (h - model.fh0_design) * 1e9;
-    let mut at = (fhm_nm(aux.h), aux.v);
-    let mut gap = (aux.h, x[5] - num.disk_at(model, 0.0).v_tip);
-    let mut integrals = Integrals::new();
-    let mut next_check = every;
+    let mut rec = Recorder::new(model, num, &x, &aux, every);
     let mut err_prev = 1e-4f64;
     let q = tm.error_order;
     let mut matrices: Vec<Option<StageMatrix>> = vec![None; LAST_RUNG + 1];
     while t < t_end * (1.0 - 1e-12) {
-        let target = next_check.min(t_end);
+        let target = rec.next_check().min(t_end);
         // The step is the rung at or below the controller's, unless it lands.
         let k = rung(h);
         let lands = t + rung_step(k) >= target * (1.0 - 1e-12);
@@ -425,34 +419,15 @@ pub fn simulate<const S: usize>(
             let (k_end, a) = f(t, &x);
             k0 = k_end;
             run.rhs_evaluations += 1;
-            let next = (fhm_nm(a.h), a.v);
-            if t > settle {
-                integrals.add(t - t0.max(settle), at, next, a.h * 1e9);
-            }
-            let rate = x[5] - num.disk_at(model, t).v_tip;
-            if t0 >= settle {
-                for y in hermite_turns(gap.0, a.h, step * gap.1, step * rate) {
-                    if !y.is_nan() {
-                        integrals.turn(fhm_nm(y), y * 1e9);
-                    }
-                }
-            }
-            gap = (a.h, rate);
-            at = next;
-            run.steps += 1;
+            rec.accept(&mut run, (model, num), (t0, t, step), &x, &a, lands, target);
             err_prev = err.max(1e-4);
-            if lands && target == next_check {
-                run.gaps.push(a.h);
-                run.volts.push(a.v);
-                next_check += every;
-            }
             h = if lands { h.max(step) } else { step * ratio }.min(h_max);
         } else {
             run.rejected += 1;
             h = (step * ratio.min(1.0)).min(h_max);
         }
     }
-    run.stats = integrals.finish();
+    run.stats = rec.finish();
     run
 }
 
