@@ -4,9 +4,11 @@
 //! `unsafe`: calls into `#[target_feature]` copies, each sound because the
 //! token proves the CPU has the features.
 
+use super::adaptive::{self, Method};
 use super::params::Params;
 use super::state::{AuxSoa, State};
 use super::{kernel, Lane};
+use crate::integrate::embedded::Tolerances;
 use crate::integrate::isa::Isa;
 use crate::integrate::system::Numerics;
 use crate::integrate::trace::StepObserver;
@@ -25,6 +27,19 @@ pub(super) trait Level: Copy {
         self,
         lanes: &mut [Lane<'_>],
         num: &Numerics,
+        observer: &mut O,
+    ) -> Vec<RunStats>;
+
+    /// [`adaptive::kernel`] with method `M` compiled for the level, apart
+    /// from the fixed-step driver (one function holding both moved the
+    /// fixed-step loop's inlining: 4 % more instructions).
+    #[allow(clippy::too_many_arguments)]
+    fn adaptive<const W: usize, O: StepObserver, M: Method<W>>(
+        self,
+        lanes: &[Lane<'_>],
+        picks: &[usize],
+        num: &Numerics,
+        tol: &Tolerances,
         observer: &mut O,
     ) -> Vec<RunStats>;
 
@@ -75,7 +90,7 @@ macro_rules! level {
         // feature of the level (`new`); debug-asserted.
         unsafe { $e }
     };
-    ($(#[$doc:meta])* $t:ident, $isa:expr, $kernel:ident, $rhs:ident, $mode:ident $(, $features:literal)?) => {
+    ($(#[$doc:meta])* $t:ident, $isa:expr, $kernel:ident, $adaptive:ident, $rhs:ident, $mode:ident $(, $features:literal)?) => {
         $(#[$doc])*
         #[derive(Clone, Copy)]
         pub(super) struct $t(());
@@ -95,6 +110,18 @@ macro_rules! level {
             observer: &mut O,
         ) -> Vec<RunStats> {
             kernel::<W, O, $t>(lv, lanes, num, observer)
+        }
+
+        $(#[target_feature(enable = $features)])?
+        fn $adaptive<const W: usize, O: StepObserver, M: Method<W>>(
+            lv: $t,
+            lanes: &[Lane<'_>],
+            picks: &[usize],
+            num: &Numerics,
+            tol: &Tolerances,
+            observer: &mut O,
+        ) -> Vec<RunStats> {
+            adaptive::kernel::<W, O, $t, M>(lv, lanes, picks, num, tol, observer)
         }
 
         $(#[target_feature(enable = $features)])?
@@ -123,6 +150,18 @@ macro_rules! level {
                 level!(@call $mode, $kernel::<W, O>(self, lanes, num, observer))
             }
 
+            fn adaptive<const W: usize, O: StepObserver, M: Method<W>>(
+                self,
+                lanes: &[Lane<'_>],
+                picks: &[usize],
+                num: &Numerics,
+                tol: &Tolerances,
+                observer: &mut O,
+            ) -> Vec<RunStats> {
+                debug_assert!($isa.supported());
+                level!(@call $mode, $adaptive::<W, O, M>(self, lanes, picks, num, tol, observer))
+            }
+
             #[inline(always)]
             fn rhs<const W: usize, const L: u8, const CLOSED: bool, const TERMS: bool>(
                 self,
@@ -145,6 +184,7 @@ level!(
     Baseline,
     Isa::Baseline,
     kernel_baseline,
+    adaptive_baseline,
     rhs_baseline,
     safe
 );
@@ -154,6 +194,7 @@ level!(
     V3,
     Isa::V3,
     kernel_v3,
+    adaptive_v3,
     rhs_v3,
     unsafe,
     "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c"
@@ -164,6 +205,7 @@ level!(
     V4,
     Isa::V4,
     kernel_v4,
+    adaptive_v4,
     rhs_v4,
     unsafe,
     "avx,avx2,fma,bmi1,bmi2,lzcnt,movbe,f16c,avx512f,avx512bw,avx512cd,avx512dq,avx512vl"

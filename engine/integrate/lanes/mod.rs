@@ -304,13 +304,13 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             (0..n).partition(|&i| matches!(lanes[i].method, StepMethod::RosenbrockW { .. }));
         let mut out: Vec<Option<RunStats>> = vec![None; n];
         if !dp.is_empty() {
-            let stats = adaptive::kernel::<W, O, Lv, dp54::Dp54<W>>(lv, lanes, &dp, num, &tol, observer);
+            let stats = lv.adaptive::<W, O, dp54::Dp54<W>>(lanes, &dp, num, &tol, observer);
             for (i, s) in dp.into_iter().zip(stats) {
                 out[i] = Some(s);
             }
         }
         if !row.is_empty() {
-            let stats = adaptive::kernel::<W, O, Lv, rosenbrock::RosenbrockW<W>>(lv, lanes, &row, num, &tol, observer);
+            let stats = lv.adaptive::<W, O, rosenbrock::RosenbrockW<W>>(lanes, &row, num, &tol, observer);
             for (i, s) in row.into_iter().zip(stats) {
                 out[i] = Some(s);
             }
