@@ -12,8 +12,10 @@
 //! `cargo bench --bench pairs [runs] [duration_ms] [gap_atol_nm]`;
 //! `PAIRS_EACH=1` also prints each run's statistics and relative errors.
 
-use cfp_mc::integrate::embedded::{self, Pair, Tolerances, BS32, DP54};
+use cfp_mc::integrate::embedded::{self, Pair, BS32, DP54};
 use cfp_mc::integrate::rosenbrock::{self, LinearPart, ROS34PW2};
+use cfp_mc::integrate::start_of;
+use cfp_mc::integrate::Tolerances;
 use cfp_mc::integrate::{oracle, Numerics};
 use cfp_mc::study::{parse_study, PreparedRun, Sampler};
 
@@ -70,7 +72,7 @@ fn rk4(run: &PreparedRun, base: &Numerics, dt: f64) -> (Vec<f64>, Vec<f64>, u64,
         }
         n += 1;
     };
-    let stats = oracle::simulate(&run.model, &num, &num.start_of(&run.model), || 0.0, Some(&mut rec));
+    let stats = oracle::simulate(&run.model, &num, &start_of(&run.model, num.start), || 0.0, Some(&mut rec));
     (gaps, volts, 4 * num.steps as u64, stats)
 }
 
@@ -131,7 +133,7 @@ fn adaptive<const S: usize>(
     let (mut evals, mut gap, mut volt, mut steps, mut rejected) = (0u64, 0.0f64, 0.0f64, 0u64, 0u64);
     let mut errs = Vec::new();
     for (run, (g, v, st)) in runs.iter().zip(refs) {
-        let a = embedded::simulate(&run.model, num, &num.start_of(&run.model), pair, &tol, EVERY, 1e-6);
+        let a = embedded::simulate(&run.model, num, &start_of(&run.model, num.start), pair, &tol, EVERY, 1e-6);
         evals += a.rhs_evaluations;
         steps += a.steps;
         rejected += a.rejected;
@@ -162,7 +164,7 @@ fn rosenbrock(
     let mut errs = Vec::new();
     for (run, (g, v, st)) in runs.iter().zip(refs) {
         let linear = cfp_mc::integrate::margin(&run.model).linear.unwrap_or(LinearPart::NONE);
-        let start = num.start_of(&run.model);
+        let start = start_of(&run.model, num.start);
         let a = rosenbrock::simulate(&run.model, num, &start, &ROS34PW2, &linear, &tol, EVERY, 1e-6);
         evals += a.rhs_evaluations;
         steps += a.steps;

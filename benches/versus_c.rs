@@ -194,7 +194,7 @@ impl Case {
             .iter()
             .map(|r| {
                 let m = cfp_mc::integrate::margin(&r.model);
-                (num.initial_state(&r.model, &m), StepMethod::of(&m))
+                (m.initial_state(&r.model, num.start), StepMethod::of(&m))
             })
             .collect();
         let adaptive = adaptive.then(|| {

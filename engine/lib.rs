@@ -16,7 +16,9 @@
 //! - [`rare`]: rare-event estimators (importance sampling, subset simulation);
 //! - [`math`]: branch-free elementary functions and the lanes' SoA layout;
 //! - [`study`]: study files to validated studies, sampling;
-//! - [`output`]: Parquet, manifest and summary;
+//! - [`store`]: the study folder: Parquet parts, manifest, atomic writes;
+//! - [`analysis`]: what the rows mean: summary, causes, sensitivity, Sobol indices;
+//! - [`report`]: what a person sees: the HTML report, its charts, comparisons;
 //! - [`runner`]: executing a study in parallel batches;
 //! - [`optimize`]: which design to build (`[optimize]`, CMA-ES on common random numbers);
 //! - [`validate`]: the paper's tables and figures beside its numbers;
@@ -26,6 +28,7 @@
 // `!(x < limit)` is used on purpose: it rejects NaN where `x >= limit` would not.
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
+pub mod analysis;
 pub mod cli;
 pub mod control;
 pub mod disk;
@@ -33,9 +36,10 @@ pub mod integrate;
 pub mod math;
 pub mod model;
 pub mod optimize;
-pub mod output;
 pub mod rare;
+pub mod report;
 pub mod runner;
 pub mod stats;
+pub mod store;
 pub mod study;
 pub mod validate;

@@ -68,7 +68,7 @@ pub fn simulate_chunk_bounded<const W: usize>(
         .iter_mut()
         .zip(methods)
         .map(|(r, &method)| cfp_mc::integrate::lanes::Lane {
-            start: num.start_of(&r.model),
+            start: cfp_mc::integrate::start_of(&r.model, num.start),
             model: &r.model,
             noise: &mut r.noise,
             method,

@@ -11,15 +11,17 @@ use clap::Args;
 use rayon::prelude::*;
 use serde_json::json;
 
+use super::physics::{physics_views, PhysicsView};
+use crate::analysis::settling::{Settling, SLOW_SETTLING_WARN};
+use crate::integrate::embedded::StepBound;
 use crate::integrate::lanes::lanes_for;
-use crate::integrate::{check_dt, margin, Margin, NoTrace, Numerics};
+use crate::integrate::lanes::StepMethod;
+use crate::integrate::stability::StabilityReport;
+use crate::integrate::{check_dt, margin, Margin, NoTrace, Numerics, Tolerances};
 use crate::model::cantilever::CantileverLumped;
-use crate::model::params::Word;
-use crate::output::settling::{Settling, SLOW_SETTLING_WARN};
 use crate::runner::simulate_runs;
 use crate::study::keys::{Key, ParamKey};
 use crate::study::sample::{design_on, nominal_model};
-use crate::study::settings::RunSettings;
 use crate::study::{read_study, PreparedRun, Sampler, Study};
 
 /// `check` arguments.
@@ -89,116 +91,6 @@ fn calibrate(study: &Study, threads: Option<usize>) -> anyhow::Result<Calibratio
     })
 }
 
-/// The nominal slider of one physics (docs/model.md §13): its cantilever, modes and
-/// closed-loop stability margin (docs/model.md §12).
-pub struct PhysicsView {
-    /// `"paper"`, `"corrected"` or the study's own mix.
-    pub label: String,
-    /// The four options, as words.
-    pub options: [(&'static str, &'static str); 4],
-    /// Cantilever lumped quantities.
-    pub cantilever: CantileverLumped,
-    /// Body mass and inertia the plant carries (kg, kg·m²).
-    pub body: (f64, f64),
-    /// Modes of the design plant `(f kHz, ζ)`.
-    pub modes: Vec<(f64, f64)>,
-    /// The nominal run's margin (closed loop when the controller is on).
-    pub margin: Margin,
-}
-
-impl PhysicsView {
-    /// As JSON.
-    pub fn json(&self) -> serde_json::Value {
-        let c = &self.cantilever;
-        json!({
-            "physics": self.label,
-            "options": self.options.iter().map(|(k, v)| (k.to_string(), json!(v))).collect::<serde_json::Map<_, _>>(),
-            "cantilever": {"k_c_n_per_m": c.k_c, "b_m": c.b, "m_kg": c.m, "g_n_per_v": c.g, "f_c_khz": c.frequency_hz() / 1e3},
-            "body": {"mass_kg": self.body.0, "inertia_kg_m2": self.body.1},
-            "modes": self.modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
-            "margin": {"margin_per_s": self.margin.margin_per_s, "critical_mode_khz": self.margin.critical_mode_khz,
-                       "critical_zeta": self.margin.critical_zeta},
-        })
-    }
-
-    /// As text lines.
-    pub fn text(&self) -> String {
-        let c = &self.cantilever;
-        let opts: Vec<String> = self.options.iter().map(|(k, v)| format!("{k} = {v}")).collect();
-        let modes: Vec<String> = self.modes.iter().map(|(f, z)| format!("{f:.1} kHz (ζ {:.2} %)", z * 100.0)).collect();
-        format!(
-            "  {:<10} {}
-             cantilever k_c {:.4e} N/m, m {:.4e} kg, g {:.4e} N/V, mode {:.0} kHz; body M {:.4e} kg, I {:.4e} kg·m²
-             plant modes {}
-             margin {:.1} 1/s at {:.1} kHz (ζ {:.2e})
-",
-            self.label,
-            opts.join(", "),
-            c.k_c,
-            c.m,
-            c.g,
-            c.frequency_hz() / 1e3,
-            self.body.0,
-            self.body.1,
-            modes.join(", "),
-            self.margin.margin_per_s,
-            self.margin.critical_mode_khz,
-            self.margin.critical_zeta
-        )
-    }
-}
-
-/// The nominal slider of `study` under `settings`' physics.
-pub fn physics_view(study: &Study, settings: &RunSettings, label: &str) -> anyhow::Result<PhysicsView> {
-    let model = nominal_model(study, settings)?;
-    let design = design_on(settings, study.base())?;
-    let p = &settings.params;
-    Ok(PhysicsView {
-        label: label.to_string(),
-        options: [
-            ("compliance", p.cantilever.compliance.word()),
-            ("actuator", p.cantilever.actuator.word()),
-            ("tip_mass", p.cantilever.tip_mass.word()),
-            ("body_mass", p.slider.body_mass.word()),
-        ],
-        cantilever: model.plant.cantilever,
-        body: (model.plant.m_body, model.plant.inertia),
-        modes: design
-            .as_ref()
-            .map(|d| d.plant_modes.iter().map(|m| (m.freq_hz / 1e3, m.zeta)).collect())
-            .unwrap_or_default(),
-        margin: margin(&model),
-    })
-}
-
-/// The nominal slider of `study` as it is, and under the paper's and the
-/// corrected physics (docs/model.md §13; damping as given).
-pub fn physics_views(study: &Study) -> anyhow::Result<Vec<PhysicsView>> {
-    let mut paper = study.base().clone();
-    let d = crate::model::Params::default();
-    paper.params.cantilever.compliance = d.cantilever.compliance;
-    paper.params.cantilever.actuator = d.cantilever.actuator;
-    paper.params.cantilever.tip_mass = d.cantilever.tip_mass;
-    paper.params.slider.body_mass = d.slider.body_mass;
-    let mut corrected = study.base().clone();
-    corrected.params.correct();
-    let own = physics_view(study, study.base(), "study")?;
-    let mut views = Vec::new();
-    for (label, s) in [("paper", paper), ("corrected", corrected)] {
-        // Another physics of the study's slider is for comparison only: one
-        // that cannot be built there (a body lighter than its tip) is left out.
-        let Ok(mut v) = physics_view(study, &s, label) else { continue };
-        if v.options == own.options {
-            v.label = format!("{label} (the study's)");
-        }
-        views.push(v);
-    }
-    if views.iter().all(|v| v.options != own.options) {
-        views.insert(0, own);
-    }
-    Ok(views)
-}
-
 /// A step (s) in ns for a line, `∞` when unbounded.
 fn ns(h: f64) -> String {
     if h.is_finite() {
@@ -208,8 +100,45 @@ fn ns(h: f64) -> String {
     }
 }
 
+/// What `check` found, for the text and the JSON alike.
+struct Found {
+    study: Study,
+    adaptive: Option<Tolerances>,
+    stab: StabilityReport,
+    views: Vec<PhysicsView>,
+    cant: CantileverLumped,
+    total: u64,
+    steps: u64,
+    lane_steps: u64,
+    rate: Option<Calibration>,
+    warnings: Vec<String>,
+    estimate_s: Option<f64>,
+    nominal: Margin,
+    nominal_step: f64,
+    method: StepMethod,
+    rosenbrock: bool,
+    params: Vec<(&'static str, &'static str, f64)>,
+    modes: Vec<(f64, f64)>,
+    poles: Vec<(f64, f64)>,
+    bound: StepBound,
+    varied: Vec<String>,
+    closed: bool,
+}
+
 /// Run `check`; returns what to print on stdout.
 pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
+    let f = found(args)?;
+    if args.json {
+        return json_report(&f);
+    }
+    let mut o = String::new();
+    plan_lines(&f, args, &mut o);
+    model_lines(&f, args, &mut o);
+    Ok(o)
+}
+
+/// Read, design, calibrate and measure what `check` reports.
+fn found(args: &CheckArgs) -> anyhow::Result<Found> {
     let study = read_study(&args.spec)?;
     let base = &study.base();
     let model = nominal_model(&study, base)?;
@@ -246,53 +175,88 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     let poles: Vec<(f64, f64)> = design.as_ref().map(|d| d.observer_eigenvalues.clone()).unwrap_or_default();
     let bound = crate::integrate::embedded::StepBound::of(nominal_step, &poles, &modes);
     let varied: Vec<String> = study.vary().iter().map(|v| v.key.name()).collect();
-    if args.json {
-        let v = json!({
-            "study": study.name(),
-            "spec_hash": study.hash(),
-            "points": study.points(),
-            "runs_per_point": study.runs(),
-            "runs_total": total,
-            "open_loop_baseline": study.open_loop_baseline(),
-            "integrator": if adaptive.is_some() { "adaptive" } else { "rk4" },
-            "steps_per_run": if adaptive.is_some() { rate.map(|r| r.steps_per_ms * study.duration() * 1e3) }
-                             else { Some(steps as f64) },
-            "dt_s": adaptive.is_none().then(|| study.dt()),
-            "lane_steps": adaptive.is_none().then_some(lane_steps),
-            "adaptive": adaptive.map(|t| json!({"rtol": t.rtol, "atol_nm": t.atol[4] * 1e9,
-                "nominal_stable_step_s": nominal_step,
-                "nominal_method": if rosenbrock { "rosenbrock_w" } else { "dormand_prince" },
-                "nominal_step_bound_s": method.bound(), "nominal_fidelity_step_s": nominal.fidelity_step,
-                "step_bound": {"by": bound.by, "observer_s": bound.observer, "plant_s": bound.plant},
-                "calibration": rate.map(|r| json!({"runs": r.runs, "steps_per_ms": r.steps_per_ms,
-                    "rejected_per_ms": r.rejected_per_ms, "rhs_evaluations_per_ms": r.rhs_per_ms}))})),
-            "varied": varied,
-            "swept": study.sweep().iter().map(|s| s.key.name()).collect::<Vec<_>>(),
-            "nominal": params.iter().map(|(s, n, v)| json!({"section": s, "key": n, "value": v})).collect::<Vec<_>>(),
-            "cantilever": {"k_c_n_per_m": cant.k_c, "b_m": cant.b, "m_kg": cant.m, "g_n_per_v": cant.g,
-                           "f_c_khz": cant.frequency_hz() / 1e3},
-            "physics": views.iter().map(PhysicsView::json).collect::<Vec<_>>(),
-            "modes": modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
-            "observer_poles": poles.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
-            "rk4": adaptive.is_none().then(|| json!({"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt(),
-                    "fastest": stab.source.to_string(), "lambda_max_rad_s": stab.lambda_max})),
-            "sobol": study.sobol().map(|d| json!({"base_samples": study.runs(), "groups": d.groups, "blocks": d.blocks(),
-                                                  "outputs": d.outputs})),
-            "optimize": study.optimize().map(|o| json!({
-                "objective": o.objective.name(),
-                "keys": o.keys.iter().map(|b| json!({"key": b.key.name(), "lo": b.lo, "hi": b.hi})).collect::<Vec<_>>(),
-                "constraints": o.constraints.iter().map(|c| c.text()).collect::<Vec<_>>(),
-                "runs_per_candidate": o.runs_per_candidate,
-                "budget_runs": o.budget_runs,
-                "estimated_seconds": rate.map(|r| o.budget_runs as f64 * study.duration() / r.run_s_per_s),
-            })),
-            "calibration_run_seconds_per_s": rate.map(|r| r.run_s_per_s),
-            "warnings": warnings,
-            "estimated_seconds": estimate_s,
-        });
-        return Ok(serde_json::to_string_pretty(&v)? + "\n");
-    }
-    let mut o = String::new();
+    let closed = design.is_some();
+    Ok(Found {
+        study,
+        adaptive,
+        stab,
+        views,
+        cant,
+        total,
+        steps,
+        lane_steps,
+        rate,
+        warnings,
+        estimate_s,
+        nominal,
+        nominal_step,
+        method,
+        rosenbrock,
+        params,
+        modes,
+        poles,
+        bound,
+        varied,
+        closed,
+    })
+}
+
+/// `check --json`.
+fn json_report(f: &Found) -> anyhow::Result<String> {
+    let Found { study, adaptive, stab, views, cant, total, steps, lane_steps, rate, warnings, estimate_s, .. } = f;
+    let (adaptive, rate, steps, total, lane_steps) = (*adaptive, *rate, *steps, *total, *lane_steps);
+    let Found { nominal, nominal_step, method, rosenbrock, params, modes, poles, bound, varied, .. } = f;
+    let (nominal_step, rosenbrock) = (*nominal_step, *rosenbrock);
+    let v = json!({
+        "study": study.name(),
+        "spec_hash": study.hash(),
+        "points": study.points(),
+        "runs_per_point": study.runs(),
+        "runs_total": total,
+        "open_loop_baseline": study.open_loop_baseline(),
+        "integrator": if adaptive.is_some() { "adaptive" } else { "rk4" },
+        "steps_per_run": if adaptive.is_some() { rate.map(|r| r.steps_per_ms * study.duration() * 1e3) }
+                         else { Some(steps as f64) },
+        "dt_s": adaptive.is_none().then(|| study.dt()),
+        "lane_steps": adaptive.is_none().then_some(lane_steps),
+        "adaptive": adaptive.map(|t| json!({"rtol": t.rtol, "atol_nm": t.atol[4] * 1e9,
+            "nominal_stable_step_s": nominal_step,
+            "nominal_method": if rosenbrock { "rosenbrock_w" } else { "dormand_prince" },
+            "nominal_step_bound_s": method.bound(), "nominal_fidelity_step_s": nominal.fidelity_step,
+            "step_bound": {"by": bound.by, "observer_s": bound.observer, "plant_s": bound.plant},
+            "calibration": rate.map(|r| json!({"runs": r.runs, "steps_per_ms": r.steps_per_ms,
+                "rejected_per_ms": r.rejected_per_ms, "rhs_evaluations_per_ms": r.rhs_per_ms}))})),
+        "varied": varied,
+        "swept": study.sweep().iter().map(|s| s.key.name()).collect::<Vec<_>>(),
+        "nominal": params.iter().map(|(s, n, v)| json!({"section": s, "key": n, "value": v})).collect::<Vec<_>>(),
+        "cantilever": {"k_c_n_per_m": cant.k_c, "b_m": cant.b, "m_kg": cant.m, "g_n_per_v": cant.g,
+                       "f_c_khz": cant.frequency_hz() / 1e3},
+        "physics": views.iter().map(PhysicsView::json).collect::<Vec<_>>(),
+        "modes": modes.iter().map(|(f, z)| json!({"f_khz": f, "zeta": z})).collect::<Vec<_>>(),
+        "observer_poles": poles.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
+        "rk4": adaptive.is_none().then(|| json!({"dt_max_s": stab.dt_max(), "margin": stab.dt_max() / study.dt(),
+                "fastest": stab.source.to_string(), "lambda_max_rad_s": stab.lambda_max})),
+        "sobol": study.sobol().map(|d| json!({"base_samples": study.runs(), "groups": d.groups, "blocks": d.blocks(),
+                                              "outputs": d.outputs})),
+        "optimize": study.optimize().map(|o| json!({
+            "objective": o.objective.name(),
+            "keys": o.keys.iter().map(|b| json!({"key": b.key.name(), "lo": b.lo, "hi": b.hi})).collect::<Vec<_>>(),
+            "constraints": o.constraints.iter().map(|c| c.text()).collect::<Vec<_>>(),
+            "runs_per_candidate": o.runs_per_candidate,
+            "budget_runs": o.budget_runs,
+            "estimated_seconds": rate.map(|r| o.budget_runs as f64 * study.duration() / r.run_s_per_s),
+        })),
+        "calibration_run_seconds_per_s": rate.map(|r| r.run_s_per_s),
+        "warnings": warnings,
+        "estimated_seconds": estimate_s,
+    });
+    Ok(serde_json::to_string_pretty(&v)? + "\n")
+}
+
+/// The text's first half: what the study runs, how and for how long.
+fn plan_lines(f: &Found, args: &CheckArgs, o: &mut String) {
+    let Found { study, adaptive, rate, total, steps, lane_steps, varied, .. } = f;
+    let (adaptive, rate, steps, total, lane_steps) = (*adaptive, *rate, *steps, *total, *lane_steps);
     o.push_str(&format!("study {} ({}): valid\n\n", study.name(), args.spec.display()));
     o.push_str(&format!(
         "runs       {} sweep point{} × {} runs = {} runs{}\n",
@@ -373,14 +337,23 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
     if !varied.is_empty() {
         o.push_str(&format!("varied     {}\n", varied.join(", ")));
     }
-    o.push_str(&data_lines(&study));
+    o.push_str(&data_lines(study));
     if !study.sweep().is_empty() {
         let swept: Vec<String> = study.sweep().iter().map(|s| s.key.name()).collect();
         o.push_str(&format!("swept      {}\n", swept.join(", ")));
     }
+}
+
+/// The text's second half: the nominal slider, its physics, its step and
+/// the estimate.
+fn model_lines(f: &Found, args: &CheckArgs, o: &mut String) {
+    let Found { study, adaptive, stab, views, cant, rate, warnings, estimate_s, .. } = f;
+    let (adaptive, rate, estimate_s) = (*adaptive, *rate, *estimate_s);
+    let Found { nominal, nominal_step, method, rosenbrock, params, modes, poles, bound, closed, .. } = f;
+    let (nominal_step, rosenbrock) = (*nominal_step, *rosenbrock);
     o.push_str("\nnominal parameters (file units)\n");
     let mut section = "";
-    for (s, n, v) in &params {
+    for (s, n, v) in params.iter() {
         if *s != section {
             o.push_str(&format!("  [{s}]\n"));
             section = s;
@@ -395,7 +368,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         cant.g,
         cant.frequency_hz() / 1e3
     ));
-    if design.is_some() {
+    if *closed {
         let m: Vec<String> = modes.iter().map(|(f, z)| format!("{f:.1} kHz (ζ {:.1} %)", z * 100.0)).collect();
         o.push_str(&format!("modes       {}\n", m.join(", ")));
         let p: Vec<String> = poles.iter().map(|(re, im)| format!("{re:.3e}{im:+.3e}j")).collect();
@@ -404,7 +377,7 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         o.push_str("controller  off (open loop)\n");
     }
     o.push_str("physics     the nominal slider as the study has it, and under the paper's and the corrected physics (docs/model.md §13)\n");
-    for v in &views {
+    for v in views.iter() {
         o.push_str(&v.text());
     }
     if adaptive.is_none() {
@@ -445,10 +418,9 @@ pub fn run(args: &CheckArgs) -> anyhow::Result<String> {
         )),
         _ => o.push_str("estimate    skipped (--no-calibrate)\n"),
     }
-    for w in &warnings {
+    for w in warnings.iter() {
         o.push_str(&format!("warning     {w}\n"));
     }
-    Ok(o)
 }
 
 /// What a study may have left out that a drive would not.
@@ -471,7 +443,7 @@ const SETTLING_DRAWS: u64 = 256;
 /// measured marginal's values and range (draws stay within it), each data
 /// file with its digest, and each requested rank correlation.
 fn data_lines(study: &Study) -> String {
-    use crate::output::summary::significant;
+    use crate::analysis::format::significant;
     let mut o = String::new();
     for v in study.vary() {
         if let crate::study::dist::Dist::Data { sorted } = &v.dist {

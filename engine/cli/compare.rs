@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::output::compare::compare;
+use crate::report::compare::compare;
 
 /// `compare` arguments.
 #[derive(Debug, Args)]
@@ -32,10 +32,10 @@ pub fn run(args: &CompareArgs) -> anyhow::Result<String> {
     let mut written = String::new();
     if args.report {
         let dir = args.out.clone().unwrap_or_else(|| PathBuf::from(format!("results/compare-{}-vs-{}", c.a, c.b)));
-        let out = crate::output::folder::OwnedFiles::claim(&dir)?;
-        let index = out.path(crate::output::folder::REPORT_INDEX);
-        crate::output::manifest::write_atomic(&index, c.page()?.as_bytes())?;
-        out.finish(&[crate::output::folder::REPORT_INDEX.to_string()])?;
+        let out = crate::store::folder::OwnedFiles::claim(&dir)?;
+        let index = out.path(crate::store::folder::REPORT_INDEX);
+        crate::store::file::write_atomic(&index, c.page()?.as_bytes())?;
+        out.finish(&[crate::store::folder::REPORT_INDEX.to_string()])?;
         written = format!("report: {}\n", index.display());
     }
     if args.json {

@@ -9,9 +9,11 @@ use std::path::PathBuf;
 
 use clap::{Args, CommandFactory};
 
-use crate::output::parquet::run_schema;
-use crate::output::summary::PointAccumulator;
-use crate::output::{Manifest, PartEntry, Summary};
+use crate::analysis::summary::PointAccumulator;
+use crate::analysis::Summary;
+use crate::store::parquet::run_schema;
+use crate::store::Manifest;
+use crate::store::PartEntry;
 
 /// `docs` arguments.
 #[derive(Debug, Args)]
@@ -109,8 +111,8 @@ fn kind(v: &serde_json::Value) -> &'static str {
 
 /// A summary with one point, as `summary.json` writes it.
 fn sample_summary() -> serde_json::Value {
-    let point = PointAccumulator::new(crate::output::settling::Settling::from_rest(2e-4))
-        .finish(0, vec![("bias_v".into(), crate::output::summary::Coord::Num(0.5))]);
+    let point = PointAccumulator::new(crate::analysis::settling::Settling::from_rest(2e-4))
+        .finish(0, vec![("bias_v".into(), crate::analysis::summary::Coord::Num(0.5))]);
     let s = Summary {
         study: "name".into(),
         spec_hash: "0".into(),
@@ -126,7 +128,7 @@ fn sample_summary() -> serde_json::Value {
         estimator: Some(sample_estimator()),
         sobol: [(
             "pass".to_string(),
-            crate::output::sobol::SobolOutput {
+            crate::analysis::sobol::SobolOutput {
                 mean: 0.0,
                 var: 0.0,
                 base_samples: 0,
@@ -142,7 +144,7 @@ fn sample_summary() -> serde_json::Value {
         .into_iter()
         .collect(),
         warnings: vec!["what the study's settings make of its answer".into()],
-        correlations: vec![crate::output::sensitivity::RealisedCorrelation {
+        correlations: vec![crate::analysis::sensitivity::RealisedCorrelation {
             keys: ["k_t_n_per_m".into(), "k_l_n_per_m".into()],
             requested: 0.8,
             realised: 0.8,
@@ -152,8 +154,8 @@ fn sample_summary() -> serde_json::Value {
 }
 
 /// A rare-event estimator's block with every field present.
-fn sample_estimator() -> crate::output::summary::EstimatorSummary {
-    use crate::output::summary::{EstimatorSummary, FailureDescription, FormMode, FormSummary, ProposalComponent};
+fn sample_estimator() -> crate::analysis::summary::EstimatorSummary {
+    use crate::analysis::summary::{EstimatorSummary, FailureDescription, FormMode, FormSummary, ProposalComponent};
     let named = || vec![("k_t_n_per_m".to_string(), 0.0)];
     EstimatorSummary {
         cov: 0.0,
@@ -208,7 +210,7 @@ fn sample_manifest() -> serde_json::Value {
         parts: vec![PartEntry { file: String::new(), first_run: 0, runs: 0, digest: String::new() }],
         complete: true,
         study_dir: Some(String::new()),
-        data_files: vec![crate::output::manifest::DataFileEntry {
+        data_files: vec![crate::store::manifest::DataFileEntry {
             path: String::new(),
             resolved: String::new(),
             digest: String::new(),
@@ -286,7 +288,7 @@ pub fn reference() -> String {
                 rare-event study adds `stage`, `level`, `weight`, `badness` and `u_<key>`. A nullable column is\n\
                 null where the value does not apply. Meanings: [`model.md` §10](model.md#10-what-every-run-reports).\n\n\
                 | column | type | nullable |\n|---|---|---|\n");
-    for f in run_schema(&[], false, crate::output::parquet::Extra::None).fields() {
+    for f in run_schema(&[], false, crate::store::parquet::Extra::None).fields() {
         let _ = writeln!(o, "| `{}` | {} | {} |", f.name(), f.data_type(), if f.is_nullable() { "yes" } else { "no" });
     }
     let (optimize_json, columns) = sample_optimize();
@@ -321,8 +323,8 @@ pub fn run(args: &DocsArgs) -> anyhow::Result<String> {
         return Ok(format!("{} is up to date\n", args.out.display()));
     }
     docs_target(&args.out)?;
-    crate::output::manifest::write_atomic(&args.out, text.as_bytes()).map_err(|e| match e {
-        crate::output::OutputError::Io { source, .. } => {
+    crate::store::file::write_atomic(&args.out, text.as_bytes()).map_err(|e| match e {
+        crate::store::OutputError::Io { source, .. } => {
             anyhow::Error::from(super::BadInput(format!("--out {}: {source}", args.out.display())))
         }
         other => other.into(),

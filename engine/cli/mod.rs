@@ -7,6 +7,7 @@ pub mod docs;
 pub mod keys;
 pub mod modal;
 pub mod optimize;
+pub mod physics;
 pub mod report;
 pub mod run;
 pub mod summarize;
@@ -17,7 +18,7 @@ use clap::{Parser, Subcommand};
 
 use crate::control::DesignError;
 use crate::integrate::lanes::LaneWidth;
-use crate::output::report::ReportError;
+use crate::report::error::ReportError;
 use crate::runner::RunError;
 use crate::study::StudyError;
 
@@ -154,9 +155,9 @@ impl Usage for RunError {
     }
 }
 
-impl Usage for crate::output::OutputError {
+impl Usage for crate::store::OutputError {
     fn is_usage(&self) -> bool {
-        use crate::output::OutputError as E;
+        use crate::store::OutputError as E;
         matches!(self, E::Link { .. } | E::NotOurs { .. })
     }
 }
@@ -183,7 +184,7 @@ impl Usage for crate::optimize::OptimizeError {
     }
 }
 
-impl Usage for crate::output::compare::CompareError {
+impl Usage for crate::report::compare::CompareError {
     fn is_usage(&self) -> bool {
         true
     }
@@ -231,11 +232,11 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || of(cause.downcast_ref::<RunError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<ReportError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<DesignError>().map(|e| e as &dyn Usage))
-            || of(cause.downcast_ref::<crate::output::compare::CompareError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<crate::report::compare::CompareError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::integrate::isa::IsaError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::validate::ValidateError>().map(|e| e as &dyn Usage))
             || of(cause.downcast_ref::<crate::optimize::OptimizeError>().map(|e| e as &dyn Usage))
-            || of(cause.downcast_ref::<crate::output::OutputError>().map(|e| e as &dyn Usage))
+            || of(cause.downcast_ref::<crate::store::OutputError>().map(|e| e as &dyn Usage))
     }
     if e.chain().any(usage) {
         2
@@ -256,7 +257,7 @@ pub fn load_study(path: Option<&std::path::Path>) -> Result<crate::study::Study,
 pub fn format_stats(s: &crate::stats::RunStats) -> String {
     let mut out = String::new();
     out.push_str(&format!("{:<20} {}\n", "status", s.status.name()));
-    for (name, get) in crate::output::parquet::F64_STATS {
+    for (name, get) in crate::store::parquet::F64_STATS {
         out.push_str(&format!("{name:<20} {:.6}\n", get(s)));
     }
     out.push_str(&format!("{:<20} {}\n", "contact_events", s.contact_events));

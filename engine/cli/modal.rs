@@ -20,7 +20,7 @@ pub struct ModalArgs {
 /// Run `modal`, returning what to print.
 pub fn run(args: &ModalArgs) -> anyhow::Result<String> {
     let default = crate::study::parse_study(super::DEFAULT_STUDY, "<embedded specs/default.toml>")?;
-    let views = super::check::physics_views(&default)?;
+    let views = super::physics::physics_views(&default)?;
     let p = Params::default();
     let plant = Plant::new(&p, &p);
     let design = ControllerDesign::new(&plant, &p.forces, &ControllerSettings::default())?;
@@ -41,7 +41,7 @@ pub fn run(args: &ModalArgs) -> anyhow::Result<String> {
                 "zeta": design.plant_modes.iter().map(|m| m.zeta).collect::<Vec<_>>(),
             },
             "observer_poles": design.observer_eigenvalues.iter().map(|(re, im)| json!({"re": re, "im": im})).collect::<Vec<_>>(),
-            "physics": views.iter().map(super::check::PhysicsView::json).collect::<Vec<_>>(),
+            "physics": views.iter().map(super::physics::PhysicsView::json).collect::<Vec<_>>(),
         });
         return Ok(serde_json::to_string_pretty(&v).expect("plain JSON") + "\n");
     }

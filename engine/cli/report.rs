@@ -4,7 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::output::report::write_report;
+use crate::report::page::write_report;
 
 /// `report` arguments.
 #[derive(Debug, Args)]

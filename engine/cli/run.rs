@@ -5,8 +5,8 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::output::Shard;
 use crate::runner::{run_study, Existing, Progress, RunOptions};
+use crate::store::Shard;
 use crate::study::Overrides;
 
 /// `run` arguments.
@@ -85,7 +85,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<String> {
     opts.progress = if args.quiet { Progress::Quiet } else { Progress::Auto };
     let rep = run_study(&study, &opts)?;
     let report = if args.report && rep.shard.is_none() {
-        let r = crate::output::report::write_report(&rep.out_dir)?;
+        let r = crate::report::page::write_report(&rep.out_dir)?;
         format!("report: {}\n", r.index.display())
     } else {
         String::new()

@@ -6,9 +6,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use crate::output::parquet::trace_schema;
-use crate::output::{write_parquet_atomic, StudyFolder, TraceTable};
 use crate::runner::{file_metadata, trace_prepared};
+use crate::store::parquet::trace_schema;
+use crate::store::write_parquet_atomic;
+use crate::store::StudyFolder;
+use crate::store::TraceTable;
 use crate::study::Sampler;
 
 /// `trace` arguments.
@@ -34,7 +36,7 @@ fn load(path: &std::path::Path) -> anyhow::Result<crate::study::Study> {
     if !path.is_dir() {
         return Ok(super::load_study(Some(path))?);
     }
-    let m = crate::output::Manifest::read(&folder.manifest())
+    let m = crate::store::Manifest::read(&folder.manifest())
         .map_err(|e| super::BadInput(format!("{} is a folder but not a finished study: {e}", path.display())))?;
     // The rerun must be of the sliders the rows hold.
     m.verify(&folder).map_err(super::BadInput)?;
@@ -59,13 +61,13 @@ fn rare_row_values(dir: &std::path::Path, study: &crate::study::Study, id: u64) 
         .into());
     }
     let names: Vec<String> = study.varied_columns().iter().map(|k| format!("u_{k}")).collect();
-    let mut cols: Vec<&str> = vec!["run_id", crate::output::parquet::RARE_COLUMNS[1]];
+    let mut cols: Vec<&str> = vec!["run_id", crate::store::parquet::RARE_COLUMNS[1]];
     cols.extend(names.iter().map(String::as_str));
-    let table = crate::output::table::read_columns(&StudyFolder::new(dir).parts_dir(), &cols, usize::MAX)?;
+    let table = crate::store::table::read_columns(&StudyFolder::new(dir).parts_dir(), &cols, usize::MAX)?;
     let row = table.get("run_id").iter().position(|&r| r == id as f64).ok_or_else(|| {
         super::BadInput(format!("--run-id {id}: {} has no row with that run id ({} rows)", dir.display(), table.rows()))
     })?;
-    let level = table.get(crate::output::parquet::RARE_COLUMNS[1])[row] as u32;
+    let level = table.get(crate::store::parquet::RARE_COLUMNS[1])[row] as u32;
     Ok((names.iter().map(|n| table.get(n)[row]).collect(), crate::runner::draw_index(study, level, id)))
 }
 
@@ -77,11 +79,11 @@ fn trace_target(out: &std::path::Path) -> Result<(), super::BadInput> {
     if out.is_dir() {
         return Err(refuse("is a folder; name a file, such as run-3.parquet"));
     }
-    if out.parent().and_then(|p| p.file_name()).is_some_and(|n| n == crate::output::folder::PARTS_DIR) {
+    if out.parent().and_then(|p| p.file_name()).is_some_and(|n| n == crate::store::folder::PARTS_DIR) {
         return Err(refuse("is in a parts/ folder, where only a study's rows live; name a file elsewhere"));
     }
     if std::fs::symlink_metadata(out).is_ok() {
-        let is_trace = crate::output::readback::open_projected(out, &["t_us"]).is_ok_and(|(meta, reader)| {
+        let is_trace = crate::store::readback::open_projected(out, &["t_us"]).is_ok_and(|(meta, reader)| {
             use arrow_array::RecordBatchReader;
             meta.iter().any(|(k, _)| k == "cfp_mc.spec_hash") && reader.schema().column_with_name("t_us").is_some()
         });

@@ -4,8 +4,8 @@
 
 use nalgebra::{Complex, DMatrix, DVector, Matrix6, SMatrix, Vector6};
 
-use super::law::LawTerms;
-use super::{ControllerSettings, Law};
+use super::settings::{ControllerSettings, Law};
+use super::terms::LawTerms;
 use crate::model::linear::{balanced_eigenvalues, eigenvalues, modes_of, Mode};
 use crate::model::params::ShortRange;
 use crate::model::Plant;

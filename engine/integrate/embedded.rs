@@ -6,8 +6,9 @@
 //! controller (Hairer & Wanner, *Solving ODEs II*, §IV.2) on the error
 //! normed by `atol + rtol |x|` per state.
 
+use super::numerics::{Numerics, Tolerances};
 use super::start::InitialState;
-use super::system::{Aux, Numerics, RunModel, STATES};
+use super::system::{Aux, RunModel, STATES};
 use crate::stats::flight::hermite_turns;
 
 /// An explicit embedded pair with `S` stages: `a` lower triangular, `b` the
@@ -119,42 +120,6 @@ pub const DP54: Pair<7> = Pair {
     c: [0.0, 1.0 / 5.0, 3.0 / 10.0, 4.0 / 5.0, 8.0 / 9.0, 1.0, 1.0],
     fsal: true,
 };
-
-/// The voltage's absolute tolerance per metre of the gap's (V/m): 1 mV at
-/// the default 0.03 nm (**chosen** by measurement: at 10 mV the
-/// Rosenbrock–W runs' `v_rms_v` was off RK4 at 2.5 ns by up to 4 %, at
-/// 1 mV by 0.1 %; `benches/README.md`).
-pub const VOLTS_PER_GAP_TOLERANCE: f64 = 1e-3 / 0.03e-9;
-
-/// Absolute tolerances per state group (SI): body and tip displacements
-/// (m), their rates (m/s), pitch (rad) and its rate (rad/s), and the law's
-/// state; the observer copies the plant's. `rtol` applies to every state.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Tolerances {
-    /// Relative tolerance.
-    pub rtol: f64,
-    /// Absolute tolerance of each of the [`STATES`] states.
-    pub atol: [f64; STATES],
-    /// Absolute tolerance of the control voltage (V), which the
-    /// Rosenbrock–W method's error estimate also holds
-    /// ([`super::rosenbrock`]).
-    pub atol_v: f64,
-}
-
-impl Tolerances {
-    /// `rtol` with the gap-group tolerance `gap_m` (m): displacements at
-    /// `gap_m`, rates at `gap_m` per µs, pitch at `gap_m` per mm of lever,
-    /// the law's state (m·s) at `gap_m` × 1 µs, the voltage at
-    /// [`VOLTS_PER_GAP_TOLERANCE`] × `gap_m`.
-    pub fn new(rtol: f64, gap_m: f64) -> Self {
-        let plant = [gap_m, gap_m * 1e6, gap_m * 1e3, gap_m * 1e9, gap_m, gap_m * 1e6];
-        let mut atol = [0.0; STATES];
-        atol[..6].copy_from_slice(&plant);
-        atol[6..12].copy_from_slice(&plant);
-        atol[12] = gap_m * 1e-6;
-        Tolerances { rtol, atol, atol_v: gap_m * VOLTS_PER_GAP_TOLERANCE }
-    }
-}
 
 /// What an adaptive run did.
 #[derive(Clone, Debug, PartialEq)]

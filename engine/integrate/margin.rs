@@ -26,6 +26,7 @@ use super::embedded::DP54;
 use super::rk4::rk4_combine;
 use super::rosenbrock::{LinearPart, ROS34PW2};
 use super::stability::{contact_eigenvalue, RK4_LIMIT};
+use super::start::{InitialState, Start};
 use super::system::{RunModel, STATES};
 use crate::control::{DigitalLoop, LoopState, MAX_DELAY};
 use crate::model::linear::eigenvalues;
@@ -87,13 +88,13 @@ impl Margin {
 
     /// What a row records of this margin, for a study at step `dt` (s)
     /// whose runs are to start as `start` says (docs/model.md §14).
-    pub fn stability(&self, dt: f64, start: super::Start) -> Stability {
+    pub fn stability(&self, dt: f64, start: Start) -> Stability {
         Stability {
             margin_per_s: self.margin_per_s,
             critical_mode_khz: self.critical_mode_khz,
             critical_zeta: self.critical_zeta,
             dt_unstable: self.dt_unstable(dt),
-            no_equilibrium_start: start == super::Start::Equilibrium && self.equilibrium.is_none(),
+            no_equilibrium_start: start == Start::Equilibrium && self.equilibrium.is_none(),
         }
     }
 }
@@ -346,5 +347,26 @@ pub fn margin(model: &RunModel) -> Margin {
             disk: disk_jacobian(&free, &x),
             volt: volt_gradient(&free, n, &x),
         }),
+    }
+}
+
+impl Margin {
+    /// Where run `model`, whose margin this is, starts when told to start at
+    /// `start` (docs/model.md §14): at its equilibrium, or from rest where it
+    /// has none or the study says so.
+    pub fn initial_state(&self, model: &RunModel, start: Start) -> InitialState {
+        match (start, self.equilibrium) {
+            (Start::Equilibrium, Some(x)) => InitialState::at_equilibrium(model, x),
+            _ => InitialState::REST,
+        }
+    }
+}
+
+/// Where run `model` starts at `start`, its equilibrium found here (the
+/// runner takes it from the margin it computes anyway).
+pub fn start_of(model: &RunModel, start: Start) -> InitialState {
+    match start {
+        Start::Equilibrium => margin(model).initial_state(model, start),
+        Start::Rest => InitialState::REST,
     }
 }

@@ -1,15 +1,18 @@
-//! Time integration (docs/model.md §9): the 12-state plant + observer system, classical
-//! RK4 at fixed `dt` and the adaptive methods (Dormand–Prince 5(4), the
-//! Rosenbrock–W method ROS34PW2) in structure-of-arrays lanes (the one
-//! production path, for rows and traces alike), how a run starts
-//! (docs/model.md §14), the dt check, and the scalar oracles the lane kernel
-//! is tested against.
+//! Time integration (docs/model.md §9, §14): one run's system at the bottom
+//! ([`system`]: the 12-state plant + observer and the law's state), its time
+//! program ([`numerics`]), how it starts ([`start`]), its stability margin
+//! and linearisation ([`mod@margin`]), the methods (classical RK4 at a fixed
+//! step, Dormand–Prince 5(4) in [`embedded`], the Rosenbrock–W method
+//! ROS34PW2 in [`rosenbrock`]), the structure-of-arrays lane kernel that
+//! runs them ([`lanes`]: the one production path, for rows and traces
+//! alike), and the scalar oracles the kernel is tested against.
 
 pub mod embedded;
 pub mod isa;
 pub mod lanes;
 pub mod margin;
 pub mod noise;
+pub mod numerics;
 pub mod oracle;
 pub mod rk4;
 pub mod rosenbrock;
@@ -18,9 +21,10 @@ pub mod start;
 pub mod system;
 pub mod trace;
 
-pub use margin::{margin, Margin};
+pub use margin::{margin, start_of, Margin};
 pub use noise::SensorNoise;
+pub use numerics::{Integrator, Numerics, Tolerances};
 pub use stability::{check_dt, StabilityReport, UnstableDt};
 pub use start::{InitialState, Start};
-pub use system::{Numerics, RunModel};
+pub use system::RunModel;
 pub use trace::{NoTrace, StepObserver, TraceRecorder, TraceRow};

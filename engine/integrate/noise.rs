@@ -1,6 +1,6 @@
 //! Sensor noise of one run (docs/model.md §8): one Gaussian sample of rms
 //! `noise_rms_nm` per step, held over the step's four RK4 stages. The stream
-//! is handed in already keyed by the run (see `study::sample::stream`).
+//! is handed in already keyed by the run (see `study::stream::stream`).
 
 use rand_chacha::ChaCha12Rng;
 use rand_distr::{Distribution, StandardNormal};

@@ -4,9 +4,10 @@
 //! written as plainly as docs/model.md reads. Production runs and traces use the
 //! lane kernel ([`super::lanes`]) only; the tests check it against this path.
 
+use super::numerics::Numerics;
 use super::rk4::rk4_combine;
 use super::start::InitialState;
-use super::system::{Numerics, RunModel, GAP_LIMITS, STATES};
+use super::system::{RunModel, GAP_LIMITS, STATES};
 use super::trace::TraceRow;
 use crate::control::LoopState;
 use crate::stats::{RunStats, Sample, StatsAccumulator};

@@ -32,9 +32,10 @@
 // Matrix loops index several arrays by the same row and column.
 #![allow(clippy::needless_range_loop)]
 
-use super::embedded::{AdaptiveRun, FlightStats, Recorder, Tolerances};
+use super::embedded::{AdaptiveRun, FlightStats, Recorder};
+use super::numerics::{Numerics, Tolerances};
 use super::start::InitialState;
-use super::system::{Numerics, RunModel, STATES};
+use super::system::{RunModel, STATES};
 use crate::model::plant::DiskInput;
 
 /// A Rosenbrock–W method with `S` stages as published: `X_i = x₀ + Σ_{j<i}

@@ -3,7 +3,6 @@
 //! or the disturbance estimate; 0 for the paper's law), with the controller
 //! evaluated at every stage.
 
-use super::start::{fade, faded, InitialState, Start};
 use crate::control::{Controller, DigitalLoop, LoopState};
 use crate::disk::{DiskProfile, PadGeometry};
 use crate::model::plant::DiskInput;
@@ -34,108 +33,6 @@ pub struct RunModel {
     pub pads: PadGeometry,
     /// The sampled loop (`[loop]`); `None` for the paper's continuous loop.
     pub digital_loop: Option<DigitalLoop>,
-}
-
-/// A run's time program: the fixed step and its counts (docs/model.md §9), and how
-/// the run starts (docs/model.md §14).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Numerics {
-    /// Step (s).
-    pub dt: f64,
-    /// Steps to take: `round(duration / dt)`.
-    pub steps: usize,
-    /// First counted step: `ceil(settle / dt)` (to 1e-9 of a step).
-    pub settle_step: usize,
-    /// Where the state starts.
-    pub start: Start,
-    /// The disk's fade-in time `T_f` (s); 0 = present from `t = 0`.
-    pub fade_in: f64,
-    /// How the steps are taken.
-    pub integrator: Integrator,
-}
-
-/// How a run is integrated (docs/model.md §9).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Integrator {
-    /// Classical RK4 at the fixed step `dt`; statistics over the step starts.
-    Rk4,
-    /// Dormand–Prince 5(4) with each lane's own step under these
-    /// tolerances; statistics as time integrals of the solution
-    /// (`stats/flight.rs`). The run still ends at `steps · dt` and its
-    /// statistics start at `settle_step · dt`.
-    Adaptive(super::embedded::Tolerances),
-}
-
-impl Numerics {
-    /// Steps for `duration` and `settle` (s) at `dt` (s), from rest with the
-    /// disk present from the start (the paper's time series); see
-    /// [`Self::starting`].
-    pub fn new(dt: f64, duration: f64, settle: f64) -> Self {
-        let steps = (duration / dt).round() as usize;
-        let settle_step = (settle / dt - 1e-9).ceil().max(0.0) as usize;
-        Numerics { dt, steps, settle_step, start: Start::Rest, fade_in: 0.0, integrator: Integrator::Rk4 }
-    }
-
-    /// These settings with the run starting at `start` and the disk fading
-    /// in over `fade_in` (s).
-    pub fn starting(self, start: Start, fade_in: f64) -> Self {
-        Numerics { start, fade_in, ..self }
-    }
-
-    /// These settings integrated by `integrator`.
-    pub fn integrated_by(self, integrator: Integrator) -> Self {
-        Numerics { integrator, ..self }
-    }
-
-    /// The fixed step (s), if the steps are fixed: RK4's stability limit
-    /// applies to it (docs/model.md §9).
-    pub fn fixed_step(&self) -> Option<f64> {
-        (self.integrator == Integrator::Rk4).then_some(self.dt)
-    }
-
-    /// The end of the run (s): `steps · dt`.
-    pub fn end(&self) -> f64 {
-        self.steps as f64 * self.dt
-    }
-
-    /// The first counted instant (s): `settle_step · dt`.
-    pub fn settle_time(&self) -> f64 {
-        self.settle_step as f64 * self.dt
-    }
-
-    /// Whether the disk is still fading in at time `t` (s).
-    #[inline]
-    pub fn fading(&self, t: f64) -> bool {
-        t < self.fade_in
-    }
-
-    /// The disk input of `model` at time `t` (s), faded in.
-    #[inline]
-    pub fn disk_at(&self, model: &RunModel, t: f64) -> DiskInput {
-        let d = model.disk_at(t);
-        if self.fading(t) {
-            faded(d, fade(t, self.fade_in))
-        } else {
-            d
-        }
-    }
-
-    /// Where run `model`, whose stability margin is `margin`, starts.
-    pub fn initial_state(&self, model: &RunModel, margin: &super::Margin) -> InitialState {
-        match (self.start, margin.equilibrium) {
-            (Start::Equilibrium, Some(x)) => InitialState::at_equilibrium(model, x),
-            _ => InitialState::REST,
-        }
-    }
-
-    /// Where run `model` starts, its equilibrium found here (the runner
-    /// takes it from the margin it computes anyway).
-    pub fn start_of(&self, model: &RunModel) -> InitialState {
-        match self.start {
-            Start::Equilibrium => self.initial_state(model, &super::margin(model)),
-            Start::Rest => InitialState::REST,
-        }
-    }
 }
 
 /// Side outputs of a right-hand-side evaluation.

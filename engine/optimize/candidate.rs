@@ -18,16 +18,16 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::output::summary::quantile;
-use crate::output::table::read_columns;
-use crate::output::StudyFolder;
+use crate::analysis::summary::quantile;
 use crate::rare::badness::badness;
 use crate::runner::{run_study, Existing, Progress, RunError, RunOptions};
 use crate::stats::intervals::{paired_difference, quantile_interval, wilson, Z95};
 use crate::stats::Status;
+use crate::store::table::read_columns;
+use crate::store::StudyFolder;
 use crate::study::keys::Key;
 use crate::study::optimize::{Optimize, Quantity};
-use crate::study::sample::stream;
+use crate::study::stream::stream;
 use crate::study::Study;
 
 /// The fitness of every infeasible candidate starts here (above any objective).

@@ -28,8 +28,8 @@ use std::time::Instant;
 
 use serde::Serialize;
 
-use crate::output::OutputError;
 use crate::runner::{Existing, RunError};
+use crate::store::OutputError;
 use crate::study::keys::Key;
 use crate::study::optimize::Optimize;
 use crate::study::{Overrides, Study, StudyError};
@@ -76,7 +76,7 @@ pub enum OptimizeError {
     Output(#[from] OutputError),
     /// A figure could not be drawn.
     #[error(transparent)]
-    Draw(#[from] crate::output::chart::DrawError),
+    Draw(#[from] crate::report::chart::DrawError),
 }
 
 /// How to run an optimization.
@@ -241,7 +241,7 @@ fn lock_folder(dir: &Path) -> Result<crate::runner::folder::FolderLock, Optimize
     let existed = dir.exists();
     crate::runner::folder::check_out_dir(dir).map_err(OptimizeError::Lock)?;
     std::fs::create_dir_all(dir).map_err(|e| OutputError::Io { path: dir.display().to_string(), source: e })?;
-    let folder = crate::output::StudyFolder::new(dir);
+    let folder = crate::store::StudyFolder::new(dir);
     crate::runner::folder::lock(&folder, None).map_err(|e| {
         if !existed {
             let _ = std::fs::remove_file(folder.lock());
@@ -254,7 +254,7 @@ fn lock_folder(dir: &Path) -> Result<crate::runner::folder::FolderLock, Optimize
 /// Check the output folder: new or empty, or an optimization to resume or replace.
 fn open_folder(dir: &Path, existing: Existing) -> Result<(), OptimizeError> {
     let shown = dir.display().to_string();
-    let lock = crate::output::folder::LOCK;
+    let lock = crate::store::folder::LOCK;
     let entries: Vec<String> = match std::fs::read_dir(dir) {
         Ok(it) => it.flatten().map(|e| e.file_name().to_string_lossy().into_owned()).filter(|n| n != lock).collect(),
         Err(_) => Vec::new(),

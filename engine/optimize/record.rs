@@ -12,7 +12,8 @@ use arrow_schema::{DataType, Field, Schema};
 use super::candidate::Evaluation;
 use super::search::Trial;
 use super::OptimizeJson;
-use crate::output::{write_parquet_atomic, OutputError};
+use crate::store::write_parquet_atomic;
+use crate::store::OutputError;
 use crate::study::keys::Key;
 use crate::study::optimize::Optimize;
 use crate::study::Study;
@@ -106,7 +107,7 @@ pub fn describe(opt: &Optimize, e: &Evaluation) -> String {
 
 /// `v` to 4 significant digits.
 fn sig(v: f64) -> String {
-    crate::output::summary::significant(v, 4)
+    crate::analysis::format::significant(v, 4)
 }
 
 /// A design value for a line: the word of a word key, else 4 significant digits.
@@ -172,7 +173,7 @@ pub fn write(
         .map_err(|e| OutputError::Encode { path: path.display().to_string(), message: e.to_string() })?;
     write_parquet_atomic(&path, dir, &schema, &[batch], &crate::runner::file_metadata(study))?;
     let json = serde_json::to_string_pretty(answer).expect("serialisable") + "\n";
-    crate::output::manifest::write_atomic(&dir.join("optimize.json"), json.as_bytes())
+    crate::store::file::write_atomic(&dir.join("optimize.json"), json.as_bytes())
 }
 
 /// The names of `candidates.parquet`'s columns for `opt` (for the reference).

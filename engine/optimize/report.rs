@@ -9,9 +9,9 @@ use std::path::{Path, PathBuf};
 
 use super::record::{short, CandidateRow};
 use super::{OptimizeError, OptimizeJson};
-use crate::output::chart::{Chart, Colour, Figure, Series, Ticks};
-use crate::output::report::esc;
-use crate::output::summary::significant;
+use crate::analysis::format::significant;
+use crate::report::chart::{Chart, Colour, Figure, Series, Ticks};
+use crate::report::html::esc;
 use crate::study::optimize::{Optimize, Side};
 use crate::study::Study;
 
@@ -79,7 +79,7 @@ fn pareto(opt: &Optimize, rows: &[CandidateRow], i: usize) -> Result<Figure, Opt
     let name = c.quantity.name();
     let mut series = split(rows, |r| r.constraints[i]);
     series.push(Series::line("Pareto front", front).coloured(Colour::Ink));
-    series.push(Series::of(crate::output::chart::Mark::Vertical(c.bound)).labelled(c.text()).coloured(Colour::Bad));
+    series.push(Series::of(crate::report::chart::Mark::Vertical(c.bound)).labelled(c.text()).coloured(Colour::Bad));
     let chart = Chart::new(
         format!("pareto_{}.svg", name.replace(':', "_")),
         format!("{} against {name}: the Pareto front", opt.objective.name()),
@@ -226,8 +226,8 @@ pub fn write(
     );
     let out = dir.join("report");
     std::fs::create_dir_all(&out)
-        .map_err(|e| crate::output::OutputError::Io { path: out.display().to_string(), source: e })?;
+        .map_err(|e| crate::store::OutputError::Io { path: out.display().to_string(), source: e })?;
     let index = out.join("index.html");
-    crate::output::manifest::write_atomic(&index, html.as_bytes())?;
+    crate::store::file::write_atomic(&index, html.as_bytes())?;
     Ok(index)
 }

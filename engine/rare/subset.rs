@@ -260,89 +260,120 @@ fn replicate<L: LimitState>(ls: &mut L, s: &SubsetSettings, r: u64, budget: u64)
                 history,
             });
         }
-        // The next level: a chain of `per_chain` states from each of the
-        // `seeds_n` worst points, all chains stepping together, by adaptive
-        // conditional sampling (Papaioannou, Betz, Zwirglmaier & Straub,
-        // Probabilistic Engineering Mechanics 41, 2015): the candidate
-        // `ρ_k u_k + σ_k ξ_k`, `σ_k = min(1, λ σ̂_k)` with `σ̂_k` the seeds'
-        // spread in component k and `ρ_k = sqrt(1 - σ_k²)`, is a draw of
-        // N(0, I) given `u`, kept when its badness is still `≥ c`; after
-        // each step `ln λ` moves by `(â - 0.44)/sqrt(i)` toward an
-        // acceptance rate of 0.44.
-        let seeds: Vec<usize> = order[..seeds_n].to_vec();
-        let spread_of = |k: usize| {
-            let m = seeds.iter().map(|&i| points[i][k]).sum::<f64>() / seeds_n as f64;
-            let v = seeds.iter().map(|&i| (points[i][k] - m).powi(2)).sum::<f64>() / (seeds_n.max(2) - 1) as f64;
-            if v > 0.0 {
-                v.sqrt()
-            } else {
-                1.0
-            }
-        };
-        let seed_spread: Vec<f64> = (0..d).map(spread_of).collect();
-        let mut next_points: Vec<Vec<f64>> = Vec::with_capacity(s.n);
-        let mut next_bad: Vec<f64> = Vec::with_capacity(s.n);
-        let mut current: Vec<Vec<f64>> = seeds.iter().map(|&i| points[i].clone()).collect();
-        let mut current_bad: Vec<f64> = seeds.iter().map(|&i| bad[i]).collect();
-        let mut rngs: Vec<_> =
-            (0..seeds_n).map(|k| stream(s.seed, &name(format!("subset:chain{}", level + 1)), k as u64)).collect();
-        let mut chain_rows: Vec<Vec<Vec<f64>>> = vec![Vec::new(); seeds_n];
-        let mut chain_bad: Vec<Vec<f64>> = vec![Vec::new(); seeds_n];
-        let mut ln_lambda = s.spread.ln();
-        let (mut accepted, mut proposed) = (0u64, 0u64);
-        for step in 0..per_chain {
-            if step > 0 {
-                let sigma: Vec<f64> = seed_spread.iter().map(|sd| (ln_lambda.exp() * sd).min(1.0)).collect();
-                let candidates: Vec<Vec<f64>> = current
-                    .iter()
-                    .zip(rngs.iter_mut())
-                    .map(|(u, r)| {
-                        u.iter()
-                            .zip(&sigma)
-                            .map(|(&x, &sg)| {
-                                let xi: f64 = StandardNormal.sample(r);
-                                (1.0 - sg * sg).sqrt().mul_add(x, sg * xi)
-                            })
-                            .collect()
-                    })
-                    .collect();
-                let cb = scales.badness(&ls.modes(&candidates, Stage::at(level as u32 + 1))?);
-                evaluations += candidates.len() as u64;
-                let mut kept = 0u64;
-                for (k, (cand, b)) in candidates.into_iter().zip(cb).enumerate() {
-                    if b >= c {
-                        current[k] = cand;
-                        current_bad[k] = b;
-                        kept += 1;
-                    }
-                }
-                accepted += kept;
-                proposed += seeds_n as u64;
-                ln_lambda += (kept as f64 / seeds_n as f64 - TARGET_ACCEPTANCE) / (step as f64).sqrt();
-            }
-            for k in 0..seeds_n {
-                chain_rows[k].push(current[k].clone());
-                chain_bad[k].push(current_bad[k]);
-            }
-        }
-        level_stats.push(LevelStats {
-            threshold: c,
-            acceptance: (proposed > 0).then(|| accepted as f64 / proposed as f64),
-            spread_scale: Some(ln_lambda.exp()),
-            gamma: 0.0,
-            chains_failing: 0,
-        });
-        chains.clear();
-        for k in 0..seeds_n {
-            let start = next_points.len();
-            next_points.append(&mut chain_rows[k]);
-            next_bad.append(&mut chain_bad[k]);
-            chains.push((start..next_points.len()).collect());
-        }
+        let next = next_level(ls, s, &scales, (&points, &bad), &order[..seeds_n], c, (r, level))?;
+        evaluations += next.evaluations;
+        level_stats.push(next.stats);
+        chains = next.chains;
+        let (next_points, next_bad) = (next.points, next.bad);
         points = next_points;
         bad = next_bad;
     }
     unreachable!("the last level returns")
+}
+
+/// One level of a subset simulation: its states (chain-major), their
+/// badness, the chains as indices into them, the level's statistics and
+/// the evaluations it took.
+struct NextLevel {
+    points: Vec<Vec<f64>>,
+    bad: Vec<f64>,
+    chains: Vec<Vec<usize>>,
+    stats: LevelStats,
+    evaluations: u64,
+}
+
+/// The level after threshold `c` of replicate `r`: a chain of `per_chain` states from each of the
+/// `seeds_n` worst points, all chains stepping together, by adaptive
+/// conditional sampling (Papaioannou, Betz, Zwirglmaier & Straub,
+/// Probabilistic Engineering Mechanics 41, 2015): the candidate
+/// `ρ_k u_k + σ_k ξ_k`, `σ_k = min(1, λ σ̂_k)` with `σ̂_k` the seeds'
+/// spread in component k and `ρ_k = sqrt(1 - σ_k²)`, is a draw of
+/// N(0, I) given `u`, kept when its badness is still `≥ c`; after
+/// each step `ln λ` moves by `(â - 0.44)/sqrt(i)` toward an
+/// acceptance rate of 0.44.
+fn next_level<L: LimitState>(
+    ls: &mut L,
+    s: &SubsetSettings,
+    scales: &ModeScales,
+    (points, bad): (&[Vec<f64>], &[f64]),
+    seeds: &[usize],
+    c: f64,
+    (r, level): (u64, usize),
+) -> Result<NextLevel, L::Error> {
+    let name = |stage: String| if r == 0 { stage } else { format!("r{r}:{stage}") };
+    let (d, seeds_n) = (ls.dim(), seeds.len());
+    let per_chain = (1.0 / s.p0).round() as usize;
+    let mut evaluations = 0u64;
+    let spread_of = |k: usize| {
+        let m = seeds.iter().map(|&i| points[i][k]).sum::<f64>() / seeds_n as f64;
+        let v = seeds.iter().map(|&i| (points[i][k] - m).powi(2)).sum::<f64>() / (seeds_n.max(2) - 1) as f64;
+        if v > 0.0 {
+            v.sqrt()
+        } else {
+            1.0
+        }
+    };
+    let seed_spread: Vec<f64> = (0..d).map(spread_of).collect();
+    let mut next_points: Vec<Vec<f64>> = Vec::with_capacity(s.n);
+    let mut next_bad: Vec<f64> = Vec::with_capacity(s.n);
+    let mut current: Vec<Vec<f64>> = seeds.iter().map(|&i| points[i].clone()).collect();
+    let mut current_bad: Vec<f64> = seeds.iter().map(|&i| bad[i]).collect();
+    let mut rngs: Vec<_> =
+        (0..seeds_n).map(|k| stream(s.seed, &name(format!("subset:chain{}", level + 1)), k as u64)).collect();
+    let mut chain_rows: Vec<Vec<Vec<f64>>> = vec![Vec::new(); seeds_n];
+    let mut chain_bad: Vec<Vec<f64>> = vec![Vec::new(); seeds_n];
+    let mut ln_lambda = s.spread.ln();
+    let (mut accepted, mut proposed) = (0u64, 0u64);
+    for step in 0..per_chain {
+        if step > 0 {
+            let sigma: Vec<f64> = seed_spread.iter().map(|sd| (ln_lambda.exp() * sd).min(1.0)).collect();
+            let candidates: Vec<Vec<f64>> = current
+                .iter()
+                .zip(rngs.iter_mut())
+                .map(|(u, r)| {
+                    u.iter()
+                        .zip(&sigma)
+                        .map(|(&x, &sg)| {
+                            let xi: f64 = StandardNormal.sample(r);
+                            (1.0 - sg * sg).sqrt().mul_add(x, sg * xi)
+                        })
+                        .collect()
+                })
+                .collect();
+            let cb = scales.badness(&ls.modes(&candidates, Stage::at(level as u32 + 1))?);
+            evaluations += candidates.len() as u64;
+            let mut kept = 0u64;
+            for (k, (cand, b)) in candidates.into_iter().zip(cb).enumerate() {
+                if b >= c {
+                    current[k] = cand;
+                    current_bad[k] = b;
+                    kept += 1;
+                }
+            }
+            accepted += kept;
+            proposed += seeds_n as u64;
+            ln_lambda += (kept as f64 / seeds_n as f64 - TARGET_ACCEPTANCE) / (step as f64).sqrt();
+        }
+        for k in 0..seeds_n {
+            chain_rows[k].push(current[k].clone());
+            chain_bad[k].push(current_bad[k]);
+        }
+    }
+    let stats = LevelStats {
+        threshold: c,
+        acceptance: (proposed > 0).then(|| accepted as f64 / proposed as f64),
+        spread_scale: Some(ln_lambda.exp()),
+        gamma: 0.0,
+        chains_failing: 0,
+    };
+    let mut chains = Vec::with_capacity(seeds_n);
+    for k in 0..seeds_n {
+        let start = next_points.len();
+        next_points.append(&mut chain_rows[k]);
+        next_bad.append(&mut chain_bad[k]);
+        chains.push((start..next_points.len()).collect());
+    }
+    Ok(NextLevel { points: next_points, bad: next_bad, chains, stats, evaluations })
 }
 
 /// `γ` of Au & Beck's Eq. 29: `2 Σ_{k=1}^{Ns-1} (1 - k/Ns) ρ(k)` from the

@@ -9,8 +9,9 @@ use rayon::prelude::*;
 use super::RunError;
 use crate::integrate::lanes::{simulate_batch, Lane, LaneWidth};
 use crate::integrate::{margin, Numerics, StepObserver, TraceRecorder, TraceRow};
-use crate::output::{Exposure, RunRow};
 use crate::stats::RunStats;
+use crate::store::Exposure;
+use crate::store::RunRow;
 use crate::study::{PreparedRun, Sampler};
 
 /// The lane kernel of `width` on prepared `runs` (at most `width`), with

@@ -21,8 +21,10 @@ use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use super::RunError;
-use crate::output::folder::{is_part_file_name, TEMP_PREFIX};
-use crate::output::{Manifest, Shard, StudyFolder};
+use crate::store::folder::{is_part_file_name, TEMP_PREFIX};
+use crate::store::Manifest;
+use crate::store::Shard;
+use crate::store::StudyFolder;
 
 /// Folders never written into, whatever `--out` or `[output] dir` says.
 const SYSTEM_DIRS: &[&str] = &[
@@ -185,8 +187,8 @@ pub fn lock(folder: &StudyFolder, shard: Option<Shard>) -> Result<FolderLock, Ru
 /// Create `dir` (a subfolder cfp-mc writes) if it is missing; refuse it when
 /// it is a symbolic link, whose target cfp-mc would write or delete in.
 pub fn own_subdir(dir: &Path) -> Result<(), RunError> {
-    crate::output::folder::own_subdir(dir).map_err(|e| match e {
-        crate::output::OutputError::Link { path } => {
+    crate::store::folder::own_subdir(dir).map_err(|e| match e {
+        crate::store::OutputError::Link { path } => {
             RunError::UnsafeDir { path, why: "it is a symbolic link; cfp-mc writes into no folder through one".into() }
         }
         other => RunError::Output(other),
@@ -222,7 +224,7 @@ pub fn check_ours(folder: &StudyFolder, found: &[(PathBuf, Manifest)]) -> Result
     if !found.is_empty() {
         return Ok(());
     }
-    use crate::output::folder::{LOCK, PARTS_DIR, SHARDS_DIR, TRACES_DIR};
+    use crate::store::folder::{LOCK, PARTS_DIR, SHARDS_DIR, TRACES_DIR};
     // `cfp-mc trace` before `run` leaves its traces in `traces/`: ours.
     let traces_ours = std::fs::read_dir(folder.traces_dir()).is_ok_and(|it| {
         it.flatten().all(|e| e.path().extension().is_some_and(|x| x == "parquet") && written_by_us(&e.path()))
@@ -251,7 +253,7 @@ pub fn check_ours(folder: &StudyFolder, found: &[(PathBuf, Manifest)]) -> Result
 /// Whether the Parquet file at `path` was written by cfp-mc (its metadata
 /// names the spec hash).
 fn written_by_us(path: &Path) -> bool {
-    crate::output::readback::open_projected(path, &[])
+    crate::store::readback::open_projected(path, &[])
         .is_ok_and(|(meta, _)| meta.iter().any(|(k, _)| k == "cfp_mc.spec_hash"))
 }
 
@@ -267,7 +269,7 @@ pub fn force_clear(
 ) -> Result<(), RunError> {
     let io = |p: &Path| {
         let shown = p.display().to_string();
-        move |source| RunError::Output(crate::output::OutputError::Io { path: shown, source })
+        move |source| RunError::Output(crate::store::OutputError::Io { path: shown, source })
     };
     let listed: Vec<&str> = found.iter().flat_map(|(_, m)| m.parts.iter().map(|p| p.file.as_str())).collect();
     let parts = folder.parts_dir();
@@ -294,7 +296,7 @@ pub fn force_clear(
             }
         }
         // The report of the study replaced would sit beside the new data.
-        crate::output::folder::OwnedFiles::clear(&folder.report_dir());
+        crate::store::folder::OwnedFiles::clear(&folder.report_dir());
     }
     // A shard's temporaries beside it may be another shard's, being written.
     if own.is_none() {

@@ -27,16 +27,23 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+use crate::analysis::summary::PointAccumulator;
+use crate::analysis::Summary;
 use crate::control::DesignError;
 use crate::integrate::lanes::{lanes_for, LaneWidth};
-use crate::output::parquet::{rows_to_batch, run_schema, trace_schema, Extra, InputColumn};
-use crate::output::readback::{check_part, PartIdentity};
-use crate::output::summary::PointAccumulator;
-use crate::output::{
-    write_parquet_atomic, ManifestError, OutputError, PartEntry, PartPlan, PartSpec, RowDigest, Shard, StudyFolder,
-    Summary, TraceTable,
-};
 use crate::rare::{rel_half_width, HistoryPoint, Stop};
+use crate::store::parquet::{rows_to_batch, run_schema, trace_schema, Extra, InputColumn};
+use crate::store::readback::{check_part, PartIdentity};
+use crate::store::write_parquet_atomic;
+use crate::store::ManifestError;
+use crate::store::OutputError;
+use crate::store::PartEntry;
+use crate::store::PartPlan;
+use crate::store::PartSpec;
+use crate::store::RowDigest;
+use crate::store::Shard;
+use crate::store::StudyFolder;
+use crate::store::TraceTable;
 use crate::study::keys::Key;
 use crate::study::{Sampler, Study};
 use open::open_folder;
@@ -423,7 +430,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
     let (inputs, schema, meta) = (&format.inputs, &format.schema, &format.meta);
     let manifest_path = cx.plan.manifest_path(cx.folder);
     let mut out = PartsDone {
-        points: vec![PointAccumulator::new(crate::output::settling::Settling::of(study)); study.points() as usize],
+        points: vec![PointAccumulator::new(crate::analysis::settling::Settling::of(study)); study.points() as usize],
         stopped: if study.estimation().target_rel_ci.is_some() { Stop::Runs } else { Stop::Complete },
         history: Vec::new(),
         entries: Vec::new(),
@@ -461,7 +468,7 @@ fn run_parts(cx: &PartsRun, owned: &[PartSpec], done: &AtomicU64) -> Result<Part
         let rows = simulate_ids(cx.sampler, &ids, cx.lanes, done)?;
         let batch = rows_to_batch(schema, inputs, &rows, &path.display().to_string())?;
         write_parquet_atomic(&path, cx.folder.root(), schema, &[batch], meta)?;
-        entry.digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
+        entry.digest = crate::store::file_digest(&path).map_err(io_err(&path))?;
         for r in &rows {
             out.points[r.id.point as usize].add(&RowDigest::from(r));
         }

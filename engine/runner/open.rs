@@ -7,7 +7,11 @@ use std::path::PathBuf;
 use super::record::manifest_of;
 use super::{folder, Existing, RunError, RunOptions};
 use crate::integrate::lanes::LaneWidth;
-use crate::output::{Manifest, PartEntry, PartPlan, Shard, StudyFolder};
+use crate::store::Manifest;
+use crate::store::PartEntry;
+use crate::store::PartPlan;
+use crate::store::Shard;
+use crate::store::StudyFolder;
 use crate::study::Study;
 
 /// Check the folder against `opts` and take its lock ([`folder`]): a

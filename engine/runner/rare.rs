@@ -13,10 +13,10 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use super::batch::simulate_with;
 use super::record::{io_err, manifest_of};
 use super::{PartFormat, PartsRun, RunError};
-use crate::output::summary::{
+use crate::analysis::summary::{
     equivalent_mc_runs, EstimatorSummary, FailureDescription, FormMode, FormSummary, ProposalComponent,
 };
-use crate::output::{write_parquet_atomic, PartEntry, RowDigest, Summary};
+use crate::analysis::Summary;
 use crate::rare::badness::{badness, modes, MODE_NAMES};
 use crate::rare::form::{self, FormSettings};
 use crate::rare::importance::{self, ImportanceSettings};
@@ -24,6 +24,9 @@ use crate::rare::importance_factors;
 use crate::rare::subset::{self, SubsetSettings};
 use crate::rare::{Estimate, LimitState, Stage};
 use crate::stats::Status;
+use crate::store::write_parquet_atomic;
+use crate::store::PartEntry;
+use crate::store::RowDigest;
 use crate::study::{Draws, Method, Study};
 
 /// The lane kernel as a limit state: each batch of standard normal points
@@ -82,7 +85,7 @@ impl<'a> EngineLimitState<'a> {
         self.stage += 1;
         let path = cx.folder.part(index as u64);
         let entry = PartEntry {
-            file: crate::output::folder::part_file_name(index as u64),
+            file: crate::store::folder::part_file_name(index as u64),
             first_run: first,
             runs: n,
             digest: String::new(),
@@ -112,7 +115,7 @@ impl<'a> EngineLimitState<'a> {
                 };
                 let mut rows = simulate_with(cx.sampler, &idx, prepare, cx.lanes, self.done)?;
                 for (i, r) in rows.iter_mut().enumerate() {
-                    r.rare = Some(crate::output::parquet::RareTag {
+                    r.rare = Some(crate::store::parquet::RareTag {
                         stage: index,
                         level: stage.level,
                         weight: stage.weights.map(|w| w[i]),
@@ -122,9 +125,9 @@ impl<'a> EngineLimitState<'a> {
                 }
                 let f = &self.format;
                 let batch =
-                    crate::output::parquet::rows_to_batch(&f.schema, &f.inputs, &rows, &path.display().to_string())?;
+                    crate::store::parquet::rows_to_batch(&f.schema, &f.inputs, &rows, &path.display().to_string())?;
                 write_parquet_atomic(&path, cx.folder.root(), &f.schema, &[batch], &f.meta)?;
-                let digest = crate::output::file_digest(&path).map_err(io_err(&path))?;
+                let digest = crate::store::file_digest(&path).map_err(io_err(&path))?;
                 self.entries.push(PartEntry { digest, ..entry });
                 rows.iter().map(RowDigest::from).collect()
             }

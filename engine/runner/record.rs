@@ -4,10 +4,15 @@
 use std::path::Path;
 
 use super::{RunError, ENGINE_VERSION};
+use crate::analysis::summary::{equivalent_mc_runs, wilson, Coord, EstimatorSummary, PointAccumulator};
+use crate::analysis::Summary;
 use crate::integrate::isa::Isa;
-use crate::output::summary::{equivalent_mc_runs, wilson, Coord, EstimatorSummary, PointAccumulator};
-use crate::output::{Manifest, OutputError, PartEntry, PartPlan, StudyFolder, Summary};
 use crate::rare;
+use crate::store::Manifest;
+use crate::store::OutputError;
+use crate::store::PartEntry;
+use crate::store::PartPlan;
+use crate::store::StudyFolder;
 use crate::study::keys::Key;
 use crate::study::Study;
 
@@ -60,7 +65,7 @@ pub(super) fn manifest_of(
         data_files: study
             .data_files()
             .iter()
-            .map(|d| crate::output::manifest::DataFileEntry {
+            .map(|d| crate::store::manifest::DataFileEntry {
                 path: d.written.clone(),
                 resolved: d.resolved.display().to_string(),
                 digest: d.digest.clone(),
@@ -140,12 +145,12 @@ pub(super) fn summary_of(study: &Study, points: Vec<PointAccumulator>) -> Summar
 /// slider population).
 pub(super) fn explain(summary: &mut Summary, study: &Study, folder: &StudyFolder) -> Result<(), RunError> {
     let (dir, inputs) = (folder.parts_dir(), study.varied_columns());
-    let bad = |e: crate::output::BadPart| RunError::Folder(e.to_string());
-    summary.sensitivity = crate::output::sensitivity::from_parts(&dir, &inputs).map_err(bad)?;
-    summary.causes = crate::output::causes::from_parts(&dir, &inputs).map_err(bad)?;
-    summary.sobol = crate::output::sobol::from_parts(&dir, study).map_err(bad)?;
+    let bad = |e: crate::store::BadPart| RunError::Folder(e.to_string());
+    summary.sensitivity = crate::analysis::sensitivity::from_parts(&dir, &inputs).map_err(bad)?;
+    summary.causes = crate::analysis::causes::from_parts(&dir, &inputs).map_err(bad)?;
+    summary.sobol = crate::analysis::sobol::from_parts(&dir, study).map_err(bad)?;
     let pairs = study.copula().map(|c| c.pairs.clone()).unwrap_or_default();
-    summary.correlations = crate::output::sensitivity::realised_correlations(&dir, &pairs).map_err(bad)?;
+    summary.correlations = crate::analysis::sensitivity::realised_correlations(&dir, &pairs).map_err(bad)?;
     Ok(())
 }
 
@@ -155,5 +160,5 @@ pub(super) fn io_err(path: &Path) -> impl Fn(std::io::Error) -> RunError + '_ {
 
 pub(super) fn write_json(path: &Path, value: &serde_json::Value) -> Result<(), RunError> {
     let text = serde_json::to_string_pretty(value).expect("JSON of plain data") + "\n";
-    Ok(crate::output::manifest::write_atomic(path, text.as_bytes())?)
+    Ok(crate::store::file::write_atomic(path, text.as_bytes())?)
 }

@@ -8,11 +8,14 @@ use std::path::Path;
 use super::folder::{lock, manifests};
 use super::record::{manifest_of, summary_of, write_json};
 use super::{RunError, ENGINE_VERSION};
-use crate::output::readback::{read_digests, PartIdentity};
-use crate::output::settling::Settling;
-use crate::output::summary::PointAccumulator;
-use crate::output::table::part_files;
-use crate::output::{PartEntry, PartPlan, StudyFolder, Summary};
+use crate::analysis::settling::Settling;
+use crate::analysis::summary::PointAccumulator;
+use crate::analysis::Summary;
+use crate::store::readback::{read_digests, PartIdentity};
+use crate::store::table::part_files;
+use crate::store::PartPlan;
+use crate::store::StudyFolder;
+use crate::store::{Manifest, PartEntry};
 use crate::study::{parse_study, Overrides, Study};
 
 /// What `summarize` found and wrote.
@@ -51,24 +54,7 @@ pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError>
     let Some((first_path, first)) = found.first().cloned() else {
         return Err(RunError::NoStudy(format!("{shown} holds no cfp-mc study (no manifest.json, no shards/*.json)")));
     };
-    for (path, m) in &found {
-        if m.expected_hash() != m.spec_hash {
-            return Err(RunError::Folder(format!(
-                "{}: its spec text does not match its spec hash {} (edited by hand?)",
-                path.display(),
-                m.spec_hash
-            )));
-        }
-    }
-    for (path, m) in &found[1..] {
-        if let Some(what) = first.identity_mismatch(m) {
-            return Err(RunError::Folder(format!(
-                "{} and {} describe different studies ({what})",
-                first_path.display(),
-                path.display()
-            )));
-        }
-    }
+    consistent(&found)?;
     let study = first
         .study(&format!("{} (spec)", first_path.display()))
         .and_then(|s| s.with_overrides(Overrides { runs: Some(first.runs_per_point), seed: Some(first.seed) }))
@@ -152,6 +138,30 @@ pub fn summarize(dir: &Path, rebuild: bool) -> Result<SummarizeReport, RunError>
     Ok(SummarizeReport { study, summary, parts: names.len() as u64 })
 }
 
+/// Every manifest's spec matches its hash, and all describe one study.
+fn consistent(found: &[(std::path::PathBuf, Manifest)]) -> Result<(), RunError> {
+    let (first_path, first) = &found[0];
+    for (path, m) in found {
+        if m.expected_hash() != m.spec_hash {
+            return Err(RunError::Folder(format!(
+                "{}: its spec text does not match its spec hash {} (edited by hand?)",
+                path.display(),
+                m.spec_hash
+            )));
+        }
+    }
+    for (path, m) in &found[1..] {
+        if let Some(what) = first.identity_mismatch(m) {
+            return Err(RunError::Folder(format!(
+                "{} and {} describe different studies ({what})",
+                first_path.display(),
+                path.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 /// Ranges `a..b` of run ids not seen.
 fn missing_ranges(seen: &[bool]) -> Vec<(u64, u64)> {
     let mut out = Vec::new();
@@ -183,7 +193,7 @@ fn recover_manifest(folder: &StudyFolder) -> Result<(), RunError> {
     let mut entries = Vec::new();
     for path in part_files(&folder.parts_dir()) {
         let (meta, reader) =
-            crate::output::readback::open_projected(&path, &["run_id"]).map_err(|e| bad(&path, e.reason))?;
+            crate::store::readback::open_projected(&path, &["run_id"]).map_err(|e| bad(&path, e.reason))?;
         let keys = ["cfp_mc.spec", "cfp_mc.spec_hash", "cfp_mc.seed", "cfp_mc.runs_per_point", "cfp_mc.engine_version"];
         let mine: Vec<(String, String)> = keys
             .iter()
@@ -210,7 +220,7 @@ fn recover_manifest(folder: &StudyFolder) -> Result<(), RunError> {
             ids.extend(col.values().iter().map(|&v| v as u64));
         }
         let name = path.file_name().unwrap_or_default().to_string_lossy().to_string();
-        let digest = crate::output::file_digest(&path).map_err(|e| bad(&path, e.to_string()))?;
+        let digest = crate::store::file_digest(&path).map_err(|e| bad(&path, e.to_string()))?;
         entries.push(PartEntry {
             file: name,
             first_run: ids.first().copied().unwrap_or(0),

@@ -6,13 +6,15 @@
 
 use serde_spanned::Spanned;
 
-use super::error::{word_error, Ctx, StudyError};
+use super::entries::NumOrWord;
+use super::error::{word, Ctx, StudyError};
 use super::header::{estimation, start, study_header};
 use super::keys::{HarmonicField, Key, ParamKey, Section, WordKey};
 use super::physics::check_physics;
-use super::raw::{self, NumOrWord, RawStudy};
+use super::raw::{self, RawStudy};
 use super::settings::{HarmonicSpec, RunSettings};
-use super::validated::{OutputSettings, Study, Swept, Varied, MAX_RUNS};
+use super::validated::{OutputSettings, Study, MAX_RUNS};
+use super::varied::{Swept, Varied};
 use super::vary::build_dist;
 use crate::control::DesignMode;
 use crate::model::params::{Physics, Word};
@@ -102,7 +104,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     let disk = raw.disk.as_ref().map(|d| d.get_ref());
     let measured_disk =
         super::surface::measured_disk(disk.and_then(|d| d.profile.as_ref()), disk.and_then(|d| d.psd.as_ref()), cx);
-    if let (Some(m), true) = (&raw.measured, measured.is_some() && estimation.method != super::validated::Method::Mc) {
+    if let (Some(m), true) = (&raw.measured, measured.is_some() && estimation.method != super::method::Method::Mc) {
         cx.err(
             m,
             "measured",
@@ -113,14 +115,8 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
             ),
         );
     }
-    let sobol = super::sobol::sobol(
-        raw,
-        estimation.method == super::validated::Method::Sobol,
-        &vary,
-        copula.as_ref(),
-        h.runs,
-        cx,
-    );
+    let sobol =
+        super::sobol::sobol(raw, estimation.method == super::method::Method::Sobol, &vary, copula.as_ref(), h.runs, cx);
     let mut study = Study {
         measured,
         measured_disk,
@@ -153,7 +149,7 @@ fn build(raw: &RawStudy, cx: &mut Ctx) -> Study {
     if integrator_defaulted && cx.errors.is_empty() {
         let unfit = (0..study.points()).find_map(|p| super::physics::adaptive_unfit(&study, &study.point_settings(p)));
         if unfit.is_some() {
-            study.integrator = crate::integrate::system::Integrator::Rk4;
+            study.integrator = crate::integrate::Integrator::Rk4;
         }
     }
     if cx.errors.is_empty() {
@@ -329,18 +325,6 @@ fn calibration_needs_its_design(raw: &RawStudy, base: &RunSettings, sweep: &[Swe
             "calibration",
             "[calibration] sets the errors of a calibrated design: add controller.design = \"calibrated\"",
         );
-    }
-}
-
-/// Set `slot` from the word `w` of `key`, if given; an error names the valid words.
-pub(super) fn word<T: Word + PartialEq>(w: Option<&Spanned<String>>, key: &str, slot: &mut T, cx: &mut Ctx) {
-    let Some(w) = w else { return };
-    match T::WORDS.iter().find(|(name, _)| *name == w.get_ref().as_str()) {
-        Some((_, v)) => *slot = *v,
-        None => {
-            let valid: Vec<&str> = T::WORDS.iter().map(|(n, _)| *n).collect();
-            cx.err(w, key, word_error(key, w.get_ref(), &valid));
-        }
     }
 }
 

@@ -10,23 +10,12 @@
 //! correlation `r`, so a requested ρ_S is realised exactly, over any
 //! continuous marginals, by `r = 2 sin(π ρ_S / 6)` (Kruskal 1958).
 
-use serde::Deserialize;
 use serde_spanned::Spanned;
 
 use super::dist::Dist;
 use super::error::Ctx;
-use super::validated::Varied;
-
-/// One pair as written: `[key_a, key_b, rho]`.
-pub type RawPair = Spanned<(String, String, f64)>;
-
-/// `[correlation]` as written.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawCorrelation {
-    /// `[[key_a, key_b, rho], …]`: Spearman's rank correlation of two `[vary]` keys.
-    pub spearman: Option<Spanned<Vec<RawPair>>>,
-}
+use super::raw::RawCorrelation;
+use super::varied::Varied;
 
 /// The validated copula over the per-run `[vary]` keys.
 #[derive(Clone, Debug, PartialEq)]

@@ -5,7 +5,7 @@ use std::ops::Range;
 
 use serde_spanned::Spanned;
 
-use super::keys::suggest;
+use crate::model::params::Word;
 
 /// One problem in a study file.
 #[derive(Clone, Debug, PartialEq)]
@@ -114,4 +114,45 @@ pub(super) fn word_error(key: &str, got: &str, valid: &[&str]) -> String {
         m.push_str(&format!("; did you mean \"{s}\"?"));
     }
     m
+}
+
+/// The closest candidate to `name` if it is a near miss (a third of its length or less).
+pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<&'a str> {
+    candidates
+        .map(|c| (strsim::levenshtein(name, c), c))
+        .filter(|(d, c)| *d <= (name.len().max(c.len()) / 3).max(1))
+        .min_by_key(|(d, _)| *d)
+        .map(|(_, c)| c)
+}
+
+/// Set `slot` from the word `w` of `key`, if given; an error names the valid words.
+pub(super) fn word<T: Word + PartialEq>(w: Option<&Spanned<String>>, key: &str, slot: &mut T, cx: &mut Ctx) {
+    let Some(w) = w else { return };
+    match T::WORDS.iter().find(|(name, _)| *name == w.get_ref().as_str()) {
+        Some((_, v)) => *slot = *v,
+        None => {
+            let valid: Vec<&str> = T::WORDS.iter().map(|(n, _)| *n).collect();
+            cx.err(w, key, word_error(key, w.get_ref(), &valid));
+        }
+    }
+}
+
+/// A number as a person writes it in a message: the shortest text that
+/// reads back to `x`, in scientific notation outside [1e-4, 1e7) (so 1e300
+/// is `1e300`, not 301 digits).
+pub fn shown(x: f64) -> String {
+    if x == 0.0 || !x.is_finite() || (1e-4..1e7).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// `x` with at most 6 significant digits, for messages.
+pub(crate) fn summary_number(x: f64) -> String {
+    let s = format!("{x:.6e}");
+    match s.parse::<f64>() {
+        Ok(v) if (1e-3..1e7).contains(&v.abs()) => format!("{}", (v * 1e6).round() / 1e6),
+        _ => format!("{x:.5e}"),
+    }
 }

@@ -4,14 +4,14 @@
 
 use serde_spanned::Spanned;
 
-use super::build::word;
+use super::error::word;
 use super::error::{word_error, Ctx};
 use super::keys::describe_range;
+use super::method::{Estimation, Method};
 use super::raw::{RawStudy, RawStudyHeader};
-use super::validated::{Estimation, Method};
-use super::validated::{Swept, Varied};
-use crate::integrate::embedded::Tolerances;
-use crate::integrate::system::Integrator;
+use super::varied::{Swept, Varied};
+use crate::integrate::numerics::Tolerances;
+use crate::integrate::Integrator;
 use crate::integrate::Start;
 
 /// The `[study]` header's run counts and times, in file units.
@@ -65,7 +65,7 @@ pub(super) fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: 
                     key,
                     format!(
                         "{key} = {} is out of range: valid is {}",
-                        super::shown(*x.get_ref()),
+                        super::error::shown(*x.get_ref()),
                         describe_range(0.0, f64::INFINITY, true, false)
                     ),
                 );
@@ -86,8 +86,8 @@ pub(super) fn study_header(raw: &RawStudy, header: Option<&RawStudyHeader>, cx: 
                 "settle_ms",
                 format!(
                     "settle_ms = {} must be in [0, duration_ms = {})",
-                    super::shown(*x.get_ref()),
-                    super::shown(duration_ms)
+                    super::error::shown(*x.get_ref()),
+                    super::error::shown(duration_ms)
                 ),
             );
             0.0
@@ -179,7 +179,11 @@ pub(super) fn estimation(
         if v.is_finite() && v > 0.0 && v <= 1.0 {
             e.target_rel_ci = Some(v);
         } else {
-            cx.err(t, "target_rel_ci", format!("target_rel_ci = {} is out of range: valid is (0, 1]", super::shown(v)));
+            cx.err(
+                t,
+                "target_rel_ci",
+                format!("target_rel_ci = {} is out of range: valid is (0, 1]", super::error::shown(v)),
+            );
         }
     }
     let mut level_ok = true;
@@ -305,7 +309,7 @@ pub(super) fn integrator(header: Option<&RawStudyHeader>, cx: &mut Ctx) -> (Inte
             } else {
                 ("out of range", String::new())
             };
-            let (v, lo, hi) = (super::shown(v), super::shown(lo), super::shown(hi));
+            let (v, lo, hi) = (super::error::shown(v), super::error::shown(lo), super::error::shown(hi));
             cx.err(x, key, format!("{key} = {v} is {what}: valid is [{lo}, {hi}]{reason}"));
             default
         }

@@ -17,7 +17,8 @@
 use serde::Deserialize;
 use serde_spanned::Spanned;
 
-use super::raw::RawHarmonic;
+use super::entries::RawHarmonic;
+use super::error::suggest;
 use super::settings::RunSettings;
 
 /// Valid values of a key, in file units.
@@ -263,9 +264,9 @@ define_keys! {
         /// `[disk.bumps]`.
         bumps: Option<Spanned<RawBumps>>,
         /// `[disk.profile]`: a measured track.
-        profile: Option<Spanned<super::surface::RawProfile>>,
+        profile: Option<Spanned<super::entries::RawProfile>>,
         /// `[disk.psd]`: a measured spectrum.
-        psd: Option<Spanned<super::surface::RawPsd>>,
+        psd: Option<Spanned<super::entries::RawPsd>>,
     }
     /// `[disk.random]`: band-limited random waviness (docs/model.md §7).
     Random "disk.random" => RawRandom {
@@ -459,7 +460,7 @@ impl Key {
             Err(format!(
                 "{} = {} is out of range: valid is {}",
                 self.name(),
-                super::shown(v),
+                super::error::shown(v),
                 describe_range(min, max, open, integer)
             ))
         }
@@ -471,9 +472,9 @@ pub fn describe_range(min: f64, max: f64, open: bool, integer: bool) -> String {
     let lo = if min == f64::NEG_INFINITY {
         "(-∞".to_string()
     } else {
-        format!("{}{}", if open { "(" } else { "[" }, super::shown(min))
+        format!("{}{}", if open { "(" } else { "[" }, super::error::shown(min))
     };
-    let hi = if max == f64::INFINITY { "∞)".to_string() } else { format!("{}]", super::shown(max)) };
+    let hi = if max == f64::INFINITY { "∞)".to_string() } else { format!("{}]", super::error::shown(max)) };
     format!("{lo}, {hi}{}", if integer { ", whole numbers" } else { "" })
 }
 
@@ -507,15 +508,6 @@ fn all_names(harmonics: usize) -> Vec<String> {
         }
     }
     v
-}
-
-/// The closest candidate to `name` if it is a near miss (a third of its length or less).
-pub fn suggest<'a>(name: &str, candidates: impl Iterator<Item = &'a str>) -> Option<&'a str> {
-    candidates
-        .map(|c| (strsim::levenshtein(name, c), c))
-        .filter(|(d, c)| *d <= (name.len().max(c.len()) / 3).max(1))
-        .min_by_key(|(d, _)| *d)
-        .map(|(_, c)| c)
 }
 
 #[cfg(test)]

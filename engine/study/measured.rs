@@ -4,22 +4,12 @@
 //! same on any thread count, shard or resume. The table's columns are study
 //! keys; `[vary]` still draws every key the table does not give.
 
-use serde::Deserialize;
 use serde_spanned::Spanned;
 
 use super::error::Ctx;
 use super::keys::Key;
-use super::validated::Varied;
-
-/// `[measured]` as written.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawMeasured {
-    /// The CSV table, relative to the study file.
-    pub file: Option<Spanned<String>>,
-    /// Columns that are not study keys (a serial number, a date), left out.
-    pub ignore: Option<Spanned<Vec<String>>>,
-}
+use super::raw::RawMeasured;
+use super::varied::Varied;
 
 /// The validated table: its keys and one row of values per measured slider.
 #[derive(Clone, Debug, PartialEq)]

@@ -3,36 +3,13 @@
 //! (docs/guide.md "Which design to build"). Validated with the rest of stage
 //! 2; the search itself is `engine/optimize/`.
 
-use std::collections::BTreeMap;
-
-use serde::Deserialize;
 use serde_spanned::Spanned;
 
 use super::error::Ctx;
 use super::keys::{Key, WordKey};
-use super::raw::RawStudy;
-use super::validated::Method;
+use super::method::Method;
+use super::raw::{RawOptimize, RawStudy};
 use crate::stats::F64_STATS;
-
-/// `[optimize]` as written.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawOptimize {
-    /// `"yield"`, `"failure_probability"`, `"contact_rate"`, `"pNN:column"` or `"mean:column"`.
-    pub objective: Option<Spanned<String>>,
-    /// Design key → `[lo, hi]` (file units).
-    pub keys: Option<BTreeMap<Spanned<String>, Spanned<Vec<f64>>>>,
-    /// Word key (`law`, `design`) → the words to try, each searched on its own.
-    pub choices: Option<BTreeMap<Spanned<String>, Spanned<Vec<String>>>>,
-    /// `"quantity <= bound"` or `"quantity >= bound"`.
-    pub constraints: Option<Spanned<Vec<String>>>,
-    /// Runs per candidate design, the same sliders for every candidate.
-    pub runs_per_candidate: Option<Spanned<i64>>,
-    /// Every run optimize may spend, the start's and the fresh replicate's included.
-    pub budget_runs: Option<Spanned<i64>>,
-    /// Candidates per CMA-ES generation (default 4 + ⌊3 ln k⌋).
-    pub population: Option<Spanned<i64>>,
-}
 
 /// A summary quantity of a candidate's runs.
 #[derive(Clone, Debug, PartialEq)]
@@ -80,7 +57,7 @@ impl Quantity {
         let column = |c: &str| {
             F64_STATS.iter().map(|(n, _)| *n).find(|n| *n == c).ok_or_else(|| {
                 let names: Vec<&str> = F64_STATS.iter().map(|(n, _)| *n).collect();
-                let hint = super::keys::suggest(c, names.iter().copied())
+                let hint = super::error::suggest(c, names.iter().copied())
                     .map_or_else(|| format!("one of {}", names.join(", ")), |m| format!("did you mean `{m}`?"));
                 format!("`{c}` is not a row statistic; {hint}")
             })
@@ -119,7 +96,7 @@ impl Quantity {
             Quantity::Yield => "yield".into(),
             Quantity::FailureProbability => "failure_probability".into(),
             Quantity::ContactRate => "contact_rate".into(),
-            Quantity::Quantile { q, column } => format!("p{}:{column}", crate::study::summary_number(q * 100.0)),
+            Quantity::Quantile { q, column } => format!("p{}:{column}", super::error::summary_number(q * 100.0)),
             Quantity::Mean { column } => format!("mean:{column}"),
         }
     }
@@ -171,7 +148,7 @@ impl Constraint {
                 "{s:?}: {} is a rate in [0, 1], so a bound of {} either no design can meet or every design \
                  meets; give a bound in [0, 1]",
                 quantity.name(),
-                super::shown(bound)
+                super::error::shown(bound)
             ));
         }
         Ok(Constraint { quantity, side, bound })
@@ -282,45 +259,8 @@ fn drawn_apart_from_nominal(raw: &RawStudy, name: &str, text: &str) -> Option<St
     None
 }
 
-/// Validate `[optimize]` (`None` when the file has none).
-pub(super) fn optimize(raw: &RawStudy, harmonics: usize, method: Method, runs: u64, cx: &mut Ctx) -> Option<Optimize> {
-    let o = raw.optimize.as_ref()?;
-    let r = o.get_ref();
-    if method == Method::Sobol {
-        cx.err(o, "optimize", "[optimize] searches designs on plain draws: remove method = \"sobol\" (or [optimize])");
-    }
-    if let Some(s) = raw.sweep.as_ref().and_then(|s| s.keys().next()) {
-        cx.err(
-            s,
-            s.get_ref(),
-            "a study with [optimize] takes no [sweep]: optimize searches the design itself (search a word key \
-             with [optimize] choices)",
-        );
-    }
-    let objective = match &r.objective {
-        None => Quantity::Yield,
-        Some(s) => match Quantity::parse(s.get_ref()) {
-            Ok(q) => q,
-            Err(m) => {
-                cx.err(s, "objective", format!("[optimize] objective: {m}"));
-                Quantity::Yield
-            }
-        },
-    };
-    if method != Method::Mc && objective != Quantity::FailureProbability {
-        if let Some(s) = &r.objective {
-            cx.err(
-                s,
-                "objective",
-                format!(
-                    "[optimize] objective = {:?} with method = \"{}\": a rare-event method's runs are not draws of \
-                     the slider population; optimize failure_probability, or use method = \"mc\"",
-                    objective.name(),
-                    method.name()
-                ),
-            );
-        }
-    }
+/// `[optimize] keys`: each searched key and its bounds, checked.
+fn searched_keys(raw: &RawStudy, r: &RawOptimize, harmonics: usize, cx: &mut Ctx) -> Vec<Bound> {
     let mut keys = Vec::new();
     for (k, b) in r.keys.iter().flatten() {
         let key = match Key::parse(k.get_ref(), harmonics) {
@@ -375,6 +315,11 @@ pub(super) fn optimize(raw: &RawStudy, harmonics: usize, method: Method, runs: u
             ),
         }
     }
+    keys
+}
+
+/// `[optimize] choices`: each word key and the words searched, as indices.
+fn word_choices(r: &RawOptimize, harmonics: usize, cx: &mut Ctx) -> Vec<(WordKey, Vec<f64>)> {
     let mut choices = Vec::new();
     for (k, words) in r.choices.iter().flatten() {
         let Ok(Key::Word(w)) = Key::parse(k.get_ref(), harmonics) else {
@@ -399,6 +344,50 @@ pub(super) fn optimize(raw: &RawStudy, harmonics: usize, method: Method, runs: u
         }
         choices.push((w, idx));
     }
+    choices
+}
+
+/// Validate `[optimize]` (`None` when the file has none).
+pub(super) fn optimize(raw: &RawStudy, harmonics: usize, method: Method, runs: u64, cx: &mut Ctx) -> Option<Optimize> {
+    let o = raw.optimize.as_ref()?;
+    let r = o.get_ref();
+    if method == Method::Sobol {
+        cx.err(o, "optimize", "[optimize] searches designs on plain draws: remove method = \"sobol\" (or [optimize])");
+    }
+    if let Some(s) = raw.sweep.as_ref().and_then(|s| s.keys().next()) {
+        cx.err(
+            s,
+            s.get_ref(),
+            "a study with [optimize] takes no [sweep]: optimize searches the design itself (search a word key \
+             with [optimize] choices)",
+        );
+    }
+    let objective = match &r.objective {
+        None => Quantity::Yield,
+        Some(s) => match Quantity::parse(s.get_ref()) {
+            Ok(q) => q,
+            Err(m) => {
+                cx.err(s, "objective", format!("[optimize] objective: {m}"));
+                Quantity::Yield
+            }
+        },
+    };
+    if method != Method::Mc && objective != Quantity::FailureProbability {
+        if let Some(s) = &r.objective {
+            cx.err(
+                s,
+                "objective",
+                format!(
+                    "[optimize] objective = {:?} with method = \"{}\": a rare-event method's runs are not draws of \
+                     the slider population; optimize failure_probability, or use method = \"mc\"",
+                    objective.name(),
+                    method.name()
+                ),
+            );
+        }
+    }
+    let keys = searched_keys(raw, r, harmonics, cx);
+    let choices = word_choices(r, harmonics, cx);
     if keys.is_empty() && r.keys.as_ref().is_none_or(|k| k.is_empty()) {
         cx.err(o, "keys", "[optimize] needs keys = { name = [lo, hi], … }: the design keys to search");
     }

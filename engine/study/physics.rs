@@ -64,7 +64,7 @@ fn drawn_body(study: &Study, p: u64) -> Option<String> {
             let (lo, hi) = v.dist.support();
             let x = if corner >> i & 1 == 1 { hi } else { lo };
             s.set(v.key, x);
-            at.push(format!("{} = {}", v.key.name(), super::summary_number(x)));
+            at.push(format!("{} = {}", v.key.name(), super::error::summary_number(x)));
         }
         let plant = Plant::new(&s.params, &study.base.params);
         (!(plant.m_body > 0.0 && plant.inertia > 0.0)).then(|| at.join(", "))
@@ -134,7 +134,7 @@ pub(super) fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
                 }
                 // RK4's stability limit bounds a fixed step only; the adaptive
                 // step is bounded by its error estimate.
-                let fixed = study.integrator == crate::integrate::system::Integrator::Rk4;
+                let fixed = study.integrator == crate::integrate::Integrator::Rk4;
                 if let Some(e) = fixed.then(|| crate::integrate::check_dt(&model, study.dt).err()).flatten() {
                     let msg = format!("{e}{at}");
                     match (&dt_span, e.re.is_finite()) {
@@ -155,7 +155,7 @@ pub(super) fn check_physics(study: &Study, raw: &RawStudy, cx: &mut Ctx) {
 /// sensor noise (a sampled loop's instants and a per-step noise are tied to
 /// a fixed step).
 fn adaptive_fits(study: &Study, settings: &RunSettings, raw: &RawStudy, at: &str, cx: &mut Ctx) -> bool {
-    if study.integrator == crate::integrate::system::Integrator::Rk4 {
+    if study.integrator == crate::integrate::Integrator::Rk4 {
         return true;
     }
     let Some(why) = adaptive_unfit(study, settings) else { return true };

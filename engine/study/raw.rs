@@ -12,34 +12,65 @@ use serde::Deserialize;
 use serde_spanned::Spanned;
 use toml::de::{DeTable, DeValue};
 
-use super::error::SpecError;
-use super::keys::suggest;
+use super::entries::NumOrWord;
+use super::error::{suggest, SpecError};
 
 pub use super::keys::{
     RawAirBearing, RawBumps, RawCalibration, RawCantilever, RawContact, RawController, RawDisk, RawForces, RawLoop,
     RawRandom, RawSensor, RawSlider,
 };
 
-/// A number or a word (`phase_rad = "random"`).
-#[derive(Debug, Clone, Deserialize, PartialEq)]
-#[serde(untagged)]
-pub enum NumOrWord {
-    /// A number.
-    Num(f64),
-    /// A word.
-    Word(String),
-}
+/// One pair as written: `[key_a, key_b, rho]`.
+pub type RawPair = Spanned<(String, String, f64)>;
 
-/// One `[[disk.harmonic]]` entry.
+/// `[correlation]` as written.
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
-pub struct RawHarmonic {
-    /// Peak-to-peak amplitude (nm).
-    pub amplitude_pkpk_nm: Option<Spanned<f64>>,
-    /// Wavelength (mm).
-    pub wavelength_mm: Option<Spanned<f64>>,
-    /// Phase (rad) or `"random"`.
-    pub phase_rad: Option<Spanned<NumOrWord>>,
+pub struct RawCorrelation {
+    /// `[[key_a, key_b, rho], …]`: Spearman's rank correlation of two `[vary]` keys.
+    pub spearman: Option<Spanned<Vec<RawPair>>>,
+}
+
+/// `[measured]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMeasured {
+    /// The CSV table, relative to the study file.
+    pub file: Option<Spanned<String>>,
+    /// Columns that are not study keys (a serial number, a date), left out.
+    pub ignore: Option<Spanned<Vec<String>>>,
+}
+
+/// `[optimize]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOptimize {
+    /// `"yield"`, `"failure_probability"`, `"contact_rate"`, `"pNN:column"` or `"mean:column"`.
+    pub objective: Option<Spanned<String>>,
+    /// Design key → `[lo, hi]` (file units).
+    pub keys: Option<BTreeMap<Spanned<String>, Spanned<Vec<f64>>>>,
+    /// Word key (`law`, `design`) → the words to try, each searched on its own.
+    pub choices: Option<BTreeMap<Spanned<String>, Spanned<Vec<String>>>>,
+    /// `"quantity <= bound"` or `"quantity >= bound"`.
+    pub constraints: Option<Spanned<Vec<String>>>,
+    /// Runs per candidate design, the same sliders for every candidate.
+    pub runs_per_candidate: Option<Spanned<i64>>,
+    /// Every run optimize may spend, the start's and the fresh replicate's included.
+    pub budget_runs: Option<Spanned<i64>>,
+    /// Candidates per CMA-ES generation (default 4 + ⌊3 ln k⌋).
+    pub population: Option<Spanned<i64>>,
+}
+
+/// `[sobol]` as written.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSobol {
+    /// The row columns to decompose (default `pass`, `fhm_rms_nm`, `v_peak_v`, `margin_per_s`).
+    pub outputs: Option<Spanned<Vec<String>>>,
+    /// `"sobol"` (default) or `"random"`: where the base points come from.
+    pub sequence: Option<Spanned<String>>,
+    /// Bootstrap resamples of the intervals (default 1000).
+    pub resamples: Option<Spanned<i64>>,
 }
 
 /// `[study]`.
@@ -162,17 +193,17 @@ pub struct RawStudy {
     /// `[vary]`: key → distribution.
     pub vary: Option<BTreeMap<Spanned<String>, Spanned<RawDist>>>,
     /// `[measured]`: measured sliders, one table row per run.
-    pub measured: Option<Spanned<super::measured::RawMeasured>>,
+    pub measured: Option<Spanned<RawMeasured>>,
     /// `[correlation]`: rank correlations of `[vary]` keys (a Gaussian copula).
-    pub correlation: Option<Spanned<super::correlation::RawCorrelation>>,
+    pub correlation: Option<Spanned<RawCorrelation>>,
     /// `[sweep]`: key → values (words for `law` and `design`).
     pub sweep: Option<BTreeMap<Spanned<String>, Spanned<Vec<NumOrWord>>>>,
     /// `[output]`.
     pub output: Option<Spanned<RawOutput>>,
     /// `[sobol]`: the outputs and sequence of `method = "sobol"`.
-    pub sobol: Option<Spanned<super::sobol::RawSobol>>,
+    pub sobol: Option<Spanned<RawSobol>>,
     /// `[optimize]`: the design search of `cfp-mc optimize`.
-    pub optimize: Option<Spanned<super::optimize::RawOptimize>>,
+    pub optimize: Option<Spanned<RawOptimize>>,
 }
 
 impl RawStudy {

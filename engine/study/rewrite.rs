@@ -93,7 +93,7 @@ impl Study {
                 message: format!("{} cannot be set by optimize", k.name()),
             })?;
         }
-        let mut study = super::parse_study_in(&text, label, self.base_dir.as_deref())?;
+        let mut study = super::build::parse_study_in(&text, label, self.base_dir.as_deref())?;
         for &(k, v) in design {
             let got = study.base.get(k);
             // The file's units go through SI and back: equal to rounding.
@@ -120,8 +120,8 @@ impl Study {
 
 #[cfg(test)]
 mod tests {
+    use super::super::keys::ParamKey;
     use super::*;
-    use crate::study::keys::ParamKey;
 
     const FILE: &str = "[study]\nname = \"t\"\n\n[controller]\nobserver_kappa = 3.0   # chosen\nlaw = \"boundary_layer\"\n\n[cantilever]\n";
 
@@ -146,7 +146,7 @@ mod tests {
     fn words_are_quoted_and_the_study_reads_back_the_design() {
         let t = write_key(FILE, Key::Word(WordKey::Law), 0.0).unwrap();
         assert!(t.contains(&format!("law = \"{}\"\n", WordKey::Law.word(0.0))), "{t}");
-        let s = crate::study::parse_study(FILE, "t").unwrap();
+        let s = super::super::build::parse_study(FILE, "t").unwrap();
         let c = s.with_design(&[(Key::Param(ParamKey::observer_kappa), 6.5)], "c").unwrap();
         assert_eq!(c.base().get(Key::Param(ParamKey::observer_kappa)), 6.5);
         assert_eq!(c.seed(), s.seed());

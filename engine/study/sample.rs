@@ -6,13 +6,12 @@
 //! never by thread, batch or shard (docs/reference.md "Reproducibility"). Adding a
 //! varied key therefore does not change the draws of the others.
 
-use rand::RngExt;
-use rand::SeedableRng;
-use rand_chacha::ChaCha12Rng;
-
 use super::keys::{Key, ParamKey};
 use super::settings::RunSettings;
-use super::validated::{spec_hash, Study};
+use super::stream::stream;
+use super::validated::Study;
+use rand::RngExt;
+
 use crate::control::{Controller, ControllerDesign, DesignError, DesignMode, DigitalLoop};
 use crate::disk::bumps::{sample_bumps, BUMP_REACH_SIGMAS};
 use crate::disk::waviness::RandomWaviness;
@@ -20,28 +19,6 @@ use crate::disk::{DiskProfile, PadGeometry, Tone};
 use crate::integrate::RunModel;
 use crate::integrate::SensorNoise;
 use crate::model::Plant;
-
-/// SplitMix64 step: a well-mixed 64-bit function of its input.
-fn splitmix(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e3779b97f4a7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58476d1ce4e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d049bb133111eb);
-    z ^ (z >> 31)
-}
-
-/// The generator for draws of `purpose` in stream `index` of master `seed`.
-pub fn stream(seed: u64, purpose: &str, index: u64) -> ChaCha12Rng {
-    let p = u64::from_str_radix(&spec_hash(purpose), 16).expect("hex");
-    let mut bytes = [0u8; 32];
-    let mut z = splitmix(seed ^ splitmix(p));
-    for chunk in bytes.chunks_mut(8) {
-        z = splitmix(z);
-        chunk.copy_from_slice(&z.to_le_bytes());
-    }
-    let mut rng = ChaCha12Rng::from_seed(bytes);
-    rng.set_stream(index);
-    rng
-}
 
 /// Which run of its study a run is: the identity its row carries in every
 /// file (`run_id`, `point`, `replicate` columns).
@@ -88,7 +65,7 @@ pub enum Draws<'u> {
     /// From their streams, keyed by (seed, replicate or run id): plain Monte Carlo.
     Streams,
     /// From a standard normal vector, one component per per-run `[vary]`
-    /// key in registry order, through [`crate::study::dist::Dist::from_normal`]
+    /// key in registry order, through [`super::dist::Dist::from_normal`]
     /// (the rare-event methods). The disk, per-bump values, calibration
     /// errors and sensor noise come from the streams of `index`.
     Normal {
@@ -235,13 +212,13 @@ impl<'a> Sampler<'a> {
         };
         let pd = &self.points[point as usize];
         let mut s = pd.settings.clone();
-        let per_run: Vec<&super::validated::Varied> = st.vary.iter().filter(|v| !v.key.per_bump()).collect();
-        let vary_stream = |v: &super::validated::Varied| stream(st.seed, &format!("vary:{}", v.key.name()), index);
+        let per_run: Vec<&super::varied::Varied> = st.vary.iter().filter(|v| !v.key.per_bump()).collect();
+        let vary_stream = |v: &super::varied::Varied| stream(st.seed, &format!("vary:{}", v.key.name()), index);
         // Standard normals for the keys that go through `from_normal`: every
         // key of a rare method's point, and the copula's keys, each from its
         // own stream; the copula mixes its keys' normals (docs/model.md §15).
         let copula = st.copula.as_ref();
-        let normal = |v: &super::validated::Varied| {
+        let normal = |v: &super::varied::Varied| {
             rand_distr::Distribution::<f64>::sample(&rand_distr::StandardNormal, &mut vary_stream(v))
         };
         let z: Option<Vec<f64>> = match draws {

@@ -12,26 +12,11 @@
 //! Sobol sequence (`sobol_burley`: dimensions 0..k for A, k..2k for B) or
 //! pseudo-random streams, and two disks (stream indices `2j` and `2j + 1`).
 
-use serde::Deserialize;
-use serde_spanned::Spanned;
-
 use super::error::Ctx;
 use super::raw::RawStudy;
-use super::sample::stream;
-use super::validated::Varied;
+use super::stream::stream;
+use super::varied::Varied;
 use crate::stats::F64_STATS;
-
-/// `[sobol]` as written.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawSobol {
-    /// The row columns to decompose (default `pass`, `fhm_rms_nm`, `v_peak_v`, `margin_per_s`).
-    pub outputs: Option<Spanned<Vec<String>>>,
-    /// `"sobol"` (default) or `"random"`: where the base points come from.
-    pub sequence: Option<Spanned<String>>,
-    /// Bootstrap resamples of the intervals (default 1000).
-    pub resamples: Option<Spanned<i64>>,
-}
 
 /// Where the base points come from.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -178,7 +163,7 @@ pub(super) fn sobol(
         Some(o) => {
             for name in o.get_ref() {
                 if !columns.contains(&name.as_str()) {
-                    let hint = super::keys::suggest(name, columns.iter().copied())
+                    let hint = super::error::suggest(name, columns.iter().copied())
                         .map_or_else(|| format!("one of {}", columns.join(", ")), |m| format!("did you mean `{m}`?"));
                     cx.err(o, "outputs", format!("[sobol] outputs: `{name}` is not a row statistic; {hint}"));
                 }

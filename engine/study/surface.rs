@@ -3,38 +3,12 @@
 //! random tracks that realise it ([`crate::disk::track`]); this module reads
 //! and checks their CSV files, placing every problem at its file and line.
 
-use serde::Deserialize;
 use serde_spanned::Spanned;
 
+use super::entries::NumOrWord;
+use super::entries::{RawProfile, RawPsd};
 use super::error::Ctx;
-use super::raw::NumOrWord;
 use crate::disk::track::{profile_series, ProfileSeries, Spectrum};
-
-/// `[disk.profile]` as written.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawProfile {
-    /// The CSV track: columns `position_mm`, `height_nm`, uniform spacing.
-    pub file: Option<Spanned<String>>,
-    /// `"random"` (default) or a number (mm): where along the track run 0 is at t = 0.
-    pub offset: Option<Spanned<NumOrWord>>,
-    /// Shortest wavelength kept (mm).
-    pub cutoff_mm: Option<Spanned<f64>>,
-    /// Share of the power above the cut-off the kept terms carry.
-    pub power_kept: Option<Spanned<f64>>,
-    /// Most terms kept (the largest).
-    pub max_tones: Option<Spanned<i64>>,
-}
-
-/// `[disk.psd]` as written.
-#[derive(Debug, Default, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct RawPsd {
-    /// The CSV spectrum: columns `wavelength_mm`, `psd_nm2_mm` (one-sided).
-    pub file: Option<Spanned<String>>,
-    /// Tones per octave of each synthesised track.
-    pub tones_per_octave: Option<Spanned<i64>>,
-}
 
 /// The shortest wavelength a profile keeps by default (**chosen**): 0.05 mm
 /// is 300 kHz at 15 m/s, above the slider's modes and half the random
@@ -184,8 +158,8 @@ fn track(raw: &Spanned<RawProfile>, cx: &mut Ctx) -> Option<Profile> {
                 "[disk.profile] {shown}:{}: position_mm steps by {} from the line before, where the track's spacing \
                  is {}: a profile needs rising positions at uniform spacing (resample it first)",
                 w[1].0,
-                super::shown(step),
-                super::shown(spacing)
+                super::error::shown(step),
+                super::error::shown(spacing)
             );
             cx.err(file, "file", msg);
             return None;
@@ -202,7 +176,7 @@ fn track(raw: &Spanned<RawProfile>, cx: &mut Ctx) -> Option<Profile> {
         let msg = format!(
             "[disk.profile] {shown}: no term of wavelength ≥ {} mm is left (the track is flat, or shorter than the \
              cut-off): lower cutoff_mm or drop [disk.profile]",
-            super::shown(cutoff * 1e3)
+            super::error::shown(cutoff * 1e3)
         );
         cx.err(file, "file", msg);
         return None;
@@ -221,9 +195,9 @@ fn spectrum(raw: &Spanned<RawPsd>, cx: &mut Ctx) -> Option<Psd> {
     let shown = super::data::resolve(file.get_ref(), cx.base).map(|p| p.display().to_string()).unwrap_or_default();
     for &(line, lambda, s) in &rows {
         let msg = if lambda <= 0.0 {
-            format!("wavelength_mm is {}; a wavelength is > 0", super::shown(lambda))
+            format!("wavelength_mm is {}; a wavelength is > 0", super::error::shown(lambda))
         } else if s < 0.0 {
-            format!("psd_nm2_mm is {}; a power spectral density is ≥ 0", super::shown(s))
+            format!("psd_nm2_mm is {}; a power spectral density is ≥ 0", super::error::shown(s))
         } else {
             continue;
         };

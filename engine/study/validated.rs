@@ -1,28 +1,12 @@
 //! The validated study: what to simulate, what varies and where results go,
 //! in SI units (built from a study file by [`super::build`]).
 
-use super::dist::Dist;
 use super::error::StudyError;
 use super::keys::{Key, ParamKey};
+use super::method::{Estimation, Method};
 use super::settings::RunSettings;
-
-/// A varied input: a key and its distribution.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Varied {
-    /// The key.
-    pub key: Key,
-    /// Its distribution (file units).
-    pub dist: Dist,
-}
-
-/// A swept key and its values (file units).
-#[derive(Clone, Debug, PartialEq)]
-pub struct Swept {
-    /// The key.
-    pub key: Key,
-    /// Values, one per sweep coordinate.
-    pub values: Vec<f64>,
-}
+use super::stream::spec_hash;
+use super::varied::{Swept, Varied};
 
 /// `[output]` settings.
 #[derive(Clone, Debug, PartialEq, Default)]
@@ -35,59 +19,6 @@ pub struct OutputSettings {
     pub trace_decimate: u64,
     /// Pairs of varied inputs whose failure map the report draws (besides the top two).
     pub maps: Vec<(String, String)>,
-}
-
-/// How a study spends its runs (`[study] method`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Method {
-    /// Plain Monte Carlo: `runs` independent draws per sweep point.
-    #[default]
-    Mc,
-    /// Importance sampling from a cross-entropy mixture proposal fitted to the badness.
-    Importance,
-    /// Subset simulation (Au & Beck 2001) on the badness.
-    Subset,
-    /// FORM and SORM at each failure mode's design point, then importance
-    /// sampling about the design points (`rare/form.rs`).
-    Form,
-    /// Saltelli's design for Sobol indices: `runs` base samples, each in
-    /// `D + 2` blocks (`study/sobol.rs`).
-    Sobol,
-}
-
-impl Method {
-    /// Every method, as written in study files.
-    pub const ALL: [Method; 5] = [Method::Mc, Method::Importance, Method::Subset, Method::Form, Method::Sobol];
-
-    /// The study-file and `summary.json` spelling.
-    pub fn name(self) -> &'static str {
-        match self {
-            Method::Mc => "mc",
-            Method::Importance => "importance",
-            Method::Subset => "subset",
-            Method::Form => "form",
-            Method::Sobol => "sobol",
-        }
-    }
-}
-
-/// What estimates a failure probability and when it stops.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Estimation {
-    /// The method.
-    pub method: Method,
-    /// Stop once the 95 % half-width is at most this fraction of the
-    /// failure-probability estimate (`None`: run the budget).
-    pub target_rel_ci: Option<f64>,
-    /// Runs per subset level and per importance-sampling batch.
-    pub level_runs: u64,
-}
-
-impl Default for Estimation {
-    fn default() -> Self {
-        Estimation { method: Method::Mc, target_rel_ci: None, level_runs: 1000 }
-    }
 }
 
 /// Most runs a study may have in all (points × runs per point), checked for
@@ -121,7 +52,7 @@ pub struct Study {
     /// Where each run's state starts (docs/model.md §14).
     pub(super) start: crate::integrate::Start,
     /// How the steps are taken (docs/model.md §9).
-    pub(super) integrator: crate::integrate::system::Integrator,
+    pub(super) integrator: crate::integrate::Integrator,
     /// The disk's fade-in time (s), at most `settle`.
     pub(super) fade_in: f64,
     /// Replicate r of every sweep point draws the same tolerances and disk.
@@ -202,7 +133,7 @@ impl Study {
                 "[loop] without sample_rate_mhz: the measurement and the voltage are held over each RK4 step, a \
                  sample-and-hold at 1/dt = {} MHz, so pass and fail depend on dt_ns (even for an ideal sensor); \
                  set sample_rate_mhz to the drive's controller rate, a whole number of steps",
-                super::shown(1e-6 / self.dt)
+                super::error::shown(1e-6 / self.dt)
             ));
         }
         w
@@ -225,10 +156,10 @@ impl Study {
     }
 
     /// The adaptive integrator's tolerances, `None` for RK4 (docs/model.md §9).
-    pub fn tolerances(&self) -> Option<crate::integrate::embedded::Tolerances> {
+    pub fn tolerances(&self) -> Option<crate::integrate::Tolerances> {
         match self.integrator {
-            crate::integrate::system::Integrator::Adaptive(t) => Some(t),
-            crate::integrate::system::Integrator::Rk4 => None,
+            crate::integrate::Integrator::Adaptive(t) => Some(t),
+            crate::integrate::Integrator::Rk4 => None,
         }
     }
 
@@ -400,16 +331,6 @@ pub fn study_hash<'a>(text: &str, data: impl Iterator<Item = (&'a str, &'a str)>
     } else {
         spec_hash(&format!("{text}\n{}", digests.join("\n")))
     }
-}
-
-/// FNV-1a 64-bit hash of `text` as 16 hex digits (identifies a spec in manifests).
-pub fn spec_hash(text: &str) -> String {
-    let mut h: u64 = 0xcbf29ce484222325;
-    for b in text.bytes() {
-        h ^= b as u64;
-        h = h.wrapping_mul(0x100000001b3);
-    }
-    format!("{h:016x}")
 }
 
 /// Values given on the command line that replace the study file's.

@@ -9,6 +9,19 @@ use super::keys::Key;
 use super::raw::RawDist;
 use super::settings::RunSettings;
 
+/// One `[vary]` entry as written: the key's name and the entry, for errors.
+struct Entry<'a> {
+    name: &'a str,
+    d: &'a Spanned<RawDist>,
+}
+
+impl Entry<'_> {
+    /// Report `msg` at the entry.
+    fn bad(&self, cx: &mut Ctx, msg: String) {
+        cx.err(self.d, self.name, format!("[vary] {}: {msg}", self.name));
+    }
+}
+
 pub(super) fn build_dist(
     base: &RunSettings,
     key: Key,
@@ -19,10 +32,8 @@ pub(super) fn build_dist(
     let name = k.get_ref().as_str();
     let raw = d.get_ref();
     let nominal = base.get(key);
-    let f = |x: &Option<Spanned<f64>>| x.as_ref().map(|v| *v.get_ref());
-    let bad = |cx: &mut Ctx, msg: String| {
-        cx.err(d, name, format!("[vary] {name}: {msg}"));
-    };
+    let e = Entry { name, d };
+    let bad = |cx: &mut Ctx, msg: String| e.bad(cx, msg);
     let Some(word) = &raw.dist else {
         let names: Vec<String> = DistKind::names().iter().map(|n| format!("\"{n}\"")).collect();
         let (last, rest) = names.split_last().expect("four kinds");
@@ -70,142 +81,11 @@ pub(super) fn build_dist(
         return None;
     }
     let dist = match kind {
-        DistKind::Normal => {
-            let mean = f(&raw.mean).unwrap_or(nominal);
-            let sd = match (f(&raw.sd), f(&raw.rel_sd)) {
-                (Some(sd), None) => sd,
-                (None, Some(r)) => r * mean.abs(),
-                _ => {
-                    bad(cx, "normal needs exactly one of `sd` or `rel_sd`".into());
-                    return None;
-                }
-            };
-            if !(sd >= 0.0 && sd.is_finite()) {
-                bad(cx, format!("sd = {} must be ≥ 0", super::shown(sd)));
-                return None;
-            }
-            let clip = match &raw.clip {
-                None => None,
-                Some(c) if c.get_ref().len() == 2 && c.get_ref()[0] <= c.get_ref()[1] => {
-                    let (lo, hi) = (c.get_ref()[0], c.get_ref()[1]);
-                    if !(lo <= mean && mean <= hi) {
-                        bad(cx, format!("clip = [{lo}, {hi}] excludes the mean {mean}"));
-                        return None;
-                    }
-                    let mass = normal_mass(mean, sd, lo, hi);
-                    if sd > 0.0 && mass < 1e-6 {
-                        bad(
-                            cx,
-                            format!("clip = [{lo}, {hi}] holds {mass:.2e} of the normal's mass (< 1e-6): widen it"),
-                        );
-                        return None;
-                    }
-                    Some((lo, hi))
-                }
-                Some(_) => {
-                    bad(cx, "clip must be [lo, hi] with lo ≤ hi".into());
-                    return None;
-                }
-            };
-            Dist::Normal { mean, sd, clip }
-        }
-        DistKind::Uniform => {
-            let (lo, hi) = match (f(&raw.lo), f(&raw.hi), f(&raw.rel)) {
-                (Some(lo), Some(hi), None) => (lo, hi),
-                (None, None, Some(r)) if r >= 0.0 => (nominal - r * nominal.abs(), nominal + r * nominal.abs()),
-                (None, None, Some(r)) => {
-                    bad(cx, format!("rel = {} must be ≥ 0", super::shown(r)));
-                    return None;
-                }
-                _ => {
-                    bad(cx, "uniform needs `lo` and `hi`, or `rel`".into());
-                    return None;
-                }
-            };
-            if lo > hi {
-                bad(cx, format!("lo = {lo} is above hi = {hi}"));
-                return None;
-            }
-            Dist::Uniform { lo, hi }
-        }
-        DistKind::LogNormal => {
-            let median = f(&raw.median).unwrap_or(nominal);
-            let Some(sigma) = f(&raw.sigma) else {
-                bad(cx, "lognormal needs `sigma`".into());
-                return None;
-            };
-            if !(median > 0.0) || !(sigma >= 0.0) {
-                bad(cx, format!("lognormal needs median > 0 and sigma ≥ 0 (got median {median}, sigma {sigma})"));
-                return None;
-            }
-            Dist::LogNormal { median, sigma }
-        }
-        DistKind::Choice => {
-            let Some(values) = raw.values.as_ref().map(|v| v.get_ref().clone()).filter(|v| !v.is_empty()) else {
-                bad(cx, "choice needs a non-empty `values` list".into());
-                return None;
-            };
-            let weights = raw.weights.as_ref().map(|w| w.get_ref().clone()).unwrap_or_else(|| vec![1.0; values.len()]);
-            if values.iter().any(|v| !v.is_finite()) {
-                bad(cx, "values must be finite numbers".into());
-                return None;
-            }
-            if weights.len() != values.len()
-                || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0))
-                || !(weights.iter().sum::<f64>() > 0.0)
-            {
-                bad(cx, "weights must be as many as values, finite, ≥ 0, not all 0".into());
-                return None;
-            }
-            let total: f64 = weights.iter().sum();
-            let mut acc = 0.0;
-            let cumulative = weights
-                .iter()
-                .map(|w| {
-                    acc += w / total;
-                    acc
-                })
-                .collect();
-            Dist::Choice { values, cumulative }
-        }
-        DistKind::Data => {
-            let (Some(file), Some(column)) = (&raw.file, &raw.column) else {
-                bad(cx, "data needs `file` (a CSV file, relative to the study file) and `column`".into());
-                return None;
-            };
-            let read = super::data::read_table(file.get_ref(), cx.base).and_then(|t| {
-                let values = t.column(column.get_ref())?;
-                Ok((t.file, values))
-            });
-            let (source, values) = match read {
-                Ok(x) => x,
-                Err(m) => {
-                    cx.err(file, name, format!("[vary] {name}: {m}"));
-                    return None;
-                }
-            };
-            let shown = source.resolved.display().to_string();
-            if values.len() < super::dist::MIN_DATA_ROWS {
-                let msg = format!(
-                    "[vary] {name}: {shown} has {} values of `{}`; a measured marginal takes at least {}",
-                    values.len(),
-                    column.get_ref(),
-                    super::dist::MIN_DATA_ROWS
-                );
-                cx.err(file, name, msg);
-                return None;
-            }
-            if let Some((line, m)) = values.iter().find_map(|&(line, v)| key.check(v).err().map(|m| (line, m))) {
-                cx.err(file, name, format!("[vary] {name}: {shown}:{line}: {m}"));
-                return None;
-            }
-            if !cx.data.iter().any(|d| d.resolved == source.resolved) {
-                cx.data.push(source);
-            }
-            let mut sorted: Vec<f64> = values.into_iter().map(|(_, v)| v).collect();
-            sorted.sort_by(f64::total_cmp);
-            Dist::Data { sorted: sorted.into() }
-        }
+        DistKind::Normal => normal(&e, raw, nominal, cx)?,
+        DistKind::Uniform => uniform(&e, raw, nominal, cx)?,
+        DistKind::LogNormal => lognormal(&e, raw, nominal, cx)?,
+        DistKind::Choice => choice(&e, raw, cx)?,
+        DistKind::Data => data(&e, raw, key, cx)?,
     };
     let (lo, hi) = dist.support();
     for v in [lo, hi] {
@@ -220,6 +100,157 @@ pub(super) fn build_dist(
         }
     }
     Some(dist)
+}
+
+/// `dist = "normal"`: `mean` (or the nominal) and `sd` or `rel_sd`, an optional `clip`.
+fn normal(e: &Entry<'_>, raw: &RawDist, nominal: f64, cx: &mut Ctx) -> Option<Dist> {
+    let f = |x: &Option<Spanned<f64>>| x.as_ref().map(|v| *v.get_ref());
+    let bad = |cx: &mut Ctx, msg: String| e.bad(cx, msg);
+    let mean = f(&raw.mean).unwrap_or(nominal);
+    let sd = match (f(&raw.sd), f(&raw.rel_sd)) {
+        (Some(sd), None) => sd,
+        (None, Some(r)) => r * mean.abs(),
+        _ => {
+            bad(cx, "normal needs exactly one of `sd` or `rel_sd`".into());
+            return None;
+        }
+    };
+    if !(sd >= 0.0 && sd.is_finite()) {
+        bad(cx, format!("sd = {} must be ≥ 0", super::error::shown(sd)));
+        return None;
+    }
+    let clip = match &raw.clip {
+        None => None,
+        Some(c) if c.get_ref().len() == 2 && c.get_ref()[0] <= c.get_ref()[1] => {
+            let (lo, hi) = (c.get_ref()[0], c.get_ref()[1]);
+            if !(lo <= mean && mean <= hi) {
+                bad(cx, format!("clip = [{lo}, {hi}] excludes the mean {mean}"));
+                return None;
+            }
+            let mass = normal_mass(mean, sd, lo, hi);
+            if sd > 0.0 && mass < 1e-6 {
+                bad(cx, format!("clip = [{lo}, {hi}] holds {mass:.2e} of the normal's mass (< 1e-6): widen it"));
+                return None;
+            }
+            Some((lo, hi))
+        }
+        Some(_) => {
+            bad(cx, "clip must be [lo, hi] with lo ≤ hi".into());
+            return None;
+        }
+    };
+    Some(Dist::Normal { mean, sd, clip })
+}
+
+/// `dist = "uniform"`: `lo` and `hi`, or `rel` about the nominal.
+fn uniform(e: &Entry<'_>, raw: &RawDist, nominal: f64, cx: &mut Ctx) -> Option<Dist> {
+    let f = |x: &Option<Spanned<f64>>| x.as_ref().map(|v| *v.get_ref());
+    let bad = |cx: &mut Ctx, msg: String| e.bad(cx, msg);
+    let (lo, hi) = match (f(&raw.lo), f(&raw.hi), f(&raw.rel)) {
+        (Some(lo), Some(hi), None) => (lo, hi),
+        (None, None, Some(r)) if r >= 0.0 => (nominal - r * nominal.abs(), nominal + r * nominal.abs()),
+        (None, None, Some(r)) => {
+            bad(cx, format!("rel = {} must be ≥ 0", super::error::shown(r)));
+            return None;
+        }
+        _ => {
+            bad(cx, "uniform needs `lo` and `hi`, or `rel`".into());
+            return None;
+        }
+    };
+    if lo > hi {
+        bad(cx, format!("lo = {lo} is above hi = {hi}"));
+        return None;
+    }
+    Some(Dist::Uniform { lo, hi })
+}
+
+/// `dist = "lognormal"`: `median` (or the nominal) and `sigma`.
+fn lognormal(e: &Entry<'_>, raw: &RawDist, nominal: f64, cx: &mut Ctx) -> Option<Dist> {
+    let f = |x: &Option<Spanned<f64>>| x.as_ref().map(|v| *v.get_ref());
+    let bad = |cx: &mut Ctx, msg: String| e.bad(cx, msg);
+    let median = f(&raw.median).unwrap_or(nominal);
+    let Some(sigma) = f(&raw.sigma) else {
+        bad(cx, "lognormal needs `sigma`".into());
+        return None;
+    };
+    if !(median > 0.0) || !(sigma >= 0.0) {
+        bad(cx, format!("lognormal needs median > 0 and sigma ≥ 0 (got median {median}, sigma {sigma})"));
+        return None;
+    }
+    Some(Dist::LogNormal { median, sigma })
+}
+
+/// `dist = "choice"`: `values` and optional `weights`.
+fn choice(e: &Entry<'_>, raw: &RawDist, cx: &mut Ctx) -> Option<Dist> {
+    let bad = |cx: &mut Ctx, msg: String| e.bad(cx, msg);
+    let Some(values) = raw.values.as_ref().map(|v| v.get_ref().clone()).filter(|v| !v.is_empty()) else {
+        bad(cx, "choice needs a non-empty `values` list".into());
+        return None;
+    };
+    let weights = raw.weights.as_ref().map(|w| w.get_ref().clone()).unwrap_or_else(|| vec![1.0; values.len()]);
+    if values.iter().any(|v| !v.is_finite()) {
+        bad(cx, "values must be finite numbers".into());
+        return None;
+    }
+    if weights.len() != values.len()
+        || weights.iter().any(|w| !(w.is_finite() && *w >= 0.0))
+        || !(weights.iter().sum::<f64>() > 0.0)
+    {
+        bad(cx, "weights must be as many as values, finite, ≥ 0, not all 0".into());
+        return None;
+    }
+    let total: f64 = weights.iter().sum();
+    let mut acc = 0.0;
+    let cumulative = weights
+        .iter()
+        .map(|w| {
+            acc += w / total;
+            acc
+        })
+        .collect();
+    Some(Dist::Choice { values, cumulative })
+}
+
+/// `dist = "data"`: a column of a CSV file, checked value by value.
+fn data(e: &Entry<'_>, raw: &RawDist, key: Key, cx: &mut Ctx) -> Option<Dist> {
+    let (name, bad) = (e.name, |cx: &mut Ctx, msg: String| e.bad(cx, msg));
+    let (Some(file), Some(column)) = (&raw.file, &raw.column) else {
+        bad(cx, "data needs `file` (a CSV file, relative to the study file) and `column`".into());
+        return None;
+    };
+    let read = super::data::read_table(file.get_ref(), cx.base).and_then(|t| {
+        let values = t.column(column.get_ref())?;
+        Ok((t.file, values))
+    });
+    let (source, values) = match read {
+        Ok(x) => x,
+        Err(m) => {
+            cx.err(file, name, format!("[vary] {name}: {m}"));
+            return None;
+        }
+    };
+    let shown = source.resolved.display().to_string();
+    if values.len() < super::dist::MIN_DATA_ROWS {
+        let msg = format!(
+            "[vary] {name}: {shown} has {} values of `{}`; a measured marginal takes at least {}",
+            values.len(),
+            column.get_ref(),
+            super::dist::MIN_DATA_ROWS
+        );
+        cx.err(file, name, msg);
+        return None;
+    }
+    if let Some((line, m)) = values.iter().find_map(|&(line, v)| key.check(v).err().map(|m| (line, m))) {
+        cx.err(file, name, format!("[vary] {name}: {shown}:{line}: {m}"));
+        return None;
+    }
+    if !cx.data.iter().any(|d| d.resolved == source.resolved) {
+        cx.data.push(source);
+    }
+    let mut sorted: Vec<f64> = values.into_iter().map(|(_, v)| v).collect();
+    sorted.sort_by(f64::total_cmp);
+    Some(Dist::Data { sorted: sorted.into() })
 }
 
 /// The probability mass of `N(mean, sd²)` in `[lo, hi]`, from the tails so

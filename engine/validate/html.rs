@@ -5,7 +5,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
 use super::{Mark, ValidateError, Validation};
-use crate::output::report::esc;
+use crate::report::html::esc;
 
 fn mark_cell(m: Mark) -> &'static str {
     match m {
@@ -87,17 +87,17 @@ pub fn page(v: &Validation) -> String {
 
 /// Write `dir/index.html` and every figure beside it; returns the index.
 /// Only into a new or empty folder, or one of an earlier validation
-/// ([`crate::output::folder::OwnedFiles`]), and never a system folder.
+/// ([`crate::store::folder::OwnedFiles`]), and never a system folder.
 pub fn write(v: &Validation, dir: &Path) -> Result<PathBuf, ValidateError> {
     crate::runner::folder::check_out_dir(dir)?;
-    let out = crate::output::folder::OwnedFiles::claim(dir)?;
+    let out = crate::store::folder::OwnedFiles::claim(dir)?;
     let mut written = Vec::new();
     for f in v.sections.iter().flat_map(|s| &s.figures) {
-        crate::output::manifest::write_atomic(&out.path(&f.file), f.svg.as_bytes())?;
+        crate::store::file::write_atomic(&out.path(&f.file), f.svg.as_bytes())?;
         written.push(f.file.clone());
     }
     let index = out.path("index.html");
-    crate::output::manifest::write_atomic(&index, page(v).as_bytes())?;
+    crate::store::file::write_atomic(&index, page(v).as_bytes())?;
     written.push("index.html".to_string());
     out.finish(&written)?;
     Ok(index)

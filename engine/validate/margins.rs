@@ -10,7 +10,7 @@ use crate::model::linear::{eigenvalues, Mode};
 use crate::model::params::{Actuator, BodyMass, Compliance, Params, TipMass};
 use crate::model::plant::DiskInput;
 use crate::model::Plant;
-use crate::output::chart::Series;
+use crate::report::chart::Series;
 use crate::runner::trace_run;
 use crate::study::Sampler;
 

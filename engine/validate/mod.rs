@@ -23,9 +23,9 @@ pub mod tables;
 pub mod time_domain;
 
 use crate::control::DesignError;
-use crate::output::chart::{Chart, Ticks};
-use crate::output::OutputError;
+use crate::report::chart::{Chart, Ticks};
 use crate::runner::RunError;
+use crate::store::OutputError;
 use crate::study::StudyError;
 
 /// How an item compares.
@@ -116,7 +116,7 @@ impl Check {
     }
 }
 
-pub use crate::output::chart::Figure;
+pub use crate::report::chart::Figure;
 
 /// The validation page's frame: 720 × 380, tick labels of three significant
 /// digits on y.
@@ -201,7 +201,7 @@ pub enum ValidateError {
     Run(#[from] RunError),
     /// A figure could not be drawn.
     #[error(transparent)]
-    Draw(#[from] crate::output::chart::DrawError),
+    Draw(#[from] crate::report::chart::DrawError),
     /// Writing the page failed.
     #[error(transparent)]
     Output(#[from] OutputError),

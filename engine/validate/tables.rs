@@ -9,7 +9,7 @@ use crate::model::air_bearing::AirBearingModel;
 use crate::model::cantilever::{deflection_per_volt, stiffness};
 use crate::model::linear::{two_dof_modes, TwoDofRow, TABLE1, TABLE2};
 use crate::model::params::{Compliance, Params};
-use crate::output::chart::Series;
+use crate::report::chart::Series;
 
 /// Paper Table 2 as printed (k*, k_l in MN/m; c*, c_l in N·s/m; d_l, d_t in
 /// mm): the printed digits bound what the table can reproduce.

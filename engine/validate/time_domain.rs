@@ -6,7 +6,7 @@
 use super::chart;
 use super::{rel_pct, study, within, Check, Mark, Section, ValidateError};
 use crate::integrate::TraceRow;
-use crate::output::chart::{thin, Series};
+use crate::report::chart::{thin, Series};
 use crate::runner::{trace_run, TracedRun};
 use crate::stats::{RunStats, Status};
 use crate::study::Sampler;

@@ -12,7 +12,8 @@ use cfp_mc::integrate::isa::Isa;
 use cfp_mc::integrate::lanes::StepMethod;
 use cfp_mc::integrate::lanes::{simulate_lanes_at, Lane, LaneWidth};
 use cfp_mc::integrate::rosenbrock::{self, ROS34PW2};
-use cfp_mc::integrate::system::Integrator;
+use cfp_mc::integrate::start_of;
+use cfp_mc::integrate::Integrator;
 use cfp_mc::integrate::NoTrace;
 use cfp_mc::runner::{simulate_ids, trace_run};
 use cfp_mc::stats::Status;
@@ -118,7 +119,7 @@ fn follow_rk4_and_the_oracle(fine: &str, adaptive: &str) -> usize {
         }
         flying += 1;
         let model = sampler.prepare(id, true).unwrap().model;
-        let start = num.start_of(&model);
+        let start = start_of(&model, num.start);
         let (oracle, loose) = match StepMethod::of(&cfp_mc::integrate::margin(&model)) {
             StepMethod::Explicit { .. } => {
                 (embedded::simulate(&model, &num, &start, &DP54, &tol, num.end(), 1e-6), 1.0)

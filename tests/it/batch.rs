@@ -4,8 +4,8 @@
 use cfp_mc::integrate::isa::Isa;
 use cfp_mc::integrate::lanes::{simulate_lanes, simulate_lanes_at, Lane};
 use cfp_mc::integrate::NoTrace;
-use cfp_mc::output::parquet::F64_STATS;
 use cfp_mc::stats::{RunStats, Status};
+use cfp_mc::store::parquet::F64_STATS;
 use cfp_mc::study::{PreparedRun, Sampler};
 
 /// A study that exercises everything per lane: tolerances, random phase,

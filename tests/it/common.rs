@@ -1,6 +1,7 @@
 //! Shared helpers of the integration tests.
 #![allow(dead_code)]
 
+use cfp_mc::integrate::start_of;
 use cfp_mc::integrate::{oracle, Numerics};
 use cfp_mc::stats::RunStats;
 use cfp_mc::study::{parse_study, PreparedRun, Sampler, Study};
@@ -13,7 +14,7 @@ pub fn study(text: &str) -> Study {
 /// A prepared run on the scalar oracle path (`integrate::oracle`).
 pub fn simulate_prepared(run: &mut PreparedRun, num: &Numerics) -> RunStats {
     let noise = &mut run.noise;
-    oracle::simulate(&run.model, num, &num.start_of(&run.model), || noise.next_sample(), None)
+    oracle::simulate(&run.model, num, &start_of(&run.model, num.start), || noise.next_sample(), None)
 }
 
 /// Run `run_id` of `text` on the scalar oracle path.

@@ -8,8 +8,8 @@ use crate::common::{paper_case, single, study};
 use cfp_mc::control::{DigitalLoop, LoopSettings, LoopState};
 use cfp_mc::integrate::lanes::{simulate_lanes, Lane};
 use cfp_mc::integrate::margin;
-use cfp_mc::output::parquet::F64_STATS;
 use cfp_mc::stats::Status;
+use cfp_mc::store::parquet::F64_STATS;
 use cfp_mc::study::{PreparedRun, Sampler};
 
 fn with_loop(text: &str, body: &str) -> String {

@@ -4,7 +4,9 @@
 //! statistics as time integrals agree with RK4's within 0.1 %, with a
 //! fraction of the right-hand-side evaluations of RK4 at 10 ns.
 
-use cfp_mc::integrate::embedded::{self, Tolerances, BS32, DP54};
+use cfp_mc::integrate::embedded::{self, BS32, DP54};
+use cfp_mc::integrate::start_of;
+use cfp_mc::integrate::Tolerances;
 use cfp_mc::integrate::{oracle, Numerics, TraceRow};
 
 const SPEC: &str =
@@ -27,7 +29,7 @@ fn rk4_gaps(model: &cfp_mc::integrate::RunModel, base: &Numerics, dt: f64) -> (V
         }
         n += 1;
     };
-    let stats = oracle::simulate(model, &num, &num.start_of(model), || 0.0, Some(&mut rec));
+    let stats = oracle::simulate(model, &num, &start_of(model, num.start), || 0.0, Some(&mut rec));
     (gaps, stats)
 }
 
@@ -42,7 +44,7 @@ fn adaptive_pairs_follow_the_fine_reference_with_less_work() {
         assert_eq!(want.contact_events, 0, "run {id} flies");
         let rk4_evals = 4.0 * num.steps as f64;
         let tol = Tolerances::new(1e-5, 1e-12);
-        let start = num.start_of(&run.model);
+        let start = start_of(&run.model, num.start);
         let bs = embedded::simulate(&run.model, &num, &start, &BS32, &tol, 1e-6, 1e-6);
         let dp = embedded::simulate(&run.model, &num, &start, &DP54, &tol, 1e-6, 1e-6);
         for (name, a) in [("BS32", &bs), ("DP54", &dp)] {

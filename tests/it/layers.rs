@@ -1,6 +1,6 @@
 //! The architecture's layers only point down (`engine/README.md`):
-//! `cli` → `optimize` / `validate` → `runner` → `output` → `study` → `integrate` → `control` / `disk`
-//! → `model` / `stats` → `math`. A module may use its own layer and the layers
+//! `cli` → `optimize` / `validate` → `runner` / `report` → `analysis` → `store` → `study` →
+//! `integrate` → `control` / `disk` → `model` / `stats` / `rare` → `math`. A module may use its own layer and the layers
 //! below it, never one above. This test reads every source file of a layer and
 //! fails on a `crate::<layer>` path that points up.
 
@@ -11,16 +11,18 @@ const LAYERS: &[(&str, u32)] = &[
     ("cli", 0),
     ("validate", 1),
     ("optimize", 1),
-    ("runner", 1),
-    ("output", 2),
-    ("study", 3),
-    ("integrate", 4),
-    ("control", 5),
-    ("disk", 5),
-    ("model", 6),
-    ("stats", 6),
-    ("rare", 6),
-    ("math", 7),
+    ("runner", 2),
+    ("report", 2),
+    ("analysis", 3),
+    ("store", 4),
+    ("study", 5),
+    ("integrate", 6),
+    ("control", 7),
+    ("disk", 7),
+    ("model", 8),
+    ("stats", 8),
+    ("rare", 8),
+    ("math", 9),
 ];
 
 fn rank(name: &str) -> Option<u32> {

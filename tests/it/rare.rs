@@ -4,8 +4,8 @@
 //! width and after a resume; sequential stopping of plain Monte Carlo; and
 //! the study-file rules of `method` and `target_rel_ci`.
 
+use cfp_mc::analysis::Summary;
 use cfp_mc::integrate::lanes::LaneWidth;
-use cfp_mc::output::Summary;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
 use cfp_mc::study::{parse_study, Study};
 
@@ -108,7 +108,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     // of the draws reproduce the estimate.
     let rows = crate::common::rows(&dir);
     assert_eq!(rows.len() as u64, is.runs_used);
-    let names = cfp_mc::output::parquet::RARE_COLUMNS;
+    let names = cfp_mc::store::parquet::RARE_COLUMNS;
     let schema = first_schema(&dir);
     let col = |n: &str| schema.iter().position(|c| c == n).unwrap();
     let (level, weight, badness) = (col(names[1]), col(names[2]), col(names[3]));
@@ -124,7 +124,7 @@ fn importance_and_subset_agree_with_100k_plain_runs() {
     trace_matches_row(&dir, failing[0].parse().unwrap());
     // The report shows the estimate and its history, and draws no yields
     // from rows that are not the slider population.
-    let report = cfp_mc::output::report::write_report(&dir).unwrap();
+    let report = cfp_mc::report::page::write_report(&dir).unwrap();
     assert_eq!(report.figures, vec!["failure_estimate.svg".to_string()]);
     let html = std::fs::read_to_string(&report.index).unwrap();
     assert!(html.contains("P(fail) = ") && html.contains("not draws of the slider population"), "{html}");
@@ -230,7 +230,7 @@ fn the_study_file_rules_of_method_and_target() {
     let out = crate::common::temp_dir("rare-shard").join("x");
     let opts = RunOptions {
         out_dir: out.clone(),
-        shard: Some(cfp_mc::output::Shard { index: 1, count: 2 }),
+        shard: Some(cfp_mc::store::Shard { index: 1, count: 2 }),
         progress: Progress::Quiet,
         ..RunOptions::for_study(&study)
     };

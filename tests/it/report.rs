@@ -128,9 +128,9 @@ fn a_design_comparison_report_names_the_designs() {
 fn a_missing_column_is_named() {
     let (_dir, out) = run_with_report("report-columns", SPEC);
     let parts = out.join("parts");
-    let e = cfp_mc::output::table::read_columns(&parts, &["run_id", "no_such_column"], 100).unwrap_err();
+    let e = cfp_mc::store::table::read_columns(&parts, &["run_id", "no_such_column"], 100).unwrap_err();
     assert!(e.to_string().contains("no_such_column"), "{e}");
-    let c = cfp_mc::output::table::read_columns(&parts, &["run_id", "status"], 100).unwrap();
+    let c = cfp_mc::store::table::read_columns(&parts, &["run_id", "status"], 100).unwrap();
     assert_eq!(c.get("run_id").len(), 80);
     assert_eq!(c.status.len(), 80);
     assert_eq!(c.rows(), 80);

@@ -2,7 +2,7 @@
 //! the disk fading in, or from rest; the capture columns; and that the start
 //! is gone from the answer (yields do not move with `settle_ms`).
 
-use cfp_mc::output::Summary;
+use cfp_mc::analysis::Summary;
 use cfp_mc::runner::{run_study, Progress, RunOptions};
 use cfp_mc::stats::Status;
 use cfp_mc::study::Study;
@@ -39,7 +39,7 @@ fn the_nominal_corrected_slider_flies_from_equilibrium_and_snaps_in_from_rest() 
 fn the_nominal_paper_slider_on_a_flat_disk_is_unchanged_by_the_start() {
     let text = |start: &str| format!("[study]\nname = \"p\"\nruns = 1\nduration_ms = 0.5\nstart = \"{start}\"\n");
     let (a, b) = (crate::common::single(&text("rest"), 0, true), crate::common::single(&text("equilibrium"), 0, true));
-    for (name, get) in cfp_mc::output::parquet::F64_STATS {
+    for (name, get) in cfp_mc::store::parquet::F64_STATS {
         let (x, y) = (get(&a), get(&b));
         let same = (x.is_nan() && y.is_nan()) || (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1e-3);
         assert!(same, "{name}: {x} from rest, {y} from equilibrium");
@@ -84,7 +84,7 @@ fn a_sampled_loop_starts_at_its_equilibrium() {
         // The oracle simulates; the margin columns are the runner's.
         let simulated = |n: &&str| !["margin_per_s", "critical_mode_khz", "critical_zeta"].contains(n);
         assert_eq!(kernel.contact_events, oracle.contact_events, "run {id}");
-        for (name, get) in cfp_mc::output::parquet::F64_STATS.iter().filter(|(n, _)| simulated(n)) {
+        for (name, get) in cfp_mc::store::parquet::F64_STATS.iter().filter(|(n, _)| simulated(n)) {
             let (x, y) = (get(&kernel), get(&oracle));
             let ok = (x.is_nan() && y.is_nan()) || (x - y).abs() <= 1e-9 * x.abs().max(y.abs()) + 1e-15;
             assert!(ok, "run {id} {name}: kernel {x}, oracle {y}");
@@ -152,7 +152,7 @@ fn yields_do_not_move_with_settle_ms() {
 #[test]
 fn no_run_of_yield_physical_touches_down_at_switch_on() {
     let (dir, summary) = summary_of(&shipped("yield-physical", 400, None), "switch-on");
-    let cols = cfp_mc::output::table::read_columns(
+    let cols = cfp_mc::store::table::read_columns(
         &dir.join("parts"),
         &["first_contact_us", "in_contact_at_end", "contact_events"],
         usize::MAX,

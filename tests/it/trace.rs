@@ -5,6 +5,7 @@
 use std::sync::atomic::AtomicU64;
 
 use cfp_mc::integrate::lanes::LaneWidth;
+use cfp_mc::integrate::start_of;
 use cfp_mc::integrate::{oracle, TraceRow};
 use cfp_mc::runner::{simulate_ids, trace_run};
 use cfp_mc::study::Sampler;
@@ -73,7 +74,7 @@ fn trace_rows_match_the_oracle() {
         let mut want: Vec<TraceRow> = Vec::new();
         let mut rec = |r: &TraceRow| want.push(*r);
         let num = study.numerics();
-        oracle::simulate(&run.model, &num, &num.start_of(&run.model), || noise.next_sample(), Some(&mut rec));
+        oracle::simulate(&run.model, &num, &start_of(&run.model, num.start), || noise.next_sample(), Some(&mut rec));
         assert_eq!(traced.rows.len(), want.len(), "run {id}");
         assert_eq!(traced.rows.len() as u64, study.steps(), "run {id} traces every step start");
         for (g, w) in traced.rows.iter().zip(&want) {

@@ -1,6 +1,6 @@
 //! The adaptive driver of the lane kernel (docs/model.md §9): every lane on
 //! its own time `t` and step `h`, stepped by one of two methods
-//! ([`Method`]), chosen per run ([`super::StepMethod::of`]): Dormand–Prince
+//! ([`Method`]), chosen per run ([`super::lane::StepMethod::of`]): Dormand–Prince
 //! 5(4) (`dp54.rs`) or the Rosenbrock–W method ROS34PW2 (`rosenbrock.rs`).
 //!
 //! Each attempt advances every running lane by its own step; whether a lane
@@ -10,7 +10,7 @@
 //! bounded by
 //! - the error estimate, normed by `atol + rtol |x|` per state (PI control,
 //!   Hairer & Wanner, *Solving ODEs II*, §IV.2);
-//! - the method's bound for the run's modes ([`super::StepMethod::bound`]);
+//! - the method's bound for the run's modes ([`super::lane::StepMethod::bound`]);
 //! - the tones: at most [`MAX_ANGLE`](super::clock::MAX_ANGLE) of phase of the fastest one;
 //! - the bumps: [`STEPS_PER_SIGMA`](super::clock::STEPS_PER_SIGMA) steps per width σ while one is in
 //!   reach of a pad;
@@ -25,16 +25,17 @@
 //! (numbered by the lane's accepted steps).
 
 use super::clock::{DiskClock, EXACT_EVERY};
-use super::level::Level;
+use super::disk::DiskSoa;
+use super::lane::Lane;
+use super::level::{Job, Level};
 use super::observe::{self, trace_row};
 use super::params::Params;
 use super::state::{sound, Aligned, AuxSoa, LaneMask, State};
-use super::step::DiskSoa;
 use super::step_control::{control, LN_ERR_FLOOR};
-use super::Lane;
-use crate::integrate::embedded::Tolerances;
+use crate::integrate::numerics::Numerics;
+use crate::integrate::numerics::Tolerances;
 use crate::integrate::start::fade_series;
-use crate::integrate::system::{Numerics, STATES};
+use crate::integrate::system::STATES;
 use crate::integrate::trace::StepObserver;
 use crate::math::lanes::{Blend, Lanes};
 use crate::model::plant::DiskInput;
@@ -152,6 +153,32 @@ fn sample<const W: usize>(par: &Params<W>, l: usize, x: &State<W>, aux: &AuxSoa<
     observe::sample::<W, false>(par, l, x, aux, &[0.0; W])
 }
 
+/// The adaptive driver as a [`Job`]: lanes `picks` of `lanes`, each taking
+/// method `M` ([`kernel`]).
+pub(super) struct AdaptiveJob<'l, 'a, const W: usize, O, M> {
+    /// The batch's lanes.
+    pub lanes: &'l [Lane<'a>],
+    /// The lanes this job runs.
+    pub picks: &'l [usize],
+    /// The time program.
+    pub num: &'l Numerics,
+    /// The tolerances.
+    pub tol: &'l Tolerances,
+    /// Who sees the steps.
+    pub observer: &'l mut O,
+    /// The method.
+    pub method: std::marker::PhantomData<M>,
+}
+
+impl<const W: usize, O: StepObserver, M: Method<W>> Job for AdaptiveJob<'_, '_, W, O, M> {
+    type Output = Vec<RunStats>;
+
+    #[inline(always)]
+    fn run<Lv: Level>(self, lv: Lv) -> Vec<RunStats> {
+        kernel::<W, O, Lv, M>(lv, self.lanes, self.picks, self.num, self.tol, self.observer)
+    }
+}
+
 /// Run the lanes `picks` of `lanes` (any number) with method `M` under
 /// `tol` to the end of `num`, `W` at a time: a lane whose run ends takes
 /// the next run (refill), so that no lane idles while runs wait. `observer`
@@ -169,43 +196,105 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level, M: Method<W>>(
     tol: &Tolerances,
     observer: &mut O,
 ) -> Vec<RunStats> {
-    let n = picks.len();
-    let mine: Vec<&Lane<'_>> = picks.iter().map(|&j| &lanes[j]).collect();
-    let mut par = Params::<W>::refilled(&mine);
-    debug_assert!(par.digital_loop.is_none(), "the adaptive kernel runs the continuous loop");
-    let tones = mine.iter().map(|l| l.model.disk.tones.len()).max().unwrap_or(0);
-    let bumps = mine.iter().any(|l| !l.model.disk.bumps.is_empty());
-    let mut method = M::new();
-    let mut dp = AdaptiveLanes {
-        xs: Aligned([[[0.0; W]; STATES]; 2]),
-        k0s: Aligned([[[0.0; W]; STATES]; 2]),
-        cur: 0,
-        aux: AuxSoa::zeroed(),
-        d: DiskInput::zeroed(),
-        disk: DiskClock::new(tones, bumps, MAX_STEP),
-        t: [0.0; W],
-        h: [FIRST_STEP; W],
-        ln_err_prev: [LN_ERR_FLOOR; W],
-    };
-    let (t_end, settle) = (num.end(), num.settle_time());
-    let work_bound = (t_end * MAX_ATTEMPTS_PER_S).max(1e4);
-    let mut slots = Slots::<W>::new();
-    let mut mask = LaneMask::<W>::first(0);
-    let mut results: Vec<Option<RunStats>> = vec![None; n];
-    // Padding lanes (fewer runs than lanes) hold the last run, never active.
-    for l in 0..W {
-        load(l, l.min(n - 1), &mine, picks, &mut par, &mut dp, &mut method, &mut slots);
+    let mut run = Driver::<W, M>::begin(lv, lanes, picks, num, observer);
+    while let Some(running) = run.running() {
+        let (hs, land) = run.steps(&running);
+        let take = run.attempt(lv, tol, &running, &hs, &land);
+        run.observe(&running, &take, &hs, &land, observer);
+        run.refill(lv, observer);
     }
-    prime(lv, &[true; W], num, &par, &mut dp);
-    let mut next = n.min(W);
-    for l in 0..n.min(W) {
-        start(l, settle, &par, &mut dp, &mut slots, &mut mask, observer);
-    }
-    loop {
-        let running: [bool; W] = std::array::from_fn(|l| mask.active[l] & (dp.t[l] < t_end));
-        if !running.iter().any(|&r| r) {
-            break;
+    run.finish()
+}
+
+/// The adaptive driver's state between its phases ([`kernel`]): the batch's
+/// problem and method, the lanes' state, each lane's run and the rows
+/// handed in.
+struct Driver<'l, 'a, const W: usize, M> {
+    mine: Vec<&'l Lane<'a>>,
+    picks: &'l [usize],
+    num: &'l Numerics,
+    par: Params<W>,
+    method: M,
+    dp: AdaptiveLanes<W>,
+    slots: Slots<W>,
+    mask: LaneMask<W>,
+    results: Vec<Option<RunStats>>,
+    /// The next run of `mine` to load.
+    next: usize,
+    t_end: f64,
+    settle: f64,
+    /// Attempts after which a run stops as `step_limit`.
+    work_bound: f64,
+}
+
+impl<'l, 'a, const W: usize, M: Method<W>> Driver<'l, 'a, W, M> {
+    /// Load the first `W` runs (padding lanes hold the last run, never
+    /// active) and start them.
+    #[inline(always)]
+    fn begin<Lv: Level, O: StepObserver>(
+        lv: Lv,
+        lanes: &'l [Lane<'a>],
+        picks: &'l [usize],
+        num: &'l Numerics,
+        observer: &mut O,
+    ) -> Self {
+        let n = picks.len();
+        let mine: Vec<&Lane<'_>> = picks.iter().map(|&j| &lanes[j]).collect();
+        let par = Params::<W>::refilled(&mine);
+        debug_assert!(par.digital_loop.is_none(), "the adaptive kernel runs the continuous loop");
+        let tones = mine.iter().map(|l| l.model.disk.tones.len()).max().unwrap_or(0);
+        let bumps = mine.iter().any(|l| !l.model.disk.bumps.is_empty());
+        let dp = AdaptiveLanes {
+            xs: Aligned([[[0.0; W]; STATES]; 2]),
+            k0s: Aligned([[[0.0; W]; STATES]; 2]),
+            cur: 0,
+            aux: AuxSoa::zeroed(),
+            d: DiskInput::zeroed(),
+            disk: DiskClock::new(tones, bumps, MAX_STEP),
+            t: [0.0; W],
+            h: [FIRST_STEP; W],
+            ln_err_prev: [LN_ERR_FLOOR; W],
+        };
+        let (t_end, settle) = (num.end(), num.settle_time());
+        let mut run = Driver {
+            mine,
+            picks,
+            num,
+            par,
+            method: M::new(),
+            dp,
+            slots: Slots::<W>::new(),
+            mask: LaneMask::<W>::first(0),
+            results: vec![None; n],
+            next: n.min(W),
+            t_end,
+            settle,
+            work_bound: (t_end * MAX_ATTEMPTS_PER_S).max(1e4),
+        };
+        for l in 0..W {
+            run.load(l, l.min(n - 1));
         }
+        prime(lv, &[true; W], num, &run.par, &mut run.dp);
+        for l in 0..n.min(W) {
+            start(l, settle, &run.par, &mut run.dp, &mut run.slots, &mut run.mask, observer);
+        }
+        run
+    }
+
+    /// The lanes still running, or `None` when none is: the loop stops.
+    #[inline(always)]
+    fn running(&self) -> Option<[bool; W]> {
+        let running: [bool; W] = std::array::from_fn(|l| self.mask.active[l] & (self.dp.t[l] < self.t_end));
+        running.iter().any(|&r| r).then_some(running)
+    }
+
+    /// This attempt's step per lane, and where it lands exactly (the
+    /// settling time or the end; NaN elsewhere and for lanes that do not
+    /// run, which take a harmless step that is never accepted). Renews the
+    /// phasors of lanes due for an exact evaluation.
+    #[inline(always)]
+    fn steps(&mut self, running: &[bool; W]) -> ([f64; W], [f64; W]) {
+        let (dp, slots) = (&mut self.dp, &mut self.slots);
         let due: [bool; W] = std::array::from_fn(|l| running[l] & (slots.attempts[l] >= EXACT_EVERY));
         if due.iter().any(|&d| d) {
             dp.disk.exact(&dp.t, &due);
@@ -213,42 +302,69 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level, M: Method<W>>(
         for l in 0..W {
             slots.attempts[l] = if due[l] { 1 } else { slots.attempts[l] + 1 };
         }
-        // This attempt's step per lane, and whether it lands on the settling
-        // time or the end.
         let mut hs: [f64; W] =
             std::array::from_fn(|l| dp.h[l].min(MAX_STEP).min(dp.disk.tone_step[l]).min(slots.cap[l]));
         dp.disk.prepare(&dp.t, &mut hs);
-        method.quantise(&mut hs);
+        self.method.quantise(&mut hs);
         let mut land = [f64::NAN; W];
         for l in 0..W {
-            let target = if dp.t[l] < settle { settle } else { t_end };
+            let target = if dp.t[l] < self.settle { self.settle } else { self.t_end };
             if dp.t[l] + hs[l] >= target * (1.0 - 1e-12) {
                 hs[l] = target - dp.t[l];
                 land[l] = target;
             }
-            // Padding and finished lanes take a harmless step that is never
-            // accepted, and land nowhere.
             if !running[l] {
                 hs[l] = FIRST_STEP;
                 land[l] = f64::NAN;
             }
         }
-        let (err2, bad) = method.attempt(lv, &par, num, &mut dp, &hs, &land, tol);
-        let take = control(M::ORDER, &mut dp.h, &mut dp.ln_err_prev, &hs, &land, &running, &err2, &bad);
+        (hs, land)
+    }
+
+    /// Attempt the steps `hs` and decide them: the take masks (all ones =
+    /// accepted), the next proposals, and the runs that reached the step
+    /// limit.
+    #[inline(always)]
+    fn attempt<Lv: Level>(
+        &mut self,
+        lv: Lv,
+        tol: &Tolerances,
+        running: &[bool; W],
+        hs: &[f64; W],
+        land: &[f64; W],
+    ) -> [u64; W] {
+        let (err2, bad) = self.method.attempt(lv, &self.par, self.num, &mut self.dp, hs, land, tol);
+        let dp = &mut self.dp;
+        let take = control(M::ORDER, &mut dp.h, &mut dp.ln_err_prev, hs, land, running, &err2, &bad);
+        let slots = &mut self.slots;
         for l in 0..W {
             if running[l] & (take[l] == 0) {
                 slots.rejected[l] += 1;
             }
             let attempts = (slots.accepted[l] + slots.rejected[l]) as f64;
-            let over = attempts > work_bound || (take[l] == 0 && hs[l] < SMALLEST_STEP);
+            let over = attempts > self.work_bound || (take[l] == 0 && hs[l] < SMALLEST_STEP);
             if running[l] & over {
-                mask.active[l] = false;
+                self.mask.active[l] = false;
                 slots.limited[l] = true;
             }
         }
-        // The accepted lanes move to their step's end (the last stage: FSAL).
-        // Lanes that no longer run may move too (nothing reads them again),
-        // so that when every running lane accepts the move is a flip.
+        take
+    }
+
+    /// The accepted lanes move to their step's end (the last stage: FSAL)
+    /// and their statistics, turning points and trace see it. Lanes that no
+    /// longer run may move too (nothing reads them again), so that when
+    /// every running lane accepts the move is a flip.
+    #[inline(always)]
+    fn observe<O: StepObserver>(
+        &mut self,
+        running: &[bool; W],
+        take: &[u64; W],
+        hs: &[f64; W],
+        land: &[f64; W],
+        observer: &mut O,
+    ) {
+        let (dp, slots, par, settle) = (&mut self.dp, &mut self.slots, &self.par, self.settle);
         let moved: [u64; W] = std::array::from_fn(|l| if running[l] { take[l] } else { u64::MAX });
         dp.disk.accept(&moved);
         if !moved.iter().all(|&m| m != 0) {
@@ -269,14 +385,14 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level, M: Method<W>>(
             slots.accepted[l] += 1;
             dp.t[l] = t_new;
             if !sound(dp.x(), &dp.aux, l) {
-                mask.active[l] = false;
-                mask.stopped_at[l] = t_new;
+                self.mask.active[l] = false;
+                self.mask.stopped_at[l] = t_new;
                 continue;
             }
             if O::ACTIVE {
-                observer.observe(slots.run[l], slots.accepted[l], &trace_row(&par, l, t_new, dp.x(), &dp.aux, &dp.d));
+                observer.observe(slots.run[l], slots.accepted[l], &trace_row(par, l, t_new, dp.x(), &dp.aux, &dp.d));
             }
-            let s = sample(&par, l, dp.x(), &dp.aux);
+            let s = sample(par, l, dp.x(), &dp.aux);
             slots.stats[l].watch(t_new, hs[l], s.penetration);
             if t_new >= settle {
                 slots.stats[l].add(&s, if t_new > settle { hs[l] } else { 0.0 });
@@ -295,36 +411,70 @@ pub(super) fn kernel<const W: usize, O: StepObserver, Lv: Level, M: Method<W>>(
             slots.gap[l] = s.h;
             slots.gap_rate[l] = rate;
         }
-        // Lanes whose run has ended hand in its row and take the next run.
+    }
+
+    /// Lanes whose run has ended hand in its row and take the next run.
+    #[inline(always)]
+    fn refill<Lv: Level, O: StepObserver>(&mut self, lv: Lv, observer: &mut O) {
         let mut fresh = [false; W];
         for l in 0..W {
-            let ended = slots.live[l] & !(mask.active[l] & (dp.t[l] < t_end));
+            let ended = self.slots.live[l] & !(self.mask.active[l] & (self.dp.t[l] < self.t_end));
             if !ended {
                 continue;
             }
-            results[slots.slot[l]] = Some(slots.finish(l, &par, &mask, M::EVALUATIONS));
-            slots.live[l] = false;
-            if next < n {
-                load(l, next, &mine, picks, &mut par, &mut dp, &mut method, &mut slots);
+            self.results[self.slots.slot[l]] = Some(self.slots.finish(l, &self.par, &self.mask, M::EVALUATIONS));
+            self.slots.live[l] = false;
+            if self.next < self.mine.len() {
+                self.load(l, self.next);
                 fresh[l] = true;
-                next += 1;
+                self.next += 1;
             }
         }
         if fresh.iter().any(|&f| f) {
-            prime(lv, &fresh, num, &par, &mut dp);
+            prime(lv, &fresh, self.num, &self.par, &mut self.dp);
             for l in 0..W {
                 if fresh[l] {
-                    start(l, settle, &par, &mut dp, &mut slots, &mut mask, observer);
+                    start(l, self.settle, &self.par, &mut self.dp, &mut self.slots, &mut self.mask, observer);
                 }
             }
         }
     }
-    for l in 0..W {
-        if slots.live[l] {
-            results[slots.slot[l]] = Some(slots.finish(l, &par, &mask, M::EVALUATIONS));
+
+    /// The rows, in the order of the picks.
+    #[inline(always)]
+    fn finish(mut self) -> Vec<RunStats> {
+        for l in 0..W {
+            if self.slots.live[l] {
+                self.results[self.slots.slot[l]] = Some(self.slots.finish(l, &self.par, &self.mask, M::EVALUATIONS));
+            }
         }
+        self.results.into_iter().map(|r| r.expect("every run ran")).collect()
     }
-    results.into_iter().map(|r| r.expect("every run ran")).collect()
+
+    /// Lane `l` takes run `j` of `mine` (`picks[j]` of the batch) at its
+    /// time 0: its problem, disk and state; [`prime`] then gives its
+    /// phasors, first derivative and side outputs.
+    #[inline(always)]
+    fn load(&mut self, l: usize, j: usize) {
+        let (lane, dp, slots) = (self.mine[j], &mut self.dp, &mut self.slots);
+        self.par.set_lane(l, lane);
+        self.method.set_lane(l, lane);
+        dp.t[l] = 0.0;
+        dp.h[l] = FIRST_STEP;
+        dp.ln_err_prev[l] = LN_ERR_FLOOR;
+        dp.disk.set_lane(l, (&lane.model.disk, &lane.model.pads), &dp.t);
+        for i in 0..STATES {
+            dp.xs.0[dp.cur][i][l] = lane.start.x[i];
+        }
+        slots.run[l] = self.picks[j];
+        slots.slot[l] = j;
+        slots.attempts[l] = 0;
+        slots.accepted[l] = 0;
+        slots.rejected[l] = 0;
+        slots.limited[l] = false;
+        slots.cap[l] = lane.method.bound();
+        slots.stats[l] = FlightAccumulator::default();
+    }
 }
 
 /// What each lane keeps of the run it holds besides the state.
@@ -341,7 +491,7 @@ struct Slots<const W: usize> {
     rejected: [u64; W],
     /// The run was stopped at the work bound ([`SMALLEST_STEP`], [`MAX_ATTEMPTS_PER_S`]).
     limited: [bool; W],
-    /// The run's step bound for its method ([`super::StepMethod::bound`], s).
+    /// The run's step bound for its method ([`super::lane::StepMethod::bound`], s).
     cap: [f64; W],
     /// The gap (m) and its rate (m/s) at the last step end.
     gap: [f64; W],
@@ -374,41 +524,6 @@ impl<const W: usize> Slots<W> {
             .with_adaptive_steps(self.accepted[l], self.rejected[l], evaluations + 1)
             .with_step_limit(self.limited[l])
     }
-}
-
-/// Lane `l` takes run `j` of `mine` (`picks[j]` of the batch) at its time
-/// 0: its problem, disk and state; [`prime`] then gives its phasors, first
-/// derivative and side outputs.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn load<const W: usize, M: Method<W>>(
-    l: usize,
-    j: usize,
-    mine: &[&Lane<'_>],
-    picks: &[usize],
-    par: &mut Params<W>,
-    dp: &mut AdaptiveLanes<W>,
-    method: &mut M,
-    slots: &mut Slots<W>,
-) {
-    let lane = mine[j];
-    par.set_lane(l, lane);
-    method.set_lane(l, lane);
-    dp.t[l] = 0.0;
-    dp.h[l] = FIRST_STEP;
-    dp.ln_err_prev[l] = LN_ERR_FLOOR;
-    dp.disk.set_lane(l, (&lane.model.disk, &lane.model.pads), &dp.t);
-    for i in 0..STATES {
-        dp.xs.0[dp.cur][i][l] = lane.start.x[i];
-    }
-    slots.run[l] = picks[j];
-    slots.slot[l] = j;
-    slots.attempts[l] = 0;
-    slots.accepted[l] = 0;
-    slots.rejected[l] = 0;
-    slots.limited[l] = false;
-    slots.cap[l] = lane.method.bound();
-    slots.stats[l] = FlightAccumulator::default();
 }
 
 /// The lanes `fresh`, just loaded ([`load`]), at their time 0: exact

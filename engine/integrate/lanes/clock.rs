@@ -19,8 +19,8 @@
 //! travel, where the interpolation's error is below 2e-9 of the bump's
 //! height (`15 (σ/8)⁶ / (46080 σ⁶)`).
 
+use super::disk::DiskSoa;
 use super::disk::{write_pads, PadFactors};
-use super::step::DiskSoa;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
 
 /// The largest tone angle per step (rad): it bounds the step, so that the

@@ -3,9 +3,16 @@
 //! [`DiskSoa`] each half step; the kernel's one departure from the oracle's
 //! `sin_cos` (see the module above).
 
-use super::step::DiskSoa;
-use super::RENORM_HALF_STEPS;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
+use crate::math::lanes::Lanes;
+use crate::model::plant::DiskInput;
+
+/// Half steps between exact re-evaluations of the disk phasors.
+pub const RENORM_HALF_STEPS: u64 = 1024;
+
+/// The disk inputs of `W` lanes: what the pads see, each lane at its own
+/// time (heights m, rates m/s).
+pub(super) type DiskSoa<const W: usize> = <DiskInput as Lanes>::Soa<W>;
 
 /// One tone of every lane of a batch (zero amplitude where a lane has fewer
 /// tones), stored together so that a half step reads each tone's data once.

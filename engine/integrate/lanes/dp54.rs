@@ -2,16 +2,18 @@
 //! (docs/model.md §9): explicit, FSAL, its step bounded by its stability
 //! on the run's fastest modes ([`crate::integrate::Margin::stable_step`]).
 //! The runs whose lightly damped modes the Rosenbrock–W method would need
-//! shorter steps to keep take it (`super::StepMethod::of`).
+//! shorter steps to keep take it (`super::lane::StepMethod::of`).
 
 use super::adaptive::{fade_in, AdaptiveLanes, Method};
 use super::clock::{hermite, Basis};
+use super::lane::Lane;
 use super::level::Level;
 use super::params::Params;
 use super::state::{Aligned, State};
-use super::Lane;
-use crate::integrate::embedded::{Tolerances, DP54};
-use crate::integrate::system::{Numerics, STATES};
+use crate::integrate::embedded::DP54;
+use crate::integrate::numerics::Numerics;
+use crate::integrate::numerics::Tolerances;
+use crate::integrate::system::STATES;
 
 /// Stages of the pair.
 const S: usize = 7;

@@ -15,10 +15,11 @@
 //!   `step_control.rs`, their step controller; `clock.rs`: the disk at each
 //!   lane's own time;
 //! - `observe.rs`: the statistics and the trace rows at each step start;
-//! - `level.rs`: the kernel level as a type, the one dispatch (and the only
-//!   `unsafe`);
+//! - `level.rs`: the kernel level as a type and the one way into code
+//!   compiled for it: the drivers are its jobs (and the only `unsafe`);
 //! - `disk.rs`: the disk by phasor rotation;
-//! - here: the lane widths, the public entry points and the driver `kernel`.
+//! - here: the lane widths, the public entry points, the split of a batch
+//!   by method and the fixed-step driver `kernel`.
 //!
 //!  Each stage runs one loop over the lanes that
 //! evaluates the same scalar physics as the oracle
@@ -42,6 +43,7 @@ mod adaptive;
 mod clock;
 mod disk;
 mod dp54;
+mod lane;
 mod level;
 mod observe;
 mod params;
@@ -51,17 +53,18 @@ mod step;
 mod step_control;
 
 use super::isa::Isa;
-use super::margin::Margin;
-use super::noise::SensorNoise;
-use super::rosenbrock::LinearPart;
-use super::start::InitialState;
-use super::system::{Integrator, Numerics, RunModel};
+use super::numerics::{Integrator, Numerics, Tolerances};
+use super::system::RunModel;
 use super::trace::{NoTrace, StepObserver};
 use crate::stats::RunStats;
-use level::Level;
+use adaptive::{AdaptiveJob, Method};
+pub use disk::RENORM_HALF_STEPS;
+pub use lane::{Lane, StepMethod, ROSENBROCK_BELOW};
+use level::{Job, Level};
 use observe::{trace, LaneStats};
 use params::Params;
 use state::{Aligned, LaneMask};
+use std::marker::PhantomData;
 use step::Rk4Lanes;
 
 /// The lane widths the kernel is compiled for. Results do not depend on the
@@ -153,106 +156,6 @@ pub fn simulate_batch<O: StepObserver>(
     }
 }
 
-/// Half steps between exact re-evaluations of the disk phasors.
-pub const RENORM_HALF_STEPS: u64 = 1024;
-
-/// How an adaptive lane steps (docs/model.md §9), chosen per run from its
-/// linearisation ([`StepMethod::of`]).
-// The linear part (2 KB) is held by value: one per run, built outside the
-// step, copied into the kernel's buffers once; a box would be an
-// allocation per run for nothing.
-#[allow(clippy::large_enum_variant)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum StepMethod {
-    /// Dormand–Prince 5(4), its step at most `bound` (s): the pair's stable
-    /// step on the run's modes ([`Margin::stable_step`]).
-    Explicit {
-        /// The step bound (s).
-        bound: f64,
-    },
-    /// The Rosenbrock–W method ROS34PW2 on the run's linear part, its step
-    /// at most `bound` (s): the step at which it keeps every lightly damped
-    /// mode's decay ([`Margin::fidelity_step`]).
-    RosenbrockW {
-        /// The step bound (s).
-        bound: f64,
-        /// The run's linearisation.
-        linear: LinearPart,
-    },
-}
-
-/// The pair's stable step below which a run takes the Rosenbrock–W method
-/// (s; **chosen** by measurement, `benches/README.md`): an attempt of it
-/// costs about 1.6 of the pair's in the kernel, and its mean step on the
-/// corrected physics was 122–126 ns (the bumps, the tones and its error
-/// estimate bind before its fidelity bound), so it pays where the pair's
-/// mean step is below about 80 ns: at κ 10 (the pair stable to 28 ns) and
-/// not at the shipped κ 3 (94 ns, a mean step of 87 ns).
-pub const ROSENBROCK_BELOW: f64 = 6e-8;
-
-impl StepMethod {
-    /// The method for the run of margin `m`: the Rosenbrock–W method where
-    /// the explicit pair's stability (the observer's poles, the
-    /// cantilever's mode) holds its step below [`ROSENBROCK_BELOW`] and the
-    /// Rosenbrock–W method's fidelity to the run's slow modes allows a
-    /// longer one (the corrected physics at κ 10; never the paper's, whose
-    /// closed loop has a mode of 0.2 % damping); Dormand–Prince otherwise,
-    /// and without a linearisation.
-    pub fn of(m: &Margin) -> Self {
-        match m.linear {
-            Some(linear) if m.stable_step < ROSENBROCK_BELOW && m.fidelity_step > m.stable_step => {
-                StepMethod::RosenbrockW { bound: m.fidelity_step, linear }
-            }
-            _ => StepMethod::Explicit { bound: m.stable_step },
-        }
-    }
-
-    /// The step bound (s).
-    pub fn bound(&self) -> f64 {
-        match self {
-            StepMethod::Explicit { bound } | StepMethod::RosenbrockW { bound, .. } => *bound,
-        }
-    }
-
-    /// The linear part of a Rosenbrock–W lane.
-    pub fn linear(&self) -> Option<&LinearPart> {
-        match self {
-            StepMethod::Explicit { .. } => None,
-            StepMethod::RosenbrockW { linear, .. } => Some(linear),
-        }
-    }
-}
-
-/// One lane's inputs: its dynamics, where it starts and its noise stream.
-pub struct Lane<'a> {
-    /// The run's dynamics.
-    pub model: &'a RunModel,
-    /// Its state at `t = 0` (docs/model.md §14).
-    pub start: InitialState,
-    /// The run's sensor noise.
-    pub noise: &'a mut SensorNoise,
-    /// How the adaptive integrator steps this run (unused at fixed steps).
-    pub method: StepMethod,
-}
-
-impl<'a> Lane<'a> {
-    /// Run `model` with noise `noise`, starting where `num` says
-    /// ([`Numerics::start_of`]).
-    pub fn new(model: &'a RunModel, noise: &'a mut SensorNoise, num: &Numerics) -> Self {
-        if num.fixed_step().is_some() {
-            let method = StepMethod::Explicit { bound: f64::INFINITY };
-            return Lane { start: num.start_of(model), model, noise, method };
-        }
-        let m = crate::integrate::margin(model);
-        Lane::with_margin(model, noise, num, &m)
-    }
-
-    /// [`Self::new`] with the run's margin `m` already computed.
-    pub fn with_margin(model: &'a RunModel, noise: &'a mut SensorNoise, num: &Numerics, m: &Margin) -> Self {
-        Lane { start: num.initial_state(model, m), model, noise, method: StepMethod::of(m) }
-    }
-}
-
 /// Simulate up to `W` runs together; returns their statistics in lane order.
 /// Fewer than `W` lanes are padded with masked copies of the last lane.
 pub fn simulate_lanes<const W: usize>(lanes: &mut [Lane<'_>], num: &Numerics) -> Vec<RunStats> {
@@ -280,10 +183,58 @@ pub fn simulate_lanes_at<const W: usize, O: StepObserver>(
     num: &Numerics,
     observer: &mut O,
 ) -> Vec<RunStats> {
-    level::dispatch::<W, O>(isa, lanes, num, observer)
+    let Integrator::Adaptive(tol) = num.integrator else {
+        return level::dispatch(isa, Rk4Job::<W, O> { lanes, num, observer });
+    };
+    let n = lanes.len();
+    assert!(n > 0, "at least one lane");
+    // Each method runs its own lanes (a batch's stages are one method's);
+    // the rows go back in the lanes' order.
+    let (row, dp): (Vec<usize>, Vec<usize>) =
+        (0..n).partition(|&i| matches!(lanes[i].method, StepMethod::RosenbrockW { .. }));
+    let mut out: Vec<Option<RunStats>> = vec![None; n];
+    run_adaptive::<W, O, dp54::Dp54<W>>(isa, lanes, &dp, num, &tol, observer, &mut out);
+    run_adaptive::<W, O, rosenbrock::RosenbrockW<W>>(isa, lanes, &row, num, &tol, observer, &mut out);
+    out.into_iter().map(|s| s.expect("every lane ran")).collect()
 }
 
-/// The driver of [`simulate_lanes_at`]: set up the problem, the method's
+/// Lanes `picks` of `lanes`, every one taking method `M`, at level `isa`
+/// ([`AdaptiveJob`]): their rows into `out` at their places.
+fn run_adaptive<const W: usize, O: StepObserver, M: Method<W>>(
+    isa: Isa,
+    lanes: &[Lane<'_>],
+    picks: &[usize],
+    num: &Numerics,
+    tol: &Tolerances,
+    observer: &mut O,
+    out: &mut [Option<RunStats>],
+) {
+    if picks.is_empty() {
+        return;
+    }
+    let job = AdaptiveJob::<W, O, M> { lanes, picks, num, tol, observer, method: PhantomData };
+    for (&i, s) in picks.iter().zip(level::dispatch(isa, job)) {
+        out[i] = Some(s);
+    }
+}
+
+/// The fixed-step driver ([`kernel`]) as a [`Job`].
+struct Rk4Job<'l, 'a, const W: usize, O> {
+    lanes: &'l mut [Lane<'a>],
+    num: &'l Numerics,
+    observer: &'l mut O,
+}
+
+impl<const W: usize, O: StepObserver> Job for Rk4Job<'_, '_, W, O> {
+    type Output = Vec<RunStats>;
+
+    #[inline(always)]
+    fn run<Lv: Level>(self, lv: Lv) -> Vec<RunStats> {
+        kernel::<W, O, Lv>(lv, self.lanes, self.num, self.observer)
+    }
+}
+
+/// The fixed-step driver of [`simulate_lanes_at`]: set up the problem, the method's
 /// state and the observers, then step until the end or until no lane runs.
 /// Inlined into one function per level (`Lv`), so that it is compiled with
 /// that level's features.
@@ -296,27 +247,6 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
 ) -> Vec<RunStats> {
     debug_assert!(Lv::ISA.supported());
     let n = lanes.len();
-    if let Integrator::Adaptive(tol) = num.integrator {
-        assert!(n > 0, "at least one lane");
-        // Each method runs its own lanes (a batch's stages are one method's);
-        // the rows go back in the lanes' order.
-        let (row, dp): (Vec<usize>, Vec<usize>) =
-            (0..n).partition(|&i| matches!(lanes[i].method, StepMethod::RosenbrockW { .. }));
-        let mut out: Vec<Option<RunStats>> = vec![None; n];
-        if !dp.is_empty() {
-            let stats = lv.adaptive::<W, O, dp54::Dp54<W>>(lanes, &dp, num, &tol, observer);
-            for (i, s) in dp.into_iter().zip(stats) {
-                out[i] = Some(s);
-            }
-        }
-        if !row.is_empty() {
-            let stats = lv.adaptive::<W, O, rosenbrock::RosenbrockW<W>>(lanes, &row, num, &tol, observer);
-            for (i, s) in row.into_iter().zip(stats) {
-                out[i] = Some(s);
-            }
-        }
-        return out.into_iter().map(|s| s.expect("every lane ran")).collect();
-    }
     assert!(n > 0 && n <= W, "1..={W} lanes, got {n}");
     let mut par = Params::<W>::new(lanes);
     let mut rk = Rk4Lanes::<W>::new(lanes, num);
@@ -350,9 +280,9 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
 
 #[cfg(test)]
 mod tests {
+    use super::disk::DiskSoa;
     use super::params::Params;
     use super::state::{Aligned, AuxSoa, State};
-    use super::step::DiskSoa;
     use crate::control::{Controller, LoopState};
     use crate::math::lanes::Lanes;
     use crate::model::Plant;

@@ -5,7 +5,7 @@
 use super::params::Params;
 use super::state::{AuxSoa, LaneMask, State};
 use super::step::Rk4Lanes;
-use crate::integrate::system::Numerics;
+use crate::integrate::numerics::Numerics;
 use crate::integrate::trace::{StepObserver, TraceRow};
 use crate::math::lanes::Lanes;
 use crate::model::plant::DiskInput;

@@ -2,9 +2,10 @@
 //! structure-of-arrays ([`Lanes`]), the copy of the right-hand side the
 //! batch runs, and the right-hand side itself (docs/model.md §2–8 per lane).
 
-use super::level::Level;
+use super::disk::DiskSoa;
+use super::lane::Lane;
+use super::level::{Body, Level};
 use super::state::{AuxSoa, State};
-use super::Lane;
 use crate::control::law::at_limit;
 use crate::control::{Controller, DigitalLoop, LawTerms, LoopState};
 use crate::integrate::system::RunModel;
@@ -166,11 +167,11 @@ impl<const W: usize> Params<W> {
         const INT: u8 = LawChoice::INTEGRATED;
         const PAP: u8 = LawChoice::PAPER;
         match self.copy {
-            RhsCopy::IntegratedPlain => lv.rhs::<W, INT, true, false>(self, x, d, w, out, aux),
-            RhsCopy::IntegratedTerms => lv.rhs::<W, INT, true, true>(self, x, d, w, out, aux),
-            RhsCopy::PaperPlain => lv.rhs::<W, PAP, true, false>(self, x, d, w, out, aux),
-            RhsCopy::PaperTerms => lv.rhs::<W, PAP, true, true>(self, x, d, w, out, aux),
-            RhsCopy::General => lv.rhs::<W, { LawChoice::PER_MODEL }, false, true>(self, x, d, w, out, aux),
+            RhsCopy::IntegratedPlain => lv.rhs::<W, INT, true, false, Self>(self, x, d, w, out, aux),
+            RhsCopy::IntegratedTerms => lv.rhs::<W, INT, true, true, Self>(self, x, d, w, out, aux),
+            RhsCopy::PaperPlain => lv.rhs::<W, PAP, true, false, Self>(self, x, d, w, out, aux),
+            RhsCopy::PaperTerms => lv.rhs::<W, PAP, true, true, Self>(self, x, d, w, out, aux),
+            RhsCopy::General => lv.rhs::<W, { LawChoice::PER_MODEL }, false, true, Self>(self, x, d, w, out, aux),
         }
     }
 
@@ -273,5 +274,19 @@ impl<const W: usize> Params<W> {
             (at_limit(aux.v[l], self.ctrl.v_max[l]), self.measured(l, aux, w))
         };
         (closed & saturated, if closed { y - x[10][l] } else { f64::NAN })
+    }
+}
+
+impl<const W: usize> Body<W> for Params<W> {
+    #[inline(always)]
+    fn body<const L: u8, const CLOSED: bool, const TERMS: bool>(
+        &self,
+        x: &State<W>,
+        d: &DiskSoa<W>,
+        w: &[f64; W],
+        out: &mut State<W>,
+        aux: &mut AuxSoa<W>,
+    ) {
+        self.rhs_body::<L, CLOSED, TERMS>(x, d, w, out, aux)
     }
 }

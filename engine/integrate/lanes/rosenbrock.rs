@@ -14,14 +14,15 @@
 
 use super::adaptive::{fade_in, AdaptiveLanes, Method};
 use super::clock::{hermite, Basis};
+use super::disk::DiskSoa;
+use super::lane::Lane;
 use super::level::Level;
 use super::params::Params;
 use super::state::{Aligned, State};
-use super::step::DiskSoa;
-use super::Lane;
-use crate::integrate::embedded::Tolerances;
+use crate::integrate::numerics::Numerics;
+use crate::integrate::numerics::Tolerances;
 use crate::integrate::rosenbrock::{rung, rung_step, LinearPart, StageMatrix, Transformed, LAST_RUNG, ROS34PW2};
-use crate::integrate::system::{Numerics, STATES};
+use crate::integrate::system::STATES;
 
 /// Stages of the method.
 const S: usize = 4;

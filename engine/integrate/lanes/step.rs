@@ -2,20 +2,18 @@
 //! the disk advanced by phasor rotation at the half and full step
 //! ([`DiskLanes`]) and the sampled loop advanced at the step start.
 
-use super::disk::DiskLanes;
+use super::disk::{DiskLanes, DiskSoa};
+use super::lane::Lane;
 use super::level::Level;
 use super::params::{padded, Params};
 use super::state::{axpy, rk4_update, Aligned, AuxSoa, LaneMask, State};
-use super::Lane;
 use crate::control::{Controller, LoopState};
+use crate::integrate::numerics::Numerics;
 use crate::integrate::start::fade;
-use crate::integrate::system::{Numerics, STATES};
+use crate::integrate::system::STATES;
 use crate::math::lanes::Lanes;
 use crate::model::plant::DiskInput;
 use crate::model::Plant;
-
-/// The disk inputs of `W` lanes.
-pub(super) type DiskSoa<const W: usize> = <DiskInput as Lanes>::Soa<W>;
 
 /// Every height and rate of `d` weighted by the fade-in of `num` at time `t`
 /// (s), while it fades in ([`fade`]; the oracle's [`Numerics::disk_at`]).

@@ -126,7 +126,7 @@ fn an_integral_corner_below_its_range_is_refused() {
     std::fs::write(d.join("s.toml"), spec.replace("runs = 200", "runs = 8")).unwrap();
     let o = cfp(&d, &["run", "s.toml", "--out", "st", "--quiet", "--json"]);
     assert!(o.status.success(), "{}", err(&o));
-    let cols = cfp_mc::output::table::read_columns(&d.join("st/parts"), &["margin_per_s"], usize::MAX).unwrap();
+    let cols = cfp_mc::store::table::read_columns(&d.join("st/parts"), &["margin_per_s"], usize::MAX).unwrap();
     assert!(cols.get("margin_per_s").iter().all(|m| m.is_finite()), "{:?}", cols.get("margin_per_s"));
 }
 

@@ -7,11 +7,12 @@ use std::fmt::Write as _;
 
 use serde::{Deserialize, Serialize};
 
-use super::readback::RowDigest;
+use super::format::significant;
 use super::sensitivity::Sensitivity;
 use super::settling::{Settling, SLOW_SETTLING_WARN};
 use crate::rare::Stop;
 use crate::stats::Status;
+use crate::store::readback::RowDigest;
 use crate::study::Method;
 
 pub use super::estimator::{EstimatorSummary, FailureDescription, FormMode, FormSummary, ProposalComponent};
@@ -340,91 +341,11 @@ impl PointAccumulator {
 /// what costs yield, slow settling and the estimate.
 impl std::fmt::Display for Summary {
     fn fmt(&self, out: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let sweep_names: Vec<String> =
-            self.points.first().map(|p| p.sweep.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
-        let mut header: Vec<String> = vec!["point".into()];
-        header.extend(sweep_names.iter().cloned());
-        header.extend(
-            [
-                "runs",
-                "yield",
-                "95% CI",
-                "contact",
-                "captured",
-                "unstable",
-                "margin p05 1/s",
-                "fhm_rms p50/p95 nm",
-                "v_peak p50/p95 V",
-            ]
-            .map(String::from),
-        );
-        let mut rows = vec![header];
         if self.points.is_empty() {
             return out.write_str(&self.estimate_line());
         }
-        for p in &self.points {
-            let mut r = vec![p.point.to_string()];
-            r.extend(p.sweep.iter().map(|(_, v)| format!("{v}")));
-            r.push(p.runs.to_string());
-            r.push(format!("{:.1} %", 100.0 * p.yield_));
-            r.push(format!("{:.1}–{:.1} %", 100.0 * p.yield_lo, 100.0 * p.yield_hi));
-            r.push(format!("{:.1} %", 100.0 * p.contact_rate));
-            r.push(format!("{:.1} %", 100.0 * p.capture_rate));
-            r.push(format!("{:.1} %", 100.0 * p.unstable_rate));
-            r.push(format!("{:.0}", p.margin_per_s.p05));
-            r.push(format!("{:.4} / {:.4}", p.fhm_rms_nm.p50, p.fhm_rms_nm.p95));
-            r.push(format!("{:.3} / {:.3}", p.v_peak_v.p50, p.v_peak_v.p95));
-            rows.push(r);
-        }
-        let widths: Vec<usize> =
-            (0..rows[0].len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
-        for (i, r) in rows.iter().enumerate() {
-            let line: Vec<String> = r.iter().zip(&widths).map(|(s, w)| format!("{s:>w$}")).collect();
-            out.write_str(line.join("  ").trim_end())?;
-            out.write_char('\n')?;
-            if i == 0 {
-                out.write_str(&widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "))?;
-                out.write_char('\n')?;
-            }
-        }
-        for p in &self.points {
-            if let Some(b) = &p.bump_rates {
-                write!(
-                    out,
-                    "\npoint {}, stable runs: {} failed; per bump met {:.3e} [{:.3e}, {:.3e}], per mm of track {:.3e} [{:.3e}, {:.3e}] (95 %){}",
-                    p.point,
-                    b.failed_runs,
-                    b.failure_per_bump,
-                    b.failure_per_bump_ci.0,
-                    b.failure_per_bump_ci.1,
-                    b.failure_per_mm,
-                    b.failure_per_mm_ci.0,
-                    b.failure_per_mm_ci.1,
-                    if b.failed_without_bump > 0 {
-                        format!("; {} failed without meeting a bump", b.failed_without_bump)
-                    } else {
-                        String::new()
-                    }
-                )?;
-                write!(
-                    out,
-                    "\npoint {}, stable runs: {} contact events over {} bumps and {:.1} mm of track: {:.3e} per bump [{:.3e}, {:.3e}], {:.3e} per mm [{:.3e}, {:.3e}] (95 %)",
-                    p.point,
-                    b.contact_events,
-                    b.bumps_met,
-                    b.track_mm,
-                    b.events_per_bump,
-                    b.events_per_bump_ci.0,
-                    b.events_per_bump_ci.1,
-                    b.events_per_mm,
-                    b.events_per_mm_ci.0,
-                    b.events_per_mm_ci.1
-                )?;
-            }
-        }
-        if self.points.iter().any(|p| p.bump_rates.is_some()) {
-            out.write_char('\n')?;
-        }
+        self.point_table(out)?;
+        self.bump_lines(out)?;
         let (runs, steps, rejected, rhs) = self
             .points
             .iter()
@@ -486,20 +407,155 @@ impl std::fmt::Display for Summary {
     }
 }
 
-/// `v` to `digits` significant digits: fixed notation within [1e-4, 1e7),
-/// else scientific (`0.0024`, `6.82e-7`).
-pub fn significant(v: f64, digits: i32) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v}");
+impl Summary {
+    /// One line per sweep point: yield, its interval, the rates and the
+    /// quantiles, in aligned columns.
+    fn point_table(&self, out: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let sweep_names: Vec<String> =
+            self.points.first().map(|p| p.sweep.iter().map(|(k, _)| k.clone()).collect()).unwrap_or_default();
+        let mut header: Vec<String> = vec!["point".into()];
+        header.extend(sweep_names.iter().cloned());
+        header.extend(
+            [
+                "runs",
+                "yield",
+                "95% CI",
+                "contact",
+                "captured",
+                "unstable",
+                "margin p05 1/s",
+                "fhm_rms p50/p95 nm",
+                "v_peak p50/p95 V",
+            ]
+            .map(String::from),
+        );
+        let mut rows = vec![header];
+        for p in &self.points {
+            let mut r = vec![p.point.to_string()];
+            r.extend(p.sweep.iter().map(|(_, v)| format!("{v}")));
+            r.push(p.runs.to_string());
+            r.push(format!("{:.1} %", 100.0 * p.yield_));
+            r.push(format!("{:.1}–{:.1} %", 100.0 * p.yield_lo, 100.0 * p.yield_hi));
+            r.push(format!("{:.1} %", 100.0 * p.contact_rate));
+            r.push(format!("{:.1} %", 100.0 * p.capture_rate));
+            r.push(format!("{:.1} %", 100.0 * p.unstable_rate));
+            r.push(format!("{:.0}", p.margin_per_s.p05));
+            r.push(format!("{:.4} / {:.4}", p.fhm_rms_nm.p50, p.fhm_rms_nm.p95));
+            r.push(format!("{:.3} / {:.3}", p.v_peak_v.p50, p.v_peak_v.p95));
+            rows.push(r);
+        }
+        let widths: Vec<usize> =
+            (0..rows[0].len()).map(|c| rows.iter().map(|r| r[c].chars().count()).max().unwrap_or(0)).collect();
+        for (i, r) in rows.iter().enumerate() {
+            let line: Vec<String> = r.iter().zip(&widths).map(|(s, w)| format!("{s:>w$}")).collect();
+            out.write_str(line.join("  ").trim_end())?;
+            out.write_char('\n')?;
+            if i == 0 {
+                out.write_str(&widths.iter().map(|w| "-".repeat(*w)).collect::<Vec<_>>().join("  "))?;
+                out.write_char('\n')?;
+            }
+        }
+        Ok(())
     }
-    let decimals = (digits - 1 - v.abs().log10().floor() as i32).max(0) as usize;
-    if !(1e-4..1e7).contains(&v.abs()) {
-        return format!("{v:.*e}", (digits - 1) as usize);
+
+    /// Each point's bump rates of its stable runs (failures and contact
+    /// events per bump met and per mm of track).
+    fn bump_lines(&self, out: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for p in &self.points {
+            if let Some(b) = &p.bump_rates {
+                write!(
+                    out,
+                    "\npoint {}, stable runs: {} failed; per bump met {:.3e} [{:.3e}, {:.3e}], per mm of track {:.3e} [{:.3e}, {:.3e}] (95 %){}",
+                    p.point,
+                    b.failed_runs,
+                    b.failure_per_bump,
+                    b.failure_per_bump_ci.0,
+                    b.failure_per_bump_ci.1,
+                    b.failure_per_mm,
+                    b.failure_per_mm_ci.0,
+                    b.failure_per_mm_ci.1,
+                    if b.failed_without_bump > 0 {
+                        format!("; {} failed without meeting a bump", b.failed_without_bump)
+                    } else {
+                        String::new()
+                    }
+                )?;
+                write!(
+                    out,
+                    "\npoint {}, stable runs: {} contact events over {} bumps and {:.1} mm of track: {:.3e} per bump [{:.3e}, {:.3e}], {:.3e} per mm [{:.3e}, {:.3e}] (95 %)",
+                    p.point,
+                    b.contact_events,
+                    b.bumps_met,
+                    b.track_mm,
+                    b.events_per_bump,
+                    b.events_per_bump_ci.0,
+                    b.events_per_bump_ci.1,
+                    b.events_per_mm,
+                    b.events_per_mm_ci.0,
+                    b.events_per_mm_ci.1
+                )?;
+            }
+        }
+        if self.points.iter().any(|p| p.bump_rates.is_some()) {
+            out.write_char('\n')?;
+        }
+        Ok(())
     }
-    let s = format!("{v:.decimals$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
+}
+
+impl Summary {
+    /// The failure probability, its interval, the runs used and why the
+    /// study stopped, as a line (with the plain-MC equivalent of a
+    /// rare-event estimate).
+    pub fn estimate_line(&self) -> String {
+        let [lo, hi] = self.failure_probability_ci95;
+        let mut line = format!(
+            "P(fail) = {} [{}, {}] (95 %, {}) from {} runs; stopped: {}",
+            significant(self.failure_probability, 3),
+            significant(lo, 3),
+            significant(hi, 3),
+            self.method.name(),
+            self.runs_used,
+            match self.stopped_because.name() {
+                "target_rel_ci" => "the interval reached target_rel_ci",
+                "runs" => "the run budget was used up before target_rel_ci",
+                _ => "complete",
+            }
+        );
+        if self.method == Method::Sobol {
+            line.push_str(
+                "\n(over the rows of Saltelli's design: every row is a draw of the population, but the blocks of a \
+                 base sample share inputs, so the interval is narrower than it should be)",
+            );
+        }
+        if let Some(e) = self.estimator.as_ref().filter(|_| !matches!(self.method, Method::Mc | Method::Sobol)) {
+            if e.failing_runs == 0 {
+                line.push_str(&format!(
+                    "\nno failing run: P(fail) is below {} (95 %, the rule of three)",
+                    significant(self.failure_probability_ci95[1], 3)
+                ));
+            } else if e.equivalent_mc_runs.is_finite() && e.equivalent_mc_runs > 0.0 {
+                line.push_str(&format!(
+                    "\n{} failing runs; plain Monte Carlo would need about {} runs for the same interval ({:.0}× more)",
+                    e.failing_runs,
+                    significant(e.equivalent_mc_runs, 3),
+                    e.equivalent_mc_runs / self.runs_used.max(1) as f64
+                ));
+            } else {
+                line.push_str(&format!("\n{} failing runs", e.failing_runs));
+            }
+            if let Some(f) = &e.form {
+                line.push_str(&format!("\n{}", f.sentence()));
+            }
+            if let Some(f) = &e.failures {
+                line.push_str(&format!("\n{}", f.sentence()));
+            }
+            if !e.by_status.is_empty() {
+                let parts: Vec<String> =
+                    e.by_status.iter().map(|(k, p)| format!("{} {}", k.name(), significant(*p, 3))).collect();
+                line.push_str(&format!("\nby failure mode: {}", parts.join(", ")));
+            }
+        }
+        line + "\n"
     }
 }

@@ -6,8 +6,8 @@
 use std::fmt::Write as _;
 
 use super::chart::{Chart, Colour, Figure, Mark, Series, Ticks};
-use super::report::ReportError;
-use super::sensitivity::RealisedCorrelation;
+use super::error::ReportError;
+use crate::analysis::sensitivity::RealisedCorrelation;
 use crate::study::dist::Dist;
 use crate::study::Study;
 
@@ -42,8 +42,8 @@ pub(super) fn section<'c>(
             let _ = writeln!(
                 html,
                 "<tr><td>{} and {}</td><td>{}</td><td>{:.3}</td></tr>",
-                super::report::esc(&c.keys[0]),
-                super::report::esc(&c.keys[1]),
+                super::html::esc(&c.keys[0]),
+                super::html::esc(&c.keys[1]),
                 c.requested,
                 c.realised
             );

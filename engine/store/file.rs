@@ -1,32 +1,10 @@
-//! Study outputs (docs/reference.md "Output folder"): Parquet part files, one row per
-//! run, written atomically; `manifest.json`; `summary.json`; traces.
+//! One file written whole: atomically through a temporary beside it, its
+//! digest, and why writing failed. Below everything else in the store.
 
-pub mod causes;
-pub mod chart;
-mod charts;
-pub mod compare;
-mod drawn;
-pub mod estimator;
-pub mod folder;
-pub mod layout;
-pub mod manifest;
-pub mod overview;
-pub mod parquet;
-pub mod quantiles;
-pub mod readback;
-pub mod report;
-pub mod sensitivity;
-pub mod settling;
-pub mod sobol;
-pub mod summary;
-pub mod table;
+use std::path::Path;
 
-pub use self::parquet::{write_parquet_atomic, Exposure, RunRow, TraceTable};
-pub use folder::StudyFolder;
-pub use layout::{PartPlan, PartSpec, Shard};
-pub use manifest::{Manifest, ManifestError, PartEntry};
-pub use readback::{BadPart, RowDigest};
-pub use summary::{PointSummary, Summary};
+/// Prefix of the temporary files of atomic writes.
+pub const TEMP_PREFIX: &str = ".cfp-mc-";
 
 /// Why output could not be written.
 #[derive(Debug, thiserror::Error)]
@@ -83,7 +61,7 @@ pub fn write_atomic_with(
     // system is the group's to read when the umask says so.
     use std::os::unix::fs::PermissionsExt;
     let named = tempfile::Builder::new()
-        .prefix(folder::TEMP_PREFIX)
+        .prefix(TEMP_PREFIX)
         .suffix(".tmp")
         .permissions(std::fs::Permissions::from_mode(0o666))
         .tempfile_in(tmp_dir)
@@ -114,4 +92,14 @@ pub fn file_digest(path: &std::path::Path) -> std::io::Result<String> {
         std::hash::Hasher::write(&mut h, &buf[..n]);
     }
     Ok(format!("{:016x}", std::hash::Hasher::finish(&h)))
+}
+
+/// Write `bytes` to `path` atomically, the temporary file beside it.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+    write_atomic_with(path, dir, |mut f| {
+        use std::io::Write;
+        f.write_all(bytes).map_err(|source| OutputError::Io { path: path.display().to_string(), source })?;
+        Ok(f)
+    })
 }

@@ -17,7 +17,7 @@
 
 use std::path::{Path, PathBuf};
 
-use super::layout::Shard;
+use super::shard::Shard;
 
 /// `manifest.json`: spec, hash, engine, seed and the parts written.
 pub const MANIFEST: &str = "manifest.json";
@@ -33,8 +33,7 @@ pub const TRACES_FILE: &str = "traces.parquet";
 pub const SHARDS_DIR: &str = "shards";
 /// The lock file a writer holds (`run`, `--resume`, `summarize`).
 pub const LOCK: &str = ".lock";
-/// Prefix of the temporary files of atomic writes.
-pub const TEMP_PREFIX: &str = ".cfp-mc-";
+pub use super::file::TEMP_PREFIX;
 /// The report's folder.
 pub const REPORT_DIR: &str = "report";
 /// The report's page.
@@ -120,12 +119,12 @@ impl StudyFolder {
 /// Create the subfolder `dir` if it is missing (its parent must exist or be
 /// creatable); refuse it when it is a symbolic link: cfp-mc writes into and
 /// deletes in no folder through a link.
-pub fn own_subdir(dir: &Path) -> Result<(), super::OutputError> {
+pub fn own_subdir(dir: &Path) -> Result<(), super::file::OutputError> {
     match std::fs::symlink_metadata(dir) {
-        Ok(m) if m.file_type().is_symlink() => Err(super::OutputError::Link { path: dir.display().to_string() }),
+        Ok(m) if m.file_type().is_symlink() => Err(super::file::OutputError::Link { path: dir.display().to_string() }),
         Ok(_) => Ok(()),
         Err(_) => std::fs::create_dir_all(dir)
-            .map_err(|source| super::OutputError::Io { path: dir.display().to_string(), source }),
+            .map_err(|source| super::file::OutputError::Io { path: dir.display().to_string(), source }),
     }
 }
 
@@ -145,24 +144,24 @@ pub struct OwnedFiles {
 
 impl OwnedFiles {
     /// Claim `dir` (created if missing, never through a symbolic link).
-    pub fn claim(dir: &Path) -> Result<Self, super::OutputError> {
+    pub fn claim(dir: &Path) -> Result<Self, super::file::OutputError> {
         own_subdir(dir)?;
         let listing = dir.join(FILES_LISTING);
         let before: Vec<String> = match std::fs::read(&listing) {
-            Ok(bytes) => serde_json::from_slice(&bytes).map_err(|e| super::OutputError::NotOurs {
+            Ok(bytes) => serde_json::from_slice(&bytes).map_err(|e| super::file::OutputError::NotOurs {
                 path: listing.display().to_string(),
                 what: format!("an unreadable listing ({e})"),
             })?,
             Err(_) => Vec::new(),
         };
         let foreign: Vec<String> = std::fs::read_dir(dir)
-            .map_err(|source| super::OutputError::Io { path: dir.display().to_string(), source })?
+            .map_err(|source| super::file::OutputError::Io { path: dir.display().to_string(), source })?
             .flatten()
             .map(|e| e.file_name().to_string_lossy().to_string())
             .filter(|n| n != FILES_LISTING && !n.starts_with(TEMP_PREFIX) && !before.contains(n))
             .collect();
         if !foreign.is_empty() && ["manifest.json", "optimize.json"].iter().any(|m| dir.join(m).is_file()) {
-            return Err(super::OutputError::NotOurs {
+            return Err(super::file::OutputError::NotOurs {
                 path: dir.display().to_string(),
                 what: "a cfp-mc study (or optimization) folder, whose files are its own: the pages go into a \
                        folder of their own (a new one, or the `report/` cfp-mc writes inside a study)"
@@ -172,7 +171,7 @@ impl OwnedFiles {
         if !foreign.is_empty() {
             let mut foreign = foreign;
             foreign.sort();
-            return Err(super::OutputError::NotOurs {
+            return Err(super::file::OutputError::NotOurs {
                 path: dir.display().to_string(),
                 what: format!("files cfp-mc did not write ({})", foreign.join(", ")),
             });
@@ -187,12 +186,12 @@ impl OwnedFiles {
 
     /// After writing `written`: remove what the earlier listing named and
     /// this one does not, and record `written`.
-    pub fn finish(self, written: &[String]) -> Result<(), super::OutputError> {
+    pub fn finish(self, written: &[String]) -> Result<(), super::file::OutputError> {
         for old in self.before.iter().filter(|o| !written.contains(o)) {
             let _ = std::fs::remove_file(self.dir.join(old));
         }
         let text = serde_json::to_vec_pretty(written).expect("serialisable");
-        super::manifest::write_atomic(&self.dir.join(FILES_LISTING), &text)
+        super::file::write_atomic(&self.dir.join(FILES_LISTING), &text)
     }
 
     /// Remove every file the listing names, and the listing (`run --force`).

@@ -32,7 +32,7 @@ impl Columns {
     }
 }
 
-/// The part files in the parts folder `dir` ([`super::StudyFolder::parts_dir`]), sorted.
+/// The part files in the parts folder `dir` ([`super::folder::StudyFolder::parts_dir`]), sorted.
 pub fn part_files(dir: &Path) -> Vec<std::path::PathBuf> {
     let mut v: Vec<_> = std::fs::read_dir(dir)
         .map(|it| {

@@ -57,7 +57,7 @@ pub enum Colour {
     Bad,
     /// Black: a boundary.
     Ink,
-    /// Any colour: a run status's ([`super::overview::status_rgb`]).
+    /// Any colour: a run status's ([`super::html::status_rgb`]).
     Rgb(u8, u8, u8),
 }
 
@@ -178,7 +178,7 @@ impl Ticks {
         match self {
             Ticks::Auto => format!("{v}"),
             Ticks::Whole => format!("{v:.0}"),
-            Ticks::Significant => super::summary::significant(v, 3),
+            Ticks::Significant => crate::analysis::format::significant(v, 3),
             Ticks::Exponent => format!("{v:.0e}"),
         }
     }

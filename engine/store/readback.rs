@@ -9,7 +9,7 @@ use arrow_array::{Array, BooleanArray, Float64Array, Int32Array, Int64Array, Str
 use parquet::arrow::arrow_reader::{ParquetRecordBatchReader, ParquetRecordBatchReaderBuilder};
 use parquet::arrow::ProjectionMask;
 
-use super::RunRow;
+use super::parquet::RunRow;
 use crate::stats::Status;
 
 /// What the summary needs of one row.
@@ -130,7 +130,7 @@ impl PartIdentity {
             }
         }
         if let Some(d) = &self.digest {
-            match super::file_digest(path) {
+            match super::file::file_digest(path) {
                 Ok(got) if &got == d => {}
                 Ok(got) => return Some(format!("its content digest is {got}, not the {d} the manifest recorded")),
                 Err(e) => return Some(e.to_string()),

@@ -3,8 +3,8 @@
 //! sensitivity ranking, each handed to the one [`Chart`].
 
 use super::chart::{Chart, Colour, Mark, Scale, Series, Ticks};
-use super::report::ReportError;
-use super::sensitivity::Sensitivity;
+use super::error::ReportError;
+use crate::analysis::sensitivity::Sensitivity;
 
 /// An SVG document, or why it could not be drawn.
 pub(super) type Svg = Result<String, ReportError>;
@@ -43,7 +43,7 @@ pub(super) fn yield_figure(name: &str, xlabel: &str, pts: &[(f64, f64, f64, f64)
 }
 
 /// The failure-probability estimate with its 95 % interval against the runs
-/// used (log scale), as [`crate::output::summary::EstimatorSummary::history`] has it.
+/// used (log scale), as [`crate::analysis::summary::EstimatorSummary::history`] has it.
 pub(super) fn history_figure(name: &str, method: &str, history: &[crate::rare::HistoryPoint]) -> Svg {
     let pts: Vec<_> = history.iter().filter(|h| h.probability > 0.0).collect();
     let lo = pts.iter().map(|h| h.ci95[0].max(h.probability * 1e-3)).fold(f64::INFINITY, f64::min);
@@ -74,7 +74,7 @@ pub(super) fn binned_yield(x: &[f64], pass: &[f64], bins: usize) -> Vec<(f64, f6
     idx.chunks(per)
         .map(|c| {
             let k = c.iter().filter(|&&i| pass[i] == 1.0).count() as u64;
-            let (lo, hi) = super::summary::wilson(k, c.len() as u64);
+            let (lo, hi) = crate::analysis::summary::wilson(k, c.len() as u64);
             let mean = c.iter().map(|&i| x[i]).sum::<f64>() / c.len() as f64;
             (mean, k as f64 / c.len() as f64, lo, hi)
         })
@@ -198,8 +198,8 @@ pub(super) fn sensitivity_figure(name: &str, ranking: &[Sensitivity]) -> Svg {
 /// The Sobol indices of one output: per input (largest S_T on top), S_T in
 /// blue and S₁ in the palette's first colour, each bar with its 95 %
 /// bootstrap interval as a black line.
-pub(super) fn sobol_figure(name: &str, output: &str, s: &super::sobol::SobolOutput) -> Svg {
-    let ranked = super::sobol::ranked(s);
+pub(super) fn sobol_figure(name: &str, output: &str, s: &crate::analysis::sobol::SobolOutput) -> Svg {
+    let ranked = crate::analysis::sobol::ranked(s);
     let n = ranked.len().max(1) as f64;
     let row = |i: usize| n - i as f64;
     let bars = |pick: fn(&crate::stats::sobol::Index) -> f64, lo: f64, hi: f64| {
@@ -347,7 +347,7 @@ pub(super) fn map_figure(
         let pts: Vec<(f64, f64)> =
             idx.iter().step_by(step).filter(|&&i| status[i] == s.name()).map(|&i| (x[i], y[i])).collect();
         if !pts.is_empty() {
-            let (r, g, b) = super::overview::status_rgb(s);
+            let (r, g, b) = super::html::status_rgb(s);
             series.push(Series::points(s.name(), pts).coloured(Colour::Rgb(r, g, b)));
         }
     }
@@ -391,7 +391,7 @@ pub(super) fn map_figure(
 
 /// The runs of each sweep point by status, stacked (ok at the bottom, in the
 /// overview's colours), with the yield's 95 % interval on the ok share.
-pub(super) fn status_figure(name: &str, points: &[super::PointSummary]) -> Svg {
+pub(super) fn status_figure(name: &str, points: &[crate::analysis::PointSummary]) -> Svg {
     use crate::stats::Status;
     let mut series = Vec::new();
     let mut base = vec![0.0; points.len()];
@@ -407,7 +407,7 @@ pub(super) fn status_figure(name: &str, points: &[super::PointSummary]) -> Svg {
             })
             .collect();
         if !bars.is_empty() {
-            let (r, g, b) = super::overview::status_rgb(s);
+            let (r, g, b) = super::html::status_rgb(s);
             series.push(Series::of(Mark::Bars(bars)).labelled(s.name()).coloured(Colour::Rgb(r, g, b)));
         }
     }

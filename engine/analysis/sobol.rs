@@ -9,9 +9,9 @@ use std::fmt::Write as _;
 use serde::{Deserialize, Serialize};
 
 use super::quantiles::nan_if_null;
-use super::table::read_columns;
-use super::BadPart;
 use crate::stats::sobol::{analyze, Index};
+use crate::store::table::read_columns;
+use crate::store::BadPart;
 use crate::study::sobol::DISK_GROUP;
 use crate::study::Study;
 

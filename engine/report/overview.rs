@@ -9,25 +9,12 @@
 
 use std::fmt::Write as _;
 
-use super::report::esc;
-use super::summary::{significant, Summary};
-use super::table::Columns;
+use super::html::{esc, status_rgb};
+use crate::analysis::format::significant;
+use crate::analysis::summary::Summary;
 use crate::stats::Status;
+use crate::store::table::Columns;
 use crate::study::Study;
-
-/// Each status's colour, in the overview's bar and the failure maps.
-pub fn status_rgb(s: Status) -> (u8, u8, u8) {
-    match s {
-        Status::Ok => (40, 120, 200),
-        Status::FhmExceeded => (240, 160, 40),
-        Status::Unstable => (150, 80, 190),
-        Status::Contact => (200, 60, 40),
-        Status::Diverged => (60, 60, 60),
-        Status::DtUnstable => (140, 110, 80),
-        Status::StepLimit => (170, 140, 120),
-        Status::DesignFailed => (120, 170, 60),
-    }
-}
 
 /// `#rrggbb` of a status.
 fn hex(s: Status) -> String {
@@ -98,7 +85,7 @@ pub fn html(summary: &Summary, study: &Study, cols: &Columns) -> String {
     }
     let runs: u64 = summary.points.iter().map(|p| p.runs).sum();
     let passes: u64 = summary.points.iter().map(|p| p.passes).sum();
-    let (lo, hi) = super::summary::wilson(passes, runs);
+    let (lo, hi) = crate::analysis::summary::wilson(passes, runs);
     let y = passes as f64 / runs.max(1) as f64;
     let scope = if summary.points.len() > 1 {
         format!(" over all {} sweep points", summary.points.len())
@@ -159,22 +146,9 @@ pub fn html(summary: &Summary, study: &Study, cols: &Columns) -> String {
         let by = if summary.sobol.contains_key("pass") { "Sobol S_T of pass" } else { "|Spearman ρ| with pass" };
         let _ = writeln!(o, "<p class=\"drivers\">What decides it (by {by}): {}.</p>", esc(&drivers.join("; ")));
     }
-    if let Some(s) = super::causes::sentence(&summary.causes) {
+    if let Some(s) = crate::analysis::causes::sentence(&summary.causes) {
         let _ = writeln!(o, "<p>{}</p>", esc(&s));
     }
     o.push_str("</section>\n");
     o
 }
-
-/// The overview's and the page's layout (CSS only): two or three figures a
-/// row on a wide screen, one on a narrow one, one a page when printed.
-pub const CSS: &str = "body{font-family:sans-serif;max-width:1400px;margin:1.5em auto;padding:0 1em;color:#222}\
-    table{border-collapse:collapse;font-size:13px;margin:1em 0}td,th{border:1px solid #ccc;padding:3px 6px;text-align:right}\
-    th{background:#f3f3f3}figure{margin:0}figcaption{font-weight:bold;font-size:14px}code{font-size:12px}\
-    svg{max-width:100%;height:auto}pre{background:#f7f7f7;padding:1em;overflow-x:auto;font-size:12px}\
-    .grid{display:grid;grid-template-columns:repeat(auto-fit,minmax(420px,1fr));gap:1em 1.5em}\
-    .wide{display:grid;grid-template-columns:repeat(auto-fit,minmax(620px,1fr));gap:1em 1.5em}\
-    .headline{font-size:28px;margin:.3em 0}.small{font-size:14px;color:#555}\
-    .modes{display:flex;height:28px;width:100%;border:1px solid #999;margin:.4em 0}.modes span{display:block;height:100%}\
-    .legend .key{margin-right:1.2em;white-space:nowrap}.legend i{display:inline-block;width:12px;height:12px;margin-right:4px;vertical-align:-1px}\
-    .drivers{font-size:16px}@media print{.grid,.wide{display:block}figure{break-inside:avoid}}";

@@ -8,34 +8,22 @@
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
-use super::chart::{DrawError, Figure};
+use super::chart::Figure;
 use super::charts::*;
-use super::sensitivity::Sensitivity;
-use super::summary::{significant, PointSummary};
-use super::table::{read_columns, read_files, Columns};
-use super::{Manifest, OutputError, StudyFolder, Summary};
+use super::error::ReportError;
+use super::html::esc;
+use crate::analysis::format::significant;
+use crate::analysis::sensitivity::Sensitivity;
+use crate::analysis::summary::PointSummary;
+use crate::analysis::Summary;
+use crate::store::table::{read_columns, read_files, Columns};
+use crate::store::Manifest;
+use crate::store::StudyFolder;
 use crate::study::keys::Key;
 use crate::study::Study;
 
 /// Rows read for the histograms and the worst-run table at most.
 pub const REPORT_ROWS: usize = 1_000_000;
-
-/// Why a report could not be made.
-#[derive(Debug, thiserror::Error)]
-pub enum ReportError {
-    /// The folder is not a finished study.
-    #[error("{0}")]
-    Folder(String),
-    /// A part could not be read.
-    #[error(transparent)]
-    Part(#[from] super::BadPart),
-    /// A figure could not be drawn.
-    #[error(transparent)]
-    Draw(#[from] DrawError),
-    /// Writing failed.
-    #[error(transparent)]
-    Output(#[from] OutputError),
-}
 
 /// What the report holds.
 #[derive(Debug, Clone)]
@@ -44,11 +32,6 @@ pub struct Report {
     pub index: PathBuf,
     /// The SVG figures written, by file name.
     pub figures: Vec<String>,
-}
-
-/// `s` escaped for HTML text (`&`, `<`, `>`).
-pub fn esc(s: &str) -> String {
-    s.replace('&', "&amp;").replace('<', "&lt;").replace('>', "&gt;")
 }
 
 /// What a report is drawn from: the study folder's manifest, summary, spec,
@@ -419,7 +402,7 @@ fn page(inp: &Inputs, sections: &Sections, folder: &Path) -> String {
         } else {
             String::new()
         },
-        css = super::overview::CSS,
+        css = super::html::CSS,
         overview = super::overview::html(summary, &inp.study, &inp.cols),
         name = esc(inp.study.name()),
         runs = summary.runs,
@@ -473,7 +456,7 @@ fn page(inp: &Inputs, sections: &Sections, folder: &Path) -> String {
             "<h2>Which tolerance to tighten (Sobol indices of pass)</h2>\n<table><tr><th>input</th><th>S_T</th>\
              <th>95 % CI</th><th>S1</th><th>95 % CI</th></tr>\n",
         );
-        for (k, i) in super::sobol::ranked(pass) {
+        for (k, i) in crate::analysis::sobol::ranked(pass) {
             let _ = writeln!(
                 t,
                 "<tr><td>{}</td><td>{:.3}</td><td>[{:.3}, {:.3}]</td><td>{:.3}</td><td>[{:.3}, {:.3}]</td></tr>",
@@ -487,7 +470,7 @@ fn page(inp: &Inputs, sections: &Sections, folder: &Path) -> String {
             );
         }
         t.push_str("</table>\n");
-        if let Some(words) = super::sobol::allocation(&summary.sobol) {
+        if let Some(words) = crate::analysis::sobol::allocation(&summary.sobol) {
             let _ = writeln!(t, "<p>{}.</p>", esc(&words));
         }
         html.push_str(&t);
@@ -512,15 +495,15 @@ pub fn write_report(dir: &Path) -> Result<Report, ReportError> {
     let inp = Inputs::read(&folder)?;
     // Only into a new report folder or cfp-mc's own; figures of an earlier
     // report that this one does not draw are stale and go.
-    let out = super::folder::OwnedFiles::claim(&folder.report_dir())?;
+    let out = crate::store::folder::OwnedFiles::claim(&folder.report_dir())?;
     let sections = figures(&inp)?;
     for f in sections.all() {
-        super::manifest::write_atomic(&out.path(&f.file), f.svg.as_bytes())?;
+        crate::store::file::write_atomic(&out.path(&f.file), f.svg.as_bytes())?;
     }
-    let index = out.path(super::folder::REPORT_INDEX);
-    super::manifest::write_atomic(&index, page(&inp, &sections, dir).as_bytes())?;
+    let index = out.path(crate::store::folder::REPORT_INDEX);
+    crate::store::file::write_atomic(&index, page(&inp, &sections, dir).as_bytes())?;
     let mut written: Vec<String> = sections.all().map(|f| f.file.clone()).collect();
-    written.push(super::folder::REPORT_INDEX.to_string());
+    written.push(crate::store::folder::REPORT_INDEX.to_string());
     out.finish(&written)?;
     Ok(Report { index, figures: sections.all().map(|f| f.file.clone()).collect() })
 }

@@ -6,12 +6,11 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
+use super::format::significant;
 use super::quantiles::nan_if_null;
-use super::summary::{significant, Summary};
 use crate::stats::Status;
-use crate::study::Method;
 
-/// What the estimator of [`Summary::failure_probability`] reports beside it.
+/// What the estimator of `Summary::failure_probability` reports beside it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EstimatorSummary {
     /// Estimated coefficient of variation of the estimate.
@@ -163,62 +162,5 @@ impl FailureDescription {
             at.join(", "),
             factors.join(", ")
         )
-    }
-}
-
-impl Summary {
-    /// The failure probability, its interval, the runs used and why the
-    /// study stopped, as a line (with the plain-MC equivalent of a
-    /// rare-event estimate).
-    pub fn estimate_line(&self) -> String {
-        let [lo, hi] = self.failure_probability_ci95;
-        let mut line = format!(
-            "P(fail) = {} [{}, {}] (95 %, {}) from {} runs; stopped: {}",
-            significant(self.failure_probability, 3),
-            significant(lo, 3),
-            significant(hi, 3),
-            self.method.name(),
-            self.runs_used,
-            match self.stopped_because.name() {
-                "target_rel_ci" => "the interval reached target_rel_ci",
-                "runs" => "the run budget was used up before target_rel_ci",
-                _ => "complete",
-            }
-        );
-        if self.method == Method::Sobol {
-            line.push_str(
-                "\n(over the rows of Saltelli's design: every row is a draw of the population, but the blocks of a \
-                 base sample share inputs, so the interval is narrower than it should be)",
-            );
-        }
-        if let Some(e) = self.estimator.as_ref().filter(|_| !matches!(self.method, Method::Mc | Method::Sobol)) {
-            if e.failing_runs == 0 {
-                line.push_str(&format!(
-                    "\nno failing run: P(fail) is below {} (95 %, the rule of three)",
-                    significant(self.failure_probability_ci95[1], 3)
-                ));
-            } else if e.equivalent_mc_runs.is_finite() && e.equivalent_mc_runs > 0.0 {
-                line.push_str(&format!(
-                    "\n{} failing runs; plain Monte Carlo would need about {} runs for the same interval ({:.0}× more)",
-                    e.failing_runs,
-                    significant(e.equivalent_mc_runs, 3),
-                    e.equivalent_mc_runs / self.runs_used.max(1) as f64
-                ));
-            } else {
-                line.push_str(&format!("\n{} failing runs", e.failing_runs));
-            }
-            if let Some(f) = &e.form {
-                line.push_str(&format!("\n{}", f.sentence()));
-            }
-            if let Some(f) = &e.failures {
-                line.push_str(&format!("\n{}", f.sentence()));
-            }
-            if !e.by_status.is_empty() {
-                let parts: Vec<String> =
-                    e.by_status.iter().map(|(k, p)| format!("{} {}", k.name(), significant(*p, 3))).collect();
-                line.push_str(&format!("\nby failure mode: {}", parts.join(", ")));
-            }
-        }
-        line + "\n"
     }
 }

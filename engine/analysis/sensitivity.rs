@@ -73,13 +73,13 @@ pub fn spearman(x: &[f64], y: &[f64]) -> f64 {
 }
 
 /// The ranking of `inputs` (column names) over the parts in `dir`.
-pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Sensitivity>, super::BadPart> {
+pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Sensitivity>, crate::store::BadPart> {
     if inputs.is_empty() {
         return Ok(Vec::new());
     }
     let mut names: Vec<&str> = vec!["pass", "fhm_rms_nm", "margin_per_s"];
     names.extend(inputs.iter().map(String::as_str));
-    let cols = super::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
+    let cols = crate::store::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
     let pairs: Vec<(String, &[f64])> = inputs.iter().map(|k| (k.clone(), cols.get(k))).collect();
     Ok(rank_inputs(&pairs, cols.get("pass"), cols.get("fhm_rms_nm"), cols.get("margin_per_s")))
 }
@@ -101,14 +101,14 @@ pub struct RealisedCorrelation {
 pub fn realised_correlations(
     dir: &std::path::Path,
     pairs: &[(String, String, f64)],
-) -> Result<Vec<RealisedCorrelation>, super::BadPart> {
+) -> Result<Vec<RealisedCorrelation>, crate::store::BadPart> {
     if pairs.is_empty() {
         return Ok(Vec::new());
     }
     let mut names: Vec<&str> = pairs.iter().flat_map(|(a, b, _)| [a.as_str(), b.as_str()]).collect();
     names.sort_unstable();
     names.dedup();
-    let cols = super::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
+    let cols = crate::store::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
     Ok(pairs
         .iter()
         .map(|(a, b, rho)| RealisedCorrelation {

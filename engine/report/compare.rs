@@ -13,10 +13,12 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::summary::wilson;
-use super::table::read_columns;
-use super::{Manifest, StudyFolder, Summary};
+use crate::analysis::summary::wilson;
+use crate::analysis::Summary;
 use crate::stats::intervals::paired_difference;
+use crate::store::table::read_columns;
+use crate::store::Manifest;
+use crate::store::StudyFolder;
 
 /// One sweep point's comparison.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -142,7 +144,9 @@ pub fn compare(a: &Path, b: &Path) -> Result<Comparison, CompareError> {
     }
     for (p, q) in sa.points.iter().zip(&sb.points) {
         if p.sweep.iter().map(|(k, _)| k).ne(q.sweep.iter().map(|(k, _)| k)) {
-            let keys = |s: &super::PointSummary| s.sweep.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>().join(", ");
+            let keys = |s: &crate::analysis::PointSummary| {
+                s.sweep.iter().map(|(k, _)| k.clone()).collect::<Vec<_>>().join(", ")
+            };
             return Err(CompareError(format!(
                 "{} sweeps {} and {} sweeps {}: compare studies of the same sweep",
                 a.display(),
@@ -256,13 +260,13 @@ impl Comparison {
             Series::of(Mark::Intervals(pts)).coloured(Colour::Good),
             Series::points("difference", mid).coloured(Colour::Good),
         ])?;
-        let esc = super::report::esc;
+        let esc = super::html::esc;
         let mut h = format!(
             "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">\n<title>cfp-mc compare: {b} against {a}</title>\n\
              <style>{css}</style></head><body>\n<h1>{b} against {a}</h1>\n<p class=\"headline\">{kind}</p>\n",
             a = esc(&self.a),
             b = esc(&self.b),
-            css = super::overview::CSS,
+            css = super::html::CSS,
             kind = if self.paired {
                 "Paired: run i is the same slider in both studies, so the differences are those of the design alone."
             } else {

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::OutputError;
+use super::file::{write_atomic, OutputError};
 
 /// One complete part.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -106,7 +106,7 @@ impl Manifest {
     /// The first data file whose bytes no longer have the recorded digest.
     pub fn changed_data(&self) -> Option<String> {
         self.data_files.iter().find_map(|d| {
-            let now = super::file_digest(std::path::Path::new(&d.resolved)).ok();
+            let now = super::file::file_digest(std::path::Path::new(&d.resolved)).ok();
             (now.as_deref() != Some(d.digest.as_str())).then(|| {
                 format!(
                     "the data file {} changed (or went) since the study ran: its digest was {}",
@@ -186,7 +186,7 @@ impl Manifest {
     /// with the digest the manifest recorded, and `parts/` may hold no part
     /// it does not list. What `compare`, `report`, `trace` and `summarize`
     /// check before they read a row.
-    pub fn verify(&self, folder: &super::StudyFolder) -> Result<(), String> {
+    pub fn verify(&self, folder: &super::folder::StudyFolder) -> Result<(), String> {
         if self.expected_hash() != self.spec_hash {
             return Err(format!(
                 "the spec in {} does not give its spec_hash {} (was it edited?)",
@@ -211,7 +211,7 @@ impl Manifest {
                     path.display()
                 ));
             }
-            match super::file_digest(&path) {
+            match super::file::file_digest(&path) {
                 Ok(d) if d == p.digest => {}
                 Ok(d) => return Err(format!("{}: its digest is {d}, not the {} recorded", path.display(), p.digest)),
                 Err(e) => {
@@ -233,14 +233,4 @@ impl Manifest {
         }
         Ok(())
     }
-}
-
-/// Write `bytes` to `path` atomically, the temporary file beside it.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
-    let dir = path.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
-    super::write_atomic_with(path, dir, |mut f| {
-        use std::io::Write;
-        f.write_all(bytes).map_err(|source| OutputError::Io { path: path.display().to_string(), source })?;
-        Ok(f)
-    })
 }

@@ -194,10 +194,10 @@ pub fn causes(
 
 /// The causes over the parts in `dir` (the first [`SENSITIVITY_ROWS`] runs),
 /// with drivers among the varied `inputs`.
-pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Cause>, super::BadPart> {
+pub fn from_parts(dir: &std::path::Path, inputs: &[String]) -> Result<Vec<Cause>, crate::store::BadPart> {
     let mut names: Vec<&str> = vec!["status", "in_contact_at_end", "margin_per_s", "bumps_met"];
     names.extend(inputs.iter().map(String::as_str));
-    let cols = super::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
+    let cols = crate::store::table::read_columns(dir, &names, SENSITIVITY_ROWS)?;
     let status: Vec<Status> = cols
         .status
         .iter()
@@ -228,7 +228,7 @@ pub fn sentence(causes: &[Cause]) -> Option<String> {
                     100.0 * d.covers,
                     d.key,
                     if d.below { "below" } else { "above" },
-                    super::summary::significant(d.threshold, 4),
+                    super::format::significant(d.threshold, 4),
                     percent(d.rate_there)
                 ));
             }
@@ -244,7 +244,7 @@ fn percent(share: f64) -> String {
     if share >= 0.1 {
         format!("{:.0} %", 100.0 * share)
     } else {
-        format!("{} %", super::summary::significant(100.0 * share, 2))
+        format!("{} %", super::format::significant(100.0 * share, 2))
     }
 }
 

@@ -15,7 +15,7 @@ use parquet::basic::{Compression, ZstdLevel};
 use parquet::file::metadata::KeyValue;
 use parquet::file::properties::WriterProperties;
 
-use super::OutputError;
+use super::file::OutputError;
 use crate::integrate::TraceRow;
 use crate::stats::RunStats;
 use crate::study::RunIndex;
@@ -269,7 +269,7 @@ impl TraceTable {
     }
 }
 
-/// Write `batches` to `path` atomically (see [`super::write_atomic_with`]),
+/// Write `batches` to `path` atomically (see [`super::file::write_atomic_with`]),
 /// the temporary file in `tmp_dir`: zstd, with `metadata` as key-value
 /// metadata (parquet 60 writes no page checksums; the manifest holds a
 /// digest of every part instead).
@@ -282,7 +282,7 @@ pub fn write_parquet_atomic(
 ) -> Result<(), OutputError> {
     let shown = path.display().to_string();
     let enc = |e: parquet::errors::ParquetError| OutputError::Encode { path: shown.clone(), message: e.to_string() };
-    super::write_atomic_with(path, tmp_dir, |file: File| {
+    super::file::write_atomic_with(path, tmp_dir, |file: File| {
         let props = WriterProperties::builder()
             .set_compression(Compression::ZSTD(ZstdLevel::try_new(3).map_err(enc)?))
             .set_key_value_metadata(Some(metadata.iter().map(|(k, v)| KeyValue::new(k.clone(), v.clone())).collect()))
