@@ -5,6 +5,11 @@ pub mod flight;
 pub mod intervals;
 pub mod sobol;
 
+/// The FHM budget as a fraction of the design gap (docs/model.md §10): a
+/// run whose `max|FHM|` exceeds it is `fhm_exceeded` (the ±10 % of the
+/// gap that a drive's spacing tolerates).
+pub const FHM_BUDGET: f64 = 0.1;
+
 /// Outcome class of a run (docs/model.md §10); the worst wins, in this order.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
@@ -430,7 +435,7 @@ impl Totals {
         let mean_v = self.shift_v + mv;
         let max_abs_d = nan_if_empty(self.max_abs_d);
         let mut status = Status::Ok;
-        if max_abs_d > 0.1 * fh0_design * 1e9 {
+        if max_abs_d > FHM_BUDGET * fh0_design * 1e9 {
             status = Status::FhmExceeded;
         }
         if self.events > 0 {

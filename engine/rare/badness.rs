@@ -11,7 +11,7 @@
 //! a dt check) gets at least 0, and a diverged run at least 1; a run that
 //! passes gets at most `-f64::MIN_POSITIVE`. A NaN (no margin) counts as 1.
 
-use crate::stats::Status;
+use crate::stats::{Status, FHM_BUDGET};
 
 /// The margin that counts as much as a full FHM budget: 1000 s⁻¹ (chosen:
 /// the margins of 0.2 % length changes are ±1.5·10³ s⁻¹, docs/model.md §12).
@@ -20,7 +20,7 @@ pub const MARGIN_SCALE_PER_S: f64 = 1000.0;
 /// The badness of a run with `status`, `fhm_max_abs_nm` and
 /// `margin_per_s`, designed for the gap `fh0_design_nm`.
 pub fn badness(status: Status, fhm_max_abs_nm: f64, margin_per_s: f64, fh0_design_nm: f64) -> f64 {
-    let b = (-margin_per_s / MARGIN_SCALE_PER_S).max(fhm_max_abs_nm / (0.1 * fh0_design_nm) - 1.0);
+    let b = (-margin_per_s / MARGIN_SCALE_PER_S).max(fhm_max_abs_nm / (FHM_BUDGET * fh0_design_nm) - 1.0);
     let b = if b.is_nan() { 1.0 } else { b };
     match status {
         Status::Ok => b.min(-f64::MIN_POSITIVE),
@@ -45,7 +45,7 @@ pub const MODE_NAMES: [&str; 2] = ["flight", "stability"];
 /// fixes the unit.
 pub fn modes(status: Status, fhm_max_abs_nm: f64, margin_per_s: f64, fh0_design_nm: f64) -> [f64; 2] {
     let or_one = |x: f64| if x.is_nan() { 1.0 } else { x };
-    let flight = or_one(fhm_max_abs_nm / (0.1 * fh0_design_nm) - 1.0);
+    let flight = or_one(fhm_max_abs_nm / (FHM_BUDGET * fh0_design_nm) - 1.0);
     let stability = or_one(-margin_per_s / MARGIN_SCALE_PER_S);
     match status {
         Status::Ok => [flight.min(-f64::MIN_POSITIVE), stability.min(-f64::MIN_POSITIVE)],

@@ -25,6 +25,7 @@ mod measured_disk;
 mod optimize;
 mod paper;
 mod physics;
+mod prose;
 mod rare;
 mod reliability;
 mod report;
