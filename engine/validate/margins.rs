@@ -100,8 +100,16 @@ fn margins(checks: &mut Vec<Check>) -> Result<Vec<Series>, ValidateError> {
     Ok(series)
 }
 
-/// docs/model.md §13's options against their limit cases.
+/// docs/model.md §13's options against their limit cases: the cantilever's
+/// ([`cantilever_options`]) and the body's ([`body_options`]).
 fn options(checks: &mut Vec<Check>) {
+    cantilever_options(checks);
+    body_options(checks);
+}
+
+/// The cantilever's options: the bilayer stiffness and Rayleigh's tip mass
+/// against their limits.
+fn cantilever_options(checks: &mut Vec<Check>) {
     let p = Params::default();
     let mut c = p.cantilever.clone();
     c.compliance = Compliance::Bilayer;
@@ -171,6 +179,12 @@ fn options(checks: &mut Vec<Check>) {
         "0.05 %",
         Mark::of(within(m, 6.658e-8, 5e-4, 0.0) && within(f_kc, 1712.0, 5e-4, 0.0)),
     ));
+}
+
+/// The body's options: the actuator, the body mass less the tip, and the
+/// structural damping.
+fn body_options(checks: &mut Vec<Check>) {
+    let p = Params::default();
     // The internal actuator moves no mass centre; the tip force pushes the slider.
     for actuator in [Actuator::Internal, Actuator::TipForce] {
         let mut q = p.clone();

@@ -4,7 +4,7 @@
 //! included).
 
 use super::chart;
-use super::{rel_pct, study, within, Check, Mark, Section, ValidateError};
+use super::{rel_pct, study, within, Check, Figure, Mark, Section, ValidateError};
 use crate::integrate::TraceRow;
 use crate::report::chart::{thin, Series};
 use crate::runner::{trace_run, TracedRun};
@@ -69,6 +69,34 @@ fn spec11(item: String, got: f64, want: f64, unit: &str) -> Check {
 pub fn paper_figures() -> Result<Section, ValidateError> {
     let mut checks = Vec::new();
     let mut figures = Vec::new();
+    let open = without_forces(&mut checks, &mut figures)?;
+    let f20 = with_forces(&open, &mut checks, &mut figures)?;
+    by_bias(&f20, &mut checks, &mut figures)?;
+    Ok(Section {
+        title: "5. Figs. 16–24: the paper's time-domain cases".into(),
+        intro: "Each case is one run of the production lane kernel (the path of `cfp-mc run`), 0.5 ms at dt = 10 ns, \
+                statistics after 0.2 ms, 2 nm pk-pk harmonic waviness, from rest at FH0. The paper's text states \
+                outcomes, not numbers, for these figures; the numbers beside them are docs/model.md §11's, from an \
+                independent implementation of the model."
+            .into(),
+        checks,
+        figures,
+    })
+}
+
+/// A time-domain figure of the validation page: `series` against t (µs).
+fn time_figure(file: &str, title: &str, y: &str, series: Vec<Series>) -> Result<Figure, ValidateError> {
+    Ok(chart(file, title, "t (µs)", y).draw(&series)?)
+}
+
+/// One series per wavelength of `runs` (in the order of [`LAMBDAS`]).
+fn by_lambda(runs: &[TracedRun], f: &dyn Fn(&TraceRow) -> f64) -> Vec<Series> {
+    LAMBDAS.iter().zip(runs).map(|(l, r)| Series::line(format!("λ = {l} mm"), series(&r.rows, f))).collect()
+}
+
+/// Figs. 16–19: the open and the closed loop without short-range forces at
+/// each wavelength; returns the open-loop runs.
+fn without_forces(checks: &mut Vec<Check>, figures: &mut Vec<Figure>) -> Result<Vec<TracedRun>, ValidateError> {
     let open: Vec<TracedRun> = LAMBDAS.iter().map(|&l| paper_case(l, false, false, 0.5)).collect::<Result<_, _>>()?;
     let closed: Vec<TracedRun> = LAMBDAS.iter().map(|&l| paper_case(l, true, false, 0.5)).collect::<Result<_, _>>()?;
     for ((lam, o), want) in LAMBDAS.iter().zip(&open).zip([0.46, 0.86, 3.61]) {
@@ -86,30 +114,34 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
             Mark::of(ratio >= 10.0),
         ));
     }
-    let fig = |file: &'static str, title: &'static str, y: &'static str, s: Vec<Series>| {
-        chart(file, title, "t (µs)", y).draw(&s)
-    };
-    let by_lambda = |runs: &[TracedRun], f: &dyn Fn(&TraceRow) -> f64| -> Vec<Series> {
-        LAMBDAS.iter().zip(runs).map(|(l, r)| Series::line(format!("λ = {l} mm"), series(&r.rows, f))).collect()
-    };
-    figures.push(fig(
+    figures.push(time_figure(
         "fig16_open_loop_fhm.svg",
         "Fig. 16: FHM, open loop, no short-range forces",
         "FHM (nm)",
         by_lambda(&open, &|r| r.fhm_nm),
     )?);
-    figures.push(fig(
+    figures.push(time_figure(
         "fig18_closed_loop_fhm.svg",
         "Fig. 18: FHM with the controller, no short-range forces",
         "FHM (nm)",
         by_lambda(&closed, &|r| r.fhm_nm),
     )?);
-    figures.push(fig(
+    figures.push(time_figure(
         "fig19_control_voltage.svg",
         "Fig. 19: control voltage for the cases of Fig. 18",
         "V_ctrl (V)",
         by_lambda(&closed, &|r| r.v_ctrl_v),
     )?);
+    Ok(open)
+}
+
+/// Figs. 20–23: the forces on at 0.5 V, λ 0.2 mm: the open loop snaps in,
+/// the closed loop holds; returns the closed-loop run.
+fn with_forces(
+    open: &[TracedRun],
+    checks: &mut Vec<Check>,
+    figures: &mut Vec<Figure>,
+) -> Result<TracedRun, ValidateError> {
     // Forces on: open loop snaps in (§2.4), closed loop holds (Figs. 20–23).
     let snap = paper_case(0.2, false, true, 0.5)?;
     checks.push(
@@ -159,31 +191,31 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
         "< 10 %",
         Mark::of(obs < 0.1),
     ));
-    figures.push(fig(
+    figures.push(time_figure(
         "fig20a_fhm_with_forces.svg",
         "Fig. 20(a): FHM with the controller, forces at 0.5 V, λ = 0.2 mm",
         "FHM (nm)",
         vec![Series::line("FHM", series(&f20.rows, |r| r.fhm_nm))],
     )?);
-    figures.push(fig(
+    figures.push(time_figure(
         "fig20b_voltage_with_forces.svg",
         "Fig. 20(b): control voltage, forces at 0.5 V",
         "V_ctrl (V)",
         vec![Series::line("V_ctrl", series(&f20.rows, |r| r.v_ctrl_v))],
     )?);
-    figures.push(fig(
+    figures.push(time_figure(
         "fig21_cantilever_deflection.svg",
         "Fig. 21: cantilever tip displacement z_m, forces at 0.5 V",
         "z_m (nm)",
         vec![Series::line("z_m", series(&f20.rows, |r| r.zm_nm))],
     )?);
-    figures.push(fig(
+    figures.push(time_figure(
         "fig22_short_range_force.svg",
         "Fig. 22: intermolecular and electrostatic force on the tip (0.5 V)",
         "F_sr (mN)",
         vec![Series::line("F_sr", series(&f20.rows, |r| r.f_short_n * 1e3))],
     )?);
-    figures.push(fig(
+    figures.push(time_figure(
         "fig23_observer.svg",
         "Fig. 23: true FHM and the observer's estimate x̂5",
         "FHM (nm)",
@@ -192,6 +224,11 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
             Series::dashed("estimate x̂5", series(&f20.rows, |r| r.zhat5_nm)),
         ],
     )?);
+    Ok(f20)
+}
+
+/// Fig. 24: the mean control voltage against the bias.
+fn by_bias(f20: &TracedRun, checks: &mut Vec<Check>, figures: &mut Vec<Figure>) -> Result<(), ValidateError> {
     // Fig. 24: the mean voltage against the bias.
     let biased: Vec<(f64, TracedRun)> = [0.0, 0.5, 1.0]
         .into_iter()
@@ -216,22 +253,13 @@ pub fn paper_figures() -> Result<Section, ValidateError> {
              needs it, and the paper's \"from 0\" reads as \"from about 0\".",
         ),
     );
-    figures.push(fig(
+    figures.push(time_figure(
         "fig24_voltage_by_bias.svg",
         "Fig. 24: control voltage for bias potentials 0, 0.5 and 1 V, λ = 0.2 mm",
         "V_ctrl (V)",
         biased.iter().map(|(b, r)| Series::line(format!("bias {b} V"), series(&r.rows, |x| x.v_ctrl_v))).collect(),
     )?);
-    Ok(Section {
-        title: "5. Figs. 16–24: the paper's time-domain cases".into(),
-        intro: "Each case is one run of the production lane kernel (the path of `cfp-mc run`), 0.5 ms at dt = 10 ns, \
-                statistics after 0.2 ms, 2 nm pk-pk harmonic waviness, from rest at FH0. The paper's text states \
-                outcomes, not numbers, for these figures; the numbers beside them are docs/model.md §11's, from an \
-                independent implementation of the model."
-            .into(),
-        checks,
-        figures,
-    })
+    Ok(())
 }
 
 /// How a statistic's convergence is judged.
@@ -252,6 +280,71 @@ type Stat = (&'static str, fn(&RunStats) -> f64, Judge);
 /// of the case's 2 nm, in phase: 6 nm pk-pk in all).
 const CONTACT_CASE: &str = "contact: open loop, no forces, λ 0.2 mm at 6 nm pk-pk";
 const CONTACT_DISK: &str = "[[disk.harmonic]]\namplitude_pkpk_nm = 4.0\nwavelength_mm = 0.2\nphase_rad = 0.0\n";
+
+/// The check of statistic `stat` of case `name` over its runs at dt, dt/2
+/// and dt/4 (`runs`), judged as the statistic asks ([`Judge`]).
+fn stat_check(name: &str, (stat, f, judge): &Stat, runs: &[RunStats]) -> Check {
+    use Judge::{Converges, Refined};
+    let [a, b, c] = [f(&runs[0]), f(&runs[1]), f(&runs[2])];
+    let (d1, d2) = ((a - b).abs(), (b - c).abs());
+    let scale = c.abs().max(1e-300);
+    let order = (d1 / d2).log2();
+    let order_text = if d1.max(d2) <= 1e-6 * scale {
+        "converged to 1e-6 (order not resolved)".to_string()
+    } else {
+        format!("order {order:.2}")
+    };
+    // A mean voltage near zero is compared on the voltage's own scale (docs/model.md §9's check).
+    let reference = if *stat == "v_mean_v" { scale.max(runs[2].v_rms_v) } else { scale };
+    let check = if *judge == Converges {
+        // Its error at the default dt, extrapolated with the observed order.
+        let err = d1 / (1.0 - 0.5f64.powf(order));
+        Check::new(
+            format!("{name}: {stat}"),
+            "converges as dt → 0",
+            format!("{a:.6} / {b:.6} / {c:.6} (dt 10 / 5 / 2.5 ns)"),
+            format!("{order_text}; error at dt = 10 ns ≈ {:.0} %", 100.0 * err / scale),
+            "order > 0.5 (the change shrinks as dt halves)",
+            Mark::of(order > 0.5),
+        )
+        .note(
+            "The penetration is resolved coarsely at the default dt: the penalty contact (k = 1e9 N/m on \
+             the tip mass, a 77 ns period) lasts about ten 10 ns steps per touch, and the depth converges \
+             at first order. Whether and how long a run touches (the statistics that decide pass) are \
+             within 1 %; a study of penetration depths should set dt_ns = 2.5 or less.",
+        )
+    } else if *judge == Refined {
+        // A slider bouncing on the disk is chaotic: the step changes
+        // its trajectory impact by impact, and the change from dt to
+        // dt/2 carries that sensitivity (reported). Converged means
+        // within 1 % from dt/2 to dt/4.
+        Check::new(
+            format!("{name}: {stat}"),
+            "converges as dt → 0",
+            format!("{a:.6} / {b:.6} / {c:.6} (dt 10 / 5 / 2.5 ns)"),
+            format!("dt→dt/2 {}, dt/2→dt/4 {}; {order_text}", rel_pct(b, a), rel_pct(c, b)),
+            "1 % from dt/2 to dt/4",
+            Mark::of(d2 <= 0.01 * reference),
+        )
+        .note(
+            "This case is sensitive to the last bits of the arithmetic: each of its touches counts whole \
+             steps, and repeated impacts amplify small differences. Contracting the plant's products into \
+             multiply-adds moved its contact time at dt = 10 ns by 0.15 %, and writing the 6 nm disk as \
+             two tones in phase instead of one by 0.7 %. The change from dt to dt/2 (about 1 %) carries \
+             that sensitivity as well as the step's error.",
+        )
+    } else {
+        Check::new(
+            format!("{name}: {stat}"),
+            "docs/model.md §9: halving dt changes a statistic by < 1 %",
+            format!("{a:.6} / {b:.6} / {c:.6} (dt 10 / 5 / 2.5 ns)"),
+            format!("dt/2→dt/4 {}; {order_text}", rel_pct(c, b)),
+            "1 % from dt to dt/2 and from dt/2 to dt/4",
+            Mark::of(d1 <= 0.01 * reference && d2 <= 0.01 * reference),
+        )
+    };
+    check
+}
 
 /// A convergence case: name, wavelength (mm), closed loop, forces, extra
 /// study text, and the statistics compared.
@@ -309,66 +402,8 @@ pub fn convergence() -> Result<Section, ValidateError> {
                 Mark::of(runs.iter().all(|r| r.contact_events > 0 && r.status == Status::Contact)),
             ));
         }
-        for (stat, f, judge) in stats {
-            let [a, b, c] = [f(&runs[0]), f(&runs[1]), f(&runs[2])];
-            let (d1, d2) = ((a - b).abs(), (b - c).abs());
-            let scale = c.abs().max(1e-300);
-            let order = (d1 / d2).log2();
-            let order_text = if d1.max(d2) <= 1e-6 * scale {
-                "converged to 1e-6 (order not resolved)".to_string()
-            } else {
-                format!("order {order:.2}")
-            };
-            // A mean voltage near zero is compared on the voltage's own scale (docs/model.md §9's check).
-            let reference = if *stat == "v_mean_v" { scale.max(runs[2].v_rms_v) } else { scale };
-            let check = if *judge == Converges {
-                // Its error at the default dt, extrapolated with the observed order.
-                let err = d1 / (1.0 - 0.5f64.powf(order));
-                Check::new(
-                    format!("{name}: {stat}"),
-                    "converges as dt → 0",
-                    format!("{a:.6} / {b:.6} / {c:.6} (dt 10 / 5 / 2.5 ns)"),
-                    format!("{order_text}; error at dt = 10 ns ≈ {:.0} %", 100.0 * err / scale),
-                    "order > 0.5 (the change shrinks as dt halves)",
-                    Mark::of(order > 0.5),
-                )
-                .note(
-                    "The penetration is resolved coarsely at the default dt: the penalty contact (k = 1e9 N/m on \
-                     the tip mass, a 77 ns period) lasts about ten 10 ns steps per touch, and the depth converges \
-                     at first order. Whether and how long a run touches (the statistics that decide pass) are \
-                     within 1 %; a study of penetration depths should set dt_ns = 2.5 or less.",
-                )
-            } else if *judge == Refined {
-                // A slider bouncing on the disk is chaotic: the step changes
-                // its trajectory impact by impact, and the change from dt to
-                // dt/2 carries that sensitivity (reported). Converged means
-                // within 1 % from dt/2 to dt/4.
-                Check::new(
-                    format!("{name}: {stat}"),
-                    "converges as dt → 0",
-                    format!("{a:.6} / {b:.6} / {c:.6} (dt 10 / 5 / 2.5 ns)"),
-                    format!("dt→dt/2 {}, dt/2→dt/4 {}; {order_text}", rel_pct(b, a), rel_pct(c, b)),
-                    "1 % from dt/2 to dt/4",
-                    Mark::of(d2 <= 0.01 * reference),
-                )
-                .note(
-                    "This case is sensitive to the last bits of the arithmetic: each of its touches counts whole \
-                     steps, and repeated impacts amplify small differences. Contracting the plant's products into \
-                     multiply-adds moved its contact time at dt = 10 ns by 0.15 %, and writing the 6 nm disk as \
-                     two tones in phase instead of one by 0.7 %. The change from dt to dt/2 (about 1 %) carries \
-                     that sensitivity as well as the step's error.",
-                )
-            } else {
-                Check::new(
-                    format!("{name}: {stat}"),
-                    "docs/model.md §9: halving dt changes a statistic by < 1 %",
-                    format!("{a:.6} / {b:.6} / {c:.6} (dt 10 / 5 / 2.5 ns)"),
-                    format!("dt/2→dt/4 {}; {order_text}", rel_pct(c, b)),
-                    "1 % from dt to dt/2 and from dt/2 to dt/4",
-                    Mark::of(d1 <= 0.01 * reference && d2 <= 0.01 * reference),
-                )
-            };
-            checks.push(check);
+        for stat in stats {
+            checks.push(stat_check(name, stat, &runs));
         }
     }
     Ok(Section {
