@@ -122,18 +122,21 @@ fn rel_errors(got: [f64; 4], want: &cfp_mc::stats::RunStats) -> Vec<f64> {
     e
 }
 
-fn adaptive<const S: usize>(
-    pair: &Pair<S>,
+/// A row of `method` at `rtol`: `simulate` runs one prepared run under the
+/// tolerances, compared with its reference in `refs`.
+fn row(
+    method: &str,
     rtol: f64,
     runs: &[PreparedRun],
     num: &Numerics,
     refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
+    simulate: impl Fn(&PreparedRun, &Tolerances) -> embedded::AdaptiveRun,
 ) -> Row {
     let tol = Tolerances::new(rtol, gap_atol_nm() * 1e-9);
     let (mut evals, mut gap, mut volt, mut steps, mut rejected) = (0u64, 0.0f64, 0.0f64, 0u64, 0u64);
     let mut errs = Vec::new();
     for (run, (g, v, st)) in runs.iter().zip(refs) {
-        let a = embedded::simulate(&run.model, num, &start_of(&run.model, num.start), pair, &tol, EVERY, 1e-6);
+        let a = simulate(run, &tol);
         evals += a.rhs_evaluations;
         steps += a.steps;
         rejected += a.rejected;
@@ -145,7 +148,7 @@ fn adaptive<const S: usize>(
     let ms = runs.len() as f64 * num.steps as f64 * num.dt * 1e3;
     Row {
         stats: median_max(errs),
-        method: format!("{} rtol {rtol:.0e}", pair.name),
+        method: format!("{method} rtol {rtol:.0e}"),
         evals_per_ms: evals as f64 / ms,
         gap_nm: gap * 1e9,
         volt,
@@ -153,36 +156,31 @@ fn adaptive<const S: usize>(
     }
 }
 
+/// The embedded pair `pair` at `rtol`.
+fn adaptive<const S: usize>(
+    pair: &Pair<S>,
+    rtol: f64,
+    runs: &[PreparedRun],
+    num: &Numerics,
+    refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
+) -> Row {
+    row(pair.name, rtol, runs, num, refs, |run, tol| {
+        embedded::simulate(&run.model, num, &start_of(&run.model, num.start), pair, tol, EVERY, 1e-6)
+    })
+}
+
+/// The Rosenbrock–W method at `rtol`, on each run's own linearisation.
 fn rosenbrock(
     rtol: f64,
     runs: &[PreparedRun],
     num: &Numerics,
     refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
 ) -> Row {
-    let tol = Tolerances::new(rtol, gap_atol_nm() * 1e-9);
-    let (mut evals, mut gap, mut volt, mut steps, mut rejected) = (0u64, 0.0f64, 0.0f64, 0u64, 0u64);
-    let mut errs = Vec::new();
-    for (run, (g, v, st)) in runs.iter().zip(refs) {
+    row(ROS34PW2.name, rtol, runs, num, refs, |run, tol| {
         let linear = cfp_mc::integrate::margin(&run.model).linear.unwrap_or(LinearPart::NONE);
         let start = start_of(&run.model, num.start);
-        let a = rosenbrock::simulate(&run.model, num, &start, &ROS34PW2, &linear, &tol, EVERY, 1e-6);
-        evals += a.rhs_evaluations;
-        steps += a.steps;
-        rejected += a.rejected;
-        gap = gap.max(worst(&a.gaps, g));
-        volt = volt.max(worst(&a.volts, v));
-        let s = a.stats;
-        errs.extend(rel_errors([s.fhm_rms_nm, s.fhm_max_abs_nm, s.v_rms_v, s.v_peak_v], st));
-    }
-    let ms = runs.len() as f64 * num.steps as f64 * num.dt * 1e3;
-    Row {
-        stats: median_max(errs),
-        method: format!("{} rtol {rtol:.0e}", ROS34PW2.name),
-        evals_per_ms: evals as f64 / ms,
-        gap_nm: gap * 1e9,
-        volt,
-        rejected: rejected as f64 / (steps + rejected).max(1) as f64,
-    }
+        rosenbrock::simulate(&run.model, num, &start, &ROS34PW2, &linear, tol, EVERY, 1e-6)
+    })
 }
 
 fn main() {

@@ -294,8 +294,19 @@ impl Recorder {
 
 /// Largest step ratio per step, smallest, and the safety factor (Hairer).
 const GROW: f64 = 5.0;
-const SHRINK: f64 = 0.2;
+pub(crate) const SHRINK: f64 = 0.2;
 const SAFETY: f64 = 0.9;
+
+/// The scalar oracles' step ratio after an attempt of error `err` (the
+/// last accepted one `err_prev`) for a method of order `q`: PI control,
+/// exponents 0.7/q and 0.4/q (Hairer & Wanner), within [`SHRINK`, `GROW`].
+pub(crate) fn step_ratio(err: f64, err_prev: f64, q: f64) -> f64 {
+    if err == 0.0 {
+        GROW
+    } else {
+        (SAFETY * err.powf(-0.7 / q) * err_prev.powf(0.4 / q)).clamp(SHRINK, GROW)
+    }
+}
 
 /// Integrate one run of the continuous loop (no sensor noise) from `start`
 /// over `num`'s duration with `pair`, landing a step on every checkpoint
@@ -366,9 +377,7 @@ pub fn simulate<const S: usize>(
             run.rejected += 1;
             continue;
         }
-        // PI control: exponents 0.7/q and 0.4/q (Hairer & Wanner).
-        let ratio =
-            if err == 0.0 { GROW } else { (SAFETY * err.powf(-0.7 / q) * err_prev.powf(0.4 / q)).clamp(SHRINK, GROW) };
+        let ratio = step_ratio(err, err_prev, q);
         if err <= 1.0 {
             let t0 = t;
             t += step;

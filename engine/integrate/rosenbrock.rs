@@ -32,7 +32,7 @@
 // Matrix loops index several arrays by the same row and column.
 #![allow(clippy::needless_range_loop)]
 
-use super::embedded::{AdaptiveRun, FlightStats, Recorder};
+use super::embedded::{step_ratio, AdaptiveRun, FlightStats, Recorder, SHRINK};
 use super::numerics::{Numerics, Tolerances};
 use super::start::InitialState;
 use super::system::{RunModel, STATES};
@@ -323,11 +323,6 @@ fn disk_secant(model: &RunModel, num: &Numerics, t: f64, h: f64) -> [f64; 6] {
     std::array::from_fn(|j| (b[j] - a[j]) / h)
 }
 
-/// Largest step ratio per step, smallest, and the safety factor (Hairer).
-const GROW: f64 = 5.0;
-const SHRINK: f64 = 0.2;
-const SAFETY: f64 = 0.9;
-
 /// One run of the continuous loop (no sensor noise) from `start` over
 /// `num`'s duration by `method` with the linear part `linear`, as
 /// [`super::embedded::simulate`] does with an explicit pair: a step lands on
@@ -411,8 +406,7 @@ pub fn simulate<const S: usize>(
             run.rejected += 1;
             continue;
         }
-        let ratio =
-            if err == 0.0 { GROW } else { (SAFETY * err.powf(-0.7 / q) * err_prev.powf(0.4 / q)).clamp(SHRINK, GROW) };
+        let ratio = step_ratio(err, err_prev, q);
         if err <= 1.0 {
             let t0 = t;
             t += step;
