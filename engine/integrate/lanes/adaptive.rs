@@ -30,7 +30,7 @@ use super::lane::Lane;
 use super::level::{Job, Level};
 use super::observe::{self, trace_row};
 use super::params::Params;
-use super::state::{sound, Aligned, AuxSoa, LaneMask, State};
+use super::state::{sound, sound_lanes, Aligned, AuxSoa, LaneMask, State};
 use super::step_control::{control, LN_ERR_FLOOR};
 use crate::integrate::numerics::Numerics;
 use crate::integrate::numerics::Tolerances;
@@ -130,15 +130,17 @@ impl<const W: usize> AdaptiveLanes<W> {
 pub(super) fn fade_in<const W: usize>(d: &mut DiskSoa<W>, num: &Numerics, t: &[f64; W], delta: &[f64; W]) {
     if (0..W).fold(false, |any, l| any | num.fading(t[l] + delta[l])) {
         let inv = 1.0 / num.fade_in;
-        let r: [f64; W] = std::array::from_fn(|l| {
+        // A loop, not `std::array::from_fn`: the closure was not inlined
+        // into the level's copy, so its `mul_add`s ran as the baseline's
+        // library `fma` calls (a tenth of an AVX-512 run's time).
+        let mut r = [1.0; W];
+        for l in 0..W {
             let at = t[l] + delta[l];
-            let r = fade_series(at * inv);
+            let f = fade_series(at * inv);
             if num.fading(at) {
-                r
-            } else {
-                1.0
+                r[l] = f;
             }
-        });
+        }
         for a in [&mut d.z_l, &mut d.v_l, &mut d.z_t, &mut d.v_t, &mut d.z_tip, &mut d.v_tip] {
             for l in 0..W {
                 a[l] *= r[l];
@@ -377,6 +379,7 @@ impl<'l, 'a, const W: usize, M: Method<W>> Driver<'l, 'a, W, M> {
             }
         }
         dp.cur = 1 - dp.cur;
+        let ok = sound_lanes(dp.x(), &dp.aux);
         for l in 0..W {
             if take[l] == 0 {
                 continue;
@@ -384,7 +387,7 @@ impl<'l, 'a, const W: usize, M: Method<W>> Driver<'l, 'a, W, M> {
             let t_new = if land[l].is_nan() { dp.t[l] + hs[l] } else { land[l] };
             slots.accepted[l] += 1;
             dp.t[l] = t_new;
-            if !sound(dp.x(), &dp.aux, l) {
+            if !ok[l] {
                 self.mask.active[l] = false;
                 self.mask.stopped_at[l] = t_new;
                 continue;

@@ -21,6 +21,8 @@
 
 use super::disk::DiskSoa;
 use super::disk::{write_pads, PadFactors};
+use super::level::Level;
+use super::sum::weighted_sum;
 use crate::disk::{Bump, DiskProfile, PadGeometry};
 
 /// The largest tone angle per step (rad): it bounds the step, so that the
@@ -270,20 +272,16 @@ impl<const W: usize> DiskClock<W> {
     /// interpolated between the step's start and the end of [`Self::at_end`]
     /// with the basis `(w, dw)` of [`hermite`] at `τ`.
     #[inline(always)]
-    pub(super) fn between(&self, basis: &Basis, out: &mut DiskSoa<W>) {
+    pub(super) fn between<Lv: Level>(&self, lv: Lv, basis: &Basis, out: &mut DiskSoa<W>) {
         let (w, dw) = basis;
-        let mut z = [[0.0; W]; 3];
-        let mut r = [[0.0; W]; 3];
         let (vals, inv_h) = (&self.span.vals, &self.span.inv_h);
-        for p in 0..3 {
+        let terms: [&[[f64; W]; 3]; 6] = [&vals[0], &vals[1], &vals[2], &vals[3], &vals[4], &vals[5]];
+        let (mut z, mut r) = ([[0.0; W]; 3], [[0.0; W]; 3]);
+        weighted_sum(lv, &[[0.0; W]; 3], terms, &w.map(|c| [c; W]), [true; 6], &mut z);
+        weighted_sum(lv, &[[0.0; W]; 3], terms, &dw.map(|c| [c; W]), [true; 6], &mut r);
+        for rp in &mut r {
             for l in 0..W {
-                let (mut zz, mut rr) = (0.0, 0.0);
-                for k in 0..6 {
-                    zz = w[k].mul_add(vals[k][p][l], zz);
-                    rr = dw[k].mul_add(vals[k][p][l], rr);
-                }
-                z[p][l] = zz;
-                r[p][l] = rr * inv_h[l];
+                rp[l] *= inv_h[l];
             }
         }
         write_pads(&z, &r, out);
@@ -570,7 +568,7 @@ mod interpolation {
         let amplitude: f64 = disk.tones.iter().map(|t| t.amplitude).sum();
         let rate: f64 = disk.tones.iter().map(|t| t.amplitude * t.wavenumber * pads.velocity).sum();
         for tau in [0.2, 0.3, 0.8, 8.0 / 9.0] {
-            clock.between(&hermite(tau), &mut out);
+            clock.between(crate::integrate::lanes::level::Baseline::new().unwrap(), &hermite(tau), &mut out);
             for l in 0..W {
                 let theta = MAX_ANGLE * h[l] / clock.tone_step[l];
                 let want = disk.input(&pads, t[l] + tau * h[l]);

@@ -10,6 +10,7 @@ use super::lane::Lane;
 use super::level::Level;
 use super::params::Params;
 use super::state::{Aligned, State};
+use super::sum::{scaled, weighted_sum};
 use crate::integrate::embedded::DP54;
 use crate::integrate::numerics::Numerics;
 use crate::integrate::numerics::Tolerances;
@@ -71,18 +72,18 @@ impl<const W: usize> Method<W> for Dp54<W> {
             {
                 let (x, k0, k, stage) = (&dp.xs.0[c], &dp.k0s.0[c], &self.k.0, &mut self.stage.0);
                 match s {
-                    1 => combine::<W, 1>(x, k0, k, DP54.a[1], hs, stage),
-                    2 => combine::<W, 2>(x, k0, k, DP54.a[2], hs, stage),
-                    3 => combine::<W, 3>(x, k0, k, DP54.a[3], hs, stage),
-                    4 => combine::<W, 4>(x, k0, k, DP54.a[4], hs, stage),
-                    _ => combine::<W, 5>(x, k0, k, DP54.a[5], hs, stage),
+                    1 => combine::<Lv, W, 1>(lv, x, k0, k, DP54.a[1], hs, stage),
+                    2 => combine::<Lv, W, 2>(lv, x, k0, k, DP54.a[2], hs, stage),
+                    3 => combine::<Lv, W, 3>(lv, x, k0, k, DP54.a[3], hs, stage),
+                    4 => combine::<Lv, W, 4>(lv, x, k0, k, DP54.a[4], hs, stage),
+                    _ => combine::<Lv, W, 5>(lv, x, k0, k, DP54.a[5], hs, stage),
                 }
             }
             // The stages inside the step between its ends; the last two at the
             // end (c = 1).
             if s < S - 2 {
                 let delta: [f64; W] = std::array::from_fn(|l| DP54.c[s] * hs[l]);
-                dp.disk.between(&self.basis[s], &mut dp.d);
+                dp.disk.between(lv, &self.basis[s], &mut dp.d);
                 fade_in(&mut dp.d, num, &dp.t, &delta);
             } else {
                 dp.d = end;
@@ -92,7 +93,7 @@ impl<const W: usize> Method<W> for Dp54<W> {
         {
             let [x0, x1] = &mut dp.xs.0;
             let (x, xn) = if c == 0 { (&*x0, x1) } else { (&*x1, x0) };
-            last_combine(x, &dp.k0s.0[c], &self.k.0, hs, xn, &mut self.err.0);
+            last_combine(lv, x, &dp.k0s.0[c], &self.k.0, hs, xn, &mut self.err.0);
         }
         {
             let [k00, k01] = &mut dp.k0s.0;
@@ -115,20 +116,21 @@ impl<const W: usize> Method<W> for Dp54<W> {
     }
 }
 
-/// Stage derivative `j` of an attempt: `k₀` or stage `j`'s.
+/// The first `J` stage derivatives of an attempt: `k₀`, then the stages'.
 #[inline(always)]
-fn stage_k<'a, const W: usize>(k0: &'a State<W>, k: &'a [State<W>; S - 2], j: usize) -> &'a State<W> {
-    if j == 0 {
-        k0
-    } else {
-        &k[j - 1]
+fn stages<'a, const W: usize, const J: usize>(k0: &'a State<W>, k: &'a [State<W>; S - 2]) -> [&'a State<W>; J] {
+    let mut ks = [k0; J];
+    for j in 1..J {
+        ks[j] = &k[j - 1];
     }
+    ks
 }
 
-/// `out = x + h Σ_{j<J} a_j k_j` per lane, in one pass over the state
-/// (each stage derivative read once; the pair's zero coefficients skipped).
+/// `out = x + h Σ_{j<J} a_j k_j` per lane, the pair's zero coefficients
+/// skipped ([`weighted_sum`]).
 #[inline(always)]
-fn combine<const W: usize, const J: usize>(
+fn combine<Lv: Level, const W: usize, const J: usize>(
+    lv: Lv,
     x: &State<W>,
     k0: &State<W>,
     k: &[State<W>; S - 2],
@@ -136,25 +138,17 @@ fn combine<const W: usize, const J: usize>(
     hs: &[f64; W],
     out: &mut State<W>,
 ) {
-    let coef: [[f64; W]; J] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * a[j]));
-    for i in 0..STATES {
-        for l in 0..W {
-            let mut v = x[i][l];
-            for j in 0..J {
-                if a[j] != 0.0 {
-                    v = coef[j][l].mul_add(stage_k(k0, k, j)[i][l], v);
-                }
-            }
-            out[i][l] = v;
-        }
-    }
+    let (coef, on) = scaled::<W, J>(hs, &a);
+    weighted_sum(lv, x, stages(k0, k), &coef, on, out);
 }
 
-/// The last stage's state `out = x + h Σ_{j<6} b_j k_j` and, in the same
-/// pass, the error estimate's sum over those stages `err = h Σ_{j<6} e_j k_j`
-/// (the last stage's term is added once its derivative is known).
+/// The last stage's state `out = x + h Σ_{j<6} b_j k_j` and, from the same
+/// stage derivatives, the error estimate's sum over those stages
+/// `err = h Σ_{j<6} e_j k_j` (the last stage's term is added once its
+/// derivative is known).
 #[inline(always)]
-fn last_combine<const W: usize>(
+fn last_combine<Lv: Level, const W: usize>(
+    lv: Lv,
     x: &State<W>,
     k0: &State<W>,
     k: &[State<W>; S - 2],
@@ -162,23 +156,9 @@ fn last_combine<const W: usize>(
     out: &mut State<W>,
     err: &mut State<W>,
 ) {
-    let (a, e) = (DP54.a[S - 1], DP54.e);
-    let coef: [[f64; W]; S - 1] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * a[j]));
-    let ecoef: [[f64; W]; S - 1] = std::array::from_fn(|j| std::array::from_fn(|l| hs[l] * e[j]));
-    for i in 0..STATES {
-        for l in 0..W {
-            let (mut v, mut r) = (x[i][l], 0.0);
-            for j in 0..S - 1 {
-                let kj = stage_k(k0, k, j)[i][l];
-                if a[j] != 0.0 {
-                    v = coef[j][l].mul_add(kj, v);
-                }
-                if e[j] != 0.0 {
-                    r = ecoef[j][l].mul_add(kj, r);
-                }
-            }
-            out[i][l] = v;
-            err[i][l] = r;
-        }
-    }
+    let ks = stages::<W, { S - 1 }>(k0, k);
+    let (coef, on) = scaled::<W, { S - 1 }>(hs, &DP54.a[S - 1]);
+    weighted_sum(lv, x, ks, &coef, on, out);
+    let (coef, on) = scaled::<W, { S - 1 }>(hs, &DP54.e);
+    weighted_sum(lv, &[[0.0; W]; STATES], ks, &coef, on, err);
 }

@@ -51,6 +51,7 @@ mod rosenbrock;
 mod state;
 mod step;
 mod step_control;
+mod sum;
 
 use super::isa::Isa;
 use super::numerics::{Integrator, Numerics, Tolerances};
@@ -262,7 +263,8 @@ fn kernel<const W: usize, O: StepObserver, Lv: Level>(
             }
         }
         rk.begin(lv, &mut par, step, &noise.0);
-        let any = mask.stop_unless(|l| rk.sound(l), t);
+        let ok = rk.sound_lanes();
+        let any = mask.stop_unless(|l| ok[l], t);
         if step == num.steps as u64 || !any {
             break;
         }

@@ -19,6 +19,7 @@ use super::lane::Lane;
 use super::level::Level;
 use super::params::Params;
 use super::state::{Aligned, State};
+use super::sum::weighted_sum;
 use crate::integrate::numerics::Numerics;
 use crate::integrate::numerics::Tolerances;
 use crate::integrate::rosenbrock::{rung, rung_step, LinearPart, StageMatrix, Transformed, LAST_RUNG, ROS34PW2};
@@ -223,7 +224,7 @@ impl<const W: usize> Method<W> for RosenbrockW<W> {
                 }
                 if s < S - 1 {
                     let delta: [f64; W] = std::array::from_fn(|l| tm.nodes[s] * hs[l]);
-                    dp.disk.between(&self.basis[s], &mut dp.d);
+                    dp.disk.between(lv, &self.basis[s], &mut dp.d);
                     fade_in(&mut dp.d, num, &dp.t, &delta);
                 } else {
                     dp.d = end;
@@ -258,14 +259,15 @@ impl<const W: usize> Method<W> for RosenbrockW<W> {
             let [x0, x1] = &mut dp.xs.0;
             let (x, xn) = if c == 0 { (&*x0, x1) } else { (&*x1, x0) };
             let u = &self.u.0;
+            // x_new = x + Σ m_j u_j and the error Σ e_j u_j.
+            let us: [&State<W>; S] = [&u[0], &u[1], &u[2], &u[3]];
+            let m = tm.m.map(|c| [c; W]);
+            weighted_sum(lv, x, us, &m, [true; S], xn);
+            let mut e = [[0.0; W]; STATES];
+            weighted_sum(lv, &[[0.0; W]; STATES], us, &tm.e.map(|c| [c; W]), [true; S], &mut e);
             for i in 0..STATES {
                 for l in 0..W {
-                    let (mut v, mut e) = (x[i][l], 0.0);
-                    for j in 0..S {
-                        v = tm.m[j].mul_add(u[j][i][l], v);
-                        e = tm.e[j].mul_add(u[j][i][l], e);
-                    }
-                    xn[i][l] = v;
+                    let (v, e) = (xn[i][l], e[i][l]);
                     let sc = tol.atol[i] + tol.rtol * x[i][l].abs().max(v.abs());
                     err2[l] += (e / sc) * (e / sc);
                     bad[l] += v * 0.0;

@@ -46,6 +46,27 @@ pub(super) fn sound<const W: usize>(x: &State<W>, aux: &AuxSoa<W>, l: usize) -> 
     finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1)
 }
 
+/// [`sound`] of every lane at once, for the step loops. A state is finite
+/// where `Σ_i x_i · 0` is zero (a NaN or infinity makes it NaN): that sum
+/// runs over the rows in order with the lanes innermost, each row one
+/// vector (the state's column of one lane, or an `is_finite` per element,
+/// was vectorised across the rows by gathers at x86-64-v4).
+#[inline(always)]
+pub(super) fn sound_lanes<const W: usize>(x: &State<W>, aux: &AuxSoa<W>) -> [bool; W] {
+    let mut bad = [0.0; W];
+    for row in x {
+        for l in 0..W {
+            bad[l] += row[l] * 0.0;
+        }
+    }
+    let mut ok = [false; W];
+    for l in 0..W {
+        let h = aux.h[l];
+        ok[l] = (bad[l] == 0.0) & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1);
+    }
+    ok
+}
+
 /// Which lanes still run. A lane stops (is frozen, keeping its state and
 /// statistics) when its state leaves the finite gap range; it is then
 /// written with its status, not dropped (a failed run is data).

@@ -97,11 +97,11 @@ impl<const W: usize> Rk4Lanes<W> {
         par.rhs(lv, x, &self.d0, noise, &mut self.k.0[0], &mut self.aux);
     }
 
-    /// Whether lane `l` is sound after [`Self::begin`]: a finite state with
+    /// Whether each lane is sound after [`Self::begin`]: a finite state with
     /// the gap in [`GAP_LIMITS`].
     #[inline(always)]
-    pub fn sound(&self, l: usize) -> bool {
-        super::state::sound(&self.x.0, &self.aux, l)
+    pub fn sound_lanes(&self) -> [bool; W] {
+        super::state::sound_lanes(&self.x.0, &self.aux)
     }
 
     /// The rest of the step from time `t` (s): stages 1–3 and the update of
