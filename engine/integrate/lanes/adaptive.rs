@@ -30,7 +30,7 @@ use super::lane::Lane;
 use super::level::{Job, Level};
 use super::observe::{self, trace_row};
 use super::params::Params;
-use super::state::{sound, sound_lanes, Aligned, AuxSoa, LaneMask, State};
+use super::state::{sound_lanes, Aligned, AuxSoa, LaneMask, State};
 use super::step_control::{control, LN_ERR_FLOOR};
 use crate::integrate::numerics::Numerics;
 use crate::integrate::numerics::Tolerances;
@@ -576,7 +576,7 @@ fn start<const W: usize, O: StepObserver>(
         slots.stats[l].add(&sample(par, l, dp.x(), &dp.aux), 0.0);
     }
     mask.stopped_at[l] = f64::NAN;
-    mask.active[l] = sound(dp.x(), &dp.aux, l);
+    mask.active[l] = sound_lanes(dp.x(), &dp.aux)[l];
     if !mask.active[l] {
         mask.stopped_at[l] = 0.0;
     } else if O::ACTIVE {

@@ -535,6 +535,7 @@ mod tests {
 
 #[cfg(test)]
 mod interpolation {
+    use super::super::level::Baseline;
     use super::*;
     use crate::disk::Tone;
     use crate::math::lanes::Lanes;
@@ -568,7 +569,7 @@ mod interpolation {
         let amplitude: f64 = disk.tones.iter().map(|t| t.amplitude).sum();
         let rate: f64 = disk.tones.iter().map(|t| t.amplitude * t.wavenumber * pads.velocity).sum();
         for tau in [0.2, 0.3, 0.8, 8.0 / 9.0] {
-            clock.between(crate::integrate::lanes::level::Baseline::new().unwrap(), &hermite(tau), &mut out);
+            clock.between(Baseline::new().unwrap(), &hermite(tau), &mut out);
             for l in 0..W {
                 let theta = MAX_ANGLE * h[l] / clock.tone_step[l];
                 let want = disk.input(&pads, t[l] + tau * h[l]);

@@ -36,21 +36,13 @@ impl<const W: usize> AuxSoa<W> {
     }
 }
 
-/// Whether lane `l` of state `x` with side outputs `aux` (of that state) is
-/// sound: a finite state with the gap in [`GAP_LIMITS`]; otherwise the lane
-/// stops as diverged (docs/model.md §9).
-#[inline(always)]
-pub(super) fn sound<const W: usize>(x: &State<W>, aux: &AuxSoa<W>, l: usize) -> bool {
-    let finite = (0..STATES).fold(true, |ok, i| ok & x[i][l].is_finite());
-    let h = aux.h[l];
-    finite & (h >= GAP_LIMITS.0) & (h <= GAP_LIMITS.1)
-}
-
-/// [`sound`] of every lane at once, for the step loops. A state is finite
-/// where `Σ_i x_i · 0` is zero (a NaN or infinity makes it NaN): that sum
-/// runs over the rows in order with the lanes innermost, each row one
-/// vector (the state's column of one lane, or an `is_finite` per element,
-/// was vectorised across the rows by gathers at x86-64-v4).
+/// Which lanes of state `x` with side outputs `aux` (of that state) are
+/// sound: a finite state with the gap in [`GAP_LIMITS`]; a lane that is
+/// not stops as diverged (docs/model.md §9). A state is finite where
+/// `Σ_i x_i · 0` is zero (a NaN or infinity makes it NaN): that sum runs
+/// over the rows in order with the lanes innermost, each row one vector
+/// (the state's column of one lane, or an `is_finite` per element, was
+/// vectorised across the rows by gathers at x86-64-v4).
 #[inline(always)]
 pub(super) fn sound_lanes<const W: usize>(x: &State<W>, aux: &AuxSoa<W>) -> [bool; W] {
     let mut bad = [0.0; W];
