@@ -2,7 +2,7 @@
 //! side (plant + observer + law: 12 states, 13 with the law's own state; open
 //! loop the 6 plant states) is
 //! linearised about the run's own equilibrium, with the disk flat and the
-//! contact penalty inactive, and its eigenvalues (faer) give
+//! contact penalty inactive, and its eigenvalues (`model::linear::eigenvalues`) give
 //! `margin = -max Re λ`. Unlike a run's statistics, the margin does not depend
 //! on how long the run is: a slider whose least-damped mode grows at
 //! 1.5·10³ s⁻¹ "passes" a 1 ms run and fails a few ms later.

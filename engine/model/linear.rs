@@ -2,7 +2,7 @@
 //! (Table 1) and the frequency response of the linearised 3-DOF plant to disk
 //! waviness (docs/model.md §11 "Linear check").
 
-use nalgebra::{Complex, Matrix3, Vector3};
+use nalgebra::{Complex, DMatrix, Matrix3, Schur, Vector3};
 
 use super::plant::Plant;
 
@@ -101,21 +101,27 @@ impl Mode {
     }
 }
 
-/// Eigenvalues of a real square matrix given row by row (faer's dense EVD).
-/// A matrix with non-finite entries, or one the iteration does not converge
-/// on (entries near the f64 limits), gives NaN eigenvalues, which every
-/// caller refuses (design, the dt check) or reports (the margin): never a
-/// panic.
+/// Eigenvalues of a real square matrix given row by row (nalgebra's real
+/// Schur form: Hessenberg reduction and Francis double-shift QR, at most
+/// [`SCHUR_ITERATIONS`] sweeps). A matrix with non-finite entries, or one
+/// the iteration does not converge on (entries near the f64 limits), gives
+/// NaN eigenvalues, which every caller refuses (design, the dt check) or
+/// reports (the margin): never a panic, never a hang.
 pub fn eigenvalues(n: usize, a: impl Fn(usize, usize) -> f64) -> Vec<(f64, f64)> {
-    let m = faer::Mat::<f64>::from_fn(n, n, a);
-    if !(0..n).all(|j| (0..n).all(|i| m[(i, j)].is_finite())) {
+    let m = DMatrix::<f64>::from_fn(n, n, a);
+    if !m.iter().all(|v| v.is_finite()) {
         return vec![(f64::NAN, f64::NAN); n];
     }
-    match m.eigenvalues() {
-        Ok(ev) => ev.into_iter().map(|c| (c.re, c.im)).collect(),
-        Err(_) => vec![(f64::NAN, f64::NAN); n],
+    match Schur::try_new(m, f64::EPSILON, SCHUR_ITERATIONS) {
+        Some(schur) => schur.complex_eigenvalues().iter().map(|c| (c.re, c.im)).collect(),
+        None => vec![(f64::NAN, f64::NAN); n],
     }
 }
+
+/// The QR sweeps [`eigenvalues`] allows before it gives up (**chosen**: far
+/// above what a converging matrix of the model's size, at most 13 × 13,
+/// needs; it only bounds one that does not converge).
+pub const SCHUR_ITERATIONS: usize = 10_000;
 
 /// Eigenvalues of a real square matrix after balancing it (Parlett–Reinsch:
 /// a diagonal similarity `D⁻¹ M D` by powers of two, which is exact, that
@@ -258,6 +264,49 @@ mod tests {
             let f2 = m[1].freq_hz / 1e3;
             assert!((f1 / t1.1 - 1.0).abs() < 0.015, "FH {}: f1 {f1} vs {}", t1.0, t1.1);
             assert!((f2 / t1.2 - 1.0).abs() < 0.015, "FH {}: f2 {f2} vs {}", t1.0, t1.2);
+        }
+    }
+
+    /// The companion matrix of a polynomial with known roots, spread over
+    /// four decades and with a lightly damped pair as the model's are.
+    fn companion_roots() -> (Vec<f64>, Vec<(f64, f64)>) {
+        let roots = [(-1.0, 0.0), (-30.0, 0.0), (-0.5, 400.0), (-0.5, -400.0), (-2e3, 1e3), (-2e3, -1e3), (-1e4, 0.0)];
+        // Coefficients of Π (s - r), highest power first, by complex products.
+        let mut c = vec![Complex::new(1.0, 0.0)];
+        for &(re, im) in &roots {
+            let r = Complex::new(re, im);
+            let mut next = vec![Complex::new(0.0, 0.0); c.len() + 1];
+            for (k, &ck) in c.iter().enumerate() {
+                next[k] += ck;
+                next[k + 1] -= ck * r;
+            }
+            c = next;
+        }
+        (c.iter().map(|v| v.re).collect(), roots.to_vec())
+    }
+
+    #[test]
+    fn eigenvalues_of_a_companion_matrix_are_its_roots() {
+        let (c, roots) = companion_roots();
+        let n = roots.len();
+        let m = |i: usize, j: usize| if i == 0 { -c[j + 1] } else { (j + 1 == i) as u8 as f64 };
+        for eig in [eigenvalues(n, m), balanced_eigenvalues(n, m)] {
+            assert_eq!(eig.len(), n);
+            for &(re, im) in &roots {
+                let near = eig.iter().map(|&(a, b)| (a - re).hypot(b - im)).fold(f64::INFINITY, f64::min);
+                assert!(near < 1e-7 * re.hypot(im), "root {re}{im:+}j: nearest eigenvalue {near:e} away in {eig:?}");
+            }
+        }
+    }
+
+    #[test]
+    fn non_finite_entries_give_nan_and_huge_ones_no_panic() {
+        for bad in [f64::NAN, f64::INFINITY, 1e308] {
+            let eig = eigenvalues(3, |i, j| if (i, j) == (0, 2) { bad } else { (i + 2 * j) as f64 });
+            assert_eq!(eig.len(), 3);
+            if !bad.is_finite() {
+                assert!(eig.iter().all(|(re, im)| re.is_nan() && im.is_nan()), "{bad}: {eig:?}");
+            }
         }
     }
 }
