@@ -13,6 +13,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
+use cfp_mc::integrate::isa::{Isa, ISA_ENV};
+
 /// The README block's markers (`tests/it/prose.rs` reads the same).
 const BEGIN: &str = "<!-- generated: performance (cargo bench --bench throughput -- --write) -->";
 const END: &str = "<!-- end: performance -->";
@@ -88,7 +90,8 @@ fn time_run(text: &str, dir: &Path, tag: &str) -> f64 {
     secs
 }
 
-/// The CPU's model name and the threads the runs used.
+/// The CPU's model name, the kernel level the runs took (`CFP_MC_ISA` or
+/// the best this CPU runs) and the threads they used.
 fn machine() -> String {
     let cpu = std::fs::read_to_string("/proc/cpuinfo")
         .ok()
@@ -99,7 +102,8 @@ fn machine() -> String {
         })
         .unwrap_or_else(|| "an unknown CPU".to_string());
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    format!("{cpu}, {threads} threads")
+    let level = Isa::from_setting(std::env::var(ISA_ENV).ok().as_deref()).map_or("an unknown level", |i| i.name());
+    format!("{cpu} (kernel {level}), {threads} threads")
 }
 
 /// Today's date (UTC), as `date` prints it.
