@@ -51,14 +51,21 @@ pub fn simulate_runs<O: StepObserver>(
 }
 
 /// Runs in one batch of the adaptive kernel, whose lanes take the next run
-/// when theirs ends (docs/model.md §9): 16 batches per thread of the `runs`,
-/// at least one run per lane and at most 256. Longer batches leave fewer
-/// lanes idle at their end, while the last runs finish (about 1.5 runs'
-/// time per batch); enough batches keep every thread busy. The rows do not
-/// depend on it.
+/// when theirs ends (docs/model.md §9), for `runs` runs on `lanes` lanes and
+/// `threads` threads. Two losses pull apart: a batch's lanes idle while its
+/// last runs finish (a fraction of a run's time per lane and batch), and a
+/// thread idles while another finishes its last batch (a fraction of a
+/// batch's time). With `M = runs / (threads · lanes)` runs per lane and
+/// thread in `b` batches, they go as `b / M` and `1 / b`, so `⌈√M⌉` batches
+/// per thread, at most 16 (enough for the progress display, and for
+/// work-stealing to even out runs of unequal length), of at least one run
+/// per lane and at most 256. Measured in benches/README.md ("Small
+/// studies"). The rows do not depend on it.
 pub fn refill_batch(runs: usize, lanes: usize, threads: usize) -> usize {
-    let per = runs.div_ceil(16 * threads.max(1)).div_ceil(lanes);
-    per.clamp(1, 256) * lanes
+    let lanes = lanes.max(1);
+    let per_thread = runs.div_ceil(threads.max(1) * lanes);
+    let batches = ((per_thread as f64).sqrt().ceil() as usize).clamp(1, 16);
+    per_thread.div_ceil(batches).clamp(1, 256) * lanes
 }
 
 /// Prepare run `id` of `sampler` (`closed_loop = false`: its open-loop twin).
@@ -176,4 +183,36 @@ pub fn trace_prepared(sampler: &Sampler, run: PreparedRun, decimate: u64) -> Res
     let stats = simulate_runs(&mut runs, LaneWidth::W1, &sampler.study().numerics(), &mut rec)[0];
     let rows = rec.rows.pop().unwrap_or_default();
     Ok(TracedRun { run, stats, rows })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::refill_batch;
+
+    #[test]
+    fn refill_batches_are_whole_lanes_within_their_bounds() {
+        for runs in [1, 7, 8, 100, 256, 500, 1000, 10_000, 1_000_000] {
+            for lanes in [1, 4, 8, 16] {
+                for threads in [1, 2, 64] {
+                    let b = refill_batch(runs, lanes, threads);
+                    assert_eq!(b % lanes, 0, "{runs} {lanes} {threads}");
+                    assert!((lanes..=256 * lanes).contains(&b), "{runs} {lanes} {threads}: {b}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn refill_batches_balance_the_lanes_tail_against_the_threads() {
+        // 10,000 runs on 8 lanes and 2 threads: 625 runs per lane and thread,
+        // 16 batches per thread (the cap) of 40 runs per lane.
+        assert_eq!(refill_batch(10_000, 8, 2), 320);
+        // 500 runs (an optimize candidate): 32 per lane and thread, 6 batches of 6.
+        assert_eq!(refill_batch(500, 8, 2), 48);
+        // 256 runs: 16 per lane and thread, 4 batches of 4 (not 16 of 1,
+        // where every batch waits for its slowest run).
+        assert_eq!(refill_batch(256, 8, 2), 32);
+        // Fewer runs than lanes: one run per lane.
+        assert_eq!(refill_batch(5, 8, 2), 8);
+    }
 }
