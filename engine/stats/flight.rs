@@ -208,7 +208,9 @@ fn contact_share(p0: f64, p1: f64) -> f64 {
 /// over `τ ∈ (0, 1)`: the values at the zeros of its derivative there, NaN
 /// where there is none. The interpolant follows a solution that is smooth
 /// within the step to `O(h⁴)`, where the step ends alone miss a peak by
-/// `O(h²)`.
+/// `O(h²)`. Inlined, so that the adaptive kernel's copy for each level
+/// holds it (it is called per lane and accepted step).
+#[inline(always)]
 pub fn hermite_turns(y0: f64, y1: f64, s0: f64, s1: f64) -> [f64; 2] {
     let p = |t: f64| {
         let (t2, t3) = (t * t, t * t * t);
