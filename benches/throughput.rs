@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-use cfp_mc::integrate::isa::{Isa, ISA_ENV};
+use cfp_mc::integrate::isa::Isa;
 
 /// The README block's markers (`tests/it/prose.rs` reads the same).
 const BEGIN: &str = "<!-- generated: performance (cargo bench --bench throughput -- --write) -->";
@@ -102,7 +102,7 @@ fn machine() -> String {
         })
         .unwrap_or_else(|| "an unknown CPU".to_string());
     let threads = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    let level = Isa::from_setting(std::env::var(ISA_ENV).ok().as_deref()).map_or("an unknown level", |i| i.name());
+    let level = Isa::from_env().map_or("an unknown level", |i| i.name());
     format!("{cpu} (kernel {level}), {threads} threads")
 }
 
