@@ -1,6 +1,8 @@
 //! Which method for the adaptive lane kernel: work against accuracy on the
 //! scalar oracles (explicit pairs, `integrate/embedded.rs`; the
-//! Rosenbrock–W method, `integrate/rosenbrock.rs`), on runs of
+//! Rosenbrock–W method, `integrate/rosenbrock.rs`; the exponential method,
+//! `integrate/exponential.rs`, which also prints the time its matrices of
+//! one step size take), on runs of
 //! `specs/yield-physical.toml` and `specs/yield-baseline.toml` (continuous
 //! loop, tolerances, random waviness, bumps, no sensor noise) at the
 //! shipped design (κ 3, λ = η = 150 kHz) and at the one `optimize`
@@ -10,9 +12,13 @@
 //! statistics (FHM rms, largest |FHM|, voltage rms and peak; the adaptive
 //! ones as time integrals over the solution, RK4's at its step starts).
 //! `cargo bench --bench pairs [runs] [duration_ms] [gap_atol_nm]`;
-//! `PAIRS_EACH=1` also prints each run's statistics and relative errors.
+//! `PAIRS_EACH=1` also prints each run's statistics and relative errors;
+//! `PAIRS_EXPONENTIAL_ONLY=1` runs only the exponential method (and RK4);
+//! `PAIRS_SHARED_LINEAR=1` gives it the first run's linearisation for every
+//! run, as one prepared per design would be.
 
 use cfp_mc::integrate::embedded::{self, Pair, BS32, DP54};
+use cfp_mc::integrate::exponential::{self, ETD3};
 use cfp_mc::integrate::rosenbrock::{self, LinearPart, ROS34PW2};
 use cfp_mc::integrate::start_of;
 use cfp_mc::integrate::Tolerances;
@@ -183,6 +189,23 @@ fn rosenbrock(
     })
 }
 
+/// The exponential method at `rtol`, on each run's own linearisation.
+fn exponential(
+    rtol: f64,
+    runs: &[PreparedRun],
+    num: &Numerics,
+    refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
+) -> Row {
+    let shared = std::env::var("PAIRS_SHARED_LINEAR").is_ok();
+    let first = cfp_mc::integrate::margin(&runs[0].model).linear.unwrap_or(LinearPart::NONE);
+    row(ETD3.name, rtol, runs, num, refs, |run, tol| {
+        let own = || cfp_mc::integrate::margin(&run.model).linear.unwrap_or(LinearPart::NONE);
+        let linear = if shared { first } else { own() };
+        let start = start_of(&run.model, num.start);
+        exponential::simulate(&run.model, num, &start, &linear, tol, EVERY, 1e-6)
+    })
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).filter(|a| !a.starts_with('-')).collect();
     let runs: u64 = args.first().and_then(|a| a.parse().ok()).unwrap_or(8);
@@ -223,10 +246,28 @@ fn main() {
             stats: median_max(errs),
         });
         for rtol in [1e-5, 1e-6, 1e-7] {
-            rows.push(adaptive(&BS32, rtol, &prepared, &num, &refs));
-            rows.push(adaptive(&DP54, rtol, &prepared, &num, &refs));
-            rows.push(rosenbrock(rtol, &prepared, &num, &refs));
+            if std::env::var("PAIRS_EXPONENTIAL_ONLY").is_err() {
+                rows.push(adaptive(&BS32, rtol, &prepared, &num, &refs));
+                rows.push(adaptive(&DP54, rtol, &prepared, &num, &refs));
+                rows.push(rosenbrock(rtol, &prepared, &num, &refs));
+            }
+            rows.push(exponential(rtol, &prepared, &num, &refs));
         }
+        // The exponential method's matrices for one run: one step size by
+        // their series, and the whole ladder from 1 µs to 4.4 ns.
+        let linear =
+            prepared.first().and_then(|r| cfp_mc::integrate::margin(&r.model).linear).unwrap_or(LinearPart::NONE);
+        let t0 = std::time::Instant::now();
+        for k in 0..20 {
+            std::hint::black_box(exponential::StepMatrices::new(&linear, 1e-7 * (1.0 + 0.05 * k as f64)));
+        }
+        let per_set = t0.elapsed().as_secs_f64() / 20.0;
+        let t0 = std::time::Instant::now();
+        let mut ladder = exponential::MatrixLadder::new(&linear);
+        for k in 0..exponential::BASE_RUNG + 4 {
+            std::hint::black_box(ladder.rung(k));
+        }
+        let whole = (t0.elapsed().as_secs_f64(), ladder.computed);
         println!(
             "\n{name} at {design}: {} runs × {duration_ms} ms against RK4 at 2.5 ns (gap atol {:e} nm)",
             prepared.len(),
@@ -249,5 +290,15 @@ fn main() {
                 r.stats.1
             );
         }
+        println!(
+            "\n{}'s matrices (the first run's linearisation): one step size by their series {:.0} µs (mean of 20); \
+             the ladder's {} rungs from 1 µs to 4.4 ns {:.0} µs ({} by their series, {} doubled)",
+            ETD3.name,
+            per_set * 1e6,
+            exponential::BASE_RUNG + 4,
+            whole.0 * 1e6,
+            whole.1 .0,
+            whole.1 .1
+        );
     }
 }

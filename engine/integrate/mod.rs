@@ -8,6 +8,7 @@
 //! alike), and the scalar oracles the kernel is tested against.
 
 pub mod embedded;
+pub mod exponential;
 pub mod isa;
 pub mod lanes;
 pub mod margin;

@@ -139,9 +139,11 @@ pub fn balanced_eigenvalues(n: usize, a: impl Fn(usize, usize) -> f64) -> Vec<(f
 }
 
 /// Parlett–Reinsch balancing in place of a row-major `n × n` matrix with
-/// finite entries (radix 2, so no rounding; at most 100 sweeps).
-fn balance(n: usize, m: &mut [f64]) {
+/// finite entries (radix 2, so no rounding; at most 100 sweeps): the
+/// matrix becomes `D⁻¹ M D`, and the diagonal of `D` is returned.
+pub fn balance(n: usize, m: &mut [f64]) -> Vec<f64> {
     const RADIX: f64 = 2.0;
+    let mut d = vec![1.0; n];
     for _ in 0..100 {
         let mut done = true;
         for i in 0..n {
@@ -169,12 +171,14 @@ fn balance(n: usize, m: &mut [f64]) {
                     m[i * n + j] /= f;
                     m[j * n + i] *= f;
                 }
+                d[i] *= f;
             }
         }
         if done {
             break;
         }
     }
+    d
 }
 
 /// Underdamped modes (one per complex pair, `Im λ > 0`) sorted by frequency.
