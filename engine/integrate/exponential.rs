@@ -41,7 +41,7 @@
 
 use super::embedded::{step_ratio, AdaptiveRun, FlightStats, Recorder, SHRINK};
 use super::numerics::{Numerics, Tolerances};
-use super::rosenbrock::{rung, rung_step, LinearPart, StageMatrix, LAST_RUNG};
+use super::rosenbrock::{rung, rung_step, LinearPart, StageMatrix};
 use super::start::InitialState;
 use super::system::{RunModel, STATES};
 use crate::model::linear::balance;
@@ -125,43 +125,41 @@ fn plus_identity(mut a: Mat, c: f64) -> Mat {
     a
 }
 
-/// `φ_0…φ_k` at `2B` from those at `B` (they commute):
+/// `φ_0…φ_{K-1}` at `2B` from those at `B` (they commute):
 /// `φ_k(2B) = 2⁻ᵏ [φ_0(B) φ_k(B) + Σ_{j=1..k} φ_j(B)/(k-j)!]`
 /// (Skaflestad & Wright, "The scaling and modified squaring method for
 /// matrix functions related to the exponential", *Appl. Numer. Math.* 59
 /// (2009) 783–799).
-fn double(set: &[Mat]) -> Vec<Mat> {
-    (0..set.len())
-        .map(|k| {
-            let mut m = mul(&set[0], &set[k]);
-            for j in 1..=k {
-                for i in 0..STATES {
-                    for c in 0..STATES {
-                        m[i][c] += set[j][i][c] * INV_FACTORIAL[k - j];
-                    }
+fn double<const K: usize>(set: &[Mat; K]) -> [Mat; K] {
+    std::array::from_fn(|k| {
+        let mut m = mul(&set[0], &set[k]);
+        for j in 1..=k {
+            for i in 0..STATES {
+                for c in 0..STATES {
+                    m[i][c] += set[j][i][c] * INV_FACTORIAL[k - j];
                 }
             }
-            let scale = (-(k as f64)).exp2();
-            m.map(|row| row.map(|v| v * scale))
-        })
-        .collect()
+        }
+        let scale = (-(k as f64)).exp2();
+        m.map(|row| row.map(|v| v * scale))
+    })
 }
 
-/// `φ_0(zJ)…φ_k(zJ)` (scaled units) for the scaled Jacobian `jac` (1/µs)
-/// and `z` (µs): the Taylor series of `φ_k` at `B = zJ/2ˢ` (`‖B‖₁ ≤ 1/2`),
-/// `φ_j(B) = B φ_{j+1}(B) + I/j!` down to `φ_0`, then `s` doublings
-/// ([`double`]).
-fn phis(jac: &Mat, z: f64, k: usize) -> Vec<Mat> {
+/// `φ_0(zJ)…φ_{K-1}(zJ)` (scaled units) for the scaled Jacobian `jac`
+/// (1/µs) and `z` (µs): the Taylor series of `φ_{K-1}` at `B = zJ/2ˢ`
+/// (`‖B‖₁ ≤ 1/2`), `φ_j(B) = B φ_{j+1}(B) + I/j!` down to `φ_0`, then `s`
+/// doublings ([`double`]).
+fn phis<const K: usize>(jac: &Mat, z: f64) -> [Mat; K] {
+    let k = K - 1;
     let norm = (0..STATES).map(|j| (0..STATES).map(|i| (z * jac[i][j]).abs()).sum::<f64>()).fold(0.0, f64::max);
     let s = if norm > 0.5 { (norm / 0.5).log2().ceil() as i32 } else { 0 };
     let scale = z * (-(s as f64)).exp2();
     let b: Mat = jac.map(|row| row.map(|v| v * scale));
-    let mut top = [[0.0; STATES]; STATES];
-    top = plus_identity(top, INV_FACTORIAL[TAYLOR_TERMS + k]);
+    let mut top = plus_identity([[0.0; STATES]; STATES], INV_FACTORIAL[TAYLOR_TERMS + k]);
     for j in (0..TAYLOR_TERMS).rev() {
         top = plus_identity(mul(&b, &top), INV_FACTORIAL[j + k]);
     }
-    let mut set = vec![top; k + 1];
+    let mut set = [top; K];
     for j in (0..k).rev() {
         set[j] = plus_identity(mul(&b, &set[j + 1]), INV_FACTORIAL[j]);
     }
@@ -175,7 +173,7 @@ fn phis(jac: &Mat, z: f64, k: usize) -> Vec<Mat> {
 /// units) by powers of two (exact), so that the scaling's norm is near the
 /// spectral radius (the high-gain observer's rows are strongly
 /// non-normal), with `D` and the state scales, to return SI matrices.
-#[derive(Clone, Debug)]
+#[derive(Clone, Copy, Debug)]
 struct Balanced {
     jac: Mat,
     /// `d_i · scale_i`: SI entry `(i, j)` is the balanced one times `to_si[i] / to_si[j]`.
@@ -187,52 +185,37 @@ impl Balanced {
     /// (the method explicit).
     fn new(linear: &LinearPart) -> Self {
         let finite = linear.jac.iter().flatten().all(|v| v.is_finite());
-        let mut flat: Vec<f64> = linear.jac.iter().flatten().map(|&v| if finite { v } else { 0.0 }).collect();
+        let mut flat = [0.0; STATES * STATES];
+        for (f, &v) in flat.iter_mut().zip(linear.jac.iter().flatten()) {
+            *f = if finite { v } else { 0.0 };
+        }
         let d = balance(STATES, &mut flat);
         Balanced {
             jac: std::array::from_fn(|i| std::array::from_fn(|j| flat[i * STATES + j])),
             to_si: std::array::from_fn(|i| d[i] * linear.scale[i]),
         }
     }
-}
 
-/// The φ functions one step of `h` (s) takes: `φ_0…φ_2` at `h/3` and
-/// `φ_0…φ_4` at `h` (balanced scaled units); those of `2h` are one
-/// doubling of each ([`double`]).
-#[derive(Clone, Debug)]
-struct Phis {
-    third: Vec<Mat>,
-    whole: Vec<Mat>,
-}
-
-impl Phis {
-    /// By their series ([`phis`]).
-    fn of(b: &Balanced, h: f64) -> Self {
-        let z = h * 1e6;
-        Phis { third: phis(&b.jac, z / 3.0, 2), whole: phis(&b.jac, z, 4) }
-    }
-
-    /// Those of twice the step.
-    fn doubled(&self) -> Self {
-        Phis { third: double(&self.third), whole: double(&self.whole) }
-    }
-
-    /// The step's matrices in SI.
-    fn matrices(&self, b: &Balanced, h: f64) -> StepMatrices {
-        let (s2, s1) = (&self.third, &self.whole);
-        let s3 = double(s2);
-        let si = |f: &dyn Fn(usize, usize) -> f64| -> StageMatrix {
-            std::array::from_fn(|i| std::array::from_fn(|j| h * f(i, j) * b.to_si[i] / b.to_si[j]))
-        };
-        StepMatrices {
-            p2: si(&|i, j| s2[1][i][j] / 3.0),
-            p3: si(&|i, j| 2.0 * s3[1][i][j] / 3.0),
-            q3: si(&|i, j| 4.0 * s3[2][i][j] / 3.0),
-            p: si(&|i, j| s1[1][i][j]),
-            b2: si(&|i, j| 6.0 * s1[2][i][j] - 18.0 * s1[3][i][j]),
-            b3: si(&|i, j| 9.0 * s1[3][i][j] - 1.5 * s1[2][i][j]),
-            e: si(&|i, j| -s1[2][i][j] + 9.0 * s1[3][i][j] - 27.0 * s1[4][i][j]),
+    /// The step matrices of `h` (s) from the φ functions at `h/3` (`third`,
+    /// `φ_0…φ_2`), `2h/3` (`two_thirds`) and `h` (`whole`, `φ_0…φ_4`), in SI.
+    fn matrices(&self, h: f64, third: &[Mat; 3], two_thirds: &[Mat; 3], whole: &[Mat; 5]) -> StepMatrices {
+        let (s2, s3, s1) = (third, two_thirds, whole);
+        let zero = [[0.0; STATES]; STATES];
+        let mut m = StepMatrices { p2: zero, p3: zero, q3: zero, p: zero, b2: zero, b3: zero, e: zero };
+        for i in 0..STATES {
+            for j in 0..STATES {
+                let r = h * self.to_si[i] / self.to_si[j];
+                let (f2, f3, f4) = (s1[2][i][j], s1[3][i][j], s1[4][i][j]);
+                m.p2[i][j] = r * (s2[1][i][j] / 3.0);
+                m.p3[i][j] = r * (2.0 * s3[1][i][j] / 3.0);
+                m.q3[i][j] = r * (4.0 * s3[2][i][j] / 3.0);
+                m.p[i][j] = r * s1[1][i][j];
+                m.b2[i][j] = r * (6.0 * f2 - 18.0 * f3);
+                m.b3[i][j] = r * (9.0 * f3 - 1.5 * f2);
+                m.e[i][j] = r * (-f2 + 9.0 * f3 - 27.0 * f4);
+            }
         }
+        m
     }
 }
 
@@ -243,27 +226,45 @@ impl StepMatrices {
     /// matrices of `N = 0` (the method explicit).
     pub fn new(linear: &LinearPart, h: f64) -> Self {
         let b = Balanced::new(linear);
-        Phis::of(&b, h).matrices(&b, h)
+        let z = h * 1e6;
+        let third = phis::<3>(&b.jac, z / 3.0);
+        b.matrices(h, &third, &double(&third), &phis::<5>(&b.jac, z))
     }
 }
 
 /// The rung from which the ladder's matrices are computed by their series
 /// (rungs `BASE_RUNG..BASE_RUNG + 4`, one per rung of an octave, 7.4–4.4
 /// ns); every longer rung `k` is the doubling of rung `k + 4` (half its
-/// step): 11 products of 13 × 13 matrices instead of about 100. **Chosen**:
+/// step): 8 products of 13 × 13 matrices instead of about 100. **Chosen**:
 /// the runs measured step from about 1 µs down to 30 ns, and a base's
 /// series is cheap at a short step (few doublings inside [`phis`]).
 pub const BASE_RUNG: usize = 28;
+
+/// Rungs a [`MatrixLadder`] holds: `0..BASE_RUNG + 4`; a shorter rung's
+/// matrices come from their series each time ([`StepMatrices::new`]).
+pub const LADDER_RUNGS: usize = BASE_RUNG + 4;
+
+/// One rung's matrices and the φ functions its doubling takes: at a third
+/// of its step (those at two thirds are the next rung's third) and at the
+/// whole step.
+#[derive(Clone, Copy, Debug)]
+struct Rung {
+    matrices: StepMatrices,
+    third: [Mat; 3],
+    whole: [Mat; 5],
+}
 
 /// One run's step matrices on the rungs of the ladder, each computed when
 /// first needed: a rung at or below [`BASE_RUNG`]'s step by its series, a
 /// longer one as the doubling of the rung of half its step (computed first
 /// the same way). So a rung's matrices depend on the run and the rung
-/// only, whatever was asked before.
+/// only, whatever was asked before. Its storage (about 20 KB per rung) is
+/// allocated once and reused by [`Self::reset`].
 #[derive(Clone, Debug)]
 pub struct MatrixLadder {
     balanced: Balanced,
-    rungs: Vec<Option<Box<(StepMatrices, Phis)>>>,
+    filled: [bool; LADDER_RUNGS],
+    rungs: Vec<Rung>,
     /// Rungs computed by their series and by doubling, for measurement.
     pub computed: (u32, u32),
 }
@@ -271,30 +272,48 @@ pub struct MatrixLadder {
 impl MatrixLadder {
     /// No rung computed yet, for `linear`.
     pub fn new(linear: &LinearPart) -> Self {
-        MatrixLadder { balanced: Balanced::new(linear), rungs: vec![None; LAST_RUNG + 1], computed: (0, 0) }
+        let zero = [[0.0; STATES]; STATES];
+        let empty = StepMatrices { p2: zero, p3: zero, q3: zero, p: zero, b2: zero, b3: zero, e: zero };
+        MatrixLadder {
+            balanced: Balanced::new(linear),
+            filled: [false; LADDER_RUNGS],
+            rungs: vec![Rung { matrices: empty, third: [zero; 3], whole: [zero; 5] }; LADDER_RUNGS],
+            computed: (0, 0),
+        }
     }
 
-    /// The matrices of rung `k` ([`rung_step`]).
+    /// Forget every rung: the ladder of `linear` from now on.
+    pub fn reset(&mut self, linear: &LinearPart) {
+        self.balanced = Balanced::new(linear);
+        self.filled = [false; LADDER_RUNGS];
+        self.computed = (0, 0);
+    }
+
+    /// The matrices of rung `k` ([`rung_step`]), `k < LADDER_RUNGS`.
     pub fn rung(&mut self, k: usize) -> &StepMatrices {
         self.fill(k);
-        &self.rungs[k].as_ref().expect("filled").0
+        &self.rungs[k].matrices
     }
 
     /// Compute rung `k` (and the shorter rungs it doubles) if not yet done.
     fn fill(&mut self, k: usize) {
-        if self.rungs[k].is_some() {
+        if self.filled[k] {
             return;
         }
-        let h = rung_step(k);
-        let phis = if k >= BASE_RUNG || k + 4 > LAST_RUNG {
+        let (h, b) = (rung_step(k), self.balanced);
+        let (third, whole) = if k >= BASE_RUNG {
             self.computed.0 += 1;
-            Phis::of(&self.balanced, h)
+            let z = h * 1e6;
+            (phis::<3>(&b.jac, z / 3.0), phis::<5>(&b.jac, z))
         } else {
             self.fill(k + 4);
             self.computed.1 += 1;
-            self.rungs[k + 4].as_ref().expect("filled").1.doubled()
+            let half = &self.rungs[k + 4];
+            (double(&half.third), double(&half.whole))
         };
-        self.rungs[k] = Some(Box::new((phis.matrices(&self.balanced, h), phis)));
+        let matrices = b.matrices(h, &third, &double(&third), &whole);
+        self.rungs[k] = Rung { matrices, third, whole };
+        self.filled[k] = true;
     }
 }
 
@@ -372,7 +391,8 @@ pub fn simulate(
         let lands = t + rung_step(k) >= target * (1.0 - 1e-12);
         let step = if lands { target - t } else { rung_step(k) };
         let own;
-        let m: &StepMatrices = if lands {
+        let m: &StepMatrices = if lands || k >= LADDER_RUNGS {
+            // A landing step, or a rung shorter than the ladder holds: its own.
             own = StepMatrices::new(linear, step);
             &own
         } else {
@@ -382,7 +402,7 @@ pub fn simulate(
         let u2: [f64; STATES] = std::array::from_fn(|i| x[i] + p2[i]);
         let d2 = remainder_change(&nn, &f(t + c[1] * step, &u2).0, &f1, &u2, &x);
         let (p3, q3) = (apply(&m.p3, &f1), apply(&m.q3, &d2));
-        let u3: [f64; STATES] = std::array::from_fn(|i| x[i] + (p3[i] + q3[i]));
+        let u3: [f64; STATES] = std::array::from_fn(|i| (x[i] + p3[i]) + q3[i]);
         let d3 = remainder_change(&nn, &f(t + c[2] * step, &u3).0, &f1, &u3, &x);
         run.rhs_evaluations += 2;
         let (p, b2, b3) = (apply(&m.p, &f1), apply(&m.b2, &d2), apply(&m.b3, &d3));
@@ -492,7 +512,7 @@ mod tests {
             jac[i][i] -= 60.0;
         }
         for z in [1e-3, 0.1, 0.3, 1.0] {
-            let ours = phis(&jac, z, 2);
+            let ours = phis::<3>(&jac, z);
             let n = 3 * STATES;
             let mut a = nalgebra::DMatrix::<f64>::zeros(n, n);
             for i in 0..STATES {
