@@ -308,6 +308,61 @@ pub(crate) fn step_ratio(err: f64, err_prev: f64, q: f64) -> f64 {
     }
 }
 
+/// What the scalar oracles' step controller makes of an attempt ([`StepControl::decide`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Verdict {
+    /// Not finite at a step below 1e-15 s: the run has diverged.
+    Diverged,
+    /// Rejected: the next attempt takes the new proposal.
+    Retry,
+    /// Accepted.
+    Accept,
+}
+
+/// The scalar oracles' step controller: the proposal `h` (s, from 1 ns),
+/// the last accepted error, the method's order and the largest step.
+pub(crate) struct StepControl {
+    /// The next attempt's proposed step (s).
+    pub h: f64,
+    err_prev: f64,
+    q: f64,
+    h_max: f64,
+}
+
+impl StepControl {
+    /// Starting at 1 ns (at most `h_max`, s) for a method of order `q`.
+    pub fn new(q: f64, h_max: f64) -> Self {
+        StepControl { h: 1e-9f64.min(h_max), err_prev: 1e-4, q, h_max }
+    }
+
+    /// Decide the attempt of `step` (s; `lands` on a checkpoint) with
+    /// normed error `err` and a new state that is `finite`, counting a
+    /// rejection or the divergence in `run`: a non-finite attempt shrinks
+    /// the step by [`SHRINK`]; otherwise PI control ([`step_ratio`]), a
+    /// landing step keeping the proposal it cut short.
+    pub fn decide(&mut self, run: &mut AdaptiveRun, err: f64, finite: bool, step: f64, lands: bool) -> Verdict {
+        if !err.is_finite() || !finite {
+            if step < 1e-15 {
+                run.diverged = true;
+                return Verdict::Diverged;
+            }
+            self.h = step * SHRINK;
+            run.rejected += 1;
+            return Verdict::Retry;
+        }
+        let ratio = step_ratio(err, self.err_prev, self.q);
+        if err <= 1.0 {
+            self.err_prev = err.max(1e-4);
+            self.h = if lands { self.h.max(step) } else { step * ratio }.min(self.h_max);
+            Verdict::Accept
+        } else {
+            run.rejected += 1;
+            self.h = (step * ratio.min(1.0)).min(self.h_max);
+            Verdict::Retry
+        }
+    }
+}
+
 /// Integrate one run of the continuous loop (no sensor noise) from `start`
 /// over `num`'s duration with `pair`, landing a step on every checkpoint
 /// `k · every` (s) and recording the gap and voltage there. The step is at
@@ -329,7 +384,7 @@ pub fn simulate<const S: usize>(
     let t_end = num.steps as f64 * num.dt;
     let f = |t: f64, x: &[f64; STATES]| model.rhs(x, &num.disk_at(model, t), 0.0);
     let mut x = start.x;
-    let (mut t, mut h) = (0.0f64, 1e-9f64.min(h_max));
+    let mut t = 0.0f64;
     let (k0, aux) = f(0.0, &x);
     // The side outputs (gap, voltage) of the last stage evaluated.
     let mut last = aux;
@@ -345,12 +400,11 @@ pub fn simulate<const S: usize>(
     let mut rec = Recorder::new(model, num, &x, &aux, every);
     let mut k = [[0.0; STATES]; S];
     k[0] = k0;
-    let mut err_prev = 1e-4f64;
-    let q = (pair.order - 1) as f64 + 1.0;
+    let mut ctl = StepControl::new((pair.order - 1) as f64 + 1.0, h_max);
     while t < t_end * (1.0 - 1e-12) {
         let target = rec.next_check().min(t_end);
-        let lands = t + h >= target * (1.0 - 1e-12);
-        let step = if lands { target - t } else { h };
+        let lands = t + ctl.h >= target * (1.0 - 1e-12);
+        let step = if lands { target - t } else { ctl.h };
         for s in 1..S {
             let xs: [f64; STATES] =
                 std::array::from_fn(|i| (0..s).fold(x[i], |v, j| (step * pair.a[s][j]).mul_add(k[j][i], v)));
@@ -368,39 +422,27 @@ pub fn simulate<const S: usize>(
             err2 += (e / sc) * (e / sc);
         }
         let err = (err2 / STATES as f64).sqrt();
-        if !err.is_finite() || !x_new.iter().all(|v| v.is_finite()) {
-            if step < 1e-15 {
-                run.diverged = true;
-                break;
-            }
-            h = step * SHRINK;
-            run.rejected += 1;
-            continue;
+        match ctl.decide(&mut run, err, x_new.iter().all(|v| v.is_finite()), step, lands) {
+            Verdict::Diverged => break,
+            Verdict::Retry => continue,
+            Verdict::Accept => {}
         }
-        let ratio = step_ratio(err, err_prev, q);
-        if err <= 1.0 {
-            let t0 = t;
-            t += step;
-            x = x_new;
-            // FSAL: the last stage was evaluated at the new point, so its
-            // derivative starts the next step and its side outputs are the
-            // statistics'; otherwise one evaluation serves both.
-            let a = if pair.fsal {
-                k[0] = k[S - 1];
-                last
-            } else {
-                let (k_end, a) = f(t, &x);
-                k[0] = k_end;
-                run.rhs_evaluations += 1;
-                a
-            };
-            rec.accept(&mut run, (model, num), (t0, t, step), &x, &a, lands, target);
-            err_prev = err.max(1e-4);
-            h = if lands { h.max(step) } else { step * ratio }.min(h_max);
+        let t0 = t;
+        t += step;
+        x = x_new;
+        // FSAL: the last stage was evaluated at the new point, so its
+        // derivative starts the next step and its side outputs are the
+        // statistics'; otherwise one evaluation serves both.
+        let a = if pair.fsal {
+            k[0] = k[S - 1];
+            last
         } else {
-            run.rejected += 1;
-            h = (step * ratio.min(1.0)).min(h_max);
-        }
+            let (k_end, a) = f(t, &x);
+            k[0] = k_end;
+            run.rhs_evaluations += 1;
+            a
+        };
+        rec.accept(&mut run, (model, num), (t0, t, step), &x, &a, lands, target);
     }
     run.stats = rec.finish();
     run

@@ -1,4 +1,4 @@
-//! An exponential Runge–Kutta method for the adaptive integrator
+//! An exponential Runge–Kutta method, a candidate for the adaptive integrator
 //! (docs/model.md §9): the run's closed-loop linearisation `N` (the one
 //! [`super::margin()`] takes, [`LinearPart`]) is integrated exactly and only
 //! the remainder `g(t, x) = f(t, x) - N x` explicitly, so that neither the
@@ -33,13 +33,16 @@
 //! [`phis`]; a long rung as the doubling of the one of half its step).
 //!
 //! This file holds the method, its matrices and a scalar driver over one
-//! run: the lane kernel's test oracle (`engine/integrate/lanes/exponential.rs`
-//! runs the same method).
+//! run. It is not yet a method of the lane kernel: on the scalar oracle it
+//! takes a fifth to a quarter of Dormand–Prince's evaluations at the same
+//! accuracy, but its matrices per run and rung (and ten products of 13 × 13
+//! matrices per step) cost more than they save in the kernel as measured
+//! (`benches/README.md`, "An exponential method").
 
 // Matrix loops index several arrays by the same row and column.
 #![allow(clippy::needless_range_loop)]
 
-use super::embedded::{step_ratio, AdaptiveRun, FlightStats, Recorder, SHRINK};
+use super::embedded::{AdaptiveRun, FlightStats, Recorder, StepControl, Verdict};
 use super::numerics::{Numerics, Tolerances};
 use super::rosenbrock::{rung, rung_step, LinearPart, StageMatrix};
 use super::start::InitialState;
@@ -369,7 +372,7 @@ pub fn simulate(
     let f = |t: f64, x: &[f64; STATES]| model.rhs(x, &num.disk_at(model, t), 0.0);
     let nn = linear_si(linear);
     let mut x = start.x;
-    let (mut t, mut h) = (0.0f64, 1e-9f64.min(h_max));
+    let mut t = 0.0f64;
     let (mut f1, aux) = f(0.0, &x);
     let mut run = AdaptiveRun {
         steps: 0,
@@ -381,13 +384,12 @@ pub fn simulate(
         stats: FlightStats::default(),
     };
     let mut rec = Recorder::new(model, num, &x, &aux, every);
-    let mut err_prev = 1e-4f64;
-    let q = ETD3.order as f64;
+    let mut ctl = StepControl::new(ETD3.order as f64, h_max);
     let mut ladder = MatrixLadder::new(linear);
     let c = ETD3.nodes;
     while t < t_end * (1.0 - 1e-12) {
         let target = rec.next_check().min(t_end);
-        let k = rung(h);
+        let k = rung(ctl.h);
         let lands = t + rung_step(k) >= target * (1.0 - 1e-12);
         let step = if lands { target - t } else { rung_step(k) };
         let own;
@@ -420,28 +422,16 @@ pub fn simulate(
             ev = linear.volt[i].mul_add(e[i], ev);
         }
         let err = (err2 / STATES as f64 + (ev / tol.atol_v) * (ev / tol.atol_v)).sqrt();
-        if !err.is_finite() || !x_new.iter().all(|v| v.is_finite()) {
-            if step < 1e-15 {
-                run.diverged = true;
-                break;
-            }
-            h = step * SHRINK;
-            run.rejected += 1;
-            continue;
+        match ctl.decide(&mut run, err, x_new.iter().all(|v| v.is_finite()), step, lands) {
+            Verdict::Diverged => break,
+            Verdict::Retry => continue,
+            Verdict::Accept => {}
         }
-        let ratio = step_ratio(err, err_prev, q);
-        if err <= 1.0 {
-            let t0 = t;
-            t += step;
-            x = x_new;
-            f1 = f_end;
-            rec.accept(&mut run, (model, num), (t0, t, step), &x, &a_end, lands, target);
-            err_prev = err.max(1e-4);
-            h = if lands { h.max(step) } else { step * ratio }.min(h_max);
-        } else {
-            run.rejected += 1;
-            h = (step * ratio.min(1.0)).min(h_max);
-        }
+        let t0 = t;
+        t += step;
+        x = x_new;
+        f1 = f_end;
+        rec.accept(&mut run, (model, num), (t0, t, step), &x, &a_end, lands, target);
     }
     run.stats = rec.finish();
     run

@@ -5,7 +5,10 @@
 //! step, Dormand–Prince 5(4) in [`embedded`], the Rosenbrock–W method
 //! ROS34PW2 in [`rosenbrock`]), the structure-of-arrays lane kernel that
 //! runs them ([`lanes`]: the one production path, for rows and traces
-//! alike), and the scalar oracles the kernel is tested against.
+//! alike), and the scalar oracles the kernel is tested against. The
+//! exponential Runge–Kutta method ETD3(2) ([`exponential`]) is a scalar
+//! oracle only, measured against the others in `benches/pairs.rs`
+//! (`benches/README.md`): not yet a method of the lane kernel.
 
 pub mod embedded;
 pub mod exponential;

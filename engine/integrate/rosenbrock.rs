@@ -32,7 +32,7 @@
 // Matrix loops index several arrays by the same row and column.
 #![allow(clippy::needless_range_loop)]
 
-use super::embedded::{step_ratio, AdaptiveRun, FlightStats, Recorder, SHRINK};
+use super::embedded::{AdaptiveRun, FlightStats, Recorder, StepControl, Verdict};
 use super::numerics::{Numerics, Tolerances};
 use super::start::InitialState;
 use super::system::{RunModel, STATES};
@@ -347,7 +347,7 @@ pub fn simulate<const S: usize>(
     let t_end = num.end();
     let f = |t: f64, x: &[f64; STATES]| model.rhs(x, &num.disk_at(model, t), 0.0);
     let mut x = start.x;
-    let (mut t, mut h) = (0.0f64, 1e-9f64.min(h_max));
+    let mut t = 0.0f64;
     let (mut k0, aux) = f(0.0, &x);
     let mut run = AdaptiveRun {
         steps: 0,
@@ -359,13 +359,12 @@ pub fn simulate<const S: usize>(
         stats: FlightStats::default(),
     };
     let mut rec = Recorder::new(model, num, &x, &aux, every);
-    let mut err_prev = 1e-4f64;
-    let q = tm.error_order;
+    let mut ctl = StepControl::new(tm.error_order, h_max);
     let mut matrices: Vec<Option<StageMatrix>> = vec![None; LAST_RUNG + 1];
     while t < t_end * (1.0 - 1e-12) {
         let target = rec.next_check().min(t_end);
         // The step is the rung at or below the controller's, unless it lands.
-        let k = rung(h);
+        let k = rung(ctl.h);
         let lands = t + rung_step(k) >= target * (1.0 - 1e-12);
         let step = if lands { target - t } else { rung_step(k) };
         let m = if lands {
@@ -397,30 +396,18 @@ pub fn simulate<const S: usize>(
         }
         let ev: f64 = (0..STATES).map(|i| linear.volt[i] * (0..S).fold(0.0, |e, j| tm.e[j].mul_add(u[j][i], e))).sum();
         let err = (err2 / STATES as f64 + (ev / tol.atol_v) * (ev / tol.atol_v)).sqrt();
-        if !err.is_finite() || !x_new.iter().all(|v| v.is_finite()) {
-            if step < 1e-15 {
-                run.diverged = true;
-                break;
-            }
-            h = step * SHRINK;
-            run.rejected += 1;
-            continue;
+        match ctl.decide(&mut run, err, x_new.iter().all(|v| v.is_finite()), step, lands) {
+            Verdict::Diverged => break,
+            Verdict::Retry => continue,
+            Verdict::Accept => {}
         }
-        let ratio = step_ratio(err, err_prev, q);
-        if err <= 1.0 {
-            let t0 = t;
-            t += step;
-            x = x_new;
-            let (k_end, a) = f(t, &x);
-            k0 = k_end;
-            run.rhs_evaluations += 1;
-            rec.accept(&mut run, (model, num), (t0, t, step), &x, &a, lands, target);
-            err_prev = err.max(1e-4);
-            h = if lands { h.max(step) } else { step * ratio }.min(h_max);
-        } else {
-            run.rejected += 1;
-            h = (step * ratio.min(1.0)).min(h_max);
-        }
+        let t0 = t;
+        t += step;
+        x = x_new;
+        let (k_end, a) = f(t, &x);
+        k0 = k_end;
+        run.rhs_evaluations += 1;
+        rec.accept(&mut run, (model, num), (t0, t, step), &x, &a, lands, target);
     }
     run.stats = rec.finish();
     run
