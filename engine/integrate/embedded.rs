@@ -140,6 +140,21 @@ pub struct AdaptiveRun {
     pub stats: FlightStats,
 }
 
+impl AdaptiveRun {
+    /// A run at its start, whose first evaluation gave the side outputs `aux`.
+    pub(crate) fn started(aux: &crate::integrate::system::Aux) -> Self {
+        AdaptiveRun {
+            steps: 0,
+            rejected: 0,
+            rhs_evaluations: 1,
+            gaps: vec![aux.h],
+            volts: vec![aux.v],
+            diverged: false,
+            stats: FlightStats::default(),
+        }
+    }
+}
+
 /// A run's statistics from the continuous solution after `settle`: means
 /// and rms as time integrals (the trapezoid rule over the accepted steps),
 /// extremes over the step ends (not yet on the interpolant between them).
@@ -388,15 +403,7 @@ pub fn simulate<const S: usize>(
     let (k0, aux) = f(0.0, &x);
     // The side outputs (gap, voltage) of the last stage evaluated.
     let mut last = aux;
-    let mut run = AdaptiveRun {
-        steps: 0,
-        rejected: 0,
-        rhs_evaluations: 1,
-        gaps: vec![aux.h],
-        volts: vec![aux.v],
-        diverged: false,
-        stats: FlightStats::default(),
-    };
+    let mut run = AdaptiveRun::started(&aux);
     let mut rec = Recorder::new(model, num, &x, &aux, every);
     let mut k = [[0.0; STATES]; S];
     k[0] = k0;

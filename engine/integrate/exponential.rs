@@ -42,7 +42,7 @@
 // Matrix loops index several arrays by the same row and column.
 #![allow(clippy::needless_range_loop)]
 
-use super::embedded::{AdaptiveRun, FlightStats, Recorder, StepControl, Verdict};
+use super::embedded::{AdaptiveRun, Recorder, StepControl, Verdict};
 use super::numerics::{Numerics, Tolerances};
 use super::rosenbrock::{rung, rung_step, LinearPart, StageMatrix};
 use super::start::InitialState;
@@ -374,15 +374,7 @@ pub fn simulate(
     let mut x = start.x;
     let mut t = 0.0f64;
     let (mut f1, aux) = f(0.0, &x);
-    let mut run = AdaptiveRun {
-        steps: 0,
-        rejected: 0,
-        rhs_evaluations: 1,
-        gaps: vec![aux.h],
-        volts: vec![aux.v],
-        diverged: false,
-        stats: FlightStats::default(),
-    };
+    let mut run = AdaptiveRun::started(&aux);
     let mut rec = Recorder::new(model, num, &x, &aux, every);
     let mut ctl = StepControl::new(ETD3.order as f64, h_max);
     let mut ladder = MatrixLadder::new(linear);
