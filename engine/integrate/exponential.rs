@@ -21,21 +21,25 @@
 //! The weights of `x₁` make the step exact for a remainder quadratic in
 //! time (`Σ b_i c_i = φ₂`, `Σ b_i c_i²/2 = φ₃`), even in the stiff
 //! modes, whose quasi-static response to the disk's forcing an integrating
-//! factor (Lawson) method gets wrong at long steps. The embedded solution
-//! (weights `φ₁ - 3φ₂/2, 0, 3φ₂/2`, exact for a remainder linear in time)
-//! gives the error estimate `x₁ - x̂₁ = h (6φ₂ - 18φ₃) D₂ + h (9φ₃ - 3φ₂) D₃`.
-//! The new state's `f` starts the next step (FSAL): three evaluations per step.
+//! factor (Lawson) method gets wrong at long steps. The error is `x₁`'s
+//! distance from the solution of the same stages and the new state's
+//! change `D₄ = f(t + h, x₁) - f₁ - N (x₁ - x)` that is exact for a
+//! remainder cubic in time: `e (D₄ - 3D₃ + 3D₂)` with
+//! `e = h (-φ₂ + 9φ₃ - 27φ₄)(hN)`, a third difference of the changes (an
+//! embedded solution exact only for a linear remainder bounded the step on
+//! the disk-driven observer states, `benches/README.md`). The new state's
+//! `f` starts the next step (FSAL): three evaluations per step.
 //!
 //! The matrix functions depend only on the run and the step, so a step is
 //! the rung of the Rosenbrock–W method's ladder at or below the
 //! controller's ([`rung`]) and its matrices are computed once per rung
-//! ([`MatrixLadder`]: Taylor series at a scaled-down step, then doublings,
-//! [`phis`]; a long rung as the doubling of the one of half its step).
+//! ([`MatrixLadder`]: Taylor series at a scaled-down step, then doublings;
+//! a long rung as the doubling of the one of half its step).
 //!
 //! This file holds the method, its matrices and a scalar driver over one
 //! run. It is not yet a method of the lane kernel: on the scalar oracle it
-//! takes a fifth to a quarter of Dormand–Prince's evaluations at the same
-//! accuracy, but its matrices per run and rung (and ten products of 13 × 13
+//! takes from a seventh to half of Dormand–Prince's evaluations at the same
+//! accuracy (`benches/pairs.rs`), but its matrices per run and rung (and ten products of 13 × 13
 //! matrices per step) cost more than they save in the kernel as measured
 //! (`benches/README.md`, "An exponential method").
 
@@ -66,8 +70,7 @@ pub struct ExpMethod {
 pub const ETD3: ExpMethod = ExpMethod { name: "ETD3(2)", order: 3, nodes: [0.0, 1.0 / 3.0, 2.0 / 3.0] };
 
 /// One step's matrices (SI: entry `(i, j)` in units of state `i` per unit
-/// of rate `j` times seconds, or per state `j` for `n`), each the product
-/// the stages take.
+/// of rate `j` times seconds), each the product the stages take.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepMatrices {
     /// `(h/3) φ₁(hN/3)`: `U₂ = x + p2 f₁`.
@@ -240,7 +243,7 @@ impl StepMatrices {
 /// ns); every longer rung `k` is the doubling of rung `k + 4` (half its
 /// step): 8 products of 13 × 13 matrices instead of about 100. **Chosen**:
 /// the runs measured step from about 1 µs down to 30 ns, and a base's
-/// series is cheap at a short step (few doublings inside [`phis`]).
+/// series is cheap at a short step (few doublings inside it).
 pub const BASE_RUNG: usize = 28;
 
 /// Rungs a [`MatrixLadder`] holds: `0..BASE_RUNG + 4`; a shorter rung's
