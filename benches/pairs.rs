@@ -1,7 +1,7 @@
 //! Which method for the adaptive lane kernel: work against accuracy on the
 //! scalar oracles (explicit pairs, `integrate/embedded.rs`; the
 //! Rosenbrock–W method, `integrate/rosenbrock.rs`; the exponential method,
-//! `integrate/exponential.rs`, which also prints the time its matrices of
+//! `integrate/exponential/`, which also prints the time its matrices of
 //! one step size take), on runs of
 //! `specs/yield-physical.toml` and `specs/yield-baseline.toml` (continuous
 //! loop, tolerances, random waviness, bumps, no sensor noise) at the
@@ -196,11 +196,10 @@ fn exponential(
     num: &Numerics,
     refs: &[(Vec<f64>, Vec<f64>, cfp_mc::stats::RunStats)],
 ) -> Row {
-    let shared = std::env::var("PAIRS_SHARED_LINEAR").is_ok();
-    let first = cfp_mc::integrate::margin(&runs[0].model).linear.unwrap_or(LinearPart::NONE);
+    let linear_of = |r: &PreparedRun| cfp_mc::integrate::margin(&r.model).linear.unwrap_or(LinearPart::NONE);
+    let shared = std::env::var("PAIRS_SHARED_LINEAR").is_ok().then(|| linear_of(&runs[0]));
     row(ETD3.name, rtol, runs, num, refs, |run, tol| {
-        let own = || cfp_mc::integrate::margin(&run.model).linear.unwrap_or(LinearPart::NONE);
-        let linear = if shared { first } else { own() };
+        let linear = shared.unwrap_or_else(|| linear_of(run));
         let start = start_of(&run.model, num.start);
         exponential::simulate(&run.model, num, &start, &linear, tol, EVERY, 1e-6)
     })

@@ -310,7 +310,7 @@ impl LinearPart {
 
 /// `M v` for a stage matrix `m`.
 #[inline(always)]
-fn apply(m: &StageMatrix, v: &[f64; STATES]) -> [f64; STATES] {
+pub(crate) fn apply(m: &StageMatrix, v: &[f64; STATES]) -> [f64; STATES] {
     std::array::from_fn(|i| (0..STATES).fold(0.0, |s, j| m[i][j].mul_add(v[j], s)))
 }
 
